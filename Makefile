@@ -1,0 +1,107 @@
+# rayd — one non-recursive makefile.
+#   make            build build/rayd
+#   make deps       install the Debian packages the build and tests need
+#   make run        deps + build + render the built-in default scene
+#   make test       deps + build + every test; ends with "N passed, N failed"
+#   make bench      benchmarks -> tests/bench/RESULTS.md
+#   make asan|ubsan the tests under a sanitizer (build/asan, build/ubsan)
+#   make DEVELOPER=1 adds -Werror
+
+BUILD ?= build
+CC ?= cc
+SAN ?=
+
+DEB_PKGS := pkg-config libembree-dev libopenexr-dev libcjson-dev libpng-dev \
+            libzstd-dev zlib1g-dev
+
+WARN := -Wall -Wextra -Wshadow -Wpointer-arith -Wstrict-prototypes \
+        -Wmissing-prototypes -Wmissing-declarations -Wold-style-definition \
+        -Wformat=2 -Wundef -Wwrite-strings -Wvla -Wcast-align \
+        -Wimplicit-fallthrough -Wredundant-decls -Wnested-externs \
+        -Wno-unused-parameter
+ifeq ($(DEVELOPER),1)
+WARN += -Werror
+endif
+
+OPT ?= -O2 -g
+PKG_CFLAGS = $(shell pkg-config --cflags OpenEXR 2>/dev/null)
+CFLAGS_ALL = -std=gnu11 $(OPT) $(WARN) -fno-math-errno -pthread \
+             -Iserver -Itests $(PKG_CFLAGS) $(if $(SAN),-fsanitize=$(SAN) -fno-omit-frame-pointer -fno-sanitize-recover=all) $(CFLAGS)
+LIBS = -lembree3 -lOpenEXRCore-3_1 -lcjson -lpng16 -lz -lm -lpthread
+LDFLAGS_ALL = -pthread $(if $(SAN),-fsanitize=$(SAN)) $(LDFLAGS)
+
+SRC := $(shell find server -name '*.c' | sort)
+LIB_SRC := $(filter-out server/main.c,$(SRC))
+LIB_OBJ := $(LIB_SRC:%.c=$(BUILD)/obj/%.o)
+MAIN_OBJ := $(BUILD)/obj/server/main.o
+
+TEST_SRC := $(shell find tests -name 'test_*.c' | sort)
+TEST_BIN := $(TEST_SRC:%.c=$(BUILD)/%)
+TESTLIB_SRC := $(shell find tests -name 'lib_*.c' | sort)
+TESTLIB_OBJ := $(TESTLIB_SRC:%.c=$(BUILD)/obj/%.o)
+
+BENCH_SRC := $(shell find tests/bench -name 'bench_*.c' 2>/dev/null | sort)
+BENCH_BIN := $(BENCH_SRC:%.c=$(BUILD)/%)
+
+.PHONY: all deps run test bench asan ubsan clean format check-includes
+.DEFAULT_GOAL := all
+.SECONDARY:
+
+all: $(BUILD)/rayd
+
+$(BUILD)/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -MMD -MP -c $< -o $@
+
+$(BUILD)/librayd.a: $(LIB_OBJ)
+	@rm -f $@
+	ar rcs $@ $^
+
+$(BUILD)/rayd: $(MAIN_OBJ) $(BUILD)/librayd.a
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS)
+
+$(BUILD)/libtesthelp.a: $(TESTLIB_OBJ)
+	@rm -f $@
+	ar rcs $@ $^ $(if $(TESTLIB_OBJ),,)
+
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(BUILD)/libtesthelp.a $(BUILD)/librayd.a
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS)
+
+deps:
+	@missing=""; for p in $(DEB_PKGS); do \
+	  dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
+	  echo "make deps: installing$$missing"; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing >/dev/null || exit 1; \
+	fi
+
+run: deps
+	@$(MAKE) --no-print-directory all
+	@mkdir -p $(BUILD)/out
+	$(BUILD)/rayd render builtin:cornell --width 512 --height 512 --spp 256 \
+	    --out $(BUILD)/out/cornell.exr --out $(BUILD)/out/cornell.png
+
+test: deps
+	@$(MAKE) --no-print-directory all $(TEST_BIN)
+	@BUILD=$(BUILD) sh tests/run.sh
+
+bench: deps
+	@$(MAKE) --no-print-directory all $(BENCH_BIN)
+	@BUILD=$(BUILD) sh tests/bench/run.sh
+
+asan:
+	@$(MAKE) --no-print-directory test BUILD=build/asan SAN=address OPT="-O1 -g"
+
+ubsan:
+	@$(MAKE) --no-print-directory test BUILD=build/ubsan SAN=undefined OPT="-O1 -g"
+
+format:
+	clang-format -i $(SRC) $(TEST_SRC) $(TESTLIB_SRC)
+
+clean:
+	rm -rf build
+
+-include $(LIB_OBJ:.o=.d) $(MAIN_OBJ:.o=.d) $(TEST_SRC:%.c=$(BUILD)/obj/%.d) $(TESTLIB_OBJ:.o=.d)

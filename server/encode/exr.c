@@ -1,0 +1,613 @@
+/* EXR files through the OpenEXR C API (OpenEXRCore): float32 scanlines out,
+ * any scanline pixel type back in as float planes. encode/ — the only file
+ * that includes openexr.h. */
+#include "encode.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/types.h>
+#include <unistd.h>
+
+#include <openexr.h>
+
+#include "core/mem.h"
+
+/* Caps on what a file may make us allocate. */
+#define EXR_MAX_SIDE 65536
+#define EXR_MAX_CHANNELS 256
+#define EXR_MAX_FLOATS ((uint64_t)1 << 30) /* 4 GiB of planes */
+#define EXR_NAME_CAP 64 /* sizeof(*rd_exr_image.names) */
+
+/* Our own file stream, so that user_data stays ours (the library's default
+ * file stream overwrites it with its fd) and the error callback can keep
+ * the library's detailed message for the reply. */
+struct exr_stream {
+	int fd;
+	char detail[128];
+};
+
+static void stream_on_error(exr_const_context_t ctxt, exr_result_t code,
+			    const char *msg)
+{
+	void *ud = NULL;
+
+	(void)code;
+	if (exr_get_user_data(ctxt, &ud) != EXR_ERR_SUCCESS || !ud)
+		return;
+	struct exr_stream *s = ud;
+	/* The first message is the cause; later ones are consequences. */
+	if (!s->detail[0] && msg)
+		snprintf(s->detail, sizeof(s->detail), "%s", msg);
+}
+
+static int64_t stream_read(exr_const_context_t ctxt, void *ud, void *buffer,
+			   uint64_t sz, uint64_t offset,
+			   exr_stream_error_func_ptr_t error_cb)
+{
+	struct exr_stream *s = ud;
+	uint64_t done = 0;
+
+	if (offset > (uint64_t)INT64_MAX - sz)
+		return -1;
+	while (done < sz) {
+		size_t want = sz - done > (1u << 30) ? (1u << 30) : (size_t)(sz - done);
+		ssize_t n = pread(s->fd, (char *)buffer + done, want,
+				  (off_t)(offset + done));
+		if (n < 0) {
+			if (errno == EINTR)
+				continue;
+			error_cb(ctxt, EXR_ERR_READ_IO, "read failed: %s",
+				 strerror(errno));
+			return -1;
+		}
+		if (n == 0)
+			break; /* end of file: the caller sees the short count */
+		done += (uint64_t)n;
+	}
+	return (int64_t)done;
+}
+
+static int64_t stream_size(exr_const_context_t ctxt, void *ud)
+{
+	struct exr_stream *s = ud;
+	struct stat st;
+
+	(void)ctxt;
+	if (fstat(s->fd, &st) != 0 || !S_ISREG(st.st_mode))
+		return -1;
+	return (int64_t)st.st_size;
+}
+
+static int64_t stream_write(exr_const_context_t ctxt, void *ud,
+			    const void *buffer, uint64_t sz, uint64_t offset,
+			    exr_stream_error_func_ptr_t error_cb)
+{
+	struct exr_stream *s = ud;
+	uint64_t done = 0;
+
+	if (offset > (uint64_t)INT64_MAX - sz)
+		return -1;
+	while (done < sz) {
+		size_t want = sz - done > (1u << 30) ? (1u << 30) : (size_t)(sz - done);
+		ssize_t n = pwrite(s->fd, (const char *)buffer + done, want,
+				   (off_t)(offset + done));
+		if (n < 0) {
+			if (errno == EINTR)
+				continue;
+			error_cb(ctxt, EXR_ERR_WRITE_IO, "write failed: %s",
+				 strerror(errno));
+			return -1;
+		}
+		done += (uint64_t)n;
+	}
+	return (int64_t)done;
+}
+
+static void stream_init(exr_context_initializer_t *init, struct exr_stream *s)
+{
+	init->error_handler_fn = stream_on_error;
+	init->alloc_fn = rd_malloc;
+	init->free_fn = rd_free;
+	init->user_data = s;
+	init->max_image_width = EXR_MAX_SIDE;
+	init->max_image_height = EXR_MAX_SIDE;
+}
+
+/* "cannot <verb> <path>: <OpenEXR message> (<detail>)" */
+static enum rd_status exr_fail(struct rd_error *err, exr_result_t rv,
+			       const char *verb, const char *path,
+			       const struct exr_stream *s)
+{
+	enum rd_status code =
+		rv == EXR_ERR_OUT_OF_MEMORY ? RD_ERR_NOMEM : RD_ERR_IO;
+	const char *what = exr_get_default_error_message(rv);
+
+	if (s->detail[0] && strcmp(s->detail, what) != 0)
+		return rd_error_set(err, code, "cannot %s %s: %s (%s)", verb,
+				    path, what, s->detail);
+	return rd_error_set(err, code, "cannot %s %s: %s", verb, path, what);
+}
+
+/* Opens "<path>.tmp-<pid>-<n>" exclusively in the target's directory, so the
+ * rename is atomic and concurrent writers never share a temporary. */
+static int open_temp(const char *path, char **tmp_out)
+{
+	static unsigned long seq;
+	size_t len = strlen(path) + 48;
+	char *tmp = rd_malloc(len);
+	int fd = -1;
+
+	if (!tmp) {
+		errno = ENOMEM;
+		return -1;
+	}
+	for (int tries = 0; tries < 100; tries++) {
+		unsigned long n = __atomic_fetch_add(&seq, 1, __ATOMIC_RELAXED);
+		snprintf(tmp, len, "%s.tmp-%ld-%lu", path, (long)getpid(), n);
+		fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+		if (fd >= 0 || errno != EEXIST)
+			break;
+	}
+	if (fd < 0) {
+		int e = errno;
+		rd_free(tmp);
+		errno = e;
+		return -1;
+	}
+	*tmp_out = tmp;
+	return fd;
+}
+
+static enum rd_status check_write_args(const char *path, int width, int height,
+				       const struct rd_exr_channel *channels,
+				       int nchannels, struct rd_error *err)
+{
+	if (!path || !path[0])
+		return rd_error_set(err, RD_ERR_INPUT, "exr: no output path");
+	if (width < 1 || height < 1 || width > EXR_MAX_SIDE ||
+	    height > EXR_MAX_SIDE)
+		return rd_error_set(err, RD_ERR_INPUT,
+				    "cannot write %s: size %dx%d is outside "
+				    "1..%d", path, width, height, EXR_MAX_SIDE);
+	if (!channels || nchannels < 1 || nchannels > EXR_MAX_CHANNELS)
+		return rd_error_set(err, RD_ERR_INPUT,
+				    "cannot write %s: %d channels (1..%d)",
+				    path, nchannels, EXR_MAX_CHANNELS);
+	for (int i = 0; i < nchannels; i++) {
+		const struct rd_exr_channel *c = &channels[i];
+		if (!c->name || !c->name[0] ||
+		    strlen(c->name) >= EXR_NAME_CAP)
+			return rd_error_set(err, RD_ERR_INPUT,
+					    "cannot write %s: channel %d needs "
+					    "a name of 1..%d bytes", path, i,
+					    EXR_NAME_CAP - 1);
+		if (!c->data || c->pixel_stride < 1 || c->row_stride < 1 ||
+		    c->pixel_stride > INT32_MAX / 4 ||
+		    c->row_stride > INT32_MAX / 4)
+			return rd_error_set(err, RD_ERR_INPUT,
+					    "cannot write %s: channel %s has "
+					    "no data or a bad stride", path,
+					    c->name);
+		for (int j = 0; j < i; j++)
+			if (strcmp(channels[j].name, c->name) == 0)
+				return rd_error_set(err, RD_ERR_INPUT,
+						    "cannot write %s: channel "
+						    "%s given twice", path,
+						    c->name);
+	}
+	return RD_OK;
+}
+
+/* Defines the part and writes every chunk; the caller finishes ctx. */
+static exr_result_t write_image(exr_context_t ctx, int width, int height,
+				const struct rd_exr_channel *channels,
+				int nchannels,
+				const struct rd_chromaticities *chroma)
+{
+	exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
+	int map[EXR_MAX_CHANNELS];
+	int part = 0, lines = 0, started = 0;
+	exr_result_t rv;
+
+	/* Header */
+	rv = exr_add_part(ctx, NULL, EXR_STORAGE_SCANLINE, &part);
+	if (rv != EXR_ERR_SUCCESS)
+		return rv;
+	rv = exr_initialize_required_attr_simple(ctx, part, width, height,
+						 EXR_COMPRESSION_ZIP);
+	if (rv != EXR_ERR_SUCCESS)
+		return rv;
+	for (int i = 0; i < nchannels; i++) {
+		if (strlen(channels[i].name) > 31) {
+			rv = exr_set_longname_support(ctx, 1);
+			if (rv != EXR_ERR_SUCCESS)
+				return rv;
+		}
+		rv = exr_add_channel(ctx, part, channels[i].name,
+				     EXR_PIXEL_FLOAT,
+				     EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1);
+		if (rv != EXR_ERR_SUCCESS)
+			return rv;
+	}
+	if (chroma) {
+		exr_attr_chromaticities_t c = {
+			chroma->red_x, chroma->red_y, chroma->green_x,
+			chroma->green_y, chroma->blue_x, chroma->blue_y,
+			chroma->white_x, chroma->white_y};
+		rv = exr_attr_set_chromaticities(ctx, part, "chromaticities",
+						 &c);
+		if (rv != EXR_ERR_SUCCESS)
+			return rv;
+	}
+	rv = exr_write_header(ctx);
+	if (rv == EXR_ERR_SUCCESS)
+		rv = exr_get_scanlines_per_chunk(ctx, part, &lines);
+	if (rv != EXR_ERR_SUCCESS)
+		return rv;
+	if (lines < 1)
+		return EXR_ERR_UNKNOWN;
+
+	/* Chunks: the library keeps channels sorted by name, so map back */
+	for (int y = 0; y < height && rv == EXR_ERR_SUCCESS; y += lines) {
+		exr_chunk_info_t cinfo;
+
+		rv = exr_write_scanline_chunk_info(ctx, part, y, &cinfo);
+		if (rv != EXR_ERR_SUCCESS)
+			break;
+		if (!started) {
+			rv = exr_encoding_initialize(ctx, part, &cinfo, &enc);
+			if (rv != EXR_ERR_SUCCESS)
+				break;
+			started = 1;
+			if (enc.channel_count != nchannels) {
+				rv = EXR_ERR_UNKNOWN;
+				break;
+			}
+			for (int c = 0; c < enc.channel_count; c++) {
+				map[c] = -1;
+				for (int i = 0; i < nchannels; i++)
+					if (strcmp(enc.channels[c].channel_name,
+						   channels[i].name) == 0)
+						map[c] = i;
+				if (map[c] < 0)
+					rv = EXR_ERR_UNKNOWN;
+			}
+			if (rv != EXR_ERR_SUCCESS)
+				break;
+		} else {
+			rv = exr_encoding_update(ctx, part, &cinfo, &enc);
+			if (rv != EXR_ERR_SUCCESS)
+				break;
+		}
+		for (int c = 0; c < enc.channel_count; c++) {
+			const struct rd_exr_channel *src = &channels[map[c]];
+			exr_coding_channel_info_t *ch = &enc.channels[c];
+
+			ch->user_bytes_per_element = 4;
+			ch->user_data_type = EXR_PIXEL_FLOAT;
+			ch->user_pixel_stride = (int32_t)(src->pixel_stride * 4);
+			ch->user_line_stride = (int32_t)(src->row_stride * 4);
+			ch->encode_from_ptr = (const uint8_t *)(
+				src->data + (size_t)cinfo.start_y * src->row_stride);
+		}
+		if (y == 0)
+			rv = exr_encoding_choose_default_routines(ctx, part,
+								  &enc);
+		if (rv == EXR_ERR_SUCCESS)
+			rv = exr_encoding_run(ctx, part, &enc);
+	}
+	if (started) {
+		exr_result_t drv = exr_encoding_destroy(ctx, &enc);
+		if (rv == EXR_ERR_SUCCESS)
+			rv = drv;
+	}
+	return rv;
+}
+
+enum rd_status rd_exr_write(const char *path, int width, int height,
+			    const struct rd_exr_channel *channels, int nchannels,
+			    const struct rd_chromaticities *chroma,
+			    struct rd_error *err)
+{
+	exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+	struct exr_stream s = {.fd = -1};
+	exr_context_t ctx = NULL;
+	enum rd_status st;
+	char *tmp = NULL;
+	exr_result_t rv;
+
+	st = check_write_args(path, width, height, channels, nchannels, err);
+	if (st != RD_OK)
+		return st;
+
+	s.fd = open_temp(path, &tmp);
+	if (s.fd < 0)
+		return rd_error_set(err, errno == ENOMEM ? RD_ERR_NOMEM : RD_ERR_IO,
+				    "cannot create %s: %s", path,
+				    strerror(errno));
+
+	stream_init(&init, &s);
+	init.write_fn = stream_write;
+	rv = exr_start_write(&ctx, tmp, EXR_WRITE_FILE_DIRECTLY, &init);
+	if (rv == EXR_ERR_SUCCESS)
+		rv = write_image(ctx, width, height, channels, nchannels,
+				 chroma);
+	if (ctx) {
+		/* finish writes the chunk offset table, so its result counts */
+		exr_result_t frv = exr_finish(&ctx);
+		if (rv == EXR_ERR_SUCCESS)
+			rv = frv;
+	}
+	if (rv != EXR_ERR_SUCCESS) {
+		st = exr_fail(err, rv, "write", path, &s);
+		goto fail;
+	}
+	if (close(s.fd) != 0) {
+		s.fd = -1;
+		st = rd_error_set(err, RD_ERR_IO, "cannot write %s: %s", path,
+				  strerror(errno));
+		goto fail;
+	}
+	s.fd = -1;
+	if (rename(tmp, path) != 0) {
+		st = rd_error_set(err, RD_ERR_IO, "cannot write %s: %s", path,
+				  strerror(errno));
+		goto fail;
+	}
+	rd_free(tmp);
+	return RD_OK;
+
+fail:
+	if (s.fd >= 0)
+		close(s.fd);
+	unlink(tmp);
+	rd_free(tmp);
+	return st;
+}
+
+/* Allocates out's names and planes for the part's channel list. */
+static enum rd_status alloc_image(struct rd_exr_image *out,
+				  const exr_attr_chlist_t *chl,
+				  const char *path, struct rd_error *err)
+{
+	size_t npix = (size_t)out->width * (size_t)out->height;
+	int n = chl->num_channels;
+
+	if (n < 1 || n > EXR_MAX_CHANNELS)
+		return rd_error_set(err, RD_ERR_IO,
+				    "cannot read %s: %d channels (1..%d)", path,
+				    n, EXR_MAX_CHANNELS);
+	if ((uint64_t)npix * (uint64_t)n > EXR_MAX_FLOATS)
+		return rd_error_set(err, RD_ERR_IO,
+				    "cannot read %s: %dx%d with %d channels "
+				    "is too large", path, out->width,
+				    out->height, n);
+	for (int i = 0; i < n; i++) {
+		const exr_attr_chlist_entry_t *e = &chl->entries[i];
+		if (e->name.length < 1 || e->name.length >= EXR_NAME_CAP)
+			return rd_error_set(err, RD_ERR_IO,
+					    "cannot read %s: channel %d has a "
+					    "name longer than %d bytes", path,
+					    i, EXR_NAME_CAP - 1);
+		if (e->x_sampling != 1 || e->y_sampling != 1)
+			return rd_error_set(err, RD_ERR_IO,
+					    "cannot read %s: channel %s is "
+					    "subsampled", path, e->name.str);
+	}
+
+	out->names = rd_calloc((size_t)n, sizeof(*out->names));
+	out->planes = rd_calloc((size_t)n, sizeof(*out->planes));
+	if (!out->names || !out->planes)
+		goto nomem;
+	out->nchannels = n;
+	for (int i = 0; i < n; i++) {
+		const exr_attr_chlist_entry_t *e = &chl->entries[i];
+		memcpy(out->names[i], e->name.str, (size_t)e->name.length);
+		out->names[i][e->name.length] = '\0';
+		out->planes[i] = rd_malloc(npix * sizeof(float));
+		if (!out->planes[i])
+			goto nomem;
+	}
+	return RD_OK;
+
+nomem:
+	return rd_error_set(err, RD_ERR_NOMEM, "cannot read %s: out of memory",
+			    path);
+}
+
+/* Decodes every chunk of part 0 into out's planes. */
+static exr_result_t read_pixels(exr_const_context_t ctx,
+				const exr_attr_box2i_t *dw,
+				struct rd_exr_image *out)
+{
+	exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
+	int lines = 0, started = 0;
+	exr_result_t rv;
+
+	rv = exr_get_scanlines_per_chunk(ctx, 0, &lines);
+	if (rv != EXR_ERR_SUCCESS)
+		return rv;
+	if (lines < 1)
+		return EXR_ERR_CORRUPT_CHUNK;
+
+	for (int64_t y = dw->min.y; y <= dw->max.y; y += lines) {
+		exr_chunk_info_t cinfo;
+
+		rv = exr_read_scanline_chunk_info(ctx, 0, (int)y, &cinfo);
+		if (rv != EXR_ERR_SUCCESS)
+			break;
+		/* The planes hold exactly the data window */
+		if (cinfo.start_y < dw->min.y || cinfo.height < 1 ||
+		    (int64_t)cinfo.start_y + cinfo.height - 1 > dw->max.y ||
+		    cinfo.width != out->width) {
+			rv = EXR_ERR_CORRUPT_CHUNK;
+			break;
+		}
+		if (!started) {
+			rv = exr_decoding_initialize(ctx, 0, &cinfo, &dec);
+			if (rv != EXR_ERR_SUCCESS)
+				break;
+			started = 1;
+		} else {
+			rv = exr_decoding_update(ctx, 0, &cinfo, &dec);
+			if (rv != EXR_ERR_SUCCESS)
+				break;
+		}
+		/* One plane per channel: interleaved float output from HALF
+		 * input comes back in reverse channel order in 3.1.5. */
+		size_t row0 = (size_t)(cinfo.start_y - dw->min.y);
+		for (int c = 0; c < dec.channel_count; c++) {
+			exr_coding_channel_info_t *ch = &dec.channels[c];
+			float *plane = NULL;
+
+			for (int i = 0; i < out->nchannels; i++)
+				if (strcmp(ch->channel_name, out->names[i]) == 0)
+					plane = out->planes[i];
+			if (!plane) {
+				rv = EXR_ERR_UNKNOWN;
+				break;
+			}
+			ch->user_bytes_per_element = 4;
+			ch->user_data_type = EXR_PIXEL_FLOAT;
+			ch->user_pixel_stride = 4;
+			ch->user_line_stride = out->width * 4;
+			ch->decode_to_ptr =
+				(uint8_t *)(plane + row0 * (size_t)out->width);
+		}
+		if (rv != EXR_ERR_SUCCESS)
+			break;
+		/* The unpacker is chosen from the pointers' layout, so choose
+		 * again for every chunk rather than trust a stale choice. */
+		rv = exr_decoding_choose_default_routines(ctx, 0, &dec);
+		if (rv == EXR_ERR_SUCCESS)
+			rv = exr_decoding_run(ctx, 0, &dec);
+		if (rv != EXR_ERR_SUCCESS)
+			break;
+	}
+	if (started) {
+		exr_result_t drv = exr_decoding_destroy(ctx, &dec);
+		if (rv == EXR_ERR_SUCCESS)
+			rv = drv;
+	}
+	return rv;
+}
+
+enum rd_status rd_exr_read(const char *path, struct rd_exr_image *out,
+			   struct rd_error *err)
+{
+	exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+	struct exr_stream s = {.fd = -1};
+	const exr_attr_chlist_t *chl = NULL;
+	exr_attr_chromaticities_t c;
+	exr_context_t ctx = NULL;
+	exr_attr_box2i_t dw;
+	exr_storage_t storage;
+	enum rd_status st = RD_OK;
+	exr_result_t rv;
+	int count = 0;
+
+	if (!out)
+		return rd_error_set(err, RD_ERR_INPUT, "exr: no output image");
+	memset(out, 0, sizeof(*out));
+	if (!path || !path[0])
+		return rd_error_set(err, RD_ERR_INPUT, "exr: no input path");
+
+	s.fd = open(path, O_RDONLY | O_CLOEXEC);
+	if (s.fd < 0)
+		return rd_error_set(err, RD_ERR_IO, "cannot open %s: %s", path,
+				    strerror(errno));
+
+	/* Header */
+	stream_init(&init, &s);
+	init.read_fn = stream_read;
+	init.size_fn = stream_size;
+	rv = exr_start_read(&ctx, path, &init);
+	if (rv == EXR_ERR_SUCCESS)
+		rv = exr_get_count(ctx, &count);
+	if (rv == EXR_ERR_SUCCESS && count < 1)
+		rv = EXR_ERR_FILE_BAD_HEADER;
+	if (rv == EXR_ERR_SUCCESS)
+		rv = exr_get_storage(ctx, 0, &storage);
+	if (rv == EXR_ERR_SUCCESS && storage != EXR_STORAGE_SCANLINE) {
+		st = rd_error_set(err, RD_ERR_IO,
+				  "cannot read %s: only scanline EXR files are "
+				  "supported (not tiled or deep)", path);
+		goto fail;
+	}
+	if (rv == EXR_ERR_SUCCESS)
+		rv = exr_get_data_window(ctx, 0, &dw);
+	if (rv == EXR_ERR_SUCCESS)
+		rv = exr_get_channels(ctx, 0, &chl);
+	if (rv != EXR_ERR_SUCCESS)
+		goto exr_failed;
+
+	int64_t w = (int64_t)dw.max.x - dw.min.x + 1;
+	int64_t h = (int64_t)dw.max.y - dw.min.y + 1;
+	if (w < 1 || h < 1 || w > EXR_MAX_SIDE || h > EXR_MAX_SIDE) {
+		st = rd_error_set(err, RD_ERR_IO,
+				  "cannot read %s: data window %lldx%lld is "
+				  "outside 1..%d", path, (long long)w,
+				  (long long)h, EXR_MAX_SIDE);
+		goto fail;
+	}
+	out->width = (int)w;
+	out->height = (int)h;
+
+	rv = exr_attr_get_chromaticities(ctx, 0, "chromaticities", &c);
+	if (rv == EXR_ERR_SUCCESS) {
+		out->has_chroma = 1;
+		out->chroma = (struct rd_chromaticities){
+			c.red_x, c.red_y, c.green_x, c.green_y,
+			c.blue_x, c.blue_y, c.white_x, c.white_y};
+	} else if (rv != EXR_ERR_NO_ATTR_BY_NAME) {
+		goto exr_failed;
+	}
+
+	/* Pixels */
+	st = alloc_image(out, chl, path, err);
+	if (st != RD_OK)
+		goto fail;
+	rv = read_pixels(ctx, &dw, out);
+	if (rv != EXR_ERR_SUCCESS)
+		goto exr_failed;
+	rv = exr_finish(&ctx);
+	if (rv != EXR_ERR_SUCCESS)
+		goto exr_failed;
+	close(s.fd);
+	return RD_OK;
+
+exr_failed:
+	st = exr_fail(err, rv, "read", path, &s);
+fail:
+	if (ctx)
+		exr_finish(&ctx);
+	close(s.fd);
+	rd_exr_image_release(out);
+	return st;
+}
+
+const float *rd_exr_image_plane(const struct rd_exr_image *img, const char *name)
+{
+	if (!img || !name)
+		return NULL;
+	for (int i = 0; i < img->nchannels; i++)
+		if (strcmp(img->names[i], name) == 0)
+			return img->planes[i];
+	return NULL;
+}
+
+void rd_exr_image_release(struct rd_exr_image *img)
+{
+	if (!img)
+		return;
+	if (img->planes)
+		for (int i = 0; i < img->nchannels; i++)
+			rd_free(img->planes[i]);
+	rd_free(img->planes);
+	rd_free(img->names);
+	memset(img, 0, sizeof(*img));
+}

@@ -1,0 +1,238 @@
+/* rayd: the composition root — parses the command line and hands the work
+ * to session/. */
+#include <errno.h>
+#include <limits.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#include "core/err.h"
+#include "scene/scene.h"
+#include "session/session.h"
+
+#define RAYD_VERSION "0.1.0"
+
+static const char usage_text[] =
+	"usage: rayd render SCENE [options]\n"
+	"       rayd --help | --version\n"
+	"\n"
+	"rayd render: render SCENE (a JSON scene file or builtin:NAME) progressively\n"
+	"and write the result.\n"
+	"  --spp N              samples per pixel: exactly N per pixel with --regen sync,\n"
+	"                       a mean of at least N with continuous (default: the\n"
+	"                       scene's, else 64)\n"
+	"  --time S             stop after S seconds of rendering instead (or as well)\n"
+	"  --width W --height H image size, 1..16384 (default: the scene's, else 512)\n"
+	"  --max-bounces N      at most N indirect bounces, 0 = direct light only,\n"
+	"                       -1 = unbounded (default: the scene's, else 8)\n"
+	"  --bounces-per-tick B bounces each path advances per tick (default 1)\n"
+	"  --regen sync|continuous\n"
+	"                       sync: a new camera ray per pixel only when every path\n"
+	"                       of the pass has ended; continuous: a finished path's slot\n"
+	"                       takes a new camera ray at once (default sync)\n"
+	"  --seed N             sample seed (default 1)\n"
+	"  --threads N          worker threads (default: one per core)\n"
+	"  --sampler sobol|random\n"
+	"                       sample sequence (default sobol: Owen-scrambled Sobol)\n"
+	"  --rr-depth N         Russian roulette from N reflections on, -1 off (default 3)\n"
+	"  --trace single|packet8\n"
+	"                       how bounce and shadow rays are traced (default single)\n"
+	"  --out FILE.exr|FILE.png\n"
+	"                       write the image (repeatable); EXR is linear float RGB\n"
+	"                       with Rec.709 chromaticities, PNG is 8-bit sRGB\n"
+	"                       (default: render.exr)\n"
+	"  --aovs               add spp and variance.R/G/B channels to EXR outputs\n"
+	"  --stats FILE.json    write render statistics\n"
+	"  --quiet              no progress on stderr\n"
+	"built-in scenes: builtin:cornell, builtin:furnace\n"
+	"exit status: 0 done, 1 runtime failure, 2 bad input or usage\n";
+
+__attribute__((format(printf, 1, 2)))
+static int usage_error(const char *fmt, ...)
+{
+	va_list ap;
+	fprintf(stderr, "rayd: ");
+	va_start(ap, fmt);
+	vfprintf(stderr, fmt, ap);
+	va_end(ap);
+	fprintf(stderr, " (see rayd --help)\n");
+	return 2;
+}
+
+/* Parses an integer in [lo, hi]; returns 0 on success. */
+static int parse_int(const char *s, long lo, long hi, long *out)
+{
+	char *end;
+	long v;
+
+	if (!s || !*s)
+		return -1;
+	errno = 0;
+	v = strtol(s, &end, 10);
+	if (errno || *end || v < lo || v > hi)
+		return -1;
+	*out = v;
+	return 0;
+}
+
+static int parse_double(const char *s, double lo, double hi, double *out)
+{
+	char *end;
+	double v;
+
+	if (!s || !*s)
+		return -1;
+	errno = 0;
+	v = strtod(s, &end);
+	if (errno || *end || !(v >= lo && v <= hi))
+		return -1;
+	*out = v;
+	return 0;
+}
+
+static int cmd_render(int argc, char **argv)
+{
+	struct rd_offline_opts o;
+	struct rd_error err;
+	long v;
+	double d;
+
+	rd_offline_opts_default(&o);
+	o.progress = 1;
+	for (int i = 0; i < argc; i++) {
+		const char *a = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
+#define NEED_VALUE()                                                           \
+	do {                                                                   \
+		if (!val)                                                      \
+			return usage_error("%s needs a value", a);       \
+		i++;                                                           \
+	} while (0)
+#define BAD_VALUE(range) return usage_error("bad value \"%s\" for %s (" range ")", val, a)
+		if (strcmp(a, "--spp") == 0) {
+			NEED_VALUE();
+			if (parse_int(val, 1, 1L << 30, &v))
+				BAD_VALUE("an integer 1..2^30");
+			o.spp = (int)v;
+		} else if (strcmp(a, "--time") == 0) {
+			NEED_VALUE();
+			if (parse_double(val, 1e-6, 1e9, &d))
+				BAD_VALUE("seconds > 0");
+			o.time_limit = d;
+		} else if (strcmp(a, "--width") == 0 || strcmp(a, "--height") == 0) {
+			NEED_VALUE();
+			if (parse_int(val, 1, RD_SCENE_MAX_RESOLUTION, &v))
+				BAD_VALUE("an integer 1..16384");
+			if (a[2] == 'w')
+				o.width = (int)v;
+			else
+				o.height = (int)v;
+		} else if (strcmp(a, "--max-bounces") == 0) {
+			NEED_VALUE();
+			if (parse_int(val, -1, 100000, &v))
+				BAD_VALUE("an integer -1..100000");
+			o.max_bounces = (int)v;
+			o.have_max_bounces = 1;
+		} else if (strcmp(a, "--bounces-per-tick") == 0) {
+			NEED_VALUE();
+			if (parse_int(val, 1, 1024, &v))
+				BAD_VALUE("an integer 1..1024");
+			o.bounces_per_tick = (int)v;
+		} else if (strcmp(a, "--regen") == 0) {
+			NEED_VALUE();
+			if (strcmp(val, "sync") == 0)
+				o.regen = RD_REGEN_SYNC;
+			else if (strcmp(val, "continuous") == 0)
+				o.regen = RD_REGEN_CONTINUOUS;
+			else
+				BAD_VALUE("sync or continuous");
+		} else if (strcmp(a, "--seed") == 0) {
+			NEED_VALUE();
+			if (parse_int(val, 0, 4294967295L, &v))
+				BAD_VALUE("an integer 0..4294967295");
+			o.seed = (uint32_t)v;
+		} else if (strcmp(a, "--threads") == 0) {
+			NEED_VALUE();
+			if (parse_int(val, 1, 1024, &v))
+				BAD_VALUE("an integer 1..1024");
+			o.threads = (int)v;
+		} else if (strcmp(a, "--sampler") == 0) {
+			NEED_VALUE();
+			if (strcmp(val, "sobol") == 0)
+				o.sampler = RD_SAMPLER_SOBOL;
+			else if (strcmp(val, "random") == 0)
+				o.sampler = RD_SAMPLER_RANDOM;
+			else
+				BAD_VALUE("sobol or random");
+		} else if (strcmp(a, "--rr-depth") == 0) {
+			NEED_VALUE();
+			if (parse_int(val, -1, 100000, &v))
+				BAD_VALUE("an integer -1..100000");
+			o.rr_depth = (int)v;
+		} else if (strcmp(a, "--trace") == 0) {
+			NEED_VALUE();
+			if (strcmp(val, "single") == 0)
+				o.trace_mode = RD_TRACE_SINGLE;
+			else if (strcmp(val, "packet8") == 0)
+				o.trace_mode = RD_TRACE_PACKET8;
+			else
+				BAD_VALUE("single or packet8");
+		} else if (strcmp(a, "--out") == 0) {
+			NEED_VALUE();
+			const char *dot = strrchr(val, '.');
+			if (!dot || (strcasecmp(dot, ".exr") != 0 && strcasecmp(dot, ".png") != 0))
+				BAD_VALUE("a file name ending in .exr or .png");
+			if (o.nouts == RD_OFFLINE_MAX_OUTS)
+				return usage_error("more than 8 %s options", a);
+			o.outs[o.nouts++] = val;
+		} else if (strcmp(a, "--stats") == 0) {
+			NEED_VALUE();
+			o.stats_path = val;
+		} else if (strcmp(a, "--aovs") == 0) {
+			o.aovs = 1;
+		} else if (strcmp(a, "--quiet") == 0) {
+			o.progress = 0;
+		} else if (a[0] == '-' && a[1] == '-') {
+			return usage_error("unknown option %s", a);
+		} else if (!o.scene) {
+			o.scene = a;
+		} else {
+			return usage_error("unexpected argument \"%s\"", a);
+		}
+#undef NEED_VALUE
+#undef BAD_VALUE
+	}
+	if (!o.scene)
+		return usage_error("render needs a SCENE (a file or builtin:NAME)");
+	if (o.nouts == 0)
+		o.outs[o.nouts++] = "render.exr";
+
+	rd_error_clear(&err);
+	enum rd_status st = rd_session_offline_run(&o, &err);
+	if (st) {
+		fprintf(stderr, "rayd: %s\n", err.msg);
+		return rd_status_exit_code(st);
+	}
+	return 0;
+}
+
+int main(int argc, char **argv)
+{
+	if (argc < 2) {
+		fputs(usage_text, stderr);
+		return 2;
+	}
+	if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
+	    strcmp(argv[1], "help") == 0) {
+		fputs(usage_text, stdout);
+		return 0;
+	}
+	if (strcmp(argv[1], "--version") == 0) {
+		printf("rayd %s\n", RAYD_VERSION);
+		return 0;
+	}
+	if (strcmp(argv[1], "render") == 0)
+		return cmd_render(argc - 2, argv + 2);
+	return usage_error("unknown command \"%s\"", argv[1]);
+}

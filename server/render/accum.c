@@ -1,0 +1,81 @@
+/* Accumulation buffers and their read-out. render/ */
+#include "accum.h"
+
+#include <string.h>
+
+#include "core/mem.h"
+
+enum rd_status rd_accum_init(struct rd_accum *a, int width, int height, struct rd_error *err)
+{
+	size_t n = (size_t)width * (size_t)height;
+	memset(a, 0, sizeof(*a));
+	a->sum = rd_calloc(3 * n, sizeof(double));
+	a->sumsq = rd_calloc(3 * n, sizeof(double));
+	a->count = rd_calloc(n, sizeof(uint32_t));
+	if (!a->sum || !a->sumsq || !a->count) {
+		rd_accum_release(a);
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for a %dx%d accumulation",
+				    width, height);
+	}
+	a->width = width;
+	a->height = height;
+	return RD_OK;
+}
+
+void rd_accum_release(struct rd_accum *a)
+{
+	rd_free(a->sum);
+	rd_free(a->sumsq);
+	rd_free(a->count);
+	memset(a, 0, sizeof(*a));
+}
+
+void rd_accum_clear(struct rd_accum *a)
+{
+	size_t n = (size_t)a->width * (size_t)a->height;
+	memset(a->sum, 0, 3 * n * sizeof(double));
+	memset(a->sumsq, 0, 3 * n * sizeof(double));
+	memset(a->count, 0, n * sizeof(uint32_t));
+}
+
+void rd_accum_mean(const struct rd_accum *a, float *rgb)
+{
+	size_t n = (size_t)a->width * (size_t)a->height;
+	for (size_t i = 0; i < n; i++) {
+		double inv = a->count[i] ? 1.0 / a->count[i] : 0.0;
+		for (int c = 0; c < 3; c++)
+			rgb[3 * i + (size_t)c] = (float)(a->sum[3 * i + (size_t)c] * inv);
+	}
+}
+
+void rd_accum_variance_of_mean(const struct rd_accum *a, float *rgb)
+{
+	size_t n = (size_t)a->width * (size_t)a->height;
+	for (size_t i = 0; i < n; i++) {
+		double k = a->count[i];
+		for (int c = 0; c < 3; c++) {
+			double v = 0;
+			if (k >= 2) {
+				double m = a->sum[3 * i + (size_t)c] / k;
+				v = (a->sumsq[3 * i + (size_t)c] - k * m * m) / (k - 1) / k;
+				if (v < 0)
+					v = 0;
+			}
+			rgb[3 * i + (size_t)c] = (float)v;
+		}
+	}
+}
+
+void rd_accum_spp(const struct rd_accum *a, uint32_t *min, double *mean)
+{
+	size_t n = (size_t)a->width * (size_t)a->height;
+	uint32_t lo = UINT32_MAX;
+	double sum = 0;
+	for (size_t i = 0; i < n; i++) {
+		if (a->count[i] < lo)
+			lo = a->count[i];
+		sum += a->count[i];
+	}
+	*min = n ? lo : 0;
+	*mean = n ? sum / (double)n : 0;
+}

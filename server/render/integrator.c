@@ -1,0 +1,425 @@
+/* The wavefront integrator: each tick runs, per chunk of the ray buffer,
+ * bounces_per_tick steps of generate → trace closest → shade (emission with
+ * MIS, next-event estimation, BSDF sampling, Russian roulette) → trace
+ * shadow → deposit. Paths never interact, so chunks run in parallel and the
+ * image does not depend on the thread count. render/ */
+#include <stdatomic.h>
+#include <string.h>
+
+#include "core/mem.h"
+#include "render.h"
+#include "render/light.h"
+#include "render/raybuf.h"
+#include "render/sample.h"
+#include "render/trace.h"
+
+#define CHUNK 1024 /* slots per task: a multiple of 16 (camera packets) */
+
+struct chunk_state {
+	uint64_t alive, started;
+	struct rd_render_counters c;
+	char pad[64];
+};
+
+struct rd_renderer {
+	const struct rd_scene *scene;
+	struct rd_accel *accel;
+	void *rtscene;
+	struct rd_render_settings set;
+
+	struct rd_raybuf rb;
+	struct rd_accum accum;
+	uint32_t *slot_pixel; /* slot -> pixel, 4x4 tiles so camera packets are coherent */
+	size_t nslots, nchunks;
+	struct chunk_state *chunks;
+
+	uint64_t alive, passes, started;
+	struct rd_render_counters totals;
+	int allow_new; /* this tick, continuous mode: regenerate finished slots */
+
+	/* camera frame */
+	rd_vec3 cam_o, cam_f, cam_r, cam_u;
+	float tan_half, aspect;
+
+	struct rd_ray_record *rec;
+	size_t rec_cap;
+	atomic_size_t rec_n;
+};
+
+void rd_render_settings_default(struct rd_render_settings *s)
+{
+	memset(s, 0, sizeof(*s));
+	s->width = 512;
+	s->height = 512;
+	s->max_bounces = 8;
+	s->bounces_per_tick = 1;
+	s->regen = RD_REGEN_SYNC;
+	s->seed = 1;
+	s->rr_depth = 3;
+	s->sampler = RD_SAMPLER_SOBOL;
+	s->trace_mode = RD_TRACE_SINGLE;
+}
+
+/* Slots in 4x4 pixel tiles, tiles in row order. */
+static void build_slot_map(uint32_t *map, int w, int h)
+{
+	size_t k = 0;
+	for (int ty = 0; ty < h; ty += 4)
+		for (int tx = 0; tx < w; tx += 4)
+			for (int y = ty; y < ty + 4 && y < h; y++)
+				for (int x = tx; x < tx + 4 && x < w; x++)
+					map[k++] = (uint32_t)(y * w + x);
+}
+
+enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scene *scene,
+				  struct rd_accel *accel, const struct rd_render_settings *s,
+				  struct rd_error *err)
+{
+	struct rd_renderer *r;
+	enum rd_status st;
+
+	*out = NULL;
+	if (s->width < 1 || s->height < 1 || s->width > RD_SCENE_MAX_RESOLUTION ||
+	    s->height > RD_SCENE_MAX_RESOLUTION)
+		return rd_error_set(err, RD_ERR_USAGE, "resolution %dx%d is outside 1..%d",
+				    s->width, s->height, RD_SCENE_MAX_RESOLUTION);
+	if (s->bounces_per_tick < 1 || s->bounces_per_tick > 1024)
+		return rd_error_set(err, RD_ERR_USAGE, "bounces per tick %d is outside 1..1024",
+				    s->bounces_per_tick);
+	if (s->max_bounces < -1)
+		return rd_error_set(err, RD_ERR_USAGE, "max bounces %d is below -1", s->max_bounces);
+	r = rd_calloc(1, sizeof(*r));
+	if (!r)
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory creating a renderer");
+	r->scene = scene;
+	r->accel = rd_accel_retain(accel);
+	r->rtscene = rd_accel_handle(accel);
+	r->set = *s;
+	r->nslots = (size_t)s->width * (size_t)s->height;
+	r->nchunks = (r->nslots + CHUNK - 1) / CHUNK;
+	if ((st = rd_raybuf_init(&r->rb, r->nslots, err)) ||
+	    (st = rd_accum_init(&r->accum, s->width, s->height, err)))
+		goto fail;
+	r->slot_pixel = rd_malloc(r->nslots * sizeof(uint32_t));
+	r->chunks = rd_calloc(r->nchunks, sizeof(*r->chunks));
+	if (!r->slot_pixel || !r->chunks) {
+		st = rd_error_set(err, RD_ERR_NOMEM, "out of memory creating a renderer");
+		goto fail;
+	}
+	build_slot_map(r->slot_pixel, s->width, s->height);
+	for (size_t i = 0; i < r->nslots; i++) {
+		r->rb.pixel[i] = r->slot_pixel[i];
+		r->rb.flags[i] = RD_PATH_NEW;
+	}
+	if (s->regen == RD_REGEN_SYNC)
+		memset(r->rb.flags, 0, r->nslots);
+
+	/* The camera frame of the shared scene description: right =
+	 * normalize(forward x up), up2 = right x forward. */
+	const struct rd_camera *c = &scene->camera;
+	r->cam_o = c->origin;
+	r->cam_f = rd_v3_norm(rd_v3_sub(c->target, c->origin));
+	r->cam_r = rd_v3_norm(rd_v3_cross(r->cam_f, c->up));
+	r->cam_u = rd_v3_cross(r->cam_r, r->cam_f);
+	r->tan_half = tanf(0.5f * c->vfov_deg * 3.14159265358979f / 180.0f);
+	r->aspect = (float)s->width / (float)s->height;
+	*out = r;
+	return RD_OK;
+fail:
+	rd_renderer_destroy(r);
+	return st;
+}
+
+void rd_renderer_destroy(struct rd_renderer *r)
+{
+	if (!r)
+		return;
+	rd_raybuf_release(&r->rb);
+	rd_accum_release(&r->accum);
+	rd_free(r->slot_pixel);
+	rd_free(r->chunks);
+	rd_accel_release(r->accel);
+	rd_free(r);
+}
+
+static void record(struct rd_renderer *r, rd_vec3 o, rd_vec3 d, float tnear, float tfar,
+		   uint32_t kind)
+{
+	size_t k = atomic_fetch_add(&r->rec_n, 1);
+	if (k >= r->rec_cap)
+		return;
+	r->rec[k] = (struct rd_ray_record){o.x, o.y, o.z, tnear, d.x, d.y, d.z, tfar, kind};
+}
+
+/* Offset a surface point along the normal on the side a ray leaves from. */
+static inline rd_vec3 offset_point(rd_vec3 p, rd_vec3 n)
+{
+	float m = fmaxf(fabsf(p.x), fmaxf(fabsf(p.y), fabsf(p.z)));
+	return rd_v3_add(p, rd_v3_scale(n, 1e-5f * (1.0f + m)));
+}
+
+/* --- stage: new camera rays --- */
+
+static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
+{
+	struct rd_raybuf *rb = &r->rb;
+	uint32_t px = rb->pixel[i], sample = rb->sample[i]++;
+	int w = r->set.width, h = r->set.height;
+	float row = (float)(px / (uint32_t)w), col = (float)(px % (uint32_t)w), uv[2];
+
+	rd_sampler_2d(r->set.sampler, r->set.seed, px, sample, RD_DIM_FILM, uv);
+	float sx = (2.0f * (col + uv[0]) / (float)w - 1.0f) * r->tan_half * r->aspect;
+	float sy = (1.0f - 2.0f * (row + uv[1]) / (float)h) * r->tan_half;
+	rd_vec3 d = rd_v3_norm(rd_v3_add(r->cam_f, rd_v3_add(rd_v3_scale(r->cam_r, sx),
+							     rd_v3_scale(r->cam_u, sy))));
+	rd_raybuf_set_ray(rb, i, r->cam_o, d, 0.0f, INFINITY);
+	rd_raybuf_set_beta(rb, i, rd_v3(1, 1, 1));
+	rb->rad_r[i] = rb->rad_g[i] = rb->rad_b[i] = 0;
+	rb->depth[i] = 0;
+	rb->pdf_bsdf[i] = 0;
+	rb->flags[i] = RD_PATH_ALIVE | RD_PATH_CAMERA;
+	cs->started++;
+	cs->c.camera_rays++;
+	(void)h;
+}
+
+/* --- stage: shade one hit --- */
+
+static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
+{
+	struct rd_raybuf *rb = &r->rb;
+	const struct rd_scene *s = r->scene;
+	uint32_t prim = rb->hit_prim[i], depth = rb->depth[i], px = rb->pixel[i];
+	uint32_t sample = rb->sample[i] - 1;
+	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
+	rd_vec3 org = rd_raybuf_org(rb, i);
+	enum rd_sampler_kind sk = r->set.sampler;
+	uint32_t seed = r->set.seed;
+	int camera = rb->flags[i] & RD_PATH_CAMERA;
+	float u[2];
+
+	/* Miss: the background, which no light sampler covers */
+	if (prim == RD_RAYBUF_NO_HIT) {
+		rd_raybuf_add_rad(rb, i, rd_v3_mul(beta, s->background));
+		rb->flags[i] = RD_PATH_DONE;
+		return;
+	}
+
+	const struct rd_material *m = &s->materials[s->tri_material[prim]];
+	rd_vec3 p = rd_v3_add(org, rd_v3_scale(dir, rb->tfar[i]));
+	rd_vec3 n = s->tri_normal[prim];
+	int front = rd_v3_dot(dir, n) < 0;
+
+	/* Emission, MIS-weighted against the light sampler that could have
+	 * found it from the previous vertex */
+	if ((m->radiance.x > 0 || m->radiance.y > 0 || m->radiance.z > 0) &&
+	    (front || m->two_sided)) {
+		float w = 1.0f;
+		int32_t light = s->tri_light[prim];
+		if (!camera && light >= 0) {
+			float pl = rd_light_pdf(s, (size_t)light, org, p);
+			w = rd_sample_power_heuristic(rb->pdf_bsdf[i], pl);
+		}
+		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(beta, m->radiance), w));
+	}
+
+	/* Bounce limit: at most max_bounces + 1 reflections, so the vertex
+	 * after that only adds its emission */
+	if ((r->set.max_bounces >= 0 && depth > (uint32_t)r->set.max_bounces) ||
+	    !(rd_v3_maxc(m->albedo) > 0)) {
+		rb->flags[i] = RD_PATH_DONE;
+		return;
+	}
+
+	rd_vec3 ns = front ? n : rd_v3_neg(n);
+	rd_vec3 po = offset_point(p, ns);
+	rd_vec3 f = rd_v3_scale(m->albedo, 1.0f / 3.14159265358979f);
+	float pick[2];
+	uint8_t flags = RD_PATH_ALIVE;
+
+	rd_sampler_2d(sk, seed, px, sample, RD_DIM_PICK(depth), pick);
+
+	/* Next-event estimation */
+	if (s->nlights) {
+		struct rd_light_sample ls;
+		rd_sampler_2d(sk, seed, px, sample, RD_DIM_LIGHT(depth), u);
+		if (rd_light_sample(s, po, pick[0], u[0], u[1], &ls)) {
+			float cs_ = rd_v3_dot(ls.wi, ns);
+			if (cs_ > 0) {
+				float w = rd_sample_power_heuristic(ls.pdf, cs_ / 3.14159265358979f);
+				rd_vec3 c = rd_v3_scale(rd_v3_mul(rd_v3_mul(beta, f), ls.radiance),
+							cs_ * w / ls.pdf);
+				if (rd_v3_maxc(c) > 0) {
+					rd_raybuf_set_shadow(rb, i, po, ls.wi, ls.dist * (1.0f - 1e-4f), c);
+					flags |= RD_PATH_SHADOW;
+					cs->c.shadow_rays++;
+					if (r->rec)
+						record(r, po, ls.wi, 0, ls.dist * (1.0f - 1e-4f), 2);
+				}
+			}
+		}
+	}
+
+	/* BSDF sampling: Lambert, cosine-weighted, so f cos / pdf = albedo */
+	rd_sampler_2d(sk, seed, px, sample, RD_DIM_BSDF(depth), u);
+	rd_vec3 loc = rd_sample_cosine_hemisphere(u[0], u[1]), t, b;
+	rd_v3_basis(ns, &t, &b);
+	rd_vec3 wo = rd_v3_add(rd_v3_add(rd_v3_scale(t, loc.x), rd_v3_scale(b, loc.y)),
+			       rd_v3_scale(ns, loc.z));
+	float pdf = rd_sample_cosine_pdf(loc.z);
+	beta = rd_v3_mul(beta, m->albedo);
+
+	/* Russian roulette (unbiased: survivors are divided by the survival
+	 * probability), as Cycles does it: sqrt of the largest throughput */
+	if (r->set.rr_depth >= 0 && depth + 1 >= (uint32_t)r->set.rr_depth) {
+		float q = fminf(1.0f, sqrtf(rd_v3_maxc(beta)));
+		if (!(pick[1] < q)) {
+			rb->flags[i] = (uint8_t)(RD_PATH_DONE | (flags & RD_PATH_SHADOW));
+			return;
+		}
+		beta = rd_v3_scale(beta, 1.0f / q);
+	}
+	if (!(pdf > 0)) {
+		rb->flags[i] = (uint8_t)(RD_PATH_DONE | (flags & RD_PATH_SHADOW));
+		return;
+	}
+	rd_raybuf_set_beta(rb, i, beta);
+	rd_raybuf_set_ray(rb, i, po, wo, 0.0f, INFINITY);
+	rb->pdf_bsdf[i] = pdf;
+	rb->depth[i] = depth + 1;
+	rb->flags[i] = flags;
+}
+
+/* --- one step of a chunk --- */
+
+static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_state *cs)
+{
+	struct rd_raybuf *rb = &r->rb;
+	int sync = r->set.regen == RD_REGEN_SYNC;
+
+	/* New paths */
+	for (size_t i = b; i < e; i++) {
+		if (!(rb->flags[i] & RD_PATH_NEW))
+			continue;
+		if (sync || r->allow_new)
+			generate(r, i, cs);
+		else
+			rb->flags[i] = 0;
+	}
+
+	/* Trace closest hits */
+	for (size_t i = b; i < e; i++) {
+		uint8_t fl = rb->flags[i];
+		if ((fl & (RD_PATH_ALIVE | RD_PATH_CAMERA)) == RD_PATH_ALIVE) {
+			cs->c.extension_rays++;
+			if (r->rec)
+				record(r, rd_raybuf_org(rb, i), rd_raybuf_dir(rb, i), rb->tnear[i],
+				       rb->tfar[i], 1);
+		} else if (r->rec && (fl & RD_PATH_CAMERA)) {
+			record(r, rd_raybuf_org(rb, i), rd_raybuf_dir(rb, i), rb->tnear[i],
+			       rb->tfar[i], 0);
+		}
+	}
+	rd_trace_closest_camera(r->rtscene, rb, b, e);
+	rd_trace_closest_bounce(r->rtscene, rb, b, e, (int)r->set.trace_mode);
+
+	/* Shade */
+	for (size_t i = b; i < e; i++)
+		if (rb->flags[i] & RD_PATH_ALIVE)
+			shade(r, i, cs);
+
+	/* Shadow rays; unoccluded ones add their light */
+	rd_trace_shadow(r->rtscene, rb, b, e, (int)r->set.trace_mode);
+	for (size_t i = b; i < e; i++) {
+		if (!(rb->flags[i] & RD_PATH_SHADOW))
+			continue;
+		rd_raybuf_add_rad(rb, i, rd_raybuf_shadow_contrib(rb, i));
+		rb->flags[i] &= (uint8_t)~RD_PATH_SHADOW;
+	}
+
+	/* Deposit finished paths; NaN and Inf never reach the accumulation */
+	for (size_t i = b; i < e; i++) {
+		if (!(rb->flags[i] & RD_PATH_DONE))
+			continue;
+		rd_vec3 l = rd_raybuf_rad(rb, i);
+		if (rd_v3_finite(l)) {
+			rd_accum_add(&r->accum, rb->pixel[i], l);
+			cs->c.paths++;
+		} else {
+			cs->c.nan_inf_dropped++;
+		}
+		rb->flags[i] = (!sync && r->allow_new) ? RD_PATH_NEW : 0;
+	}
+}
+
+static void chunk_task(void *ctx, int task, int worker)
+{
+	struct rd_renderer *r = ctx;
+	size_t b = (size_t)task * CHUNK, e = b + CHUNK < r->nslots ? b + CHUNK : r->nslots;
+	struct chunk_state *cs = &r->chunks[task];
+	(void)worker;
+
+	memset(&cs->c, 0, sizeof(cs->c));
+	cs->started = 0;
+	for (int k = 0; k < r->set.bounces_per_tick; k++)
+		step_chunk(r, b, e, cs);
+	cs->alive = 0;
+	for (size_t i = b; i < e; i++)
+		cs->alive += (r->rb.flags[i] & (RD_PATH_ALIVE | RD_PATH_NEW)) != 0;
+}
+
+uint64_t rd_renderer_tick(struct rd_renderer *r, struct rd_pool *pool, int allow_new)
+{
+	if (r->set.regen == RD_REGEN_SYNC) {
+		if (r->alive == 0) {
+			if (!allow_new)
+				return 0;
+			memset(r->rb.flags, RD_PATH_NEW, r->nslots);
+			r->passes++;
+		}
+		r->allow_new = 0;
+	} else {
+		r->allow_new = allow_new;
+	}
+	rd_pool_run(pool, (int)r->nchunks, chunk_task, r);
+
+	/* Reduce in chunk order, so counts do not depend on the threads */
+	r->alive = 0;
+	for (size_t k = 0; k < r->nchunks; k++) {
+		const struct chunk_state *cs = &r->chunks[k];
+		r->alive += cs->alive;
+		r->started += cs->started;
+		r->totals.camera_rays += cs->c.camera_rays;
+		r->totals.extension_rays += cs->c.extension_rays;
+		r->totals.shadow_rays += cs->c.shadow_rays;
+		r->totals.paths += cs->c.paths;
+		r->totals.nan_inf_dropped += cs->c.nan_inf_dropped;
+	}
+	return r->alive;
+}
+
+uint64_t rd_renderer_alive(const struct rd_renderer *r) { return r->alive; }
+uint64_t rd_renderer_passes(const struct rd_renderer *r) { return r->passes; }
+uint64_t rd_renderer_started(const struct rd_renderer *r) { return r->started; }
+const struct rd_accum *rd_renderer_accum(const struct rd_renderer *r) { return &r->accum; }
+void rd_renderer_counters(const struct rd_renderer *r, struct rd_render_counters *out)
+{
+	*out = r->totals;
+}
+const struct rd_render_settings *rd_renderer_settings(const struct rd_renderer *r)
+{
+	return &r->set;
+}
+
+void rd_renderer_record_rays(struct rd_renderer *r, struct rd_ray_record *buf, size_t cap)
+{
+	r->rec = buf;
+	r->rec_cap = buf ? cap : 0;
+	atomic_store(&r->rec_n, 0);
+}
+
+size_t rd_renderer_recorded(const struct rd_renderer *r)
+{
+	size_t n = atomic_load(&r->rec_n);
+	return n < r->rec_cap ? n : r->rec_cap;
+}

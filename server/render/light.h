@@ -1,0 +1,28 @@
+/* Sampling the scene's area lights for next-event estimation, and the pdf of
+ * a direction that hit a light, for MIS. render/ */
+#ifndef RD_RENDER_LIGHT_H
+#define RD_RENDER_LIGHT_H
+
+#include "core/vec.h"
+#include "scene/scene.h"
+
+struct rd_light_sample {
+	rd_vec3 point;    /* on the light */
+	rd_vec3 wi;       /* unit direction from the shading point to point */
+	float dist;       /* distance to point */
+	rd_vec3 radiance; /* emitted towards the shading point */
+	float pdf;        /* solid angle at the shading point, light choice included */
+};
+
+/* Picks a light by power with u_pick and a point on it with (u1, u2):
+ * rectangles by solid angle (Ureña et al. 2013) where that is well
+ * conditioned, otherwise by area. Returns 0 when nothing can be gathered
+ * (no lights, the back of a one-sided light, a degenerate configuration). */
+int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1, float u2,
+		    struct rd_light_sample *out);
+
+/* The pdf rd_light_sample would have had of choosing light `light` and the
+ * point q on it, seen from p (solid angle, light choice included). */
+float rd_light_pdf(const struct rd_scene *s, size_t light, rd_vec3 p, rd_vec3 q);
+
+#endif

@@ -1,0 +1,97 @@
+/* The ray buffer: one slot per path in flight, structure of arrays. Only
+ * these accessors know the layout, so it can change here alone.
+ * render/ — the block Embree reads and writes (ray, hit), the path state only
+ * shading reads (throughput, radiance, pixel, depth, sample, pdf, flags), and
+ * the pending shadow ray. */
+#ifndef RD_RENDER_RAYBUF_H
+#define RD_RENDER_RAYBUF_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "core/err.h"
+#include "core/vec.h"
+
+/* Slot flags */
+enum {
+	RD_PATH_ALIVE = 1u << 0,  /* a ray is to be traced or has just been */
+	RD_PATH_CAMERA = 1u << 1, /* the current ray is a camera ray */
+	RD_PATH_NEW = 1u << 2,    /* the slot takes a new camera ray next step */
+	RD_PATH_SHADOW = 1u << 3, /* a shadow ray is pending (cleared if occluded) */
+	RD_PATH_DONE = 1u << 4    /* the path ended this step: deposit it */
+};
+
+#define RD_RAYBUF_NO_HIT 0xffffffffu
+
+struct rd_raybuf {
+	size_t n; /* slots */
+	void *block;
+
+	/* ray: origin, direction, [tnear, tfar]; after tracing tfar is the hit t */
+	float *org_x, *org_y, *org_z, *dir_x, *dir_y, *dir_z, *tnear, *tfar;
+	/* hit: primitive (RD_RAYBUF_NO_HIT on a miss) and barycentrics */
+	uint32_t *hit_prim;
+	float *hit_u, *hit_v;
+
+	/* path state */
+	float *beta_r, *beta_g, *beta_b; /* throughput */
+	float *rad_r, *rad_g, *rad_b;    /* radiance gathered so far */
+	float *pdf_bsdf;                 /* solid-angle pdf of the last BSDF sample */
+	uint32_t *pixel, *sample, *depth;
+	uint8_t *flags;
+
+	/* pending shadow ray and what it adds if unoccluded */
+	float *sh_org_x, *sh_org_y, *sh_org_z, *sh_dir_x, *sh_dir_y, *sh_dir_z, *sh_tfar;
+	float *sh_r, *sh_g, *sh_b;
+};
+
+/* Sizes the buffer for n slots (all flags 0). No allocation afterwards. */
+enum rd_status rd_raybuf_init(struct rd_raybuf *rb, size_t n, struct rd_error *err);
+void rd_raybuf_release(struct rd_raybuf *rb);
+
+static inline rd_vec3 rd_raybuf_org(const struct rd_raybuf *rb, size_t i)
+{
+	return rd_v3(rb->org_x[i], rb->org_y[i], rb->org_z[i]);
+}
+static inline rd_vec3 rd_raybuf_dir(const struct rd_raybuf *rb, size_t i)
+{
+	return rd_v3(rb->dir_x[i], rb->dir_y[i], rb->dir_z[i]);
+}
+static inline void rd_raybuf_set_ray(struct rd_raybuf *rb, size_t i, rd_vec3 o, rd_vec3 d,
+				     float tnear, float tfar)
+{
+	rb->org_x[i] = o.x; rb->org_y[i] = o.y; rb->org_z[i] = o.z;
+	rb->dir_x[i] = d.x; rb->dir_y[i] = d.y; rb->dir_z[i] = d.z;
+	rb->tnear[i] = tnear;
+	rb->tfar[i] = tfar;
+}
+static inline rd_vec3 rd_raybuf_beta(const struct rd_raybuf *rb, size_t i)
+{
+	return rd_v3(rb->beta_r[i], rb->beta_g[i], rb->beta_b[i]);
+}
+static inline void rd_raybuf_set_beta(struct rd_raybuf *rb, size_t i, rd_vec3 b)
+{
+	rb->beta_r[i] = b.x; rb->beta_g[i] = b.y; rb->beta_b[i] = b.z;
+}
+static inline rd_vec3 rd_raybuf_rad(const struct rd_raybuf *rb, size_t i)
+{
+	return rd_v3(rb->rad_r[i], rb->rad_g[i], rb->rad_b[i]);
+}
+static inline void rd_raybuf_add_rad(struct rd_raybuf *rb, size_t i, rd_vec3 l)
+{
+	rb->rad_r[i] += l.x; rb->rad_g[i] += l.y; rb->rad_b[i] += l.z;
+}
+static inline void rd_raybuf_set_shadow(struct rd_raybuf *rb, size_t i, rd_vec3 o, rd_vec3 d,
+					float tfar, rd_vec3 contrib)
+{
+	rb->sh_org_x[i] = o.x; rb->sh_org_y[i] = o.y; rb->sh_org_z[i] = o.z;
+	rb->sh_dir_x[i] = d.x; rb->sh_dir_y[i] = d.y; rb->sh_dir_z[i] = d.z;
+	rb->sh_tfar[i] = tfar;
+	rb->sh_r[i] = contrib.x; rb->sh_g[i] = contrib.y; rb->sh_b[i] = contrib.z;
+}
+static inline rd_vec3 rd_raybuf_shadow_contrib(const struct rd_raybuf *rb, size_t i)
+{
+	return rd_v3(rb->sh_r[i], rb->sh_g[i], rb->sh_b[i]);
+}
+
+#endif

@@ -1,0 +1,83 @@
+/* The render stage: a wavefront path tracer over a persistent ray buffer.
+ * A tick advances every live path by bounces_per_tick bounces, in chunks of
+ * the buffer spread over the pool; finished paths deposit into the
+ * accumulation. render/ — driven by session/, never calls other stages. */
+#ifndef RD_RENDER_H
+#define RD_RENDER_H
+
+#include <stdint.h>
+
+#include "core/err.h"
+#include "core/pool.h"
+#include "render/accum.h"
+#include "render/sampler.h"
+#include "scene/accel.h"
+#include "scene/scene.h"
+
+enum rd_regen {
+	RD_REGEN_SYNC = 0,      /* new camera rays only when every path has ended */
+	RD_REGEN_CONTINUOUS = 1 /* a finished slot takes a new camera ray at once */
+};
+
+/* How incoherent (bounce and shadow) rays are traced. */
+enum rd_trace_mode {
+	RD_TRACE_SINGLE = 0, /* rtcIntersect1 / rtcOccluded1 */
+	RD_TRACE_PACKET8 = 1 /* 8-wide packets, incoherent context */
+};
+
+struct rd_render_settings {
+	int width, height;
+	int max_bounces;      /* at most N indirect bounces; -1: unbounded (RR ends paths) */
+	int bounces_per_tick; /* >= 1 */
+	enum rd_regen regen;
+	uint32_t seed;
+	int rr_depth; /* Russian roulette from this many reflections on; < 0: off */
+	enum rd_sampler_kind sampler;
+	enum rd_trace_mode trace_mode;
+};
+
+/* Fills s with the defaults: 8 bounces, 1 bounce per tick, sync, seed 1,
+ * RR from 3 reflections, Sobol sampler, single-ray tracing. */
+void rd_render_settings_default(struct rd_render_settings *s);
+
+struct rd_render_counters {
+	uint64_t camera_rays, extension_rays, shadow_rays;
+	uint64_t paths;           /* deposited samples */
+	uint64_t nan_inf_dropped; /* samples dropped because they were NaN or Inf */
+};
+
+struct rd_renderer;
+
+/* Creates a renderer for scene + accel (both retained by reference: the
+ * scene must outlive the renderer; the accel is retained). */
+enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scene *scene,
+				  struct rd_accel *accel, const struct rd_render_settings *s,
+				  struct rd_error *err);
+void rd_renderer_destroy(struct rd_renderer *r);
+
+/* Advances every live path by bounces_per_tick bounces on pool.
+ * allow_new: sync mode — when no path is alive, start a new pass;
+ * continuous mode — finished slots take new camera rays (0: drain).
+ * Returns the number of paths still alive after the tick. */
+uint64_t rd_renderer_tick(struct rd_renderer *r, struct rd_pool *pool, int allow_new);
+
+/* Paths alive now; passes started (sync); paths started (both modes). */
+uint64_t rd_renderer_alive(const struct rd_renderer *r);
+uint64_t rd_renderer_passes(const struct rd_renderer *r);
+uint64_t rd_renderer_started(const struct rd_renderer *r);
+
+const struct rd_accum *rd_renderer_accum(const struct rd_renderer *r);
+void rd_renderer_counters(const struct rd_renderer *r, struct rd_render_counters *out);
+const struct rd_render_settings *rd_renderer_settings(const struct rd_renderer *r);
+
+/* Records of every ray traced, for benchmarking raw Embree on the same rays:
+ * when set, the next ticks append rays (origin, direction, tnear, tfar and
+ * kind 0 camera / 1 extension / 2 shadow) until cap is reached. */
+struct rd_ray_record {
+	float ox, oy, oz, tnear, dx, dy, dz, tfar;
+	uint32_t kind;
+};
+void rd_renderer_record_rays(struct rd_renderer *r, struct rd_ray_record *buf, size_t cap);
+size_t rd_renderer_recorded(const struct rd_renderer *r);
+
+#endif

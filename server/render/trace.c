@@ -1,0 +1,259 @@
+/* Embree queries over the ray buffer: coherent 16-packets for camera rays,
+ * incoherent single rays or 8-packets for bounce and shadow rays, as
+ * measured fastest on this CPU (shared/notes/libraries.md, section 1).
+ * render/ */
+#include "trace.h"
+
+#include <embree3/rtcore.h>
+#include <math.h>
+
+#define ALIGN64 __attribute__((aligned(64)))
+
+void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, size_t end)
+{
+	struct RTCIntersectContext ctx;
+
+	rtcInitIntersectContext(&ctx);
+	ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+	for (size_t g = begin; g < end; g += 16) {
+		ALIGN64 struct RTCRayHit16 rh;
+		ALIGN64 int valid[16];
+		int any = 0;
+		size_t n = end - g < 16 ? end - g : 16;
+
+		for (size_t k = 0; k < 16; k++) {
+			size_t i = g + k;
+			int on = k < n && (rb->flags[i] & (RD_PATH_ALIVE | RD_PATH_CAMERA)) ==
+						  (RD_PATH_ALIVE | RD_PATH_CAMERA);
+			valid[k] = on ? -1 : 0;
+			any |= on;
+			if (!on) {
+				rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0;
+				rh.ray.dir_x[k] = rh.ray.dir_y[k] = 0;
+				rh.ray.dir_z[k] = 1;
+				rh.ray.tnear[k] = 0;
+				rh.ray.tfar[k] = -1;
+			} else {
+				rh.ray.org_x[k] = rb->org_x[i];
+				rh.ray.org_y[k] = rb->org_y[i];
+				rh.ray.org_z[k] = rb->org_z[i];
+				rh.ray.dir_x[k] = rb->dir_x[i];
+				rh.ray.dir_y[k] = rb->dir_y[i];
+				rh.ray.dir_z[k] = rb->dir_z[i];
+				rh.ray.tnear[k] = rb->tnear[i];
+				rh.ray.tfar[k] = rb->tfar[i];
+			}
+			rh.ray.time[k] = 0;
+			rh.ray.mask[k] = 0xffffffffu;
+			rh.ray.id[k] = (unsigned)k;
+			rh.ray.flags[k] = 0;
+			rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+			rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+		}
+		if (!any)
+			continue;
+		rtcIntersect16(valid, (RTCScene)scene, &ctx, &rh);
+		for (size_t k = 0; k < n; k++) {
+			size_t i = g + k;
+			if (!valid[k])
+				continue;
+			if (rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
+				rb->hit_prim[i] = RD_RAYBUF_NO_HIT;
+			} else {
+				rb->hit_prim[i] = rh.hit.primID[k];
+				rb->tfar[i] = rh.ray.tfar[k];
+				rb->hit_u[i] = rh.hit.u[k];
+				rb->hit_v[i] = rh.hit.v[k];
+			}
+		}
+	}
+}
+
+static void closest_single(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
+{
+	struct RTCIntersectContext ctx;
+
+	rtcInitIntersectContext(&ctx);
+	for (size_t i = begin; i < end; i++) {
+		struct RTCRayHit rh;
+		if ((rb->flags[i] & (RD_PATH_ALIVE | RD_PATH_CAMERA)) != RD_PATH_ALIVE)
+			continue;
+		rh.ray.org_x = rb->org_x[i];
+		rh.ray.org_y = rb->org_y[i];
+		rh.ray.org_z = rb->org_z[i];
+		rh.ray.dir_x = rb->dir_x[i];
+		rh.ray.dir_y = rb->dir_y[i];
+		rh.ray.dir_z = rb->dir_z[i];
+		rh.ray.tnear = rb->tnear[i];
+		rh.ray.tfar = rb->tfar[i];
+		rh.ray.time = 0;
+		rh.ray.mask = 0xffffffffu;
+		rh.ray.id = 0;
+		rh.ray.flags = 0;
+		rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+		rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+		rtcIntersect1(scene, &ctx, &rh);
+		if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
+			rb->hit_prim[i] = RD_RAYBUF_NO_HIT;
+		} else {
+			rb->hit_prim[i] = rh.hit.primID;
+			rb->tfar[i] = rh.ray.tfar;
+			rb->hit_u[i] = rh.hit.u;
+			rb->hit_v[i] = rh.hit.v;
+		}
+	}
+}
+
+static void closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
+{
+	struct RTCIntersectContext ctx;
+	size_t i = begin;
+
+	rtcInitIntersectContext(&ctx);
+	ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+	while (i < end) {
+		ALIGN64 struct RTCRayHit8 rh;
+		ALIGN64 int valid[8];
+		size_t slot[8];
+		int n = 0;
+
+		/* gather up to 8 live bounce rays */
+		for (; i < end && n < 8; i++) {
+			if ((rb->flags[i] & (RD_PATH_ALIVE | RD_PATH_CAMERA)) != RD_PATH_ALIVE)
+				continue;
+			slot[n] = i;
+			rh.ray.org_x[n] = rb->org_x[i];
+			rh.ray.org_y[n] = rb->org_y[i];
+			rh.ray.org_z[n] = rb->org_z[i];
+			rh.ray.dir_x[n] = rb->dir_x[i];
+			rh.ray.dir_y[n] = rb->dir_y[i];
+			rh.ray.dir_z[n] = rb->dir_z[i];
+			rh.ray.tnear[n] = rb->tnear[i];
+			rh.ray.tfar[n] = rb->tfar[i];
+			n++;
+		}
+		if (!n)
+			break;
+		for (int k = 0; k < 8; k++) {
+			valid[k] = k < n ? -1 : 0;
+			if (k >= n) {
+				rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0;
+				rh.ray.dir_x[k] = rh.ray.dir_y[k] = 0;
+				rh.ray.dir_z[k] = 1;
+				rh.ray.tnear[k] = 0;
+				rh.ray.tfar[k] = -1;
+			}
+			rh.ray.time[k] = 0;
+			rh.ray.mask[k] = 0xffffffffu;
+			rh.ray.id[k] = (unsigned)k;
+			rh.ray.flags[k] = 0;
+			rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+			rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+		}
+		rtcIntersect8(valid, scene, &ctx, &rh);
+		for (int k = 0; k < n; k++) {
+			size_t s = slot[k];
+			if (rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
+				rb->hit_prim[s] = RD_RAYBUF_NO_HIT;
+			} else {
+				rb->hit_prim[s] = rh.hit.primID[k];
+				rb->tfar[s] = rh.ray.tfar[k];
+				rb->hit_u[s] = rh.hit.u[k];
+				rb->hit_v[s] = rh.hit.v[k];
+			}
+		}
+	}
+}
+
+void rd_trace_closest_bounce(void *scene, struct rd_raybuf *rb, size_t begin, size_t end,
+			     int mode)
+{
+	if (mode == 1)
+		closest_packet8((RTCScene)scene, rb, begin, end);
+	else
+		closest_single((RTCScene)scene, rb, begin, end);
+}
+
+static void shadow_single(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
+{
+	struct RTCIntersectContext ctx;
+
+	rtcInitIntersectContext(&ctx);
+	for (size_t i = begin; i < end; i++) {
+		struct RTCRay r;
+		if (!(rb->flags[i] & RD_PATH_SHADOW))
+			continue;
+		r.org_x = rb->sh_org_x[i];
+		r.org_y = rb->sh_org_y[i];
+		r.org_z = rb->sh_org_z[i];
+		r.dir_x = rb->sh_dir_x[i];
+		r.dir_y = rb->sh_dir_y[i];
+		r.dir_z = rb->sh_dir_z[i];
+		r.tnear = 0;
+		r.tfar = rb->sh_tfar[i];
+		r.time = 0;
+		r.mask = 0xffffffffu;
+		r.id = 0;
+		r.flags = 0;
+		rtcOccluded1(scene, &ctx, &r);
+		if (r.tfar == -INFINITY)
+			rb->flags[i] &= (uint8_t)~RD_PATH_SHADOW;
+	}
+}
+
+static void shadow_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
+{
+	struct RTCIntersectContext ctx;
+	size_t i = begin;
+
+	rtcInitIntersectContext(&ctx);
+	ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+	while (i < end) {
+		ALIGN64 struct RTCRay8 r;
+		ALIGN64 int valid[8];
+		size_t slot[8];
+		int n = 0;
+
+		for (; i < end && n < 8; i++) {
+			if (!(rb->flags[i] & RD_PATH_SHADOW))
+				continue;
+			slot[n] = i;
+			r.org_x[n] = rb->sh_org_x[i];
+			r.org_y[n] = rb->sh_org_y[i];
+			r.org_z[n] = rb->sh_org_z[i];
+			r.dir_x[n] = rb->sh_dir_x[i];
+			r.dir_y[n] = rb->sh_dir_y[i];
+			r.dir_z[n] = rb->sh_dir_z[i];
+			r.tfar[n] = rb->sh_tfar[i];
+			n++;
+		}
+		if (!n)
+			break;
+		for (int k = 0; k < 8; k++) {
+			valid[k] = k < n ? -1 : 0;
+			if (k >= n) {
+				r.org_x[k] = r.org_y[k] = r.org_z[k] = 0;
+				r.dir_x[k] = r.dir_y[k] = 0;
+				r.dir_z[k] = 1;
+				r.tfar[k] = -1;
+			}
+			r.tnear[k] = 0;
+			r.time[k] = 0;
+			r.mask[k] = 0xffffffffu;
+			r.id[k] = (unsigned)k;
+			r.flags[k] = 0;
+		}
+		rtcOccluded8(valid, scene, &ctx, &r);
+		for (int k = 0; k < n; k++)
+			if (r.tfar[k] == -INFINITY)
+				rb->flags[slot[k]] &= (uint8_t)~RD_PATH_SHADOW;
+	}
+}
+
+void rd_trace_shadow(void *scene, struct rd_raybuf *rb, size_t begin, size_t end, int mode)
+{
+	if (mode == 1)
+		shadow_packet8((RTCScene)scene, rb, begin, end);
+	else
+		shadow_single((RTCScene)scene, rb, begin, end);
+}

@@ -1,0 +1,321 @@
+/* The offline driver behind `rayd render`: load the scene, build the BVH,
+ * tick the renderer to the spp or time target with a progress line, then
+ * hand the accumulation to color/ and encode/. session/ */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+
+#include "color/color.h"
+#include "core/mem.h"
+#include "core/pool.h"
+#include "core/time.h"
+#include "encode/encode.h"
+#include "scene/accel.h"
+#include "scene/scene.h"
+#include "session.h"
+
+void rd_offline_opts_default(struct rd_offline_opts *o)
+{
+	memset(o, 0, sizeof(*o));
+	o->max_bounces = RD_SCENE_UNSET;
+	o->bounces_per_tick = 1;
+	o->regen = RD_REGEN_SYNC;
+	o->seed = 1;
+	o->rr_depth = 3;
+	o->sampler = RD_SAMPLER_SOBOL;
+	o->trace_mode = RD_TRACE_SINGLE;
+}
+
+static const char *extension(const char *path)
+{
+	const char *dot = strrchr(path, '.');
+	return dot ? dot + 1 : "";
+}
+
+/* --- progress on stderr --- */
+
+struct progress {
+	int on, tty;
+	double t0, last;
+};
+
+static void progress_show(struct progress *pg, double frac, double spp_mean, double rays_per_s,
+			  double elapsed, int final)
+{
+	double now = rd_time_now(), eta;
+	char bar[41];
+
+	if (!pg->on || (!final && now - pg->last < (pg->tty ? 0.1 : 1.0)))
+		return;
+	pg->last = now;
+	if (frac > 1)
+		frac = 1;
+	eta = frac > 1e-6 ? elapsed * (1 - frac) / frac : 0;
+	if (pg->tty) {
+		int fill = (int)(frac * 40 + 0.5);
+		for (int k = 0; k < 40; k++)
+			bar[k] = k < fill ? '#' : '.';
+		bar[40] = '\0';
+		fprintf(stderr, "\r[%s] %3.0f%%  %.1f spp  %.2f Mrays/s  ETA %.1fs ", bar,
+			100 * frac, spp_mean, rays_per_s * 1e-6, eta);
+		if (final)
+			fputc('\n', stderr);
+	} else {
+		fprintf(stderr, "rayd: %3.0f%%  %.1f spp  %.2f Mrays/s  %.1fs elapsed  ETA %.1fs\n",
+			100 * frac, spp_mean, rays_per_s * 1e-6, elapsed, eta);
+	}
+	fflush(stderr);
+}
+
+/* --- outputs --- */
+
+static enum rd_status write_outputs(const struct rd_offline_opts *o, const struct rd_accum *acc,
+				    struct rd_error *err)
+{
+	int w = acc->width, h = acc->height;
+	size_t n = (size_t)w * (size_t)h;
+	float *mean = rd_malloc(3 * n * sizeof(float));
+	float *var = NULL, *spp = NULL;
+	unsigned char *rgba = NULL;
+	enum rd_status st = RD_OK;
+
+	if (!mean)
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for the output image");
+	rd_accum_mean(acc, mean);
+	for (int k = 0; k < o->nouts && !st; k++) {
+		const char *path = o->outs[k], *ext = extension(path);
+		if (strcasecmp(ext, "exr") == 0) {
+			struct rd_exr_channel ch[7] = {
+				{"R", mean + 0, 3, 3 * (size_t)w}, {"G", mean + 1, 3, 3 * (size_t)w},
+				{"B", mean + 2, 3, 3 * (size_t)w}};
+			int nch = 3;
+			struct rd_chromaticities chroma = RD_CHROMA_REC709;
+			if (o->aovs) {
+				if (!var)
+					var = rd_malloc(3 * n * sizeof(float));
+				if (!spp)
+					spp = rd_malloc(n * sizeof(float));
+				if (!var || !spp) {
+					st = rd_error_set(err, RD_ERR_NOMEM, "out of memory for AOVs");
+					break;
+				}
+				rd_accum_variance_of_mean(acc, var);
+				for (size_t i = 0; i < n; i++)
+					spp[i] = (float)acc->count[i];
+				ch[3] = (struct rd_exr_channel){"spp", spp, 1, (size_t)w};
+				ch[4] = (struct rd_exr_channel){"variance.R", var + 0, 3, 3 * (size_t)w};
+				ch[5] = (struct rd_exr_channel){"variance.G", var + 1, 3, 3 * (size_t)w};
+				ch[6] = (struct rd_exr_channel){"variance.B", var + 2, 3, 3 * (size_t)w};
+				nch = 7;
+			}
+			st = rd_exr_write(path, w, h, ch, nch, &chroma, err);
+		} else if (strcasecmp(ext, "png") == 0) {
+			if (!rgba && !(rgba = rd_malloc(4 * n))) {
+				st = rd_error_set(err, RD_ERR_NOMEM, "out of memory for the PNG");
+				break;
+			}
+			struct rd_image_view lin = {w, h, 3 * sizeof(float) * (size_t)w,
+						    RD_PIXEL_RGB32F, mean};
+			struct rd_image_view out = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, rgba};
+			rd_color_linear_to_srgb8(&lin, 1.0f, &out);
+			st = rd_png_write_rgba8(path, &out, err);
+		} else {
+			st = rd_error_set(err, RD_ERR_USAGE, "%s: unknown output type (.exr, .png)", path);
+		}
+	}
+	rd_free(mean);
+	rd_free(var);
+	rd_free(spp);
+	rd_free(rgba);
+	return st;
+}
+
+static enum rd_status write_stats(const struct rd_offline_opts *o, const struct rd_renderer *r,
+				  const struct rd_tick_stats *ts, double seconds,
+				  double load_seconds, double bvh_seconds, int threads,
+				  struct rd_error *err)
+{
+	struct rd_render_counters c;
+	uint32_t spp_min;
+	double spp_mean;
+	FILE *f;
+
+	rd_renderer_counters(r, &c);
+	rd_accum_spp(rd_renderer_accum(r), &spp_min, &spp_mean);
+	f = fopen(o->stats_path, "w");
+	if (!f)
+		return rd_error_set(err, RD_ERR_IO, "%s: cannot write", o->stats_path);
+	uint64_t rays = c.camera_rays + c.extension_rays + c.shadow_rays;
+	const struct rd_render_settings *s = rd_renderer_settings(r);
+	fprintf(f, "{\n");
+	fprintf(f, "  \"scene\": \"%s\",\n", o->scene);
+	fprintf(f, "  \"width\": %d,\n  \"height\": %d,\n", s->width, s->height);
+	fprintf(f, "  \"spp\": {\"min\": %u, \"mean\": %.6f},\n", spp_min, spp_mean);
+	fprintf(f, "  \"seconds\": %.6f,\n", seconds);
+	fprintf(f, "  \"scene_load_seconds\": %.6f,\n", load_seconds);
+	fprintf(f, "  \"bvh_build_seconds\": %.6f,\n", bvh_seconds);
+	fprintf(f, "  \"rays\": {\"camera\": %llu, \"extension\": %llu, \"shadow\": %llu},\n",
+		(unsigned long long)c.camera_rays, (unsigned long long)c.extension_rays,
+		(unsigned long long)c.shadow_rays);
+	fprintf(f, "  \"rays_per_second\": %.1f,\n", seconds > 0 ? (double)rays / seconds : 0.0);
+	fprintf(f, "  \"samples_per_second\": %.1f,\n", seconds > 0 ? (double)c.paths / seconds : 0.0);
+	fprintf(f, "  \"nan_inf_dropped\": %llu,\n", (unsigned long long)c.nan_inf_dropped);
+	fprintf(f, "  \"ticks\": %zu,\n", ts->n);
+	fprintf(f, "  \"tick_ms\": {\"min\": %.4f, \"median\": %.4f, \"p95\": %.4f, \"max\": %.4f},\n",
+		rd_tick_stats_percentile(ts, 0, 0), rd_tick_stats_percentile(ts, 0, 50),
+		rd_tick_stats_percentile(ts, 0, 95), rd_tick_stats_percentile(ts, 0, 100));
+	fprintf(f, "  \"tick_cpu_ms\": {\"min\": %.4f, \"median\": %.4f, \"p95\": %.4f, \"max\": %.4f},\n",
+		rd_tick_stats_percentile(ts, 1, 0), rd_tick_stats_percentile(ts, 1, 50),
+		rd_tick_stats_percentile(ts, 1, 95), rd_tick_stats_percentile(ts, 1, 100));
+	fprintf(f, "  \"max_bounces\": %d,\n", s->max_bounces);
+	fprintf(f, "  \"bounces_per_tick\": %d,\n", s->bounces_per_tick);
+	fprintf(f, "  \"regen\": \"%s\",\n", s->regen == RD_REGEN_SYNC ? "sync" : "continuous");
+	fprintf(f, "  \"sampler\": \"%s\",\n", s->sampler == RD_SAMPLER_SOBOL ? "sobol" : "random");
+	fprintf(f, "  \"threads\": %d,\n", threads);
+	fprintf(f, "  \"seed\": %u\n", s->seed);
+	fprintf(f, "}\n");
+	if (fclose(f) != 0)
+		return rd_error_set(err, RD_ERR_IO, "%s: write error", o->stats_path);
+	return RD_OK;
+}
+
+/* Output paths are checked before rendering, so a typo costs no render. */
+static enum rd_status check_outputs(const struct rd_offline_opts *o, struct rd_error *err)
+{
+	const char *paths[RD_OFFLINE_MAX_OUTS + 1];
+	int n = 0;
+
+	for (int k = 0; k < o->nouts; k++)
+		paths[n++] = o->outs[k];
+	if (o->stats_path)
+		paths[n++] = o->stats_path;
+	for (int k = 0; k < n; k++) {
+		char dir[4096];
+		const char *slash = strrchr(paths[k], '/');
+		size_t len = slash ? (size_t)(slash - paths[k]) : 0;
+		if (len >= sizeof(dir))
+			return rd_error_set(err, RD_ERR_USAGE, "%s: path too long", paths[k]);
+		if (slash && len == 0)
+			len = 1; /* "/x.exr" */
+		memcpy(dir, slash ? paths[k] : ".", slash ? len : 1);
+		dir[slash ? len : 1] = '\0';
+		if (access(dir, W_OK) != 0)
+			return rd_error_set(err, RD_ERR_USAGE, "%s: cannot write there (%s: %s)",
+					    paths[k], dir, strerror(errno));
+	}
+	return RD_OK;
+}
+
+enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd_error *err)
+{
+	struct rd_scene *scene = NULL;
+	struct rd_rtdevice *dev = NULL;
+	struct rd_accel *accel = NULL;
+	struct rd_pool *pool = NULL;
+	struct rd_renderer *r = NULL;
+	struct rd_render_settings set;
+	struct rd_tick_stats ts = {0};
+	struct progress pg = {0};
+	enum rd_status st;
+	double t0, seconds, load_seconds;
+	int spp = o->spp;
+
+	if ((st = check_outputs(o, err)))
+		return st;
+
+	/* Scene and BVH */
+	t0 = rd_time_now();
+	if ((st = rd_scene_load(o->scene, &scene, err)))
+		goto out;
+	load_seconds = rd_time_now() - t0;
+	if ((st = rd_rtdevice_create(&dev, o->threads, err)) ||
+	    (st = rd_accel_build(dev, scene, &accel, err)) ||
+	    (st = rd_pool_create(&pool, o->threads, err)))
+		goto out;
+
+	/* Settings: command line over scene file over defaults */
+	rd_render_settings_default(&set);
+	set.width = o->width ? o->width : scene->width ? scene->width : 512;
+	set.height = o->height ? o->height : scene->height ? scene->height : 512;
+	set.max_bounces = o->have_max_bounces ? o->max_bounces
+			  : scene->max_bounces != RD_SCENE_UNSET ? scene->max_bounces : 8;
+	set.bounces_per_tick = o->bounces_per_tick;
+	set.regen = o->regen;
+	set.seed = o->seed;
+	set.rr_depth = o->rr_depth;
+	set.sampler = o->sampler;
+	set.trace_mode = o->trace_mode;
+	if (spp <= 0 && o->time_limit <= 0)
+		spp = scene->spp > 0 ? scene->spp : 64;
+	if ((st = rd_renderer_create(&r, scene, accel, &set, err)))
+		goto out;
+
+	/* Tick to the target */
+	pg.on = o->progress;
+	pg.tty = isatty(2);
+	uint64_t npix = (uint64_t)set.width * (uint64_t)set.height;
+	double cpu0 = rd_time_process_cpu();
+	t0 = rd_time_now();
+	for (;;) {
+		double elapsed = rd_time_now() - t0, frac;
+		int allow;
+		if (set.regen == RD_REGEN_SYNC)
+			allow = spp > 0 ? rd_renderer_passes(r) < (uint64_t)spp : 1;
+		else
+			allow = spp > 0 ? rd_renderer_started(r) < (uint64_t)spp * npix : 1;
+		if (o->time_limit > 0 && elapsed >= o->time_limit)
+			allow = 0;
+		if (!allow && rd_renderer_alive(r) == 0)
+			break;
+
+		double tw = rd_time_now(), tc = rd_time_process_cpu();
+		rd_renderer_tick(r, pool, allow);
+		if (rd_tick_stats_push(&ts, 1e3 * (rd_time_now() - tw),
+				       1e3 * (rd_time_process_cpu() - tc))) {
+			st = rd_error_set(err, RD_ERR_NOMEM, "out of memory for tick statistics");
+			goto out;
+		}
+
+		struct rd_render_counters c;
+		rd_renderer_counters(r, &c);
+		elapsed = rd_time_now() - t0;
+		if (spp > 0)
+			frac = (double)c.paths / ((double)spp * (double)npix);
+		else
+			frac = elapsed / o->time_limit;
+		if (o->time_limit > 0 && elapsed / o->time_limit > frac)
+			frac = elapsed / o->time_limit;
+		progress_show(&pg, frac, (double)c.paths / (double)npix,
+			      (double)(c.camera_rays + c.extension_rays + c.shadow_rays) /
+				      (elapsed > 0 ? elapsed : 1),
+			      elapsed, 0);
+	}
+	seconds = rd_time_now() - t0;
+	(void)cpu0;
+	{
+		struct rd_render_counters c;
+		rd_renderer_counters(r, &c);
+		progress_show(&pg, 1.0, (double)c.paths / (double)npix,
+			      (double)(c.camera_rays + c.extension_rays + c.shadow_rays) /
+				      (seconds > 0 ? seconds : 1),
+			      seconds, 1);
+	}
+
+	/* Outputs: a failure here, after the checks, is a runtime failure */
+	if (!(st = write_outputs(o, rd_renderer_accum(r), err)) && o->stats_path)
+		st = write_stats(o, r, &ts, seconds, load_seconds, rd_accel_build_seconds(accel),
+				 rd_pool_threads(pool), err);
+	if (st == RD_ERR_IO)
+		st = err ? (err->code = RD_ERR_RUNTIME) : RD_ERR_RUNTIME;
+out:
+	rd_tick_stats_release(&ts);
+	rd_renderer_destroy(r);
+	rd_pool_destroy(pool);
+	rd_accel_release(accel);
+	rd_rtdevice_destroy(dev);
+	rd_scene_destroy(scene);
+	return st;
+}

@@ -1,0 +1,50 @@
+/* Sessions: the only stage that chains the others (scene → render → color →
+ * encode). For now the offline driver behind `rayd render`. session/ */
+#ifndef RD_SESSION_H
+#define RD_SESSION_H
+
+#include <stdint.h>
+
+#include "core/err.h"
+#include "render/render.h"
+
+#define RD_OFFLINE_MAX_OUTS 8
+
+struct rd_offline_opts {
+	const char *scene;  /* "builtin:NAME" or a JSON scene file */
+	int spp;            /* target samples per pixel (0: default 64 unless time is set) */
+	double time_limit;  /* seconds of rendering (0: none) */
+	int width, height;  /* 0: the scene's, else 512 */
+	int max_bounces;    /* RD_SCENE_UNSET: the scene's, else 8 */
+	int have_max_bounces;
+	int bounces_per_tick;
+	enum rd_regen regen;
+	uint32_t seed;
+	int threads;        /* 0: all cores */
+	int rr_depth;
+	enum rd_sampler_kind sampler;
+	enum rd_trace_mode trace_mode;
+	const char *outs[RD_OFFLINE_MAX_OUTS];
+	int nouts;
+	int aovs;           /* EXR: add spp and variance.R/G/B */
+	const char *stats_path;
+	int progress;       /* 0: quiet, 1: progress on stderr */
+};
+
+void rd_offline_opts_default(struct rd_offline_opts *o);
+
+/* Renders o->scene until the spp or time target and writes every output.
+ * Errors name the file and field; RD_ERR_INPUT/USAGE/IO for bad input. */
+enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd_error *err);
+
+/* Tick timing statistics (session/stats.c). */
+struct rd_tick_stats {
+	double *wall_ms, *cpu_ms;
+	size_t n, cap;
+};
+int rd_tick_stats_push(struct rd_tick_stats *t, double wall_ms, double cpu_ms);
+/* Percentile p in [0, 100] of wall (which = 0) or cpu (which = 1) times. */
+double rd_tick_stats_percentile(const struct rd_tick_stats *t, int which, double p);
+void rd_tick_stats_release(struct rd_tick_stats *t);
+
+#endif

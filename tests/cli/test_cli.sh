@@ -1,0 +1,92 @@
+#!/bin/sh
+# The rayd command line: help, version, outputs, statistics and exit codes
+# for bad input (each bad input: exit 2 and one line naming the file/field).
+BUILD=${BUILD:-build}
+RAYD="$BUILD/rayd"
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0; fail=0
+ok() { echo "ok $1"; pass=$((pass + 1)); }
+bad() { echo "FAIL $1: $2"; fail=$((fail + 1)); }
+
+# expect_exit NAME CODE NEEDLE -- ARGS: exit status CODE, stderr one line
+# containing NEEDLE
+expect_exit() {
+	name=$1; code=$2; needle=$3; shift 4
+	"$RAYD" "$@" >"$T/out" 2>"$T/err"
+	rc=$?
+	lines=$(wc -l <"$T/err")
+	if [ "$rc" -ne "$code" ]; then bad "$name" "exit $rc, wanted $code ($(cat "$T/err"))"
+	elif [ "$code" -eq 2 ] && [ "$lines" -ne 1 ]; then bad "$name" "$lines lines on stderr"
+	elif ! grep -qF -- "$needle" "$T/err"; then bad "$name" "stderr lacks '$needle': $(cat "$T/err")"
+	else ok "$name"; fi
+}
+
+"$RAYD" --help >"$T/help" 2>&1 && grep -q "usage: rayd render SCENE" "$T/help" &&
+	grep -q -- "--bounces-per-tick" "$T/help" && ok help || bad help "no usage text"
+"$RAYD" --version | grep -Eq '^rayd [0-9]+\.[0-9]+\.[0-9]+$' && ok version || bad version "bad version line"
+
+expect_exit width_zero 2 "--width" -- render builtin:cornell --width 0
+expect_exit width_huge 2 "--width" -- render builtin:cornell --width 100000
+expect_exit spp_text 2 "--spp" -- render builtin:cornell --spp many
+expect_exit unknown_option 2 "unknown option --fast" -- render builtin:cornell --fast
+expect_exit no_scene 2 "needs a SCENE" -- render
+expect_exit bad_out_ext 2 "--out" -- render builtin:cornell --out x.tiff
+expect_exit unknown_builtin 2 "builtin:nope" -- render builtin:nope
+expect_exit missing_file 2 "$T/missing.json: cannot open" -- render "$T/missing.json"
+printf '{\n  "camera": {\n    "origin": [0, 0,\n' >"$T/trunc.json"
+expect_exit malformed_file 2 "$T/trunc.json: line" -- render "$T/trunc.json"
+cat >"$T/base.json" <<'JSON'
+{"materials": {"w": {"type": "lambert", "albedo": [0.5, 0.5, 0.5]}},
+ "camera": {"origin": [0, 0, -2], "target": [0, 0, 0], "up": [0, 1, 0], "vfov_deg": 40},
+ "shapes": [{"material": "MAT", "triangles": [[[-1, -1, 0], [1, -1, 0], [V, 1, 0]]]}],
+ "lights": [{"type": "quad", "radiance": [1, 1, 1], "quad": [[-1, 1, -1], [1, 1, -1], [1, 1, 0], [L, 1, 0]]}]}
+JSON
+sed 's/MAT/w/; s/V/0/; s/L/-1/' "$T/base.json" >"$T/good.json"
+sed 's/MAT/gold/; s/V/0/; s/L/-1/' "$T/base.json" >"$T/mat.json"
+sed 's/MAT/w/; s/V/1e999/; s/L/-1/' "$T/base.json" >"$T/nan.json"
+expect_exit unknown_material 2 "shapes[0].material: unknown material \"gold\"" -- render "$T/mat.json"
+expect_exit nan_vertex 2 "shapes[0].triangles[0][2][0]: not a finite number" -- render "$T/nan.json"
+printf '%s\n' '{"materials": {"w": {"type": "lambert"}}, "camera": {"origin": [0,0,-2], "target": [0,0,0], "vfov_deg": 40},' \
+	'"shapes": [{"material": "w", "triangles": [[[-1,-1,0],[1,-1,0],[0,1,0]]]}],' \
+	'"lights": [{"type": "quad", "radiance": [1,1,1], "quad": [[0,1,0],[1,1,0],[2,1,0],[3,1,0]]}]}' >"$T/zero.json"
+expect_exit zero_area_light 2 "lights[0].quad: zero-area light" -- render "$T/zero.json"
+mkdir -p "$T/dir.json"
+expect_exit directory_as_scene 2 "$T/dir.json" -- render "$T/dir.json"
+expect_exit unwritable_output 2 "$T/nodir/x.exr: cannot write" -- render builtin:cornell --width 8 --height 8 --spp 1 --quiet --out "$T/nodir/x.exr"
+
+# A real render: both outputs and the statistics
+if "$RAYD" render builtin:cornell --width 32 --height 24 --spp 3 --seed 5 --out "$T/c.exr" \
+	--out "$T/c.png" --stats "$T/s.json" 2>"$T/progress"; then
+	[ -s "$T/c.exr" ] && [ -s "$T/c.png" ] && ok render_outputs || bad render_outputs "missing file"
+	head -c 8 "$T/c.png" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$' &&
+		ok png_signature || bad png_signature "not a PNG"
+	head -c 4 "$T/c.exr" | od -An -tx1 | tr -d ' \n' | grep -q '^762f3101$' &&
+		ok exr_magic || bad exr_magic "not an EXR"
+	grep -q "spp" "$T/progress" && ok progress_lines || bad progress_lines "no progress on stderr"
+	if python3 - "$T/s.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+for k in ["spp", "seconds", "scene_load_seconds", "rays", "rays_per_second",
+          "nan_inf_dropped", "tick_ms", "threads", "seed"]:
+    assert k in s, k
+assert s["spp"]["min"] == 3 and s["spp"]["mean"] == 3, s["spp"]
+assert set(s["rays"]) >= {"camera", "extension", "shadow"}
+assert s["rays"]["camera"] == 32 * 24 * 3, s["rays"]
+assert set(s["tick_ms"]) >= {"min", "median", "p95", "max"}
+assert s["tick_ms"]["min"] <= s["tick_ms"]["median"] <= s["tick_ms"]["p95"] <= s["tick_ms"]["max"]
+assert s["seed"] == 5 and s["nan_inf_dropped"] == 0
+assert s["rays_per_second"] > 0
+PY
+	then ok stats_json; else bad stats_json "keys or values wrong"; fi
+else
+	bad render_outputs "render failed: $(cat "$T/progress")"
+fi
+
+# The shared description renders like builtin:cornell (same seed: same file)
+"$RAYD" render ../shared/scenes/cornell-pcg/scene.json --width 16 --height 16 --spp 2 --quiet --out "$T/f.exr" &&
+	"$RAYD" render builtin:cornell --width 16 --height 16 --spp 2 --quiet --out "$T/b.exr" &&
+	cmp -s "$T/f.exr" "$T/b.exr" && ok shared_file_equals_builtin || bad shared_file_equals_builtin "images differ"
+
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]

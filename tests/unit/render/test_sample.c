@@ -1,0 +1,770 @@
+/* Unit tests for render/sample.h and render/sphrect.c: every sampler against
+ * its pdf by chi-square, solid angles against closed forms and brute force,
+ * and the edge cases (u = 0 and 1 - ulp, inf and 0 pdfs, degenerate lights). */
+#include <float.h>
+#include <stdint.h>
+
+#include "core/rng.h"
+#include "render/sample.h"
+#include "render/sphrect.h"
+#include "../../lib_chisq.h"
+#include "../test.h"
+
+/* Statistical tests expected to pass in this binary: 4 cosine frames, the
+ * uniform sphere, the triangle and 9 spherical rectangles. Each rejects at
+ * alpha = 1e-3 / N_CHISQ (Bonferroni, 1e-3 for the whole binary). */
+#define N_CHISQ 15
+#define N_SAMPLES 1000000
+#define PI_D 3.14159265358979323846
+#define ONE_MINUS_ULP 0x1.fffffep-1f
+
+static char report[512];
+
+/* Cosine hemisphere in a frame */
+
+struct frame {
+	rd_vec3 t, b, n;
+	double k; /* the wrong pdfs' exponent */
+};
+
+static void frame_init(struct frame *f, rd_vec3 n)
+{
+	f->n = rd_v3_norm(n);
+	rd_v3_basis(f->n, &f->t, &f->b);
+	f->k = 1.0;
+}
+
+static rd_vec3 frame_to_world(const struct frame *f, rd_vec3 l)
+{
+	return rd_v3_add(rd_v3_add(rd_v3_scale(f->t, l.x), rd_v3_scale(f->b, l.y)),
+			 rd_v3_scale(f->n, l.z));
+}
+
+static rd_vec3 cosine_sample(void *ctx, float u1, float u2, float *pdf,
+			     int *valid)
+{
+	rd_vec3 l = rd_sample_cosine_hemisphere(u1, u2);
+
+	*pdf = rd_sample_cosine_pdf(l.z);
+	return frame_to_world(ctx, l);
+}
+
+static double cosine_pdf(void *ctx, rd_vec3 d)
+{
+	const struct frame *f = ctx;
+
+	return fmax(rd_v3_dot(d, f->n), 0.0) / PI_D;
+}
+
+/* Wrong on purpose: uniform over the hemisphere */
+static double hemisphere_pdf(void *ctx, rd_vec3 d)
+{
+	const struct frame *f = ctx;
+
+	return rd_v3_dot(d, f->n) > 0.0f ? 1.0 / (2.0 * PI_D) : 0.0;
+}
+
+/* Wrong on purpose, but only slightly: cos^k, normalised */
+static double cos_power_pdf(void *ctx, rd_vec3 d)
+{
+	const struct frame *f = ctx;
+	double c = rd_v3_dot(d, f->n);
+
+	return c > 0.0 ? (f->k + 1.0) / (2.0 * PI_D) * pow(c, f->k) : 0.0;
+}
+
+static rd_vec3 sphere_sample(void *ctx, float u1, float u2, float *pdf,
+			     int *valid)
+{
+	*pdf = rd_sample_uniform_sphere_pdf();
+	return rd_sample_uniform_sphere(u1, u2);
+}
+
+static double sphere_pdf(void *ctx, rd_vec3 d) { return 1.0 / (4.0 * PI_D); }
+
+/* Rectangles */
+
+struct rect_case {
+	const char *name;
+	rd_vec3 o, corner, ex, ey;
+	struct rd_sphrect sr;
+	double inv_omega;
+	int by_area; /* the wrong sampler: uniform by area, claiming 1/omega */
+};
+
+/* The ray o + t dir, t > 0, meets the rectangle at (s, t) in [0,1]^2 */
+static int rect_hit(const struct rect_case *c, rd_vec3 dir, double *s_out,
+		    double *t_out)
+{
+	double ex[3] = {c->ex.x, c->ex.y, c->ex.z};
+	double ey[3] = {c->ey.x, c->ey.y, c->ey.z};
+	double d[3] = {dir.x, dir.y, dir.z};
+	double oc[3] = {(double)c->o.x - c->corner.x, (double)c->o.y - c->corner.y,
+			(double)c->o.z - c->corner.z};
+	double n[3] = {ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2],
+		       ex[0] * ey[1] - ex[1] * ey[0]};
+	double dn = d[0] * n[0] + d[1] * n[1] + d[2] * n[2];
+	double tr, p[3], s, t;
+	int i;
+
+	if (dn == 0.0)
+		return 0;
+	tr = -(oc[0] * n[0] + oc[1] * n[1] + oc[2] * n[2]) / dn;
+	if (!(tr > 0.0))
+		return 0;
+	for (i = 0; i < 3; i++)
+		p[i] = oc[i] + tr * d[i];
+	s = (p[0] * ex[0] + p[1] * ex[1] + p[2] * ex[2]) /
+	    (ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2]);
+	t = (p[0] * ey[0] + p[1] * ey[1] + p[2] * ey[2]) /
+	    (ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2]);
+	if (s_out)
+		*s_out = s;
+	if (t_out)
+		*t_out = t;
+	return s >= 0.0 && s <= 1.0 && t >= 0.0 && t <= 1.0;
+}
+
+static rd_vec3 rect_sample(void *ctx, float u1, float u2, float *pdf,
+			   int *valid)
+{
+	struct rect_case *c = ctx;
+	rd_vec3 p;
+
+	if (c->by_area)
+		p = rd_v3_add(c->corner, rd_v3_add(rd_v3_scale(c->ex, u1),
+						   rd_v3_scale(c->ey, u2)));
+	else
+		p = rd_sphrect_sample(&c->sr, u1, u2);
+	*pdf = (float)c->inv_omega;
+	return rd_v3_norm(rd_v3_sub(p, c->o));
+}
+
+static double rect_pdf(void *ctx, rd_vec3 d)
+{
+	const struct rect_case *c = ctx;
+
+	return rect_hit(c, d, NULL, NULL) ? c->inv_omega : 0.0;
+}
+
+/* A grid about the rectangle's centre when its cone is narrow enough for a
+ * convex cap, so that small lights still span many cells. */
+static void rect_opts(const struct rect_case *c, struct rd_chisq_opts *o)
+{
+	rd_vec3 centre = rd_v3_add(c->corner, rd_v3_scale(rd_v3_add(c->ex, c->ey), 0.5f));
+	rd_vec3 axis = rd_v3_norm(rd_v3_sub(centre, c->o));
+	double maxang = 0.0;
+	int i;
+
+	for (i = 0; i < 4; i++) {
+		rd_vec3 p = rd_v3_add(c->corner,
+				      rd_v3_add(rd_v3_scale(c->ex, (float)(i & 1)),
+						rd_v3_scale(c->ey, (float)(i >> 1))));
+		double cs = rd_v3_dot(rd_v3_norm(rd_v3_sub(p, c->o)), axis);
+		maxang = fmax(maxang, acos(fmin(fmax(cs, -1.0), 1.0)));
+	}
+	memset(o, 0, sizeof(*o));
+	if (maxang * 1.1 + 1e-3 < 1.45) {
+		o->axis = axis;
+		o->cap = 1;
+		o->cap_cos = cos(maxang * 1.1 + 1e-3);
+	}
+}
+
+static rd_vec3 v3_basis_rect(rd_vec3 n, int which, float len)
+{
+	rd_vec3 t, b;
+
+	rd_v3_basis(rd_v3_norm(n), &t, &b);
+	return rd_v3_scale(which ? b : t, len);
+}
+
+#define UNIT_CORNER {-0.5f, -0.5f, 0.0f}
+#define UNIT_EX {1.0f, 0.0f, 0.0f}
+#define UNIT_EY {0.0f, 1.0f, 0.0f}
+
+#define RECT(nm, o_, c_, x_, y_) {.name = nm, .o = o_, .corner = c_, .ex = x_, .ey = y_}
+#define V(x, y, z) {x, y, z}
+
+/* The chi-square configurations */
+static struct rect_case rect_cases[] = {
+	RECT("near 1e-3", V(0.1f, -0.2f, 1e-3f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+	RECT("front 0.5", V(0.0f, 0.0f, 0.5f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+	RECT("front 5", V(0.2f, 0.1f, 5.0f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+	RECT("far 100", V(0.0f, 0.0f, 100.0f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+	RECT("off axis", V(2.0f, 1.5f, 0.7f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+	RECT("behind", V(0.3f, -0.2f, -0.8f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+	RECT("long thin", V(1.0f, 0.3f, 0.5f), V(-5.0f, -0.05f, 0.0f),
+	     V(10.0f, 0.0f, 0.0f), V(0.0f, 0.1f, 0.0f)),
+	RECT("grazing", V(3.0f, 0.2f, 0.05f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+	/* ex, ey, o filled in by rect_cases_setup */
+	RECT("rotated", V(0, 0, 0), V(1.0f, 2.0f, 3.0f), V(0, 0, 0), V(0, 0, 0)),
+};
+#define N_RECT_CASES ((int)(sizeof(rect_cases) / sizeof(rect_cases[0])))
+
+static void rect_cases_setup(void)
+{
+	struct rect_case *c = &rect_cases[N_RECT_CASES - 1];
+	rd_vec3 n = rd_v3_norm(rd_v3(1.0f, -2.0f, 0.5f));
+
+	/* an arbitrary orientation, 2 x 0.5, seen from behind off-centre */
+	c->ex = v3_basis_rect(n, 0, 2.0f);
+	c->ey = v3_basis_rect(n, 1, 0.5f);
+	c->o = rd_v3_add(c->corner,
+			 rd_v3_add(rd_v3_add(rd_v3_scale(c->ex, 0.3f),
+					     rd_v3_scale(c->ey, 1.4f)),
+				   rd_v3_scale(n, -0.4f)));
+}
+
+static int rect_case_init(struct rect_case *c)
+{
+	int ok = rd_sphrect_init(&c->sr, c->o, c->corner, c->ex, c->ey);
+
+	c->inv_omega = ok ? 1.0 / c->sr.solid_angle : 0.0;
+	return ok;
+}
+
+/* The solid angle of [x0,x1] x [y0,y1] at height h above the point (0,0):
+ * the integral of h / r^3 dA has the antiderivative atan(xy / (h r)). */
+static double rect_closed_form(double x0, double x1, double y0, double y1,
+			       double h)
+{
+	h = fabs(h);
+#define F(x, y) atan((x) * (y) / (h * sqrt((x) * (x) + (y) * (y) + h * h)))
+	return F(x1, y1) - F(x0, y1) - F(x1, y0) + F(x0, y0);
+#undef F
+}
+
+/* The same for a rect_case, in its own frame (ex, ey orthogonal) */
+static double rect_case_closed_form(const struct rect_case *c)
+{
+	double exl = rd_v3_len(c->ex), eyl = rd_v3_len(c->ey);
+	double d[3] = {(double)c->corner.x - c->o.x, (double)c->corner.y - c->o.y,
+		       (double)c->corner.z - c->o.z};
+	double ex[3] = {c->ex.x / exl, c->ex.y / exl, c->ex.z / exl};
+	double ey[3] = {c->ey.x / eyl, c->ey.y / eyl, c->ey.z / eyl};
+	double n[3] = {ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2],
+		       ex[0] * ey[1] - ex[1] * ey[0]};
+	double x0 = d[0] * ex[0] + d[1] * ex[1] + d[2] * ex[2];
+	double y0 = d[0] * ey[0] + d[1] * ey[1] + d[2] * ey[2];
+	double h = d[0] * n[0] + d[1] * n[1] + d[2] * n[2];
+
+	return rect_closed_form(x0, x0 + exl, y0, y0 + eyl, h);
+}
+
+/* Tests */
+
+static void test_power_heuristic(void)
+{
+	const float v[] = {0.0f,    1e-45f, 1e-30f, 0.5f,     1.0f,     2.0f,
+			   1e30f,   FLT_MAX, INFINITY, NAN,     -1.0f,    3e-39f};
+	int n = (int)(sizeof(v) / sizeof(v[0])), i, j;
+
+	for (i = 0; i < n; i++)
+		for (j = 0; j < n; j++) {
+			float a = rd_sample_power_heuristic(v[i], v[j]);
+			float b = rd_sample_power_heuristic(v[j], v[i]);
+
+			CHECK(a >= 0.0f && a <= 1.0f);
+			CHECK(b >= 0.0f && b <= 1.0f);
+			CHECK_NEAR(a + b, 1.0, 1e-6);
+		}
+	CHECK_NEAR(rd_sample_power_heuristic(1.0f, 1.0f), 0.5, 0);
+	CHECK_NEAR(rd_sample_power_heuristic(2.0f, 1.0f), 0.8, 1e-7);
+	CHECK_NEAR(rd_sample_power_heuristic(1.0f, 2.0f), 0.2, 1e-7);
+	CHECK_NEAR(rd_sample_power_heuristic(3.0f, 4.0f), 9.0 / 25.0, 1e-7);
+	CHECK_NEAR(rd_sample_power_heuristic(0.0f, 0.0f), 0.5, 0);
+	CHECK_NEAR(rd_sample_power_heuristic(INFINITY, 1.0f), 1.0, 0);
+	CHECK_NEAR(rd_sample_power_heuristic(1.0f, INFINITY), 0.0, 0);
+	CHECK_NEAR(rd_sample_power_heuristic(1.0f, 0.0f), 1.0, 0);
+	CHECK_NEAR(rd_sample_power_heuristic(0.0f, 1.0f), 0.0, 0);
+	/* where pa^2 would overflow or underflow in float */
+	CHECK_NEAR(rd_sample_power_heuristic(FLT_MAX, FLT_MAX / 2), 0.8, 1e-6);
+	CHECK_NEAR(rd_sample_power_heuristic(1e-30f, 2e-30f), 0.2, 1e-6);
+}
+
+static void test_cosine_hemisphere_basic(void)
+{
+	const float edge[] = {0.0f, 1e-7f, 0.25f, 0.5f, 0.75f, ONE_MINUS_ULP};
+	struct rd_pcg32 rng;
+	rd_vec3 d;
+	int i, j;
+
+	d = rd_sample_cosine_hemisphere(0.5f, 0.5f);
+	CHECK_NEAR(d.x, 0.0, 0);
+	CHECK_NEAR(d.y, 0.0, 0);
+	CHECK_NEAR(d.z, 1.0, 0);
+	CHECK_NEAR(rd_sample_cosine_pdf(1.0f), 1.0 / PI_D, 1e-7);
+	CHECK_NEAR(rd_sample_cosine_pdf(-0.5f), 0.0, 0);
+	for (i = 0; i < 6; i++)
+		for (j = 0; j < 6; j++) {
+			d = rd_sample_cosine_hemisphere(edge[i], edge[j]);
+			CHECK(rd_v3_finite(d) && d.z >= 0.0f);
+			CHECK_NEAR(rd_v3_len(d), 1.0, 1e-6);
+		}
+	rd_pcg32_seed(&rng, 7, 1);
+	for (i = 0; i < 100000; i++) {
+		d = rd_sample_cosine_hemisphere(rd_pcg32_unit(&rng),
+						rd_pcg32_unit(&rng));
+		if (!rd_v3_finite(d) || d.z < 0.0f ||
+		    fabsf(rd_v3_len(d) - 1.0f) > 1e-6f) {
+			CHECK(!"cosine sample off the unit hemisphere");
+			break;
+		}
+	}
+}
+
+static void run_cosine_chisq(rd_vec3 n, unsigned seed)
+{
+	struct frame f;
+	struct rd_chisq_result res;
+	double p;
+
+	frame_init(&f, n);
+	p = rd_chisq_sphere(N_SAMPLES, cosine_sample, cosine_pdf, &f, seed,
+			    NULL, &res, report, sizeof(report));
+	printf("  cosine n=(%.3f,%.3f,%.3f): %s\n", f.n.x, f.n.y, f.n.z, report);
+	CHECK(p >= rd_chisq_alpha(N_CHISQ));
+	CHECK(res.dof > 500);
+	CHECK_NEAR(res.pdf_integral, 1.0, 1e-5);
+	CHECK(res.n_pdf_mismatch == 0);
+	CHECK(res.n_valid == N_SAMPLES);
+}
+
+/* alpha = 1e-3 / N_CHISQ per frame */
+static void test_cosine_hemisphere_chisq(void)
+{
+	run_cosine_chisq(rd_v3(0.0f, 0.0f, 1.0f), 1);
+	run_cosine_chisq(rd_v3(0.0f, 0.0f, -1.0f), 2);
+	run_cosine_chisq(rd_v3(1.0f, 2.0f, 3.0f), 3);
+	run_cosine_chisq(rd_v3(0.3f, -0.9f, 0.1f), 4);
+}
+
+/* alpha = 1e-3 / N_CHISQ */
+static void test_uniform_sphere_chisq(void)
+{
+	struct rd_chisq_result res;
+	double p = rd_chisq_sphere(N_SAMPLES, sphere_sample, sphere_pdf, NULL,
+				   5, NULL, &res, report, sizeof(report));
+
+	printf("  uniform sphere: %s\n", report);
+	CHECK(p >= rd_chisq_alpha(N_CHISQ));
+	CHECK_NEAR(res.pdf_integral, 1.0, 1e-9);
+	CHECK(res.n_pdf_mismatch == 0);
+	CHECK(rd_v3_finite(rd_sample_uniform_sphere(0.0f, 0.0f)));
+	CHECK_NEAR(rd_sample_uniform_sphere(0.0f, 0.3f).z, 1.0, 0);
+	CHECK_NEAR(rd_sample_uniform_sphere(ONE_MINUS_ULP, 0.3f).z, -1.0, 1e-6);
+}
+
+/* The triangle (0,0) (1,0) (0,1) in barycentric (b0, b1) on a 16 x 16 grid:
+ * cells below the diagonal hold area h^2, the diagonal ones h^2 / 2, the
+ * rest 0, exactly. alpha = 1e-3 / N_CHISQ. */
+static void test_uniform_triangle(void)
+{
+	enum { G = 16 };
+	static double expected[G * G];
+	static long observed[G * G];
+	const float edge[] = {0.0f, 1e-7f, 0.5f, ONE_MINUS_ULP};
+	struct rd_pcg32 rng;
+	double chi2, p, h2 = 1.0 / (G * G);
+	int i, j, dof, bad = 0;
+
+	for (i = 0; i < G; i++)
+		for (j = 0; j < G; j++) {
+			expected[i * G + j] =
+				2.0 * N_SAMPLES *
+				(i + j < G - 1 ? h2 : i + j == G - 1 ? h2 / 2 : 0.0);
+			observed[i * G + j] = 0;
+		}
+	for (i = 0; i < 4; i++)
+		for (j = 0; j < 4; j++) {
+			float b0, b1;
+
+			rd_sample_uniform_triangle(edge[i], edge[j], &b0, &b1);
+			CHECK(b0 >= 0.0f && b1 >= 0.0f && b0 + b1 <= 1.0f);
+		}
+	rd_pcg32_seed(&rng, 6, 1);
+	for (i = 0; i < N_SAMPLES; i++) {
+		float b0, b1;
+		int ci, cj;
+
+		rd_sample_uniform_triangle(rd_pcg32_unit(&rng),
+					   rd_pcg32_unit(&rng), &b0, &b1);
+		if (!(b0 >= 0.0f && b1 >= 0.0f && b0 + b1 <= 1.0f))
+			bad++;
+		ci = (int)(b0 * G);
+		cj = (int)(b1 * G);
+		ci = ci < 0 ? 0 : ci > G - 1 ? G - 1 : ci;
+		cj = cj < 0 ? 0 : cj > G - 1 ? G - 1 : cj;
+		observed[ci * G + cj]++;
+	}
+	CHECK(bad == 0);
+	p = rd_chisq_pooled(expected, observed, G * G, RD_CHISQ_MIN_EXPECTED,
+			    &chi2, &dof);
+	printf("  triangle: p %.4g, chi2 %.1f, dof %d\n", p, chi2, dof);
+	CHECK(dof == G * (G + 1) / 2 - 1);
+	CHECK(p >= rd_chisq_alpha(N_CHISQ));
+}
+
+/* Q(a, x) against mpmath's gammainc(a, x, inf, regularized=True) */
+static void test_chisq_gamma_q(void)
+{
+	double x;
+
+	for (x = 0.1; x < 40.0; x *= 2.3) {
+		CHECK_NEAR(rd_chisq_gamma_q(1.0, x) / exp(-x), 1.0, 1e-12);
+		CHECK_NEAR(rd_chisq_gamma_q(0.5, x) / erfc(sqrt(x)), 1.0, 1e-10);
+	}
+	CHECK_NEAR(rd_chisq_gamma_q(0.5, 0.01), 0.887537083981715107, 1e-13);
+	CHECK_NEAR(rd_chisq_gamma_q(3.5, 0.5), 0.994828536516515482, 1e-13);
+	/* the 0.99 quantiles of chi-square with 10 and 100 dof */
+	CHECK_NEAR(rd_chisq_gamma_q(5.0, 23.2092511589543597 / 2), 0.01, 1e-12);
+	CHECK_NEAR(rd_chisq_gamma_q(50.0, 135.806723171026781 / 2), 0.01, 1e-12);
+	CHECK_NEAR(rd_chisq_gamma_q(1000.0, 1000.0), 0.495794755819784491, 1e-11);
+	CHECK_NEAR(rd_chisq_gamma_q(1023.5, 1100.0), 0.00952735593309110450,
+		   1e-12);
+	CHECK_NEAR(rd_chisq_gamma_q(3.0, 0.0), 1.0, 0);
+	CHECK_NEAR(rd_chisq_gamma_q(3.0, INFINITY), 0.0, 0);
+}
+
+static void test_chisq_pooled(void)
+{
+	const double e[] = {10.0, 2.0, 10.0, 2.0, 2.0, 0.0};
+	const long o[] = {12, 1, 8, 3, 2, 0};
+	const long o_empty[] = {12, 1, 8, 3, 1, 1};
+	double chi2;
+	int dof;
+	double p = rd_chisq_pooled(e, o, 6, 5.0, &chi2, &dof);
+
+	/* the three 2s pool into one cell of 6 (observed 6) */
+	CHECK(dof == 2);
+	CHECK_NEAR(chi2, 0.8, 1e-12);
+	CHECK_NEAR(p, exp(-0.4), 1e-12);
+	CHECK(rd_chisq_pooled(e, o_empty, 6, 5.0, NULL, NULL) == 0.0);
+}
+
+/* The chi-square routine must be able to fail: each wrong pdf is rejected
+ * at the per-test alpha (p-values are printed; all are far below it). */
+static void test_chisq_rejects_wrong_pdf(void)
+{
+	struct frame f;
+	struct rect_case c = rect_cases[1];
+	struct rd_chisq_opts opts;
+	struct rd_chisq_result res;
+	double p;
+
+	frame_init(&f, rd_v3(0.2f, 0.5f, 0.8f));
+	p = rd_chisq_sphere(N_SAMPLES / 4, cosine_sample, hemisphere_pdf, &f,
+			    11, NULL, &res, report, sizeof(report));
+	printf("  cosine vs uniform hemisphere: %s\n", report);
+	CHECK(p < rd_chisq_alpha(N_CHISQ));
+	CHECK_NEAR(res.pdf_integral, 1.0, 1e-5); /* rejected for its shape */
+
+	f.k = 1.05;
+	p = rd_chisq_sphere(N_SAMPLES, cosine_sample, cos_power_pdf, &f, 12,
+			    NULL, &res, report, sizeof(report));
+	printf("  cosine vs cos^1.05: %s\n", report);
+	CHECK(p < rd_chisq_alpha(N_CHISQ));
+
+	CHECK(rect_case_init(&c));
+	c.by_area = 1;
+	rect_opts(&c, &opts);
+	p = rd_chisq_sphere(N_SAMPLES / 4, rect_sample, rect_pdf, &c, 13,
+			    &opts, &res, report, sizeof(report));
+	printf("  area sampling vs 1/omega (front 0.5): %s\n", report);
+	CHECK(p < rd_chisq_alpha(N_CHISQ));
+}
+
+/* alpha = 1e-3 / N_CHISQ per configuration */
+static void test_sphrect_chisq(void)
+{
+	int i;
+
+	for (i = 0; i < N_RECT_CASES; i++) {
+		struct rect_case *c = &rect_cases[i];
+		struct rd_chisq_opts opts;
+		struct rd_chisq_result res;
+		double p;
+
+		if (!rect_case_init(c)) {
+			printf("  %s: init declined\n", c->name);
+			CHECK(!"init declined");
+			continue;
+		}
+		rect_opts(c, &opts);
+		p = rd_chisq_sphere(N_SAMPLES / 2, rect_sample, rect_pdf, c,
+				    100 + (unsigned)i, &opts, &res, report,
+				    sizeof(report));
+		printf("  %s (omega %.6g%s): %s\n", c->name, c->sr.solid_angle,
+		       opts.cap ? ", cap" : "", report);
+		CHECK(p >= rd_chisq_alpha(N_CHISQ));
+		CHECK(res.dof > 100);
+		/* the cone's measure from the pdf's own integration */
+		CHECK_NEAR(res.pdf_integral, 1.0, 1e-4);
+		CHECK(res.n_pdf_mismatch <= N_SAMPLES / 2 / 100000);
+	}
+}
+
+static void test_sphrect_closed_form(void)
+{
+	const double dist[] = {1e-3, 0.01, 0.5, 1.0, 10.0, 100.0, 500.0};
+	double a = 1.0, worst = 0.0;
+	rd_vec3 corner = UNIT_CORNER, ex = UNIT_EX, ey = UNIT_EY;
+	int i;
+
+	/* A cube face from the centre: 4 pi / 6 */
+	CHECK_NEAR(rd_sphrect_solid_angle(rd_v3(0, 0, 0.5f), corner, ex, ey),
+		   2.0 * PI_D / 3.0, 1e-6);
+	CHECK_NEAR(rd_sphrect_solid_angle(rd_v3(0, 0, -0.5f), corner, ex, ey),
+		   2.0 * PI_D / 3.0, 1e-6);
+
+	/* A square of side a on its axis at distance d:
+	 * 4 asin(a^2 / (a^2 + 4 d^2)) */
+	for (i = 0; i < (int)(sizeof(dist) / sizeof(dist[0])); i++) {
+		double d = dist[i];
+		double ref = 4.0 * asin(a * a / (a * a + 4.0 * d * d));
+		double got = rd_sphrect_solid_angle(rd_v3(0, 0, (float)d),
+						    corner, ex, ey);
+		double rel = fabs(got - ref) / ref;
+
+		worst = fmax(worst, rel);
+		CHECK_NEAR(got / ref, 1.0, 2e-6);
+	}
+	/* The general antiderivative, every chi-square configuration */
+	for (i = 0; i < N_RECT_CASES; i++) {
+		const struct rect_case *c = &rect_cases[i];
+		double ref = rect_case_closed_form(c);
+		double got = rd_sphrect_solid_angle(c->o, c->corner, c->ex, c->ey);
+
+		worst = fmax(worst, fabs(got - ref) / ref);
+		CHECK_NEAR(got / ref, 1.0, 2e-6);
+	}
+	/* Scale invariance: 1e-3 and 1e4 times the "off axis" scene */
+	for (i = 0; i < 2; i++) {
+		const struct rect_case *c = &rect_cases[4];
+		float k = i ? 1e4f : 1e-3f;
+		double ref = rect_case_closed_form(c);
+		double got = rd_sphrect_solid_angle(rd_v3_scale(c->o, k),
+						    rd_v3_scale(c->corner, k),
+						    rd_v3_scale(c->ex, k),
+						    rd_v3_scale(c->ey, k));
+
+		worst = fmax(worst, fabs(got - ref) / ref);
+		CHECK_NEAR(got / ref, 1.0, 2e-6);
+	}
+	printf("  worst relative error %.3g (tolerance 2e-6)\n", worst);
+}
+
+/* Midpoint rule on a 1000 x 1000 grid of |cos| / r^2 dA, in double */
+static double rect_brute_force(const struct rect_case *c)
+{
+	enum { G = 1000 };
+	double ex[3] = {c->ex.x, c->ex.y, c->ex.z};
+	double ey[3] = {c->ey.x, c->ey.y, c->ey.z};
+	double oc[3] = {(double)c->corner.x - c->o.x, (double)c->corner.y - c->o.y,
+			(double)c->corner.z - c->o.z};
+	double n[3] = {ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2],
+		       ex[0] * ey[1] - ex[1] * ey[0]};
+	double area = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]), sum = 0.0;
+	int i, j, k;
+
+	for (k = 0; k < 3; k++)
+		n[k] /= area;
+	for (i = 0; i < G; i++) {
+		double s = (i + 0.5) / G;
+
+		for (j = 0; j < G; j++) {
+			double t = (j + 0.5) / G, p[3], r2, h;
+
+			for (k = 0; k < 3; k++)
+				p[k] = oc[k] + s * ex[k] + t * ey[k];
+			r2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+			h = fabs(p[0] * n[0] + p[1] * n[1] + p[2] * n[2]);
+			sum += h / (r2 * sqrt(r2));
+		}
+	}
+	return sum * area / ((double)G * G);
+}
+
+/* Tolerance 1e-4 relative: the midpoint rule's error here is below 1e-5
+ * for the nearest point (0.05 from the plane, cells of 1e-3). */
+static void test_sphrect_brute_force(void)
+{
+	double worst = 0.0;
+	int i;
+
+	for (i = 1; i < N_RECT_CASES; i++) {
+		const struct rect_case *c = &rect_cases[i];
+		double ref = rect_brute_force(c);
+		double got = rd_sphrect_solid_angle(c->o, c->corner, c->ex, c->ey);
+
+		worst = fmax(worst, fabs(got - ref) / ref);
+		CHECK_NEAR(got / ref, 1.0, 1e-4);
+	}
+	printf("  worst relative error %.3g (tolerance 1e-4)\n", worst);
+}
+
+/* 1e6 samples, the edges of the unit square included, over configurations
+ * from 1e-3 to 1e4 times the light's size: always on the rectangle. */
+static void test_sphrect_points_on_rect(void)
+{
+	const float edge[] = {0.0f, 0x1p-24f, 1e-7f, 0.5f, 0.999f, ONE_MINUS_ULP};
+	struct rect_case extra[] = {
+		RECT("tiny light", V(0.0f, 0.1f, 0.5f), V(-5e-4f, -5e-4f, 0.0f),
+		     V(1e-3f, 0, 0), V(0, 1e-3f, 0)),
+		RECT("huge light", V(3.0f, -7.0f, 1.0f), V(-500.0f, -500.0f, 0.0f),
+		     V(1000.0f, 0, 0), V(0, 1000.0f, 0)),
+		RECT("far 1e4", V(0.0f, 0.0f, 1e4f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+		RECT("in plane", V(3.0f, 0.0f, 0.0f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+		RECT("far side", V(-900.0f, 20.0f, 40.0f), UNIT_CORNER, UNIT_EX,
+		     UNIT_EY),
+	};
+	enum { N_EXTRA = sizeof(extra) / sizeof(extra[0]) };
+	struct rect_case *all[N_RECT_CASES + N_EXTRA];
+	struct rd_pcg32 rng;
+	long bad_nan = 0, bad_st = 0, bad_plane = 0, bad_out = 0, total = 0;
+	double worst = 0.0;
+	int i, n = 0, per;
+
+	for (i = 0; i < N_RECT_CASES; i++)
+		all[n++] = &rect_cases[i];
+	for (i = 0; i < N_EXTRA; i++)
+		all[n++] = &extra[i];
+	per = 1000000 / n + 1;
+	rd_pcg32_seed(&rng, 21, 3);
+	for (i = 0; i < n; i++) {
+		struct rect_case *c = all[i];
+		double size = fmax(rd_v3_len(c->ex), rd_v3_len(c->ey));
+		double nx = (double)c->ex.y * c->ey.z - (double)c->ex.z * c->ey.y;
+		double ny = (double)c->ex.z * c->ey.x - (double)c->ex.x * c->ey.z;
+		double nz = (double)c->ex.x * c->ey.y - (double)c->ex.y * c->ey.x;
+		double nl = sqrt(nx * nx + ny * ny + nz * nz);
+		int j;
+
+		rect_case_init(c);
+		for (j = 0; j < per; j++) {
+			float u, v, so, to;
+			rd_vec3 p;
+			double q[3], s, t, h;
+
+			if (j < 36) {
+				u = edge[j % 6];
+				v = edge[j / 6];
+			} else {
+				u = rd_pcg32_unit(&rng);
+				v = rd_pcg32_unit(&rng);
+			}
+			p = rd_sphrect_sample_st(&c->sr, u, v, &so, &to);
+			total++;
+			if (!rd_v3_finite(p) || isnan(so) || isnan(to)) {
+				bad_nan++;
+				continue;
+			}
+			q[0] = (double)p.x - c->corner.x;
+			q[1] = (double)p.y - c->corner.y;
+			q[2] = (double)p.z - c->corner.z;
+			s = (q[0] * c->ex.x + q[1] * c->ex.y + q[2] * c->ex.z) /
+			    ((double)rd_v3_dot(c->ex, c->ex));
+			t = (q[0] * c->ey.x + q[1] * c->ey.y + q[2] * c->ey.z) /
+			    ((double)rd_v3_dot(c->ey, c->ey));
+			h = fabs(q[0] * nx + q[1] * ny + q[2] * nz) / nl;
+			if (s < -1e-5 || s > 1.0 + 1e-5 || t < -1e-5 ||
+			    t > 1.0 + 1e-5)
+				bad_out++;
+			if (!(so >= 0.0f && so <= 1.0f && to >= 0.0f &&
+			      to <= 1.0f) ||
+			    fabs(s - so) > 1e-5 || fabs(t - to) > 1e-5)
+				bad_st++;
+			if (h > 1e-5 * size)
+				bad_plane++;
+			worst = fmax(worst, fmax(fmax(-s, s - 1.0), fmax(-t, t - 1.0)));
+		}
+	}
+	printf("  %ld samples, worst overshoot of s, t %.3g\n", total, worst);
+	CHECK(total >= 1000000);
+	CHECK(bad_nan == 0);
+	CHECK(bad_out == 0);
+	CHECK(bad_st == 0);
+	CHECK(bad_plane == 0);
+}
+
+static void test_sphrect_guards(void)
+{
+	rd_vec3 corner = UNIT_CORNER, ex = UNIT_EX, ey = UNIT_EY;
+	struct rd_sphrect sr;
+	rd_vec3 p;
+
+	/* 1e4 away: 1e-8 sr, below the guard, falls back to area sampling */
+	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1e4f), corner, ex, ey) == 0);
+	CHECK(sr.solid_angle == 0.0f);
+	p = rd_sphrect_sample(&sr, 0.25f, 0.75f);
+	CHECK_NEAR(p.x, -0.25, 1e-7);
+	CHECK_NEAR(p.y, 0.25, 1e-7);
+	CHECK(rd_sphrect_solid_angle(rd_v3(0, 0, 1e4f), corner, ex, ey) == 0.0f);
+	/* 1e3 away: 1e-6 sr, just above it */
+	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 999.0f), corner, ex, ey) == 1);
+	/* in the plane, outside and inside the rectangle, and nearly so */
+	CHECK(rd_sphrect_init(&sr, rd_v3(2.0f, 0, 0), corner, ex, ey) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, 0), corner, ex, ey) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, 1e-9f), corner, ex, ey) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, -1e-9f), corner, ex, ey) == 0);
+	/* just above the rectangle: the whole hemisphere, nearly */
+	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, 1e-5f), corner, ex, ey) == 1);
+	CHECK(sr.solid_angle > 6.28f && sr.solid_angle <= 2.0f * RD_SAMPLE_PI);
+	/* degenerate, skewed and non-finite lights and points */
+	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1), corner, rd_v3(0, 0, 0), ey) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1), corner, ex, ex) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1), corner, ex,
+			      rd_v3(0.5f, 1.0f, 0)) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0, NAN, 1), corner, ex, ey) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, INFINITY), corner, ex, ey) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1), corner,
+			      rd_v3(FLT_MAX, 0, 0), rd_v3(0, FLT_MAX, 0)) == 0);
+	/* the pdf helper agrees with init bit for bit */
+	CHECK(rd_sphrect_init(&sr, rd_v3(0.3f, 0.1f, 0.2f), corner, ex, ey) == 1);
+	CHECK(sr.solid_angle ==
+	      rd_sphrect_solid_angle(rd_v3(0.3f, 0.1f, 0.2f), corner, ex, ey));
+}
+
+/* The same light seen from a point and from its mirror image through the
+ * light's plane, and with corner and edges permuted, has one solid angle. */
+static void test_sphrect_symmetry(void)
+{
+	rd_vec3 corner = UNIT_CORNER, ex = UNIT_EX, ey = UNIT_EY;
+	const rd_vec3 pts[] = {{0.3f, -0.2f, 0.8f}, {2.0f, 1.5f, 0.7f},
+			       {0.01f, 0.02f, 0.003f}, {7.0f, -3.0f, 0.2f}};
+	int i;
+
+	for (i = 0; i < 4; i++) {
+		rd_vec3 o = pts[i], m = rd_v3(o.x, o.y, -o.z);
+		float a = rd_sphrect_solid_angle(o, corner, ex, ey);
+		float b = rd_sphrect_solid_angle(m, corner, ex, ey);
+		/* the same rectangle from the opposite corner, edges swapped */
+		float c = rd_sphrect_solid_angle(o, rd_v3(0.5f, 0.5f, 0), rd_v3_neg(ey),
+						 rd_v3_neg(ex));
+
+		CHECK(a > 0.0f);
+		CHECK_NEAR(b / a, 1.0, 1e-6);
+		CHECK_NEAR(c / a, 1.0, 1e-6);
+	}
+}
+
+int main(void)
+{
+	rect_cases_setup();
+	RUN(test_power_heuristic);
+	RUN(test_cosine_hemisphere_basic);
+	RUN(test_chisq_gamma_q);
+	RUN(test_chisq_pooled);
+	RUN(test_cosine_hemisphere_chisq);
+	RUN(test_uniform_sphere_chisq);
+	RUN(test_uniform_triangle);
+	RUN(test_chisq_rejects_wrong_pdf);
+	RUN(test_sphrect_closed_form);
+	RUN(test_sphrect_brute_force);
+	RUN(test_sphrect_chisq);
+	RUN(test_sphrect_points_on_rect);
+	RUN(test_sphrect_guards);
+	RUN(test_sphrect_symmetry);
+	TEST_MAIN_END();
+}

@@ -1,0 +1,220 @@
+/* The JSON scene loader: the built-in Cornell box is the shared
+ * description; bad input gets an error naming the file and field. */
+#include "../test.h"
+
+#include "core/mem.h"
+#include "scene/scene.h"
+
+static struct rd_scene *parse(const char *json, struct rd_error *err)
+{
+	struct rd_scene *s = NULL;
+	rd_error_clear(err);
+	rd_scene_parse_json(json, strlen(json), "t.json", &s, err);
+	return s;
+}
+
+static void builtin_cornell_is_the_shared_scene(void)
+{
+	struct rd_error err;
+	struct rd_scene *s = NULL;
+	CHECK(rd_scene_load("builtin:cornell", &s, &err) == RD_OK);
+	if (!s)
+		return;
+	/* 15 quads of walls and blocks plus the light quad, as triangle pairs */
+	CHECK(s->ntriangles == 32);
+	CHECK(s->nlights == 1);
+	CHECK(s->lights[0].kind == RD_LIGHT_RECT);
+	CHECK_NEAR(s->lights[0].area, 0.13 * 0.105, 1e-7);
+	CHECK_NEAR(s->lights[0].radiance.x, 17, 0);
+	CHECK_NEAR(s->lights[0].radiance.y, 12, 0);
+	CHECK_NEAR(s->lights[0].radiance.z, 4, 0);
+	CHECK_NEAR(s->lights[0].n.y, -1, 1e-6); /* emits downwards */
+	CHECK(!s->lights[0].two_sided);
+	CHECK(s->max_bounces == 8);
+	CHECK(s->width == 512 && s->height == 512);
+	CHECK_NEAR(s->camera.vfov_deg, 39.307648, 1e-5);
+	CHECK_NEAR(s->camera.origin.z, -0.8, 1e-7);
+	/* both triangles of the light quad point at the one light */
+	int light_tris = 0;
+	for (size_t t = 0; t < s->ntriangles; t++)
+		light_tris += s->tri_light[t] == 0;
+	CHECK(light_tris == 2);
+
+	/* the shared file itself loads to the same triangles */
+	struct rd_scene *f = NULL;
+	if (rd_scene_load("../shared/scenes/cornell-pcg/scene.json", &f, &err) == RD_OK) {
+		CHECK(f->ntriangles == s->ntriangles);
+		CHECK(memcmp(f->positions, s->positions, 9 * s->ntriangles * sizeof(float)) == 0);
+		rd_scene_destroy(f);
+	} else {
+		printf("  shared scene not loaded: %s\n", err.msg);
+		CHECK(0);
+	}
+	rd_scene_destroy(s);
+}
+
+static void builtin_furnace_is_closed(void)
+{
+	struct rd_error err;
+	struct rd_scene *s = NULL;
+	CHECK(rd_scene_load("builtin:furnace", &s, &err) == RD_OK);
+	if (!s)
+		return;
+	CHECK(s->ntriangles == 1280);
+	CHECK(s->nlights == 1280);
+	CHECK(s->max_bounces == -1);
+	/* every normal points inwards (towards the camera at the centre) */
+	int inward = 1;
+	for (size_t t = 0; t < s->ntriangles; t++) {
+		const float *p = s->positions + 9 * t;
+		inward &= rd_v3_dot(s->tri_normal[t], rd_v3(p[0], p[1], p[2])) < 0;
+	}
+	CHECK(inward);
+	/* light selection probabilities sum to 1 */
+	double sum = 0;
+	for (size_t i = 0; i < s->nlights; i++)
+		sum += rd_scene_light_pick_pdf(s, i);
+	CHECK_NEAR(sum, 1.0, 1e-5);
+	rd_scene_destroy(s);
+}
+
+#define MINI_HEAD                                                              \
+	"{\"materials\":{\"w\":{\"type\":\"lambert\",\"albedo\":[0.5,0.5,0.5]}},"    \
+	"\"camera\":{\"origin\":[0,0,-1],\"target\":[0,0,0],\"up\":[0,1,0],\"vfov_deg\":40},"
+
+static void expect_error(const char *json, const char *needle)
+{
+	struct rd_error err;
+	struct rd_scene *s = parse(json, &err);
+	CHECK(s == NULL);
+	CHECK(err.code == RD_ERR_INPUT);
+	if (!strstr(err.msg, needle)) {
+		printf("  message \"%s\" lacks \"%s\"\n", err.msg, needle);
+		CHECK(0);
+	}
+	if (strncmp(err.msg, "t.json: ", 8) != 0) {
+		printf("  message \"%s\" does not name the file\n", err.msg);
+		CHECK(0);
+	}
+	rd_scene_destroy(s);
+}
+
+static void malformed_json_names_line(void)
+{
+	expect_error("{\n\"camera\": {\n  \"origin\": [0, 0,, 1]\n}\n}", "line 3");
+	expect_error("", "malformed JSON");
+	expect_error("[1, 2]", "not a JSON object");
+}
+
+static void unknown_material(void)
+{
+	expect_error(MINI_HEAD "\"shapes\":[{\"material\":\"nope\",\"triangles\":[[[0,0,0],[1,0,0],[0,1,0]]]}]}",
+		     "shapes[0].material: unknown material \"nope\"");
+	expect_error("{\"materials\":{\"m\":{\"type\":\"velvet\"}}}", "materials.m.type");
+}
+
+static void non_finite_vertex(void)
+{
+	expect_error(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"triangles\":[[[0,0,0],[1e999,0,0],[0,1,0]]]}]}",
+		     "shapes[0].triangles[0][1][0]: not a finite number");
+	expect_error(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"triangles\":[[[0,0,0],[\"NaN\",0,0],[0,1,0]]]}]}",
+		     "shapes[0].triangles[0][1][0]: not a number");
+}
+
+static void zero_area_light(void)
+{
+	expect_error(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"triangles\":[[[0,0,0],[1,0,0],[0,1,0]]]}],"
+			       "\"lights\":[{\"type\":\"quad\",\"radiance\":[1,1,1],\"quad\":[[0,0,0],[1,0,0],[2,0,0],[3,0,0]]}]}",
+		     "lights[0].quad: zero-area light");
+}
+
+static void wrong_types_and_ranges(void)
+{
+	expect_error(MINI_HEAD "\"shapes\":{}}", "shapes: not an array");
+	expect_error(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"quads\":[[[0,0,0],[1,0,0]]]}]}",
+		     "shapes[0].quads[0]: not an array of 4 points");
+	expect_error(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"positions\":[0,0,0,1,0,0,0,1,0],\"indices\":[0,1,3]}]}",
+		     "shapes[0].indices[2]: 3 is outside [0, 2]");
+	expect_error("{\"materials\":{\"w\":{\"type\":\"lambert\",\"albedo\":[2,0,0]}}}",
+		     "materials.w.albedo: each channel must be in [0, 1]");
+	expect_error(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"triangles\":[[[0,0,0],[1,0,0],[0,1,0]]]}],"
+			       "\"render\":{\"width\":100000}}",
+		     "render.width: 100000 is outside [1, 16384]");
+	expect_error("{\"materials\":{\"w\":{\"type\":\"lambert\"}},\"shapes\":[{\"material\":\"w\","
+		     "\"triangles\":[[[0,0,0],[1,0,0],[0,1,0]]]}]}",
+		     "camera: missing");
+	expect_error("{\"camera\":{\"origin\":[0,0,0],\"target\":[0,0,0],\"vfov_deg\":40},"
+		     "\"materials\":{\"w\":{\"type\":\"lambert\"}},\"shapes\":[{\"material\":\"w\","
+		     "\"triangles\":[[[0,0,0],[1,0,0],[0,1,0]]]}]}",
+		     "camera.target: equals camera.origin");
+}
+
+static void minimal_scene_parses(void)
+{
+	struct rd_error err;
+	struct rd_scene *s = parse(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"positions\":[0,0,0,1,0,0,0,1,0,1,1,0],"
+					     "\"indices\":[0,1,2,1,3,2]}],"
+					     "\"lights\":[{\"type\":\"triangle\",\"radiance\":[2,2,2],\"two_sided\":true,"
+					     "\"triangle\":[[0,0,1],[1,0,1],[0,1,1]]}]}",
+				   &err);
+	CHECK(s != NULL);
+	if (!s) {
+		printf("  %s\n", err.msg);
+		return;
+	}
+	CHECK(s->ntriangles == 3);
+	CHECK(s->nlights == 1);
+	CHECK(s->lights[0].kind == RD_LIGHT_TRIANGLE);
+	CHECK(s->lights[0].two_sided);
+	CHECK_NEAR(s->lights[0].area, 0.5, 1e-6);
+	rd_scene_destroy(s);
+}
+
+static void missing_file_is_io_error(void)
+{
+	struct rd_error err;
+	struct rd_scene *s = NULL;
+	CHECK(rd_scene_load("/nonexistent/dir/scene.json", &s, &err) == RD_ERR_IO);
+	CHECK(strstr(err.msg, "/nonexistent/dir/scene.json") != NULL);
+	CHECK(rd_scene_load("builtin:nope", &s, &err) == RD_ERR_INPUT);
+	CHECK(s == NULL);
+}
+
+/* Every allocation failure during a load is an error, never a crash (and,
+ * under ASan, never a leak). */
+static void allocation_failures_are_errors(void)
+{
+	int failures = 0, successes = 0;
+	for (long n = 0; n < 400; n++) {
+		struct rd_error err;
+		struct rd_scene *s = NULL;
+		rd_mem_fail_after(n);
+		enum rd_status st = rd_scene_load("builtin:cornell", &s, &err);
+		rd_mem_fail_after(-1);
+		if (st == RD_OK) {
+			successes++;
+			rd_scene_destroy(s);
+			break;
+		}
+		CHECK(st == RD_ERR_NOMEM);
+		CHECK(s == NULL);
+		failures++;
+	}
+	CHECK(failures > 5);
+	CHECK(successes == 1);
+}
+
+int main(void)
+{
+	RUN(builtin_cornell_is_the_shared_scene);
+	RUN(builtin_furnace_is_closed);
+	RUN(malformed_json_names_line);
+	RUN(unknown_material);
+	RUN(non_finite_vertex);
+	RUN(zero_area_light);
+	RUN(wrong_types_and_ranges);
+	RUN(minimal_scene_parses);
+	RUN(missing_file_is_io_error);
+	RUN(allocation_failures_are_errors);
+	TEST_MAIN_END();
+}
