@@ -16,14 +16,23 @@
  * per subinterval (not halved on each split), so a jump in the pdf (a
  * light's outline, the horizon) is refined to max_depth and no further:
  * 2^-26 of a cell's phi width is ~1e-9 rad, finer than a float direction.
- * Adaptivity cannot see what falls between its first points, so cells on
- * the support's edge (a zero and a nonzero value seen) and their neighbours
- * are integrated again from a finer start: the sharp tip of a light seen
- * at a grazing angle pokes ~1/100 of a cell into the next one. */
+ * Adaptivity cannot see what falls between its first points, so some cells
+ * are integrated again from a finer start (the sharp tip of a light seen at
+ * a grazing angle pokes ~1/200 of a cell into the next one): cells with a
+ * jump and their neighbours, repeated while that finds new jumps, and cells
+ * where a sample met a positive pdf but the integration saw none. A jump is
+ * a leaf of an inner integral narrower than 2^-12 of the cell whose values
+ * still differ by 1e-3 of the cell's largest: a continuous pdf, kinks
+ * included, changes less over so short a step. Supports thinner than ~1/256
+ * of a cell can still be missed; that shows as samples in empty cells (and
+ * p = 0), never as a false pass. */
 #define EPS_INNER 1e-10
 #define EPS_OUTER 1e-10
-#define MIN_DEPTH 3
-#define MIN_DEPTH_EDGE 6
+#define MIN_DEPTH 2
+#define MIN_DEPTH_EDGE_INNER 6
+#define MIN_DEPTH_EDGE_OUTER 4
+#define JUMP_DEPTH 12
+#define MAX_REFINE_PASSES 64
 #define MAX_DEPTH_INNER 26
 #define MAX_DEPTH_OUTER 20
 
@@ -31,18 +40,21 @@ struct integ {
 	rd_chisq_pdf_fn pdf;
 	void *ctx;
 	double t[3], b[3], n[3]; /* the grid's frame */
-	double c;                /* cos theta of the inner integral */
-	double pa, pb;           /* its phi range */
-	int min_depth;
-	double vmin, vmax; /* the pdf values seen in this cell */
+	double c;		 /* cos theta of the inner integral */
+	double pa, pb;		 /* its phi range */
+	int min_depth_inner, min_depth_outer;
+	double vmax;	  /* the largest pdf value seen in this cell */
+	double tiny_step; /* the largest change over an inner leaf < 2^-12 */
 	long evals;
 };
 
 typedef double (*integrand)(struct integ *it, double x);
 
+static double inner_f(struct integ *it, double phi);
+
 static double simpson_rec(struct integ *it, integrand f, double a, double b,
 			  double fa, double fm, double fb, double whole,
-			  double eps, int depth, int max_depth)
+			  double eps, int depth, int min_depth, int max_depth)
 {
 	double m = 0.5 * (a + b), lm = 0.5 * (a + m), rm = 0.5 * (m + b);
 	double flm = f(it, lm), frm = f(it, rm);
@@ -51,36 +63,46 @@ static double simpson_rec(struct integ *it, integrand f, double a, double b,
 	double delta = left + right - whole;
 
 	if (depth >= max_depth ||
-	    (depth >= it->min_depth && fabs(delta) <= 15.0 * eps))
+	    (depth >= min_depth && fabs(delta) <= 15.0 * eps)) {
+		if (f == inner_f && depth >= JUMP_DEPTH) {
+			double hi =
+			    fmax(fmax(fmax(fa, flm), fmax(fm, frm)), fb);
+			double lo =
+			    fmin(fmin(fmin(fa, flm), fmin(fm, frm)), fb);
+
+			it->tiny_step = fmax(it->tiny_step, hi - lo);
+		}
 		return left + right + delta / 15.0;
+	}
 	return simpson_rec(it, f, a, m, fa, flm, fm, left, eps, depth + 1,
-			   max_depth) +
+			   min_depth, max_depth) +
 	       simpson_rec(it, f, m, b, fm, frm, fb, right, eps, depth + 1,
-			   max_depth);
+			   min_depth, max_depth);
 }
 
 static double simpson(struct integ *it, integrand f, double a, double b,
-		      double eps, int max_depth)
+		      double eps, int min_depth, int max_depth)
 {
 	double fa = f(it, a), fm = f(it, 0.5 * (a + b)), fb = f(it, b);
 	double whole = (b - a) / 6.0 * (fa + 4.0 * fm + fb);
 
-	return simpson_rec(it, f, a, b, fa, fm, fb, whole, eps, 0, max_depth);
+	return simpson_rec(it, f, a, b, fa, fm, fb, whole, eps, 0, min_depth,
+			   max_depth);
 }
 
 static double pdf_at(struct integ *it, double c, double phi)
 {
 	double s = sqrt(fmax((1.0 - c) * (1.0 + c), 0.0));
 	double lx = s * cos(phi), ly = s * sin(phi);
-	rd_vec3 d = rd_v3((float)(lx * it->t[0] + ly * it->b[0] + c * it->n[0]),
-			  (float)(lx * it->t[1] + ly * it->b[1] + c * it->n[1]),
-			  (float)(lx * it->t[2] + ly * it->b[2] + c * it->n[2]));
+	rd_vec3 d =
+	    rd_v3((float)(lx * it->t[0] + ly * it->b[0] + c * it->n[0]),
+		  (float)(lx * it->t[1] + ly * it->b[1] + c * it->n[1]),
+		  (float)(lx * it->t[2] + ly * it->b[2] + c * it->n[2]));
 
 	double v;
 
 	it->evals++;
 	v = it->pdf(it->ctx, d);
-	it->vmin = fmin(it->vmin, v);
 	it->vmax = fmax(it->vmax, v);
 	return v;
 }
@@ -94,7 +116,7 @@ static double outer_f(struct integ *it, double c)
 {
 	it->c = c;
 	return simpson(it, inner_f, it->pa, it->pb, EPS_INNER,
-		       MAX_DEPTH_INNER);
+		       it->min_depth_inner, MAX_DEPTH_INNER);
 }
 
 /* Grid geometry */
@@ -117,8 +139,8 @@ static void ring_bounds(const struct grid *g, int r, double *lo, double *hi)
 	}
 	*lo = g->cap_cos + (1.0 - g->cap_cos) * (r - 1) / (g->nt - 1);
 	*hi = r + 1 == g->nt
-		      ? 1.0
-		      : g->cap_cos + (1.0 - g->cap_cos) * r / (g->nt - 1);
+		  ? 1.0
+		  : g->cap_cos + (1.0 - g->cap_cos) * r / (g->nt - 1);
 }
 
 static int cell_of(const struct grid *g, double c, double phi)
@@ -151,28 +173,44 @@ static int cell_of(const struct grid *g, double c, double phi)
 
 static double cell_expected[RD_CHISQ_MAX_CELLS];
 static long cell_observed[RD_CHISQ_MAX_CELLS];
-static unsigned char cell_edge[RD_CHISQ_MAX_CELLS];
+static unsigned char cell_flags[RD_CHISQ_MAX_CELLS];
 
-/* The probability of cell (r, k); *edge: whether a zero and a nonzero pdf
- * value were seen in it */
+enum {
+	CELL_JUMP = 1,	/* the pdf jumps inside */
+	CELL_BLIND = 2, /* the integration saw no positive value */
+	CELL_SEEN = 4,	/* a sample in it met a positive pdf */
+	CELL_FINE = 8,	/* integrated from the finer start */
+	CELL_TODO = 16,
+};
+
+/* The probability of cell (r, k); updates its JUMP, BLIND and FINE flags */
 static double cell_integrate(struct integ *it, const struct grid *g, int r,
-			     int k, int min_depth, unsigned char *edge)
+			     int k, int fine)
 {
+	unsigned char *fl = &cell_flags[r * g->np + k];
 	double clo, chi, pr;
 
 	ring_bounds(g, r, &clo, &chi);
 	it->pa = 2.0 * PI_D * k / g->np;
 	it->pb = 2.0 * PI_D * (k + 1) / g->np;
-	it->min_depth = min_depth;
-	it->vmin = INFINITY;
-	it->vmax = -INFINITY;
-	pr = simpson(it, outer_f, clo, chi, EPS_OUTER, MAX_DEPTH_OUTER);
-	*edge = it->vmin <= 0.0 && it->vmax > 0.0;
+	it->min_depth_inner = fine ? MIN_DEPTH_EDGE_INNER : MIN_DEPTH;
+	it->min_depth_outer = fine ? MIN_DEPTH_EDGE_OUTER : MIN_DEPTH;
+	it->vmax = 0.0;
+	it->tiny_step = 0.0;
+	pr = simpson(it, outer_f, clo, chi, EPS_OUTER, it->min_depth_outer,
+		     MAX_DEPTH_OUTER);
+	*fl &= (unsigned char)~(CELL_JUMP | CELL_BLIND);
+	if (it->tiny_step > 1e-3 * it->vmax)
+		*fl |= CELL_JUMP;
+	if (!(it->vmax > 0.0))
+		*fl |= CELL_BLIND;
+	if (fine)
+		*fl |= CELL_FINE;
 	return pr;
 }
 
-/* Whether cell (r, k) or one of its eight neighbours is on the edge */
-static int near_edge(const struct grid *g, int r, int k)
+/* Whether cell (r, k) or one of its eight neighbours has a jump */
+static int near_jump(const struct grid *g, int r, int k)
 {
 	int dr, dk;
 
@@ -181,10 +219,49 @@ static int near_edge(const struct grid *g, int r, int k)
 			int rr = r + dr, kk = (k + dk + g->np) % g->np;
 
 			if (rr >= 0 && rr < g->nt &&
-			    (cell_edge[rr * g->np + kk] & 1))
+			    (cell_flags[rr * g->np + kk] & CELL_JUMP))
 				return 1;
 		}
 	return 0;
+}
+
+/* Every cell's probability into cell_expected */
+static void integrate_cells(struct integ *it, const struct grid *g)
+{
+	int r, k, pass;
+
+	for (r = 0; r < g->nt; r++)
+		for (k = 0; k < g->np; k++)
+			cell_expected[r * g->np + k] =
+			    cell_integrate(it, g, r, k, 0);
+	for (pass = 0; pass < MAX_REFINE_PASSES; pass++) {
+		int todo = 0;
+
+		for (r = 0; r < g->nt; r++)
+			for (k = 0; k < g->np; k++) {
+				unsigned char *fl = &cell_flags[r * g->np + k];
+
+				if (*fl & CELL_FINE)
+					continue;
+				if (near_jump(g, r, k) ||
+				    ((*fl & CELL_SEEN) && (*fl & CELL_BLIND))) {
+					*fl |= CELL_TODO;
+					todo++;
+				}
+			}
+		if (!todo)
+			break;
+		for (r = 0; r < g->nt; r++)
+			for (k = 0; k < g->np; k++) {
+				unsigned char *fl = &cell_flags[r * g->np + k];
+
+				if (!(*fl & CELL_TODO))
+					continue;
+				*fl &= (unsigned char)~CELL_TODO;
+				cell_expected[r * g->np + k] =
+				    cell_integrate(it, g, r, k, 1);
+			}
+	}
 }
 
 double rd_chisq_sphere(int n_samples, rd_chisq_sample_fn sample,
@@ -200,7 +277,7 @@ double rd_chisq_sphere(int n_samples, rd_chisq_sample_fn sample,
 	struct rd_pcg32 rng;
 	rd_vec3 axis, tt, bb;
 	double chi2 = 0.0, worst = -1.0;
-	int i, r, k, dof = 0, ncell, worst_cell = -1;
+	int i, dof = 0, ncell, worst_cell = -1;
 
 	if (opts)
 		o = *opts;
@@ -226,15 +303,18 @@ double rd_chisq_sphere(int n_samples, rd_chisq_sample_fn sample,
 	it.n[0] = axis.x, it.n[1] = axis.y, it.n[2] = axis.z;
 
 	/* Sample and bin */
-	for (i = 0; i < ncell; i++)
+	for (i = 0; i < ncell; i++) {
 		cell_observed[i] = 0;
+		cell_flags[i] = 0;
+	}
 	rd_pcg32_seed(&rng, seed, 0x5eedc415u);
 	for (i = 0; i < n_samples; i++) {
 		float u1 = rd_pcg32_unit(&rng), u2 = rd_pcg32_unit(&rng);
 		float pdf_s = -1.0f;
 		int valid = 1;
 		rd_vec3 d = sample(ctx, u1, u2, &pdf_s, &valid);
-		double dx, dy, dz, len, lx, ly, lz;
+		double dx, dy, dz, len, lx, ly, lz, pd;
+		int cell;
 
 		if (!valid)
 			continue;
@@ -248,14 +328,15 @@ double rd_chisq_sphere(int n_samples, rd_chisq_sample_fn sample,
 		lx = dx * it.t[0] + dy * it.t[1] + dz * it.t[2];
 		ly = dx * it.b[0] + dy * it.b[1] + dz * it.b[2];
 		lz = dx * it.n[0] + dy * it.n[1] + dz * it.n[2];
-		cell_observed[cell_of(&g, fmin(fmax(lz, -1.0), 1.0),
-				      atan2(ly, lx))]++;
+		cell = cell_of(&g, fmin(fmax(lz, -1.0), 1.0), atan2(ly, lx));
+		cell_observed[cell]++;
 		rr.n_valid++;
+		pd = pdf(ctx, rd_v3((float)dx, (float)dy, (float)dz));
+		if (pd > 0.0)
+			cell_flags[cell] |= CELL_SEEN;
 		if (pdf_s >= 0.0f) {
-			double pd = pdf(ctx, rd_v3((float)dx, (float)dy,
-						   (float)dz));
 			double err = fabs(pdf_s - pd);
-			double rel = err == 0.0 ? 0.0 : err / fmax(pd, 1e-300);
+			double rel = err == 0.0 ? 0.0 : err / fmax(pd, pdf_s);
 
 			if (rel > 1e-3)
 				rr.n_pdf_mismatch++;
@@ -264,24 +345,8 @@ double rd_chisq_sphere(int n_samples, rd_chisq_sample_fn sample,
 		}
 	}
 
-	/* Expected counts: the pdf integrated over each cell (dω = dcos dphi),
-	 * then again from a finer start near the support's edge */
-	for (r = 0; r < g.nt; r++)
-		for (k = 0; k < g.np; k++)
-			cell_expected[r * g.np + k] = cell_integrate(
-				&it, &g, r, k, MIN_DEPTH, &cell_edge[r * g.np + k]);
-	for (r = 0; r < g.nt; r++)
-		for (k = 0; k < g.np; k++)
-			if (near_edge(&g, r, k))
-				cell_edge[r * g.np + k] |= 2;
-	for (r = 0; r < g.nt; r++)
-		for (k = 0; k < g.np; k++) {
-			unsigned char e;
-
-			if (cell_edge[r * g.np + k] & 2)
-				cell_expected[r * g.np + k] = cell_integrate(
-					&it, &g, r, k, MIN_DEPTH_EDGE, &e);
-		}
+	/* Expected counts: the pdf over each cell (dω = dcos dphi) */
+	integrate_cells(&it, &g);
 	for (i = 0; i < ncell; i++) {
 		rr.pdf_integral += cell_expected[i];
 		cell_expected[i] *= n_samples;
@@ -321,8 +386,8 @@ double rd_chisq_sphere(int n_samples, rd_chisq_sample_fn sample,
 			 "non-finite %ld, in empty cells %ld; worst cell "
 			 "(%d,%d) obs %ld exp %.1f; %ld pdf evals",
 			 rr.p_value, chi2, dof, rr.n_valid, n_samples,
-			 rr.pdf_integral, rr.n_pdf_mismatch,
-			 rr.max_pdf_rel_err, rr.n_bad, rr.n_in_empty, wr, wk,
+			 rr.pdf_integral, rr.n_pdf_mismatch, rr.max_pdf_rel_err,
+			 rr.n_bad, rr.n_in_empty, wr, wk,
 			 worst_cell < 0 ? 0L : cell_observed[worst_cell],
 			 worst_cell < 0 ? 0.0 : cell_expected[worst_cell],
 			 rr.n_pdf_evals);
@@ -341,7 +406,8 @@ static struct cell pool_cells[RD_CHISQ_MAX_CELLS];
 
 static int cell_cmp(const void *a, const void *b)
 {
-	double ea = ((const struct cell *)a)->e, eb = ((const struct cell *)b)->e;
+	double ea = ((const struct cell *)a)->e,
+	       eb = ((const struct cell *)b)->e;
 
 	return (ea > eb) - (ea < eb);
 }

@@ -38,22 +38,27 @@ struct rd_chisq_opts {
 };
 
 struct rd_chisq_result {
-	double p_value; /* 0 also when a sample was NaN or fell in an empty cell */
+	double
+	    p_value; /* 0 also when a sample was NaN or fell in an empty cell */
 	double chi2;
-	int dof;          /* cells after pooling, less one */
+	int dof;	     /* cells after pooling, less one */
 	double pdf_integral; /* the pdf over the sphere: 1, or P(valid) */
 	long n_valid;
-	long n_bad;          /* non-finite or zero directions */
-	long n_in_empty;     /* samples in cells where the pdf integrates to 0 */
-	long n_pdf_mismatch; /* |pdf_out - pdf(dir)| > 1e-3 * pdf(dir) */
+	long n_bad;	 /* non-finite or zero directions */
+	long n_in_empty; /* samples in cells where the pdf integrates to 0 */
+	long n_pdf_mismatch; /* |pdf_out - pdf(dir)| > 1e-3 * the larger */
 	double max_pdf_rel_err;
 	long n_pdf_evals; /* spent on the expected counts */
 };
 
 /* Draws n_samples (u1, u2) from PCG32(seed), bins the valid directions,
- * integrates pdf over each cell (nested adaptive Simpson, in cos theta and
- * phi, so dω = dcos dphi), pools cells with expected count below
+ * integrates pdf over each cell (nested adaptive Simpson in cos theta and
+ * phi, so dω = dcos dphi; cells at a jump of the pdf and their neighbours
+ * again from a finer start), pools cells with expected count below
  * RD_CHISQ_MIN_EXPECTED and returns the p-value of Pearson's statistic.
+ * Supports thinner than ~1/256 of a cell (a light seen almost edge-on) may
+ * be missed: that fails loudly (samples in empty cells, pdf_integral < 1),
+ * never passes falsely; test such samplers in their own domain instead.
  * opts and res may be NULL; report (may be NULL) gets a one-line summary
  * with the worst cell. Not reentrant. */
 double rd_chisq_sphere(int n_samples, rd_chisq_sample_fn sample,

@@ -21,26 +21,30 @@
 #define EXR_MAX_CHANNELS 256
 #define EXR_MAX_FLOATS ((uint64_t)1 << 30) /* 4 GiB of planes */
 #define EXR_NAME_CAP 64 /* sizeof(*rd_exr_image.names) */
+#define EXR_IO_MAX ((uint64_t)1 << 30) /* bytes per pread/pwrite */
 
-/* Our own file stream, so that user_data stays ours (the library's default
- * file stream overwrites it with its fd) and the error callback can keep
- * the library's detailed message for the reply. */
+/* Our own file stream, so that open errors carry errno and the library's
+ * detailed messages can go into the reply. */
 struct exr_stream {
 	int fd;
 	char detail[128];
 };
 
+/* The stream of the call in progress on this thread. The error callback
+ * cannot ask the context (exr_get_user_data takes the context's lock, which
+ * a writing context already holds when it reports: a deadlock), and OpenEXR
+ * reports on the thread that hit the error. */
+static _Thread_local struct exr_stream *exr_current;
+
 static void stream_on_error(exr_const_context_t ctxt, exr_result_t code,
 			    const char *msg)
 {
-	void *ud = NULL;
+	struct exr_stream *s = exr_current;
 
+	(void)ctxt;
 	(void)code;
-	if (exr_get_user_data(ctxt, &ud) != EXR_ERR_SUCCESS || !ud)
-		return;
-	struct exr_stream *s = ud;
 	/* The first message is the cause; later ones are consequences. */
-	if (!s->detail[0] && msg)
+	if (s && !s->detail[0] && msg)
 		snprintf(s->detail, sizeof(s->detail), "%s", msg);
 }
 
@@ -51,10 +55,11 @@ static int64_t stream_read(exr_const_context_t ctxt, void *ud, void *buffer,
 	struct exr_stream *s = ud;
 	uint64_t done = 0;
 
-	if (offset > (uint64_t)INT64_MAX - sz)
+	if (sz > (uint64_t)INT64_MAX || offset > (uint64_t)INT64_MAX - sz)
 		return -1;
 	while (done < sz) {
-		size_t want = sz - done > (1u << 30) ? (1u << 30) : (size_t)(sz - done);
+		size_t want = (size_t)(sz - done > EXR_IO_MAX ? EXR_IO_MAX
+							      : sz - done);
 		ssize_t n = pread(s->fd, (char *)buffer + done, want,
 				  (off_t)(offset + done));
 		if (n < 0) {
@@ -89,10 +94,11 @@ static int64_t stream_write(exr_const_context_t ctxt, void *ud,
 	struct exr_stream *s = ud;
 	uint64_t done = 0;
 
-	if (offset > (uint64_t)INT64_MAX - sz)
+	if (sz > (uint64_t)INT64_MAX || offset > (uint64_t)INT64_MAX - sz)
 		return -1;
 	while (done < sz) {
-		size_t want = sz - done > (1u << 30) ? (1u << 30) : (size_t)(sz - done);
+		size_t want = (size_t)(sz - done > EXR_IO_MAX ? EXR_IO_MAX
+							      : sz - done);
 		ssize_t n = pwrite(s->fd, (const char *)buffer + done, want,
 				   (off_t)(offset + done));
 		if (n < 0) {
@@ -113,6 +119,7 @@ static void stream_init(exr_context_initializer_t *init, struct exr_stream *s)
 	init->alloc_fn = rd_malloc;
 	init->free_fn = rd_free;
 	init->user_data = s;
+	exr_current = s;
 	init->max_image_width = EXR_MAX_SIDE;
 	init->max_image_height = EXR_MAX_SIDE;
 }
@@ -342,6 +349,7 @@ enum rd_status rd_exr_write(const char *path, int width, int height,
 		if (rv == EXR_ERR_SUCCESS)
 			rv = frv;
 	}
+	exr_current = NULL;
 	if (rv != EXR_ERR_SUCCESS) {
 		st = exr_fail(err, rv, "write", path, &s);
 		goto fail;
@@ -577,6 +585,7 @@ enum rd_status rd_exr_read(const char *path, struct rd_exr_image *out,
 	rv = exr_finish(&ctx);
 	if (rv != EXR_ERR_SUCCESS)
 		goto exr_failed;
+	exr_current = NULL;
 	close(s.fd);
 	return RD_OK;
 
@@ -585,6 +594,7 @@ exr_failed:
 fail:
 	if (ctx)
 		exr_finish(&ctx);
+	exr_current = NULL;
 	close(s.fd);
 	rd_exr_image_release(out);
 	return st;

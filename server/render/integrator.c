@@ -194,7 +194,7 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
 	rd_vec3 org = rd_raybuf_org(rb, i);
 	enum rd_sampler_kind sk = r->set.sampler;
-	uint32_t seed = r->set.seed;
+	uint32_t ph = rd_sampler_pixel_hash(r->set.seed, px);
 	int camera = rb->flags[i] & RD_PATH_CAMERA;
 	float u[2];
 
@@ -237,12 +237,12 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	float pick[2];
 	uint8_t flags = RD_PATH_ALIVE;
 
-	rd_sampler_2d(sk, seed, px, sample, RD_DIM_PICK(depth), pick);
+	rd_sampler_2d_h(sk, ph, sample, RD_DIM_PICK(depth), pick);
 
 	/* Next-event estimation */
 	if (s->nlights) {
 		struct rd_light_sample ls;
-		rd_sampler_2d(sk, seed, px, sample, RD_DIM_LIGHT(depth), u);
+		rd_sampler_2d_h(sk, ph, sample, RD_DIM_LIGHT(depth), u);
 		if (rd_light_sample(s, po, pick[0], u[0], u[1], &ls)) {
 			float cs_ = rd_v3_dot(ls.wi, ns);
 			if (cs_ > 0) {
@@ -261,7 +261,7 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	}
 
 	/* BSDF sampling: Lambert, cosine-weighted, so f cos / pdf = albedo */
-	rd_sampler_2d(sk, seed, px, sample, RD_DIM_BSDF(depth), u);
+	rd_sampler_2d_h(sk, ph, sample, RD_DIM_BSDF(depth), u);
 	rd_vec3 loc = rd_sample_cosine_hemisphere(u[0], u[1]), t, b;
 	rd_v3_basis(ns, &t, &b);
 	rd_vec3 wo = rd_v3_add(rd_v3_add(rd_v3_scale(t, loc.x), rd_v3_scale(b, loc.y)),

@@ -18,49 +18,71 @@ static inline uint32_t rd_sampler__reverse(uint32_t x)
 	x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
 	x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
 	x = ((x >> 4) & 0x0f0f0f0fu) | ((x & 0x0f0f0f0fu) << 4);
-	x = ((x >> 8) & 0x00ff00ffu) | ((x & 0x00ff00ffu) << 8);
-	return (x >> 16) | (x << 16);
+	return __builtin_bswap32(x);
 }
 
-/* Laine-Karras style nested uniform scramble with the constants of Burley
- * (2020), listing 2 and 3. */
-static inline uint32_t rd_sampler__owen(uint32_t x, uint32_t seed)
+/* The Laine-Karras style permutation of Burley (2020), listing 3: applied
+ * to bit-reversed values it is a nested uniform (Owen) scramble. */
+static inline uint32_t rd_sampler__lk(uint32_t x, uint32_t seed)
 {
-	x = rd_sampler__reverse(x);
 	x += seed;
 	x ^= x * 0x6c50b47cu;
 	x ^= x * 0xb82f1e52u;
 	x ^= x * 0xc7afe638u;
 	x ^= x * 0x8d22f6e6u;
-	return rd_sampler__reverse(x);
-}
-
-/* Second Sobol dimension (primitive polynomial x + 1): direction numbers
- * v0 = 2^31, v_k = v_{k-1} ^ (v_{k-1} >> 1). */
-static inline uint32_t rd_sampler__sobol1(uint32_t i)
-{
-	uint32_t v = 0x80000000u, x = 0;
-	for (; i; i >>= 1, v ^= v >> 1)
-		if (i & 1)
-			x ^= v;
 	return x;
 }
 
-static inline void rd_sampler_2d(enum rd_sampler_kind kind, uint32_t seed, uint32_t pixel,
-				 uint32_t index, uint32_t dim, float out[2])
+/* The second Sobol dimension (primitive polynomial x + 1), bit-reversed.
+ * Its generator is the Pascal matrix mod 2: by Lucas' theorem reversed
+ * direction number k has bit j set iff j is a bit-subset of k, so the
+ * product is a superset-parity transform over the 5 bits of a bit position,
+ * done in five shift-and-mask steps instead of a loop over 32 bits. */
+static inline uint32_t rd_sampler__sobol1_reversed(uint32_t x)
 {
-	uint32_t h = rd_hash_combine(rd_hash_combine(seed, pixel), dim);
+	x ^= (x >> 1) & 0x55555555u;
+	x ^= (x >> 2) & 0x33333333u;
+	x ^= (x >> 4) & 0x0f0f0f0fu;
+	x ^= (x >> 8) & 0x00ff00ffu;
+	x ^= (x >> 16) & 0x0000ffffu;
+	return x;
+}
+
+/* The per-path part of the sampler's hashing, computed once a path. */
+static inline uint32_t rd_sampler_pixel_hash(uint32_t seed, uint32_t pixel)
+{
+	return rd_hash_combine(seed, pixel);
+}
+
+/* Two values in [0,1) for sample `index` of the pixel whose hash is ph, in
+ * dimension pair `dim`. Sobol: the index is shuffled by a nested uniform
+ * scramble seeded per (pixel, pair), then each coordinate of the 2-D Sobol
+ * point is Owen-scrambled with its own seed. Working on bit-reversed values
+ * saves most reversals: Sobol dimension 0 is reverse(i), so its scramble is
+ * reverse(lk(i)). */
+static inline void rd_sampler_2d_h(enum rd_sampler_kind kind, uint32_t ph, uint32_t index,
+				   uint32_t dim, float out[2])
+{
+	uint32_t h = rd_hash_combine(ph, dim);
 	if (kind == RD_SAMPLER_RANDOM) {
 		uint32_t a = rd_hash_combine(h, index);
 		out[0] = rd_u32_to_unit(a);
 		out[1] = rd_u32_to_unit(rd_hash32(a ^ 0x68e31da4u));
 		return;
 	}
-	uint32_t i = rd_sampler__owen(index, rd_hash32(h ^ 0x5bd1e995u));
-	uint32_t x = rd_sampler__owen(rd_sampler__reverse(i), rd_hash32(h ^ 0x1b873593u));
-	uint32_t y = rd_sampler__owen(rd_sampler__sobol1(i), rd_hash32(h ^ 0xcc9e2d51u));
+	uint32_t i = rd_sampler__reverse(rd_sampler__lk(rd_sampler__reverse(index),
+							rd_hash32(h ^ 0x5bd1e995u)));
+	uint32_t x = rd_sampler__reverse(rd_sampler__lk(i, rd_hash32(h ^ 0x1b873593u)));
+	uint32_t y = rd_sampler__reverse(
+		rd_sampler__lk(rd_sampler__sobol1_reversed(i), rd_hash32(h ^ 0xcc9e2d51u)));
 	out[0] = rd_u32_to_unit(x);
 	out[1] = rd_u32_to_unit(y);
+}
+
+static inline void rd_sampler_2d(enum rd_sampler_kind kind, uint32_t seed, uint32_t pixel,
+				 uint32_t index, uint32_t dim, float out[2])
+{
+	rd_sampler_2d_h(kind, rd_sampler_pixel_hash(seed, pixel), index, dim, out);
 }
 
 /* Dimension pairs: 0 is the film position; vertex k (0 = first hit) uses

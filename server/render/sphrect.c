@@ -156,7 +156,7 @@ rd_vec3 rd_sphrect_sample_st(const struct rd_sphrect *sr, float u, float v,
 
 	if (sr->ok) {
 		double au, fu, q, xu, dd, r0, r1, h0, h1, hv, m0, p0, m1, p1,
-			mv, pv, yv;
+		    mv, pv, yv;
 
 		/* u: the plane through o and the line x = xu cuts off the
 		 * fraction u of the solid angle */
@@ -196,9 +196,8 @@ rd_vec3 rd_sphrect_sample_st(const struct rd_sphrect *sr, float u, float v,
 		*s_out = (float)su;
 	if (t_out)
 		*t_out = (float)tv;
-	return rd_v3_add(sr->corner,
-			 rd_v3_add(rd_v3_scale(sr->ex, (float)su),
-				   rd_v3_scale(sr->ey, (float)tv)));
+	return rd_v3_add(sr->corner, rd_v3_add(rd_v3_scale(sr->ex, (float)su),
+					       rd_v3_scale(sr->ey, (float)tv)));
 }
 
 rd_vec3 rd_sphrect_sample(const struct rd_sphrect *sr, float u, float v)
@@ -206,8 +205,7 @@ rd_vec3 rd_sphrect_sample(const struct rd_sphrect *sr, float u, float v)
 	return rd_sphrect_sample_st(sr, u, v, NULL, NULL);
 }
 
-float rd_sphrect_solid_angle(rd_vec3 o, rd_vec3 corner, rd_vec3 ex,
-			     rd_vec3 ey)
+float rd_sphrect_solid_angle(rd_vec3 o, rd_vec3 corner, rd_vec3 ex, rd_vec3 ey)
 {
 	struct rd_sphrect sr;
 

@@ -54,7 +54,6 @@ rd_vec3 rd_sphrect_sample_st(const struct rd_sphrect *sr, float u, float v,
  * pdf of a direction that reached the light by BSDF sampling: 1/solid_angle
  * when it is > 0, else the area pdf (init declined; the light sampler used
  * area sampling too). */
-float rd_sphrect_solid_angle(rd_vec3 o, rd_vec3 corner, rd_vec3 ex,
-			     rd_vec3 ey);
+float rd_sphrect_solid_angle(rd_vec3 o, rd_vec3 corner, rd_vec3 ex, rd_vec3 ey);
 
 #endif

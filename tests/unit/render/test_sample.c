@@ -11,9 +11,11 @@
 #include "../test.h"
 
 /* Statistical tests expected to pass in this binary: 4 cosine frames, the
- * uniform sphere, the triangle and 9 spherical rectangles. Each rejects at
+ * uniform sphere, the triangle, 9 spherical rectangles on the sphere grid
+ * and 9 + N_RANDOM_RECTS on the light's (s, t). Each rejects at
  * alpha = 1e-3 / N_CHISQ (Bonferroni, 1e-3 for the whole binary). */
-#define N_CHISQ 15
+#define N_RANDOM_RECTS 24
+#define N_CHISQ (15 + 9 + N_RANDOM_RECTS)
 #define N_SAMPLES 1000000
 #define PI_D 3.14159265358979323846
 #define ONE_MINUS_ULP 0x1.fffffep-1f
@@ -36,8 +38,9 @@ static void frame_init(struct frame *f, rd_vec3 n)
 
 static rd_vec3 frame_to_world(const struct frame *f, rd_vec3 l)
 {
-	return rd_v3_add(rd_v3_add(rd_v3_scale(f->t, l.x), rd_v3_scale(f->b, l.y)),
-			 rd_v3_scale(f->n, l.z));
+	return rd_v3_add(
+	    rd_v3_add(rd_v3_scale(f->t, l.x), rd_v3_scale(f->b, l.y)),
+	    rd_v3_scale(f->n, l.z));
 }
 
 static rd_vec3 cosine_sample(void *ctx, float u1, float u2, float *pdf,
@@ -45,6 +48,7 @@ static rd_vec3 cosine_sample(void *ctx, float u1, float u2, float *pdf,
 {
 	rd_vec3 l = rd_sample_cosine_hemisphere(u1, u2);
 
+	(void)valid; /* every sample is valid */
 	*pdf = rd_sample_cosine_pdf(l.z);
 	return frame_to_world(ctx, l);
 }
@@ -76,11 +80,16 @@ static double cos_power_pdf(void *ctx, rd_vec3 d)
 static rd_vec3 sphere_sample(void *ctx, float u1, float u2, float *pdf,
 			     int *valid)
 {
+	(void)ctx, (void)valid;
 	*pdf = rd_sample_uniform_sphere_pdf();
 	return rd_sample_uniform_sphere(u1, u2);
 }
 
-static double sphere_pdf(void *ctx, rd_vec3 d) { return 1.0 / (4.0 * PI_D); }
+static double sphere_pdf(void *ctx, rd_vec3 d)
+{
+	(void)ctx, (void)d;
+	return 1.0 / (4.0 * PI_D);
+}
 
 /* Rectangles */
 
@@ -90,38 +99,27 @@ struct rect_case {
 	struct rd_sphrect sr;
 	double inv_omega;
 	int by_area; /* the wrong sampler: uniform by area, claiming 1/omega */
+	/* for rect_hit, in double: o - corner, the normal, ex/|ex|^2, ey/|ey|^2
+	 */
+	double oc[3], n[3], ocn, sx[3], sy[3];
 };
 
-/* The ray o + t dir, t > 0, meets the rectangle at (s, t) in [0,1]^2 */
-static int rect_hit(const struct rect_case *c, rd_vec3 dir, double *s_out,
-		    double *t_out)
+/* The ray o + t dir, t > 0, meets the rectangle at (s, t) in [0,1]^2
+ * (rect_case_init fills the constants) */
+static int rect_hit(const struct rect_case *c, rd_vec3 dir)
 {
-	double ex[3] = {c->ex.x, c->ex.y, c->ex.z};
-	double ey[3] = {c->ey.x, c->ey.y, c->ey.z};
 	double d[3] = {dir.x, dir.y, dir.z};
-	double oc[3] = {(double)c->o.x - c->corner.x, (double)c->o.y - c->corner.y,
-			(double)c->o.z - c->corner.z};
-	double n[3] = {ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2],
-		       ex[0] * ey[1] - ex[1] * ey[0]};
-	double dn = d[0] * n[0] + d[1] * n[1] + d[2] * n[2];
+	double dn = d[0] * c->n[0] + d[1] * c->n[1] + d[2] * c->n[2];
 	double tr, p[3], s, t;
 	int i;
 
-	if (dn == 0.0)
-		return 0;
-	tr = -(oc[0] * n[0] + oc[1] * n[1] + oc[2] * n[2]) / dn;
-	if (!(tr > 0.0))
+	tr = -c->ocn / dn; /* dn = 0: +-inf or NaN, rejected below */
+	if (!(tr > 0.0) || isinf(tr))
 		return 0;
 	for (i = 0; i < 3; i++)
-		p[i] = oc[i] + tr * d[i];
-	s = (p[0] * ex[0] + p[1] * ex[1] + p[2] * ex[2]) /
-	    (ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2]);
-	t = (p[0] * ey[0] + p[1] * ey[1] + p[2] * ey[2]) /
-	    (ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2]);
-	if (s_out)
-		*s_out = s;
-	if (t_out)
-		*t_out = t;
+		p[i] = c->oc[i] + tr * d[i];
+	s = p[0] * c->sx[0] + p[1] * c->sx[1] + p[2] * c->sx[2];
+	t = p[0] * c->sy[0] + p[1] * c->sy[1] + p[2] * c->sy[2];
 	return s >= 0.0 && s <= 1.0 && t >= 0.0 && t <= 1.0;
 }
 
@@ -131,6 +129,7 @@ static rd_vec3 rect_sample(void *ctx, float u1, float u2, float *pdf,
 	struct rect_case *c = ctx;
 	rd_vec3 p;
 
+	(void)valid;
 	if (c->by_area)
 		p = rd_v3_add(c->corner, rd_v3_add(rd_v3_scale(c->ex, u1),
 						   rd_v3_scale(c->ey, u2)));
@@ -144,22 +143,23 @@ static double rect_pdf(void *ctx, rd_vec3 d)
 {
 	const struct rect_case *c = ctx;
 
-	return rect_hit(c, d, NULL, NULL) ? c->inv_omega : 0.0;
+	return rect_hit(c, d) ? c->inv_omega : 0.0;
 }
 
 /* A grid about the rectangle's centre when its cone is narrow enough for a
  * convex cap, so that small lights still span many cells. */
 static void rect_opts(const struct rect_case *c, struct rd_chisq_opts *o)
 {
-	rd_vec3 centre = rd_v3_add(c->corner, rd_v3_scale(rd_v3_add(c->ex, c->ey), 0.5f));
+	rd_vec3 centre =
+	    rd_v3_add(c->corner, rd_v3_scale(rd_v3_add(c->ex, c->ey), 0.5f));
 	rd_vec3 axis = rd_v3_norm(rd_v3_sub(centre, c->o));
 	double maxang = 0.0;
 	int i;
 
 	for (i = 0; i < 4; i++) {
-		rd_vec3 p = rd_v3_add(c->corner,
-				      rd_v3_add(rd_v3_scale(c->ex, (float)(i & 1)),
-						rd_v3_scale(c->ey, (float)(i >> 1))));
+		rd_vec3 p = rd_v3_add(
+		    c->corner, rd_v3_add(rd_v3_scale(c->ex, (float)(i & 1)),
+					 rd_v3_scale(c->ey, (float)(i >> 1))));
 		double cs = rd_v3_dot(rd_v3_norm(rd_v3_sub(p, c->o)), axis);
 		maxang = fmax(maxang, acos(fmin(fmax(cs, -1.0), 1.0)));
 	}
@@ -179,26 +179,28 @@ static rd_vec3 v3_basis_rect(rd_vec3 n, int which, float len)
 	return rd_v3_scale(which ? b : t, len);
 }
 
-#define UNIT_CORNER {-0.5f, -0.5f, 0.0f}
-#define UNIT_EX {1.0f, 0.0f, 0.0f}
-#define UNIT_EY {0.0f, 1.0f, 0.0f}
-
-#define RECT(nm, o_, c_, x_, y_) {.name = nm, .o = o_, .corner = c_, .ex = x_, .ey = y_}
+/* clang-format off */
 #define V(x, y, z) {x, y, z}
+#define UNIT_CORNER V(-0.5f, -0.5f, 0.0f)
+#define UNIT_EX V(1.0f, 0.0f, 0.0f)
+#define UNIT_EY V(0.0f, 1.0f, 0.0f)
+#define RECT(nm, o_, c_, x_, y_) \
+	{.name = nm, .o = o_, .corner = c_, .ex = x_, .ey = y_}
+/* clang-format on */
 
 /* The chi-square configurations */
 static struct rect_case rect_cases[] = {
-	RECT("near 1e-3", V(0.1f, -0.2f, 1e-3f), UNIT_CORNER, UNIT_EX, UNIT_EY),
-	RECT("front 0.5", V(0.0f, 0.0f, 0.5f), UNIT_CORNER, UNIT_EX, UNIT_EY),
-	RECT("front 5", V(0.2f, 0.1f, 5.0f), UNIT_CORNER, UNIT_EX, UNIT_EY),
-	RECT("far 100", V(0.0f, 0.0f, 100.0f), UNIT_CORNER, UNIT_EX, UNIT_EY),
-	RECT("off axis", V(2.0f, 1.5f, 0.7f), UNIT_CORNER, UNIT_EX, UNIT_EY),
-	RECT("behind", V(0.3f, -0.2f, -0.8f), UNIT_CORNER, UNIT_EX, UNIT_EY),
-	RECT("long thin", V(1.0f, 0.3f, 0.5f), V(-5.0f, -0.05f, 0.0f),
-	     V(10.0f, 0.0f, 0.0f), V(0.0f, 0.1f, 0.0f)),
-	RECT("grazing", V(3.0f, 0.2f, 0.05f), UNIT_CORNER, UNIT_EX, UNIT_EY),
-	/* ex, ey, o filled in by rect_cases_setup */
-	RECT("rotated", V(0, 0, 0), V(1.0f, 2.0f, 3.0f), V(0, 0, 0), V(0, 0, 0)),
+    RECT("near 1e-3", V(0.1f, -0.2f, 1e-3f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+    RECT("front 0.5", V(0.0f, 0.0f, 0.5f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+    RECT("front 5", V(0.2f, 0.1f, 5.0f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+    RECT("far 100", V(0.0f, 0.0f, 100.0f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+    RECT("off axis", V(2.0f, 1.5f, 0.7f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+    RECT("behind", V(0.3f, -0.2f, -0.8f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+    RECT("long thin", V(1.0f, 0.3f, 0.5f), V(-5.0f, -0.05f, 0.0f),
+	 V(10.0f, 0.0f, 0.0f), V(0.0f, 0.1f, 0.0f)),
+    RECT("grazing", V(3.0f, 0.2f, 0.05f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+    /* ex, ey, o filled in by rect_cases_setup */
+    RECT("rotated", V(0, 0, 0), V(1.0f, 2.0f, 3.0f), V(0, 0, 0), V(0, 0, 0)),
 };
 #define N_RECT_CASES ((int)(sizeof(rect_cases) / sizeof(rect_cases[0])))
 
@@ -210,17 +212,33 @@ static void rect_cases_setup(void)
 	/* an arbitrary orientation, 2 x 0.5, seen from behind off-centre */
 	c->ex = v3_basis_rect(n, 0, 2.0f);
 	c->ey = v3_basis_rect(n, 1, 0.5f);
-	c->o = rd_v3_add(c->corner,
-			 rd_v3_add(rd_v3_add(rd_v3_scale(c->ex, 0.3f),
-					     rd_v3_scale(c->ey, 1.4f)),
-				   rd_v3_scale(n, -0.4f)));
+	c->o =
+	    rd_v3_add(c->corner, rd_v3_add(rd_v3_add(rd_v3_scale(c->ex, 0.3f),
+						     rd_v3_scale(c->ey, 1.4f)),
+					   rd_v3_scale(n, -0.4f)));
 }
 
 static int rect_case_init(struct rect_case *c)
 {
 	int ok = rd_sphrect_init(&c->sr, c->o, c->corner, c->ex, c->ey);
+	double ex[3] = {c->ex.x, c->ex.y, c->ex.z};
+	double ey[3] = {c->ey.x, c->ey.y, c->ey.z};
+	double exx = ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2];
+	double eyy = ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2];
+	int i;
 
 	c->inv_omega = ok ? 1.0 / c->sr.solid_angle : 0.0;
+	c->oc[0] = (double)c->o.x - c->corner.x;
+	c->oc[1] = (double)c->o.y - c->corner.y;
+	c->oc[2] = (double)c->o.z - c->corner.z;
+	c->n[0] = ex[1] * ey[2] - ex[2] * ey[1];
+	c->n[1] = ex[2] * ey[0] - ex[0] * ey[2];
+	c->n[2] = ex[0] * ey[1] - ex[1] * ey[0];
+	c->ocn = c->oc[0] * c->n[0] + c->oc[1] * c->n[1] + c->oc[2] * c->n[2];
+	for (i = 0; i < 3; i++) {
+		c->sx[i] = ex[i] / exx;
+		c->sy[i] = ey[i] / eyy;
+	}
 	return ok;
 }
 
@@ -239,11 +257,13 @@ static double rect_closed_form(double x0, double x1, double y0, double y1,
 static double rect_case_closed_form(const struct rect_case *c)
 {
 	double exl = rd_v3_len(c->ex), eyl = rd_v3_len(c->ey);
-	double d[3] = {(double)c->corner.x - c->o.x, (double)c->corner.y - c->o.y,
+	double d[3] = {(double)c->corner.x - c->o.x,
+		       (double)c->corner.y - c->o.y,
 		       (double)c->corner.z - c->o.z};
 	double ex[3] = {c->ex.x / exl, c->ex.y / exl, c->ex.z / exl};
 	double ey[3] = {c->ey.x / eyl, c->ey.y / eyl, c->ey.z / eyl};
-	double n[3] = {ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2],
+	double n[3] = {ex[1] * ey[2] - ex[2] * ey[1],
+		       ex[2] * ey[0] - ex[0] * ey[2],
 		       ex[0] * ey[1] - ex[1] * ey[0]};
 	double x0 = d[0] * ex[0] + d[1] * ex[1] + d[2] * ex[2];
 	double y0 = d[0] * ey[0] + d[1] * ey[1] + d[2] * ey[2];
@@ -252,12 +272,15 @@ static double rect_case_closed_form(const struct rect_case *c)
 	return rect_closed_form(x0, x0 + exl, y0, y0 + eyl, h);
 }
 
+static double rect_st_chisq(const struct rect_case *c, int n, unsigned seed,
+			    double *chi2, int *dof);
+
 /* Tests */
 
 static void test_power_heuristic(void)
 {
-	const float v[] = {0.0f,    1e-45f, 1e-30f, 0.5f,     1.0f,     2.0f,
-			   1e30f,   FLT_MAX, INFINITY, NAN,     -1.0f,    3e-39f};
+	const float v[] = {0.0f,  1e-45f,  1e-30f,   0.5f, 1.0f,  2.0f,
+			   1e30f, FLT_MAX, INFINITY, NAN,  -1.0f, 3e-39f};
 	int n = (int)(sizeof(v) / sizeof(v[0])), i, j;
 
 	for (i = 0; i < n; i++)
@@ -323,7 +346,8 @@ static void run_cosine_chisq(rd_vec3 n, unsigned seed)
 	frame_init(&f, n);
 	p = rd_chisq_sphere(N_SAMPLES, cosine_sample, cosine_pdf, &f, seed,
 			    NULL, &res, report, sizeof(report));
-	printf("  cosine n=(%.3f,%.3f,%.3f): %s\n", f.n.x, f.n.y, f.n.z, report);
+	printf("  cosine n=(%.3f,%.3f,%.3f): %s\n", f.n.x, f.n.y, f.n.z,
+	       report);
 	CHECK(p >= rd_chisq_alpha(N_CHISQ));
 	CHECK(res.dof > 500);
 	CHECK_NEAR(res.pdf_integral, 1.0, 1e-5);
@@ -371,9 +395,10 @@ static void test_uniform_triangle(void)
 
 	for (i = 0; i < G; i++)
 		for (j = 0; j < G; j++) {
-			expected[i * G + j] =
-				2.0 * N_SAMPLES *
-				(i + j < G - 1 ? h2 : i + j == G - 1 ? h2 / 2 : 0.0);
+			expected[i * G + j] = 2.0 * N_SAMPLES *
+					      (i + j < G - 1	? h2
+					       : i + j == G - 1 ? h2 / 2
+								: 0.0);
 			observed[i * G + j] = 0;
 		}
 	for (i = 0; i < 4; i++)
@@ -413,14 +438,17 @@ static void test_chisq_gamma_q(void)
 
 	for (x = 0.1; x < 40.0; x *= 2.3) {
 		CHECK_NEAR(rd_chisq_gamma_q(1.0, x) / exp(-x), 1.0, 1e-12);
-		CHECK_NEAR(rd_chisq_gamma_q(0.5, x) / erfc(sqrt(x)), 1.0, 1e-10);
+		CHECK_NEAR(rd_chisq_gamma_q(0.5, x) / erfc(sqrt(x)), 1.0,
+			   1e-10);
 	}
 	CHECK_NEAR(rd_chisq_gamma_q(0.5, 0.01), 0.887537083981715107, 1e-13);
 	CHECK_NEAR(rd_chisq_gamma_q(3.5, 0.5), 0.994828536516515482, 1e-13);
 	/* the 0.99 quantiles of chi-square with 10 and 100 dof */
 	CHECK_NEAR(rd_chisq_gamma_q(5.0, 23.2092511589543597 / 2), 0.01, 1e-12);
-	CHECK_NEAR(rd_chisq_gamma_q(50.0, 135.806723171026781 / 2), 0.01, 1e-12);
-	CHECK_NEAR(rd_chisq_gamma_q(1000.0, 1000.0), 0.495794755819784491, 1e-11);
+	CHECK_NEAR(rd_chisq_gamma_q(50.0, 135.806723171026781 / 2), 0.01,
+		   1e-12);
+	CHECK_NEAR(rd_chisq_gamma_q(1000.0, 1000.0), 0.495794755819784491,
+		   1e-11);
 	CHECK_NEAR(rd_chisq_gamma_q(1023.5, 1100.0), 0.00952735593309110450,
 		   1e-12);
 	CHECK_NEAR(rd_chisq_gamma_q(3.0, 0.0), 1.0, 0);
@@ -469,10 +497,34 @@ static void test_chisq_rejects_wrong_pdf(void)
 	CHECK(rect_case_init(&c));
 	c.by_area = 1;
 	rect_opts(&c, &opts);
-	p = rd_chisq_sphere(N_SAMPLES / 4, rect_sample, rect_pdf, &c, 13,
-			    &opts, &res, report, sizeof(report));
+	p = rd_chisq_sphere(N_SAMPLES / 4, rect_sample, rect_pdf, &c, 13, &opts,
+			    &res, report, sizeof(report));
 	printf("  area sampling vs 1/omega (front 0.5): %s\n", report);
 	CHECK(p < rd_chisq_alpha(N_CHISQ));
+
+	/* the (s, t) test: area sampling (what a declined sr does), and the
+	 * map run with a solid angle 1% too large (au overshoots, piling
+	 * samples on the far edge) */
+	{
+		struct rect_case w = c;
+		double chi2;
+		int dof;
+
+		w.sr.ok = 0;
+		p = rect_st_chisq(&w, 200000, 14, &chi2, &dof);
+		printf(
+		    "  (s, t): area sampling (front 0.5): p %.4g, chi2 %.1f\n",
+		    p, chi2);
+		CHECK(p < rd_chisq_alpha(N_CHISQ));
+		w = rect_cases[4];
+		CHECK(rect_case_init(&w));
+		w.sr.s *= 1.01;
+		p = rect_st_chisq(&w, 200000, 15, &chi2, &dof);
+		printf("  (s, t): omega 1%% too large (off axis): p %.4g, chi2 "
+		       "%.1f\n",
+		       p, chi2);
+		CHECK(p < rd_chisq_alpha(N_CHISQ));
+	}
 }
 
 /* alpha = 1e-3 / N_CHISQ per configuration */
@@ -505,6 +557,130 @@ static void test_sphrect_chisq(void)
 	}
 }
 
+/* The light's own (s, t) on a G x G grid: a cell's probability is its
+ * solid angle over the whole, both from the closed form, so the expected
+ * counts are exact, even for slivers too thin for the sphere grid. */
+static double rect_st_chisq(const struct rect_case *c, int n, unsigned seed,
+			    double *chi2, int *dof)
+{
+	enum { G = 16 };
+	static double expected[G * G];
+	static long observed[G * G];
+	double exl = rd_v3_len(c->ex), eyl = rd_v3_len(c->ey), total = 0.0;
+	double d[3] = {(double)c->corner.x - c->o.x,
+		       (double)c->corner.y - c->o.y,
+		       (double)c->corner.z - c->o.z};
+	double ex[3] = {c->ex.x / exl, c->ex.y / exl, c->ex.z / exl};
+	double ey[3] = {c->ey.x / eyl, c->ey.y / eyl, c->ey.z / eyl};
+	double n3[3] = {ex[1] * ey[2] - ex[2] * ey[1],
+			ex[2] * ey[0] - ex[0] * ey[2],
+			ex[0] * ey[1] - ex[1] * ey[0]};
+	double x0 = d[0] * ex[0] + d[1] * ex[1] + d[2] * ex[2];
+	double y0 = d[0] * ey[0] + d[1] * ey[1] + d[2] * ey[2];
+	double h = d[0] * n3[0] + d[1] * n3[1] + d[2] * n3[2];
+	struct rd_pcg32 rng;
+	int i, j;
+
+	for (i = 0; i < G; i++)
+		for (j = 0; j < G; j++) {
+			double w = rect_closed_form(
+			    x0 + exl * i / G, x0 + exl * (i + 1) / G,
+			    y0 + eyl * j / G, y0 + eyl * (j + 1) / G, h);
+
+			expected[i * G + j] = w;
+			observed[i * G + j] = 0;
+			total += w;
+		}
+	for (i = 0; i < G * G; i++)
+		expected[i] *= n / total;
+	rd_pcg32_seed(&rng, seed, 9);
+	for (i = 0; i < n; i++) {
+		float s, t;
+		int a, b;
+
+		rd_sphrect_sample_st(&c->sr, rd_pcg32_unit(&rng),
+				     rd_pcg32_unit(&rng), &s, &t);
+		a = (int)(s * G);
+		b = (int)(t * G);
+		a = a < 0 ? 0 : a > G - 1 ? G - 1 : a;
+		b = b < 0 ? 0 : b > G - 1 ? G - 1 : b;
+		observed[a * G + b]++;
+	}
+	return rd_chisq_pooled(expected, observed, G * G, RD_CHISQ_MIN_EXPECTED,
+			       chi2, dof);
+}
+
+/* A light of random size and orientation seen from a random point at
+ * 1e-3 to 1e3 times its size, from either side */
+static void random_rect(struct rd_pcg32 *rng, struct rect_case *c)
+{
+	rd_vec3 n =
+	    rd_sample_uniform_sphere(rd_pcg32_unit(rng), rd_pcg32_unit(rng));
+	float a = 0.05f + 3.0f * rd_pcg32_unit(rng);
+	float b = 0.05f + 3.0f * rd_pcg32_unit(rng);
+	float h = powf(10.0f, -3.0f + 6.0f * rd_pcg32_unit(rng)) * fmaxf(a, b);
+	float s = -1.0f + 3.0f * rd_pcg32_unit(rng);
+	float t = -1.0f + 3.0f * rd_pcg32_unit(rng);
+
+	memset(c, 0, sizeof(*c));
+	c->name = "random";
+	c->corner =
+	    rd_v3(rd_pcg32_unit(rng), rd_pcg32_unit(rng), rd_pcg32_unit(rng));
+	c->ex = v3_basis_rect(n, 0, a);
+	c->ey = v3_basis_rect(n, 1, b);
+	if (rd_pcg32_unit(rng) < 0.5f)
+		h = -h;
+	c->o = rd_v3_add(c->corner, rd_v3_add(rd_v3_add(rd_v3_scale(c->ex, s),
+							rd_v3_scale(c->ey, t)),
+					      rd_v3_scale(n, h)));
+}
+
+/* alpha = 1e-3 / N_CHISQ per configuration */
+static void test_sphrect_chisq_st(void)
+{
+	struct rd_pcg32 rng;
+	double pmin = 1.0;
+	int i, ran = 0;
+
+	for (i = 0; i < N_RECT_CASES; i++) {
+		double chi2, p;
+		int dof;
+
+		CHECK(rect_case_init(&rect_cases[i]));
+		p = rect_st_chisq(&rect_cases[i], 200000, 300 + (unsigned)i,
+				  &chi2, &dof);
+		printf("  %s: p %.4g, chi2 %.1f, dof %d\n", rect_cases[i].name,
+		       p, chi2, dof);
+		CHECK(p >= rd_chisq_alpha(N_CHISQ));
+		CHECK(dof > 50);
+	}
+	rd_pcg32_seed(&rng, 31, 7);
+	for (i = 0; i < N_RANDOM_RECTS; i++) {
+		struct rect_case c;
+		double chi2, p, rel;
+		int dof;
+
+		random_rect(&rng, &c);
+		if (!rect_case_init(&c))
+			continue; /* below 1e-6 sr */
+		ran++;
+		rel = c.sr.solid_angle / rect_case_closed_form(&c) - 1.0;
+		CHECK_NEAR(rel, 0.0, 2e-6);
+		p = rect_st_chisq(&c, 200000, 400 + (unsigned)i, &chi2, &dof);
+		if (p < pmin)
+			pmin = p;
+		if (p < rd_chisq_alpha(N_CHISQ))
+			printf("  random %d (omega %.4g): p %.4g, chi2 %.1f, "
+			       "dof %d\n",
+			       i, c.sr.solid_angle, p, chi2, dof);
+		CHECK(p >= rd_chisq_alpha(N_CHISQ));
+	}
+	printf("  %d random lights (of %d; the rest below 1e-6 sr), smallest "
+	       "p %.4g\n",
+	       ran, N_RANDOM_RECTS, pmin);
+	CHECK(ran >= N_RANDOM_RECTS / 2);
+}
+
 static void test_sphrect_closed_form(void)
 {
 	const double dist[] = {1e-3, 0.01, 0.5, 1.0, 10.0, 100.0, 500.0};
@@ -534,7 +710,8 @@ static void test_sphrect_closed_form(void)
 	for (i = 0; i < N_RECT_CASES; i++) {
 		const struct rect_case *c = &rect_cases[i];
 		double ref = rect_case_closed_form(c);
-		double got = rd_sphrect_solid_angle(c->o, c->corner, c->ex, c->ey);
+		double got =
+		    rd_sphrect_solid_angle(c->o, c->corner, c->ex, c->ey);
 
 		worst = fmax(worst, fabs(got - ref) / ref);
 		CHECK_NEAR(got / ref, 1.0, 2e-6);
@@ -544,10 +721,9 @@ static void test_sphrect_closed_form(void)
 		const struct rect_case *c = &rect_cases[4];
 		float k = i ? 1e4f : 1e-3f;
 		double ref = rect_case_closed_form(c);
-		double got = rd_sphrect_solid_angle(rd_v3_scale(c->o, k),
-						    rd_v3_scale(c->corner, k),
-						    rd_v3_scale(c->ex, k),
-						    rd_v3_scale(c->ey, k));
+		double got = rd_sphrect_solid_angle(
+		    rd_v3_scale(c->o, k), rd_v3_scale(c->corner, k),
+		    rd_v3_scale(c->ex, k), rd_v3_scale(c->ey, k));
 
 		worst = fmax(worst, fabs(got - ref) / ref);
 		CHECK_NEAR(got / ref, 1.0, 2e-6);
@@ -561,9 +737,11 @@ static double rect_brute_force(const struct rect_case *c)
 	enum { G = 1000 };
 	double ex[3] = {c->ex.x, c->ex.y, c->ex.z};
 	double ey[3] = {c->ey.x, c->ey.y, c->ey.z};
-	double oc[3] = {(double)c->corner.x - c->o.x, (double)c->corner.y - c->o.y,
+	double oc[3] = {(double)c->corner.x - c->o.x,
+			(double)c->corner.y - c->o.y,
 			(double)c->corner.z - c->o.z};
-	double n[3] = {ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2],
+	double n[3] = {ex[1] * ey[2] - ex[2] * ey[1],
+		       ex[2] * ey[0] - ex[0] * ey[2],
 		       ex[0] * ey[1] - ex[1] * ey[0]};
 	double area = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]), sum = 0.0;
 	int i, j, k;
@@ -596,7 +774,8 @@ static void test_sphrect_brute_force(void)
 	for (i = 1; i < N_RECT_CASES; i++) {
 		const struct rect_case *c = &rect_cases[i];
 		double ref = rect_brute_force(c);
-		double got = rd_sphrect_solid_angle(c->o, c->corner, c->ex, c->ey);
+		double got =
+		    rd_sphrect_solid_angle(c->o, c->corner, c->ex, c->ey);
 
 		worst = fmax(worst, fabs(got - ref) / ref);
 		CHECK_NEAR(got / ref, 1.0, 1e-4);
@@ -608,16 +787,18 @@ static void test_sphrect_brute_force(void)
  * from 1e-3 to 1e4 times the light's size: always on the rectangle. */
 static void test_sphrect_points_on_rect(void)
 {
-	const float edge[] = {0.0f, 0x1p-24f, 1e-7f, 0.5f, 0.999f, ONE_MINUS_ULP};
+	const float edge[] = {0.0f, 0x1p-24f, 1e-7f,
+			      0.5f, 0.999f,   ONE_MINUS_ULP};
 	struct rect_case extra[] = {
-		RECT("tiny light", V(0.0f, 0.1f, 0.5f), V(-5e-4f, -5e-4f, 0.0f),
-		     V(1e-3f, 0, 0), V(0, 1e-3f, 0)),
-		RECT("huge light", V(3.0f, -7.0f, 1.0f), V(-500.0f, -500.0f, 0.0f),
-		     V(1000.0f, 0, 0), V(0, 1000.0f, 0)),
-		RECT("far 1e4", V(0.0f, 0.0f, 1e4f), UNIT_CORNER, UNIT_EX, UNIT_EY),
-		RECT("in plane", V(3.0f, 0.0f, 0.0f), UNIT_CORNER, UNIT_EX, UNIT_EY),
-		RECT("far side", V(-900.0f, 20.0f, 40.0f), UNIT_CORNER, UNIT_EX,
-		     UNIT_EY),
+	    RECT("tiny light", V(0.0f, 0.1f, 0.5f), V(-5e-4f, -5e-4f, 0.0f),
+		 V(1e-3f, 0, 0), V(0, 1e-3f, 0)),
+	    RECT("huge light", V(3.0f, -7.0f, 1.0f), V(-500.0f, -500.0f, 0.0f),
+		 V(1000.0f, 0, 0), V(0, 1000.0f, 0)),
+	    RECT("far 1e4", V(0.0f, 0.0f, 1e4f), UNIT_CORNER, UNIT_EX, UNIT_EY),
+	    RECT("in plane", V(3.0f, 0.0f, 0.0f), UNIT_CORNER, UNIT_EX,
+		 UNIT_EY),
+	    RECT("far side", V(-900.0f, 20.0f, 40.0f), UNIT_CORNER, UNIT_EX,
+		 UNIT_EY),
 	};
 	enum { N_EXTRA = sizeof(extra) / sizeof(extra[0]) };
 	struct rect_case *all[N_RECT_CASES + N_EXTRA];
@@ -635,9 +816,12 @@ static void test_sphrect_points_on_rect(void)
 	for (i = 0; i < n; i++) {
 		struct rect_case *c = all[i];
 		double size = fmax(rd_v3_len(c->ex), rd_v3_len(c->ey));
-		double nx = (double)c->ex.y * c->ey.z - (double)c->ex.z * c->ey.y;
-		double ny = (double)c->ex.z * c->ey.x - (double)c->ex.x * c->ey.z;
-		double nz = (double)c->ex.x * c->ey.y - (double)c->ex.y * c->ey.x;
+		double nx =
+		    (double)c->ex.y * c->ey.z - (double)c->ex.z * c->ey.y;
+		double ny =
+		    (double)c->ex.z * c->ey.x - (double)c->ex.x * c->ey.z;
+		double nz =
+		    (double)c->ex.x * c->ey.y - (double)c->ex.y * c->ey.x;
 		double nl = sqrt(nx * nx + ny * ny + nz * nz);
 		int j;
 
@@ -677,7 +861,8 @@ static void test_sphrect_points_on_rect(void)
 				bad_st++;
 			if (h > 1e-5 * size)
 				bad_plane++;
-			worst = fmax(worst, fmax(fmax(-s, s - 1.0), fmax(-t, t - 1.0)));
+			worst = fmax(
+			    worst, fmax(fmax(-s, s - 1.0), fmax(-t, t - 1.0)));
 		}
 	}
 	printf("  %ld samples, worst overshoot of s, t %.3g\n", total, worst);
@@ -700,28 +885,34 @@ static void test_sphrect_guards(void)
 	p = rd_sphrect_sample(&sr, 0.25f, 0.75f);
 	CHECK_NEAR(p.x, -0.25, 1e-7);
 	CHECK_NEAR(p.y, 0.25, 1e-7);
-	CHECK(rd_sphrect_solid_angle(rd_v3(0, 0, 1e4f), corner, ex, ey) == 0.0f);
+	CHECK(rd_sphrect_solid_angle(rd_v3(0, 0, 1e4f), corner, ex, ey) ==
+	      0.0f);
 	/* 1e3 away: 1e-6 sr, just above it */
 	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 999.0f), corner, ex, ey) == 1);
 	/* in the plane, outside and inside the rectangle, and nearly so */
 	CHECK(rd_sphrect_init(&sr, rd_v3(2.0f, 0, 0), corner, ex, ey) == 0);
 	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, 0), corner, ex, ey) == 0);
-	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, 1e-9f), corner, ex, ey) == 0);
-	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, -1e-9f), corner, ex, ey) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, 1e-9f), corner, ex, ey) ==
+	      0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, -1e-9f), corner, ex, ey) ==
+	      0);
 	/* just above the rectangle: the whole hemisphere, nearly */
-	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, 1e-5f), corner, ex, ey) == 1);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0.2f, 0.3f, 1e-5f), corner, ex, ey) ==
+	      1);
 	CHECK(sr.solid_angle > 6.28f && sr.solid_angle <= 2.0f * RD_SAMPLE_PI);
 	/* degenerate, skewed and non-finite lights and points */
-	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1), corner, rd_v3(0, 0, 0), ey) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1), corner, rd_v3(0, 0, 0),
+			      ey) == 0);
 	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1), corner, ex, ex) == 0);
 	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1), corner, ex,
 			      rd_v3(0.5f, 1.0f, 0)) == 0);
 	CHECK(rd_sphrect_init(&sr, rd_v3(0, NAN, 1), corner, ex, ey) == 0);
 	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, INFINITY), corner, ex, ey) == 0);
-	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1), corner,
-			      rd_v3(FLT_MAX, 0, 0), rd_v3(0, FLT_MAX, 0)) == 0);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0, 0, 1), corner, rd_v3(FLT_MAX, 0, 0),
+			      rd_v3(0, FLT_MAX, 0)) == 0);
 	/* the pdf helper agrees with init bit for bit */
-	CHECK(rd_sphrect_init(&sr, rd_v3(0.3f, 0.1f, 0.2f), corner, ex, ey) == 1);
+	CHECK(rd_sphrect_init(&sr, rd_v3(0.3f, 0.1f, 0.2f), corner, ex, ey) ==
+	      1);
 	CHECK(sr.solid_angle ==
 	      rd_sphrect_solid_angle(rd_v3(0.3f, 0.1f, 0.2f), corner, ex, ey));
 }
@@ -731,8 +922,10 @@ static void test_sphrect_guards(void)
 static void test_sphrect_symmetry(void)
 {
 	rd_vec3 corner = UNIT_CORNER, ex = UNIT_EX, ey = UNIT_EY;
-	const rd_vec3 pts[] = {{0.3f, -0.2f, 0.8f}, {2.0f, 1.5f, 0.7f},
-			       {0.01f, 0.02f, 0.003f}, {7.0f, -3.0f, 0.2f}};
+	const rd_vec3 pts[] = {{0.3f, -0.2f, 0.8f},
+			       {2.0f, 1.5f, 0.7f},
+			       {0.01f, 0.02f, 0.003f},
+			       {7.0f, -3.0f, 0.2f}};
 	int i;
 
 	for (i = 0; i < 4; i++) {
@@ -740,8 +933,8 @@ static void test_sphrect_symmetry(void)
 		float a = rd_sphrect_solid_angle(o, corner, ex, ey);
 		float b = rd_sphrect_solid_angle(m, corner, ex, ey);
 		/* the same rectangle from the opposite corner, edges swapped */
-		float c = rd_sphrect_solid_angle(o, rd_v3(0.5f, 0.5f, 0), rd_v3_neg(ey),
-						 rd_v3_neg(ex));
+		float c = rd_sphrect_solid_angle(o, rd_v3(0.5f, 0.5f, 0),
+						 rd_v3_neg(ey), rd_v3_neg(ex));
 
 		CHECK(a > 0.0f);
 		CHECK_NEAR(b / a, 1.0, 1e-6);
@@ -763,6 +956,7 @@ int main(void)
 	RUN(test_sphrect_closed_form);
 	RUN(test_sphrect_brute_force);
 	RUN(test_sphrect_chisq);
+	RUN(test_sphrect_chisq_st);
 	RUN(test_sphrect_points_on_rect);
 	RUN(test_sphrect_guards);
 	RUN(test_sphrect_symmetry);

@@ -1,0 +1,25 @@
+#!/bin/sh
+# The include table of STYLE.md: each third-party header is included by the
+# one or two files that own it, and data flows one way between stages.
+pass=0; fail=0
+check() { # NAME PATTERN ALLOWED-FILES...
+	name=$1; pat=$2; shift 2
+	found=$(grep -rlE "$pat" server | sort | tr '\n' ' ')
+	allowed=$(printf '%s\n' "$@" | sort | tr '\n' ' ')
+	extra=""
+	for f in $found; do
+		case " $allowed " in *" $f "*) ;; *) extra="$extra $f" ;; esac
+	done
+	if [ -z "$extra" ]; then echo "ok $name"; pass=$((pass + 1))
+	else echo "FAIL $name: included by$extra"; fail=$((fail + 1)); fi
+}
+check embree '#include <embree3/' server/render/trace.c server/scene/accel.c
+check openexr '#include <openexr' server/encode/exr.c
+check libpng '#include <png\.h>' server/encode/png.c
+check cjson '#include <cjson/' server/scene/scene_json.c
+# stages never include the session layer; only main.c and session/ do
+check session_is_top '#include "session/' server/main.c
+# render/ does not reach into color/ or encode/; color/ not into encode/
+check render_no_color '#include "(color|encode)/' server/session/offline.c
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
