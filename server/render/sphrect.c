@@ -155,21 +155,26 @@ rd_vec3 rd_sphrect_sample_st(const struct rd_sphrect *sr, float u, float v,
 	double su = u, tv = v;
 
 	if (sr->ok) {
-		double au, fu, q, xu, dd, r0, r1, h0, h1, hv, m0, p0, m1, p1,
-		    mv, pv, yv;
+		double au, sa, fu, q, xu, dd, r0, r1, h0, h1, hv, m0, p0, m1,
+		    p1, mv, pv, mp, yv;
 
 		/* u: the plane through o and the line x = xu cuts off the
-		 * fraction u of the solid angle */
+		 * fraction u of the solid angle. No step divides by zero or
+		 * makes inf or NaN for an sr that init accepted. */
 		au = u * sr->s + sr->k;
-		fu = (cos(au) * sr->b0 - sr->b1) / sin(au);
-		if (isnan(fu)) {
-			xu = sr->x0 + u * (sr->x1 - sr->x0);
+		sa = sin(au);
+		if (sa == 0.0) {
+			xu = 0.0; /* fu = +-inf, so cu = 0 */
 		} else {
 			/* xu = -cu z0 / sqrt(1 - cu^2) with cu = sign(fu) /
-			 * sqrt(fu^2 + b0^2), rewritten on fu^2 - (1 - b0^2);
-			 * fu = +-inf gives xu = 0, the limit */
+			 * sqrt(fu^2 + b0^2), rewritten on fu^2 - (1 - b0^2)
+			 * to spare the cancellation in 1 - cu^2 */
+			fu = (cos(au) * sr->b0 - sr->b1) / sa;
 			q = (fabs(fu) - sr->n0y) * (fabs(fu) + sr->n0y);
-			xu = copysign(1.0, fu) * -sr->z0 / sqrt(fmax(q, 0.0));
+			if (q > 0.0)
+				xu = copysign(1.0, fu) * -sr->z0 / sqrt(q);
+			else
+				xu = fu > 0.0 ? sr->x1 : sr->x0; /* +-inf */
 		}
 		xu = clampd(xu, sr->x0, sr->x1);
 
@@ -184,9 +189,11 @@ rd_vec3 rd_sphrect_sample_st(const struct rd_sphrect *sr, float u, float v,
 		hv = h0 + v * (h1 - h0);
 		mv = (1.0 - v) * m0 + v * m1; /* 1 - hv */
 		pv = (1.0 - v) * p0 + v * p1; /* 1 + hv */
-		yv = hv * sqrt(dd) / sqrt(mv * pv);
-		if (isnan(yv))
-			yv = sr->y0 + v * (sr->y1 - sr->y0);
+		mp = mv * pv;
+		if (mp > 0.0)
+			yv = hv * sqrt(dd) / sqrt(mp);
+		else
+			yv = hv > 0.0 ? sr->y1 : sr->y0; /* +-inf */
 		yv = clampd(yv, sr->y0, sr->y1);
 
 		su = clampd((xu - sr->x0) / sr->exl, 0.0, 1.0);

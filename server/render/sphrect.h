@@ -21,8 +21,8 @@ struct rd_sphrect {
 
 	rd_vec3 corner, ex, ey;
 	int ok;
-	/* local frame of the paper: x along ex, y along ey, z away from o */
-	double x0, x1, y0, y1, z0; /* z0 < 0 */
+	/* the paper's local frame: x along ex, y along ey, o at the origin */
+	double x0, x1, y0, y1, z0; /* z0 < 0: mirrored when seen from behind */
 	double exl, eyl;
 	double b0, b1, n0y, k, s; /* s: the solid angle in double */
 };
