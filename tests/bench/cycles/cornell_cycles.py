@@ -9,6 +9,10 @@ Render:
 Inspect / compare EXRs (no rendering; uses Blender's own EXR reader):
   blender -b --factory-startup --python tests/bench/cycles/cornell_cycles.py -- \
       --stats A.exr [--compare B.exr] [--scene scene.json] [--block 32]
+  Add --direct-checks for a render made with --max-bounces 0 (direct light
+  only): the light's edge pixels must equal radiance x the coverage the ray
+  formula gives (camera check), the ceiling must be exactly 0 (one-sided
+  emitter), and the back wall must match the analytic polygon irradiance.
   --stats prints per-channel means, NaN/Inf count, the 8x8 grid of 32x32
   block means, and (with --scene) the pixels wholly inside the visible light,
   which must read the emitter radiance. --compare prints the per-block relative
@@ -89,6 +93,9 @@ def parse_args():
     p.add_argument("--stats", help="print statistics of this EXR and exit")
     p.add_argument("--compare", help="with --stats: second EXR to compare")
     p.add_argument("--block", type=int, default=32)
+    p.add_argument("--direct-checks", action="store_true",
+                   help="with --stats and --scene, for a --max-bounces 0 render: "
+                        "light edge coverage, black ceiling, analytic back-wall radiance")
     p.add_argument("--any-version", action="store_true")
     return p.parse_args(argv)
 
@@ -429,6 +436,79 @@ def light_pixels(sj, w, h):
     return inside
 
 
+def polygon_irradiance(p, n, poly):
+    """Irradiance at p (normal n) from a unit-radiance polygon, unoccluded
+    (Lambert's formula: E = 1/2 sum_k theta_k n . unit(a_k x a_k+1))."""
+    tot = 0.0
+    for k in range(len(poly)):
+        a = normalize(sub(poly[k], p))
+        b = normalize(sub(poly[(k + 1) % len(poly)], p))
+        g = normalize(cross(a, b))
+        th = math.acos(max(-1.0, min(1.0, sum(x * y for x, y in zip(a, b)))))
+        tot += th * sum(x * y for x, y in zip(g, n))
+    return abs(tot) / 2.0
+
+
+def direct_checks(sj, w, h, rows):
+    cj = sj["camera"]
+    fwd, right, up2 = camera_basis(cj)
+    t = math.tan(math.radians(cj["vfov_deg"]) / 2.0)
+    o = cj["origin"]
+    light = sj["lights"][0]
+    L, Lr = light["quad"], light["radiance_W_m2_sr"]
+    ly = L[0][1]
+    xs = [v[0] for v in L]; zs = [v[2] for v in L]
+    x0, x1, z0, z1 = min(xs), max(xs), min(zs), max(zs)
+
+    def ray(i, j, u, v):
+        a = 2.0 * (j + u) / w - 1.0
+        bb = 1.0 - 2.0 * (i + v) / h
+        return [fwd[k] + a * t * (w / h) * right[k] + bb * t * up2[k] for k in range(3)]
+
+    # 1. Light edges. The near and far edges are image rows (horizontal lines):
+    # their exact fractional row gives the coverage of the rows they cut.
+    def row_of(z):
+        return h / 2.0 * (1.0 - (ly - o[1]) / ((z - o[2]) * t))
+    r_top, r_bot = row_of(z0), row_of(z1)
+    col_l = w / 2.0 * (1.0 - (x1 - o[0]) / ((z0 - o[2]) * t * (w / h)))
+    col_r = w / 2.0 * (1.0 - (x0 - o[0]) / ((z0 - o[2]) * t * (w / h)))
+    cols = range(int(math.ceil(col_l)) + 2, int(math.floor(col_r)) - 2)
+    for name, r, cover in (("near edge", r_top, math.ceil(r_top) - r_top),
+                           ("far edge", r_bot, r_bot - math.floor(r_bot))):
+        i = int(math.floor(r))
+        m = sum(rows[i][j][0] for j in cols) / len(cols) / Lr[0]
+        print("direct_check %s at row %.5f: expected coverage %.5f measured %.5f (diff %+.5f px)"
+              % (name, r, cover, m, m - cover))
+    # 2. Ceiling: between the top of the box and the light, centre columns.
+    r_ceil0 = int(math.ceil(h / 2.0 * (1.0 - (ly - o[1]) / ((0.0 - o[2]) * t)))) + 2
+    mx = max(max(rows[i][j]) for i in range(r_ceil0, int(math.floor(r_top)) - 1)
+             for j in range(int(w * 0.3), int(w * 0.7)))
+    print("direct_check ceiling rows %d..%d max value %.6g (one-sided emitter: must be 0)"
+          % (r_ceil0, int(math.floor(r_top)) - 2, mx))
+    # 3. Back wall (z = max z of the back wall), above the blocks: analytic.
+    bw = [s for s in sj["shapes"] if s["name"] == "back_wall"][0]
+    zb = max(v[2] for v in bw["quads"][0])
+    alb = sj["materials"][bw["material"]]["albedo"]
+    worst = 0.0
+    for (i, j) in ((int(h * 0.25), w // 2), (int(h * 0.3), int(w * 0.4)),
+                   (int(h * 0.33), int(w * 0.6)), (int(h * 0.37), w // 2)):
+        ns, acc = 8, 0.0
+        for su in range(ns):
+            for sv in range(ns):
+                d = ray(i, j, (su + 0.5) / ns, (sv + 0.5) / ns)
+                s_ = (zb - o[2]) / d[2]
+                p = [o[k] + s_ * d[k] for k in range(3)]
+                acc += polygon_irradiance(p, [0.0, 0.0, -1.0], L)
+        E = acc / (ns * ns)
+        exp = [alb[k] / math.pi * E * Lr[k] for k in range(3)]
+        m = rows[i][j]
+        rel = [m[k] / exp[k] - 1.0 for k in range(3)]
+        worst = max(worst, max(abs(x) for x in rel))
+        print("direct_check back wall px(%d,%d): expected (%.5f, %.5f, %.5f) measured (%.5f, %.5f, %.5f)"
+              % ((i, j) + tuple(exp) + tuple(m)))
+    print("direct_check back wall max rel err %.5f" % worst)
+
+
 def stats(args):
     w, h, rows = load_rgb(args.stats)
     print("stats_file=%s size=%dx%d" % (args.stats, w, h))
@@ -463,6 +543,8 @@ def stats(args):
         rs = sorted(set(i for i, _ in pix)); cs = sorted(set(j for _, j in pix))
         print("light_pixels=%d rows=%d..%d cols=%d..%d max_rel_err_vs_%r=%.3g"
               % (len(pix), rs[0], rs[-1], cs[0], cs[-1], L, worst))
+        if args.direct_checks:
+            direct_checks(sj, w, h, rows)
     if args.compare:
         w2, h2, rows2 = load_rgb(args.compare)
         assert (w2, h2) == (w, h)
