@@ -15,6 +15,22 @@ static float area_pdf(const struct rd_light *l, rd_vec3 p, rd_vec3 q)
 	return d2 / (c * l->area);
 }
 
+/* Rectangles are sampled by solid angle where that pays: when the light
+ * subtends more than about 0.1 sr (estimated from its centre). Below that,
+ * uniform area sampling has nearly the same variance — on builtin:cornell
+ * area sampling everywhere gave 3 % more variance per sample but 25-40 %
+ * less time per sample than solid-angle sampling everywhere (rd_light_sample
+ * cost 300 ns with the double-precision spherical rectangle). The choice is
+ * a function of (light, p) alone, so rd_light_pdf makes the same one. */
+#define RD_LIGHT_SOLID_ANGLE_MIN 0.1f
+
+static int by_solid_angle(const struct rd_light *l, rd_vec3 p)
+{
+	rd_vec3 d = rd_v3_sub(l->c, p);
+	float d2 = rd_v3_dot(d, d);
+	return l->area * fabsf(rd_v3_dot(d, l->n)) > RD_LIGHT_SOLID_ANGLE_MIN * d2 * sqrtf(d2);
+}
+
 /* Whether p sees the emitting side of l. */
 static int faces(const struct rd_light *l, rd_vec3 p)
 {
@@ -37,7 +53,7 @@ int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1,
 		return 0;
 	if (l->kind == RD_LIGHT_RECT) {
 		struct rd_sphrect sr;
-		if (rd_sphrect_init(&sr, p, l->p, l->e1, l->e2)) {
+		if (by_solid_angle(l, p) && rd_sphrect_init(&sr, p, l->p, l->e1, l->e2)) {
 			q = rd_sphrect_sample(&sr, u1, u2);
 			pdf = 1.0f / sr.solid_angle;
 		} else {
@@ -70,7 +86,7 @@ float rd_light_pdf(const struct rd_scene *s, size_t light, rd_vec3 p, rd_vec3 q)
 		return 0;
 	if (l->kind == RD_LIGHT_RECT) {
 		struct rd_sphrect sr;
-		if (rd_sphrect_init(&sr, p, l->p, l->e1, l->e2))
+		if (by_solid_angle(l, p) && rd_sphrect_init(&sr, p, l->p, l->e1, l->e2))
 			return pick / sr.solid_angle;
 	}
 	return pick * area_pdf(l, p, q);

@@ -15,8 +15,8 @@ struct rd_light_sample {
 };
 
 /* Picks a light by power with u_pick and a point on it with (u1, u2):
- * rectangles by solid angle (Ureña et al. 2013) where that is well
- * conditioned, otherwise by area. Returns 0 when nothing can be gathered
+ * rectangles by solid angle (Ureña et al. 2013) where they subtend more
+ * than about 0.1 sr, otherwise (and triangles) by area. Returns 0 when nothing can be gathered
  * (no lights, the back of a one-sided light, a degenerate configuration). */
 int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1, float u2,
 		    struct rd_light_sample *out);

@@ -194,6 +194,8 @@ static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *
 		if (!(l.area > 0) || !isfinite(l.area))
 			continue;
 		l.n = s->tri_normal[t];
+		l.c = rd_v3_add(l.p, rd_v3_scale(rd_v3_add(l.e1, l.e2),
+						 l.kind == RD_LIGHT_RECT ? 0.5f : 1.0f / 3.0f));
 		l.power = light_power(&l);
 		if (grow((void **)&s->lights, &cap, s->nlights + 1, sizeof(*s->lights), err))
 			return RD_ERR_NOMEM;

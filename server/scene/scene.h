@@ -35,6 +35,7 @@ enum rd_light_kind { RD_LIGHT_RECT = 1, RD_LIGHT_TRIANGLE };
 struct rd_light {
 	enum rd_light_kind kind;
 	rd_vec3 p, e1, e2, n;
+	rd_vec3 c; /* centre (rect) or centroid (triangle) */
 	float area;
 	rd_vec3 radiance;
 	int two_sided;
