@@ -38,7 +38,7 @@ static const char usage_text[] =
 	"                       sample sequence (default sobol: Owen-scrambled Sobol)\n"
 	"  --rr-depth N         Russian roulette from N reflections on, -1 off (default 3)\n"
 	"  --trace single|packet8\n"
-	"                       how bounce and shadow rays are traced (default single)\n"
+	"                       how bounce and shadow rays are traced (default packet8)\n"
 	"  --out FILE.exr|FILE.png\n"
 	"                       write the image (repeatable); EXR is linear float RGB\n"
 	"                       with Rec.709 chromaticities, PNG is 8-bit sRGB\n"

@@ -157,7 +157,7 @@ static int rd_color__white_ok(double x, double y)
 int rd_color_npm(const struct rd_primaries *p, double m[3][3])
 {
 	const double xy[3][2] = {{p->rx, p->ry}, {p->gx, p->gy}, {p->bx, p->by}};
-	double prim[3][3], inv[3][3], w[3], s[3];
+	double prim[3][3], inv[3][3], w[3], s[3], smax = 0;
 
 	if (!rd_color__white_ok(p->wx, p->wy))
 		return -1;
@@ -177,9 +177,15 @@ int rd_color_npm(const struct rd_primaries *p, double m[3][3])
 	rd_color__white_xyz(p->wx, p->wy, w);
 	for (int i = 0; i < 3; i++) {
 		s[i] = inv[i][0] * w[0] + inv[i][1] * w[1] + inv[i][2] * w[2];
-		if (!isfinite(s[i]) || !(s[i] > 0))
+		if (!isfinite(s[i]))
 			return -1;
+		smax = fmax(smax, fabs(s[i]));
 	}
+	/* A white on an edge or outside the gamut needs a zero or negative
+	 * amount of a primary; relative, so rounding cannot let it through. */
+	for (int i = 0; i < 3; i++)
+		if (!(s[i] > 1e-9 * smax))
+			return -1;
 	for (int i = 0; i < 3; i++)
 		for (int j = 0; j < 3; j++)
 			m[i][j] = prim[i][j] * s[j];

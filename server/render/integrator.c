@@ -57,7 +57,7 @@ void rd_render_settings_default(struct rd_render_settings *s)
 	s->seed = 1;
 	s->rr_depth = 3;
 	s->sampler = RD_SAMPLER_SOBOL;
-	s->trace_mode = RD_TRACE_SINGLE;
+	s->trace_mode = RD_TRACE_PACKET8;
 }
 
 /* Slots in 4x4 pixel tiles, tiles in row order. */

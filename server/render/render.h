@@ -37,7 +37,7 @@ struct rd_render_settings {
 };
 
 /* Fills s with the defaults: 8 bounces, 1 bounce per tick, sync, seed 1,
- * RR from 3 reflections, Sobol sampler, single-ray tracing. */
+ * RR from 3 reflections, Sobol sampler, 8-packet tracing. */
 void rd_render_settings_default(struct rd_render_settings *s);
 
 struct rd_render_counters {

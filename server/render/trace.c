@@ -1,6 +1,7 @@
 /* Embree queries over the ray buffer: coherent 16-packets for camera rays,
- * incoherent single rays or 8-packets for bounce and shadow rays, as
- * measured fastest on this CPU (shared/notes/libraries.md, section 1).
+ * incoherent 8-packets (default) or single rays for bounce and shadow
+ * rays, as measured fastest on this CPU (tests/bench/RESULTS.md, section 3;
+ * shared/notes/libraries.md, section 1).
  * render/ */
 #include "trace.h"
 
@@ -21,13 +22,20 @@ void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, si
 		int any = 0;
 		size_t n = end - g < 16 ? end - g : 16;
 
+		/* most steps have no camera ray at all: look before packing */
+		for (size_t k = 0; k < n; k++) {
+			uint8_t fl = rb->flags[g + k];
+			valid[k] = (fl & (RD_PATH_ALIVE | RD_PATH_CAMERA)) ==
+					   (RD_PATH_ALIVE | RD_PATH_CAMERA) ? -1 : 0;
+			any |= valid[k];
+		}
+		if (!any)
+			continue;
 		for (size_t k = 0; k < 16; k++) {
 			size_t i = g + k;
-			int on = k < n && (rb->flags[i] & (RD_PATH_ALIVE | RD_PATH_CAMERA)) ==
-						  (RD_PATH_ALIVE | RD_PATH_CAMERA);
-			valid[k] = on ? -1 : 0;
-			any |= on;
-			if (!on) {
+			if (k >= n)
+				valid[k] = 0;
+			if (!valid[k]) {
 				rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0;
 				rh.ray.dir_x[k] = rh.ray.dir_y[k] = 0;
 				rh.ray.dir_z[k] = 1;
@@ -50,8 +58,6 @@ void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, si
 			rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
 			rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
 		}
-		if (!any)
-			continue;
 		rtcIntersect16(valid, (RTCScene)scene, &ctx, &rh);
 		for (size_t k = 0; k < n; k++) {
 			size_t i = g + k;

@@ -26,7 +26,7 @@ void rd_offline_opts_default(struct rd_offline_opts *o)
 	o->seed = 1;
 	o->rr_depth = 3;
 	o->sampler = RD_SAMPLER_SOBOL;
-	o->trace_mode = RD_TRACE_SINGLE;
+	o->trace_mode = RD_TRACE_PACKET8;
 }
 
 static const char *extension(const char *path)
