@@ -37,9 +37,7 @@ static enum rd_status build_furnace(struct rd_scene **out, struct rd_error *err)
 
 	if ((st = rd_scene_builder_init(&b, err)))
 		return st;
-	memset(&m, 0, sizeof(m));
-	snprintf(m.name, sizeof(m.name), "furnace");
-	m.type = RD_MAT_LAMBERT;
+	rd_material_init(&m, "furnace", RD_MAT_LAMBERT);
 	m.albedo = rd_v3(0.5f, 0.5f, 0.5f);
 	m.radiance = rd_v3(1, 1, 1);
 	if ((st = rd_scene_builder_add_material(&b, &m, &mat, err)))

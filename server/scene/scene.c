@@ -2,6 +2,7 @@
  * power-proportional light selection. scene/ */
 #include "scene.h"
 
+#include <stdio.h>
 #include <string.h>
 
 #include "core/mem.h"
@@ -61,46 +62,173 @@ long rd_scene_builder_find_material(const struct rd_scene_builder *b, const char
 	return -1;
 }
 
+/* Room for nv more vertices and nt more triangles; attribute arrays that
+ * exist grow with the positions. */
+static enum rd_status reserve(struct rd_scene_builder *b, size_t nv, size_t nt,
+			      struct rd_error *err)
+{
+	struct rd_scene *s = b->scene;
+
+	if (s->ntriangles + nt > RD_SCENE_MAX_TRIANGLES || nv > RD_SCENE_MAX_TRIANGLES * 3)
+		return rd_error_set(err, RD_ERR_INPUT, "more than %u triangles",
+				    RD_SCENE_MAX_TRIANGLES);
+	if (s->nvertices + nv > b->cap_vertices) {
+		size_t ncap = b->cap_vertices ? 2 * b->cap_vertices : 192;
+		while (ncap < s->nvertices + nv)
+			ncap *= 2;
+		float **arr[4] = {&s->positions, &s->normals, &s->uvs, &s->tangents};
+		size_t width[4] = {3, 3, 2, 4};
+		for (int k = 0; k < 4; k++) {
+			if (k > 0 && !*arr[k])
+				continue;
+			void *p = rd_realloc(*arr[k], width[k] * ncap * sizeof(float));
+			if (!p)
+				return rd_error_set(err, RD_ERR_NOMEM, "out of memory growing the scene");
+			*arr[k] = p;
+		}
+		b->cap_vertices = ncap;
+	}
+	if (s->ntriangles + nt > b->cap_triangles) {
+		size_t ncap = b->cap_triangles ? 2 * b->cap_triangles : 64;
+		while (ncap < s->ntriangles + nt)
+			ncap *= 2;
+		void *a = rd_realloc(s->indices, 3 * ncap * sizeof(uint32_t));
+		if (a)
+			s->indices = a;
+		void *c = a ? rd_realloc(s->tri_material, ncap * sizeof(uint32_t)) : NULL;
+		if (c)
+			s->tri_material = c;
+		void *d = c ? rd_realloc(b->tri_quad, ncap) : NULL;
+		if (d)
+			b->tri_quad = d;
+		void *e = d ? rd_realloc(s->tri_flags, ncap) : NULL;
+		if (!e)
+			return rd_error_set(err, RD_ERR_NOMEM, "out of memory growing the scene");
+		s->tri_flags = e;
+		b->cap_triangles = ncap;
+	}
+	return RD_OK;
+}
+
+/* Makes the attribute array *arr exist (zeroed for the vertices so far). */
+static enum rd_status ensure_attr(struct rd_scene_builder *b, float **arr, size_t width,
+				  struct rd_error *err)
+{
+	if (*arr)
+		return RD_OK;
+	*arr = rd_calloc(b->cap_vertices ? b->cap_vertices : 1, width * sizeof(float));
+	if (!*arr)
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory growing the scene");
+	return RD_OK;
+}
+
 static enum rd_status add_triangle(struct rd_scene_builder *b, rd_vec3 v0, rd_vec3 v1,
 				   rd_vec3 v2, uint32_t material, uint8_t quad_flag,
 				   struct rd_error *err)
 {
 	struct rd_scene *s = b->scene;
+	enum rd_status st = reserve(b, 3, 1, err);
+	if (st)
+		return st;
 	size_t nv = s->nvertices, nt = s->ntriangles;
-
-	if (nt >= RD_SCENE_MAX_TRIANGLES)
-		return rd_error_set(err, RD_ERR_INPUT, "more than %u triangles",
-				    RD_SCENE_MAX_TRIANGLES);
-	if (nt + 1 > b->cap_triangles) {
-		size_t ncap = b->cap_triangles ? 2 * b->cap_triangles : 64;
-		void *a = rd_realloc(s->positions, 9 * ncap * sizeof(float));
-		if (a)
-			s->positions = a;
-		void *c = a ? rd_realloc(s->indices, 3 * ncap * sizeof(uint32_t)) : NULL;
-		if (c)
-			s->indices = c;
-		void *d = c ? rd_realloc(s->tri_material, ncap * sizeof(uint32_t)) : NULL;
-		if (d)
-			s->tri_material = d;
-		void *e = d ? rd_realloc(b->tri_quad, ncap) : NULL;
-		if (!e)
-			return rd_error_set(err, RD_ERR_NOMEM, "out of memory growing the scene");
-		b->tri_quad = e;
-		b->cap_triangles = ncap;
-	}
-
 	float *p = s->positions + 3 * nv;
 	p[0] = v0.x; p[1] = v0.y; p[2] = v0.z;
 	p[3] = v1.x; p[4] = v1.y; p[5] = v1.z;
 	p[6] = v2.x; p[7] = v2.y; p[8] = v2.z;
+	if (s->normals)
+		memset(s->normals + 3 * nv, 0, 9 * sizeof(float));
+	if (s->uvs)
+		memset(s->uvs + 2 * nv, 0, 6 * sizeof(float));
+	if (s->tangents)
+		memset(s->tangents + 4 * nv, 0, 12 * sizeof(float));
 	s->indices[3 * nt + 0] = (uint32_t)nv;
 	s->indices[3 * nt + 1] = (uint32_t)nv + 1;
 	s->indices[3 * nt + 2] = (uint32_t)nv + 2;
 	s->tri_material[nt] = material;
+	s->tri_flags[nt] = 0;
 	b->tri_quad[nt] = quad_flag;
 	s->nvertices = nv + 3;
 	s->ntriangles = nt + 1;
 	return RD_OK;
+}
+
+enum rd_status rd_scene_builder_add_mesh(struct rd_scene_builder *b, const float *positions,
+					 const float *normals, const float *uvs,
+					 const float *tangents, size_t nv, const uint32_t *indices,
+					 size_t nt, uint32_t material, struct rd_error *err)
+{
+	struct rd_scene *s = b->scene;
+	enum rd_status st;
+	uint8_t flags = (uint8_t)((normals ? RD_TRI_NORMALS : 0) | (uvs ? RD_TRI_UVS : 0) |
+				  (tangents ? RD_TRI_TANGENTS : 0));
+
+	if (material >= s->nmaterials)
+		return rd_error_set(err, RD_ERR_INPUT, "mesh material %u of %zu", material,
+				    s->nmaterials);
+	for (size_t i = 0; i < 3 * nt; i++)
+		if (indices[i] >= nv)
+			return rd_error_set(err, RD_ERR_INPUT, "mesh index %u of %zu vertices",
+					    indices[i], nv);
+	if ((st = reserve(b, nv, nt, err)) ||
+	    (normals && (st = ensure_attr(b, &s->normals, 3, err))) ||
+	    (uvs && (st = ensure_attr(b, &s->uvs, 2, err))) ||
+	    (tangents && (st = ensure_attr(b, &s->tangents, 4, err))))
+		return st;
+	size_t base = s->nvertices;
+	memcpy(s->positions + 3 * base, positions, 3 * nv * sizeof(float));
+	float *dst[3] = {s->normals, s->uvs, s->tangents};
+	const float *src[3] = {normals, uvs, tangents};
+	size_t width[3] = {3, 2, 4};
+	for (int k = 0; k < 3; k++) {
+		if (!dst[k])
+			continue;
+		if (src[k])
+			memcpy(dst[k] + width[k] * base, src[k], width[k] * nv * sizeof(float));
+		else
+			memset(dst[k] + width[k] * base, 0, width[k] * nv * sizeof(float));
+	}
+	for (size_t t = 0; t < nt; t++) {
+		size_t o = s->ntriangles + t;
+		for (int k = 0; k < 3; k++)
+			s->indices[3 * o + (size_t)k] = (uint32_t)base + indices[3 * t + (size_t)k];
+		s->tri_material[o] = material;
+		s->tri_flags[o] = flags;
+		b->tri_quad[o] = 0;
+	}
+	s->nvertices += nv;
+	s->ntriangles += nt;
+	return RD_OK;
+}
+
+enum rd_status rd_scene_builder_add_texture(struct rd_scene_builder *b, struct rd_texture *t,
+					    uint32_t *index, struct rd_error *err)
+{
+	struct rd_scene *s = b->scene;
+	if (grow((void **)&s->textures, &b->cap_textures, s->ntextures + 1, sizeof(*t), err)) {
+		rd_free(t->rgba8);
+		rd_free(t->rgbaf);
+		t->rgba8 = NULL;
+		t->rgbaf = NULL;
+		return RD_ERR_NOMEM;
+	}
+	s->textures[s->ntextures] = *t;
+	t->rgba8 = NULL;
+	t->rgbaf = NULL;
+	*index = (uint32_t)s->ntextures++;
+	return RD_OK;
+}
+
+void rd_material_init(struct rd_material *m, const char *name, enum rd_material_type type)
+{
+	memset(m, 0, sizeof(*m));
+	snprintf(m->name, sizeof(m->name), "%s", name);
+	m->type = type;
+	m->albedo = type == RD_MAT_EMITTER ? rd_v3(0, 0, 0) : rd_v3(0.8f, 0.8f, 0.8f);
+	m->roughness = 0.5f;
+	m->ior = 1.5f;
+	m->alpha = 1.0f;
+	m->alpha_cutoff = 0.5f;
+	m->normal_scale = 1.0f;
 }
 
 enum rd_status rd_scene_builder_add_triangle(struct rd_scene_builder *b, rd_vec3 v0,
@@ -250,7 +378,16 @@ void rd_scene_destroy(struct rd_scene *s)
 	if (!s)
 		return;
 	rd_free(s->positions);
+	rd_free(s->normals);
+	rd_free(s->uvs);
+	rd_free(s->tangents);
 	rd_free(s->indices);
+	rd_free(s->tri_flags);
+	for (size_t i = 0; i < s->ntextures; i++) {
+		rd_free(s->textures[i].rgba8);
+		rd_free(s->textures[i].rgbaf);
+	}
+	rd_free(s->textures);
 	rd_free(s->tri_material);
 	rd_free(s->tri_light);
 	rd_free(s->tri_normal);

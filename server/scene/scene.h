@@ -17,15 +17,55 @@
 #define RD_SCENE_MAX_MATERIALS 65536
 #define RD_SCENE_MAX_RESOLUTION 16384
 
-enum rd_material_type { RD_MAT_LAMBERT = 1, RD_MAT_EMITTER };
+enum rd_material_type {
+	RD_MAT_LAMBERT = 1,
+	RD_MAT_EMITTER,    /* black (albedo 0 by default) and emitting */
+	RD_MAT_CONDUCTOR,  /* GGX metal: albedo is F0, or eta/k when eta.x > 0 */
+	RD_MAT_DIELECTRIC, /* glass: smooth or rough, ior, tint */
+	RD_MAT_PLASTIC,    /* Lambert base under a GGX dielectric coat */
+	RD_MAT_PBR         /* glTF metal/rough: metallic blends conductor and plastic */
+};
 
+enum rd_alpha_mode { RD_ALPHA_OPAQUE = 0, RD_ALPHA_MASK, RD_ALPHA_BLEND };
+
+/* Texture references are index + 1 into scene->textures; 0 means none, so
+ * a zeroed material has no textures. */
 struct rd_material {
 	char name[64];
 	enum rd_material_type type;
-	rd_vec3 albedo;   /* Lambert reflectance, each channel in [0, 1] */
+	rd_vec3 albedo;   /* reflectance (base colour), each channel in [0, 1] */
 	rd_vec3 radiance; /* emitted radiance in nits; zero: not an emitter */
 	int two_sided;    /* emits on both sides (reflection is always two-sided) */
+
+	float roughness;    /* perceptual roughness in [0, 1] (GGX alpha = r^2) */
+	float metallic;     /* RD_MAT_PBR: 0 dielectric .. 1 metal */
+	float ior;          /* dielectric / coat index of refraction (default 1.5) */
+	float transmission; /* RD_MAT_PBR: 0 opaque .. 1 transmissive (glass) */
+	rd_vec3 eta, k;     /* conductor complex IOR per channel (eta.x = 0: unused) */
+	enum rd_alpha_mode alpha_mode;
+	float alpha;        /* base alpha (opacity) */
+	float alpha_cutoff; /* RD_ALPHA_MASK: cut out below this */
+	float normal_scale;
+
+	uint32_t tex_base;     /* sRGB RGBA: base colour and alpha */
+	uint32_t tex_mr;       /* linear: G roughness, B metallic (glTF) */
+	uint32_t tex_normal;   /* linear: tangent-space normal map */
+	uint32_t tex_emissive; /* sRGB: emission colour, times radiance */
+	uint32_t tex_occlusion;/* linear R: ambient occlusion (not used to shade) */
 };
+
+/* An image a material samples. 8-bit textures keep their bytes (RGBA8) with
+ * a flag for the sRGB curve; HDR images (environment maps) are RGBA float. */
+struct rd_texture {
+	char name[256];
+	int width, height;
+	int srgb;
+	unsigned char *rgba8; /* 4 per pixel, or NULL */
+	float *rgbaf;         /* 4 per pixel, or NULL */
+};
+
+/* Per-triangle flags: which vertex attributes the triangle's vertices carry. */
+enum { RD_TRI_NORMALS = 1u << 0, RD_TRI_UVS = 1u << 1, RD_TRI_TANGENTS = 1u << 2 };
 
 enum rd_light_kind { RD_LIGHT_RECT = 1, RD_LIGHT_TRIANGLE };
 
@@ -50,16 +90,23 @@ struct rd_camera {
 struct rd_scene {
 	char name[128];
 
-	/* Geometry: vertex positions (x, y, z), triangles (3 indices each) */
+	/* Geometry: vertex positions (x, y, z), triangles (3 indices each);
+	 * normals (3), uvs (2) and tangents (x, y, z, sign) per vertex are NULL
+	 * until a mesh brings them, then sized like positions */
 	size_t nvertices, ntriangles;
 	float *positions;
+	float *normals, *uvs, *tangents;
 	uint32_t *indices;
+	uint8_t *tri_flags; /* RD_TRI_* */
 	uint32_t *tri_material; /* material index per triangle */
 	int32_t *tri_light;     /* light index per triangle, -1 if not emitting */
 	rd_vec3 *tri_normal;    /* unit (v1 - v0) x (v2 - v0) per triangle */
 
 	size_t nmaterials;
 	struct rd_material *materials;
+
+	size_t ntextures;
+	struct rd_texture *textures;
 
 	size_t nlights;
 	struct rd_light *lights;
@@ -98,10 +145,14 @@ float rd_scene_light_pick_pdf(const struct rd_scene *scene, size_t i);
 
 /* --- building (used by the loaders) --- */
 
+/* A material of the given type with the defaults: albedo 0.8 (0 for an
+ * emitter), roughness 0.5, ior 1.5, opaque, no textures. */
+void rd_material_init(struct rd_material *m, const char *name, enum rd_material_type type);
+
 /* A scene being built: growable arrays. */
 struct rd_scene_builder {
 	struct rd_scene *scene;
-	size_t cap_triangles, cap_materials; /* vertices: 3 per triangle */
+	size_t cap_vertices, cap_triangles, cap_materials, cap_textures;
 	uint8_t *tri_quad; /* 1, 2: first, second triangle of a quad; 0: lone */
 };
 
@@ -116,6 +167,17 @@ long rd_scene_builder_find_material(const struct rd_scene_builder *b, const char
 enum rd_status rd_scene_builder_add_triangle(struct rd_scene_builder *b, rd_vec3 v0,
 					     rd_vec3 v1, rd_vec3 v2, uint32_t material,
 					     struct rd_error *err);
+/* Adds an indexed mesh: nv vertices (positions 3 floats each; normals 3,
+ * uvs 2 and tangents 4 each, any of them NULL) and nt triangles of indices
+ * into those vertices (checked: an index >= nv is RD_ERR_INPUT). */
+enum rd_status rd_scene_builder_add_mesh(struct rd_scene_builder *b, const float *positions,
+					 const float *normals, const float *uvs,
+					 const float *tangents, size_t nv, const uint32_t *indices,
+					 size_t nt, uint32_t material, struct rd_error *err);
+/* Adds a texture, taking ownership of its pixel arrays (freed with the
+ * scene, or at once on failure); *index is its index (materials store +1). */
+enum rd_status rd_scene_builder_add_texture(struct rd_scene_builder *b, struct rd_texture *t,
+					    uint32_t *index, struct rd_error *err);
 /* Adds a quad as two triangles (v0,v1,v2), (v0,v2,v3). */
 enum rd_status rd_scene_builder_add_quad(struct rd_scene_builder *b, const rd_vec3 v[4],
 					 uint32_t material, struct rd_error *err);

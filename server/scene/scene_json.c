@@ -76,22 +76,21 @@ static enum rd_status parse_material(struct parse *p, const cJSON *m)
 	const cJSON *it;
 	uint32_t index;
 
-	memset(&mat, 0, sizeof(mat));
 	snprintf(path, sizeof(path), "materials.%.64s", m->string);
 	if (strlen(m->string) >= sizeof(mat.name))
 		return fail(p, path, "", "name longer than 63 bytes");
 	if (rd_scene_builder_find_material(&p->b, m->string) >= 0)
 		return fail(p, path, "", "defined twice");
-	snprintf(mat.name, sizeof(mat.name), "%s", m->string);
+	rd_material_init(&mat, m->string, RD_MAT_LAMBERT);
 	if (!cJSON_IsObject(m))
 		return fail(p, path, "", "not an object");
 	if (!cJSON_IsString(type))
 		return fail(p, path, ".type", "missing or not a string");
 	if (strcmp(type->valuestring, "lambert") == 0) {
 		mat.type = RD_MAT_LAMBERT;
-		mat.albedo = rd_v3(0.8f, 0.8f, 0.8f);
 	} else if (strcmp(type->valuestring, "emitter") == 0) {
 		mat.type = RD_MAT_EMITTER;
+		mat.albedo = rd_v3(0, 0, 0);
 	} else {
 		char what[120];
 		snprintf(what, sizeof(what), "unknown material type \"%.60s\" (lambert, emitter)",
@@ -281,9 +280,9 @@ static enum rd_status parse_light(struct parse *p, const cJSON *light, int index
 	} else {
 		struct rd_material m;
 		const cJSON *ts = cJSON_GetObjectItemCaseSensitive(light, "two_sided");
-		memset(&m, 0, sizeof(m));
-		m.type = RD_MAT_EMITTER;
-		snprintf(m.name, sizeof(m.name), "lights[%d]", index);
+		char name[32];
+		snprintf(name, sizeof(name), "lights[%d]", index);
+		rd_material_init(&m, name, RD_MAT_EMITTER);
 		snprintf(sub, sizeof(sub), "%s.radiance", path);
 		if (get_vec3(p, cJSON_GetObjectItemCaseSensitive(light, "radiance"), sub,
 			     &m.radiance))

@@ -1,0 +1,647 @@
+/* The surface BSDFs: Lambert, GGX conductor, smooth and rough dielectric
+ * (Walter et al. 2007), coated plastic; evaluation, VNDF sampling and pdfs
+ * in the local shading frame. render/ — per bounce, pure, no allocation. */
+#include "bsdf.h"
+
+#include <math.h>
+
+#include "sample.h"
+
+#define PI_F RD_SAMPLE_PI
+#define INV_PI_F RD_SAMPLE_INV_PI
+
+/* Parameters, sanitised */
+
+static float bsdf_alpha(const struct rd_bsdf *b)
+{
+	float a = b->alpha;
+
+	if (!(a >= RD_BSDF_ALPHA_MIN)) /* NaN too */
+		return RD_BSDF_ALPHA_MIN;
+	return fminf(a, 1.0f);
+}
+
+static float bsdf_ior(const struct rd_bsdf *b)
+{
+	float e = b->ior;
+
+	if (!(e > 0.0f) || !isfinite(e))
+		return 1.0f;
+	return fminf(fmaxf(e, 1.0f / 16.0f), 16.0f);
+}
+
+static float clamp01(float x)
+{
+	return x > 0.0f ? fminf(x, 1.0f) : 0.0f; /* NaN: 0 */
+}
+
+static rd_vec3 v3_clamp01(rd_vec3 a)
+{
+	return rd_v3(clamp01(a.x), clamp01(a.y), clamp01(a.z));
+}
+
+static rd_vec3 v3_flip_z(rd_vec3 a)
+{
+	return rd_v3(a.x, a.y, -a.z);
+}
+
+/* Fresnel */
+
+/* Unpolarized dielectric Fresnel; *cos_t gets |cos| of the refracted ray
+ * (0 on total internal reflection). 1 - c^2 as (1 - c)(1 + c) keeps sin^2
+ * accurate near normal incidence. */
+static float fresnel_dielectric(float cos_i, float eta, float *cos_t)
+{
+	float ci = fminf(fabsf(cos_i), 1.0f);
+	float e = cos_i < 0.0f ? 1.0f / eta : eta; /* n_t / n_i */
+	float s2t = (1.0f - ci) * (1.0f + ci) / (e * e);
+	float ct, rs, rp;
+
+	if (s2t >= 1.0f) {
+		*cos_t = 0.0f;
+		return 1.0f;
+	}
+	ct = sqrtf(1.0f - s2t);
+	*cos_t = ct;
+	rs = (ci - e * ct) / (ci + e * ct);
+	rp = (e * ci - ct) / (e * ci + ct);
+	return clamp01(0.5f * (rs * rs + rp * rp));
+}
+
+float rd_bsdf_fresnel_dielectric(float cos_i, float eta)
+{
+	float ct;
+
+	if (!(eta > 0.0f))
+		return 0.0f;
+	return fresnel_dielectric(cos_i, eta, &ct);
+}
+
+/* One channel of the exact conductor Fresnel (the two polarizations of
+ * Born and Wolf for a complex index; the form of pbrt-v3's FrConductor),
+ * in double: t1 - t2 cancels for low-loss metals near normal incidence. */
+static float fresnel_complex(double c, double eta, double k)
+{
+	double c2 = c * c, s2 = (1.0 - c) * (1.0 + c);
+	double eta2 = eta * eta, k2 = k * k;
+	double t0 = eta2 - k2 - s2;
+	double a2b2 = sqrt(t0 * t0 + 4.0 * eta2 * k2);
+	double t1 = a2b2 + c2;
+	double a = sqrt(fmax(0.5 * (a2b2 + t0), 0.0));
+	double t2 = 2.0 * c * a;
+	double rs = (t1 - t2) / (t1 + t2); /* t1 + t2 >= c^2 + s^2 = 1 */
+	double t3 = c2 * a2b2 + s2 * s2;
+	double t4 = t2 * s2;
+	double rp = t3 + t4 > 0.0 ? rs * (t3 - t4) / (t3 + t4) : rs;
+
+	return clamp01((float)(0.5 * (rp + rs)));
+}
+
+rd_vec3 rd_bsdf_fresnel_conductor(float cos_i, rd_vec3 eta, rd_vec3 k)
+{
+	double c = clamp01(fabsf(cos_i));
+
+	/* fmax(NaN, 0) is 0: a missing or bad channel is a perfect mirror */
+	return rd_v3(fresnel_complex(c, fmax(eta.x, 0.0), fmax(k.x, 0.0)),
+		     fresnel_complex(c, fmax(eta.y, 0.0), fmax(k.y, 0.0)),
+		     fresnel_complex(c, fmax(eta.z, 0.0), fmax(k.z, 0.0)));
+}
+
+/* Schlick's approximation with F0 per channel, F0 = 1 giving exactly 1 */
+static rd_vec3 fresnel_schlick(float cos_i, rd_vec3 f0)
+{
+	float m = 1.0f - clamp01(fabsf(cos_i));
+	float m5 = (m * m) * (m * m) * m;
+
+	f0 = v3_clamp01(f0);
+	return rd_v3(f0.x + (1.0f - f0.x) * m5, f0.y + (1.0f - f0.y) * m5,
+		     f0.z + (1.0f - f0.z) * m5);
+}
+
+static rd_vec3 conductor_fresnel(const struct rd_bsdf *b, float cos_i)
+{
+	if (b->eta.x > 0.0f)
+		return rd_bsdf_fresnel_conductor(cos_i, b->eta, b->k);
+	return fresnel_schlick(cos_i, b->albedo);
+}
+
+/* The hemispherical average 2 \int_0^1 F(mu) mu dmu of the dielectric
+ * Fresnel seen from outside (n = eta >= 1), in closed form (Stern 1964,
+ * "Transmission of isotropic radiation across an interface between two
+ * dielectrics", Appl. Opt. 3(1)), checked against quadrature to 1e-10.
+ * Double: its terms cancel as n -> 1, where F̄ ~ 0.333 (n - 1). */
+static double fresnel_avg_ext(double n)
+{
+	double n2 = n * n, n4 = n2 * n2;
+
+	if (n < 1.0001)
+		return n > 1.0 ? 0.3329 * (n - 1.0) : 0.0;
+	return 0.5 + (n - 1.0) * (3.0 * n + 1.0) / (6.0 * (n + 1.0) * (n + 1.0)) +
+	       n2 * (n2 - 1.0) * (n2 - 1.0) / ((n2 + 1.0) * (n2 + 1.0) * (n2 + 1.0)) *
+		   log((n - 1.0) / (n + 1.0)) -
+	       2.0 * n * n2 * (n2 + 2.0 * n - 1.0) / ((n2 + 1.0) * (n4 - 1.0)) +
+	       8.0 * n4 * (n4 + 1.0) / ((n2 + 1.0) * (n4 - 1.0) * (n4 - 1.0)) *
+		   log(n);
+}
+
+/* GGX (Trowbridge-Reitz), isotropic, with the Smith height-correlated
+ * masking-shadowing G2 = 1 / (1 + L(wo) + L(wi)) (Heitz 2014, "Understanding
+ * the Masking-Shadowing Function in Microfacet-Based BRDFs", eq. 99), which
+ * pbrt-v4 also uses for transmission. Everything is written without
+ * dividing by cos theta, so grazing directions give finite values:
+ *   A(w) = sqrt(z^2 + a^2 (x^2 + y^2)) = |z| (1 + 2 L(w)),
+ *   G1(w) = 2 |z| / (|z| + A(w)),
+ *   G2 / (4 |zo| |zi|) = 1 / (2 (A(wo) |zi| + A(wi) |zo|)). */
+
+static float ggx_d(rd_vec3 m, float a2)
+{
+	float t;
+
+	if (!(m.z > 0.0f))
+		return 0.0f;
+	t = (m.x * m.x + m.y * m.y) / a2 + m.z * m.z; /* >= 1 for unit m */
+	return 1.0f / (PI_F * a2 * t * t);
+}
+
+static float ggx_a(rd_vec3 w, float a2)
+{
+	return sqrtf(w.z * w.z + a2 * (w.x * w.x + w.y * w.y));
+}
+
+/* G2 / (4 |zo| |zi|): 0 when both are in the plane (never evaluated) */
+static float ggx_vis(float ao, float zo, float ai, float zi)
+{
+	float d = ao * fabsf(zi) + ai * fabsf(zo);
+
+	return d > 0.0f ? 0.5f / d : 0.0f;
+}
+
+/* G2 / G1(wo): the weight of a VNDF sample, <= 1 */
+static float ggx_g2_over_g1(float ao, float zo, float ai, float zi)
+{
+	float d = ao * fabsf(zi) + ai * fabsf(zo);
+
+	return d > 0.0f ? fminf(fabsf(zi) * (fabsf(zo) + ao) / d, 1.0f) : 0.0f;
+}
+
+/* The visible-normal pdf D_w(m) = G1(w) max(0, w.m) D(m) / |w.z| for w on
+ * m's side, without the |w.m| factor (every caller divides it out or
+ * multiplies it back): G1(w) D(m) / |w.z| = 2 D(m) / (|w.z| + A(w)). */
+static float ggx_vndf_over_cos(float d, float zo, float ao)
+{
+	return 2.0f * d / (fabsf(zo) + ao);
+}
+
+/* A visible normal for w (w.z > 0): Heitz, "Sampling the GGX Distribution
+ * of Visible Normals", JCGT 7(4), 2018, listing 1, isotropic. */
+static rd_vec3 ggx_sample_vndf(rd_vec3 w, float a, float u1, float u2)
+{
+	rd_vec3 vh = rd_v3_norm(rd_v3(a * w.x, a * w.y, w.z));
+	float lensq = vh.x * vh.x + vh.y * vh.y;
+	rd_vec3 t1, t2, nh;
+	float r, phi, p1, p2, s;
+
+	/* Orthonormal basis about vh (any t1 at the pole) */
+	if (lensq > 0.0f)
+		t1 = rd_v3_scale(rd_v3(-vh.y, vh.x, 0.0f), 1.0f / sqrtf(lensq));
+	else
+		t1 = rd_v3(1.0f, 0.0f, 0.0f);
+	t2 = rd_v3_cross(vh, t1);
+
+	/* A point on the disk, warped to the projected half-disk area */
+	r = sqrtf(u1);
+	phi = 2.0f * PI_F * u2;
+	p1 = r * cosf(phi);
+	p2 = r * sinf(phi);
+	s = 0.5f * (1.0f + vh.z);
+	p2 = (1.0f - s) * sqrtf(fmaxf(1.0f - p1 * p1, 0.0f)) + s * p2;
+
+	/* Onto the hemisphere, then back to the ellipsoid */
+	nh = rd_v3_add(rd_v3_add(rd_v3_scale(t1, p1), rd_v3_scale(t2, p2)),
+		       rd_v3_scale(vh, sqrtf(fmaxf(1.0f - p1 * p1 - p2 * p2,
+						    0.0f))));
+	return rd_v3_norm(rd_v3(a * nh.x, a * nh.y, fmaxf(nh.z, 0.0f)));
+}
+
+static rd_vec3 reflect(rd_vec3 w, rd_vec3 m)
+{
+	return rd_v3_sub(rd_v3_scale(m, 2.0f * rd_v3_dot(w, m)), w);
+}
+
+/* Lambert (two-sided: reflects on wo's side) */
+
+static rd_vec3 lambert_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
+			    float *pdf)
+{
+	if (!(wo.z * wi.z > 0.0f))
+		return rd_v3(0.0f, 0.0f, 0.0f);
+	*pdf = fabsf(wi.z) * INV_PI_F;
+	return rd_v3_scale(v3_clamp01(b->albedo), INV_PI_F);
+}
+
+static int lambert_sample(const struct rd_bsdf *b, rd_vec3 wo, float u1,
+			  float u2, struct rd_bsdf_sample *s)
+{
+	rd_vec3 wi = rd_sample_cosine_hemisphere(u1, u2);
+
+	if (!(wi.z > 0.0f))
+		return 0; /* the edge of the square */
+	if (wo.z < 0.0f)
+		wi.z = -wi.z;
+	s->wi = wi;
+	s->pdf = fabsf(wi.z) * INV_PI_F;
+	s->weight = v3_clamp01(b->albedo); /* (a / pi) cos / (cos / pi) */
+	return 1;
+}
+
+/* Conductor: GGX reflection, exact or Schlick Fresnel; two-sided */
+
+static rd_vec3 conductor_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
+			      float *pdf)
+{
+	float a = bsdf_alpha(b), a2 = a * a, ao, ai, d;
+	rd_vec3 h;
+
+	if (a < RD_BSDF_ALPHA_DELTA || !(wo.z * wi.z > 0.0f))
+		return rd_v3(0.0f, 0.0f, 0.0f);
+	if (wo.z < 0.0f) {
+		wo = v3_flip_z(wo);
+		wi = v3_flip_z(wi);
+	}
+	h = rd_v3_norm(rd_v3_add(wo, wi)); /* both above: h != 0 */
+	d = ggx_d(h, a2);
+	ao = ggx_a(wo, a2);
+	ai = ggx_a(wi, a2);
+	/* D_wo(h) / (4 wo.h) */
+	*pdf = 0.25f * ggx_vndf_over_cos(d, wo.z, ao);
+	return rd_v3_scale(conductor_fresnel(b, rd_v3_dot(wo, h)),
+			   d * ggx_vis(ao, wo.z, ai, wi.z));
+}
+
+static int conductor_sample(const struct rd_bsdf *b, rd_vec3 wo, float u1,
+			    float u2, struct rd_bsdf_sample *s)
+{
+	float a = bsdf_alpha(b), a2 = a * a, ao, ai, c;
+	int below = wo.z < 0.0f;
+	rd_vec3 m, wi;
+
+	if (below)
+		wo = v3_flip_z(wo);
+	if (a < RD_BSDF_ALPHA_DELTA) {
+		s->wi = rd_v3(-wo.x, -wo.y, below ? -wo.z : wo.z);
+		s->weight = conductor_fresnel(b, wo.z);
+		s->pdf = 1.0f;
+		s->delta = 1;
+		return 1;
+	}
+	m = ggx_sample_vndf(wo, a, u1, u2);
+	c = rd_v3_dot(wo, m);
+	wi = reflect(wo, m);
+	if (!(wi.z > 0.0f) || !(c > 0.0f))
+		return 0;
+	ao = ggx_a(wo, a2);
+	ai = ggx_a(wi, a2);
+	s->pdf = 0.25f * ggx_vndf_over_cos(ggx_d(m, a2), wo.z, ao);
+	s->weight = rd_v3_scale(conductor_fresnel(b, c),
+				ggx_g2_over_g1(ao, wo.z, ai, wi.z));
+	s->wi = below ? v3_flip_z(wi) : wi;
+	return 1;
+}
+
+/* Dielectric. eta = n_wi / n_wo on transmission; a microfacet m (m.z > 0)
+ * meets wo at c = wo.m, from its inside when c < 0. Smooth: Fresnel picks
+ * reflection or refraction. Rough (Walter, Marschner, Li, Torrance,
+ * "Microfacet Models for Refraction through Rough Surfaces", EGSR 2007,
+ * in the form of pbrt-v4's DielectricBxDF): a visible normal for wo (or -wo
+ * from inside), then Fresnel at wo.m picks the lobe; the generalized half
+ * vector h = normalize(eta wi + wo) inverts it, with the Jacobian
+ * dh/dwi = |wi.h| / (wi.h + wo.h / eta)^2 (Walter eq. 17). */
+
+/* The refraction of w about n (unit, on w's side or not), given Fresnel's
+ * cos_t; e = n_t / n_i */
+static rd_vec3 refract(rd_vec3 w, rd_vec3 n, float c, float e, float ct)
+{
+	/* wt = -w / e + (|c| / e - ct) n', n' = n on w's side */
+	float sg = c < 0.0f ? -1.0f : 1.0f;
+
+	return rd_v3_add(rd_v3_scale(w, -1.0f / e),
+			 rd_v3_scale(n, sg * (fabsf(c) / e - ct)));
+}
+
+static int dielectric_smooth(float ior, rd_vec3 tint, rd_vec3 wo, float u0,
+			     struct rd_bsdf_sample *s)
+{
+	float ct, f = fresnel_dielectric(wo.z, ior, &ct);
+	float e = wo.z < 0.0f ? 1.0f / ior : ior;
+
+	s->delta = 1;
+	if (u0 < f) {
+		s->wi = rd_v3(-wo.x, -wo.y, wo.z);
+		s->weight = rd_v3(1.0f, 1.0f, 1.0f); /* F / P(reflect) */
+		s->pdf = f;
+		return 1;
+	}
+	/* tangential part -wo.xy / e, normal part the refracted cosine */
+	s->wi = rd_v3(-wo.x / e, -wo.y / e, wo.z < 0.0f ? ct : -ct);
+	s->weight = rd_v3_scale(v3_clamp01(tint), 1.0f / (e * e));
+	s->pdf = 1.0f - f;
+	s->transmit = 1;
+	s->eta = e;
+	return s->pdf > 0.0f && rd_v3_maxc(s->weight) > 0.0f;
+}
+
+static int dielectric_is_smooth(const struct rd_bsdf *b)
+{
+	return bsdf_alpha(b) < RD_BSDF_ALPHA_DELTA ||
+	       fabsf(bsdf_ior(b) - 1.0f) < 1e-3f;
+}
+
+static rd_vec3 dielectric_eval(const struct rd_bsdf *b, rd_vec3 wo,
+			       rd_vec3 wi, float *pdf)
+{
+	float a = bsdf_alpha(b), a2 = a * a, ior = bsdf_ior(b);
+	float e, l2, c, ci, d, ao, ai, f, ct, denom;
+	int refl = wo.z * wi.z > 0.0f;
+	rd_vec3 h;
+
+	if (dielectric_is_smooth(b) || !(wo.z * wi.z != 0.0f))
+		return rd_v3(0.0f, 0.0f, 0.0f);
+
+	/* The generalized half vector, on the side of +z */
+	e = refl ? 1.0f : (wo.z > 0.0f ? ior : 1.0f / ior);
+	h = rd_v3_add(rd_v3_scale(wi, e), wo);
+	l2 = rd_v3_dot(h, h);
+	if (!(l2 > 0.0f))
+		return rd_v3(0.0f, 0.0f, 0.0f);
+	h = rd_v3_scale(h, 1.0f / sqrtf(l2));
+	if (h.z < 0.0f)
+		h = rd_v3_neg(h);
+
+	/* Microfacets facing away from wo or wi contribute nothing */
+	c = rd_v3_dot(wo, h);
+	ci = rd_v3_dot(wi, h);
+	if (!(c * wo.z > 0.0f) || !(ci * wi.z > 0.0f))
+		return rd_v3(0.0f, 0.0f, 0.0f);
+
+	d = ggx_d(h, a2);
+	ao = ggx_a(wo, a2);
+	ai = ggx_a(wi, a2);
+	f = fresnel_dielectric(c, ior, &ct);
+	if (refl) {
+		*pdf = f * 0.25f * ggx_vndf_over_cos(d, wo.z, ao);
+		f *= d * ggx_vis(ao, wo.z, ai, wi.z);
+		return rd_v3(f, f, f);
+	}
+	/* (wi.h + wo.h / e)^2 = |e wi + wo|^2 / e^2, never 0 here */
+	denom = l2 / (e * e);
+	*pdf = (1.0f - f) * ggx_vndf_over_cos(d, wo.z, ao) * fabsf(c) *
+	       fabsf(ci) / denom;
+	/* (1 - F) D G2 |wi.h| |wo.h| / (denom |zi| |zo|) / e^2 */
+	f = (1.0f - f) * d * 4.0f * ggx_vis(ao, wo.z, ai, wi.z) *
+	    fabsf(c * ci) / (denom * e * e);
+	return rd_v3_scale(v3_clamp01(b->tint), f);
+}
+
+static int dielectric_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0,
+			     float u1, float u2, struct rd_bsdf_sample *s)
+{
+	float a = bsdf_alpha(b), a2 = a * a, ior = bsdf_ior(b);
+	float c, f, ct, e, ci, ao, ai, d, g, denom;
+	rd_vec3 m, wi;
+
+	if (dielectric_is_smooth(b))
+		return dielectric_smooth(ior, b->tint, wo, u0, s);
+
+	/* A normal visible from wo's side; Fresnel picks the lobe */
+	m = ggx_sample_vndf(wo.z < 0.0f ? rd_v3_neg(wo) : wo, a, u1, u2);
+	c = rd_v3_dot(wo, m);
+	if (!(c * wo.z > 0.0f))
+		return 0;
+	f = fresnel_dielectric(c, ior, &ct);
+	d = ggx_d(m, a2);
+	ao = ggx_a(wo, a2);
+	if (u0 < f) {
+		wi = reflect(wo, m);
+		if (!(wi.z * wo.z > 0.0f))
+			return 0;
+		ai = ggx_a(wi, a2);
+		s->wi = wi;
+		s->pdf = f * 0.25f * ggx_vndf_over_cos(d, wo.z, ao);
+		g = ggx_g2_over_g1(ao, wo.z, ai, wi.z);
+		s->weight = rd_v3(g, g, g);
+		return s->pdf > 0.0f && g > 0.0f;
+	}
+	e = c > 0.0f ? ior : 1.0f / ior;
+	wi = rd_v3_norm(refract(wo, m, c, e, ct));
+	ci = rd_v3_dot(wi, m);
+	if (!(wi.z * wo.z < 0.0f) || !(ci * wi.z > 0.0f))
+		return 0;
+	ai = ggx_a(wi, a2);
+	denom = ci + c / e;
+	denom *= denom;
+	s->wi = wi;
+	s->pdf = (1.0f - f) * ggx_vndf_over_cos(d, wo.z, ao) * fabsf(c) *
+		 fabsf(ci) / denom;
+	g = ggx_g2_over_g1(ao, wo.z, ai, wi.z) / (e * e);
+	s->weight = rd_v3_scale(v3_clamp01(b->tint), g);
+	s->transmit = 1;
+	s->eta = e;
+	return s->pdf > 0.0f && isfinite(s->pdf) && rd_v3_maxc(s->weight) > 0.0f;
+}
+
+/* Plastic: a Lambert base under a dielectric coat, non-layered:
+ *   f = F(wo.h) D G2 / (4 |zo| |zi|)                      (the coat, GGX)
+ *     + a / pi (1 - F(zo)) (1 - F(zi)) / (1 - F̄)          (the base)
+ * with F̄ = the cosine-weighted hemispherical average of F from outside.
+ * The base's albedo is then (1 - F(zo)) a (1 - F̄) / (1 - F̄) = (1 - F(zo)) a,
+ * so with a smooth coat the total is F(zo) + (1 - F(zo)) a <= 1, exactly 1
+ * for a = 1; a rough coat reflects no more than F(zo) (measured over cos,
+ * alpha and ior in the tests), so the bound holds too. F̄ / eta^2 ... is the
+ * linear (non-"nonlinear") form of Mitsuba 0.6's plastic: 1 - F̄ equals
+ * eta^2 (1 - F̄_internal). Symmetric in wo and wi, so reciprocal. */
+
+struct plastic {
+	float a, a2, ior, fo, ps;
+	int smooth;
+	rd_vec3 kd; /* a / (pi (1 - F̄)) (1 - F(zo)) */
+};
+
+/* wo.z > 0 */
+static void plastic_init(const struct rd_bsdf *b, rd_vec3 wo,
+			 struct plastic *p)
+{
+	float ct, amax, e;
+
+	p->a = bsdf_alpha(b);
+	p->a2 = p->a * p->a;
+	p->smooth = p->a < RD_BSDF_ALPHA_DELTA;
+	p->ior = fmaxf(bsdf_ior(b), 1.0f);
+	p->fo = fresnel_dielectric(wo.z, p->ior, &ct);
+	p->kd = rd_v3_scale(
+	    v3_clamp01(b->albedo),
+	    (float)((1.0 - p->fo) / (RD_SAMPLE_PI * (1.0 - fresnel_avg_ext(p->ior)))));
+	/* Lobe choice by the lobes' albedos, F(zo) and (1 - F(zo)) a */
+	amax = rd_v3_maxc(v3_clamp01(b->albedo));
+	e = p->fo + (1.0f - p->fo) * amax;
+	p->ps = e > 0.0f ? p->fo / e : 1.0f;
+}
+
+/* f and the mixture pdf; wo.z > 0, wi.z > 0 */
+static rd_vec3 plastic_f(const struct plastic *p, rd_vec3 wo, rd_vec3 wi,
+			 float *pdf)
+{
+	float ct, fi = fresnel_dielectric(wi.z, p->ior, &ct);
+	rd_vec3 f = rd_v3_scale(p->kd, 1.0f - fi);
+	float pd = (1.0f - p->ps) * wi.z * INV_PI_F, ps = 0.0f;
+
+	if (!p->smooth) {
+		rd_vec3 h = rd_v3_norm(rd_v3_add(wo, wi));
+		float d = ggx_d(h, p->a2), ao = ggx_a(wo, p->a2);
+		float fs = fresnel_dielectric(rd_v3_dot(wo, h), p->ior, &ct) * d *
+			   ggx_vis(ao, wo.z, ggx_a(wi, p->a2), wi.z);
+
+		f = rd_v3_add(f, rd_v3(fs, fs, fs));
+		ps = p->ps * 0.25f * ggx_vndf_over_cos(d, wo.z, ao);
+	}
+	*pdf = pd + ps;
+	return f;
+}
+
+static rd_vec3 plastic_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
+			    float *pdf)
+{
+	struct plastic p;
+
+	if (!(wo.z * wi.z > 0.0f))
+		return rd_v3(0.0f, 0.0f, 0.0f);
+	if (wo.z < 0.0f) {
+		wo = v3_flip_z(wo);
+		wi = v3_flip_z(wi);
+	}
+	plastic_init(b, wo, &p);
+	return plastic_f(&p, wo, wi, pdf);
+}
+
+static int plastic_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0,
+			  float u1, float u2, struct rd_bsdf_sample *s)
+{
+	struct plastic p;
+	int below = wo.z < 0.0f;
+	rd_vec3 wi, f;
+	float pdf;
+
+	if (below)
+		wo = v3_flip_z(wo);
+	plastic_init(b, wo, &p);
+	if (u0 < p.ps) {
+		if (p.smooth) {
+			/* F(zo) / ps = F(zo) + (1 - F(zo)) max(a) <= 1 */
+			float w = p.fo / p.ps;
+
+			s->wi = rd_v3(-wo.x, -wo.y, below ? -wo.z : wo.z);
+			s->weight = rd_v3(w, w, w);
+			s->pdf = p.ps;
+			s->delta = 1;
+			return w > 0.0f;
+		}
+		wi = reflect(wo, ggx_sample_vndf(wo, p.a, u1, u2));
+	} else {
+		wi = rd_sample_cosine_hemisphere(u1, u2);
+	}
+	if (!(wi.z > 0.0f))
+		return 0;
+	f = plastic_f(&p, wo, wi, &pdf);
+	if (!(pdf > 0.0f))
+		return 0;
+	s->weight = rd_v3_scale(f, wi.z / pdf);
+	s->pdf = pdf;
+	s->wi = below ? v3_flip_z(wi) : wi;
+	return rd_v3_finite(s->weight) && rd_v3_maxc(s->weight) > 0.0f;
+}
+
+/* Dispatch */
+
+rd_vec3 rd_bsdf_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
+		     float *pdf)
+{
+	float p = 0.0f;
+	rd_vec3 f = rd_v3(0.0f, 0.0f, 0.0f);
+
+	/* In-plane and NaN directions: nothing (wo.z * wi.z is NaN or 0) */
+	if (wo.z * wi.z != 0.0f) {
+		switch (b->kind) {
+		case RD_BSDF_LAMBERT:
+			f = lambert_eval(b, wo, wi, &p);
+			break;
+		case RD_BSDF_CONDUCTOR:
+			f = conductor_eval(b, wo, wi, &p);
+			break;
+		case RD_BSDF_DIELECTRIC:
+			f = dielectric_eval(b, wo, wi, &p);
+			break;
+		case RD_BSDF_PLASTIC:
+			f = plastic_eval(b, wo, wi, &p);
+			break;
+		}
+	}
+	/* The formulas keep f and p finite; this guards unit-length slips */
+	if (!rd_v3_finite(f) || !(p >= 0.0f) || !isfinite(p)) {
+		f = rd_v3(0.0f, 0.0f, 0.0f);
+		p = 0.0f;
+	}
+	if (pdf)
+		*pdf = p;
+	return f;
+}
+
+int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
+		   float u2, struct rd_bsdf_sample *s)
+{
+	int ok = 0;
+
+	s->weight = rd_v3(0.0f, 0.0f, 0.0f);
+	s->wi = rd_v3(0.0f, 0.0f, 1.0f);
+	s->pdf = 0.0f;
+	s->delta = 0;
+	s->transmit = 0;
+	s->eta = 1.0f;
+	if (!(wo.z != 0.0f) || !rd_v3_finite(wo)) /* in the plane, NaN */
+		return 0;
+	switch (b->kind) {
+	case RD_BSDF_LAMBERT:
+		ok = lambert_sample(b, wo, u1, u2, s);
+		break;
+	case RD_BSDF_CONDUCTOR:
+		ok = conductor_sample(b, wo, u1, u2, s);
+		break;
+	case RD_BSDF_DIELECTRIC:
+		ok = dielectric_sample(b, wo, u0, u1, u2, s);
+		break;
+	case RD_BSDF_PLASTIC:
+		ok = plastic_sample(b, wo, u0, u1, u2, s);
+		break;
+	}
+	if (ok && (!(s->pdf > 0.0f) || !isfinite(s->pdf) ||
+		   !rd_v3_finite(s->weight) || !(rd_v3_maxc(s->weight) > 0.0f) ||
+		   !rd_v3_finite(s->wi)))
+		ok = 0;
+	if (!ok) {
+		s->weight = rd_v3(0.0f, 0.0f, 0.0f);
+		s->pdf = 0.0f;
+	}
+	return ok;
+}
+
+int rd_bsdf_is_delta(const struct rd_bsdf *b)
+{
+	switch (b->kind) {
+	case RD_BSDF_CONDUCTOR:
+		return bsdf_alpha(b) < RD_BSDF_ALPHA_DELTA;
+	case RD_BSDF_DIELECTRIC:
+		return dielectric_is_smooth(b);
+	case RD_BSDF_LAMBERT:
+	case RD_BSDF_PLASTIC:
+		break;
+	}
+	return 0;
+}
