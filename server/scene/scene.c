@@ -2,6 +2,7 @@
  * power-proportional light selection. scene/ */
 #include "scene.h"
 
+#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -218,6 +219,27 @@ enum rd_status rd_scene_builder_add_texture(struct rd_scene_builder *b, struct r
 	return RD_OK;
 }
 
+void rd_scene_builder_warn(struct rd_scene_builder *b, const char *fmt, ...)
+{
+	struct rd_scene *s = b->scene;
+	va_list ap;
+
+	if (!s)
+		return;
+	if (!s->warnings && !(s->warnings = rd_calloc(RD_SCENE_MAX_WARNINGS, sizeof(*s->warnings))))
+		return;
+	if (s->nwarnings >= RD_SCENE_MAX_WARNINGS) {
+		snprintf(s->warnings[RD_SCENE_MAX_WARNINGS - 1], sizeof(s->warnings[0]),
+			 "... and %zu more warnings", s->nwarnings - RD_SCENE_MAX_WARNINGS + 2);
+		s->nwarnings++;
+		return;
+	}
+	va_start(ap, fmt);
+	vsnprintf(s->warnings[s->nwarnings], sizeof(s->warnings[0]), fmt, ap);
+	va_end(ap);
+	s->nwarnings++;
+}
+
 void rd_material_init(struct rd_material *m, const char *name, enum rd_material_type type)
 {
 	memset(m, 0, sizeof(*m));
@@ -388,6 +410,7 @@ void rd_scene_destroy(struct rd_scene *s)
 		rd_free(s->textures[i].rgbaf);
 	}
 	rd_free(s->textures);
+	rd_free(s->warnings);
 	rd_free(s->tri_material);
 	rd_free(s->tri_light);
 	rd_free(s->tri_normal);

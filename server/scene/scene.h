@@ -16,6 +16,7 @@
 #define RD_SCENE_MAX_TRIANGLES (64u << 20)
 #define RD_SCENE_MAX_MATERIALS 65536
 #define RD_SCENE_MAX_RESOLUTION 16384
+#define RD_SCENE_MAX_WARNINGS 64
 
 enum rd_material_type {
 	RD_MAT_LAMBERT = 1,
@@ -112,6 +113,12 @@ struct rd_scene {
 	struct rd_light *lights;
 	float *light_cdf; /* nlights + 1 entries, power-proportional, [0] = 0, [n] = 1 */
 
+	/* Warnings the loaders gave (what was ignored or repaired): the first
+	 * min(nwarnings, RD_SCENE_MAX_WARNINGS) entries; the last kept entry
+	 * counts the rest when there were more */
+	size_t nwarnings;
+	char (*warnings)[256];
+
 	struct rd_camera camera;
 	rd_vec3 background; /* radiance of rays that leave the scene */
 
@@ -185,6 +192,10 @@ enum rd_status rd_scene_builder_add_quad(struct rd_scene_builder *b, const rd_ve
  * scene over in *out (the builder is left empty). */
 enum rd_status rd_scene_builder_finish(struct rd_scene_builder *b, struct rd_scene **out,
 				       struct rd_error *err);
+/* Records a warning (kept in scene->warnings, at most 64; later ones are
+ * counted in the last). Never fails. */
+void rd_scene_builder_warn(struct rd_scene_builder *b, const char *fmt, ...)
+	__attribute__((format(printf, 2, 3)));
 /* Frees whatever the builder holds. */
 void rd_scene_builder_release(struct rd_scene_builder *b);
 

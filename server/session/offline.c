@@ -231,6 +231,8 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	if ((st = rd_scene_load(o->scene, &scene, err)))
 		goto out;
 	load_seconds = rd_time_now() - t0;
+	for (size_t i = 0; i < scene->nwarnings && i < RD_SCENE_MAX_WARNINGS; i++)
+		fprintf(stderr, "rayd: warning: %s\n", scene->warnings[i]);
 	if ((st = rd_rtdevice_create(&dev, o->threads, err)) ||
 	    (st = rd_accel_build(dev, scene, &accel, err)) ||
 	    (st = rd_pool_create(&pool, o->threads, err)))
