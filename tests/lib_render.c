@@ -17,6 +17,22 @@ int rt_render(const char *spec, const struct rd_render_settings *s, int threads,
 {
 	struct rd_error err = {0};
 	struct rd_scene *scene = NULL;
+	int rc;
+
+	memset(out, 0, sizeof(*out));
+	if (rd_scene_load(spec, &scene, &err)) {
+		printf("  scene load failed: %s\n", err.msg);
+		return -1;
+	}
+	rc = rt_render_scene(scene, s, threads, spp, out);
+	rd_scene_destroy(scene);
+	return rc;
+}
+
+int rt_render_scene(const struct rd_scene *scene, const struct rd_render_settings *s, int threads,
+		    int spp, struct rt_image *out)
+{
+	struct rd_error err = {0};
 	struct rd_rtdevice *dev = NULL;
 	struct rd_accel *accel = NULL;
 	struct rd_pool *pool = NULL;
@@ -24,7 +40,7 @@ int rt_render(const char *spec, const struct rd_render_settings *s, int threads,
 	int rc = -1;
 
 	memset(out, 0, sizeof(*out));
-	if (rd_scene_load(spec, &scene, &err) || rd_rtdevice_create(&dev, threads, &err) ||
+	if (rd_rtdevice_create(&dev, threads, &err) ||
 	    rd_accel_build(dev, scene, &accel, &err) || rd_pool_create(&pool, threads, &err) ||
 	    rd_renderer_create(&r, scene, accel, s, &err)) {
 		printf("  render setup failed: %s\n", err.msg);
@@ -58,7 +74,6 @@ out:
 	rd_pool_destroy(pool);
 	rd_accel_release(accel);
 	rd_rtdevice_destroy(dev);
-	rd_scene_destroy(scene);
 	return rc;
 }
 

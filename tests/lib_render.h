@@ -6,6 +6,7 @@
 #include <stdint.h>
 
 #include "render/render.h"
+#include "scene/scene.h"
 
 /* A finished render: per-pixel mean, variance of the mean (3 floats a pixel)
  * and sample counts. */
@@ -22,6 +23,9 @@ struct rt_image {
  * Returns 0 on success (prints the error otherwise). */
 int rt_render(const char *scene_spec, const struct rd_render_settings *s, int threads, int spp,
 	      struct rt_image *out);
+/* The same for a scene already loaded (borrowed). */
+int rt_render_scene(const struct rd_scene *scene, const struct rd_render_settings *s, int threads,
+		    int spp, struct rt_image *out);
 void rt_image_release(struct rt_image *img);
 
 /* Compares a and b by the means of bw x bh pixel blocks, per channel:

@@ -129,7 +129,7 @@ static rd_vec3 conductor_fresnel(const struct rd_bsdf *b, float cos_i)
  * Fresnel seen from outside (n = eta >= 1), in closed form (Stern 1964,
  * "Transmission of isotropic radiation across an interface between two
  * dielectrics", Appl. Opt. 3(1)), checked against quadrature to 1e-10.
- * Double: its terms cancel as n -> 1, where F̄ ~ 0.333 (n - 1). */
+ * Double: its terms cancel as n -> 1, where Fbar ~ 0.333 (n - 1). */
 static double fresnel_avg_ext(double n)
 {
 	double n2 = n * n, n4 = n2 * n2;
@@ -364,7 +364,7 @@ static rd_vec3 dielectric_eval(const struct rd_bsdf *b, rd_vec3 wo,
 	int refl = wo.z * wi.z > 0.0f;
 	rd_vec3 h;
 
-	if (dielectric_is_smooth(b) || !(wo.z * wi.z != 0.0f))
+	if (dielectric_is_smooth(b))
 		return rd_v3(0.0f, 0.0f, 0.0f);
 
 	/* The generalized half vector, on the side of +z */
@@ -449,21 +449,25 @@ static int dielectric_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0,
 	return s->pdf > 0.0f && isfinite(s->pdf) && rd_v3_maxc(s->weight) > 0.0f;
 }
 
-/* Plastic: a Lambert base under a dielectric coat, non-layered:
- *   f = F(wo.h) D G2 / (4 |zo| |zi|)                      (the coat, GGX)
- *     + a / pi (1 - F(zo)) (1 - F(zi)) / (1 - F̄)          (the base)
- * with F̄ = the cosine-weighted hemispherical average of F from outside.
- * The base's albedo is then (1 - F(zo)) a (1 - F̄) / (1 - F̄) = (1 - F(zo)) a,
- * so with a smooth coat the total is F(zo) + (1 - F(zo)) a <= 1, exactly 1
- * for a = 1; a rough coat reflects no more than F(zo) (measured over cos,
- * alpha and ior in the tests), so the bound holds too. F̄ / eta^2 ... is the
- * linear (non-"nonlinear") form of Mitsuba 0.6's plastic: 1 - F̄ equals
- * eta^2 (1 - F̄_internal). Symmetric in wo and wi, so reciprocal. */
+/* Plastic: a Lambert base under a dielectric coat, not layered:
+ *   f = F(wo.h) D G2 / (4 |zo| |zi|)                         (the coat)
+ *     + k a / pi (1 - F(zo)) (1 - F(zi)) / (1 - Fbar)          (the base)
+ * with Fbar the cosine-weighted average of F over the hemisphere, from
+ * outside. It is the linear form of Mitsuba 0.6's (rough)plastic, since
+ * 1 - Fbar = eta^2 (1 - Fbar_internal), and symmetric in wo and wi, so
+ * reciprocal. Energy: the base reflects (1 - F(zo)) k a (the integral of
+ * 1 - F(zi) against cos / pi is 1 - Fbar), so with a smooth coat (k = 1)
+ * the albedo is F(zo) + (1 - F(zo)) a <= 1, exactly 1 for a = 1. A rough
+ * coat reflects slightly more than F(zo) at moderate angles (Fresnel is
+ * convex in the microfacet cosine): at most 7.5e-4 (1 - F(zo)), measured
+ * by quadrature over ior 1.05..2.5, cos 0.3..1, roughness 0.1..0.6 (and
+ * less elsewhere), so a rough coat takes k = 1 - 2e-3 < 1 - that. */
+#define PLASTIC_ROUGH_K 0.998
 
 struct plastic {
 	float a, a2, ior, fo, ps;
 	int smooth;
-	rd_vec3 kd; /* a / (pi (1 - F̄)) (1 - F(zo)) */
+	rd_vec3 kd; /* k a (1 - F(zo)) / (pi (1 - Fbar)) */
 };
 
 /* wo.z > 0 */
@@ -477,9 +481,11 @@ static void plastic_init(const struct rd_bsdf *b, rd_vec3 wo,
 	p->smooth = p->a < RD_BSDF_ALPHA_DELTA;
 	p->ior = fmaxf(bsdf_ior(b), 1.0f);
 	p->fo = fresnel_dielectric(wo.z, p->ior, &ct);
-	p->kd = rd_v3_scale(
-	    v3_clamp01(b->albedo),
-	    (float)((1.0 - p->fo) / (RD_SAMPLE_PI * (1.0 - fresnel_avg_ext(p->ior)))));
+	p->kd = rd_v3_scale(v3_clamp01(b->albedo),
+			    (float)((p->smooth ? 1.0 : PLASTIC_ROUGH_K) *
+				    (1.0 - p->fo) /
+				    (RD_SAMPLE_PI *
+				     (1.0 - fresnel_avg_ext(p->ior)))));
 	/* Lobe choice by the lobes' albedos, F(zo) and (1 - F(zo)) a */
 	amax = rd_v3_maxc(v3_clamp01(b->albedo));
 	e = p->fo + (1.0f - p->fo) * amax;
@@ -568,7 +574,7 @@ rd_vec3 rd_bsdf_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
 	rd_vec3 f = rd_v3(0.0f, 0.0f, 0.0f);
 
 	/* In-plane and NaN directions: nothing (wo.z * wi.z is NaN or 0) */
-	if (wo.z * wi.z != 0.0f) {
+	if (fabsf(wo.z * wi.z) > 0.0f) {
 		switch (b->kind) {
 		case RD_BSDF_LAMBERT:
 			f = lambert_eval(b, wo, wi, &p);

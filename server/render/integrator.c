@@ -11,6 +11,7 @@
 #include "render/light.h"
 #include "render/raybuf.h"
 #include "render/sample.h"
+#include "render/surface.h"
 #include "render/trace.h"
 
 #define CHUNK 1024 /* slots per task: a multiple of 16 (camera packets) */
@@ -185,7 +186,11 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 
 /* --- stage: shade one hit --- */
 
-static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
+/* The flat Lambert kernel: no textures, no vertex normals, no BSDF
+ * dispatch (the Cornell box and every matte scene). */
+
+static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *cs,
+			  const struct rd_material *m, rd_vec3 p)
 {
 	struct rd_raybuf *rb = &r->rb;
 	const struct rd_scene *s = r->scene;
@@ -198,15 +203,6 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	int camera = rb->flags[i] & RD_PATH_CAMERA;
 	float u[2];
 
-	/* Miss: the background, which no light sampler covers */
-	if (prim == RD_RAYBUF_NO_HIT) {
-		rd_raybuf_add_rad(rb, i, rd_v3_mul(beta, s->background));
-		rb->flags[i] = RD_PATH_DONE;
-		return;
-	}
-
-	const struct rd_material *m = &s->materials[s->tri_material[prim]];
-	rd_vec3 p = rd_v3_add(org, rd_v3_scale(dir, rb->tfar[i]));
 	rd_vec3 n = s->tri_normal[prim];
 	int front = rd_v3_dot(dir, n) < 0;
 
@@ -216,7 +212,7 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	    (front || m->two_sided)) {
 		float w = 1.0f;
 		int32_t light = s->tri_light[prim];
-		if (!camera && light >= 0) {
+		if (!camera && !(rb->flags[i] & RD_PATH_SPECULAR) && light >= 0) {
 			float pl = rd_light_pdf(s, (size_t)light, org, p);
 			w = rd_sample_power_heuristic(rb->pdf_bsdf[i], pl);
 		}
@@ -288,6 +284,163 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	rb->pdf_bsdf[i] = pdf;
 	rb->depth[i] = depth + 1;
 	rb->flags[i] = flags;
+}
+
+/* Continues a path through an alpha-cut surface without a bounce: the
+ * same direction from just past the hit, with fresh sample values. */
+static void pass_through(struct rd_renderer *r, size_t i, rd_vec3 p, rd_vec3 dir)
+{
+	struct rd_raybuf *rb = &r->rb;
+	uint32_t t = (rb->depth[i] >> 16) + 1;
+	if (t > 255) { /* a stack of 255 cut-outs: give up */
+		rb->flags[i] = RD_PATH_DONE;
+		return;
+	}
+	rd_raybuf_set_ray(rb, i, offset_point(p, dir), dir, 0.0f, INFINITY);
+	rb->depth[i] = (rb->depth[i] & 0xffffu) | (t << 16);
+	/* Shadow rays stop at cut-outs, so next-event estimation cannot reach
+	 * what lies behind one: the emitter found through it takes the whole
+	 * weight, as after a delta bounce. */
+	rb->flags[i] &= (uint8_t)~RD_PATH_CAMERA;
+	rb->flags[i] |= RD_PATH_ALIVE | RD_PATH_SPECULAR;
+}
+
+/* The general kernel: interpolated and mapped normals, textures, every
+ * BSDF, alpha cut-outs. */
+static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *cs,
+			  const struct rd_material *m, rd_vec3 p)
+{
+	struct rd_raybuf *rb = &r->rb;
+	const struct rd_scene *s = r->scene;
+	uint32_t prim = rb->hit_prim[i], depth = rb->depth[i] & 0xffffu, tc = rb->depth[i] >> 16;
+	uint32_t px = rb->pixel[i], sample = rb->sample[i] - 1;
+	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
+	rd_vec3 org = rd_raybuf_org(rb, i);
+	enum rd_sampler_kind sk = r->set.sampler;
+	uint32_t ph = rd_sampler_pixel_hash(r->set.seed, px);
+	int camera = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA);
+	int specular = rb->flags[i] & RD_PATH_SPECULAR;
+	struct rd_surface sf;
+	struct rd_bsdf bsdf;
+	rd_vec3 le;
+	float alpha, lobe[2], pick[2], ua[2], u[2];
+
+	rd_surface_init(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir, m);
+	rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 3), lobe);
+	rd_surface_material(&sf, s, m, lobe[0], &bsdf, &le, &alpha);
+
+	/* Alpha: cut out (mask) or stochastically transparent (blend) */
+	if (alpha < 1.0f) {
+		rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 4), ua);
+		if (m->alpha_mode == RD_ALPHA_MASK ? alpha < m->alpha_cutoff : ua[0] >= alpha) {
+			if (camera)
+				rb->flags[i] |= RD_PATH_WAS_CAMERA;
+			pass_through(r, i, p, dir);
+			return;
+		}
+	}
+
+	/* Emission, MIS-weighted unless seen directly or through a delta lobe */
+	if ((le.x > 0 || le.y > 0 || le.z > 0) && (sf.front || m->two_sided)) {
+		float w = 1.0f;
+		int32_t light = s->tri_light[prim];
+		if (!camera && !specular && light >= 0)
+			w = rd_sample_power_heuristic(rb->pdf_bsdf[i], rd_light_pdf(s, (size_t)light, org, p));
+		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(beta, le), w));
+	}
+
+	if ((r->set.max_bounces >= 0 && depth > (uint32_t)r->set.max_bounces)) {
+		rb->flags[i] = RD_PATH_DONE;
+		return;
+	}
+
+	rd_vec3 wo = rd_surface_to_local(&sf, rd_v3_neg(dir));
+	uint8_t flags = RD_PATH_ALIVE;
+	rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 2), pick);
+
+	/* Next-event estimation, for BSDFs with a non-delta lobe */
+	if (s->nlights && !rd_bsdf_is_delta(&bsdf)) {
+		struct rd_light_sample ls;
+		rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 0), u);
+		if (rd_light_sample(s, p, pick[0], u[0], u[1], &ls)) {
+			rd_vec3 wi = rd_surface_to_local(&sf, ls.wi);
+			float gside = rd_v3_dot(ls.wi, sf.ng), pb;
+			/* the geometric normal decides the side: a shading normal
+			 * never lets light through a surface */
+			if ((gside > 0) == (wi.z > 0) && gside != 0) {
+				rd_vec3 f = rd_bsdf_eval(&bsdf, wo, wi, &pb);
+				float w = rd_sample_power_heuristic(ls.pdf, pb);
+				rd_vec3 c = rd_v3_scale(rd_v3_mul(rd_v3_mul(beta, f), ls.radiance),
+							fabsf(wi.z) * w / ls.pdf);
+				if (rd_v3_maxc(c) > 0) {
+					rd_vec3 po = offset_point(p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng));
+					rd_vec3 d = rd_v3_sub(ls.point, po);
+					float dist = rd_v3_len(d);
+					rd_raybuf_set_shadow(rb, i, po, rd_v3_scale(d, 1.0f / dist),
+							     dist * (1.0f - 1e-4f), c);
+					flags |= RD_PATH_SHADOW;
+					cs->c.shadow_rays++;
+					if (r->rec)
+						record(r, po, rd_v3_scale(d, 1.0f / dist), 0,
+						       dist * (1.0f - 1e-4f), 2);
+				}
+			}
+		}
+	}
+
+	/* BSDF sampling */
+	struct rd_bsdf_sample bs;
+	rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 1), u);
+	if (!rd_bsdf_sample(&bsdf, wo, lobe[1], u[0], u[1], &bs)) {
+		rb->flags[i] = (uint8_t)(RD_PATH_DONE | (flags & RD_PATH_SHADOW));
+		return;
+	}
+	rd_vec3 wi = rd_surface_to_world(&sf, bs.wi);
+	float gside = rd_v3_dot(wi, sf.ng);
+	if (!((gside > 0) == (bs.wi.z > 0)) || gside == 0) {
+		rb->flags[i] = (uint8_t)(RD_PATH_DONE | (flags & RD_PATH_SHADOW));
+		return;
+	}
+	beta = rd_v3_mul(beta, bs.weight);
+
+	/* Russian roulette on the flux throughput (radiance times eta^2) */
+	if (r->set.rr_depth >= 0 && depth + 1 >= (uint32_t)r->set.rr_depth) {
+		float q = fminf(1.0f, sqrtf(rd_v3_maxc(beta) * bs.eta * bs.eta));
+		if (!(pick[1] < q)) {
+			rb->flags[i] = (uint8_t)(RD_PATH_DONE | (flags & RD_PATH_SHADOW));
+			return;
+		}
+		beta = rd_v3_scale(beta, 1.0f / q);
+	}
+	if (bs.delta)
+		flags |= RD_PATH_SPECULAR;
+	rd_raybuf_set_beta(rb, i, beta);
+	rd_raybuf_set_ray(rb, i, offset_point(p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng)), wi, 0.0f,
+			  INFINITY);
+	rb->pdf_bsdf[i] = bs.pdf;
+	rb->depth[i] = depth + 1;
+	rb->flags[i] = flags;
+}
+
+static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
+{
+	struct rd_raybuf *rb = &r->rb;
+	const struct rd_scene *s = r->scene;
+	uint32_t prim = rb->hit_prim[i];
+
+	/* Miss: the background, which no light sampler covers */
+	if (prim == RD_RAYBUF_NO_HIT) {
+		rd_raybuf_add_rad(rb, i, rd_v3_mul(rd_raybuf_beta(rb, i), s->background));
+		rb->flags[i] = RD_PATH_DONE;
+		return;
+	}
+	const struct rd_material *m = &s->materials[s->tri_material[prim]];
+	rd_vec3 p = rd_v3_add(rd_raybuf_org(rb, i), rd_v3_scale(rd_raybuf_dir(rb, i), rb->tfar[i]));
+	if (rd_material_is_plain_lambert(m) && !(s->tri_flags[prim] & RD_TRI_NORMALS) &&
+	    !(rb->flags[i] & RD_PATH_WAS_CAMERA) && (rb->depth[i] >> 16) == 0)
+		shade_lambert(r, i, cs, m, p);
+	else
+		shade_general(r, i, cs, m, p);
 }
 
 /* --- one step of a chunk --- */

@@ -18,7 +18,9 @@ enum {
 	RD_PATH_CAMERA = 1u << 1, /* the current ray is a camera ray */
 	RD_PATH_NEW = 1u << 2,    /* the slot takes a new camera ray next step */
 	RD_PATH_SHADOW = 1u << 3, /* a shadow ray is pending (cleared if occluded) */
-	RD_PATH_DONE = 1u << 4    /* the path ended this step: deposit it */
+	RD_PATH_DONE = 1u << 4,    /* the path ended this step: deposit it */
+	RD_PATH_SPECULAR = 1u << 5,/* the last bounce was a delta lobe: no MIS */
+	RD_PATH_WAS_CAMERA = 1u << 6 /* still the camera ray, past alpha cut-outs */
 };
 
 #define RD_RAYBUF_NO_HIT 0xffffffffu
@@ -37,7 +39,8 @@ struct rd_raybuf {
 	float *beta_r, *beta_g, *beta_b; /* throughput */
 	float *rad_r, *rad_g, *rad_b;    /* radiance gathered so far */
 	float *pdf_bsdf;                 /* solid-angle pdf of the last BSDF sample */
-	uint32_t *pixel, *sample, *depth;
+	uint32_t *pixel, *sample;
+	uint32_t *depth; /* bounces (low 16 bits), alpha pass-throughs at this depth (high 16) */
 	uint8_t *flags;
 
 	/* pending shadow ray and what it adds if unoccluded */

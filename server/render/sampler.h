@@ -86,10 +86,16 @@ static inline void rd_sampler_2d(enum rd_sampler_kind kind, uint32_t seed, uint3
 }
 
 /* Dimension pairs: 0 is the film position; vertex k (0 = first hit) uses
- * 1 + 3k (light point), 2 + 3k (BSDF direction), 3 + 3k (light choice, RR). */
+ * five pairs: light point, BSDF direction, (light choice, RR), (material
+ * lobe, BSDF lobe) and (alpha, spare). A path that passes through t
+ * alpha-cut surfaces at the same depth shifts its pairs by t << 20, so
+ * those hits draw fresh values. */
+#define RD_DIM_VERTEX(k, t, j) (1u + 5u * (k) + (j) + ((uint32_t)(t) << 20))
 #define RD_DIM_FILM 0u
-#define RD_DIM_LIGHT(k) (1u + 3u * (k))
-#define RD_DIM_BSDF(k) (2u + 3u * (k))
-#define RD_DIM_PICK(k) (3u + 3u * (k))
+#define RD_DIM_LIGHT(k) RD_DIM_VERTEX(k, 0, 0)
+#define RD_DIM_BSDF(k) RD_DIM_VERTEX(k, 0, 1)
+#define RD_DIM_PICK(k) RD_DIM_VERTEX(k, 0, 2)
+#define RD_DIM_LOBE(k) RD_DIM_VERTEX(k, 0, 3)
+#define RD_DIM_ALPHA(k) RD_DIM_VERTEX(k, 0, 4)
 
 #endif

@@ -1,0 +1,194 @@
+/* Surface interaction: interpolated attributes, normal mapping, texture
+ * lookups and the material → BSDF mapping. render/ */
+#include "surface.h"
+
+#include <math.h>
+#include <pthread.h>
+
+static float srgb_lut[256];
+static pthread_once_t srgb_once = PTHREAD_ONCE_INIT;
+
+/* The sRGB decoding curve (IEC 61966-2-1) for 8-bit texels. */
+static void srgb_lut_init(void)
+{
+	for (int i = 0; i < 256; i++) {
+		float c = (float)i / 255.0f;
+		srgb_lut[i] = c <= 0.04045f ? c / 12.92f : powf((c + 0.055f) / 1.055f, 2.4f);
+	}
+}
+
+static void texel(const struct rd_texture *t, int x, int y, float out[4])
+{
+	size_t i = 4 * ((size_t)y * (size_t)t->width + (size_t)x);
+	if (t->rgbaf) {
+		for (int c = 0; c < 4; c++)
+			out[c] = t->rgbaf[i + (size_t)c];
+		return;
+	}
+	for (int c = 0; c < 3; c++)
+		out[c] = t->srgb ? srgb_lut[t->rgba8[i + (size_t)c]] : t->rgba8[i + (size_t)c] / 255.0f;
+	out[3] = t->rgba8[i + 3] / 255.0f;
+}
+
+void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float out[4])
+{
+	const struct rd_texture *t;
+	float a[4], b[4], c[4], d[4];
+
+	out[0] = out[1] = out[2] = out[3] = 1.0f;
+	if (tex == 0 || tex > scene->ntextures)
+		return;
+	t = &scene->textures[tex - 1];
+	if (t->width < 1 || t->height < 1 || (!t->rgba8 && !t->rgbaf))
+		return;
+	pthread_once(&srgb_once, srgb_lut_init);
+	if (!isfinite(u) || !isfinite(v))
+		u = v = 0;
+	/* repeat wrapping; texel centres at half-integers; v = 0 is the top
+	 * row (glTF, and OBJ once loaders flip it) */
+	float x = (u - floorf(u)) * (float)t->width - 0.5f;
+	float y = (v - floorf(v)) * (float)t->height - 0.5f;
+	int x0 = (int)floorf(x), y0 = (int)floorf(y);
+	float fx = x - (float)x0, fy = y - (float)y0;
+	int x1 = x0 + 1, y1 = y0 + 1;
+	x0 = (x0 % t->width + t->width) % t->width;
+	x1 = (x1 % t->width + t->width) % t->width;
+	y0 = (y0 % t->height + t->height) % t->height;
+	y1 = (y1 % t->height + t->height) % t->height;
+	texel(t, x0, y0, a);
+	texel(t, x1, y0, b);
+	texel(t, x0, y1, c);
+	texel(t, x1, y1, d);
+	for (int k = 0; k < 4; k++)
+		out[k] = (1 - fy) * ((1 - fx) * a[k] + fx * b[k]) + fy * ((1 - fx) * c[k] + fx * d[k]);
+}
+
+int rd_material_is_plain_lambert(const struct rd_material *m)
+{
+	return (m->type == RD_MAT_LAMBERT || m->type == RD_MAT_EMITTER) && !m->tex_base &&
+	       !m->tex_normal && !m->tex_emissive && m->alpha_mode == RD_ALPHA_OPAQUE;
+}
+
+static rd_vec3 vattr3(const float *a, const uint32_t *idx, float w0, float w1, float w2, int stride)
+{
+	const float *p0 = a + (size_t)stride * idx[0], *p1 = a + (size_t)stride * idx[1];
+	const float *p2 = a + (size_t)stride * idx[2];
+	return rd_v3(w0 * p0[0] + w1 * p1[0] + w2 * p2[0], w0 * p0[1] + w1 * p1[1] + w2 * p2[1],
+		     w0 * p0[2] + w1 * p1[2] + w2 * p2[2]);
+}
+
+void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
+		     rd_vec3 p, float bu, float bv, rd_vec3 dir, const struct rd_material *m)
+{
+	const uint32_t *idx = scene->indices + 3 * (size_t)prim;
+	uint8_t flags = scene->tri_flags[prim];
+	float w0 = 1.0f - bu - bv;
+	rd_vec3 n = scene->tri_normal[prim];
+
+	s->p = p;
+	s->front = rd_v3_dot(dir, n) < 0;
+	s->ng = s->front ? n : rd_v3_neg(n);
+	s->u = s->v = 0;
+	if (flags & RD_TRI_UVS) {
+		const float *a = scene->uvs;
+		s->u = w0 * a[2 * idx[0]] + bu * a[2 * idx[1]] + bv * a[2 * idx[2]];
+		s->v = w0 * a[2 * idx[0] + 1] + bu * a[2 * idx[1] + 1] + bv * a[2 * idx[2] + 1];
+	}
+	rd_vec3 ns = s->ng;
+	if (flags & RD_TRI_NORMALS) {
+		rd_vec3 vn = vattr3(scene->normals, idx, w0, bu, bv, 3);
+		float l = rd_v3_len(vn);
+		if (l > 1e-12f && isfinite(l)) {
+			vn = rd_v3_scale(vn, 1.0f / l);
+			/* the shading normal follows the side that was hit */
+			ns = rd_v3_dot(vn, s->ng) < 0 ? rd_v3_neg(vn) : vn;
+		}
+	}
+	if (m->tex_normal && (flags & RD_TRI_UVS)) {
+		float tn[4];
+		rd_vec3 t, bt;
+		rd_texture_sample(scene, m->tex_normal, s->u, s->v, tn);
+		rd_vec3 d = rd_v3((2 * tn[0] - 1) * m->normal_scale, (2 * tn[1] - 1) * m->normal_scale,
+				  2 * tn[2] - 1);
+		if (flags & RD_TRI_TANGENTS) {
+			const float *ta = scene->tangents;
+			rd_vec3 tt = vattr3(ta, idx, w0, bu, bv, 4);
+			float sign = ta[4 * idx[0] + 3] < 0 ? -1.0f : 1.0f;
+			t = rd_v3_norm(rd_v3_sub(tt, rd_v3_scale(ns, rd_v3_dot(tt, ns))));
+			bt = rd_v3_scale(rd_v3_cross(ns, t), sign);
+		} else {
+			rd_v3_basis(ns, &t, &bt);
+		}
+		rd_vec3 nm = rd_v3_add(rd_v3_add(rd_v3_scale(t, d.x), rd_v3_scale(bt, d.y)),
+				       rd_v3_scale(ns, d.z));
+		float l = rd_v3_len(nm);
+		/* a perturbed normal is kept only in the hit side's hemisphere */
+		if (l > 1e-12f && isfinite(l) && rd_v3_dot(nm, s->ng) > 1e-3f * l)
+			ns = rd_v3_scale(nm, 1.0f / l);
+	}
+	s->ns = ns;
+	rd_v3_basis(ns, &s->t, &s->b);
+}
+
+void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scene,
+			 const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
+			 rd_vec3 *emission, float *alpha)
+{
+	float base[4] = {1, 1, 1, 1};
+	rd_vec3 albedo = m->albedo;
+	float rough = m->roughness, metal = m->metallic;
+
+	if (m->tex_base) {
+		rd_texture_sample(scene, m->tex_base, s->u, s->v, base);
+		albedo = rd_v3_mul(albedo, rd_v3(base[0], base[1], base[2]));
+	}
+	if (m->tex_mr) {
+		float mr[4];
+		rd_texture_sample(scene, m->tex_mr, s->u, s->v, mr);
+		rough *= mr[1];
+		metal *= mr[2];
+	}
+	*alpha = m->alpha_mode == RD_ALPHA_OPAQUE ? 1.0f : m->alpha * base[3];
+	*emission = m->radiance;
+	if (m->tex_emissive) {
+		float e[4];
+		rd_texture_sample(scene, m->tex_emissive, s->u, s->v, e);
+		*emission = rd_v3_mul(*emission, rd_v3(e[0], e[1], e[2]));
+	}
+
+	bsdf->albedo = albedo;
+	bsdf->alpha = rough * rough;
+	bsdf->eta = m->eta;
+	bsdf->k = m->k;
+	bsdf->ior = m->ior;
+	bsdf->tint = rd_v3(1, 1, 1);
+	switch (m->type) {
+	case RD_MAT_CONDUCTOR:
+		bsdf->kind = RD_BSDF_CONDUCTOR;
+		break;
+	case RD_MAT_DIELECTRIC:
+		bsdf->kind = RD_BSDF_DIELECTRIC;
+		bsdf->tint = albedo;
+		break;
+	case RD_MAT_PLASTIC:
+		bsdf->kind = RD_BSDF_PLASTIC;
+		break;
+	case RD_MAT_PBR:
+		/* one-sample choice among the glTF lobes: metal with probability
+		 * metallic, else glass with probability transmission, else a
+		 * dielectric coat over the base colour */
+		if (u_lobe < metal) {
+			bsdf->kind = RD_BSDF_CONDUCTOR;
+			bsdf->eta = rd_v3(0, 0, 0);
+		} else if (u_lobe < metal + (1 - metal) * m->transmission) {
+			bsdf->kind = RD_BSDF_DIELECTRIC;
+			bsdf->tint = albedo;
+		} else {
+			bsdf->kind = RD_BSDF_PLASTIC;
+		}
+		break;
+	default:
+		bsdf->kind = RD_BSDF_LAMBERT;
+		break;
+	}
+}

@@ -1,0 +1,54 @@
+/* What shading needs at a hit: position, geometric and shading normals
+ * (vertex normals and normal maps), texture coordinates, and the material
+ * evaluated there as a BSDF, emission and opacity. render/ */
+#ifndef RD_RENDER_SURFACE_H
+#define RD_RENDER_SURFACE_H
+
+#include <stdint.h>
+
+#include "core/vec.h"
+#include "render/bsdf.h"
+#include "scene/scene.h"
+
+struct rd_surface {
+	rd_vec3 p;
+	rd_vec3 ng;    /* unit geometric normal, on the side of the incoming ray */
+	rd_vec3 ns;    /* unit shading normal, in ng's hemisphere */
+	rd_vec3 t, b;  /* tangent frame around ns */
+	float u, v;    /* texture coordinates (0 when the mesh has none) */
+	int front;     /* the ray hit the side the triangle normal points to */
+};
+
+/* Fills s for triangle prim hit at p with Embree barycentrics (bu, bv)
+ * by a ray of direction dir. Normal maps of m are applied. */
+void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
+		     rd_vec3 p, float bu, float bv, rd_vec3 dir, const struct rd_material *m);
+
+/* The material at s: its BSDF (a metal/rough PBR material picks metal,
+ * glass or plastic with probability metallic / transmission using u_lobe,
+ * an unbiased one-sample choice), its emitted radiance and its opacity
+ * (alpha; 1 for opaque materials). */
+void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scene,
+			 const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
+			 rd_vec3 *emission, float *alpha);
+
+/* Whether material m needs the general path (textures, vertex normals or a
+ * BSDF other than Lambert) rather than the flat Lambert one. */
+int rd_material_is_plain_lambert(const struct rd_material *m);
+
+/* Bilinear lookup with wrapping of texture index+1 `tex` at (u, v), in
+ * linear values (sRGB textures decoded); (1,1,1,1) when tex is 0. */
+void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float out[4]);
+
+/* World direction to and from the local frame (t, b, ns). */
+static inline rd_vec3 rd_surface_to_local(const struct rd_surface *s, rd_vec3 w)
+{
+	return rd_v3(rd_v3_dot(w, s->t), rd_v3_dot(w, s->b), rd_v3_dot(w, s->ns));
+}
+static inline rd_vec3 rd_surface_to_world(const struct rd_surface *s, rd_vec3 l)
+{
+	return rd_v3_add(rd_v3_add(rd_v3_scale(s->t, l.x), rd_v3_scale(s->b, l.y)),
+			 rd_v3_scale(s->ns, l.z));
+}
+
+#endif
