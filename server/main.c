@@ -44,6 +44,8 @@ static const char usage_text[] =
 	"                       with Rec.709 chromaticities, PNG is 8-bit sRGB\n"
 	"                       (default: render.exr)\n"
 	"  --aovs               add spp and variance.R/G/B channels to EXR outputs\n"
+	"  --exposure S         scale the PNG by 2^S before the sRGB curve (default 0;\n"
+	"                       EXR is always unscaled radiance in nits)\n"
 	"  --stats FILE.json    write render statistics\n"
 	"  --quiet              no progress on stderr\n"
 	"built-in scenes: builtin:cornell, builtin:furnace\n"
@@ -189,6 +191,11 @@ static int cmd_render(int argc, char **argv)
 		} else if (strcmp(a, "--stats") == 0) {
 			NEED_VALUE();
 			o.stats_path = val;
+		} else if (strcmp(a, "--exposure") == 0) {
+			NEED_VALUE();
+			if (parse_double(val, -64, 64, &d))
+				BAD_VALUE("stops, -64..64");
+			o.exposure = d;
 		} else if (strcmp(a, "--aovs") == 0) {
 			o.aovs = 1;
 		} else if (strcmp(a, "--quiet") == 0) {

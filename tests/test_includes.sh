@@ -17,6 +17,8 @@ check embree '#include <embree3/' server/render/trace.c server/scene/accel.c
 check openexr '#include <openexr' server/encode/exr.c
 check libpng '#include <png\.h>' server/encode/png.c
 check cjson '#include <cjson/' server/scene/scene_json.c
+check assimp '#include <assimp/' server/scene/model.c
+check stb '#include <stb_image' server/scene/texture.c
 # stages never include the session layer; only main.c and session/ do
 check session_is_top '#include "session/' server/main.c
 # render/ does not reach into color/ or encode/; color/ not into encode/

@@ -176,14 +176,6 @@ static float ggx_vis(float ao, float zo, float ai, float zi)
 	return d > 0.0f ? 0.5f / d : 0.0f;
 }
 
-/* G2 / G1(wo): the weight of a VNDF sample, <= 1 */
-static float ggx_g2_over_g1(float ao, float zo, float ai, float zi)
-{
-	float d = ao * fabsf(zi) + ai * fabsf(zo);
-
-	return d > 0.0f ? fminf(fabsf(zi) * (fabsf(zo) + ao) / d, 1.0f) : 0.0f;
-}
-
 /* The visible-normal pdf D_w(m) = G1(w) max(0, w.m) D(m) / |w.z| for w on
  * m's side, without the |w.m| factor (every caller divides it out or
  * multiplies it back): G1(w) D(m) / |w.z| = 2 D(m) / (|w.z| + A(w)). */
@@ -228,11 +220,31 @@ static rd_vec3 reflect(rd_vec3 w, rd_vec3 m)
 	return rd_v3_sub(rd_v3_scale(m, 2.0f * rd_v3_dot(w, m)), w);
 }
 
+/* The (generalized) half vector normalize(e wi + wo), turned to +z, and in
+ * *l2 its squared length before normalizing (0: no half vector). In
+ * double, where e wi + wo is exact: at grazing angles wo and wi are nearly
+ * opposite and the float sum would lose the digits that fix h, to which a
+ * narrow lobe is sensitive (D changes by 2 / alpha per radian). */
+static rd_vec3 half_vector(rd_vec3 wo, rd_vec3 wi, float e, float *l2)
+{
+	double x = (double)e * wi.x + wo.x, y = (double)e * wi.y + wo.y;
+	double z = (double)e * wi.z + wo.z, q = x * x + y * y + z * z, k;
+
+	*l2 = (float)q;
+	if (!(q > 0.0) || !isfinite(q)) {
+		*l2 = 0.0f;
+		return rd_v3(0.0f, 0.0f, 1.0f);
+	}
+	k = (z < 0.0 ? -1.0 : 1.0) / sqrt(q);
+	return rd_v3((float)(x * k), (float)(y * k), (float)(z * k));
+}
+
 /* Lambert (two-sided: reflects on wo's side) */
 
 static rd_vec3 lambert_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
 			    float *pdf)
 {
+	*pdf = 0.0f;
 	if (!(wo.z * wi.z > 0.0f))
 		return rd_v3(0.0f, 0.0f, 0.0f);
 	*pdf = fabsf(wi.z) * INV_PI_F;
@@ -259,16 +271,17 @@ static int lambert_sample(const struct rd_bsdf *b, rd_vec3 wo, float u1,
 static rd_vec3 conductor_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
 			      float *pdf)
 {
-	float a = bsdf_alpha(b), a2 = a * a, ao, ai, d;
+	float a = bsdf_alpha(b), a2 = a * a, ao, ai, d, l2;
 	rd_vec3 h;
 
+	*pdf = 0.0f;
 	if (a < RD_BSDF_ALPHA_DELTA || !(wo.z * wi.z > 0.0f))
 		return rd_v3(0.0f, 0.0f, 0.0f);
 	if (wo.z < 0.0f) {
 		wo = v3_flip_z(wo);
 		wi = v3_flip_z(wi);
 	}
-	h = rd_v3_norm(rd_v3_add(wo, wi)); /* both above: h != 0 */
+	h = half_vector(wo, wi, 1.0f, &l2); /* both above: l2 > 0 */
 	d = ggx_d(h, a2);
 	ao = ggx_a(wo, a2);
 	ai = ggx_a(wi, a2);
@@ -281,30 +294,31 @@ static rd_vec3 conductor_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
 static int conductor_sample(const struct rd_bsdf *b, rd_vec3 wo, float u1,
 			    float u2, struct rd_bsdf_sample *s)
 {
-	float a = bsdf_alpha(b), a2 = a * a, ao, ai, c;
-	int below = wo.z < 0.0f;
-	rd_vec3 m, wi;
+	float a = bsdf_alpha(b), pdf;
+	rd_vec3 up, wi, f;
 
-	if (below)
-		wo = v3_flip_z(wo);
 	if (a < RD_BSDF_ALPHA_DELTA) {
-		s->wi = rd_v3(-wo.x, -wo.y, below ? -wo.z : wo.z);
+		s->wi = rd_v3(-wo.x, -wo.y, wo.z);
 		s->weight = conductor_fresnel(b, wo.z);
 		s->pdf = 1.0f;
 		s->delta = 1;
 		return 1;
 	}
-	m = ggx_sample_vndf(wo, a, u1, u2);
-	c = rd_v3_dot(wo, m);
-	wi = reflect(wo, m);
-	if (!(wi.z > 0.0f) || !(c > 0.0f))
+	/* The weight is f |cos| / pdf from eval at wi (F G2 / G1, as D and F
+	 * cancel), so that eval and sample agree exactly, even where float
+	 * cannot tell the microfacet apart from its neighbours */
+	up = wo.z < 0.0f ? v3_flip_z(wo) : wo;
+	wi = reflect(up, ggx_sample_vndf(up, a, u1, u2));
+	if (!(wi.z > 0.0f))
 		return 0;
-	ao = ggx_a(wo, a2);
-	ai = ggx_a(wi, a2);
-	s->pdf = 0.25f * ggx_vndf_over_cos(ggx_d(m, a2), wo.z, ao);
-	s->weight = rd_v3_scale(conductor_fresnel(b, c),
-				ggx_g2_over_g1(ao, wo.z, ai, wi.z));
-	s->wi = below ? v3_flip_z(wi) : wi;
+	if (wo.z < 0.0f)
+		wi = v3_flip_z(wi);
+	f = conductor_eval(b, wo, wi, &pdf);
+	if (!(pdf > 0.0f))
+		return 0;
+	s->wi = wi;
+	s->pdf = pdf;
+	s->weight = rd_v3_scale(f, fabsf(wi.z) / pdf);
 	return 1;
 }
 
@@ -364,18 +378,18 @@ static rd_vec3 dielectric_eval(const struct rd_bsdf *b, rd_vec3 wo,
 	int refl = wo.z * wi.z > 0.0f;
 	rd_vec3 h;
 
+	*pdf = 0.0f;
 	if (dielectric_is_smooth(b))
 		return rd_v3(0.0f, 0.0f, 0.0f);
 
-	/* The generalized half vector, on the side of +z */
+	/* The generalized half vector, on the side of +z. Refraction through
+	 * a microfacet (nearly) in the plane is left out: there the sign of
+	 * h.z, which decides the side, is rounding (a 1e-4 sliver of the
+	 * visible normals) */
 	e = refl ? 1.0f : (wo.z > 0.0f ? ior : 1.0f / ior);
-	h = rd_v3_add(rd_v3_scale(wi, e), wo);
-	l2 = rd_v3_dot(h, h);
-	if (!(l2 > 0.0f))
+	h = half_vector(wo, wi, e, &l2);
+	if (!(l2 > 0.0f) || (!refl && !(h.z > 1e-4f)))
 		return rd_v3(0.0f, 0.0f, 0.0f);
-	h = rd_v3_scale(h, 1.0f / sqrtf(l2));
-	if (h.z < 0.0f)
-		h = rd_v3_neg(h);
 
 	/* Microfacets facing away from wo or wi contribute nothing */
 	c = rd_v3_dot(wo, h);
@@ -405,9 +419,8 @@ static rd_vec3 dielectric_eval(const struct rd_bsdf *b, rd_vec3 wo,
 static int dielectric_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0,
 			     float u1, float u2, struct rd_bsdf_sample *s)
 {
-	float a = bsdf_alpha(b), a2 = a * a, ior = bsdf_ior(b);
-	float c, f, ct, e, ci, ao, ai, d, g, denom;
-	rd_vec3 m, wi;
+	float a = bsdf_alpha(b), ior = bsdf_ior(b), c, f, ct, e, pdf;
+	rd_vec3 m, wi, fw;
 
 	if (dielectric_is_smooth(b))
 		return dielectric_smooth(ior, b->tint, wo, u0, s);
@@ -418,35 +431,27 @@ static int dielectric_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0,
 	if (!(c * wo.z > 0.0f))
 		return 0;
 	f = fresnel_dielectric(c, ior, &ct);
-	d = ggx_d(m, a2);
-	ao = ggx_a(wo, a2);
 	if (u0 < f) {
 		wi = reflect(wo, m);
 		if (!(wi.z * wo.z > 0.0f))
 			return 0;
-		ai = ggx_a(wi, a2);
-		s->wi = wi;
-		s->pdf = f * 0.25f * ggx_vndf_over_cos(d, wo.z, ao);
-		g = ggx_g2_over_g1(ao, wo.z, ai, wi.z);
-		s->weight = rd_v3(g, g, g);
-		return s->pdf > 0.0f && g > 0.0f;
+	} else {
+		e = c > 0.0f ? ior : 1.0f / ior;
+		wi = rd_v3_norm(refract(wo, m, c, e, ct));
+		if (!(wi.z * wo.z < 0.0f))
+			return 0;
+		s->transmit = 1;
+		s->eta = e;
 	}
-	e = c > 0.0f ? ior : 1.0f / ior;
-	wi = rd_v3_norm(refract(wo, m, c, e, ct));
-	ci = rd_v3_dot(wi, m);
-	if (!(wi.z * wo.z < 0.0f) || !(ci * wi.z > 0.0f))
+	/* f |cos| / pdf from eval (G2 / G1, and tint / eta^2 through the
+	 * surface: D, F and the Jacobian cancel) */
+	fw = dielectric_eval(b, wo, wi, &pdf);
+	if (!(pdf > 0.0f) || !isfinite(pdf))
 		return 0;
-	ai = ggx_a(wi, a2);
-	denom = ci + c / e;
-	denom *= denom;
 	s->wi = wi;
-	s->pdf = (1.0f - f) * ggx_vndf_over_cos(d, wo.z, ao) * fabsf(c) *
-		 fabsf(ci) / denom;
-	g = ggx_g2_over_g1(ao, wo.z, ai, wi.z) / (e * e);
-	s->weight = rd_v3_scale(v3_clamp01(b->tint), g);
-	s->transmit = 1;
-	s->eta = e;
-	return s->pdf > 0.0f && isfinite(s->pdf) && rd_v3_maxc(s->weight) > 0.0f;
+	s->pdf = pdf;
+	s->weight = rd_v3_scale(fw, fabsf(wi.z) / pdf);
+	return rd_v3_maxc(s->weight) > 0.0f;
 }
 
 /* Plastic: a Lambert base under a dielectric coat, not layered:
@@ -501,7 +506,8 @@ static rd_vec3 plastic_f(const struct plastic *p, rd_vec3 wo, rd_vec3 wi,
 	float pd = (1.0f - p->ps) * wi.z * INV_PI_F, ps = 0.0f;
 
 	if (!p->smooth) {
-		rd_vec3 h = rd_v3_norm(rd_v3_add(wo, wi));
+		float l2;
+		rd_vec3 h = half_vector(wo, wi, 1.0f, &l2);
 		float d = ggx_d(h, p->a2), ao = ggx_a(wo, p->a2);
 		float fs = fresnel_dielectric(rd_v3_dot(wo, h), p->ior, &ct) * d *
 			   ggx_vis(ao, wo.z, ggx_a(wi, p->a2), wi.z);
@@ -518,6 +524,7 @@ static rd_vec3 plastic_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
 {
 	struct plastic p;
 
+	*pdf = 0.0f;
 	if (!(wo.z * wi.z > 0.0f))
 		return rd_v3(0.0f, 0.0f, 0.0f);
 	if (wo.z < 0.0f) {
@@ -634,6 +641,9 @@ int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
 	if (!ok) {
 		s->weight = rd_v3(0.0f, 0.0f, 0.0f);
 		s->pdf = 0.0f;
+		s->delta = 0;
+		s->transmit = 0;
+		s->eta = 1.0f;
 	}
 	return ok;
 }

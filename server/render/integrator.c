@@ -242,7 +242,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 		if (rd_light_sample(s, po, pick[0], u[0], u[1], &ls)) {
 			float cs_ = rd_v3_dot(ls.wi, ns);
 			if (cs_ > 0) {
-				float w = rd_sample_power_heuristic(ls.pdf, cs_ / 3.14159265358979f);
+				float w = ls.delta ? 1.0f : rd_sample_power_heuristic(ls.pdf, cs_ / 3.14159265358979f);
 				rd_vec3 c = rd_v3_scale(rd_v3_mul(rd_v3_mul(beta, f), ls.radiance),
 							cs_ * w / ls.pdf);
 				if (rd_v3_maxc(c) > 0) {
@@ -369,7 +369,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 			 * never lets light through a surface */
 			if ((gside > 0) == (wi.z > 0) && gside != 0) {
 				rd_vec3 f = rd_bsdf_eval(&bsdf, wo, wi, &pb);
-				float w = rd_sample_power_heuristic(ls.pdf, pb);
+				float w = ls.delta ? 1.0f : rd_sample_power_heuristic(ls.pdf, pb);
 				rd_vec3 c = rd_v3_scale(rd_v3_mul(rd_v3_mul(beta, f), ls.radiance),
 							fabsf(wi.z) * w / ls.pdf);
 				if (rd_v3_maxc(c) > 0) {
@@ -428,9 +428,18 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	const struct rd_scene *s = r->scene;
 	uint32_t prim = rb->hit_prim[i];
 
-	/* Miss: the background, which no light sampler covers */
+	/* Miss: the background, which no light sampler covers, and the suns,
+	 * MIS-weighted against next-event estimation of them */
 	if (prim == RD_RAYBUF_NO_HIT) {
-		rd_raybuf_add_rad(rb, i, rd_v3_mul(rd_raybuf_beta(rb, i), s->background));
+		rd_vec3 l = s->background;
+		if (s->nsuns) {
+			float pl;
+			rd_vec3 sun = rd_light_sun_radiance(s, rd_raybuf_dir(rb, i), &pl);
+			int direct = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA | RD_PATH_SPECULAR);
+			float w = direct ? 1.0f : rd_sample_power_heuristic(rb->pdf_bsdf[i], pl);
+			l = rd_v3_add(l, rd_v3_scale(sun, w));
+		}
+		rd_raybuf_add_rad(rb, i, rd_v3_mul(rd_raybuf_beta(rb, i), l));
 		rb->flags[i] = RD_PATH_DONE;
 		return;
 	}

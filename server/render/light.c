@@ -37,6 +37,112 @@ static int faces(const struct rd_light *l, rd_vec3 p)
 	return l->two_sided || rd_v3_dot(rd_v3_sub(p, l->p), l->n) > 0;
 }
 
+/* A direction uniformly in the cone around axis (unit) whose half-angle
+ * has 1 - cos = omc (given directly: small cones lose every digit in
+ * 1 - cos computed from a float cosine). */
+static rd_vec3 sample_cone(rd_vec3 axis, float omc, float u1, float u2)
+{
+	float m = u1 * omc; /* 1 - cos of the sampled direction */
+	float c = 1.0f - m;
+	float sn = sqrtf(fmaxf(0.0f, m * (2.0f - m))), phi = 6.28318531f * u2;
+	rd_vec3 t, b;
+	rd_v3_basis(axis, &t, &b);
+	return rd_v3_add(rd_v3_add(rd_v3_scale(t, sn * cosf(phi)), rd_v3_scale(b, sn * sinf(phi))),
+			 rd_v3_scale(axis, c));
+}
+
+/* The solid angle of a cone: 2 pi (1 - cos). */
+static float cone_solid_angle(float omc)
+{
+	return 6.28318531f * omc;
+}
+
+/* The spot cone's smooth falloff (smoothstep between the two cosines). */
+static float spot_falloff(const struct rd_light *l, float cos_a)
+{
+	if (cos_a >= l->cos_inner)
+		return 1.0f;
+	if (cos_a <= l->cos_outer)
+		return 0.0f;
+	float t = (cos_a - l->cos_outer) / (l->cos_inner - l->cos_outer);
+	return t * t * (3.0f - 2.0f * t);
+}
+
+/* Point, spot, sphere and sun lights. */
+static int sample_analytic(const struct rd_light *l, rd_vec3 p, float u1, float u2,
+			   struct rd_light_sample *out)
+{
+	rd_vec3 d = rd_v3_sub(l->p, p);
+	float d2 = rd_v3_dot(d, d), dist = sqrtf(d2);
+
+	switch (l->kind) {
+	case RD_LIGHT_POINT:
+	case RD_LIGHT_SPOT: {
+		if (!(d2 > 0))
+			return 0;
+		float fall = 1.0f;
+		out->wi = rd_v3_scale(d, 1.0f / dist);
+		if (l->kind == RD_LIGHT_SPOT)
+			fall = spot_falloff(l, -rd_v3_dot(out->wi, l->n));
+		if (!(fall > 0))
+			return 0;
+		/* intensity / d^2 is the illuminance it gives: with pdf 1 the
+		 * estimator f cos E is exact for a delta light */
+		out->radiance = rd_v3_scale(l->radiance, fall / d2);
+		out->point = l->p;
+		out->dist = dist;
+		out->pdf = 1.0f;
+		out->delta = 1;
+		return 1;
+	}
+	case RD_LIGHT_SPHERE: {
+		float r2 = l->radius * l->radius;
+		if (!(d2 > r2 * 1.0001f))
+			return 0; /* inside the sphere */
+		/* sin^2 of the cone is r^2 / d^2, so 1 - cos = s2 / (1 + cos) */
+		float s2 = r2 / d2, omc = s2 / (1.0f + sqrtf(1.0f - s2));
+		rd_vec3 axis = rd_v3_scale(d, 1.0f / dist);
+		out->wi = sample_cone(axis, omc, u1, u2);
+		/* distance to the sphere along wi */
+		float b = rd_v3_dot(out->wi, d), disc = b * b - (d2 - r2);
+		out->dist = b - sqrtf(fmaxf(0.0f, disc));
+		out->point = rd_v3_add(p, rd_v3_scale(out->wi, out->dist));
+		out->radiance = l->radiance;
+		out->pdf = 1.0f / cone_solid_angle(omc);
+		out->delta = 1; /* rays cannot hit it: no MIS partner */
+		return out->dist > 0 && isfinite(out->pdf);
+	}
+	case RD_LIGHT_SUN:
+		out->wi = sample_cone(l->n, l->sun_omc, u1, u2);
+		out->dist = INFINITY;
+		out->point = rd_v3_add(p, rd_v3_scale(out->wi, 1e30f));
+		out->radiance = l->radiance;
+		out->pdf = 1.0f / cone_solid_angle(l->sun_omc);
+		out->delta = 0; /* rays that leave the scene inside the cone see it */
+		return 1;
+	default:
+		return 0;
+	}
+}
+
+rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, rd_vec3 dir, float *pdf)
+{
+	rd_vec3 sum = rd_v3(0, 0, 0);
+	*pdf = 0;
+	for (size_t k = 0; k < s->nsuns; k++) {
+		const struct rd_light *l = &s->lights[s->sun_index[k]];
+		/* 1 - cos of the angle to the sun as |dir - n|^2 / 2, which keeps
+		 * its digits near the sun where 1 - dot would not */
+		rd_vec3 dd = rd_v3_sub(dir, l->n);
+		if (0.5f * rd_v3_dot(dd, dd) <= l->sun_omc) {
+			sum = rd_v3_add(sum, l->radiance);
+			*pdf += rd_scene_light_pick_pdf(s, s->sun_index[k]) /
+				cone_solid_angle(l->sun_omc);
+		}
+	}
+	return sum;
+}
+
 int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1, float u2,
 		    struct rd_light_sample *out)
 {
@@ -49,7 +155,16 @@ int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1,
 		return 0;
 	i = rd_scene_pick_light(s, u_pick, &pick_pdf);
 	l = &s->lights[i];
-	if (!(pick_pdf > 0) || !faces(l, p))
+	if (!(pick_pdf > 0))
+		return 0;
+	out->delta = 0;
+	if (l->kind >= RD_LIGHT_POINT) {
+		if (!sample_analytic(l, p, u1, u2, out))
+			return 0;
+		out->pdf *= pick_pdf;
+		return 1;
+	}
+	if (!faces(l, p))
 		return 0;
 	if (l->kind == RD_LIGHT_RECT) {
 		struct rd_sphrect sr;
@@ -82,6 +197,8 @@ float rd_light_pdf(const struct rd_scene *s, size_t light, rd_vec3 p, rd_vec3 q)
 	const struct rd_light *l = &s->lights[light];
 	float pick = rd_scene_light_pick_pdf(s, light);
 
+	if (l->kind >= RD_LIGHT_POINT)
+		return 0; /* never hit as geometry (suns: rd_light_sun_radiance) */
 	if (!faces(l, p))
 		return 0;
 	if (l->kind == RD_LIGHT_RECT) {

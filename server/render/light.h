@@ -11,7 +11,9 @@ struct rd_light_sample {
 	rd_vec3 wi;       /* unit direction from the shading point to point */
 	float dist;       /* distance to point */
 	rd_vec3 radiance; /* emitted towards the shading point */
-	float pdf;        /* solid angle at the shading point, light choice included */
+	float pdf;        /* solid angle at the shading point, light choice included;
+			     for a point or spot light just the choice */
+	int delta;        /* no MIS: a BSDF-sampled ray cannot find this light */
 };
 
 /* Picks a light by power with u_pick and a point on it with (u1, u2):
@@ -20,6 +22,11 @@ struct rd_light_sample {
  * (no lights, the back of a one-sided light, a degenerate configuration). */
 int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1, float u2,
 		    struct rd_light_sample *out);
+
+/* Radiance of the suns seen in direction dir (a ray that left the scene),
+ * and in *pdf the next-event pdf of that direction (light choice
+ * included), for MIS. */
+rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, rd_vec3 dir, float *pdf);
 
 /* The pdf rd_light_sample would have had of choosing light `light` and the
  * point q on it, seen from p (solid angle, light choice included). */

@@ -44,10 +44,11 @@ void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, floa
 	pthread_once(&srgb_once, srgb_lut_init);
 	if (!isfinite(u) || !isfinite(v))
 		u = v = 0;
-	/* repeat wrapping; texel centres at half-integers; v = 0 is the top
-	 * row (glTF, and OBJ once loaders flip it) */
+	/* repeat wrapping; texel centres at half-integers; v = 0 is the
+	 * bottom row (OpenGL's and assimp's convention; images are stored top
+	 * row first) */
 	float x = (u - floorf(u)) * (float)t->width - 0.5f;
-	float y = (v - floorf(v)) * (float)t->height - 0.5f;
+	float y = (1.0f - (v - floorf(v))) * (float)t->height - 0.5f;
 	int x0 = (int)floorf(x), y0 = (int)floorf(y);
 	float fx = x - (float)x0, fy = y - (float)y0;
 	int x1 = x0 + 1, y1 = y0 + 1;

@@ -1,8 +1,9 @@
 /* Built-in scenes: builtin:cornell (the shared Cornell PCG description) and
  * builtin:furnace (a closed emitting sphere whose every pixel converges to
- * 1 / (1 - albedo)). scene/ */
+ * 1 / (1 - albedo)); rd_scene_load's choice of loader by name. scene/ */
 #include <stdio.h>
 #include <string.h>
+#include <strings.h>
 
 #include "core/mem.h"
 #include "scene.h"
@@ -107,9 +108,19 @@ enum rd_status rd_scene__builtin(const char *name, struct rd_scene **out, struct
 			    name);
 }
 
+/* By name: builtin:NAME, .json, or a model file (rd_scene__model_format). */
 enum rd_status rd_scene_load(const char *spec, struct rd_scene **out, struct rd_error *err)
 {
+	size_t n = strlen(spec);
+
+	*out = NULL;
 	if (strncmp(spec, "builtin:", 8) == 0)
 		return rd_scene__builtin(spec + 8, out, err);
-	return rd_scene_load_json_file(spec, out, err);
+	if (n > 5 && strcasecmp(spec + n - 5, ".json") == 0)
+		return rd_scene_load_json_file(spec, out, err);
+	if (rd_scene__model_format(spec))
+		return rd_scene_load_model(spec, out, err);
+	return rd_error_set(err, RD_ERR_INPUT,
+			    "%s: unknown scene format (.json, .obj, .ply, .gltf, .glb, a model as .gz, "
+			    "or builtin:NAME)", spec);
 }

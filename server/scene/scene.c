@@ -298,6 +298,30 @@ static float light_power(const struct rd_light *l)
 	return l->area * lum * 3.14159265f * (l->two_sided ? 2.0f : 1.0f);
 }
 
+enum rd_status rd_scene_builder_add_light(struct rd_scene_builder *b, const struct rd_light *l,
+					  struct rd_error *err)
+{
+	struct rd_light c = *l;
+	if (c.kind < RD_LIGHT_POINT || c.kind > RD_LIGHT_SUN)
+		return rd_error_set(err, RD_ERR_INPUT, "not an analytic light kind");
+	if (!rd_v3_finite(c.p) || !rd_v3_finite(c.radiance) || c.radiance.x < 0 ||
+	    c.radiance.y < 0 || c.radiance.z < 0 || !(rd_v3_maxc(c.radiance) > 0))
+		return rd_error_set(err, RD_ERR_INPUT, "light with a bad position or intensity");
+	if (c.kind == RD_LIGHT_SPOT || c.kind == RD_LIGHT_SUN) {
+		if (!rd_v3_finite(c.n) || !(rd_v3_len(c.n) > 0))
+			return rd_error_set(err, RD_ERR_INPUT, "light with a zero direction");
+		c.n = rd_v3_norm(c.n);
+	}
+	if (c.kind == RD_LIGHT_SPHERE && !(c.radius > 0 && isfinite(c.radius)))
+		return rd_error_set(err, RD_ERR_INPUT, "sphere light radius must be > 0");
+	if (c.kind == RD_LIGHT_SUN && !(c.sun_omc > 0 && c.sun_omc < 1))
+		return rd_error_set(err, RD_ERR_INPUT, "sun angular diameter must be in (0, 180) degrees");
+	if (grow((void **)&b->extra_lights, &b->cap_extra, b->nextra + 1, sizeof(c), err))
+		return RD_ERR_NOMEM;
+	b->extra_lights[b->nextra++] = c;
+	return RD_OK;
+}
+
 static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *err)
 {
 	struct rd_scene *s = b->scene;
@@ -356,6 +380,49 @@ static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *
 		s->nlights++;
 	}
 
+	/* Bounds of the geometry: the sun's power depends on them */
+	rd_vec3 lo = rd_v3(INFINITY, INFINITY, INFINITY), hi = rd_v3(-INFINITY, -INFINITY, -INFINITY);
+	for (size_t v = 0; v < s->nvertices; v++) {
+		const float *q = s->positions + 3 * v;
+		lo = rd_v3(fminf(lo.x, q[0]), fminf(lo.y, q[1]), fminf(lo.z, q[2]));
+		hi = rd_v3(fmaxf(hi.x, q[0]), fmaxf(hi.y, q[1]), fmaxf(hi.z, q[2]));
+	}
+	if (!s->nvertices)
+		lo = hi = rd_v3(0, 0, 0);
+	s->bounds_min = lo;
+	s->bounds_max = hi;
+	float scene_r = 0.5f * rd_v3_len(rd_v3_sub(hi, lo));
+
+	/* Analytic lights after the triangle ones */
+	for (size_t k = 0; k < b->nextra; k++) {
+		struct rd_light l = b->extra_lights[k];
+		float lum = rd_v3_luminance(l.radiance);
+		const float pi = 3.14159265f;
+		if (!(lum > 0))
+			lum = rd_v3_maxc(l.radiance);
+		switch (l.kind) {
+		case RD_LIGHT_POINT:
+			l.power = 4 * pi * lum;
+			break;
+		case RD_LIGHT_SPOT:
+			l.power = 2 * pi * (1 - 0.5f * (l.cos_inner + l.cos_outer)) * lum;
+			break;
+		case RD_LIGHT_SPHERE:
+			l.power = 4 * pi * pi * l.radius * l.radius * lum;
+			break;
+		default: /* sun: illuminance on the scene's cross-section */
+			l.power = lum * pi * l.sun_omc * (2 - l.sun_omc) * pi *
+				  fmaxf(scene_r * scene_r, 1e-6f);
+			if (s->nsuns == sizeof(s->sun_index) / sizeof(s->sun_index[0]))
+				return rd_error_set(err, RD_ERR_INPUT, "more than 8 suns");
+			s->sun_index[s->nsuns++] = (uint32_t)s->nlights;
+			break;
+		}
+		if (grow((void **)&s->lights, &cap, s->nlights + 1, sizeof(*s->lights), err))
+			return RD_ERR_NOMEM;
+		s->lights[s->nlights++] = l;
+	}
+
 	s->light_cdf = rd_calloc(s->nlights + 1, sizeof(float));
 	if (!s->light_cdf)
 		return rd_error_set(err, RD_ERR_NOMEM, "out of memory building lights");
@@ -385,6 +452,9 @@ enum rd_status rd_scene_builder_finish(struct rd_scene_builder *b, struct rd_sce
 	b->scene = NULL;
 	rd_free(b->tri_quad);
 	b->tri_quad = NULL;
+	rd_free(b->extra_lights);
+	b->extra_lights = NULL;
+	b->nextra = b->cap_extra = 0;
 	return RD_OK;
 }
 
@@ -392,6 +462,7 @@ void rd_scene_builder_release(struct rd_scene_builder *b)
 {
 	rd_scene_destroy(b->scene);
 	rd_free(b->tri_quad);
+	rd_free(b->extra_lights);
 	memset(b, 0, sizeof(*b));
 }
 

@@ -68,11 +68,29 @@ struct rd_texture {
 /* Per-triangle flags: which vertex attributes the triangle's vertices carry. */
 enum { RD_TRI_NORMALS = 1u << 0, RD_TRI_UVS = 1u << 1, RD_TRI_TANGENTS = 1u << 2 };
 
-enum rd_light_kind { RD_LIGHT_RECT = 1, RD_LIGHT_TRIANGLE };
+enum rd_light_kind {
+	RD_LIGHT_RECT = 1, /* area lights made of scene triangles */
+	RD_LIGHT_TRIANGLE,
+	RD_LIGHT_POINT,    /* analytic lights, not geometry */
+	RD_LIGHT_SPOT,
+	RD_LIGHT_SPHERE,
+	RD_LIGHT_SUN
+};
 
-/* An area emitter. RECT: p + s*e1 + t*e2 (s, t in [0,1], e1 ⟂ e2), made of two
- * scene triangles. TRIANGLE: p, p + e1, p + e2. n is the unit normal of the
- * emitting side (for a two-sided light, of the side the vertex order gives). */
+/* A light, in nits (luminance) and candela.
+ * RECT: p + s*e1 + t*e2 (s, t in [0,1], e1 ⟂ e2), made of two scene
+ * triangles. TRIANGLE: p, p + e1, p + e2. For both, n is the unit normal of
+ * the emitting side (for a two-sided light, of the side the vertex order
+ * gives) and radiance is in nits.
+ * POINT: at p, radiance holds the intensity in candela (RGB whose luminance
+ * is the cd value). SPOT: also n, the unit axis, and the cone: full
+ * intensity inside cos_inner, none outside cos_outer, smooth in between.
+ * SPHERE: centre p, radius; radiance in nits (sampled by next-event
+ * estimation only: it is not geometry, so rays do not hit it).
+ * SUN: n is the unit direction towards the sun, cos_outer the cosine of its
+ * angular radius (sun_omc: 1 - that cosine, kept exactly), radiance in
+ * nits (illuminance / (pi sin^2)); rays that
+ * leave the scene inside its cone see it. */
 struct rd_light {
 	enum rd_light_kind kind;
 	rd_vec3 p, e1, e2, n;
@@ -80,7 +98,9 @@ struct rd_light {
 	float area;
 	rd_vec3 radiance;
 	int two_sided;
-	float power; /* luminous power proxy: area * luminance * pi * sides */
+	float radius, cos_outer, cos_inner;
+	float sun_omc; /* SUN: 1 - cos of the angular radius, without cancellation */
+	float power; /* luminous power proxy for light selection */
 };
 
 struct rd_camera {
@@ -111,6 +131,9 @@ struct rd_scene {
 
 	size_t nlights;
 	struct rd_light *lights;
+	size_t nsuns;
+	uint32_t sun_index[8]; /* the RD_LIGHT_SUN lights (at most 8) */
+	rd_vec3 bounds_min, bounds_max; /* of the geometry */
 	float *light_cdf; /* nlights + 1 entries, power-proportional, [0] = 0, [n] = 1 */
 
 	/* Warnings the loaders gave (what was ignored or repaired): the first
@@ -130,7 +153,9 @@ struct rd_scene {
 
 #define RD_SCENE_UNSET (-1000)
 
-/* Loads a scene: "builtin:NAME" or a path to a JSON scene file. On failure
+/* Loads a scene: "builtin:NAME", a JSON scene file (.json) or a model file
+ * (.obj, .obj.gz, .ply, .gltf, .glb; uvs with v = 0 at the image bottom).
+ * On failure
  * *out is NULL and err names the file and the field or line (RD_ERR_INPUT /
  * RD_ERR_IO). The caller owns *out (rd_scene_destroy). */
 enum rd_status rd_scene_load(const char *spec, struct rd_scene **out, struct rd_error *err);
@@ -160,6 +185,8 @@ void rd_material_init(struct rd_material *m, const char *name, enum rd_material_
 struct rd_scene_builder {
 	struct rd_scene *scene;
 	size_t cap_vertices, cap_triangles, cap_materials, cap_textures;
+	struct rd_light *extra_lights; /* analytic lights, appended at finish */
+	size_t nextra, cap_extra;
 	uint8_t *tri_quad; /* 1, 2: first, second triangle of a quad; 0: lone */
 };
 
@@ -188,6 +215,10 @@ enum rd_status rd_scene_builder_add_texture(struct rd_scene_builder *b, struct r
 /* Adds a quad as two triangles (v0,v1,v2), (v0,v2,v3). */
 enum rd_status rd_scene_builder_add_quad(struct rd_scene_builder *b, const rd_vec3 v[4],
 					 uint32_t material, struct rd_error *err);
+/* Adds an analytic light (POINT, SPOT, SPHERE, SUN), checked: RD_ERR_INPUT
+ * for a non-finite or negative value, a zero direction, more than 8 suns. */
+enum rd_status rd_scene_builder_add_light(struct rd_scene_builder *b, const struct rd_light *l,
+					  struct rd_error *err);
 /* Validates, builds the light list from emitting triangles and hands the
  * scene over in *out (the builder is left empty). */
 enum rd_status rd_scene_builder_finish(struct rd_scene_builder *b, struct rd_scene **out,

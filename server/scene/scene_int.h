@@ -12,4 +12,73 @@ enum rd_status rd_scene_load_json_file(const char *path, struct rd_scene **out,
 enum rd_status rd_scene__builtin(const char *name, struct rd_scene **out,
 				 struct rd_error *err);
 
+/* --- model files (model.c) --- */
+
+/* Model formats by file name: .obj, .ply, .gltf, .glb, each optionally
+ * followed by .gz (compared case-insensitively); 0 for anything else. */
+enum rd_model_format { RD_MODEL_NONE = 0, RD_MODEL_OBJ, RD_MODEL_PLY, RD_MODEL_GLTF };
+enum rd_model_format rd_scene__model_format(const char *path);
+
+/* Loads a model file given directly as SCENE: its meshes and materials, a
+ * default camera framing its bounds, and the default light rig when it has
+ * no emitter (protocol/scene-format.md). RD_ERR_IO when the file cannot be
+ * read, RD_ERR_INPUT when assimp cannot load it (with assimp's message and
+ * the file name). The caller owns *out. Thread-safe (imports serialise). */
+enum rd_status rd_scene_load_model(const char *path, struct rd_scene **out,
+				   struct rd_error *err);
+
+/* Adds a model file's triangles to b. xform: 4x4 row-major affine matrix
+ * applied to positions (normals by its inverse transpose), or NULL for
+ * identity. material: index of a builder material every triangle uses
+ * instead of the model's own, or -1. field prefixes messages with what
+ * named the file ("scene.json: models[2].file"; NULL: nothing). *has_emitter (may be
+ * NULL) is set when a material the model's triangles use emits without an
+ * emissive texture. Errors as rd_scene_load_model. */
+enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
+				   const float *xform, long material, const char *field,
+				   int *has_emitter, struct rd_error *err);
+
+/* Parses a JSON scene; dir is the directory "models" paths are relative
+ * to, or NULL when the text did not come from a file (then "models" is an
+ * error: text sent by a client must not name files on this machine). */
+enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char *name,
+				       const char *dir, struct rd_scene **out,
+				       struct rd_error *err);
+
+/* --- textures (texture.c) --- */
+
+/* Caps on one texture: side length and decoded bytes. */
+#define RD_TEXTURE_MAX_SIDE 16384
+#define RD_TEXTURE_MAX_BYTES (256 << 20)
+
+enum {
+	RD_TEX_SRGB = 1u << 0,           /* colour data: the sRGB curve applies */
+	RD_TEX_BUMP_TO_NORMAL = 1u << 1  /* a height map: store it as a normal map */
+};
+
+/* Loads an image file (PNG, JPEG, TGA, BMP: RGBA8; .hdr: RGBA float) as a
+ * scene texture and sets *index_plus_1 (what materials store). The same
+ * path and flags load once per scene. A missing, unreadable or oversized
+ * image is a warning naming the file, *index_plus_1 = 0 and RD_OK; only
+ * running out of memory is an error. bump_scale multiplies the bump
+ * strength (RD_TEX_BUMP_TO_NORMAL; 1 by default). */
+enum rd_status rd_scene__load_texture(struct rd_scene_builder *b, const char *path,
+				      unsigned flags, float bump_scale,
+				      uint32_t *index_plus_1, struct rd_error *err);
+/* The same for an encoded image held in memory; name is the cache key and
+ * what warnings call it. data is borrowed for the call. */
+enum rd_status rd_scene__load_texture_memory(struct rd_scene_builder *b, const char *name,
+					     const void *data, size_t size, unsigned flags,
+					     float bump_scale, uint32_t *index_plus_1,
+					     struct rd_error *err);
+/* The same for raw RGBA8 pixels (w * h * 4 bytes, top row first; copied). */
+enum rd_status rd_scene__add_texture_rgba8(struct rd_scene_builder *b, const char *name,
+					   int w, int h, const unsigned char *rgba,
+					   unsigned flags, uint32_t *index_plus_1,
+					   struct rd_error *err);
+
+/* rd_scene_builder_warn, unless the same message is already kept. */
+void rd_scene__warn_once(struct rd_scene_builder *b, const char *fmt, ...)
+	__attribute__((format(printf, 2, 3)));
+
 #endif

@@ -1,6 +1,6 @@
 /* The JSON scene format (protocol/scene-format.md) parsed with cJSON into a
- * scene. Every error names the file and the field (or line, for syntax).
- * scene/ */
+ * scene, "models" loaded through model.c. Every error names the file and the
+ * field (or line, for syntax). scene/ */
 #include <cjson/cJSON.h>
 #include <errno.h>
 #include <stdio.h>
@@ -12,6 +12,7 @@
 
 struct parse {
 	const char *name; /* file name for messages */
+	const char *dir;  /* where "models" paths start; NULL: models not allowed */
 	struct rd_scene_builder b;
 	struct rd_error *err;
 };
@@ -251,6 +252,268 @@ static enum rd_status parse_shape(struct parse *p, const cJSON *shape, int index
 	return RD_OK;
 }
 
+/* Colour of an analytic light, scaled to unit luminance so that the given
+ * photometric value (cd, lm, lux, nits) is the light's luminance. */
+static enum rd_status light_color(struct parse *p, const cJSON *light, const char *path,
+				  rd_vec3 *out)
+{
+	char sub[200];
+	const cJSON *c = cJSON_GetObjectItemCaseSensitive(light, "color");
+	*out = rd_v3(1, 1, 1);
+	if (c) {
+		snprintf(sub, sizeof(sub), "%s.color", path);
+		if (get_vec3(p, c, sub, out))
+			return RD_ERR_INPUT;
+		if (out->x < 0 || out->y < 0 || out->z < 0 || !(rd_v3_luminance(*out) > 0))
+			return fail(p, sub, "", "must be >= 0 with a luminance > 0");
+	}
+	*out = rd_v3_scale(*out, 1.0f / rd_v3_luminance(*out));
+	return RD_OK;
+}
+
+/* One of the photometric amounts named in keys[] (exactly one must be
+ * given, > 0); returns its index in *which. */
+static enum rd_status light_amount(struct parse *p, const cJSON *light, const char *path,
+				   const char *const keys[], int nkeys, int *which, float *v)
+{
+	char sub[200], what[160];
+	int found = -1;
+	for (int k = 0; k < nkeys; k++) {
+		const cJSON *it = cJSON_GetObjectItemCaseSensitive(light, keys[k]);
+		if (!it)
+			continue;
+		snprintf(sub, sizeof(sub), "%s.%s", path, keys[k]);
+		if (found >= 0)
+			return fail(p, sub, "", "give only one light amount");
+		if (get_number(p, it, sub, v))
+			return RD_ERR_INPUT;
+		if (!(*v > 0))
+			return fail(p, sub, "", "must be > 0");
+		found = k;
+	}
+	if (found < 0) {
+		snprintf(what, sizeof(what), "needs %s%s%s%s%s", keys[0], nkeys > 1 ? " or " : "",
+			 nkeys > 1 ? keys[1] : "", nkeys > 2 ? " or " : "", nkeys > 2 ? keys[2] : "");
+		return fail(p, path, "", what);
+	}
+	*which = found;
+	return RD_OK;
+}
+
+static enum rd_status get_angle(struct parse *p, const cJSON *light, const char *path,
+				const char *key, float lo, float hi, float dflt, float *out)
+{
+	char sub[200], what[96];
+	const cJSON *it = cJSON_GetObjectItemCaseSensitive(light, key);
+	*out = dflt;
+	if (!it)
+		return RD_OK;
+	snprintf(sub, sizeof(sub), "%s.%s", path, key);
+	if (get_number(p, it, sub, out))
+		return RD_ERR_INPUT;
+	if (!(*out > lo && *out < hi)) {
+		snprintf(what, sizeof(what), "must be in (%g, %g)", lo, hi);
+		return fail(p, sub, "", what);
+	}
+	return RD_OK;
+}
+
+/* point, spot, sphere and sun lights in photometric units */
+static enum rd_status parse_analytic_light(struct parse *p, const cJSON *light, const char *path,
+					   const char *type)
+{
+	const float pi = 3.14159265358979f;
+	struct rd_light l;
+	char sub[200];
+	rd_vec3 col;
+	float v;
+	int which;
+
+	memset(&l, 0, sizeof(l));
+	if (light_color(p, light, path, &col))
+		return RD_ERR_INPUT;
+	if (strcmp(type, "sun") != 0) {
+		snprintf(sub, sizeof(sub), "%s.position", path);
+		if (get_vec3(p, cJSON_GetObjectItemCaseSensitive(light, "position"), sub, &l.p))
+			return RD_ERR_INPUT;
+	}
+	if (strcmp(type, "spot") == 0 || strcmp(type, "sun") == 0) {
+		snprintf(sub, sizeof(sub), "%s.direction", path);
+		if (get_vec3(p, cJSON_GetObjectItemCaseSensitive(light, "direction"), sub, &l.n))
+			return RD_ERR_INPUT;
+		if (!(rd_v3_len(l.n) > 0))
+			return fail(p, sub, "", "zero direction");
+		l.n = rd_v3_norm(l.n);
+	}
+	if (strcmp(type, "point") == 0 || strcmp(type, "spot") == 0) {
+		static const char *const keys[] = {"intensity_cd", "lumens"};
+		float outer = 0, inner = 0;
+		l.kind = strcmp(type, "point") == 0 ? RD_LIGHT_POINT : RD_LIGHT_SPOT;
+		if (l.kind == RD_LIGHT_SPOT) {
+			float blend;
+			if (get_angle(p, light, path, "cone_angle_deg", 0, 180, 45, &outer) ||
+			    get_angle(p, light, path, "blend", -1e-9f, 1 + 1e-9f, 0.15f, &blend))
+				return RD_ERR_INPUT;
+			inner = outer * (1 - blend);
+			l.cos_outer = cosf(0.5f * outer * pi / 180);
+			l.cos_inner = cosf(0.5f * inner * pi / 180);
+			if (!(l.cos_inner > l.cos_outer))
+				l.cos_inner = fminf(1.0f, l.cos_outer + 1e-6f);
+		}
+		if (light_amount(p, light, path, keys, 2, &which, &v))
+			return RD_ERR_INPUT;
+		/* lumens: an isotropic point spreads them over 4 pi sr, a spot
+		 * over its cone (taken at the mean of the two edges) */
+		if (which == 1)
+			v /= l.kind == RD_LIGHT_POINT
+				     ? 4 * pi
+				     : 2 * pi * (1 - 0.5f * (l.cos_inner + l.cos_outer));
+		l.radiance = rd_v3_scale(col, v);
+	} else if (strcmp(type, "sphere") == 0) {
+		static const char *const keys[] = {"radiance_nits", "lumens"};
+		l.kind = RD_LIGHT_SPHERE;
+		snprintf(sub, sizeof(sub), "%s.radius", path);
+		if (get_number(p, cJSON_GetObjectItemCaseSensitive(light, "radius"), sub, &l.radius))
+			return RD_ERR_INPUT;
+		if (!(l.radius > 0))
+			return fail(p, sub, "", "must be > 0");
+		if (light_amount(p, light, path, keys, 2, &which, &v))
+			return RD_ERR_INPUT;
+		/* a Lambertian sphere of radiance L emits pi L per unit area */
+		if (which == 1)
+			v /= 4 * pi * pi * l.radius * l.radius;
+		l.radiance = rd_v3_scale(col, v);
+	} else {
+		static const char *const keys[] = {"illuminance_lux"};
+		float diam;
+		l.kind = RD_LIGHT_SUN;
+		if (get_angle(p, light, path, "angular_diameter_deg", 0, 180, 0.53f, &diam) ||
+		    light_amount(p, light, path, keys, 1, &which, &v))
+			return RD_ERR_INPUT;
+		double a = 0.5 * diam * 3.14159265358979 / 180, s2 = sin(a) * sin(a);
+		l.cos_outer = (float)cos(a);
+		l.sun_omc = (float)(s2 / (1 + cos(a))); /* 1 - cos a, no cancellation */
+		/* E = integral over the disc of L cos = L pi sin^2(a), facing it;
+		 * sin^2 = omc (2 - omc) from the cone that is sampled */
+		l.radiance = rd_v3_scale(col, (float)(v / (pi * (double)l.sun_omc *
+						       (2 - (double)l.sun_omc))));
+	}
+	struct rd_error e = {RD_OK, ""};
+	if (rd_scene_builder_add_light(&p->b, &l, &e))
+		return rd_error_set(p->err, e.code, "%s: %s: %s", p->name, path, e.msg);
+	return RD_OK;
+}
+
+/* --- models --- */
+
+/* A model transform: 16 numbers (row-major 4x4, last row 0 0 0 1) or
+ * {"translate", "scale", "rotate_deg"} composed as T * Rz * Ry * Rx * S. */
+static enum rd_status parse_transform(struct parse *p, const cJSON *t, const char *path,
+				      float m[16])
+{
+	char sub[200];
+
+	if (cJSON_IsArray(t)) {
+		if (cJSON_GetArraySize(t) != 16)
+			return fail(p, path, "", "not an array of 16 numbers (row-major 4x4)");
+		for (int i = 0; i < 16; i++) {
+			snprintf(sub, sizeof(sub), "%s[%d]", path, i);
+			if (get_number(p, cJSON_GetArrayItem(t, i), sub, &m[i]))
+				return RD_ERR_INPUT;
+		}
+		if (m[12] != 0 || m[13] != 0 || m[14] != 0 || m[15] != 1)
+			return fail(p, path, "", "the last row must be 0 0 0 1 (affine)");
+	} else if (cJSON_IsObject(t)) {
+		rd_vec3 tr = rd_v3(0, 0, 0), sc = rd_v3(1, 1, 1), rot = rd_v3(0, 0, 0);
+		const cJSON *it;
+		if ((it = cJSON_GetObjectItemCaseSensitive(t, "translate"))) {
+			snprintf(sub, sizeof(sub), "%s.translate", path);
+			if (get_vec3(p, it, sub, &tr))
+				return RD_ERR_INPUT;
+		}
+		if ((it = cJSON_GetObjectItemCaseSensitive(t, "scale"))) {
+			snprintf(sub, sizeof(sub), "%s.scale", path);
+			if (cJSON_IsNumber(it)) {
+				if (get_number(p, it, sub, &sc.x))
+					return RD_ERR_INPUT;
+				sc.y = sc.z = sc.x;
+			} else if (get_vec3(p, it, sub, &sc)) {
+				return RD_ERR_INPUT;
+			}
+		}
+		if ((it = cJSON_GetObjectItemCaseSensitive(t, "rotate_deg"))) {
+			snprintf(sub, sizeof(sub), "%s.rotate_deg", path);
+			if (get_vec3(p, it, sub, &rot))
+				return RD_ERR_INPUT;
+		}
+		double d2r = M_PI / 180.0;
+		double cx = cos(rot.x * d2r), sx = sin(rot.x * d2r);
+		double cy = cos(rot.y * d2r), sy = sin(rot.y * d2r);
+		double cz = cos(rot.z * d2r), sz = sin(rot.z * d2r);
+		double r[9] = {cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx,
+			       sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx,
+			       -sy, cy * sx, cy * cx};
+		double s3[3] = {sc.x, sc.y, sc.z}, t3[3] = {tr.x, tr.y, tr.z};
+		for (int i = 0; i < 3; i++) {
+			for (int j = 0; j < 3; j++)
+				m[4 * i + j] = (float)(r[3 * i + j] * s3[j]);
+			m[4 * i + 3] = (float)t3[i];
+		}
+		m[12] = m[13] = m[14] = 0;
+		m[15] = 1;
+	} else {
+		return fail(p, path, "", "not 16 numbers or {translate, scale, rotate_deg}");
+	}
+	double det = (double)m[0] * ((double)m[5] * m[10] - (double)m[6] * m[9]) -
+		     (double)m[1] * ((double)m[4] * m[10] - (double)m[6] * m[8]) +
+		     (double)m[2] * ((double)m[4] * m[9] - (double)m[5] * m[8]);
+	if (!(fabs(det) > 1e-30))
+		return fail(p, path, "", "singular (a zero scale?)");
+	return RD_OK;
+}
+
+/* A model entry: {"file", "transform", "material"}; the file's path is
+ * relative to the scene file's directory. */
+static enum rd_status parse_model(struct parse *p, const cJSON *model, int index)
+{
+	char path[64], field[256], full[4096];
+	const cJSON *file = cJSON_GetObjectItemCaseSensitive(model, "file");
+	const cJSON *it;
+	float m[16];
+	int has_xform = 0;
+	long material = -1;
+
+	snprintf(path, sizeof(path), "models[%d]", index);
+	if (!cJSON_IsObject(model))
+		return fail(p, path, "", "not an object");
+	if (!cJSON_IsString(file) || !file->valuestring[0])
+		return fail(p, path, ".file", "missing or not a string");
+	if (!p->dir)
+		return fail(p, path, ".file",
+			    "models may only be named by a scene file (not by scene text sent in)");
+	if ((it = cJSON_GetObjectItemCaseSensitive(model, "transform"))) {
+		char sub[96];
+		snprintf(sub, sizeof(sub), "%s.transform", path);
+		if (parse_transform(p, it, sub, m))
+			return RD_ERR_INPUT;
+		has_xform = 1;
+	}
+	if ((it = cJSON_GetObjectItemCaseSensitive(model, "material"))) {
+		uint32_t index_m;
+		if (lookup_material(p, model, path, &index_m))
+			return RD_ERR_INPUT;
+		material = (long)index_m;
+	}
+	if (file->valuestring[0] == '/')
+		snprintf(full, sizeof(full), "%s", file->valuestring);
+	else if ((size_t)snprintf(full, sizeof(full), "%s/%s", p->dir, file->valuestring) >= sizeof(full))
+		return fail(p, path, ".file", "path too long");
+	if (strlen(full) >= sizeof(full) - 1)
+		return fail(p, path, ".file", "path too long");
+	snprintf(field, sizeof(field), "%s: %s.file", p->name, path);
+	return rd_scene__model_add(&p->b, full, has_xform ? m : NULL, material, field, NULL, p->err);
+}
+
 /* A light entry: a quad or triangle emitter with its material (or an inline
  * radiance). Zero-area lights are an error. */
 static enum rd_status parse_light(struct parse *p, const cJSON *light, int index)
@@ -270,8 +533,12 @@ static enum rd_status parse_light(struct parse *p, const cJSON *light, int index
 		nv = 4;
 	else if (strcmp(type->valuestring, "triangle") == 0)
 		nv = 3;
+	else if (!strcmp(type->valuestring, "point") || !strcmp(type->valuestring, "spot") ||
+		 !strcmp(type->valuestring, "sphere") || !strcmp(type->valuestring, "sun"))
+		return parse_analytic_light(p, light, path, type->valuestring);
 	else
-		return fail(p, path, ".type", "unknown light type (quad, triangle)");
+		return fail(p, path, ".type",
+			    "unknown light type (quad, triangle, point, spot, sphere, sun)");
 	if (cJSON_GetObjectItemCaseSensitive(light, "material")) {
 		if (lookup_material(p, light, path, &material))
 			return RD_ERR_INPUT;
@@ -397,7 +664,14 @@ static int line_of(const char *text, size_t len, size_t pos)
 enum rd_status rd_scene_parse_json(const char *text, size_t len, const char *name,
 				   struct rd_scene **out, struct rd_error *err)
 {
-	struct parse p = {.name = name, .err = err};
+	return rd_scene__parse_json_at(text, len, name, NULL, out, err);
+}
+
+enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char *name,
+				       const char *dir, struct rd_scene **out,
+				       struct rd_error *err)
+{
+	struct parse p = {.name = name, .dir = dir, .err = err};
 	const char *end = NULL;
 	cJSON *root;
 	const cJSON *it;
@@ -440,6 +714,17 @@ enum rd_status rd_scene_parse_json(const char *text, size_t len, const char *nam
 	int i = 0;
 	for (const cJSON *sh = it ? it->child : NULL; sh; sh = sh->next, i++)
 		if ((st = parse_shape(&p, sh, i)))
+			goto out;
+
+	/* Models after the materials they may be given */
+	it = cJSON_GetObjectItemCaseSensitive(root, "models");
+	if (it && !cJSON_IsArray(it)) {
+		st = fail(&p, "models", "", "not an array");
+		goto out;
+	}
+	i = 0;
+	for (const cJSON *m = it ? it->child : NULL; m; m = m->next, i++)
+		if ((st = parse_model(&p, m, i)))
 			goto out;
 
 	it = cJSON_GetObjectItemCaseSensitive(root, "lights");
@@ -522,10 +807,21 @@ enum rd_status rd_scene_load_json_file(const char *path, struct rd_scene **out,
 	size_t len = 0;
 	enum rd_status st;
 
+	char dir[4096];
+	const char *slash = strrchr(path, '/');
+
 	*out = NULL;
+	if (!slash)
+		snprintf(dir, sizeof(dir), ".");
+	else if (slash == path)
+		snprintf(dir, sizeof(dir), "/");
+	else if ((size_t)(slash - path) < sizeof(dir))
+		snprintf(dir, sizeof(dir), "%.*s", (int)(slash - path), path);
+	else
+		return rd_error_set(err, RD_ERR_INPUT, "%s: path too long", path);
 	if ((st = read_file(path, &text, &len, err)))
 		return st;
-	st = rd_scene_parse_json(text, len, path, out, err);
+	st = rd_scene__parse_json_at(text, len, path, dir, out, err);
 	rd_free(text);
 	return st;
 }

@@ -120,7 +120,7 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 			struct rd_image_view lin = {w, h, 3 * sizeof(float) * (size_t)w,
 						    RD_PIXEL_RGB32F, mean};
 			struct rd_image_view out = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, rgba};
-			rd_color_linear_to_srgb8(&lin, 1.0f, &out);
+			rd_color_linear_to_srgb8(&lin, (float)exp2(o->exposure), &out);
 			st = rd_png_write_rgba8(path, &out, err);
 		} else {
 			st = rd_error_set(err, RD_ERR_USAGE, "%s: unknown output type (.exr, .png)", path);

@@ -27,6 +27,7 @@ struct rd_offline_opts {
 	const char *outs[RD_OFFLINE_MAX_OUTS];
 	int nouts;
 	int aovs;           /* EXR: add spp and variance.R/G/B */
+	double exposure;    /* PNG: scale by 2^exposure */
 	const char *stats_path;
 	int progress;       /* 0: quiet, 1: progress on stderr */
 };

@@ -1,0 +1,16 @@
+#!/bin/sh
+# Runs the benchmarks (make bench sets BUILD) and writes tests/bench/RESULTS.md.
+BUILD=${BUILD:-build}
+out=tests/bench/RESULTS.md
+bin="$BUILD/tests/bench/bench_render"
+if [ ! -x "$bin" ]; then
+	echo "run.sh: $bin is missing (build it with make bench)" >&2
+	exit 1
+fi
+load=$(cut -d' ' -f1 /proc/loadavg)
+echo "bench: load average $load before the run"
+if awk -v l="$load" 'BEGIN { exit !(l > 1.5) }'; then
+	echo "bench: the machine is busy; the numbers will be noisy (see uptime)"
+fi
+"$bin" "$out" || { echo "run.sh: $bin failed" >&2; exit 1; }
+echo "bench: results written to $out"

@@ -1,0 +1,173 @@
+/* Lights in physical units, checked against analytic answers: a virtual
+ * light meter (illuminance from the next-event estimator, no occluders)
+ * and rendered radiance of a white Lambert plane. */
+#include "../unit/test.h"
+#include "core/rng.h"
+#include "lib_render.h"
+#include "render/light.h"
+
+#define PI 3.14159265358979
+
+static struct rd_scene *parse(const char *lights)
+{
+	char json[2048];
+	struct rd_error err;
+	struct rd_scene *s = NULL;
+	/* a 200 m white plane at y = 0, the camera looking straight down */
+	snprintf(json, sizeof(json),
+		 "{\"camera\":{\"origin\":[0,1,0],\"target\":[0,0,0],\"up\":[0,0,1],\"vfov_deg\":2},"
+		 "\"materials\":{\"w\":{\"type\":\"lambert\",\"albedo\":[0.8,0.8,0.8]}},"
+		 "\"shapes\":[{\"material\":\"w\",\"quads\":[[[-100,0,-100],[-100,0,100],[100,0,100],[100,0,-100]]]}],"
+		 "\"lights\":[%s]}",
+		 lights);
+	if (rd_scene_parse_json(json, strlen(json), "photometry.json", &s, &err)) {
+		printf("  %s\n", err.msg);
+		return NULL;
+	}
+	return s;
+}
+
+/* Illuminance at p on a surface of normal n: the mean over light samples
+ * of radiance * cos / pdf (exact for delta lights). */
+static double meter(const struct rd_scene *s, rd_vec3 p, rd_vec3 n, int samples)
+{
+	struct rd_pcg32 g;
+	double sum = 0;
+	rd_pcg32_seed(&g, 3, 9);
+	for (int k = 0; k < samples; k++) {
+		struct rd_light_sample ls;
+		float a = rd_pcg32_unit(&g), b = rd_pcg32_unit(&g), c = rd_pcg32_unit(&g);
+		if (!rd_light_sample(s, p, a, b, c, &ls))
+			continue;
+		float cs = rd_v3_dot(ls.wi, n);
+		if (cs > 0)
+			sum += rd_v3_luminance(ls.radiance) * cs / ls.pdf;
+	}
+	return sum / samples;
+}
+
+static void point_light_inverse_square(void)
+{
+	struct rd_scene *s = parse("{\"type\":\"point\",\"position\":[0,2,0],\"intensity_cd\":100}");
+	if (!s)
+		{ CHECK(0); return; }
+	/* I / d^2 straight below, and I cos / d^2 off to the side */
+	CHECK_NEAR(meter(s, rd_v3(0, 0, 0), rd_v3(0, 1, 0), 100), 25.0, 1e-4);
+	double e = meter(s, rd_v3(2, 0, 0), rd_v3(0, 1, 0), 100);
+	CHECK_NEAR(e, 100.0 / 8.0 * (2 / sqrt(8.0)), 1e-4);
+	rd_scene_destroy(s);
+	/* 4 pi lumens of an isotropic point: 1 cd */
+	s = parse("{\"type\":\"point\",\"position\":[0,1,0],\"lumens\":12.566370614,\"color\":[1,0.5,0.2]}");
+	if (!s)
+		{ CHECK(0); return; }
+	CHECK_NEAR(meter(s, rd_v3(0, 0, 0), rd_v3(0, 1, 0), 10), 1.0, 1e-5);
+	rd_scene_destroy(s);
+}
+
+static void spot_light_cone(void)
+{
+	struct rd_scene *s = parse("{\"type\":\"spot\",\"position\":[0,1,0],\"direction\":[0,-1,0],"
+				   "\"cone_angle_deg\":60,\"blend\":0.5,\"intensity_cd\":50}");
+	if (!s)
+		{ CHECK(0); return; }
+	CHECK_NEAR(meter(s, rd_v3(0, 0, 0), rd_v3(0, 1, 0), 10), 50.0, 1e-4);
+	/* 45 degrees off axis is outside a 60-degree cone */
+	CHECK_NEAR(meter(s, rd_v3(1, 0, 0), rd_v3(0, 1, 0), 10), 0.0, 0);
+	rd_scene_destroy(s);
+}
+
+/* A sphere of flux F seen from far away is a point of F / (4 pi) cd. */
+static void sphere_light_lumens(void)
+{
+	struct rd_scene *s = parse("{\"type\":\"sphere\",\"position\":[0,10,0],\"radius\":0.05,"
+				   "\"lumens\":1000}");
+	if (!s)
+		{ CHECK(0); return; }
+	double e = meter(s, rd_v3(0, 0, 0), rd_v3(0, 1, 0), 200000);
+	CHECK_NEAR(e, 1000.0 / (4 * PI) / 100.0, 1e-3 * 1000.0 / (4 * PI) / 100.0);
+	rd_scene_destroy(s);
+}
+
+static void sun_illuminance(void)
+{
+	struct rd_scene *s = parse("{\"type\":\"sun\",\"direction\":[0,1,0],\"illuminance_lux\":100000}");
+	if (!s)
+		{ CHECK(0); return; }
+	double e = meter(s, rd_v3(0, 0, 0), rd_v3(0, 1, 0), 100000);
+	CHECK_NEAR(e, 100000.0, 1.0); /* cos varies by 1e-5 over the disc */
+	/* tilted 60 degrees: E cos 60 */
+	rd_scene_destroy(s);
+	s = parse("{\"type\":\"sun\",\"direction\":[0.8660254,0.5,0],\"illuminance_lux\":100000}");
+	if (!s)
+		{ CHECK(0); return; }
+	CHECK_NEAR(meter(s, rd_v3(0, 0, 0), rd_v3(0, 1, 0), 100000), 50000.0, 2.0);
+	rd_scene_destroy(s);
+}
+
+/* Rendered: a white plane (albedo 0.8) under a 100000-lux sun shows
+ * radiance E rho / pi = 25464.8 nits, and under a point light of 100 cd at
+ * 2 m (straight below it) 25 * 0.8 / pi. */
+static void rendered_plane_radiance(void)
+{
+	const char *lights[2] = {"{\"type\":\"sun\",\"direction\":[0,1,0],\"illuminance_lux\":100000}",
+				 "{\"type\":\"point\",\"position\":[0,2,0],\"intensity_cd\":100}"};
+	double expect[2] = {100000 * 0.8 / PI, 25 * 0.8 / PI};
+	for (int k = 0; k < 2; k++) {
+		struct rd_scene *s = parse(lights[k]);
+		struct rd_render_settings set;
+		struct rt_image img;
+		if (!s)
+			{ CHECK(0); return; }
+		rd_render_settings_default(&set);
+		set.width = set.height = 8;
+		CHECK(rt_render_scene(s, &set, 1, 16, &img) == 0);
+		if (img.mean) {
+			double m, se;
+			rt_image_channel_mean(&img, 1, &m, &se);
+			printf("  plane radiance %.4f nits (expect %.4f)\n", m, expect[k]);
+			CHECK_NEAR(m, expect[k], 2e-3 * expect[k]);
+			rt_image_release(&img);
+		}
+		rd_scene_destroy(s);
+	}
+}
+
+static void bad_lights_are_errors(void)
+{
+	const char *bad[][2] = {
+		{"{\"type\":\"point\",\"position\":[0,1,0]}", "needs intensity_cd or lumens"},
+		{"{\"type\":\"point\",\"position\":[0,1,0],\"intensity_cd\":-1}", "intensity_cd: must be > 0"},
+		{"{\"type\":\"spot\",\"position\":[0,1,0],\"direction\":[0,0,0],\"lumens\":1}", "direction: zero direction"},
+		{"{\"type\":\"sphere\",\"position\":[0,1,0],\"radius\":0,\"lumens\":1}", "radius: must be > 0"},
+		{"{\"type\":\"sun\",\"direction\":[0,1,0],\"illuminance_lux\":1,\"angular_diameter_deg\":200}", "angular_diameter_deg: must be in (0, 180)"},
+		{"{\"type\":\"point\",\"position\":[0,1,0],\"lumens\":1,\"intensity_cd\":1}", "give only one"},
+		{"{\"type\":\"laser\"}", "unknown light type"},
+	};
+	for (size_t k = 0; k < sizeof(bad) / sizeof(bad[0]); k++) {
+		char json[1024];
+		struct rd_error err;
+		struct rd_scene *s = NULL;
+		snprintf(json, sizeof(json),
+			 "{\"camera\":{\"origin\":[0,1,0],\"target\":[0,0,0],\"up\":[0,0,1],\"vfov_deg\":2},"
+			 "\"materials\":{\"w\":{\"type\":\"lambert\"}},"
+			 "\"shapes\":[{\"material\":\"w\",\"triangles\":[[[0,0,0],[1,0,0],[0,0,1]]]}],"
+			 "\"lights\":[%s]}", bad[k][0]);
+		CHECK(rd_scene_parse_json(json, strlen(json), "l.json", &s, &err) == RD_ERR_INPUT);
+		if (!strstr(err.msg, bad[k][1]) || !strstr(err.msg, "lights[0]")) {
+			printf("  \"%s\" lacks \"%s\"\n", err.msg, bad[k][1]);
+			CHECK(0);
+		}
+		rd_scene_destroy(s);
+	}
+}
+
+int main(void)
+{
+	RUN(point_light_inverse_square);
+	RUN(spot_light_cone);
+	RUN(sphere_light_lumens);
+	RUN(sun_illuminance);
+	RUN(rendered_plane_radiance);
+	RUN(bad_lights_are_errors);
+	TEST_MAIN_END();
+}
