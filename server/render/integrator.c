@@ -40,7 +40,7 @@ struct rd_renderer {
 
 	/* camera frame */
 	rd_vec3 cam_o, cam_f, cam_r, cam_u;
-	float tan_half, aspect;
+	float tan_half, aspect, lens_radius, focus_distance;
 
 	struct rd_ray_record *rec;
 	size_t rec_cap;
@@ -124,6 +124,9 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 	r->cam_u = rd_v3_cross(r->cam_r, r->cam_f);
 	r->tan_half = tanf(0.5f * c->vfov_deg * 3.14159265358979f / 180.0f);
 	r->aspect = (float)s->width / (float)s->height;
+	r->lens_radius = c->lens_radius;
+	r->focus_distance = c->focus_distance > 0 ? c->focus_distance
+						  : rd_v3_len(rd_v3_sub(c->target, c->origin));
 	*out = r;
 	return RD_OK;
 fail:
@@ -173,7 +176,19 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	float sy = (1.0f - 2.0f * (row + uv[1]) / (float)h) * r->tan_half;
 	rd_vec3 d = rd_v3_norm(rd_v3_add(r->cam_f, rd_v3_add(rd_v3_scale(r->cam_r, sx),
 							     rd_v3_scale(r->cam_u, sy))));
-	rd_raybuf_set_ray(rb, i, r->cam_o, d, 0.0f, INFINITY);
+	rd_vec3 o = r->cam_o;
+	if (r->lens_radius > 0) {
+		/* thin lens: through a point on the lens disc towards the point
+		 * the pinhole ray meets on the plane of focus */
+		float ul[2];
+		rd_sampler_2d(r->set.sampler, r->set.seed, px, sample, RD_DIM_LENS, ul);
+		rd_vec3 disk = rd_sample_concentric_disk(ul[0], ul[1]);
+		rd_vec3 focus = rd_v3_add(o, rd_v3_scale(d, r->focus_distance / rd_v3_dot(d, r->cam_f)));
+		o = rd_v3_add(o, rd_v3_add(rd_v3_scale(r->cam_r, r->lens_radius * disk.x),
+					   rd_v3_scale(r->cam_u, r->lens_radius * disk.y)));
+		d = rd_v3_norm(rd_v3_sub(focus, o));
+	}
+	rd_raybuf_set_ray(rb, i, o, d, 0.0f, INFINITY);
 	rd_raybuf_set_beta(rb, i, rd_v3(1, 1, 1));
 	rb->rad_r[i] = rb->rad_g[i] = rb->rad_b[i] = 0;
 	rb->depth[i] = 0;

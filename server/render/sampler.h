@@ -92,6 +92,7 @@ static inline void rd_sampler_2d(enum rd_sampler_kind kind, uint32_t seed, uint3
  * those hits draw fresh values. */
 #define RD_DIM_VERTEX(k, t, j) (1u + 5u * (k) + (j) + ((uint32_t)(t) << 20))
 #define RD_DIM_FILM 0u
+#define RD_DIM_LENS 0x80000001u /* the thin lens, apart from the vertex pairs */
 #define RD_DIM_LIGHT(k) RD_DIM_VERTEX(k, 0, 0)
 #define RD_DIM_BSDF(k) RD_DIM_VERTEX(k, 0, 1)
 #define RD_DIM_PICK(k) RD_DIM_VERTEX(k, 0, 2)

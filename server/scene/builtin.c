@@ -80,7 +80,7 @@ static enum rd_status build_furnace(struct rd_scene **out, struct rd_error *err)
 	tri = NULL;
 
 	snprintf(b.scene->name, sizeof(b.scene->name), "furnace");
-	b.scene->camera = (struct rd_camera){{0, 0, 0}, {0, 0, 1}, {0, 1, 0}, 90.0f};
+	b.scene->camera = (struct rd_camera){.origin = {0, 0, 0}, .target = {0, 0, 1}, .up = {0, 1, 0}, .vfov_deg = 90.0f};
 	b.scene->max_bounces = -1;
 	b.scene->width = 64;
 	b.scene->height = 64;

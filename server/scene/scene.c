@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "core/mem.h"
+#include "envmap.h"
 #include "scene_int.h"
 
 static enum rd_status grow(void **p, size_t *cap, size_t need, size_t elem,
@@ -35,7 +36,7 @@ enum rd_status rd_scene_builder_init(struct rd_scene_builder *b, struct rd_error
 	if (!b->scene)
 		return rd_error_set(err, RD_ERR_NOMEM, "out of memory creating a scene");
 	b->scene->max_bounces = RD_SCENE_UNSET;
-	b->scene->camera = (struct rd_camera){{0, 0, 1}, {0, 0, 0}, {0, 1, 0}, 40.0f};
+	b->scene->camera = (struct rd_camera){.origin = {0, 0, 1}, .target = {0, 0, 0}, .up = {0, 1, 0}, .vfov_deg = 40.0f};
 	return RD_OK;
 }
 
@@ -488,7 +489,19 @@ void rd_scene_destroy(struct rd_scene *s)
 	rd_free(s->materials);
 	rd_free(s->lights);
 	rd_free(s->light_cdf);
+	rd_envmap_release(s->env);
+	rd_free(s->env);
 	rd_free(s);
+}
+
+float rd_camera_exposure_scale(const struct rd_camera *c)
+{
+	return c->has_ev100 ? 1.0f / (1.2f * exp2f(c->ev100)) : 1.0f;
+}
+
+float rd_ev100_from_illuminance(float lux)
+{
+	return log2f(lux * 100.0f / 250.0f);
 }
 
 size_t rd_scene_pick_light(const struct rd_scene *s, float u, float *pdf)

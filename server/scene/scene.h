@@ -103,10 +103,26 @@ struct rd_light {
 	float power; /* luminous power proxy for light selection */
 };
 
+/* A pinhole (lens_radius 0) or thin-lens camera, and its exposure:
+ * ev100 (when has_ev100) gives the display scale 1 / (1.2 * 2^ev100), the
+ * usual physical-camera convention (saturation-based, ISO 100, q = 0.65). */
 struct rd_camera {
 	rd_vec3 origin, target, up;
 	float vfov_deg;
+	float lens_radius;    /* metres; 0: pinhole */
+	float focus_distance; /* metres along the view direction */
+	int has_ev100;
+	float ev100;
 };
+
+/* The exposure scale of a camera: 1 / (1.2 * 2^ev100), or 1 without an
+ * EV. */
+float rd_camera_exposure_scale(const struct rd_camera *c);
+
+/* The EV100 an incident-light meter reads for an illuminance in lux:
+ * log2(E * 100 / C) with the flat-receptor calibration constant C = 250
+ * (ISO 2720:1974); with it a grey card of any illuminance exposes alike. */
+float rd_ev100_from_illuminance(float lux);
 
 struct rd_scene {
 	char name[128];
@@ -149,6 +165,12 @@ struct rd_scene {
 	int width, height;
 	int max_bounces; /* -1 unbounded; RD_SCENE_UNSET when not given */
 	int spp;
+
+	/* Environment lighting (scene/envmap.h), owned by the scene; NULL:
+	 * none (rays that leave see background). When set it replaces
+	 * background: a map leaves background black, a constant environment
+	 * (a 1x1 map) also copies its radiance there */
+	struct rd_envmap *env;
 };
 
 #define RD_SCENE_UNSET (-1000)

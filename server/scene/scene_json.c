@@ -5,8 +5,10 @@
 #include <errno.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "core/mem.h"
+#include "envmap.h"
 #include "scene.h"
 #include "scene_int.h"
 
@@ -576,6 +578,107 @@ static enum rd_status parse_light(struct parse *p, const cJSON *light, int index
 	return rd_scene_builder_add_triangle(&p->b, v[0], v[1], v[2], material, p->err);
 }
 
+/* --- environment --- */
+
+/* "environment": {"file", "scale", "rotation_deg"}, a lat-long map whose
+ * path is relative to the scene file's directory, or {"radiance"}, a
+ * constant (a 1x1 map, sampled uniformly). Either replaces "background". */
+static enum rd_status parse_environment(struct parse *p, const cJSON *env)
+{
+	struct rd_scene *s = p->b.scene;
+	const cJSON *file = cJSON_GetObjectItemCaseSensitive(env, "file");
+	const cJSON *rad = cJSON_GetObjectItemCaseSensitive(env, "radiance");
+	const cJSON *it;
+	struct rd_error e = {RD_OK, ""};
+	float scale = 1, rot_deg = 0;
+	char full[4096];
+
+	if (!cJSON_IsObject(env))
+		return fail(p, "environment", "", "not an object");
+	if (file && rad)
+		return fail(p, "environment", "", "give file or radiance, not both");
+	if (!file && !rad)
+		return fail(p, "environment", "", "needs file or radiance");
+	if (!(s->env = rd_calloc(1, sizeof(*s->env))))
+		return rd_error_set(p->err, RD_ERR_NOMEM, "%s: environment: out of memory", p->name);
+
+	if (rad) {
+		rd_vec3 l;
+		if (get_vec3(p, rad, "environment.radiance", &l))
+			return RD_ERR_INPUT;
+		if (l.x < 0 || l.y < 0 || l.z < 0)
+			return fail(p, "environment.radiance", "", "negative radiance");
+		float px[4] = {l.x, l.y, l.z, 1};
+		struct rd_texture t = {.width = 1, .height = 1, .rgbaf = px};
+		if (rd_envmap_build(s->env, &t, 1, 0, &e))
+			return rd_error_set(p->err, e.code, "%s: environment.radiance: %s", p->name, e.msg);
+		s->background = l;
+		return RD_OK;
+	}
+
+	if ((it = cJSON_GetObjectItemCaseSensitive(env, "scale"))) {
+		if (get_number(p, it, "environment.scale", &scale))
+			return RD_ERR_INPUT;
+		if (!(scale >= 0))
+			return fail(p, "environment.scale", "", "must be >= 0");
+	}
+	if ((it = cJSON_GetObjectItemCaseSensitive(env, "rotation_deg")) &&
+	    get_number(p, it, "environment.rotation_deg", &rot_deg))
+		return RD_ERR_INPUT;
+	if (!cJSON_IsString(file) || !file->valuestring[0])
+		return fail(p, "environment.file", "", "not a string");
+	if (!p->dir)
+		return fail(p, "environment.file", "",
+			    "maps may only be named by a scene file (not by scene text sent in)");
+	if (file->valuestring[0] == '/')
+		snprintf(full, sizeof(full), "%s", file->valuestring);
+	else if ((size_t)snprintf(full, sizeof(full), "%s/%s", p->dir, file->valuestring) >= sizeof(full))
+		return fail(p, "environment.file", "", "path too long");
+	if (strlen(full) >= sizeof(full) - 1)
+		return fail(p, "environment.file", "", "path too long");
+
+	/* The texture loader only warns about a file it cannot use; here that
+	 * is an error, with its reason */
+	struct stat sb;
+	errno = 0;
+	if (stat(full, &sb) != 0 || !S_ISREG(sb.st_mode))
+		return rd_error_set(p->err, RD_ERR_IO, "%s: environment.file: %s: cannot open: %s",
+				    p->name, full, errno ? strerror(errno) : "not a regular file");
+	size_t ntex = s->ntextures, nwarn = s->nwarnings;
+	uint32_t index_plus_1;
+	enum rd_status st;
+	if ((st = rd_scene__load_texture(&p->b, full, RD_TEX_SRGB, 1.0f, &index_plus_1, p->err)))
+		return st;
+	if (!index_plus_1) {
+		char why[256] = "cannot be read as an image";
+		if (s->nwarnings > nwarn && s->nwarnings <= RD_SCENE_MAX_WARNINGS) {
+			snprintf(why, sizeof(why), "%s", s->warnings[s->nwarnings - 1]);
+			char *tail = strstr(why, ", ignored");
+			if (tail && tail[strlen(", ignored")] == '\0')
+				*tail = '\0';
+		}
+		return rd_error_set(p->err,
+				    strstr(why, "cannot open") || strstr(why, "read error")
+					    ? RD_ERR_IO
+					    : RD_ERR_INPUT,
+				    "%s: environment.file: %s", p->name, why);
+	}
+	struct rd_texture *t = &s->textures[index_plus_1 - 1];
+	st = rd_envmap_build(s->env, t, scale, (float)(rot_deg * M_PI / 180.0), &e);
+	/* The map keeps its own copy: drop the texture unless a material
+	 * shares it (the loader had it already) */
+	if (s->ntextures == ntex + 1 && index_plus_1 == s->ntextures) {
+		rd_free(t->rgba8);
+		rd_free(t->rgbaf);
+		s->ntextures--;
+	}
+	if (st)
+		return rd_error_set(p->err, e.code, "%s: environment.file: %s: %s", p->name, full,
+				    e.msg);
+	s->background = rd_v3(0, 0, 0);
+	return RD_OK;
+}
+
 /* --- camera and settings --- */
 
 static enum rd_status parse_camera(struct parse *p, const cJSON *cam)
@@ -586,8 +689,10 @@ static enum rd_status parse_camera(struct parse *p, const cJSON *cam)
 
 	if (!cJSON_IsObject(cam))
 		return fail(p, "camera", "", "not an object");
-	if (type && (!cJSON_IsString(type) || strcmp(type->valuestring, "pinhole") != 0))
-		return fail(p, "camera.type", "", "unsupported (pinhole)");
+	int thin = 0;
+	if (type && (!cJSON_IsString(type) || (strcmp(type->valuestring, "pinhole") != 0 &&
+						 !(thin = strcmp(type->valuestring, "thin_lens") == 0))))
+		return fail(p, "camera.type", "", "unsupported (pinhole, thin_lens)");
 	if (get_vec3(p, cJSON_GetObjectItemCaseSensitive(cam, "origin"), "camera.origin", &c->origin) ||
 	    get_vec3(p, cJSON_GetObjectItemCaseSensitive(cam, "target"), "camera.target", &c->target))
 		return RD_ERR_INPUT;
@@ -604,6 +709,60 @@ static enum rd_status parse_camera(struct parse *p, const cJSON *cam)
 		return fail(p, "camera.target", "", "equals camera.origin");
 	if (!(rd_v3_len(rd_v3_cross(rd_v3_norm(f), rd_v3_norm(c->up))) > 1e-6f))
 		return fail(p, "camera.up", "", "is parallel to the view direction");
+
+	/* Thin lens: lens_radius in metres, or fstop with focal_length_mm */
+	c->lens_radius = 0;
+	c->focus_distance = rd_v3_len(f);
+	if (thin) {
+		const cJSON *it;
+		float fstop, focal;
+		if ((it = cJSON_GetObjectItemCaseSensitive(cam, "lens_radius"))) {
+			if (get_number(p, it, "camera.lens_radius", &c->lens_radius))
+				return RD_ERR_INPUT;
+		} else {
+			if (get_number(p, cJSON_GetObjectItemCaseSensitive(cam, "fstop"), "camera.fstop", &fstop) ||
+			    get_number(p, cJSON_GetObjectItemCaseSensitive(cam, "focal_length_mm"),
+				       "camera.focal_length_mm", &focal))
+				return RD_ERR_INPUT;
+			if (!(fstop > 0) || !(focal > 0))
+				return fail(p, "camera.fstop", "", "fstop and focal_length_mm must be > 0");
+			c->lens_radius = 0.5f * focal * 1e-3f / fstop;
+		}
+		if (!(c->lens_radius >= 0 && c->lens_radius < 1e3f))
+			return fail(p, "camera.lens_radius", "", "must be in [0, 1000)");
+		if ((it = cJSON_GetObjectItemCaseSensitive(cam, "focus_distance"))) {
+			if (get_number(p, it, "camera.focus_distance", &c->focus_distance))
+				return RD_ERR_INPUT;
+			if (!(c->focus_distance > 0))
+				return fail(p, "camera.focus_distance", "", "must be > 0");
+		}
+	}
+
+	/* Exposure: ev100, or aperture (f-number), shutter_s and iso:
+	 * EV100 = log2(N^2 / t) - log2(S / 100) */
+	const cJSON *ex = cJSON_GetObjectItemCaseSensitive(cam, "exposure");
+	c->has_ev100 = 0;
+	if (ex) {
+		const cJSON *ev = cJSON_GetObjectItemCaseSensitive(ex, "ev100");
+		if (!cJSON_IsObject(ex))
+			return fail(p, "camera.exposure", "", "not an object");
+		if (ev) {
+			if (get_number(p, ev, "camera.exposure.ev100", &c->ev100))
+				return RD_ERR_INPUT;
+			if (!(c->ev100 > -30 && c->ev100 < 40))
+				return fail(p, "camera.exposure.ev100", "", "must be in (-30, 40)");
+		} else {
+			float n, t, iso;
+			if (get_number(p, cJSON_GetObjectItemCaseSensitive(ex, "aperture"), "camera.exposure.aperture", &n) ||
+			    get_number(p, cJSON_GetObjectItemCaseSensitive(ex, "shutter_s"), "camera.exposure.shutter_s", &t) ||
+			    get_number(p, cJSON_GetObjectItemCaseSensitive(ex, "iso"), "camera.exposure.iso", &iso))
+				return RD_ERR_INPUT;
+			if (!(n > 0) || !(t > 0) || !(iso > 0))
+				return fail(p, "camera.exposure", "", "aperture, shutter_s and iso must be > 0");
+			c->ev100 = log2f(n * n / t) - log2f(iso / 100.0f);
+		}
+		c->has_ev100 = 1;
+	}
 	return RD_OK;
 }
 
@@ -747,7 +906,14 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 	}
 	if ((st = parse_camera(&p, it)))
 		goto out;
-	if ((it = cJSON_GetObjectItemCaseSensitive(root, "background"))) {
+	if ((it = cJSON_GetObjectItemCaseSensitive(root, "environment"))) {
+		if (cJSON_GetObjectItemCaseSensitive(root, "background")) {
+			st = fail(&p, "environment", "", "replaces background: give only one");
+			goto out;
+		}
+		if ((st = parse_environment(&p, it)))
+			goto out;
+	} else if ((it = cJSON_GetObjectItemCaseSensitive(root, "background"))) {
 		const cJSON *rad = cJSON_IsObject(it) ? cJSON_GetObjectItemCaseSensitive(it, "radiance") : it;
 		if ((st = get_vec3(&p, rad, "background.radiance", &p.b.scene->background)))
 			goto out;

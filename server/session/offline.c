@@ -73,7 +73,7 @@ static void progress_show(struct progress *pg, double frac, double spp_mean, dou
 /* --- outputs --- */
 
 static enum rd_status write_outputs(const struct rd_offline_opts *o, const struct rd_accum *acc,
-				    struct rd_error *err)
+				    float display_scale, struct rd_error *err)
 {
 	int w = acc->width, h = acc->height;
 	size_t n = (size_t)w * (size_t)h;
@@ -120,7 +120,7 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 			struct rd_image_view lin = {w, h, 3 * sizeof(float) * (size_t)w,
 						    RD_PIXEL_RGB32F, mean};
 			struct rd_image_view out = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, rgba};
-			rd_color_linear_to_srgb8(&lin, (float)exp2(o->exposure), &out);
+			rd_color_linear_to_srgb8(&lin, display_scale, &out);
 			st = rd_png_write_rgba8(path, &out, err);
 		} else {
 			st = rd_error_set(err, RD_ERR_USAGE, "%s: unknown output type (.exr, .png)", path);
@@ -307,7 +307,9 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	}
 
 	/* Outputs: a failure here, after the checks, is a runtime failure */
-	if (!(st = write_outputs(o, rd_renderer_accum(r), err)) && o->stats_path)
+	/* the display scale: the camera's EV100 exposure and --exposure stops */
+	float display_scale = rd_camera_exposure_scale(&scene->camera) * (float)exp2(o->exposure);
+	if (!(st = write_outputs(o, rd_renderer_accum(r), display_scale, err)) && o->stats_path)
 		st = write_stats(o, r, &ts, seconds, load_seconds, rd_accel_build_seconds(accel),
 				 rd_pool_threads(pool), err);
 	if (st == RD_ERR_IO)
