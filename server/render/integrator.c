@@ -446,8 +446,9 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	/* Miss: the background, which no light sampler covers, and the suns,
 	 * MIS-weighted against next-event estimation of them */
 	if (prim == RD_RAYBUF_NO_HIT) {
-		rd_vec3 l = s->background;
-		if (s->nsuns) {
+		/* an environment map replaces the background */
+		rd_vec3 l = s->env ? rd_v3(0, 0, 0) : s->background;
+		if (s->nsuns || s->env) {
 			float pl;
 			rd_vec3 sun = rd_light_sun_radiance(s, rd_raybuf_dir(rb, i), &pl);
 			int direct = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA | RD_PATH_SPECULAR);

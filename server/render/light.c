@@ -2,6 +2,7 @@
 #include "light.h"
 
 #include "render/sample.h"
+#include "scene/envmap.h"
 #include "render/sphrect.h"
 
 /* Solid-angle pdf of area sampling: d^2 / (|cos at the light| * area). */
@@ -112,6 +113,8 @@ static int sample_analytic(const struct rd_light *l, rd_vec3 p, float u1, float 
 		out->delta = 1; /* rays cannot hit it: no MIS partner */
 		return out->dist > 0 && isfinite(out->pdf);
 	}
+	case RD_LIGHT_ENV:
+		return 0; /* handled by the caller, which has the scene */
 	case RD_LIGHT_SUN:
 		out->wi = sample_cone(l->n, l->sun_omc, u1, u2);
 		out->dist = INFINITY;
@@ -129,6 +132,12 @@ rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, rd_vec3 dir, float *pdf)
 {
 	rd_vec3 sum = rd_v3(0, 0, 0);
 	*pdf = 0;
+	if (s->env) {
+		float pe;
+		sum = rd_envmap_eval(s->env, dir, &pe);
+		if (s->env_light >= 0)
+			*pdf += pe * rd_scene_light_pick_pdf(s, (size_t)s->env_light);
+	}
 	for (size_t k = 0; k < s->nsuns; k++) {
 		const struct rd_light *l = &s->lights[s->sun_index[k]];
 		/* 1 - cos of the angle to the sun as |dir - n|^2 / 2, which keeps
@@ -158,6 +167,16 @@ int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1,
 	if (!(pick_pdf > 0))
 		return 0;
 	out->delta = 0;
+	if (l->kind == RD_LIGHT_ENV) {
+		float pe;
+		out->radiance = rd_envmap_sample(s->env, u1, u2, &out->wi, &pe);
+		if (!(pe > 0) || !(rd_v3_maxc(out->radiance) > 0))
+			return 0;
+		out->pdf = pe * pick_pdf;
+		out->dist = INFINITY;
+		out->point = rd_v3_add(p, rd_v3_scale(out->wi, 1e30f));
+		return 1;
+	}
 	if (l->kind >= RD_LIGHT_POINT) {
 		if (!sample_analytic(l, p, u1, u2, out))
 			return 0;

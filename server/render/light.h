@@ -23,9 +23,9 @@ struct rd_light_sample {
 int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1, float u2,
 		    struct rd_light_sample *out);
 
-/* Radiance of the suns seen in direction dir (a ray that left the scene),
- * and in *pdf the next-event pdf of that direction (light choice
- * included), for MIS. */
+/* Radiance of the environment map and the suns seen in direction dir (a
+ * ray that left the scene), and in *pdf the next-event pdf of that
+ * direction (light choice included), for MIS. */
 rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, rd_vec3 dir, float *pdf);
 
 /* The pdf rd_light_sample would have had of choosing light `light` and the

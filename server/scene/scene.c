@@ -36,6 +36,7 @@ enum rd_status rd_scene_builder_init(struct rd_scene_builder *b, struct rd_error
 	if (!b->scene)
 		return rd_error_set(err, RD_ERR_NOMEM, "out of memory creating a scene");
 	b->scene->max_bounces = RD_SCENE_UNSET;
+	b->scene->env_light = -1;
 	b->scene->camera = (struct rd_camera){.origin = {0, 0, 1}, .target = {0, 0, 0}, .up = {0, 1, 0}, .vfov_deg = 40.0f};
 	return RD_OK;
 }
@@ -421,6 +422,19 @@ static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *
 		}
 		if (grow((void **)&s->lights, &cap, s->nlights + 1, sizeof(*s->lights), err))
 			return RD_ERR_NOMEM;
+		s->lights[s->nlights++] = l;
+	}
+
+	/* The environment is one more light: its power is its mean
+	 * illuminance over the scene's cross-section, like a sun's */
+	if (s->env && rd_envmap_power(s->env) > 0) {
+		struct rd_light l;
+		memset(&l, 0, sizeof(l));
+		l.kind = RD_LIGHT_ENV;
+		l.power = rd_envmap_power(s->env) * 3.14159265f * fmaxf(scene_r * scene_r, 1e-6f);
+		if (grow((void **)&s->lights, &cap, s->nlights + 1, sizeof(*s->lights), err))
+			return RD_ERR_NOMEM;
+		s->env_light = (int32_t)s->nlights;
 		s->lights[s->nlights++] = l;
 	}
 

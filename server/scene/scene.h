@@ -74,7 +74,8 @@ enum rd_light_kind {
 	RD_LIGHT_POINT,    /* analytic lights, not geometry */
 	RD_LIGHT_SPOT,
 	RD_LIGHT_SPHERE,
-	RD_LIGHT_SUN
+	RD_LIGHT_SUN,
+	RD_LIGHT_ENV       /* the scene's environment map (scene->env) */
 };
 
 /* A light, in nits (luminance) and candela.
@@ -149,6 +150,7 @@ struct rd_scene {
 	struct rd_light *lights;
 	size_t nsuns;
 	uint32_t sun_index[8]; /* the RD_LIGHT_SUN lights (at most 8) */
+	int32_t env_light;     /* the RD_LIGHT_ENV entry, -1 if none */
 	rd_vec3 bounds_min, bounds_max; /* of the geometry */
 	float *light_cdf; /* nlights + 1 entries, power-proportional, [0] = 0, [n] = 1 */
 

@@ -132,6 +132,60 @@ static void rendered_plane_radiance(void)
 	}
 }
 
+/* A white plane under a uniform environment of radiance L sees the upper
+ * hemisphere: E = pi L, so it shows rho L; and a plane under venice_sunset
+ * renders without NaN. Both next-event estimation of the map and BSDF rays
+ * that escape (MIS) contribute. */
+static void plane_under_environment(void)
+{
+	const char *envs[2] = {"{\"radiance\":[2,2,2]}",
+			       "{\"file\":\"../../shared/scenes/env-venice-sunset/venice_sunset_1k.hdr\"}"};
+	for (int k = 0; k < 2; k++) {
+		char json[1024], path[64];
+		struct rd_error err;
+		struct rd_scene *s = NULL;
+		struct rd_render_settings set;
+		struct rt_image img;
+		FILE *f;
+		snprintf(json, sizeof(json),
+			 "{\"camera\":{\"origin\":[0,1,0],\"target\":[0,0,0],\"up\":[0,0,1],\"vfov_deg\":2},"
+			 "\"materials\":{\"w\":{\"type\":\"lambert\",\"albedo\":[0.5,0.5,0.5]}},"
+			 "\"shapes\":[{\"material\":\"w\",\"quads\":[[[-1e3,0,-1e3],[-1e3,0,1e3],[1e3,0,1e3],[1e3,0,-1e3]]]}],"
+			 "\"environment\":%s}", envs[k]);
+		/* a file in build/, so the map path is relative to build/ */
+		snprintf(path, sizeof(path), "build/test_env_%d.json", k);
+		f = fopen(path, "w");
+		if (!f) {
+			CHECK(0);
+			return;
+		}
+		fputs(json, f);
+		fclose(f);
+		CHECK(rd_scene_load(path, &s, &err) == RD_OK);
+		remove(path);
+		if (!s) {
+			printf("  %s\n", err.msg);
+			return;
+		}
+		rd_render_settings_default(&set);
+		set.width = set.height = 8;
+		set.max_bounces = 1;
+		CHECK(rt_render_scene(s, &set, 1, 256, &img) == 0);
+		double m, se;
+		rt_image_channel_mean(&img, 1, &m, &se);
+		printf("  plane under environment %d: %.5f +- %.5f nits\n", k, m, se);
+		CHECK(img.counters.nan_inf_dropped == 0);
+		if (k == 0) {
+			CHECK(fabs(m - 1.0) <= 4.4 * se + 1e-6);
+			CHECK_NEAR(m, 1.0, 0.01);
+		} else {
+			CHECK(m > 0 && isfinite(m));
+		}
+		rt_image_release(&img);
+		rd_scene_destroy(s);
+	}
+}
+
 static void bad_lights_are_errors(void)
 {
 	const char *bad[][2] = {
@@ -168,6 +222,7 @@ int main(void)
 	RUN(sphere_light_lumens);
 	RUN(sun_illuminance);
 	RUN(rendered_plane_radiance);
+	RUN(plane_under_environment);
 	RUN(bad_lights_are_errors);
 	TEST_MAIN_END();
 }
