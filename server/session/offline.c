@@ -14,6 +14,7 @@
 #include "core/time.h"
 #include "encode/encode.h"
 #include "scene/accel.h"
+#include "scene/features.h"
 #include "scene/scene.h"
 #include "session.h"
 
@@ -133,7 +134,8 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 	return st;
 }
 
-static enum rd_status write_stats(const struct rd_offline_opts *o, const struct rd_renderer *r,
+static enum rd_status write_stats(const struct rd_offline_opts *o, const struct rd_scene *scene,
+				  const struct rd_renderer *r,
 				  const struct rd_tick_stats *ts, double seconds,
 				  double load_seconds, double bvh_seconds, int threads,
 				  struct rd_error *err)
@@ -175,6 +177,13 @@ static enum rd_status write_stats(const struct rd_offline_opts *o, const struct 
 	fprintf(f, "  \"regen\": \"%s\",\n", s->regen == RD_REGEN_SYNC ? "sync" : "continuous");
 	fprintf(f, "  \"sampler\": \"%s\",\n", s->sampler == RD_SAMPLER_SOBOL ? "sobol" : "random");
 	fprintf(f, "  \"threads\": %d,\n", threads);
+	{
+		struct rd_scene_features feat;
+		char fj[2048];
+		rd_scene_features(scene, &feat);
+		rd_scene_features_json(&feat, fj, sizeof(fj));
+		fprintf(f, "  \"features\": %s,\n", fj);
+	}
 	fprintf(f, "  \"seed\": %u\n", s->seed);
 	fprintf(f, "}\n");
 	if (fclose(f) != 0)
@@ -310,7 +319,7 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	/* the display scale: the camera's EV100 exposure and --exposure stops */
 	float display_scale = rd_camera_exposure_scale(&scene->camera) * (float)exp2(o->exposure);
 	if (!(st = write_outputs(o, rd_renderer_accum(r), display_scale, err)) && o->stats_path)
-		st = write_stats(o, r, &ts, seconds, load_seconds, rd_accel_build_seconds(accel),
+		st = write_stats(o, scene, r, &ts, seconds, load_seconds, rd_accel_build_seconds(accel),
 				 rd_pool_threads(pool), err);
 	if (st == RD_ERR_IO)
 		st = err ? (err->code = RD_ERR_RUNTIME) : RD_ERR_RUNTIME;

@@ -76,6 +76,7 @@ assert s["rays"]["camera"] == 32 * 24 * 3, s["rays"]
 assert set(s["tick_ms"]) >= {"min", "median", "p95", "max"}
 assert s["tick_ms"]["min"] <= s["tick_ms"]["median"] <= s["tick_ms"]["p95"] <= s["tick_ms"]["max"]
 assert s["seed"] == 5 and s["nan_inf_dropped"] == 0
+assert s["features"]["lobes"] == ["diffuse"] and s["features"]["kernel"] == "flat_lambert"
 assert s["rays_per_second"] > 0
 PY
 	then ok stats_json; else bad stats_json "keys or values wrong"; fi
