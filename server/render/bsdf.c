@@ -48,24 +48,35 @@ static rd_vec3 v3_flip_z(rd_vec3 a)
 /* Fresnel */
 
 /* Unpolarized dielectric Fresnel; *cos_t gets |cos| of the refracted ray
- * (0 on total internal reflection). 1 - c^2 as (1 - c)(1 + c) keeps sin^2
- * accurate near normal incidence. */
-static float fresnel_dielectric(float cos_i, float eta, float *cos_t)
+ * (0 on total internal reflection). In double: from inside near the
+ * critical angle cos_t = sqrt(1 - sin_t^2) cancels, and float would lose
+ * half the digits of 1 - F there (reciprocity and the pdf check see it);
+ * 1 - c^2 as (1 - c)(1 + c) keeps sin^2 accurate near normal incidence. */
+static double fresnel_dielectric_d(double cos_i, double eta, double *cos_t)
 {
-	float ci = fminf(fabsf(cos_i), 1.0f);
-	float e = cos_i < 0.0f ? 1.0f / eta : eta; /* n_t / n_i */
-	float s2t = (1.0f - ci) * (1.0f + ci) / (e * e);
-	float ct, rs, rp;
+	double ci = fmin(fabs(cos_i), 1.0);
+	double e = cos_i < 0.0 ? 1.0 / eta : eta; /* n_t / n_i */
+	double s2t = (1.0 - ci) * (1.0 + ci) / (e * e);
+	double ct, rs, rp;
 
-	if (s2t >= 1.0f) {
-		*cos_t = 0.0f;
-		return 1.0f;
+	if (s2t >= 1.0) {
+		*cos_t = 0.0;
+		return 1.0;
 	}
-	ct = sqrtf(1.0f - s2t);
+	ct = sqrt(1.0 - s2t);
 	*cos_t = ct;
 	rs = (ci - e * ct) / (ci + e * ct);
 	rp = (e * ci - ct) / (e * ci + ct);
-	return clamp01(0.5f * (rs * rs + rp * rp));
+	return fmin(0.5 * (rs * rs + rp * rp), 1.0);
+}
+
+static float fresnel_dielectric(float cos_i, float eta, float *cos_t)
+{
+	double ct;
+	float f = (float)fresnel_dielectric_d(cos_i, eta, &ct);
+
+	*cos_t = (float)ct;
+	return f;
 }
 
 float rd_bsdf_fresnel_dielectric(float cos_i, float eta)
@@ -220,23 +231,42 @@ static rd_vec3 reflect(rd_vec3 w, rd_vec3 m)
 	return rd_v3_sub(rd_v3_scale(m, 2.0f * rd_v3_dot(w, m)), w);
 }
 
-/* The (generalized) half vector normalize(e wi + wo), turned to +z, and in
- * *l2 its squared length before normalizing (0: no half vector). In
- * double, where e wi + wo is exact: at grazing angles wo and wi are nearly
- * opposite and the float sum would lose the digits that fix h, to which a
- * narrow lobe is sensitive (D changes by 2 / alpha per radian). */
-static rd_vec3 half_vector(rd_vec3 wo, rd_vec3 wi, float e, float *l2)
-{
-	double x = (double)e * wi.x + wo.x, y = (double)e * wi.y + wo.y;
-	double z = (double)e * wi.z + wo.z, q = x * x + y * y + z * z, k;
+/* The (generalized) half vector h = normalize(e wi + wo), turned to +z,
+ * with |e wi + wo|^2 and the cosines wo.h and wi.h (l2 = 0: none). In
+ * double: at grazing angles wo and wi are nearly opposite and the float
+ * sum would lose the digits that fix h, to which a narrow lobe is
+ * sensitive (D changes by 2 / alpha per radian); and e = 1 / ior in double
+ * and unit wo, wi (float leaves |w| - 1 ~ 6e-8) make Snell's law hold
+ * exactly about h, and h(wo, wi) and h(wi, wo) the same vector: from
+ * inside near the critical angle 1 - F(wo.h) is ill-conditioned (its
+ * cosine cancels), and reciprocity would be off by 1e-3. */
+struct half {
+	rd_vec3 h;
+	double l2, co, ci;
+};
 
-	*l2 = (float)q;
-	if (!(q > 0.0) || !isfinite(q)) {
-		*l2 = 0.0f;
-		return rd_v3(0.0f, 0.0f, 1.0f);
-	}
+static void half_vector(rd_vec3 wo, rd_vec3 wi, double e, struct half *hv)
+{
+	double lo = sqrt((double)wo.x * wo.x + (double)wo.y * wo.y +
+			 (double)wo.z * wo.z);
+	double li = sqrt((double)wi.x * wi.x + (double)wi.y * wi.y +
+			 (double)wi.z * wi.z);
+	double ox = wo.x / lo, oy = wo.y / lo, oz = wo.z / lo;
+	double ix = wi.x / li, iy = wi.y / li, iz = wi.z / li;
+	double x = e * ix + ox, y = e * iy + oy, z = e * iz + oz;
+	double q = x * x + y * y + z * z, k;
+
+	hv->l2 = 0.0;
+	hv->co = hv->ci = 0.0;
+	hv->h = rd_v3(0.0f, 0.0f, 1.0f);
+	if (!(q > 0.0) || !isfinite(q))
+		return;
 	k = (z < 0.0 ? -1.0 : 1.0) / sqrt(q);
-	return rd_v3((float)(x * k), (float)(y * k), (float)(z * k));
+	x *= k, y *= k, z *= k;
+	hv->l2 = q;
+	hv->h = rd_v3((float)x, (float)y, (float)z);
+	hv->co = x * ox + y * oy + z * oz;
+	hv->ci = x * ix + y * iy + z * iz;
 }
 
 /* Lambert (two-sided: reflects on wo's side) */
@@ -271,8 +301,8 @@ static int lambert_sample(const struct rd_bsdf *b, rd_vec3 wo, float u1,
 static rd_vec3 conductor_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
 			      float *pdf)
 {
-	float a = bsdf_alpha(b), a2 = a * a, ao, ai, d, l2;
-	rd_vec3 h;
+	float a = bsdf_alpha(b), a2 = a * a, ao, ai, d;
+	struct half hv;
 
 	*pdf = 0.0f;
 	if (a < RD_BSDF_ALPHA_DELTA || !(wo.z * wi.z > 0.0f))
@@ -281,13 +311,13 @@ static rd_vec3 conductor_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
 		wo = v3_flip_z(wo);
 		wi = v3_flip_z(wi);
 	}
-	h = half_vector(wo, wi, 1.0f, &l2); /* both above: l2 > 0 */
-	d = ggx_d(h, a2);
+	half_vector(wo, wi, 1.0f, &hv); /* both above: l2 > 0 */
+	d = ggx_d(hv.h, a2);
 	ao = ggx_a(wo, a2);
 	ai = ggx_a(wi, a2);
 	/* D_wo(h) / (4 wo.h) */
 	*pdf = 0.25f * ggx_vndf_over_cos(d, wo.z, ao);
-	return rd_v3_scale(conductor_fresnel(b, rd_v3_dot(wo, h)),
+	return rd_v3_scale(conductor_fresnel(b, (float)hv.co),
 			   d * ggx_vis(ao, wo.z, ai, wi.z));
 }
 
@@ -374,46 +404,42 @@ static rd_vec3 dielectric_eval(const struct rd_bsdf *b, rd_vec3 wo,
 			       rd_vec3 wi, float *pdf)
 {
 	float a = bsdf_alpha(b), a2 = a * a, ior = bsdf_ior(b);
-	float e, l2, c, ci, d, ao, ai, f, ct, denom;
+	float d, ao, ai, vis;
+	double e, f, ct, de2;
 	int refl = wo.z * wi.z > 0.0f;
-	rd_vec3 h;
+	struct half hv;
 
 	*pdf = 0.0f;
 	if (dielectric_is_smooth(b))
 		return rd_v3(0.0f, 0.0f, 0.0f);
 
-	/* The generalized half vector, on the side of +z. Refraction through
-	 * a microfacet (nearly) in the plane is left out: there the sign of
-	 * h.z, which decides the side, is rounding (a 1e-4 sliver of the
-	 * visible normals) */
-	e = refl ? 1.0f : (wo.z > 0.0f ? ior : 1.0f / ior);
-	h = half_vector(wo, wi, e, &l2);
-	if (!(l2 > 0.0f) || (!refl && !(h.z > 1e-4f)))
+	/* The generalized half vector, on the side of +z */
+	e = refl ? 1.0 : (wo.z > 0.0f ? ior : 1.0 / ior);
+	half_vector(wo, wi, e, &hv);
+	if (!(hv.l2 > 0.0))
 		return rd_v3(0.0f, 0.0f, 0.0f);
 
 	/* Microfacets facing away from wo or wi contribute nothing */
-	c = rd_v3_dot(wo, h);
-	ci = rd_v3_dot(wi, h);
-	if (!(c * wo.z > 0.0f) || !(ci * wi.z > 0.0f))
+	if (!(hv.co * wo.z > 0.0) || !(hv.ci * wi.z > 0.0))
 		return rd_v3(0.0f, 0.0f, 0.0f);
 
-	d = ggx_d(h, a2);
+	d = ggx_d(hv.h, a2);
 	ao = ggx_a(wo, a2);
 	ai = ggx_a(wi, a2);
-	f = fresnel_dielectric(c, ior, &ct);
+	vis = ggx_vis(ao, wo.z, ai, wi.z);
+	f = fresnel_dielectric_d(hv.co, ior, &ct);
 	if (refl) {
-		*pdf = f * 0.25f * ggx_vndf_over_cos(d, wo.z, ao);
-		f *= d * ggx_vis(ao, wo.z, ai, wi.z);
-		return rd_v3(f, f, f);
+		*pdf = (float)f * 0.25f * ggx_vndf_over_cos(d, wo.z, ao);
+		f *= d * vis;
+		return rd_v3((float)f, (float)f, (float)f);
 	}
-	/* (wi.h + wo.h / e)^2 = |e wi + wo|^2 / e^2, never 0 here */
-	denom = l2 / (e * e);
-	*pdf = (1.0f - f) * ggx_vndf_over_cos(d, wo.z, ao) * fabsf(c) *
-	       fabsf(ci) / denom;
-	/* (1 - F) D G2 |wi.h| |wo.h| / (denom |zi| |zo|) / e^2 */
-	f = (1.0f - f) * d * 4.0f * ggx_vis(ao, wo.z, ai, wi.z) *
-	    fabsf(c * ci) / (denom * e * e);
-	return rd_v3_scale(v3_clamp01(b->tint), f);
+	/* (wi.h + wo.h / e)^2 = |e wi + wo|^2 / e^2, never 0 here; the
+	 * Jacobian dh / dwi = |wi.h| / that */
+	de2 = fabs(hv.co * hv.ci) * e * e / hv.l2;
+	*pdf = (float)((1.0 - f) * ggx_vndf_over_cos(d, wo.z, ao) * de2);
+	/* (1 - F) D G2 |wi.h| |wo.h| / ((wi.h + wo.h / e)^2 |zi| |zo|) / e^2 */
+	f = (1.0 - f) * d * 4.0 * vis * de2 / (e * e);
+	return rd_v3_scale(v3_clamp01(b->tint), (float)f);
 }
 
 static int dielectric_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0,
@@ -506,11 +532,14 @@ static rd_vec3 plastic_f(const struct plastic *p, rd_vec3 wo, rd_vec3 wi,
 	float pd = (1.0f - p->ps) * wi.z * INV_PI_F, ps = 0.0f;
 
 	if (!p->smooth) {
-		float l2;
-		rd_vec3 h = half_vector(wo, wi, 1.0f, &l2);
-		float d = ggx_d(h, p->a2), ao = ggx_a(wo, p->a2);
-		float fs = fresnel_dielectric(rd_v3_dot(wo, h), p->ior, &ct) * d *
-			   ggx_vis(ao, wo.z, ggx_a(wi, p->a2), wi.z);
+		struct half hv;
+		float d, ao, fs;
+
+		half_vector(wo, wi, 1.0f, &hv);
+		d = ggx_d(hv.h, p->a2);
+		ao = ggx_a(wo, p->a2);
+		fs = fresnel_dielectric((float)hv.co, p->ior, &ct) * d *
+		     ggx_vis(ao, wo.z, ggx_a(wi, p->a2), wi.z);
 
 		f = rd_v3_add(f, rd_v3(fs, fs, fs));
 		ps = p->ps * 0.25f * ggx_vndf_over_cos(d, wo.z, ao);

@@ -28,9 +28,7 @@ static inline float lt_maxf(float a, float b) { return a > b ? a : b; }
  * the sum of their leaves' (so a cluster none of whose lights can reach p
  * weighs 0, though its bound may not) and a light in one is chosen among
  * them directly. */
-#ifndef LT_CLUSTER
-#define LT_CLUSTER 8
-#endif
+#define LT_CLUSTER 4 /* 8: 10 % slower picks for 1 % less waste (test_lighttree) */
 #define LT_ONE_MINUS 0x1.fffffffffffffp-1
 
 /* Conservativeness margins. The importance is computed in double from
@@ -52,7 +50,7 @@ static inline float lt_maxf(float a, float b) { return a > b ? a : b; }
 struct lt_node {
 	float lo[3], hi[3]; /* bounding box, grown by the margins */
 	float axis[3];	    /* unit cone axis */
-	float cos_o, cos_oe; /* cos theta_o, cos min(theta_o + theta_e, pi) */
+	float cos_o, sin_o, cos_oe; /* of theta_o, and cos min(theta_o + theta_e, pi) */
 	float power;
 	uint32_t kid; /* internal: right child (the left is this + 1); leaf: light */
 	uint32_t up;  /* parent (LT_NO_PARENT at the root), | LT_LEAF for a leaf */
@@ -77,6 +75,7 @@ struct lt_cone {
 	double ax[3];
 	double to, te;	 /* theta_o, theta_e */
 	double cto, sto; /* cos and sin of theta_o */
+	double c2e, s2e; /* cos and sin of 2 theta_e (for the measure) */
 };
 
 static void cone_set_to(struct lt_cone *c, double to)
@@ -99,6 +98,8 @@ static struct lt_cone cone_make(rd_vec3 ax, double to, double te)
 	c.ax[1] = ax.y / l;
 	c.ax[2] = ax.z / l;
 	c.te = te;
+	c.c2e = cos(2 * te);
+	c.s2e = sin(2 * te);
 	cone_set_to(&c, to);
 	return c;
 }
@@ -116,7 +117,11 @@ static struct lt_cone cone_union(const struct lt_cone *a, const struct lt_cone *
 		b = s;
 	}
 	r = *a;
-	r.te = lt_max(a->te, b->te);
+	if (b->te > a->te) {
+		r.te = b->te;
+		r.c2e = b->c2e;
+		r.s2e = b->s2e;
+	}
 	if (a->to >= PI_D)
 		return r;
 	cd = a->ax[0] * b->ax[0] + a->ax[1] * b->ax[1] + a->ax[2] * b->ax[2];
@@ -153,12 +158,20 @@ static struct lt_cone cone_union(const struct lt_cone *a, const struct lt_cone *
 	return r;
 }
 
-/* The paper's orientation measure M_Omega. */
+/* The paper's orientation measure M_Omega, with theta_w = min(theta_o +
+ * theta_e, pi); cos(theta_o - 2 theta_w) from the cached sines. */
 static double cone_measure(const struct lt_cone *c)
 {
-	double tw = lt_min(c->to + c->te, PI_D);
+	double tw, cw;
+	if (c->to + c->te >= PI_D) {
+		tw = PI_D;
+		cw = c->cto; /* cos(theta_o - 2 pi) */
+	} else {
+		tw = c->to + c->te;
+		cw = c->cto * c->c2e - c->sto * c->s2e; /* cos(theta_o + 2 theta_e) */
+	}
 	return 2 * PI_D * (1 - c->cto) +
-	       0.5 * PI_D * (2 * tw * c->sto - cos(c->to - 2 * tw) - 2 * c->to * c->sto + c->cto);
+	       0.5 * PI_D * (2 * tw * c->sto - cw - 2 * c->to * c->sto + c->cto);
 }
 
 /* --- aggregates: a box, power and cone over a set of lights --- */
@@ -181,7 +194,7 @@ static void agg_clear(struct lt_agg *a)
 {
 	a->count = 0;
 	a->power = 0;
-	a->cone = (struct lt_cone){{0, 0, 1}, 0, 0, 1, 0};
+	a->cone = (struct lt_cone){{0, 0, 1}, 0, 0, 1, 0, 1, 0};
 	for (int k = 0; k < 3; k++) {
 		a->lo[k] = INFINITY;
 		a->hi[k] = -INFINITY;
@@ -227,39 +240,35 @@ static double agg_cost(const struct lt_agg *a)
 struct lt_build {
 	struct rd_lighttree *t;
 	struct lt_prim *prims;
-	uint32_t *idx; /* prims of the node being split: idx[begin, end) */
 	uint64_t rng;
 	struct lt_agg bins[LT_BINS], right[LT_BINS];
 };
 
-static float prim_key(const struct lt_build *b, uint32_t i, int axis)
+/* Prims are partitioned in place (sequential scans: an index array into
+ * them cost a cache miss a prim and a level at 1e6 lights). */
+static void swap_prims(struct lt_prim *a, size_t i, size_t j)
 {
-	return b->prims[i].cen[axis];
-}
-
-static void swap_idx(uint32_t *a, size_t i, size_t j)
-{
-	uint32_t s = a[i];
+	struct lt_prim s = a[i];
 	a[i] = a[j];
 	a[j] = s;
 }
 
-/* Puts the k-th smallest key (on axis) at idx[k], smaller ones before it
+/* Puts the k-th smallest centroid (on axis) at prims[k], smaller ones before it
  * (three-way quickselect with pseudo-random pivots: O(n) expected, equal
  * keys included). */
 static void select_kth(struct lt_build *b, size_t lo, size_t hi, size_t k, int axis)
 {
-	uint32_t *a = b->idx;
+	struct lt_prim *a = b->prims;
 	while (hi - lo > 1) {
 		b->rng = b->rng * 6364136223846793005ULL + 1442695040888963407ULL;
-		float pivot = prim_key(b, a[lo + (size_t)((b->rng >> 33) % (hi - lo))], axis);
+		float pivot = a[lo + (size_t)((b->rng >> 33) % (hi - lo))].cen[axis];
 		size_t lt = lo, i = lo, gt = hi;
 		while (i < gt) {
-			float v = prim_key(b, a[i], axis);
+			float v = a[i].cen[axis];
 			if (v < pivot)
-				swap_idx(a, lt++, i++);
+				swap_prims(a, lt++, i++);
 			else if (v > pivot)
-				swap_idx(a, i, --gt);
+				swap_prims(a, i, --gt);
 			else
 				i++;
 		}
@@ -279,7 +288,7 @@ static int bin_of(float cen, double lo, double scale)
 	return bi < LT_BINS ? bi : LT_BINS - 1;
 }
 
-/* Splits idx[begin, end) (at least 2 prims) and returns the first index
+/* Splits prims[begin, end) (at least 2) and returns the first index
  * of the right part; both parts are non-empty. */
 static size_t split(struct lt_build *b, size_t begin, size_t end, unsigned depth)
 {
@@ -289,7 +298,7 @@ static size_t split(struct lt_build *b, size_t begin, size_t end, unsigned depth
 	int best_axis = -1, best_k = 0, axis = 0;
 
 	for (size_t i = begin; i < end; i++) {
-		const struct lt_prim *pr = &b->prims[b->idx[i]];
+		const struct lt_prim *pr = &b->prims[i];
 		for (int k = 0; k < 3; k++) {
 			clo[k] = lt_minf(clo[k], pr->cen[k]);
 			chi[k] = lt_maxf(chi[k], pr->cen[k]);
@@ -311,7 +320,7 @@ static size_t split(struct lt_build *b, size_t begin, size_t end, unsigned depth
 			for (int k = 0; k < LT_BINS; k++)
 				agg_clear(&b->bins[k]);
 			for (size_t i = begin; i < end; i++) {
-				const struct lt_prim *pr = &b->prims[b->idx[i]];
+				const struct lt_prim *pr = &b->prims[i];
 				agg_add(&b->bins[bin_of(pr->cen[a], clo[a], scale)], pr->lo, pr->hi,
 					pr->power, &pr->cone, 1);
 			}
@@ -323,8 +332,11 @@ static size_t split(struct lt_build *b, size_t begin, size_t end, unsigned depth
 			}
 			agg_clear(&left);
 			for (int k = 1; k < LT_BINS; k++) {
+				/* an empty bin k - 1 splits as k - 1 did */
+				if (!b->bins[k - 1].count)
+					continue;
 				agg_merge(&left, &b->bins[k - 1]);
-				if (!left.count || !b->right[k].count)
+				if (!b->right[k].count)
 					continue;
 				double cost = kr * (agg_cost(&left) + agg_cost(&b->right[k]));
 				if (cost < best) {
@@ -339,10 +351,10 @@ static size_t split(struct lt_build *b, size_t begin, size_t end, unsigned depth
 		double ext = (double)chi[best_axis] - clo[best_axis], scale = LT_BINS / ext;
 		size_t i = begin, j = end;
 		while (i < j) {
-			if (bin_of(b->prims[b->idx[i]].cen[best_axis], clo[best_axis], scale) < best_k)
+			if (bin_of(b->prims[i].cen[best_axis], clo[best_axis], scale) < best_k)
 				i++;
 			else
-				swap_idx(b->idx, i, --j);
+				swap_prims(b->prims, i, --j);
 		}
 		if (i > begin && i < end)
 			return i;
@@ -368,13 +380,14 @@ static void node_write(struct lt_node *nd, const struct lt_agg *a, uint32_t kid,
 		nd->axis[k] = (float)a->cone.ax[k];
 	}
 	nd->cos_o = (float)cos(lt_min(PI_D, a->cone.to + LT_ANGLE_MARGIN));
+	nd->sin_o = (float)sin(lt_min(PI_D, a->cone.to + LT_ANGLE_MARGIN));
 	nd->cos_oe = (float)cos(lt_min(PI_D, a->cone.to + a->cone.te + LT_ANGLE_MARGIN));
 	nd->power = (float)lt_min(a->power, FLT_MAX);
 	nd->kid = kid;
 	nd->up = up;
 }
 
-/* Builds the subtree of idx[begin, end) depth-first (left child next) and
+/* Builds the subtree of prims[begin, end) depth-first (left child next) and
  * returns its root; *out gets its aggregate. */
 static uint32_t build_rec(struct lt_build *b, size_t begin, size_t end, uint32_t parent,
 			  unsigned depth, struct lt_agg *out)
@@ -386,7 +399,7 @@ static uint32_t build_rec(struct lt_build *b, size_t begin, size_t end, uint32_t
 		t->depth = depth;
 	agg_clear(out);
 	if (end - begin == 1) {
-		const struct lt_prim *pr = &b->prims[b->idx[begin]];
+		const struct lt_prim *pr = &b->prims[begin];
 		agg_add(out, pr->lo, pr->hi, pr->power, &pr->cone, 1);
 		node_write(&t->nodes[id], out, pr->light, parent | LT_LEAF);
 		t->leaf_of[pr->light] = id;
@@ -485,9 +498,8 @@ enum rd_status rd_lighttree_build(struct rd_lighttree **out, const struct rd_sce
 	for (size_t i = 0; i < s->nlights; i++)
 		nf += s->lights[i].kind != RD_LIGHT_SUN;
 	b.prims = rd_malloc((nf ? nf : 1) * sizeof(*b.prims));
-	b.idx = rd_malloc((nf ? nf : 1) * sizeof(*b.idx));
 	t->nodes = rd_malloc((nf ? 2 * nf - 1 : 1) * sizeof(*t->nodes));
-	if (!t->leaf_of || !b.prims || !b.idx || !t->nodes) {
+	if (!t->leaf_of || !b.prims || !t->nodes) {
 		st = rd_error_set(err, RD_ERR_NOMEM, "out of memory building the light tree");
 		goto fail;
 	}
@@ -530,7 +542,6 @@ enum rd_status rd_lighttree_build(struct rd_lighttree **out, const struct rd_sce
 		finite_power += pr->power;
 		for (int k = 0; k < 3; k++)
 			big = lt_max(big, lt_max(fabs((double)pr->lo[k]), fabs((double)pr->hi[k])));
-		b.idx[t->nfinite] = (uint32_t)t->nfinite;
 		t->nfinite++;
 	}
 
@@ -566,12 +577,10 @@ enum rd_status rd_lighttree_build(struct rd_lighttree **out, const struct rd_sce
 	t->tree_share = t->nfinite ? finite_power / (finite_power + sun_power) : 0;
 
 	rd_free(b.prims);
-	rd_free(b.idx);
 	*out = t;
 	return RD_OK;
 fail:
 	rd_free(b.prims);
-	rd_free(b.idx);
 	rd_lighttree_destroy(t);
 	return st;
 }
@@ -599,6 +608,7 @@ static void query_init(struct lt_query *q, rd_vec3 p, rd_vec3 n)
 	q->p[1] = p.y;
 	q->p[2] = p.z;
 	q->has_n = l2 > 0 && isfinite(l2);
+	q->n[0] = q->n[1] = q->n[2] = 0;
 	if (q->has_n) {
 		double il = 1 / sqrt(l2);
 		q->n[0] = n.x * il;
@@ -607,9 +617,46 @@ static void query_init(struct lt_query *q, rd_vec3 p, rd_vec3 n)
 	}
 }
 
+/* The zero tests again on the box itself, where the bounding sphere is
+ * loose (flat clusters: a row of ceiling lights). v = centre - p.
+ * Below the horizon: the largest dot(q - p, n) over the box is <= 0.
+ * Behind the emitters, when theta_o + theta_e = alpha >= pi/2: then the
+ * directions q -> p that no emitter faces form a convex cone (half-angle
+ * pi - alpha about -axis), which holds the box p - box iff it holds its
+ * corners. Both with the slack, in the direction of keeping the node. */
+static int behind_box(const struct lt_node *nd, const struct lt_query *q, const double v[3])
+{
+	double h[3], l1 = 0;
+	for (int k = 0; k < 3; k++) {
+		h[k] = 0.5 * ((double)nd->hi[k] - nd->lo[k]);
+		l1 += fabs(v[k]) + h[k];
+	}
+	if (q->has_n) {
+		double m = 0;
+		for (int k = 0; k < 3; k++)
+			m += v[k] * q->n[k] + h[k] * fabs(q->n[k]);
+		if (m < -LT_COS_SLACK * l1)
+			return 1;
+	}
+	double cb = -(double)nd->cos_oe + LT_COS_SLACK; /* cos(pi - alpha), loosened */
+	if (!(nd->cos_oe <= 0) || cb > 1)
+		return 0;
+	for (int c = 0; c < 8; c++) {
+		double x[3], w = 0, x2 = 0;
+		for (int k = 0; k < 3; k++) {
+			x[k] = q->p[k] - (double)(c >> k & 1 ? nd->hi[k] : nd->lo[k]);
+			w -= x[k] * nd->axis[k];
+			x2 += x[k] * x[k];
+		}
+		if (!(w > 0) || w * w < cb * cb * x2)
+			return 0;
+	}
+	return 1;
+}
+
 static double node_importance(const struct lt_node *nd, const struct lt_query *q)
 {
-	double v[3], d2 = 0, r2 = 0, ci = 1, ce = 1;
+	double v[3], d2 = 0, r2 = 0;
 
 	for (int k = 0; k < 3; k++) {
 		double lo = nd->lo[k], hi = nd->hi[k], h = 0.5 * (hi - lo);
@@ -618,59 +665,77 @@ static double node_importance(const struct lt_node *nd, const struct lt_query *q
 		r2 += h * h;
 	}
 	/* Inside the bounding sphere theta_u = pi: every angle test passes */
-	if (d2 > r2) {
-		double id = 1 / sqrt(d2), s2 = r2 / d2, sin_u = sqrt(s2), cos_u = sqrt(1 - s2);
-		double w[3] = {v[0] * id, v[1] * id, v[2] * id};
+	if (!(d2 > r2))
+		return behind_box(nd, q, v) ? 0 : (double)nd->power / lt_max(r2, 1e-60);
 
-		/* cos(theta_i'): the sphere's nearest direction to n */
-		if (q->has_n) {
-			double cos_i = w[0] * q->n[0] + w[1] * q->n[1] + w[2] * q->n[2];
-			if (cos_i < cos_u) {
-				double sin_i = sqrt(lt_max(1 - cos_i * cos_i, 0.0));
-				ci = cos_i * cos_u + sin_i * sin_u;
-				if (ci < -LT_COS_SLACK)
-					return 0; /* all below the horizon */
-				ci = lt_max(ci, LT_COS_SLACK);
-			}
+	/* Cosines and sines times d (cu = d cos theta_u, su = d sin theta_u,
+	 * likewise for theta_i and theta), so that the square roots do not
+	 * wait for each other; selects rather than branches, so that the two
+	 * children a level compares overlap */
+	double inv = 1 / d2, cu = sqrt(d2 - r2), su = sqrt(r2);
+	double a = v[0] * q->n[0] + v[1] * q->n[1] + v[2] * q->n[2];
+	double t = -(v[0] * nd->axis[0] + v[1] * nd->axis[1] + v[2] * nd->axis[2]);
+	double sa = sqrt(lt_max(d2 - a * a, 0.0)), st = sqrt(lt_max(d2 - t * t, 0.0));
+	double cos_o = nd->cos_o;
+
+	/* cos(theta_i'): the sphere's nearest direction to n, theta_i - theta_u */
+	double ci = a < cu ? (a * cu + sa * su) * inv : 1.0;
+	/* cos(theta'): theta the angle from the axis to p - centre; cp, sp of
+	 * theta - theta_u, ce of theta - theta_u - theta_o */
+	double cp = t < cu ? (t * cu + st * su) * inv : 1.0;
+	double sp = t < cu ? (st * cu - t * su) * inv : 0.0;
+	double ce = cp < cos_o ? cp * cos_o + sp * nd->sin_o : 1.0;
+
+	/* 0: the whole sphere below the horizon, or theta' >= theta_e */
+	int zero = (q->has_n & (ci < -LT_COS_SLACK)) | (cp < nd->cos_oe - LT_COS_SLACK);
+	ci = q->has_n ? lt_max(ci, LT_COS_SLACK) : 1.0;
+	ce = lt_max(ce, LT_COS_SLACK);
+	double imp = (double)nd->power * ci * ce * inv;
+	return zero ? 0 : imp;
+}
+
+/* A cluster's lights (in node order) and their importances. */
+struct lt_cluster {
+	unsigned n; /* 0: not evaluated */
+	uint32_t leaf[LT_CLUSTER];
+	double w[LT_CLUSTER], sum;
+};
+
+static void cluster_eval(const struct rd_lighttree *t, uint32_t c, const struct lt_query *q,
+			 struct lt_cluster *cl)
+{
+	cl->n = 0;
+	cl->sum = 0;
+	for (uint32_t j = c; j < c + 2 * t->nodes[c].count - 1; j++)
+		if (t->nodes[j].up & LT_LEAF) {
+			cl->leaf[cl->n] = j;
+			cl->w[cl->n] = node_importance(&t->nodes[j], q);
+			cl->sum += cl->w[cl->n++];
 		}
-		/* cos(theta'): theta the angle from the axis to p - centre */
-		double cos_t = -(w[0] * nd->axis[0] + w[1] * nd->axis[1] + w[2] * nd->axis[2]);
-		if (cos_t < cos_u) {
-			double sin_t = sqrt(lt_max(1 - cos_t * cos_t, 0.0));
-			double cos_p = cos_t * cos_u + sin_t * sin_u, cos_o = nd->cos_o; /* theta - theta_u */
-			if (cos_p < cos_o) {
-				if (cos_p < nd->cos_oe - LT_COS_SLACK)
-					return 0; /* theta' >= theta_e: nothing faces p */
-				double sin_p = sqrt(lt_max(1 - cos_p * cos_p, 0.0));
-				double sin_o = sqrt(lt_max(1 - cos_o * cos_o, 0.0));
-				ce = lt_max(cos_p * cos_o + sin_p * sin_o, LT_COS_SLACK);
-			}
-		}
-	}
-	return (double)nd->power * ci * ce / lt_max(lt_max(d2, r2), 1e-60);
 }
 
 /* Node i's weight as its parent sees it: the sum over its lights for a
- * cluster, else its own bound. */
-static double child_importance(const struct rd_lighttree *t, uint32_t i, const struct lt_query *q)
+ * cluster (whose lights land in *cl), else its own bound. */
+static double child_importance(const struct rd_lighttree *t, uint32_t i, const struct lt_query *q,
+			       struct lt_cluster *cl)
 {
-	const struct lt_node *nd = &t->nodes[i];
-	double s = 0;
-	if (nd->count > LT_CLUSTER)
-		return node_importance(nd, q);
-	for (uint32_t j = i; j < i + 2 * nd->count - 1; j++)
-		if (t->nodes[j].up & LT_LEAF)
-			s += node_importance(&t->nodes[j], q);
-	return s;
+	cl->n = 0;
+	if (t->nodes[i].count > LT_CLUSTER)
+		return node_importance(&t->nodes[i], q);
+	cluster_eval(t, i, q, cl);
+	return cl->sum;
 }
 
-/* Probability of the left child of internal node i (not in a cluster). */
+/* Probability of the left child of internal node i (not in a cluster);
+ * clusters among the children are evaluated into cl[0] (left), cl[1]. */
 static double left_prob(const struct rd_lighttree *t, uint32_t i, const struct lt_query *q,
-			int by_power)
+			int by_power, struct lt_cluster cl[2])
 {
 	const struct lt_node *l = &t->nodes[i + 1], *r = &t->nodes[t->nodes[i].kid];
+	cl[0].n = cl[1].n = 0;
 	if (!by_power) {
-		double il = child_importance(t, i + 1, q), ir = child_importance(t, t->nodes[i].kid, q);
+		double il = child_importance(t, i + 1, q, &cl[0]);
+		double ir = child_importance(t, t->nodes[i].kid, q, &cl[1]);
 		double s = il + ir;
 		if (s > 0 && isfinite(s))
 			return il / s;
@@ -681,40 +746,40 @@ static double left_prob(const struct rd_lighttree *t, uint32_t i, const struct l
 	return s > 0 ? pl / s : 0.5;
 }
 
-/* The weights of cluster c's lights (in node order) and their sum; by
- * power when asked or when they are all 0. Returns the number of lights. */
-static unsigned cluster_weights(const struct rd_lighttree *t, uint32_t c, const struct lt_query *q,
-				int by_power, double w[LT_CLUSTER], uint32_t leaf[LT_CLUSTER],
-				double *sum)
+/* The weights a light of cluster c is chosen by: the importances (from
+ * *cl when already evaluated), or by power when asked or when they are all
+ * 0, or uniform when the powers are too. */
+static void cluster_weights(const struct rd_lighttree *t, uint32_t c, const struct lt_query *q,
+			    int by_power, struct lt_cluster *cl)
 {
-	unsigned n = 0;
+	if (!by_power && !cl->n)
+		cluster_eval(t, c, q, cl);
+	if (!by_power && cl->sum > 0 && isfinite(cl->sum))
+		return;
+	cl->n = 0;
+	cl->sum = 0;
 	for (uint32_t j = c; j < c + 2 * t->nodes[c].count - 1; j++)
-		if (t->nodes[j].up & LT_LEAF)
-			leaf[n++] = j;
-	for (int pass = by_power; pass < 2; pass++) {
-		*sum = 0;
-		for (unsigned k = 0; k < n; k++) {
-			const struct lt_node *nd = &t->nodes[leaf[k]];
-			w[k] = pass ? (double)nd->power : node_importance(nd, q);
-			*sum += w[k];
+		if (t->nodes[j].up & LT_LEAF) {
+			cl->leaf[cl->n] = j;
+			cl->w[cl->n] = t->nodes[j].power;
+			cl->sum += cl->w[cl->n++];
 		}
-		if (*sum > 0 && isfinite(*sum))
-			return n;
-	}
-	for (unsigned k = 0; k < n; k++)
-		w[k] = 1;
-	*sum = n;
-	return n;
+	if (cl->sum > 0 && isfinite(cl->sum))
+		return;
+	for (unsigned k = 0; k < cl->n; k++)
+		cl->w[k] = 1;
+	cl->sum = cl->n;
 }
 
 /* The tree's share of the choice at q; *by_power when its importance is 0
  * everywhere and there is no sun to take its place. */
 static double tree_share(const struct rd_lighttree *t, const struct lt_query *q, int *by_power)
 {
+	struct lt_cluster cl;
 	*by_power = 0;
 	if (!t->nnodes)
 		return 0;
-	if (child_importance(t, 0, q) > 0)
+	if (child_importance(t, 0, q, &cl) > 0)
 		return t->tree_share;
 	if (t->nsuns)
 		return 0;
@@ -746,35 +811,40 @@ size_t rd_lighttree_pick(const struct rd_lighttree *t, rd_vec3 p, rd_vec3 n, flo
 
 	/* Down the tree to a cluster, rescaling u at each level */
 	if (uu < share) {
-		double prob = share, w[LT_CLUSTER], sum, acc = 0;
-		uint32_t i = 0, leaf[LT_CLUSTER];
+		struct lt_cluster cl[2], *chosen = &cl[0];
+		double prob = share, acc = 0;
+		uint32_t i = 0;
 		uu = lt_min(uu / share, LT_ONE_MINUS);
+		cl[0].n = 0;
 		while (t->nodes[i].count > LT_CLUSTER) {
-			double pl = left_prob(t, i, &q, by_power);
+			double pl = left_prob(t, i, &q, by_power, cl);
 			if (uu < pl) {
 				prob *= pl;
 				uu /= pl;
 				i = i + 1;
+				chosen = &cl[0];
 			} else {
 				prob *= 1 - pl;
 				uu = (uu - pl) / (1 - pl);
 				i = t->nodes[i].kid;
+				chosen = &cl[1];
 			}
 			uu = lt_min(uu, LT_ONE_MINUS);
 		}
 		/* and a light of the cluster by weight (the last one of weight
 		 * > 0 if rounding runs past the end) */
-		unsigned nl = cluster_weights(t, i, &q, by_power, w, leaf, &sum), pick = nl;
-		for (unsigned j = 0; j < nl; j++) {
-			if (!(w[j] > 0))
+		cluster_weights(t, i, &q, by_power, chosen);
+		unsigned pick = 0;
+		for (unsigned j = 0; j < chosen->n; j++) {
+			if (!(chosen->w[j] > 0))
 				continue;
 			pick = j;
-			acc += w[j];
-			if (uu * sum < acc)
+			acc += chosen->w[j];
+			if (uu * chosen->sum < acc)
 				break;
 		}
-		*pdf = prob_float(prob * (w[pick] / sum));
-		return t->nodes[leaf[pick]].kid;
+		*pdf = prob_float(prob * (chosen->w[pick] / chosen->sum));
+		return t->nodes[chosen->leaf[pick]].kid;
 	}
 
 	/* A sun, by power */
@@ -788,9 +858,10 @@ size_t rd_lighttree_pick(const struct rd_lighttree *t, rd_vec3 p, rd_vec3 n, flo
 float rd_lighttree_pdf(const struct rd_lighttree *t, rd_vec3 p, rd_vec3 n, size_t light)
 {
 	struct lt_query q;
+	struct lt_cluster cl[2];
 	int by_power;
-	double share, prob, w[LT_CLUSTER], sum;
-	uint32_t i, c, leaf[LT_CLUSTER];
+	double share, prob;
+	uint32_t i, c;
 
 	if (light >= t->nlights)
 		return 0;
@@ -814,16 +885,17 @@ float rd_lighttree_pdf(const struct rd_lighttree *t, rd_vec3 p, rd_vec3 n, size_
 			break;
 		c = up;
 	}
-	unsigned nl = cluster_weights(t, c, &q, by_power, w, leaf, &sum);
+	cl[0].n = 0;
+	cluster_weights(t, c, &q, by_power, &cl[0]);
 	prob = 0;
-	for (unsigned j = 0; j < nl; j++)
-		if (leaf[j] == i)
-			prob = share * (w[j] / sum);
+	for (unsigned j = 0; j < cl[0].n; j++)
+		if (cl[0].leaf[j] == i)
+			prob = share * (cl[0].w[j] / cl[0].sum);
 
 	/* Up from the cluster: the same child probabilities pick computes */
 	while (c != 0) {
 		uint32_t up = t->nodes[c].up & ~LT_LEAF;
-		double pl = left_prob(t, up, &q, by_power);
+		double pl = left_prob(t, up, &q, by_power, cl);
 		prob *= c == up + 1 ? pl : 1 - pl;
 		c = up;
 	}

@@ -19,9 +19,17 @@
  * max(theta - theta_o - theta_u, 0), theta the angle between the cone axis
  * and the direction from the centre to p. I = 0 when theta_i' >= pi/2 (the
  * whole sphere is below p's horizon) or theta' >= theta_e (no emitter in
- * the node faces p). That zero test is conservative (never 0 for a node
- * holding a light that can reach p, to a slack that covers float rounding),
- * so a light that can contribute always has a selection probability > 0. */
+ * the node faces p); where p is inside the sphere (theta_u = pi, no angle
+ * test left) the box itself is tested: wholly below the horizon, or, when
+ * theta_o + theta_e >= pi/2, wholly behind the emitters (its corners inside
+ * the convex cone of directions no emitter faces). The zero test is conservative
+ * (never 0 for a node holding a light that can reach p, to a slack that
+ * covers float rounding), so a light that can contribute always has a
+ * selection probability > 0.
+ *
+ * Subtrees of at most 4 lights are chosen among as a flat list: their
+ * weight is the sum of their lights' own importances, and one of them is
+ * picked in proportion to those. */
 #ifndef RD_RENDER_LIGHTTREE_H
 #define RD_RENDER_LIGHTTREE_H
 
@@ -41,7 +49,8 @@ struct rd_lighttree;
  * with them). Splits by the binned surface-area-orientation heuristic
  * (SAOH, 12 bins on each axis, the paper's cost with its k_r term), with an
  * object-median split on the longest axis below depth 48 or where the SAOH
- * finds nothing to split: O(n log n) time, 56 bytes a node, 2n - 1 nodes.
+ * finds nothing to split: O(n log n) time (1e6 lights: about 3 s on one
+ * core), 64 bytes a node, 2n - 1 nodes, plus 4 bytes a light.
  * 0 lights and scenes of suns only are fine. Returns RD_ERR_INPUT for a
  * light with a non-finite position or more than 2^30 lights, RD_ERR_NOMEM;
  * on failure *out is NULL. The caller owns *out (rd_lighttree_destroy). */
@@ -61,12 +70,17 @@ void rd_lighttree_destroy(struct rd_lighttree *t);
  *
  * Distribution: suns get sum(sun power) / total power, shared by power;
  * the tree the rest, each node's children chosen in proportion to their
- * importance. A node whose children both have importance 0 (its own bound
- * was looser) splits by power: no light under it can contribute, and so the
- * probabilities always sum to 1. When the root's importance is 0 (no
- * finite light can reach p) the suns get everything, or without suns the
- * choice is by power (rd_scene_pick_light's distribution).
- * Thread-safe (the tree is immutable); no allocation. */
+ * importance. A node whose children both have importance 0 (a "dead end":
+ * its own bound was looser) splits by power: no light under it can reach
+ * p, the sample is wasted but the estimate stays unbiased, and the
+ * probabilities always sum to 1. So a light whose own importance is 0 is
+ * picked only through a dead end (test_lighttree measures how often). When
+ * the root's importance is 0 (no finite light can reach p) the suns get
+ * everything, or without suns the choice is by power (rd_scene_pick_light's
+ * distribution). u has 24 bits: a light of probability below about 2^-24
+ * may never come up, as with rd_scene_pick_light.
+ * Thread-safe (the tree is immutable); no allocation; about 0.35 us for
+ * 100 lights, 0.75 us for 1e4 (tests/bench/RESULTS.md, "Many lights"). */
 size_t rd_lighttree_pick(const struct rd_lighttree *t, rd_vec3 p, rd_vec3 n, float u,
 			 float *pdf);
 

@@ -13,4 +13,9 @@ if awk -v l="$load" 'BEGIN { exit !(l > 1.5) }'; then
 	echo "bench: the machine is busy; the numbers will be noisy (see uptime)"
 fi
 "$bin" "$out" || { echo "run.sh: $bin failed" >&2; exit 1; }
+# the many-light bench replaces only its own section of the file
+lights="$BUILD/tests/bench/bench_lights"
+if [ -x "$lights" ]; then
+	"$lights" "$out" || { echo "run.sh: $lights failed" >&2; exit 1; }
+fi
 echo "bench: results written to $out"

@@ -24,7 +24,9 @@
 
 /* --- random scenes --- */
 
-enum { MIX_AREA = 1, MIX_POINT = 2, MIX_SPOT = 4, MIX_SPHERE = 8, MIX_ALL = 15 };
+/* MIX_ORIENTED: area lights and spots face within 0.4 rad of one axis, so
+ * the tree's cones stay narrow and a wrong cone union shows */
+enum { MIX_AREA = 1, MIX_POINT = 2, MIX_SPOT = 4, MIX_SPHERE = 8, MIX_ALL = 15, MIX_ORIENTED = 16 };
 
 static float uni(struct rd_pcg32 *r, float a, float b)
 {
@@ -42,6 +44,17 @@ static rd_vec3 rand_in_box(struct rd_pcg32 *r, float h)
 	return rd_v3(uni(r, -h, h), uni(r, -h, h), uni(r, -h, h));
 }
 
+/* A direction within angle a of unit axis (not uniform: enough here). */
+static rd_vec3 rand_near(struct rd_pcg32 *r, rd_vec3 axis, float a)
+{
+	rd_vec3 t, b;
+	float th = a * sqrtf(rd_pcg32_unit(r)), phi = uni(r, 0, 2 * PI_F);
+	rd_v3_basis(axis, &t, &b);
+	return rd_v3_norm(rd_v3_add(rd_v3_scale(axis, cosf(th)),
+				    rd_v3_add(rd_v3_scale(t, sinf(th) * cosf(phi)),
+					      rd_v3_scale(b, sinf(th) * sinf(phi)))));
+}
+
 /* n lights of the kinds in mix, centres in [-5, 5]^3, sizes 0.01 .. 1,
  * radiances over three decades; nsuns suns besides. */
 static struct rd_scene *random_scene(uint64_t seed, size_t n, int mix, int nsuns)
@@ -54,6 +67,7 @@ static struct rd_scene *random_scene(uint64_t seed, size_t n, int mix, int nsuns
 	int kinds[4], nk = 0;
 
 	rd_pcg32_seed(&r, seed, 3);
+	rd_vec3 axis = rand_dir(&r);
 	if (rd_scene_builder_init(&b, &e))
 		return NULL;
 	for (int m = 0; m < 64; m++) {
@@ -86,7 +100,7 @@ static struct rd_scene *random_scene(uint64_t seed, size_t n, int mix, int nsuns
 		l.p = c;
 		if (kind == 0 && rd_pcg32_unit(&r) < 0.5f) {
 			/* a rectangle light */
-			rd_vec3 nn = rand_dir(&r), t, bb;
+			rd_vec3 nn = mix & MIX_ORIENTED ? rand_near(&r, axis, 0.4f) : rand_dir(&r), t, bb;
 			rd_v3_basis(nn, &t, &bb);
 			rd_vec3 e1 = rd_v3_scale(t, size * uni(&r, 0.2f, 1));
 			rd_vec3 e2 = rd_v3_scale(bb, size * uni(&r, 0.2f, 1));
@@ -94,6 +108,15 @@ static struct rd_scene *random_scene(uint64_t seed, size_t n, int mix, int nsuns
 			rd_vec3 q[4] = {v0, rd_v3_add(v0, e1), rd_v3_add(v0, rd_v3_add(e1, e2)),
 					rd_v3_add(v0, e2)};
 			if (rd_scene_builder_add_quad(&b, q, mat, &e))
+				goto fail;
+		} else if (kind == 0 && (mix & MIX_ORIENTED)) {
+			/* a triangle whose normal (v1 - v0) x (v2 - v0) is near axis */
+			rd_vec3 nn = rand_near(&r, axis, 0.4f), t, bb;
+			rd_v3_basis(nn, &t, &bb);
+			rd_vec3 v0 = rd_v3_sub(c, rd_v3_scale(t, size * 0.5f));
+			rd_vec3 v1 = rd_v3_add(c, rd_v3_scale(t, size * uni(&r, 0.2f, 1)));
+			rd_vec3 v2 = rd_v3_add(c, rd_v3_scale(bb, size * uni(&r, 0.2f, 1)));
+			if (rd_scene_builder_add_triangle(&b, v0, v1, v2, mat, &e))
 				goto fail;
 		} else if (kind == 0) {
 			rd_vec3 v0 = rd_v3_add(c, rd_v3_scale(rand_dir(&r), size));
@@ -107,7 +130,7 @@ static struct rd_scene *random_scene(uint64_t seed, size_t n, int mix, int nsuns
 			} else if (kind == 2) {
 				float half = uni(&r, 2, 90) * PI_F / 180;
 				l.kind = RD_LIGHT_SPOT;
-				l.n = rand_dir(&r);
+				l.n = mix & MIX_ORIENTED ? rand_near(&r, axis, 0.4f) : rand_dir(&r);
 				l.cos_outer = cosf(half);
 				l.cos_inner = cosf(0.8f * half);
 			} else {
@@ -193,10 +216,12 @@ struct point {
 	rd_vec3 p, n;
 };
 
-/* k-th query point around scene s: random in [-7, 7]^3 with a random or
- * zero normal, or placed against a random light so that it is barely above
- * p's horizon, barely in front of a one-sided light, at a spot's cone edge
- * or inside the light's bounding sphere. */
+/* A query point for scene s by mode: 0, 1 random in [-7, 7]^3 with a zero
+ * or random normal; placed against a random light so that a vertex of it
+ * is barely above p's horizon (2), p barely in front of or behind its
+ * plane (3), at a spot's cone edge (4), near or inside its bounding sphere
+ * (5), far out but barely in front of its plane or inside its cone (6).
+ * Modes that do not apply to the light's kind leave the random point. */
 static struct point make_point_mode(const struct rd_scene *s, struct rd_pcg32 *r,
 				    uint32_t mode)
 {
@@ -236,13 +261,29 @@ static struct point make_point_mode(const struct rd_scene *s, struct rd_pcg32 *r
 						  rd_v3_scale(lb, uni(r, -2, 2) * size)));
 		}
 		break;
-	case 4: /* a spot's cone edge, from either side */
+	case 4: /* a spot's cone edge, from either side, to 1 % or to float
+		 * resolution (where the renderer's float test decides) */
 		if (l->kind == RD_LIGHT_SPOT) {
 			rd_vec3 lt, lb;
-			float a = acosf(l->cos_outer) * (1 + uni(r, -1e-2f, 1e-2f));
+			float eps = rd_pcg32_unit(r) < 0.5f ? 1e-2f : 3e-7f;
+			float a = acosf(l->cos_outer) * (1 + uni(r, -eps, eps));
 			rd_v3_basis(l->n, &lt, &lb);
 			rd_vec3 dir = rd_v3_add(rd_v3_scale(l->n, cosf(a)), rd_v3_scale(lt, sinf(a)));
 			q.p = rd_v3_add(l->p, rd_v3_scale(dir, uni(r, 0.01f, 5)));
+		}
+		break;
+	case 6: /* far out, barely in front of an area light's plane or
+		 * barely inside a spot's cone */
+		if (l->kind == RD_LIGHT_RECT || l->kind == RD_LIGHT_TRIANGLE || l->kind == RD_LIGHT_SPOT) {
+			rd_vec3 lt, lb;
+			float a = l->kind == RD_LIGHT_SPOT ? acosf(l->cos_outer) : 0.5f * PI_F;
+			a *= 1 - powf(10, uni(r, -3, -1));
+			rd_v3_basis(l->n, &lt, &lb);
+			float phi = uni(r, 0, 2 * PI_F);
+			rd_vec3 side = rd_v3_add(rd_v3_scale(lt, cosf(phi)), rd_v3_scale(lb, sinf(phi)));
+			rd_vec3 dir = rd_v3_add(rd_v3_scale(l->n, cosf(a)), rd_v3_scale(side, sinf(a)));
+			q.p = rd_v3_add(l->kind == RD_LIGHT_SPOT ? l->p : l->c,
+					rd_v3_scale(dir, uni(r, 0.5f, 12)));
 		}
 		break;
 	default: /* near or inside the light's bounding sphere */
@@ -254,7 +295,7 @@ static struct point make_point_mode(const struct rd_scene *s, struct rd_pcg32 *r
 
 static struct point make_point(const struct rd_scene *s, struct rd_pcg32 *r)
 {
-	return make_point_mode(s, r, rd_pcg32_next(r) % 6);
+	return make_point_mode(s, r, rd_pcg32_next(r) % 7);
 }
 
 /* --- pdf sums and pick/pdf agreement --- */
@@ -264,16 +305,17 @@ static const size_t scene_sizes[] = {1, 2, 3, 7, 50, 300, 2000};
 
 /* For each scene: points, sum of pdf over the lights, and every light that
  * can contribute has pdf > 0 and importance > 0. */
-static void sums_and_coverage(int nsuns, int points, uint64_t seed)
+static void sums_and_coverage(int mix, int nsuns, int points, uint64_t seed, double max_dead)
 {
 	long checked = 0, contrib = 0, missed = 0, bad_sum = 0;
-	double worst = 0, dead_mass = 0; long nallz = 0;
+	long unreached = 0;
+	double worst = 0, dead_mass = 0;
 	struct rd_pcg32 r;
 
 	rd_pcg32_seed(&r, seed, 9);
 	for (size_t z = 0; z < N_SIZES + 3; z++) {
 		size_t n = z < N_SIZES ? scene_sizes[z] : 1 + rd_pcg32_next(&r) % 2000;
-		struct rd_scene *s = random_scene(seed + z, n, MIX_ALL, nsuns);
+		struct rd_scene *s = random_scene(seed + z, n, mix, nsuns);
 		struct rd_lighttree *t = s ? tree_of(s) : NULL;
 		CHECK(t != NULL);
 		if (!t) {
@@ -284,12 +326,15 @@ static void sums_and_coverage(int nsuns, int points, uint64_t seed)
 		for (int k = 0; k < np; k++) {
 			struct point q = make_point(s, &r);
 			double sum = 0, zero_mass = 0;
+			int any_finite = 0;
 			for (size_t i = 0; i < s->nlights; i++) {
 				float pdf = rd_lighttree_pdf(t, q.p, q.n, i);
 				double imp = rd_lighttree_light_importance(t, q.p, q.n, i);
 				sum += pdf;
 				if (imp == 0)
 					zero_mass += pdf;
+				else if (s->lights[i].kind != RD_LIGHT_SUN)
+					any_finite = 1;
 				if (can_contribute(&s->lights[i], q.p, q.n)) {
 					contrib++;
 					if (!(pdf > 0) || !(imp > 0)) {
@@ -303,13 +348,10 @@ static void sums_and_coverage(int nsuns, int points, uint64_t seed)
 				}
 			}
 			checked++;
-			{
-				int allz = 1;
-				for (size_t i = 0; i < s->nlights; i++)
-					if (rd_lighttree_light_importance(t, q.p, q.n, i) > 0 && s->lights[i].kind != RD_LIGHT_SUN)
-						allz = 0;
-				if (allz) { nallz++; } else dead_mass += zero_mass;
-			}
+			if (any_finite)
+				dead_mass += zero_mass;
+			else
+				unreached++;
 			worst = fmax(worst, fabs(sum - 1));
 			if (!(fabs(sum - 1) <= 1e-4) && bad_sum++ < 5)
 				printf("  %zu lights: pdf sum %.9g\n", s->nlights, sum);
@@ -317,23 +359,34 @@ static void sums_and_coverage(int nsuns, int points, uint64_t seed)
 		rd_lighttree_destroy(t);
 		rd_scene_destroy(s);
 	}
-	printf("  %ld points, %ld reachable lights, worst |sum - 1| %.3g, mean probability on "
-	       "lights of importance 0 (dead ends) %.4f\n",
-	       checked, contrib, worst, dead_mass / (double)(checked - nallz));
-	printf("  all zero %ld\n", nallz);
+	/* Where some light's bound is > 0, the probability that still goes to
+	 * lights of bound 0 (dead ends: subtrees whose bound is > 0 but whose
+	 * children's are all 0; nothing there can reach p, the sample is
+	 * wasted but the estimate stays unbiased) */
+	double dead = dead_mass / (double)(checked - unreached);
+	printf("  %ld points (%ld where no finite light's bound is > 0), %ld reachable lights, "
+	       "worst |sum - 1| %.3g, mean probability on lights of bound 0 (dead ends) %.4f\n",
+	       checked, unreached, contrib, worst, dead);
 	CHECK(bad_sum == 0);
 	CHECK(missed == 0);
 	CHECK(contrib > 1000); /* the test saw enough reachable lights to mean something */
+	CHECK(dead < max_dead); /* loose: a regression guard on the bounds' tightness */
 }
 
 static void pdf_sums_to_one_and_covers_reachable_lights(void)
 {
-	sums_and_coverage(0, 200, 100);
+	sums_and_coverage(MIX_ALL, 0, 200, 100, 0.2); /* 10 % at writing */
+}
+
+/* Lights facing about the same way: narrow cones all the way up the tree */
+static void oriented_lights_and_grazing_points(void)
+{
+	sums_and_coverage(MIX_AREA | MIX_SPOT | MIX_ORIENTED, 0, 200, 150, 0.3); /* 20 % */
 }
 
 static void with_suns(void)
 {
-	sums_and_coverage(3, 100, 200);
+	sums_and_coverage(MIX_ALL, 3, 100, 200, 0.2); /* 9.5 % */
 	/* a sun's share is its power share at any point where the tree has
 	 * something to give */
 	struct rd_scene *s = random_scene(7, 100, MIX_POINT, 2);
@@ -730,7 +783,7 @@ static void build_1e5_lights(void)
 	       info.depth);
 	CHECK(info.nodes == 2 * s->nlights - 1);
 	CHECK(info.depth <= 48 + 2 * 17);
-	CHECK(cpu < 5.0);
+	/* no time bound in make test (shared machines): the build time is printed */
 	rd_pcg32_seed(&r, 12, 12);
 	for (int k = 0; k < 3; k++) {
 		struct point q = make_point(s, &r);
@@ -753,6 +806,7 @@ static void build_1e5_lights(void)
 int main(void)
 {
 	RUN(pdf_sums_to_one_and_covers_reachable_lights);
+	RUN(oriented_lights_and_grazing_points);
 	RUN(with_suns);
 	RUN(pick_returns_its_pdf);
 	RUN(chisq_7_lights);
