@@ -236,26 +236,45 @@ static rd_vec3 reflect(rd_vec3 w, rd_vec3 m)
  * double: at grazing angles wo and wi are nearly opposite and the float
  * sum would lose the digits that fix h, to which a narrow lobe is
  * sensitive (D changes by 2 / alpha per radian); and e = 1 / ior in double
- * and unit wo, wi (float leaves |w| - 1 ~ 6e-8) make Snell's law hold
- * exactly about h, and h(wo, wi) and h(wi, wo) the same vector: from
- * inside near the critical angle 1 - F(wo.h) is ill-conditioned (its
- * cosine cancels), and reciprocity would be off by 1e-3. */
+ * and with unit set, unit wo and wi (float leaves |w| - 1 ~ 6e-8;
+ * unit_keep_z) make Snell's law hold exactly about h, and h(wo, wi) and
+ * h(wi, wo) the same vector: from inside near the critical angle
+ * 1 - F(wo.h) is ill-conditioned (its cosine cancels), and reciprocity
+ * would be off by 1e-3. */
 struct half {
 	rd_vec3 h;
 	double l2, co, ci;
 };
 
-static void half_vector(rd_vec3 wo, rd_vec3 wi, double e, struct half *hv)
+/* w made unit in double keeping its z (the cosine) exactly: a float
+ * direction is unit only to ~6e-8, and rescaling all of it would move z by
+ * that much depending on the azimuth, which blurs an edge of the support
+ * at constant z (a transmission lobe's) */
+static void unit_keep_z(rd_vec3 w, double o[3])
 {
-	double lo = sqrt((double)wo.x * wo.x + (double)wo.y * wo.y +
-			 (double)wo.z * wo.z);
-	double li = sqrt((double)wi.x * wi.x + (double)wi.y * wi.y +
-			 (double)wi.z * wi.z);
-	double ox = wo.x / lo, oy = wo.y / lo, oz = wo.z / lo;
-	double ix = wi.x / li, iy = wi.y / li, iz = wi.z / li;
-	double x = e * ix + ox, y = e * iy + oy, z = e * iz + oz;
-	double q = x * x + y * y + z * z, k;
+	double z = fmin(fmax((double)w.z, -1.0), 1.0);
+	double s2 = (double)w.x * w.x + (double)w.y * w.y;
+	double k = s2 > 0.0 ? sqrt((1.0 - z) * (1.0 + z) / s2) : 0.0;
 
+	o[0] = w.x * k;
+	o[1] = w.y * k;
+	o[2] = z;
+}
+
+static void half_vector(rd_vec3 wo, rd_vec3 wi, double e, int unit,
+			struct half *hv)
+{
+	double o[3] = {wo.x, wo.y, wo.z}, i[3] = {wi.x, wi.y, wi.z};
+	double x, y, z, q, k;
+
+	if (unit) {
+		unit_keep_z(wo, o);
+		unit_keep_z(wi, i);
+	}
+	x = e * i[0] + o[0];
+	y = e * i[1] + o[1];
+	z = e * i[2] + o[2];
+	q = x * x + y * y + z * z;
 	hv->l2 = 0.0;
 	hv->co = hv->ci = 0.0;
 	hv->h = rd_v3(0.0f, 0.0f, 1.0f);
@@ -265,8 +284,8 @@ static void half_vector(rd_vec3 wo, rd_vec3 wi, double e, struct half *hv)
 	x *= k, y *= k, z *= k;
 	hv->l2 = q;
 	hv->h = rd_v3((float)x, (float)y, (float)z);
-	hv->co = x * ox + y * oy + z * oz;
-	hv->ci = x * ix + y * iy + z * iz;
+	hv->co = x * o[0] + y * o[1] + z * o[2];
+	hv->ci = x * i[0] + y * i[1] + z * i[2];
 }
 
 /* Lambert (two-sided: reflects on wo's side) */
@@ -311,7 +330,7 @@ static rd_vec3 conductor_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
 		wo = v3_flip_z(wo);
 		wi = v3_flip_z(wi);
 	}
-	half_vector(wo, wi, 1.0f, &hv); /* both above: l2 > 0 */
+	half_vector(wo, wi, 1.0, 0, &hv); /* both above: l2 > 0 */
 	d = ggx_d(hv.h, a2);
 	ao = ggx_a(wo, a2);
 	ai = ggx_a(wi, a2);
@@ -415,7 +434,7 @@ static rd_vec3 dielectric_eval(const struct rd_bsdf *b, rd_vec3 wo,
 
 	/* The generalized half vector, on the side of +z */
 	e = refl ? 1.0 : (wo.z > 0.0f ? ior : 1.0 / ior);
-	half_vector(wo, wi, e, &hv);
+	half_vector(wo, wi, e, 1, &hv);
 	if (!(hv.l2 > 0.0))
 		return rd_v3(0.0f, 0.0f, 0.0f);
 
@@ -535,7 +554,7 @@ static rd_vec3 plastic_f(const struct plastic *p, rd_vec3 wo, rd_vec3 wi,
 		struct half hv;
 		float d, ao, fs;
 
-		half_vector(wo, wi, 1.0f, &hv);
+		half_vector(wo, wi, 1.0, 0, &hv);
 		d = ggx_d(hv.h, p->a2);
 		ao = ggx_a(wo, p->a2);
 		fs = fresnel_dielectric((float)hv.co, p->ior, &ct) * d *

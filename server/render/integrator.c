@@ -9,12 +9,14 @@
 #include "core/mem.h"
 #include "render.h"
 #include "render/light.h"
+#include "render/lighttree.h"
 #include "render/raybuf.h"
 #include "render/sample.h"
 #include "render/surface.h"
 #include "render/trace.h"
 
-#define CHUNK 1024 /* slots per task: a multiple of 16 (camera packets) */
+#define CHUNK 1024
+#define RD_RENDER_TREE_MIN_LIGHTS 8 /* slots per task: a multiple of 16 (camera packets) */
 
 struct chunk_state {
 	uint64_t alive, started;
@@ -41,6 +43,8 @@ struct rd_renderer {
 	/* camera frame */
 	rd_vec3 cam_o, cam_f, cam_r, cam_u;
 	float tan_half, aspect, lens_radius, focus_distance;
+
+	struct rd_lighttree *tree; /* many-light selection; NULL: by power */
 
 	struct rd_ray_record *rec;
 	size_t rec_cap;
@@ -108,6 +112,11 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 		goto fail;
 	}
 	build_slot_map(r->slot_pixel, s->width, s->height);
+	/* A light tree pays once there are several lights to choose from: with
+	 * 100 lights it cut next-event variance 6.7x at equal samples
+	 * (tests/bench/RESULTS.md, "Many lights"). */
+	if (scene->nlights >= RD_RENDER_TREE_MIN_LIGHTS && (st = rd_lighttree_build(&r->tree, scene, err)))
+		goto fail;
 	for (size_t i = 0; i < r->nslots; i++) {
 		r->rb.pixel[i] = r->slot_pixel[i];
 		r->rb.flags[i] = RD_PATH_NEW;
@@ -142,6 +151,7 @@ void rd_renderer_destroy(struct rd_renderer *r)
 	rd_accum_release(&r->accum);
 	rd_free(r->slot_pixel);
 	rd_free(r->chunks);
+	rd_lighttree_destroy(r->tree);
 	rd_accel_release(r->accel);
 	rd_free(r);
 }
@@ -228,7 +238,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 		float w = 1.0f;
 		int32_t light = s->tri_light[prim];
 		if (!camera && !(rb->flags[i] & RD_PATH_SPECULAR) && light >= 0) {
-			float pl = rd_light_pdf(s, (size_t)light, org, p);
+			float pl = rd_light_pdf(s, r->tree, (size_t)light, org, p);
 			w = rd_sample_power_heuristic(rb->pdf_bsdf[i], pl);
 		}
 		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(beta, m->radiance), w));
@@ -254,7 +264,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	if (s->nlights) {
 		struct rd_light_sample ls;
 		rd_sampler_2d_h(sk, ph, sample, RD_DIM_LIGHT(depth), u);
-		if (rd_light_sample(s, po, pick[0], u[0], u[1], &ls)) {
+		if (rd_light_sample(s, r->tree, po, pick[0], u[0], u[1], &ls)) {
 			float cs_ = rd_v3_dot(ls.wi, ns);
 			if (cs_ > 0) {
 				float w = ls.delta ? 1.0f : rd_sample_power_heuristic(ls.pdf, cs_ / 3.14159265358979f);
@@ -360,7 +370,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 		float w = 1.0f;
 		int32_t light = s->tri_light[prim];
 		if (!camera && !specular && light >= 0)
-			w = rd_sample_power_heuristic(rb->pdf_bsdf[i], rd_light_pdf(s, (size_t)light, org, p));
+			w = rd_sample_power_heuristic(rb->pdf_bsdf[i], rd_light_pdf(s, r->tree, (size_t)light, org, p));
 		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(beta, le), w));
 	}
 
@@ -377,7 +387,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	if (s->nlights && !rd_bsdf_is_delta(&bsdf)) {
 		struct rd_light_sample ls;
 		rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 0), u);
-		if (rd_light_sample(s, p, pick[0], u[0], u[1], &ls)) {
+		if (rd_light_sample(s, r->tree, p, pick[0], u[0], u[1], &ls)) {
 			rd_vec3 wi = rd_surface_to_local(&sf, ls.wi);
 			float gside = rd_v3_dot(ls.wi, sf.ng), pb;
 			/* the geometric normal decides the side: a shading normal
@@ -450,7 +460,7 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 		rd_vec3 l = s->env ? rd_v3(0, 0, 0) : s->background;
 		if (s->nsuns || s->env) {
 			float pl;
-			rd_vec3 sun = rd_light_sun_radiance(s, rd_raybuf_dir(rb, i), &pl);
+			rd_vec3 sun = rd_light_sun_radiance(s, r->tree, rd_raybuf_org(rb, i), rd_raybuf_dir(rb, i), &pl);
 			int direct = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA | RD_PATH_SPECULAR);
 			float w = direct ? 1.0f : rd_sample_power_heuristic(rb->pdf_bsdf[i], pl);
 			l = rd_v3_add(l, rd_v3_scale(sun, w));

@@ -2,6 +2,7 @@
 #include "light.h"
 
 #include "render/sample.h"
+#include "render/lighttree.h"
 #include "scene/envmap.h"
 #include "render/sphrect.h"
 
@@ -128,7 +129,16 @@ static int sample_analytic(const struct rd_light *l, rd_vec3 p, float u1, float 
 	}
 }
 
-rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, rd_vec3 dir, float *pdf)
+/* The probability of choosing light i from p: by the tree when there is
+ * one, else by power. */
+static float pick_pdf_of(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
+			 size_t i)
+{
+	return tree ? rd_lighttree_pdf(tree, p, rd_v3(0, 0, 0), i) : rd_scene_light_pick_pdf(s, i);
+}
+
+rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, const struct rd_lighttree *tree,
+			      rd_vec3 p, rd_vec3 dir, float *pdf)
 {
 	rd_vec3 sum = rd_v3(0, 0, 0);
 	*pdf = 0;
@@ -136,7 +146,7 @@ rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, rd_vec3 dir, float *pdf)
 		float pe;
 		sum = rd_envmap_eval(s->env, dir, &pe);
 		if (s->env_light >= 0)
-			*pdf += pe * rd_scene_light_pick_pdf(s, (size_t)s->env_light);
+			*pdf += pe * pick_pdf_of(s, tree, p, (size_t)s->env_light);
 	}
 	for (size_t k = 0; k < s->nsuns; k++) {
 		const struct rd_light *l = &s->lights[s->sun_index[k]];
@@ -145,15 +155,14 @@ rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, rd_vec3 dir, float *pdf)
 		rd_vec3 dd = rd_v3_sub(dir, l->n);
 		if (0.5f * rd_v3_dot(dd, dd) <= l->sun_omc) {
 			sum = rd_v3_add(sum, l->radiance);
-			*pdf += rd_scene_light_pick_pdf(s, s->sun_index[k]) /
-				cone_solid_angle(l->sun_omc);
+			*pdf += pick_pdf_of(s, tree, p, s->sun_index[k]) / cone_solid_angle(l->sun_omc);
 		}
 	}
 	return sum;
 }
 
-int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1, float u2,
-		    struct rd_light_sample *out)
+int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
+		    float u_pick, float u1, float u2, struct rd_light_sample *out)
 {
 	float pick_pdf, pdf;
 	size_t i;
@@ -162,7 +171,13 @@ int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1,
 
 	if (s->nlights == 0)
 		return 0;
-	i = rd_scene_pick_light(s, u_pick, &pick_pdf);
+	if (tree) {
+		i = rd_lighttree_pick(tree, p, rd_v3(0, 0, 0), u_pick, &pick_pdf);
+		if (i >= s->nlights)
+			return 0;
+	} else {
+		i = rd_scene_pick_light(s, u_pick, &pick_pdf);
+	}
 	l = &s->lights[i];
 	if (!(pick_pdf > 0))
 		return 0;
@@ -211,15 +226,16 @@ int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1,
 	return 1;
 }
 
-float rd_light_pdf(const struct rd_scene *s, size_t light, rd_vec3 p, rd_vec3 q)
+float rd_light_pdf(const struct rd_scene *s, const struct rd_lighttree *tree, size_t light,
+		   rd_vec3 p, rd_vec3 q)
 {
 	const struct rd_light *l = &s->lights[light];
-	float pick = rd_scene_light_pick_pdf(s, light);
 
 	if (l->kind >= RD_LIGHT_POINT)
 		return 0; /* never hit as geometry (suns: rd_light_sun_radiance) */
 	if (!faces(l, p))
 		return 0;
+	float pick = pick_pdf_of(s, tree, p, light);
 	if (l->kind == RD_LIGHT_RECT) {
 		struct rd_sphrect sr;
 		if (by_solid_angle(l, p) && rd_sphrect_init(&sr, p, l->p, l->e1, l->e2))

@@ -6,6 +6,8 @@
 #include "core/vec.h"
 #include "scene/scene.h"
 
+struct rd_lighttree;
+
 struct rd_light_sample {
 	rd_vec3 point;    /* on the light */
 	rd_vec3 wi;       /* unit direction from the shading point to point */
@@ -16,20 +18,23 @@ struct rd_light_sample {
 	int delta;        /* no MIS: a BSDF-sampled ray cannot find this light */
 };
 
-/* Picks a light by power with u_pick and a point on it with (u1, u2):
+/* Picks a light with u_pick — by the light tree when tree is not NULL
+ * (importance at p, Conty Estevez & Kulla 2018), else by power — and a point on it with (u1, u2):
  * rectangles by solid angle (Ureña et al. 2013) where they subtend more
  * than about 0.1 sr, otherwise (and triangles) by area. Returns 0 when nothing can be gathered
  * (no lights, the back of a one-sided light, a degenerate configuration). */
-int rd_light_sample(const struct rd_scene *s, rd_vec3 p, float u_pick, float u1, float u2,
-		    struct rd_light_sample *out);
+int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
+		    float u_pick, float u1, float u2, struct rd_light_sample *out);
 
 /* Radiance of the environment map and the suns seen in direction dir (a
  * ray that left the scene), and in *pdf the next-event pdf of that
  * direction (light choice included), for MIS. */
-rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, rd_vec3 dir, float *pdf);
+rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, const struct rd_lighttree *tree,
+			      rd_vec3 p, rd_vec3 dir, float *pdf);
 
 /* The pdf rd_light_sample would have had of choosing light `light` and the
  * point q on it, seen from p (solid angle, light choice included). */
-float rd_light_pdf(const struct rd_scene *s, size_t light, rd_vec3 p, rd_vec3 q);
+float rd_light_pdf(const struct rd_scene *s, const struct rd_lighttree *tree, size_t light,
+		   rd_vec3 p, rd_vec3 q);
 
 #endif

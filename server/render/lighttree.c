@@ -23,7 +23,7 @@ static inline float lt_maxf(float a, float b) { return a > b ? a : b; }
 #define LT_LEAF 0x80000000u
 #define LT_NO_PARENT 0x7fffffffu
 #define LT_SUN 0xffffffffu
-#define LT_MAX_SUNS 8
+#define LT_MAX_SUNS 9 /* 8 suns and the environment */
 /* Subtrees of at most this many lights are clusters: their importance is
  * the sum of their leaves' (so a cluster none of whose lights can reach p
  * weighs 0, though its bound may not) and a light in one is chosen among
@@ -496,7 +496,7 @@ enum rd_status rd_lighttree_build(struct rd_lighttree **out, const struct rd_sce
 	t->nlights = s->nlights;
 	t->leaf_of = rd_malloc((s->nlights ? s->nlights : 1) * sizeof(*t->leaf_of));
 	for (size_t i = 0; i < s->nlights; i++)
-		nf += s->lights[i].kind != RD_LIGHT_SUN;
+		nf += s->lights[i].kind != RD_LIGHT_SUN && s->lights[i].kind != RD_LIGHT_ENV;
 	b.prims = rd_malloc((nf ? nf : 1) * sizeof(*b.prims));
 	t->nodes = rd_malloc((nf ? 2 * nf - 1 : 1) * sizeof(*t->nodes));
 	if (!t->leaf_of || !b.prims || !t->nodes) {
@@ -519,7 +519,8 @@ enum rd_status rd_lighttree_build(struct rd_lighttree **out, const struct rd_sce
 	}
 	for (size_t i = 0; i < s->nlights; i++) {
 		const struct rd_light *l = &s->lights[i];
-		if (l->kind == RD_LIGHT_SUN) {
+		/* the environment, infinitely far, goes with the suns */
+		if (l->kind == RD_LIGHT_SUN || l->kind == RD_LIGHT_ENV) {
 			if (t->nsuns == LT_MAX_SUNS) {
 				st = rd_error_set(err, RD_ERR_INPUT, "light tree: more than %d suns",
 						  LT_MAX_SUNS);

@@ -620,7 +620,7 @@ static double time_light_sample(struct bench *b, const struct rays *rays)
 		for (size_t i = 0; i < n; i++) {
 			const struct rd_ray_record *q = &rays->kind[2][i];
 			uint32_t h = rd_hash32((uint32_t)i);
-			if (rd_light_sample(b->scene, rd_v3(q->ox, q->oy, q->oz), rd_u32_to_unit(h),
+			if (rd_light_sample(b->scene, NULL, rd_v3(q->ox, q->oy, q->oz), rd_u32_to_unit(h),
 					    rd_u32_to_unit(rd_hash32(h ^ 1u)),
 					    rd_u32_to_unit(rd_hash32(h ^ 2u)), &ls))
 				sink += ls.pdf;

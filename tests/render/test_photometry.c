@@ -37,7 +37,7 @@ static double meter(const struct rd_scene *s, rd_vec3 p, rd_vec3 n, int samples)
 	for (int k = 0; k < samples; k++) {
 		struct rd_light_sample ls;
 		float a = rd_pcg32_unit(&g), b = rd_pcg32_unit(&g), c = rd_pcg32_unit(&g);
-		if (!rd_light_sample(s, p, a, b, c, &ls))
+		if (!rd_light_sample(s, NULL, p, a, b, c, &ls))
 			continue;
 		float cs = rd_v3_dot(ls.wi, n);
 		if (cs > 0)

@@ -106,13 +106,6 @@ static rd_vec3 smooth_lobe_dir(rd_vec3 wo, float ior, int transmit)
 struct zoom {
 	double t[3], b[3], a[3];
 	double m;
-	/* m = 1: the identity, or with zw a piecewise-linear map of z alone
-	 * through the knots zk -> zb (dw = dz dphi, so its slope is the
-	 * density), which puts a known edge of the support at constant z (a
-	 * transmission lobe's) on a ring boundary of the plain grid: a cell
-	 * that such an edge cuts costs the integration ~100 times more */
-	int zw;
-	double zk[4], zb[4];
 };
 
 static void zoom_init(struct zoom *z, rd_vec3 axis, double m)
@@ -152,46 +145,6 @@ static double zoom_h_inv(double v, double m2)
 	return qb > 0.0 ? 2.0 * v / (qb + disc) : (disc - qb) / (2.0 * qa);
 }
 
-/* z through the knots (inv: back); *dens gets dz_out / dz_in */
-static double zwarp(const struct zoom *z, double v, int inv, double *dens)
-{
-	const double *from = inv ? z->zb : z->zk, *to = inv ? z->zk : z->zb;
-	int i;
-
-	for (i = 0; i < 2 && v > from[i + 1]; i++)
-		;
-	*dens = (to[i + 1] - to[i]) / (from[i + 1] - from[i]);
-	return to[i] + (v - from[i]) * *dens;
-}
-
-/* Knots for an edge at z = ze (0 or +-1: none) with the lobe below it:
- * ze + 1e-6 -> the nearest ring boundary of the 16-ring grid, +-1 and 0
- * fixed. The 1e-6 keeps the points that the integration puts on the
- * boundary all on the lobe's zero side, whatever the rounding: a boundary
- * exactly on the edge would scatter them over both, which the integration
- * takes for jumps everywhere. */
-static void zwarp_init(struct zoom *z, double ze)
-{
-	double r = floor((ze + 1.0) * 8.0 + 0.5) / 8.0 - 1.0;
-
-	if (!(fabs(ze) > 1e-3 && fabs(ze) < 1.0 - 1e-3))
-		return;
-	if (ze < 0.0)
-		r = fmin(fmax(r, -0.875), -0.125);
-	else
-		r = fmin(fmax(r, 0.125), 0.875);
-	z->zw = 1;
-	z->zk[0] = z->zb[0] = -1.0;
-	z->zk[3] = z->zb[3] = 1.0;
-	if (ze < 0.0) {
-		z->zk[1] = ze + 1e-6, z->zb[1] = r;
-		z->zk[2] = z->zb[2] = 0.0;
-	} else {
-		z->zk[1] = z->zb[1] = 0.0;
-		z->zk[2] = ze + 1e-6, z->zb[2] = r;
-	}
-}
-
 /* Forward (inv = 0) or back, into o; *dens gets dw_out / dw_in */
 static void zoom_map(const struct zoom *z, rd_vec3 w, int inv, double o[3],
 		     double *dens)
@@ -200,22 +153,10 @@ static void zoom_map(const struct zoom *z, rd_vec3 w, int inv, double o[3],
 	double co, so;
 	int i;
 
-	if (z->m == 1.0) {
-		double zi, zo, sc;
-
+	if (z->m == 1.0) { /* exactly the identity */
 		for (i = 0; i < 3; i++)
 			o[i] = v[i];
 		*dens = 1.0;
-		if (!z->zw)
-			return; /* exactly the identity */
-		zi = fmin(fmax(v[2], -1.0), 1.0);
-		zo = zwarp(z, zi, inv, dens);
-		s = sqrt(fmax((1.0 - zi) * (1.0 + zi), 0.0));
-		sc = s > 0.0 ? sqrt(fmax((1.0 - zo) * (1.0 + zo), 0.0)) / s
-			     : 0.0;
-		o[0] = v[0] * sc;
-		o[1] = v[1] * sc;
-		o[2] = zo;
 		return;
 	}
 	for (i = 0; i < 3; i++) {
@@ -322,12 +263,16 @@ static double ref_pdf(const struct rd_bsdf *b, rd_vec3 wof,
 	double fo, amax, ps, l2, e, c, ci, f, lo, li;
 	int i;
 
-	/* unit in double, as eval's half vectors */
-	lo = sqrt(ref_dot(wo, wo));
-	li = sqrt(ref_dot(wi_in, wi_in));
-	for (i = 0; i < 3; i++) {
-		wo[i] /= lo;
-		wi[i] = wi_in[i] / li;
+	/* unit in double keeping z, as eval's half vectors */
+	for (i = 0; i < 3; i++)
+		wi[i] = wi_in[i];
+	lo = sqrt((1.0 - wo[2]) * (1.0 + wo[2]) /
+		  (wo[0] * wo[0] + wo[1] * wo[1]));
+	li = sqrt(fmax((1.0 - wi[2]) * (1.0 + wi[2]), 0.0) /
+		  (wi[0] * wi[0] + wi[1] * wi[1]));
+	for (i = 0; i < 2; i++) {
+		wo[i] = isfinite(lo) ? wo[i] * lo : 0.0;
+		wi[i] = isfinite(li) ? wi[i] * li : 0.0;
 	}
 	if (!(fabs(wo[2] * wi[2]) > 0.0))
 		return 0.0;
@@ -517,10 +462,6 @@ static void chi_setup(struct chi *c, const struct rd_bsdf *b, rd_vec3 wo,
 	else
 		axis = smooth_lobe_dir(wo, b->ior, lobe == 2);
 	zoom_init(&c->z, axis, m);
-	/* refraction needs e wi.z + wo.z > 0 about a microfacet (m.z > 0):
-	 * the transmission lobe ends at wi.z = -wo.z / e, where D is not 0 */
-	if (m == 1.0 && b->kind == RD_BSDF_DIELECTRIC && lobe == 0)
-		zwarp_init(&c->z, -(double)wo.z / e);
 	rd_pcg32_seed(&c->rng, seed, 77);
 }
 

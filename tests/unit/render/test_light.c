@@ -34,7 +34,7 @@ static rd_vec3 sample(void *c_, float u1, float u2, float *pdf_out, int *valid)
 {
 	struct ctx *c = c_;
 	struct rd_light_sample ls;
-	if (!rd_light_sample(c->s, c->p, rd_pcg32_unit(&c->pick), u1, u2, &ls)) {
+	if (!rd_light_sample(c->s, NULL, c->p, rd_pcg32_unit(&c->pick), u1, u2, &ls)) {
 		*valid = 0;
 		return rd_v3(0, 0, 1);
 	}
@@ -71,7 +71,7 @@ static double pdf(void *c_, rd_vec3 d)
 			hit = hit_triangle(c->p, d, rd_v3_add(l->p, rd_v3_add(l->e1, l->e2)),
 					   rd_v3_neg(l->e1), rd_v3_neg(l->e2), &q);
 		if (hit)
-			sum += rd_light_pdf(c->s, i, c->p, q);
+			sum += rd_light_pdf(c->s, NULL, i, c->p, q);
 	}
 	return sum;
 }
