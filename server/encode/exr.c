@@ -2,6 +2,7 @@
  * any scanline pixel type back in as float planes. encode/ — the only file
  * that includes openexr.h. */
 #include "encode.h"
+#include "encode_int.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -139,35 +140,6 @@ static enum rd_status exr_fail(struct rd_error *err, exr_result_t rv,
 	return rd_error_set(err, code, "cannot %s %s: %s", verb, path, what);
 }
 
-/* Opens "<path>.tmp-<pid>-<n>" exclusively in the target's directory, so the
- * rename is atomic and concurrent writers never share a temporary. */
-static int open_temp(const char *path, char **tmp_out)
-{
-	static unsigned long seq;
-	size_t len = strlen(path) + 48;
-	char *tmp = rd_malloc(len);
-	int fd = -1;
-
-	if (!tmp) {
-		errno = ENOMEM;
-		return -1;
-	}
-	for (int tries = 0; tries < 100; tries++) {
-		unsigned long n = __atomic_fetch_add(&seq, 1, __ATOMIC_RELAXED);
-		snprintf(tmp, len, "%s.tmp-%ld-%lu", path, (long)getpid(), n);
-		fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-		if (fd >= 0 || errno != EEXIST)
-			break;
-	}
-	if (fd < 0) {
-		int e = errno;
-		rd_free(tmp);
-		errno = e;
-		return -1;
-	}
-	*tmp_out = tmp;
-	return fd;
-}
 
 static enum rd_status check_write_args(const char *path, int width, int height,
 				       const struct rd_exr_channel *channels,
@@ -331,7 +303,7 @@ enum rd_status rd_exr_write(const char *path, int width, int height,
 	if (st != RD_OK)
 		return st;
 
-	s.fd = open_temp(path, &tmp);
+	s.fd = rd_encode__open_temp(path, &tmp);
 	if (s.fd < 0)
 		return rd_error_set(err, errno == ENOMEM ? RD_ERR_NOMEM : RD_ERR_IO,
 				    "cannot create %s: %s", path,

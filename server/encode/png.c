@@ -1,6 +1,7 @@
 /* PNG files through libpng 1.6: 8-bit RGB with an sRGB chunk out, any PNG
  * back in as 8-bit RGBA. encode/ — the only file that includes png.h. */
 #include "encode.h"
+#include "encode_int.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -75,35 +76,6 @@ static enum rd_status png_fail(struct rd_error *err, const struct pngio *io,
 			    io->nomem ? "out of memory" : io->msg);
 }
 
-/* Opens "<path>.tmp-<pid>-<n>" exclusively in the target's directory, so the
- * rename is atomic and concurrent writers never share a temporary. */
-static int open_temp(const char *path, char **tmp_out)
-{
-	static unsigned long seq;
-	size_t len = strlen(path) + 48;
-	char *tmp = rd_malloc(len);
-	int fd = -1;
-
-	if (!tmp) {
-		errno = ENOMEM;
-		return -1;
-	}
-	for (int tries = 0; tries < 100; tries++) {
-		unsigned long n = __atomic_fetch_add(&seq, 1, __ATOMIC_RELAXED);
-		snprintf(tmp, len, "%s.tmp-%ld-%lu", path, (long)getpid(), n);
-		fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-		if (fd >= 0 || errno != EEXIST)
-			break;
-	}
-	if (fd < 0) {
-		int e = errno;
-		rd_free(tmp);
-		errno = e;
-		return -1;
-	}
-	*tmp_out = tmp;
-	return fd;
-}
 
 /* Everything libpng may longjmp out of, in a frame of its own so nothing
  * the caller keeps is modified after setjmp. Returns 0 or -1 (io->msg). */
@@ -157,7 +129,7 @@ enum rd_status rd_png_write_rgba8(const char *path, const struct rd_image_view *
 				    "cannot write %s: row stride %zu is less "
 				    "than width * 4", path, img->stride);
 
-	fd = open_temp(path, &tmp);
+	fd = rd_encode__open_temp(path, &tmp);
 	if (fd < 0)
 		return rd_error_set(err, errno == ENOMEM ? RD_ERR_NOMEM : RD_ERR_IO,
 				    "cannot create %s: %s", path,
