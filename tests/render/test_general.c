@@ -87,7 +87,7 @@ static void plastic_of_index_one_is_lambert(void)
 
 /* A fully cut-out quad between the camera and the box must not show, and
  * camera rays that pass through it still see emitters directly. */
-static void cutout_window_is_invisible(void)
+static void cutout_at(const rd_vec3 q[4], const char *what)
 {
 	struct rd_scene_builder b;
 	struct rd_error err;
@@ -112,18 +112,34 @@ static void cutout_window_is_invisible(void)
 						    rd_v3(p[6], p[7], p[8]), base->tri_material[t],
 						    &err) == RD_OK);
 	}
-	rd_vec3 q[4] = {rd_v3(-1, -1, -0.3f), rd_v3(2, -1, -0.3f), rd_v3(2, 2, -0.3f),
-			rd_v3(-1, 2, -0.3f)};
 	CHECK(rd_scene_builder_add_quad(&b, q, wi, &err) == RD_OK);
 	CHECK(rd_scene_builder_finish(&b, &s, &err) == RD_OK);
 	rd_scene_builder_release(&b);
 	if (s) {
 		s->camera = base->camera;
 		s->background = base->background;
-		compare(s, 256, "cut-out window");
+		compare(s, 256, what);
 		rd_scene_destroy(s);
 	}
 	rd_scene_destroy(base);
+}
+
+static void cutout_window_is_invisible(void)
+{
+	rd_vec3 q[4] = {rd_v3(-1, -1, -0.3f), rd_v3(2, -1, -0.3f), rd_v3(2, 2, -0.3f),
+			rd_v3(-1, 2, -0.3f)};
+	cutout_at(q, "cut-out window before the camera");
+}
+
+/* A cut-out sheet just under the light: shadow rays stop at it, so next-
+ * event estimation finds nothing through it, and the BSDF rays that pass
+ * through it and reach the light take the whole weight — still the same
+ * image (unbiased), only noisier. */
+static void cutout_under_the_light(void)
+{
+	rd_vec3 q[4] = {rd_v3(0.1f, 0.54f, 0.1f), rd_v3(0.1f, 0.54f, 0.45f),
+			rd_v3(0.45f, 0.54f, 0.45f), rd_v3(0.45f, 0.54f, 0.1f)};
+	cutout_at(q, "cut-out sheet under the light");
 }
 
 /* The furnace through the general kernel still converges to 2. */
@@ -160,6 +176,7 @@ int main(void)
 	RUN(lambert_with_vertex_normals);
 	RUN(plastic_of_index_one_is_lambert);
 	RUN(cutout_window_is_invisible);
+	RUN(cutout_under_the_light);
 	RUN(furnace_general_kernel);
 	rt_image_release(&flat);
 	TEST_MAIN_END();
