@@ -232,15 +232,14 @@ static rd_vec3 reflect(rd_vec3 w, rd_vec3 m)
 }
 
 /* The (generalized) half vector h = normalize(e wi + wo), turned to +z,
- * with |e wi + wo|^2 and the cosines wo.h and wi.h (l2 = 0: none). In
- * double: at grazing angles wo and wi are nearly opposite and the float
- * sum would lose the digits that fix h, to which a narrow lobe is
- * sensitive (D changes by 2 / alpha per radian); and e = 1 / ior in double
- * and with unit set, unit wo and wi (float leaves |w| - 1 ~ 6e-8;
- * unit_keep_z) make Snell's law hold exactly about h, and h(wo, wi) and
- * h(wi, wo) the same vector: from inside near the critical angle
- * 1 - F(wo.h) is ill-conditioned (its cosine cancels), and reciprocity
- * would be off by 1e-3. */
+ * with l2 = |e wi + wo|^2 (0: none) and the cosines wo.h and wi.h, all in
+ * double from wo and wi made unit (unit_keep_z). At grazing angles wo and
+ * wi are nearly opposite, and float rounding of their sum, or of |w|
+ * (~6e-8), would move h enough to change a 0.05-roughness lobe's pdf by
+ * 5e-4. Exactly unit vectors also make Snell's law hold about h, and
+ * h(wo, wi) equal h(wi, wo) (e = 1 / ior in double): from inside near the
+ * critical angle 1 - F is ill-conditioned, and reciprocity would be off by
+ * 1e-3. */
 struct half {
 	rd_vec3 h;
 	double l2, co, ci;
@@ -261,16 +260,12 @@ static void unit_keep_z(rd_vec3 w, double o[3])
 	o[2] = z;
 }
 
-static void half_vector(rd_vec3 wo, rd_vec3 wi, double e, int unit,
-			struct half *hv)
+static void half_vector(rd_vec3 wo, rd_vec3 wi, double e, struct half *hv)
 {
-	double o[3] = {wo.x, wo.y, wo.z}, i[3] = {wi.x, wi.y, wi.z};
-	double x, y, z, q, k;
+	double o[3], i[3], x, y, z, q, k;
 
-	if (unit) {
-		unit_keep_z(wo, o);
-		unit_keep_z(wi, i);
-	}
+	unit_keep_z(wo, o);
+	unit_keep_z(wi, i);
 	x = e * i[0] + o[0];
 	y = e * i[1] + o[1];
 	z = e * i[2] + o[2];
@@ -330,7 +325,7 @@ static rd_vec3 conductor_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
 		wo = v3_flip_z(wo);
 		wi = v3_flip_z(wi);
 	}
-	half_vector(wo, wi, 1.0, 0, &hv); /* both above: l2 > 0 */
+	half_vector(wo, wi, 1.0, &hv); /* both above: l2 > 0 */
 	d = ggx_d(hv.h, a2);
 	ao = ggx_a(wo, a2);
 	ai = ggx_a(wi, a2);
@@ -434,7 +429,7 @@ static rd_vec3 dielectric_eval(const struct rd_bsdf *b, rd_vec3 wo,
 
 	/* The generalized half vector, on the side of +z */
 	e = refl ? 1.0 : (wo.z > 0.0f ? ior : 1.0 / ior);
-	half_vector(wo, wi, e, 1, &hv);
+	half_vector(wo, wi, e, &hv);
 	if (!(hv.l2 > 0.0))
 		return rd_v3(0.0f, 0.0f, 0.0f);
 
@@ -554,7 +549,7 @@ static rd_vec3 plastic_f(const struct plastic *p, rd_vec3 wo, rd_vec3 wi,
 		struct half hv;
 		float d, ao, fs;
 
-		half_vector(wo, wi, 1.0, 0, &hv);
+		half_vector(wo, wi, 1.0, &hv);
 		d = ggx_d(hv.h, p->a2);
 		ao = ggx_a(wo, p->a2);
 		fs = fresnel_dielectric((float)hv.co, p->ior, &ct) * d *

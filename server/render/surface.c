@@ -141,7 +141,12 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 
 	if (m->tex_base) {
 		rd_texture_sample(scene, m->tex_base, s->u, s->v, base);
-		albedo = rd_v3_mul(albedo, rd_v3(base[0], base[1], base[2]));
+		rd_vec3 t = rd_v3(base[0], base[1], base[2]);
+		if (scene->tex_convert) {
+			t = rd_color_apply(scene->tex_to_space, t);
+			t = rd_v3(fminf(fmaxf(t.x, 0), 1), fminf(fmaxf(t.y, 0), 1), fminf(fmaxf(t.z, 0), 1));
+		}
+		albedo = rd_v3_mul(albedo, t);
 	}
 	if (m->tex_mr) {
 		float mr[4];
@@ -154,7 +159,12 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 	if (m->tex_emissive) {
 		float e[4];
 		rd_texture_sample(scene, m->tex_emissive, s->u, s->v, e);
-		*emission = rd_v3_mul(*emission, rd_v3(e[0], e[1], e[2]));
+		rd_vec3 t = rd_v3(e[0], e[1], e[2]);
+		if (scene->tex_convert) {
+			t = rd_color_apply(scene->tex_to_space, t);
+			t = rd_v3(fmaxf(t.x, 0), fmaxf(t.y, 0), fmaxf(t.z, 0));
+		}
+		*emission = rd_v3_mul(*emission, t);
 	}
 
 	bsdf->albedo = albedo;

@@ -8,6 +8,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "core/colorspace.h"
 #include "core/err.h"
 #include "core/vec.h"
 
@@ -53,6 +54,10 @@ struct rd_material {
 	uint32_t tex_normal;   /* linear: tangent-space normal map */
 	uint32_t tex_emissive; /* sRGB: emission colour, times radiance */
 	uint32_t tex_occlusion;/* linear R: ambient occlusion (not used to shade) */
+
+	/* the space albedo and radiance are in: the picker space while a
+	 * loader builds, the scene's rendering space once it is finished */
+	enum rd_color_space space;
 };
 
 /* An image a material samples. 8-bit textures keep their bytes (RGBA8) with
@@ -162,6 +167,12 @@ struct rd_scene {
 
 	struct rd_camera camera;
 	rd_vec3 background; /* radiance of rays that leave the scene */
+
+	/* The rendering space every colour is in (default rec709); textures
+	 * hold sRGB-primaries values and are taken into it by tex_to_space */
+	enum rd_color_space space;
+	int tex_convert;
+	float tex_to_space[3][3];
 
 	/* Render defaults the scene file asks for (0 / -2: not given) */
 	int width, height;

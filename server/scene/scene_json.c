@@ -13,6 +13,7 @@
 #include "scene_int.h"
 
 struct parse {
+	enum rd_color_space space; /* the rendering space */
 	const char *name; /* file name for messages */
 	const char *dir;  /* where "models" paths start; NULL: models not allowed */
 	struct rd_scene_builder b;
@@ -67,6 +68,34 @@ static enum rd_status get_int(struct parse *p, const cJSON *it, const char *path
 	}
 	*out = (int)it->valuedouble;
 	return RD_OK;
+}
+
+/* The picker space of a colour-bearing object: its "color_space"
+ * (default rec709, the sRGB primaries) — the published path tracer's
+ * "Color Picker Space": (0, 0, 1) picked in acescg is a far more
+ * saturated blue than in rec709. */
+static enum rd_status picker_space(struct parse *p, const cJSON *owner, const char *path,
+				   enum rd_color_space *out)
+{
+	const cJSON *it = cJSON_GetObjectItemCaseSensitive(owner, "color_space");
+	*out = RD_SPACE_REC709;
+	if (!it)
+		return RD_OK;
+	if (!cJSON_IsString(it) || rd_color_space_parse(it->valuestring, out) != 0)
+		return fail(p, path, ".color_space", "unknown colour space (rec709, acescg, ap0, rec2020, p3d65)");
+	return RD_OK;
+}
+
+/* c from space src into the rendering space, negatives (outside its gamut)
+ * clamped to 0 */
+static rd_vec3 to_space(const struct parse *p, enum rd_color_space src, rd_vec3 c)
+{
+	float m[3][3];
+	if (src == p->space)
+		return c;
+	rd_color_matrix_space(src, p->space, m);
+	c = rd_color_apply(m, c);
+	return rd_v3(fmaxf(c.x, 0), fmaxf(c.y, 0), fmaxf(c.z, 0));
 }
 
 /* --- materials --- */
@@ -124,6 +153,8 @@ static enum rd_status parse_material(struct parse *p, const cJSON *m)
 			return fail(p, path, ".two_sided", "not true or false");
 		mat.two_sided = cJSON_IsTrue(it);
 	}
+	if (picker_space(p, m, path, &mat.space))
+		return RD_ERR_INPUT;
 	return rd_scene_builder_add_material(&p->b, &mat, &index, p->err);
 }
 
@@ -266,10 +297,17 @@ static enum rd_status light_color(struct parse *p, const cJSON *light, const cha
 		snprintf(sub, sizeof(sub), "%s.color", path);
 		if (get_vec3(p, c, sub, out))
 			return RD_ERR_INPUT;
-		if (out->x < 0 || out->y < 0 || out->z < 0 || !(rd_v3_luminance(*out) > 0))
-			return fail(p, sub, "", "must be >= 0 with a luminance > 0");
+		if (out->x < 0 || out->y < 0 || out->z < 0)
+			return fail(p, sub, "", "must be >= 0");
 	}
-	*out = rd_v3_scale(*out, 1.0f / rd_v3_luminance(*out));
+	enum rd_color_space ps;
+	if (picker_space(p, light, path, &ps))
+		return RD_ERR_INPUT;
+	*out = to_space(p, ps, *out);
+	float y = rd_color_luminance(p->space, *out);
+	if (!(y > 0))
+		return fail(p, path, ".color", "has no luminance in the rendering space");
+	*out = rd_v3_scale(*out, 1.0f / y);
 	return RD_OK;
 }
 
@@ -560,6 +598,8 @@ static enum rd_status parse_light(struct parse *p, const cJSON *light, int index
 		    m.radiance.z < 0)
 			return fail(p, sub, "", "must be >= 0 and not all 0");
 		m.two_sided = cJSON_IsTrue(ts);
+		if (picker_space(p, light, path, &m.space))
+			return RD_ERR_INPUT;
 		if (rd_scene_builder_add_material(&p->b, &m, &material, p->err))
 			return p->err ? p->err->code : RD_ERR_NOMEM;
 	}
@@ -855,6 +895,15 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 	else
 		snprintf(p.b.scene->name, sizeof(p.b.scene->name), "%s", name);
 
+	/* The rendering space first: every colour is taken into it */
+	p.space = RD_SPACE_REC709;
+	if ((it = cJSON_GetObjectItemCaseSensitive(root, "rendering_space")) &&
+	    (!cJSON_IsString(it) || rd_color_space_parse(it->valuestring, &p.space) != 0 ||
+	     p.space == RD_SPACE_AP0 || p.space == RD_SPACE_P3D65)) {
+		st = fail(&p, "rendering_space", "", "unknown (rec709, acescg, rec2020)");
+		goto out;
+	}
+
 	/* Materials first: shapes and lights refer to them by name */
 	it = cJSON_GetObjectItemCaseSensitive(root, "materials");
 	if (it && !cJSON_IsObject(it)) {
@@ -925,6 +974,29 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 	}
 	if ((st = parse_settings(&p, root)))
 		goto out;
+
+	/* Colours into the rendering space: every material from its picker
+	 * space (model materials are rec709), the background and the map */
+	struct rd_scene *sc = p.b.scene;
+	sc->space = p.space;
+	for (size_t k = 0; k < sc->nmaterials; k++) {
+		struct rd_material *mt = &sc->materials[k];
+		rd_vec3 a = to_space(&p, mt->space, mt->albedo);
+		mt->albedo = rd_v3(fminf(a.x, 1), fminf(a.y, 1), fminf(a.z, 1));
+		mt->radiance = to_space(&p, mt->space, mt->radiance);
+		mt->space = p.space;
+	}
+	sc->background = to_space(&p, RD_SPACE_REC709, sc->background);
+	if (p.space != RD_SPACE_REC709) {
+		rd_color_matrix_space(RD_SPACE_REC709, p.space, sc->tex_to_space);
+		sc->tex_convert = 1;
+		if (sc->env && sc->env->rgb)
+			for (size_t k = 0; k < (size_t)sc->env->width * (size_t)sc->env->height; k++) {
+				float *c = sc->env->rgb + 3 * k;
+				rd_vec3 v = to_space(&p, RD_SPACE_REC709, rd_v3(c[0], c[1], c[2]));
+				c[0] = v.x; c[1] = v.y; c[2] = v.z;
+			}
+	}
 	st = rd_scene_builder_finish(&p.b, out, err);
 out:
 	rd_scene_builder_release(&p.b);

@@ -74,7 +74,8 @@ static void progress_show(struct progress *pg, double frac, double spp_mean, dou
 /* --- outputs --- */
 
 static enum rd_status write_outputs(const struct rd_offline_opts *o, const struct rd_accum *acc,
-				    float display_scale, struct rd_error *err)
+				    float display_scale, enum rd_color_space space,
+				    struct rd_error *err)
 {
 	int w = acc->width, h = acc->height;
 	size_t n = (size_t)w * (size_t)h;
@@ -93,7 +94,11 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 				{"R", mean + 0, 3, 3 * (size_t)w}, {"G", mean + 1, 3, 3 * (size_t)w},
 				{"B", mean + 2, 3, 3 * (size_t)w}};
 			int nch = 3;
-			struct rd_chromaticities chroma = RD_CHROMA_REC709;
+			/* the EXR says which space its RGB is in */
+			const struct rd_primaries *pr = rd_color_space_primaries(space);
+			struct rd_chromaticities chroma = {
+				(float)pr->rx, (float)pr->ry, (float)pr->gx, (float)pr->gy,
+				(float)pr->bx, (float)pr->by, (float)pr->wx, (float)pr->wy};
 			if (o->aovs) {
 				if (!var)
 					var = rd_malloc(3 * n * sizeof(float));
@@ -118,10 +123,29 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 				st = rd_error_set(err, RD_ERR_NOMEM, "out of memory for the PNG");
 				break;
 			}
+			/* the plain sRGB curve wants Rec.709 primaries (the ACES
+			 * display transforms come with the colour pipeline) */
+			float *lin709 = mean;
+			if (space != RD_SPACE_REC709 && (lin709 = rd_malloc(3 * n * sizeof(float)))) {
+				float mtx[3][3];
+				rd_color_matrix_space(space, RD_SPACE_REC709, mtx);
+				for (size_t i = 0; i < n; i++) {
+					rd_vec3 c = rd_color_apply(mtx, rd_v3(mean[3 * i], mean[3 * i + 1],
+									      mean[3 * i + 2]));
+					lin709[3 * i] = c.x;
+					lin709[3 * i + 1] = c.y;
+					lin709[3 * i + 2] = c.z;
+				}
+			} else if (!lin709) {
+				st = rd_error_set(err, RD_ERR_NOMEM, "out of memory for the PNG");
+				break;
+			}
 			struct rd_image_view lin = {w, h, 3 * sizeof(float) * (size_t)w,
-						    RD_PIXEL_RGB32F, mean};
+						    RD_PIXEL_RGB32F, lin709};
 			struct rd_image_view out = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, rgba};
 			rd_color_linear_to_srgb8(&lin, display_scale, &out);
+			if (lin709 != mean)
+				rd_free(lin709);
 			st = rd_png_write_rgba8(path, &out, err);
 		} else {
 			st = rd_error_set(err, RD_ERR_USAGE, "%s: unknown output type (.exr, .png)", path);
@@ -177,6 +201,7 @@ static enum rd_status write_stats(const struct rd_offline_opts *o, const struct 
 	fprintf(f, "  \"regen\": \"%s\",\n", s->regen == RD_REGEN_SYNC ? "sync" : "continuous");
 	fprintf(f, "  \"sampler\": \"%s\",\n", s->sampler == RD_SAMPLER_SOBOL ? "sobol" : "random");
 	fprintf(f, "  \"threads\": %d,\n", threads);
+	fprintf(f, "  \"rendering_space\": \"%s\",\n", rd_color_space_name(scene->space));
 	{
 		struct rd_scene_features feat;
 		char fj[2048];
@@ -318,7 +343,7 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	/* Outputs: a failure here, after the checks, is a runtime failure */
 	/* the display scale: the camera's EV100 exposure and --exposure stops */
 	float display_scale = rd_camera_exposure_scale(&scene->camera) * (float)exp2(o->exposure);
-	if (!(st = write_outputs(o, rd_renderer_accum(r), display_scale, err)) && o->stats_path)
+	if (!(st = write_outputs(o, rd_renderer_accum(r), display_scale, scene->space, err)) && o->stats_path)
 		st = write_stats(o, scene, r, &ts, seconds, load_seconds, rd_accel_build_seconds(accel),
 				 rd_pool_threads(pool), err);
 	if (st == RD_ERR_IO)

@@ -1,4 +1,5 @@
-/* Benchmark of the render stage on builtin:cornell: renderer throughput, the
+/* Benchmark of the render stage on builtin:cornell (and, at the end, on the
+ * Stanford bunny and Sponza): renderer throughput, the
  * same rays traced by raw Embree without shading, trace modes, tick times and
  * thread scaling. `make bench` runs it and writes tests/bench/RESULTS.md. */
 #include <embree3/rtcore.h>
@@ -736,6 +737,176 @@ static double ticks_p95_over_median_wall(const struct ticks *t)
 	return p95_over_median(t->wall, t->n);
 }
 
+/* --- real geometry --- */
+
+#define REAL_SPP 16 /* spp of the 256x256 real-geometry runs */
+#define REAL_ALT 2  /* renderer runs of each scene on all threads; the best is kept */
+
+static const struct {
+	const char *name, *path;
+} real_scenes[] = {
+	{"Stanford bunny", "../shared/scenes/stanford-bunny/bun_zipper.ply"},
+	{"Sponza (Dabrovic)", "../shared/scenes/sponza-dabrovic/sponza.obj.gz"},
+};
+#define NREAL ((int)(sizeof(real_scenes) / sizeof(real_scenes[0])))
+
+struct real {
+	int ok;
+	size_t ntriangles;
+	double build_ms;
+	struct run all, one;     /* best all-thread run; a 1-thread run */
+	double raw_rate[3];      /* raw Embree, all threads, the renderer's query per kind */
+	double raw_s, raw_one_s; /* raw time for the renderer's rays: all threads; 1 thread */
+	double cpu_one_s;        /* CPU time of the 1-thread run */
+	double hit[3];           /* raw hit (occluded) fraction per kind */
+	size_t recorded;
+};
+
+/* Loads path, renders it at 256x256 and traces its recorded rays with raw
+ * Embree; the bench's scene, accel and handle are swapped in and back. */
+static int bench_real(struct bench *b, const char *path, struct real *out)
+{
+	struct rd_scene *scene0 = b->scene;
+	struct rd_accel *accel0 = b->accel;
+	RTCScene rt0 = b->rtscene;
+	struct rd_scene *scene = NULL;
+	struct rd_accel *accel = NULL;
+	struct rd_error err = {0};
+	int rc = -1;
+
+	memset(out, 0, sizeof(*out));
+	if (rd_scene_load(path, &scene, &err)) {
+		fprintf(stderr, "bench_render: skipping %s: %s\n", path, err.msg);
+		return -1;
+	}
+	if (rd_accel_build(b->dev, scene, &accel, &err)) {
+		fprintf(stderr, "bench_render: skipping %s: BVH build failed: %s\n", path, err.msg);
+		rd_scene_destroy(scene);
+		return -1;
+	}
+	b->scene = scene;
+	b->accel = accel;
+	b->rtscene = (RTCScene)rd_accel_handle(accel);
+	out->ntriangles = scene->ntriangles;
+	out->build_ms = rd_accel_build_seconds(accel) * 1e3;
+
+	for (int i = 0; i < REAL_ALT; i++) {
+		struct run r;
+		if (render_sync(b, 256, 256, b->mode, REAL_SPP, b->pool_all, &r))
+			goto done;
+		if (i == 0 || r.wall < out->all.wall)
+			out->all = r;
+	}
+	if (render_sync(b, 256, 256, b->mode, REAL_SPP, b->pool_one, &out->one))
+		goto done;
+	struct rays rays;
+	if (record_rays(b, &out->all, &rays)) {
+		rays_release(&rays);
+		goto done;
+	}
+	out->recorded = rays.n[0] + rays.n[1] + rays.n[2];
+	enum raw_method m[3] = {RAW_INT16_COH,
+				b->mode == RD_TRACE_PACKET8 ? RAW_INT8_INCOH : RAW_INT1,
+				b->mode == RD_TRACE_PACKET8 ? RAW_OCC8_INCOH : RAW_OCC1};
+	double cnt[3] = {(double)out->all.c.camera_rays, (double)out->all.c.extension_rays,
+			 (double)out->all.c.shadow_rays};
+	double cnt1[3] = {(double)out->one.c.camera_rays, (double)out->one.c.extension_rays,
+			  (double)out->one.c.shadow_rays};
+	for (int k = 0; k < 3; k++) {
+		struct raw_result ra = raw_trace(b, b->pool_all, rays.kind[k], rays.n[k], m[k]);
+		struct raw_result r1 = raw_trace(b, b->pool_one, rays.kind[k], rays.n[k], m[k]);
+		double rate1 = raw_rate(&r1);
+		out->raw_rate[k] = raw_rate(&ra);
+		out->hit[k] = ra.traced ? (double)ra.hits / (double)ra.traced : 0;
+		out->raw_s += out->raw_rate[k] > 0 ? cnt[k] / out->raw_rate[k] : 0;
+		out->raw_one_s += rate1 > 0 ? cnt1[k] / rate1 : 0;
+	}
+	out->cpu_one_s = out->one.cpu;
+	rays_release(&rays);
+	out->ok = 1;
+	rc = 0;
+done:
+	b->scene = scene0;
+	b->accel = accel0;
+	b->rtscene = rt0;
+	rd_accel_release(accel);
+	rd_scene_destroy(scene);
+	return rc;
+}
+
+static void emit_real(struct bench *b)
+{
+	struct real res[NREAL];
+	int any = 0;
+	for (int i = 0; i < NREAL; i++) {
+		printf("bench_render: real geometry: %s\n", real_scenes[i].path);
+		fflush(stdout);
+		any |= bench_real(b, real_scenes[i].path, &res[i]) == 0;
+	}
+	emit(b, "## Real geometry (256x256, %d spp, sync, default settings)\n\n", REAL_SPP);
+	emit(b, "Scenes loaded with `rd_scene_load` (default camera and light rig where the file "
+		 "has none), paths relative to the repository root. Renderer: best of %d runs on %d "
+		 "threads, and one run on 1 thread. Raw Embree: %d sync passes recorded with "
+		 "`rd_renderer_record_rays` and traced with the renderer's default queries (%s), "
+		 "best of at least %d repetitions and %.1f s, as in section 2.\n\n",
+	     REAL_ALT, b->nthreads, RECORD_PASSES, mode_name(b->mode), RAW_REPS, RAW_MIN_SECONDS);
+	for (int i = 0; i < NREAL; i++)
+		if (!res[i].ok)
+			emit(b, "- %s (`%s`): **skipped**, it failed to load or render (see the "
+				 "bench's stderr).\n", real_scenes[i].name, real_scenes[i].path);
+	if (!any) {
+		emit(b, "\n");
+		return;
+	}
+	emit(b, "| scene | triangles | BVH ms | threads | wall s | CPU s | Msamples/s | camera "
+		 "Mrays/s | extension Mrays/s | shadow Mrays/s | total Mrays/s | rays/sample |\n");
+	emit(b, "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|\n");
+	for (int i = 0; i < NREAL; i++) {
+		if (!res[i].ok)
+			continue;
+		const struct run *rs[2] = {&res[i].all, &res[i].one};
+		for (int j = 0; j < 2; j++) {
+			const struct run *r = rs[j];
+			double w = r->wall;
+			emit(b, "| %s | %zu | %.1f | %d | %6.3f | %6.3f | %6.3f | %6.2f | %6.2f | %6.2f "
+				"| %6.2f | %5.2f |\n",
+			     real_scenes[i].name, res[i].ntriangles, res[i].build_ms, r->threads, w,
+			     r->cpu, (double)r->c.paths / w * 1e-6, (double)r->c.camera_rays / w * 1e-6,
+			     (double)r->c.extension_rays / w * 1e-6, (double)r->c.shadow_rays / w * 1e-6,
+			     (double)run_rays(r) / w * 1e-6, (double)run_rays(r) / (double)r->c.paths);
+		}
+	}
+	emit(b, "\nRenderer ÷ raw Embree on the same rays: per kind, the renderer's rays/s of that "
+		 "kind (%d threads) over raw Embree's; overall, raw time for the renderer's ray mix "
+		 "over its wall time (goal: >= 0.8). \"CPU outside Embree\" is 1 - raw 1-thread "
+		 "Embree time for the 1-thread run's rays / that run's CPU time: shading, sampling, "
+		 "ray generation, buffer scans and the pool. \"hit\" is raw Embree's hit rate "
+		 "(occluded for shadow rays).\n\n", b->nthreads);
+	emit(b, "| scene | raw camera Mrays/s | raw extension Mrays/s | raw shadow Mrays/s | camera "
+		 "ratio | extension ratio | shadow ratio | **renderer ÷ raw, %d threads** | "
+		 "renderer ÷ raw, 1 thread | CPU outside Embree | hit %% camera / ext. / shadow |\n", b->nthreads);
+	emit(b, "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|\n");
+	for (int i = 0; i < NREAL; i++) {
+		const struct real *r = &res[i];
+		if (!r->ok)
+			continue;
+		double cnt[3] = {(double)r->all.c.camera_rays, (double)r->all.c.extension_rays,
+				 (double)r->all.c.shadow_rays};
+		double ratio[3];
+		for (int k = 0; k < 3; k++)
+			ratio[k] = r->raw_rate[k] > 0 ? cnt[k] / r->all.wall / r->raw_rate[k] : 0;
+		emit(b, "| %s | %7.2f | %7.2f | %7.2f | %5.3f | %5.3f | %5.3f | **%5.3f** | %5.3f | "
+			"%4.1f%% | %.0f / %.0f / %.0f |\n",
+		     real_scenes[i].name, r->raw_rate[0] * 1e-6, r->raw_rate[1] * 1e-6,
+		     r->raw_rate[2] * 1e-6, ratio[0], ratio[1], ratio[2], r->raw_s / r->all.wall,
+		     r->raw_one_s / r->one.wall,
+		     r->cpu_one_s > 0 ? 100.0 * (1.0 - r->raw_one_s / r->cpu_one_s) : 0,
+		     100 * r->hit[0], 100 * r->hit[1], 100 * r->hit[2]);
+	}
+	emit(b, "\n");
+	fflush(stdout);
+}
+
 int main(int argc, char **argv)
 {
 	const char *path = argc > 1 ? argv[1] : "tests/bench/RESULTS.md";
@@ -1031,6 +1202,8 @@ int main(int argc, char **argv)
 		 "less than 90%% of %d cores%s.\n",
 	     load0, load1, b.short_runs, b.mt_runs, b.nthreads, b.nthreads,
 	     b.short_runs ? ": the machine was busy, compare those rows with care" : "");
+	emit(&b, "\n");
+	emit_real(&b);
 	rays_release(&rays);
 	ticks_release(&ts);
 	ticks_release(&tc);

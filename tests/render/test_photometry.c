@@ -41,7 +41,7 @@ static double meter(const struct rd_scene *s, rd_vec3 p, rd_vec3 n, int samples)
 			continue;
 		float cs = rd_v3_dot(ls.wi, n);
 		if (cs > 0)
-			sum += rd_v3_luminance(ls.radiance) * cs / ls.pdf;
+			sum += rd_color_luminance(s->space, ls.radiance) * cs / ls.pdf;
 	}
 	return sum / samples;
 }

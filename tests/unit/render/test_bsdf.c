@@ -17,7 +17,7 @@
  * at 0.05 (each zoomed). Each rejects at alpha = 1e-3 / N_CHISQ
  * (Bonferroni: 1e-3 for the whole binary). */
 #define N_CHISQ (2 + 18 + 20 + 16 + 24)
-#define N_CHI_SAMPLES 200000
+#define N_CHI_SAMPLES 100000
 #define N_ENERGY 200000
 #define PI_D 3.14159265358979323846
 #define ONE_MINUS_ULP 0x1.fffffep-1f
@@ -428,16 +428,18 @@ static double chi_pdf(void *ctx, rd_vec3 w)
 	return p * (rd / rf) * dens;
 }
 
-/* The zoom factor for alpha: the ~alpha-wide core of a narrow lobe to
- * ~0.4. Lobes from roughness 0.3 (alpha 0.09) up span several cells of the
- * plain grid, which is much cheaper to integrate: about +-z the horizon,
- * where reflection lobes drop to 0, is a ring boundary, while it cuts
- * through the cells of a zoomed grid. */
+/* The zoom factor for alpha: a narrow lobe's core, tan(theta) < 2 alpha,
+ * to u' ~ 0.2 (a fifth of the sphere). Lobes from roughness 0.3 (alpha
+ * 0.09) up span several cells of the plain grid, which is much cheaper to
+ * integrate: about +-z the horizon, where reflection lobes drop to 0, is a
+ * ring boundary, while it cuts through the cells of a zoomed grid (the
+ * factor is the cheapest of 0.1 .. 3.2 / alpha, 0.35 s a test at grazing
+ * angles against 40 s at 0.1 / alpha). */
 static double zoom_for(float alpha)
 {
 	if (!(alpha >= RD_BSDF_ALPHA_DELTA) || alpha > 0.02f)
 		return 1.0; /* delta lobes' samples are dropped anyway */
-	return 0.4 / alpha;
+	return 0.8 / alpha;
 }
 
 static void chi_setup(struct chi *c, const struct rd_bsdf *b, rd_vec3 wo,

@@ -204,6 +204,62 @@ static void allocation_failures_are_errors(void)
 	CHECK(successes == 1);
 }
 
+/* Rendering spaces: colours are taken from their picker space into the
+ * rendering space with the Bradford-adapted matrices of core/colorspace. */
+static void rendering_space_conversions(void)
+{
+	struct rd_error err;
+#define TMPL "{\"rendering_space\":\"%s\"," \
+		"\"camera\":{\"origin\":[0,0,-1],\"target\":[0,0,0],\"vfov_deg\":40}," \
+		"\"materials\":{\"g\":{\"type\":\"lambert\",\"albedo\":[0.5,0.5,0.5]}," \
+		"\"r\":{\"type\":\"lambert\",\"albedo\":[0.8,0.1,0.1]}}," \
+		"\"shapes\":[{\"material\":\"g\",\"triangles\":[[[0,0,0],[1,0,0],[0,1,0]]]}," \
+		"{\"material\":\"r\",\"triangles\":[[[0,0,1],[1,0,1],[0,1,1]]]}]," \
+		"\"lights\":[{\"type\":\"point\",\"position\":[0,0,-1],\"intensity_cd\":1," \
+		"\"color\":[0,0,1],\"color_space\":\"acescg\"}," \
+		"{\"type\":\"point\",\"position\":[0,0,-1],\"intensity_cd\":1,\"color\":[0,0,1]}]}"
+	const char *spaces[3] = {"rec709", "acescg", "rec2020"};
+	for (int k = 0; k < 3; k++) {
+		char json[2048];
+		struct rd_scene *s = NULL;
+		snprintf(json, sizeof(json), TMPL, spaces[k]);
+		CHECK(rd_scene_parse_json(json, strlen(json), "cs.json", &s, &err) == RD_OK);
+		if (!s) {
+			printf("  %s\n", err.msg);
+			continue;
+		}
+		/* a grey stays grey */
+		rd_vec3 g = s->materials[0].albedo;
+		CHECK_NEAR(g.x, 0.5, 1e-5);
+		CHECK_NEAR(g.y, 0.5, 1e-5);
+		CHECK_NEAR(g.z, 0.5, 1e-5);
+		/* a rec709 red matches the published sRGB -> AP1 matrix
+		 * (0.6131 0.3395 0.0474 / 0.0702 0.9164 0.0134 / 0.0206 0.1096 0.8698) */
+		if (k == 1) {
+			rd_vec3 r = s->materials[1].albedo;
+			CHECK_NEAR(r.x, 0.6131 * 0.8 + 0.3395 * 0.1 + 0.0474 * 0.1, 2e-4);
+			CHECK_NEAR(r.y, 0.0702 * 0.8 + 0.9164 * 0.1 + 0.0134 * 0.1, 2e-4);
+			CHECK_NEAR(r.z, 0.0206 * 0.8 + 0.1096 * 0.1 + 0.8698 * 0.1, 2e-4);
+		}
+		/* both lights have 1 cd of luminance in the rendering space */
+		for (int l = 0; l < 2; l++)
+			CHECK_NEAR(rd_color_luminance(s->space, s->lights[l].radiance), 1.0, 1e-4);
+		/* in rec2020 the acescg-picked blue is the more saturated one:
+		 * less red and green for the same luminance */
+		if (k == 2) {
+			rd_vec3 a = s->lights[0].radiance, b = s->lights[1].radiance;
+			CHECK(a.x < b.x && a.y < b.y && a.z > b.z);
+		}
+		CHECK(s->space == (k == 0 ? RD_SPACE_REC709 : k == 1 ? RD_SPACE_ACESCG : RD_SPACE_REC2020));
+		rd_scene_destroy(s);
+	}
+#undef TMPL
+	struct rd_scene *s = NULL;
+	const char *bad = "{\"rendering_space\":\"cmyk\",\"camera\":{\"origin\":[0,0,-1],\"target\":[0,0,0],\"vfov_deg\":40}}";
+	CHECK(rd_scene_parse_json(bad, strlen(bad), "cs.json", &s, &err) == RD_ERR_INPUT);
+	CHECK(strstr(err.msg, "rendering_space") != NULL);
+}
+
 int main(void)
 {
 	RUN(builtin_cornell_is_the_shared_scene);
@@ -216,5 +272,6 @@ int main(void)
 	RUN(minimal_scene_parses);
 	RUN(missing_file_is_io_error);
 	RUN(allocation_failures_are_errors);
+	RUN(rendering_space_conversions);
 	TEST_MAIN_END();
 }

@@ -1,7 +1,8 @@
 /* Colour spaces of the colour pipeline: primaries, RGB->XYZ (SMPTE RP 177),
- * Bradford adaptation and RGB->RGB matrices. color/ — pure functions. */
-#ifndef RD_COLOR_SPACES_H
-#define RD_COLOR_SPACES_H
+ * Bradford adaptation and RGB->RGB matrices. core/ — pure functions shared by
+ * scene/ (colours into the rendering space) and color/ (display transforms). */
+#ifndef RD_CORE_COLORSPACE_H
+#define RD_CORE_COLORSPACE_H
 
 #include "core/vec.h"
 

@@ -5,7 +5,7 @@
 
 #include <pthread.h>
 
-#include "color/spaces.h"
+#include "core/colorspace.h"
 
 typedef const double mat3[3][3];
 

@@ -1,6 +1,6 @@
 /* Colour spaces: chromaticities, NPM (SMPTE RP 177), Bradford CAT and the
- * once-computed float matrices between rendering spaces. color/ */
-#include "spaces.h"
+ * once-computed float matrices between rendering spaces. core/ */
+#include "colorspace.h"
 
 #include <assert.h>
 #include <math.h>
