@@ -143,16 +143,17 @@ static rd_vec3 conductor_fresnel(const struct rd_bsdf *b, float cos_i)
  * Double: its terms cancel as n -> 1, where Fbar ~ 0.333 (n - 1). */
 static double fresnel_avg_ext(double n)
 {
-	double n2 = n * n, n4 = n2 * n2;
+	double n2 = n * n, n4 = n2 * n2, p = n2 + 1.0, m = n4 - 1.0;
+	double t1, t2, t3, t4;
 
 	if (n < 1.0001)
 		return n > 1.0 ? 0.3329 * (n - 1.0) : 0.0;
-	return 0.5 + (n - 1.0) * (3.0 * n + 1.0) / (6.0 * (n + 1.0) * (n + 1.0)) +
-	       n2 * (n2 - 1.0) * (n2 - 1.0) / ((n2 + 1.0) * (n2 + 1.0) * (n2 + 1.0)) *
-		   log((n - 1.0) / (n + 1.0)) -
-	       2.0 * n * n2 * (n2 + 2.0 * n - 1.0) / ((n2 + 1.0) * (n4 - 1.0)) +
-	       8.0 * n4 * (n4 + 1.0) / ((n2 + 1.0) * (n4 - 1.0) * (n4 - 1.0)) *
-		   log(n);
+	t1 = (n - 1.0) * (3.0 * n + 1.0) / (6.0 * (n + 1.0) * (n + 1.0));
+	t2 = n2 * (n2 - 1.0) * (n2 - 1.0) / (p * p * p) *
+	     log((n - 1.0) / (n + 1.0));
+	t3 = 2.0 * n * n2 * (n2 + 2.0 * n - 1.0) / (p * m);
+	t4 = 8.0 * n4 * (n4 + 1.0) / (p * m * m) * log(n);
+	return 0.5 + t1 + t2 - t3 + t4;
 }
 
 /* GGX (Trowbridge-Reitz), isotropic, with the Smith height-correlated
@@ -220,9 +221,9 @@ static rd_vec3 ggx_sample_vndf(rd_vec3 w, float a, float u1, float u2)
 	p2 = (1.0f - s) * sqrtf(fmaxf(1.0f - p1 * p1, 0.0f)) + s * p2;
 
 	/* Onto the hemisphere, then back to the ellipsoid */
-	nh = rd_v3_add(rd_v3_add(rd_v3_scale(t1, p1), rd_v3_scale(t2, p2)),
-		       rd_v3_scale(vh, sqrtf(fmaxf(1.0f - p1 * p1 - p2 * p2,
-						    0.0f))));
+	nh = rd_v3_add(
+	    rd_v3_add(rd_v3_scale(t1, p1), rd_v3_scale(t2, p2)),
+	    rd_v3_scale(vh, sqrtf(fmaxf(1.0f - p1 * p1 - p2 * p2, 0.0f))));
 	return rd_v3_norm(rd_v3(a * nh.x, a * nh.y, fmaxf(nh.z, 0.0f)));
 }
 
@@ -414,8 +415,8 @@ static int dielectric_is_smooth(const struct rd_bsdf *b)
 	       fabsf(bsdf_ior(b) - 1.0f) < 1e-3f;
 }
 
-static rd_vec3 dielectric_eval(const struct rd_bsdf *b, rd_vec3 wo,
-			       rd_vec3 wi, float *pdf)
+static rd_vec3 dielectric_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
+			       float *pdf)
 {
 	float a = bsdf_alpha(b), a2 = a * a, ior = bsdf_ior(b);
 	float d, ao, ai, vis;
@@ -516,8 +517,7 @@ struct plastic {
 };
 
 /* wo.z > 0 */
-static void plastic_init(const struct rd_bsdf *b, rd_vec3 wo,
-			 struct plastic *p)
+static void plastic_init(const struct rd_bsdf *b, rd_vec3 wo, struct plastic *p)
 {
 	float ct, amax, e;
 
@@ -526,11 +526,10 @@ static void plastic_init(const struct rd_bsdf *b, rd_vec3 wo,
 	p->smooth = p->a < RD_BSDF_ALPHA_DELTA;
 	p->ior = fmaxf(bsdf_ior(b), 1.0f);
 	p->fo = fresnel_dielectric(wo.z, p->ior, &ct);
-	p->kd = rd_v3_scale(v3_clamp01(b->albedo),
-			    (float)((p->smooth ? 1.0 : PLASTIC_ROUGH_K) *
-				    (1.0 - p->fo) /
-				    (RD_SAMPLE_PI *
-				     (1.0 - fresnel_avg_ext(p->ior)))));
+	p->kd = rd_v3_scale(
+	    v3_clamp01(b->albedo),
+	    (float)((p->smooth ? 1.0 : PLASTIC_ROUGH_K) * (1.0 - p->fo) /
+		    (RD_SAMPLE_PI * (1.0 - fresnel_avg_ext(p->ior)))));
 	/* Lobe choice by the lobes' albedos, F(zo) and (1 - F(zo)) a */
 	amax = rd_v3_maxc(v3_clamp01(b->albedo));
 	e = p->fo + (1.0f - p->fo) * amax;
@@ -678,8 +677,8 @@ int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
 		break;
 	}
 	if (ok && (!(s->pdf > 0.0f) || !isfinite(s->pdf) ||
-		   !rd_v3_finite(s->weight) || !(rd_v3_maxc(s->weight) > 0.0f) ||
-		   !rd_v3_finite(s->wi)))
+		   !rd_v3_finite(s->weight) ||
+		   !(rd_v3_maxc(s->weight) > 0.0f) || !rd_v3_finite(s->wi)))
 		ok = 0;
 	if (!ok) {
 		s->weight = rd_v3(0.0f, 0.0f, 0.0f);

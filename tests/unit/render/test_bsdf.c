@@ -2,7 +2,6 @@
  * by chi-square, sample/eval agreement, reciprocity, energy (furnaces),
  * published Fresnel values and finiteness for any input. */
 #include <complex.h>
-#include <float.h>
 #include <stdint.h>
 
 #include "core/rng.h"
@@ -28,6 +27,9 @@ static const float wo_cos[] = {0.05f, 0.3f, 0.8f, 1.0f};
 #define N_ROUGH 4
 #define N_WO 4
 
+static const enum rd_bsdf_kind all_kinds[] = {
+    RD_BSDF_LAMBERT, RD_BSDF_CONDUCTOR, RD_BSDF_DIELECTRIC, RD_BSDF_PLASTIC};
+
 static char report[512];
 static int n_chisq_run; /* the tests counted in N_CHISQ that ran */
 
@@ -51,6 +53,19 @@ static struct rd_bsdf bsdf_make(enum rd_bsdf_kind kind, float rough)
 	b.ior = 1.5f;
 	b.tint = rd_v3(1.0f, 1.0f, 1.0f);
 	return b;
+}
+
+/* Gold's complex IOR, RGB (an RGB fit of Johnson and Christy 1972 used by
+ * many renderers): the exact conductor Fresnel */
+static void bsdf_gold(struct rd_bsdf *b)
+{
+	b->eta = rd_v3(0.143f, 0.374f, 1.442f);
+	b->k = rd_v3(3.983f, 2.386f, 1.603f);
+}
+
+static float v3_at(rd_vec3 v, int i)
+{
+	return i == 0 ? v.x : i == 1 ? v.y : v.z;
 }
 
 static const char *kind_name(enum rd_bsdf_kind k)
@@ -89,12 +104,12 @@ static rd_vec3 smooth_lobe_dir(rd_vec3 wo, float ior, int transmit)
 }
 
 /* A zoom of the sphere about an axis for the chi-square grid, so that a
- * lobe of width ~alpha spreads over many cells. Without it a 0.05-roughness
- * lobe lies in one cell, and a cap of cells about it makes the cells'
- * integration chase float rounding (the pdf changes by 1e-4 of itself
- * between neighbouring float directions). The map keeps the azimuth about
- * the axis and moves the area coordinate u = sin^2(theta / 2) in [0, 1]
- * (dw = 2 du dphi) to
+ * lobe of width ~alpha spreads over many cells: on the plain grid a
+ * 0.05-roughness lobe lies in one cell, and a cap of cells about it costs
+ * the integration minutes. The zoomed direction is a smooth bijection of
+ * the sampled one, so the test is the same test. The map keeps the azimuth
+ * about the axis and moves the area coordinate u = sin^2(theta / 2) in
+ * [0, 1] (dw = 2 du dphi) to
  *   u' = h(u) = W m^2 u / (1 + (m^2 - 1) u) + (1 - W) u,
  * half the stereographic zoom tan(theta'/2) = m tan(theta/2) and half the
  * identity: smooth and increasing, it magnifies areas by h'(0) ~ m^2 / 2
@@ -231,8 +246,7 @@ static double ref_ggx_d(const double h[3], double a2)
 }
 
 /* G1(w) D(h) / |w.z| = 2 D / (|w.z| + sqrt(w.z^2 + a^2 (w.x^2 + w.y^2))) */
-static double ref_vndf_over_cos(const double h[3], const double w[3],
-				double a2)
+static double ref_vndf_over_cos(const double h[3], const double w[3], double a2)
 {
 	double aw = sqrt(w[2] * w[2] + a2 * (w[0] * w[0] + w[1] * w[1]));
 
@@ -327,8 +341,9 @@ static double ref_pdf(const struct rd_bsdf *b, rd_vec3 wof,
 /* Chi-square of rd_bsdf_sample against rd_bsdf_eval's pdf */
 
 struct chi {
-	struct rd_bsdf b;     /* sampled */
-	struct rd_bsdf b_pdf; /* whose eval pdf is claimed (b, or a wrong one) */
+	struct rd_bsdf b; /* sampled */
+	struct rd_bsdf
+	    b_pdf; /* whose eval pdf is claimed (b, or a wrong one) */
 	rd_vec3 wo;
 	int lobe; /* 0: all; 1: reflection only; 2: transmission only */
 	struct zoom z;
@@ -361,8 +376,7 @@ static int ref_compare(struct chi *c, double p, double r)
 	return 1;
 }
 
-static rd_vec3 chi_sample(void *ctx, float u1, float u2, float *pdf,
-			  int *valid)
+static rd_vec3 chi_sample(void *ctx, float u1, float u2, float *pdf, int *valid)
 {
 	struct chi *c = ctx;
 	struct rd_bsdf_sample s;
@@ -374,12 +388,13 @@ static rd_vec3 chi_sample(void *ctx, float u1, float u2, float *pdf,
 		*valid = 0;
 		return rd_v3(0.0f, 0.0f, 1.0f);
 	}
-	/* On the plain grid: the library compares the sample's pdf with eval's
-	 * at the same direction, and ref_pdf is compared here. Zoomed, *pdf
-	 * stays unset: the round trip through the zoom and float moves wi by
-	 * ~1e-7, which a 0.05-roughness lobe at grazing angles turns into
-	 * ~1e-3 of its pdf, the library's tolerance (chi_pdf compares eval
-	 * with ref_pdf instead; test_sample_eval_consistency sample with eval) */
+	/* On the plain grid the library checks the sample's pdf against
+	 * eval's at the same direction (and ref_pdf is checked here). Zoomed,
+	 * *pdf stays unset: the round trip through the zoom and float moves wi
+	 * by ~1e-7, which a 0.05-roughness lobe at grazing angles turns into
+	 * ~1e-3 of its pdf, the library's tolerance; chi_pdf checks eval
+	 * against ref_pdf there, and test_sample_eval_consistency the sample
+	 * against eval. */
 	zoom_map(&c->z, s.wi, 0, w, &dens);
 	if (c->z.m == 1.0) {
 		double wd[3] = {s.wi.x, s.wi.y, s.wi.z};
@@ -391,12 +406,12 @@ static rd_vec3 chi_sample(void *ctx, float u1, float u2, float *pdf,
 }
 
 /* The integrand: eval's pdf at the float direction nearest the grid's
- * point, times ref_pdf(point) / ref_pdf(float direction). That factor
- * (1 to ~1e-4) takes out the float rounding of the direction: a
- * 0.05-roughness lobe's pdf changes by ~5e-4 of itself between
- * neighbouring float directions at grazing angles, and the cells are
- * integrated to 1e-10, so without it the integration chases rounding for
- * minutes. Any error of eval's pdf stays in. */
+ * point, and on a zoomed grid times ref_pdf(point) / ref_pdf(that float
+ * direction). The factor (1 within ~1e-3) takes out the rounding of the
+ * direction to float: a 0.05-roughness lobe's pdf changes by ~5e-4 of
+ * itself between neighbouring float directions at grazing angles, and the
+ * library integrates cells to 1e-10 absolute, so without it it chases
+ * rounding for minutes. Any error of eval's pdf stays in. */
 static double chi_pdf(void *ctx, rd_vec3 w)
 {
 	struct chi *c = ctx;
@@ -458,7 +473,7 @@ static void chi_setup(struct chi *c, const struct rd_bsdf *b, rd_vec3 wo,
 	if (b->kind == RD_BSDF_LAMBERT || (lobe == 2 && tir))
 		m = 1.0; /* beyond the critical angle only tilted microfacets
 			    let light out, in a band above the horizon */
-	if (m == 1.0) /* the plain grid, its pole on the lobe's side */
+	if (m == 1.0)	 /* the plain grid, its pole on the lobe's side */
 		axis = rd_v3(0.0f, 0.0f,
 			     (wo.z < 0.0f) != (lobe == 2) ? -1.0f : 1.0f);
 	else
@@ -492,8 +507,7 @@ static double chi_run(struct chi *c, const char *what, unsigned seed,
 
 /* A test counted in N_CHISQ: passes at the per-test alpha, with the pdf
  * integral equal to the fraction of samples kept */
-static double chi_expect_pass(struct chi *c, const char *what,
-			      unsigned seed)
+static double chi_expect_pass(struct chi *c, const char *what, unsigned seed)
 {
 	struct rd_chisq_result res;
 	double p = chi_run(c, what, seed, &res);
@@ -540,17 +554,14 @@ static void chisq_reflection(enum rd_bsdf_kind kind, unsigned seed)
 			struct chi c;
 			double p;
 
-			if (kind == RD_BSDF_CONDUCTOR && i % 2) {
-				/* gold, the exact Fresnel (else Schlick) */
-				b.eta = rd_v3(0.143f, 0.374f, 1.442f);
-				b.k = rd_v3(3.983f, 2.386f, 1.603f);
-			}
+			if (kind == RD_BSDF_CONDUCTOR && i % 2)
+				bsdf_gold(&b); /* else Schlick */
 			chi_setup(&c, &b, dir_cos(cz, 0.3f + (float)j), 0,
 				  seed + (unsigned)(i * 10 + j));
 			snprintf(what, sizeof(what), "%s r %.2f wo.z %.2f",
 				 kind_name(kind), roughs[i], cz);
-			p = chi_expect_pass(&c, what,
-					    seed + 500 + (unsigned)(i * 10 + j));
+			p = chi_expect_pass(
+			    &c, what, seed + 500 + (unsigned)(i * 10 + j));
 			pmin = fmin(pmin, p);
 		}
 	printf("  smallest p %.4g\n", pmin);
@@ -590,9 +601,11 @@ static void test_chisq_dielectric(void)
 				     lobe++) {
 					struct rd_bsdf b = bsdf_make(
 					    RD_BSDF_DIELECTRIC, roughs[i]);
-					float cz = side ? -wo_cos[j] : wo_cos[j];
-					unsigned k = (unsigned)(i * 100 + j * 10 +
-								side * 3 + lobe);
+					float cz =
+					    side ? -wo_cos[j] : wo_cos[j];
+					unsigned k =
+					    (unsigned)(i * 100 + j * 10 +
+						       side * 3 + lobe);
 					const char *ln[] = {"", " reflection",
 							    " transmission"};
 					struct chi c;
@@ -601,9 +614,10 @@ static void test_chisq_dielectric(void)
 					chi_setup(&c, &b,
 						  dir_cos(cz, 0.5f + (float)j),
 						  lobe, 4000 + k);
-					snprintf(what, sizeof(what),
-						 "dielectric r %.2f wo.z %.2f%s",
-						 roughs[i], cz, ln[lobe]);
+					snprintf(
+					    what, sizeof(what),
+					    "dielectric r %.2f wo.z %.2f%s",
+					    roughs[i], cz, ln[lobe]);
 					p = chi_expect_pass(&c, what, 5000 + k);
 					pmin = fmin(pmin, p);
 				}
@@ -708,8 +722,8 @@ static double fresnel_complex_ref(double c, double n, double k)
 
 static void test_fresnel_conductor(void)
 {
-	/* gold and aluminium (RGB fits used by many renderers, e.g. for
-	 * Johnson & Christy's gold and Rakic's aluminium) */
+	/* gold and aluminium, RGB (fits of Johnson and Christy's gold and
+	 * Rakic's aluminium used by many renderers) */
 	const rd_vec3 n_au = {0.143f, 0.374f, 1.442f},
 		      k_au = {3.983f, 2.386f, 1.603f};
 	const rd_vec3 n_al = {1.657f, 0.880f, 0.521f},
@@ -719,30 +733,32 @@ static void test_fresnel_conductor(void)
 
 	for (m = 0; m < 2; m++) {
 		rd_vec3 f = rd_bsdf_fresnel_conductor(1.0f, *ns[m], *ks[m]);
-		const float *nn = &ns[m]->x, *kk = &ks[m]->x, *ff = &f.x;
 
+		/* ((n - 1)^2 + k^2) / ((n + 1)^2 + k^2) at normal incidence */
 		for (ch = 0; ch < 3; ch++) {
-			double n = nn[ch], k = kk[ch];
+			double n = v3_at(*ns[m], ch), k = v3_at(*ks[m], ch);
 			double ref = ((n - 1) * (n - 1) + k * k) /
 				     ((n + 1) * (n + 1) + k * k);
 
-			CHECK_NEAR(ff[ch], ref, 1e-6);
+			CHECK_NEAR(v3_at(f, ch), ref, 1e-6);
 		}
 		printf("  %s at normal incidence: %.5f %.5f %.5f\n",
 		       m ? "aluminium" : "gold", f.x, f.y, f.z);
 		/* every angle against complex arithmetic; 1 at grazing */
 		for (i = 0; i <= 20; i++) {
 			float c = 0.05f * (float)i;
-			rd_vec3 g = rd_bsdf_fresnel_conductor(c, *ns[m], *ks[m]);
-			const float *gg = &g.x;
+			rd_vec3 g =
+			    rd_bsdf_fresnel_conductor(c, *ns[m], *ks[m]);
 
 			for (ch = 0; ch < 3; ch++)
-				CHECK_NEAR(gg[ch],
-					   fresnel_complex_ref(c, nn[ch], kk[ch]),
-					   2e-6);
+				CHECK_NEAR(
+				    v3_at(g, ch),
+				    fresnel_complex_ref(c, v3_at(*ns[m], ch),
+							v3_at(*ks[m], ch)),
+				    2e-6);
 		}
 	}
-	/* gold's published reflectance at normal incidence is ~0.94 in red */
+	/* gold's measured reflectance at normal incidence, red: ~0.95 */
 	CHECK(rd_bsdf_fresnel_conductor(1.0f, n_au, k_au).x > 0.9f);
 	/* a dielectric index with k = 0 gives the dielectric value */
 	CHECK_NEAR(rd_bsdf_fresnel_conductor(0.6f, rd_v3(1.5f, 1.5f, 1.5f),
@@ -783,8 +799,8 @@ static void test_smooth_dielectric(void)
 			if (wo.z == 0.0f)
 				continue;
 			ok_r = rd_bsdf_sample(&b, wo, 0.0f, 0.5f, 0.5f, &r);
-			ok_t = rd_bsdf_sample(&b, wo, ONE_MINUS_ULP, 0.5f,
-					      0.5f, &t);
+			ok_t = rd_bsdf_sample(&b, wo, ONE_MINUS_ULP, 0.5f, 0.5f,
+					      &t);
 			CHECK(ok_r && !r.transmit);
 			CHECK_NEAR(r.weight.x, 1.0, 0);
 			CHECK_NEAR(r.wi.z, wo.z, 0);
@@ -804,8 +820,8 @@ static void test_smooth_dielectric(void)
 			CHECK_NEAR(rd_v3_len(t.wi), 1.0, 1e-6);
 			/* n_o sin(theta_o) = n_i sin(theta_i), opposite side */
 			CHECK_NEAR(sqrtf(wo.x * wo.x + wo.y * wo.y),
-				   t.eta * sqrtf(t.wi.x * t.wi.x +
-						 t.wi.y * t.wi.y),
+				   t.eta *
+				       sqrtf(t.wi.x * t.wi.x + t.wi.y * t.wi.y),
 				   2e-6);
 			CHECK(t.wi.x * wo.x <= 0.0f && t.wi.z * wo.z < 0.0f);
 			CHECK_NEAR(t.eta, side ? 1.0 / 1.5 : 1.5, 1e-7);
@@ -820,7 +836,8 @@ static void test_smooth_dielectric(void)
 	/* eval of a delta lobe is 0 */
 	{
 		float p = 1.0f;
-		rd_vec3 f = rd_bsdf_eval(&b, rd_v3(0, 0, 1), rd_v3(0, 0, 1), &p);
+		rd_vec3 f =
+		    rd_bsdf_eval(&b, rd_v3(0, 0, 1), rd_v3(0, 0, 1), &p);
 
 		CHECK(f.x == 0.0f && p == 0.0f);
 	}
@@ -847,11 +864,10 @@ static void test_smooth_conductor(void)
 		CHECK(s.wi.x == -wo.x && s.wi.y == -wo.y && s.wi.z == wo.z);
 	}
 	/* gold's mirror reflects its Fresnel */
-	b.eta = rd_v3(0.143f, 0.374f, 1.442f);
-	b.k = rd_v3(3.983f, 2.386f, 1.603f);
+	bsdf_gold(&b);
 	CHECK(rd_bsdf_sample(&b, dir_cos(0.6f, 0.0f), 0.5f, 0.5f, 0.5f, &s));
-	CHECK_NEAR(s.weight.y,
-		   rd_bsdf_fresnel_conductor(0.6f, b.eta, b.k).y, 0);
+	CHECK_NEAR(s.weight.y, rd_bsdf_fresnel_conductor(0.6f, b.eta, b.k).y,
+		   0);
 	/* the smallest rough alpha is not delta */
 	b.alpha = RD_BSDF_ALPHA_DELTA;
 	CHECK(!rd_bsdf_is_delta(&b));
@@ -876,144 +892,133 @@ static void test_is_delta(void)
 
 /* Sample / eval agreement */
 
+struct agree {
+	long n, bad_w, bad_p, bad_geom;
+	double worst_w, worst_p;
+};
+
+/* n samples of b at wo against eval */
+static void agree_run(const struct rd_bsdf *b, rd_vec3 wo, int n,
+		      struct rd_pcg32 *rng, struct agree *a)
+{
+	int m;
+
+	for (m = 0; m < n; m++) {
+		struct rd_bsdf_sample s;
+		float u0 = rd_pcg32_unit(rng), u1 = rd_pcg32_unit(rng);
+		float u2 = rd_pcg32_unit(rng), pe;
+		rd_vec3 f, w;
+		double e;
+
+		if (!rd_bsdf_sample(b, wo, u0, u1, u2, &s))
+			continue;
+		if (fabsf(rd_v3_len(s.wi) - 1.0f) > 1e-5f ||
+		    s.transmit != (s.wi.z * wo.z < 0.0f) ||
+		    (!s.transmit && s.eta != 1.0f))
+			a->bad_geom++;
+		if (s.delta)
+			continue;
+		a->n++;
+		f = rd_bsdf_eval(b, wo, s.wi, &pe);
+		w = rd_v3_scale(f, fabsf(s.wi.z) / pe);
+		e = rel_diff(pe, s.pdf);
+		a->worst_p = fmax(a->worst_p, e);
+		a->bad_p += e > 1e-3;
+		e = fmax(
+		    rel_diff(w.x, s.weight.x),
+		    fmax(rel_diff(w.y, s.weight.y), rel_diff(w.z, s.weight.z)));
+		if (!(pe > 0.0f))
+			e = 1.0;
+		a->worst_w = fmax(a->worst_w, e);
+		a->bad_w += e > 1e-3;
+	}
+}
+
+/* eval(wo, wi) |cos| / pdf is the sample's weight and eval's pdf its pdf
+ * (relative 1e-3), for every kind, roughness 0.032 (alpha 1e-3, the
+ * smallest rough one) to 1 and wo of both sides */
 static void test_sample_eval_consistency(void)
 {
 	const float rs[] = {0.032f, 0.05f, 0.3f, 0.7f, 1.0f};
-	const enum rd_bsdf_kind kinds[] = {RD_BSDF_LAMBERT, RD_BSDF_CONDUCTOR,
-					   RD_BSDF_DIELECTRIC, RD_BSDF_PLASTIC};
+	struct agree a = {0, 0, 0, 0, 0.0, 0.0};
 	struct rd_pcg32 rng;
-	double worst_w = 0.0, worst_p = 0.0;
-	long n = 0, bad_w = 0, bad_p = 0, bad_geom = 0;
-	int k, i, j, side, m;
+	int k, i, j;
 
 	rd_pcg32_seed(&rng, 99, 5);
 	for (k = 0; k < 4; k++)
 		for (i = 0; i < 5; i++)
-			for (j = 0; j < N_WO; j++)
-				for (side = 0; side < 2; side++) {
-					struct rd_bsdf b =
-					    bsdf_make(kinds[k], rs[i]);
-					rd_vec3 wo = dir_cos(
-					    side ? -wo_cos[j] : wo_cos[j],
-					    (float)j);
+			for (j = 0; j < 2 * N_WO; j++) {
+				struct rd_bsdf b =
+				    bsdf_make(all_kinds[k], rs[i]);
+				float cz =
+				    wo_cos[j / 2] * (j % 2 ? -1.0f : 1.0f);
 
-					if (k == 1 && i % 2) {
-						b.eta = rd_v3(0.143f, 0.374f,
-							      1.442f);
-						b.k = rd_v3(3.983f, 2.386f,
-							    1.603f);
-					}
-					for (m = 0; m < 2000; m++) {
-						struct rd_bsdf_sample s;
-						float pe, u0, u1, u2;
-						rd_vec3 f, w;
-						double e;
-
-						u0 = rd_pcg32_unit(&rng);
-						u1 = rd_pcg32_unit(&rng);
-						u2 = rd_pcg32_unit(&rng);
-						if (!rd_bsdf_sample(&b, wo, u0, u1,
-								    u2, &s))
-							continue;
-						if (fabsf(rd_v3_len(s.wi) - 1.0f) >
-							1e-5f ||
-						    (s.transmit !=
-						     (s.wi.z * wo.z < 0.0f)) ||
-						    (!s.transmit && s.eta != 1.0f))
-							bad_geom++;
-						if (s.delta)
-							continue;
-						n++;
-						f = rd_bsdf_eval(&b, wo, s.wi, &pe);
-						w = rd_v3_scale(
-						    f, fabsf(s.wi.z) / pe);
-						e = rel_diff(pe, s.pdf);
-						worst_p = fmax(worst_p, e);
-						bad_p += e > 1e-3;
-						e = fmax(rel_diff(w.x, s.weight.x),
-							 fmax(rel_diff(w.y,
-								       s.weight.y),
-							      rel_diff(w.z,
-								       s.weight.z)));
-						if (!(pe > 0.0f))
-							e = 1.0;
-						worst_w = fmax(worst_w, e);
-						bad_w += e > 1e-3;
-					}
-				}
+				if (all_kinds[k] == RD_BSDF_CONDUCTOR && i % 2)
+					bsdf_gold(&b);
+				agree_run(&b, dir_cos(cz, (float)j), 2000, &rng,
+					  &a);
+			}
 	printf("  %ld non-delta samples: worst relative error of the pdf "
 	       "%.3g, of the weight %.3g (tolerance 1e-3)\n",
-	       n, worst_p, worst_w);
-	CHECK(n > 200000);
-	CHECK(bad_p == 0);
-	CHECK(bad_w == 0);
-	CHECK(bad_geom == 0);
+	       a.n, a.worst_p, a.worst_w);
+	CHECK(a.n > 200000);
+	CHECK(a.bad_p == 0);
+	CHECK(a.bad_w == 0);
+	CHECK(a.bad_geom == 0);
+}
+
+/* |f(wo, wi) t - f(wi, wo)| relative, t = eta^2 through the surface */
+static double recip_err(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
+			long *nonzero)
+{
+	float e = wo.z > 0.0f ? b->ior : 1.0f / b->ior; /* n_wi / n_wo */
+	rd_vec3 f1 = rd_bsdf_eval(b, wo, wi, NULL);
+	rd_vec3 f2 = rd_bsdf_eval(b, wi, wo, NULL);
+
+	if (wo.z * wi.z < 0.0f)
+		f1 = rd_v3_scale(f1, e * e);
+	*nonzero += f1.x > 0.0f;
+	return fmax(rel_diff(f1.x, f2.x), rel_diff(f1.z, f2.z));
 }
 
 /* Reciprocity: f(wo, wi) = f(wi, wo) for reflection, and
- * f(wo, wi) eta^2 = f(wi, wo) for transmission (eta = n_wi / n_wo) */
+ * f(wo, wi) eta^2 = f(wi, wo) for transmission (eta = n_wi / n_wo), over
+ * 5 x 5 elevations x 4 azimuths x both sides of each x roughness */
 static void test_reciprocity(void)
 {
 	const float cs[] = {0.05f, 0.3f, 0.6f, 0.9f, 1.0f};
 	const float dphi[] = {0.0f, 1.0f, 2.5f, 3.14159265f};
-	double worst_t = 0.0;
 	const float rs[] = {0.05f, 0.3f, 0.7f, 1.0f};
-	const enum rd_bsdf_kind kinds[] = {RD_BSDF_LAMBERT, RD_BSDF_CONDUCTOR,
-					   RD_BSDF_DIELECTRIC, RD_BSDF_PLASTIC};
-	double worst = 0.0;
+	double worst[2] = {0.0, 0.0};
 	long n = 0, nz = 0;
-	int k, r, a, c, p, side;
+	int k, r, a;
 
 	for (k = 0; k < 4; k++)
 		for (r = 0; r < 4; r++)
-			for (a = 0; a < 5; a++)
-				for (c = 0; c < 5; c++)
-					for (p = 0; p < 4; p++)
-						for (side = 0; side < 4; side++) {
-							struct rd_bsdf b =
-							    bsdf_make(kinds[k],
-								      rs[r]);
-							float so = side & 1 ? -1.0f : 1.0f;
-							float si = side & 2 ? -so : so;
-							rd_vec3 wo = dir_cos(so * cs[a], 0.4f);
-							rd_vec3 wi = dir_cos(si * cs[c],
-									     0.4f + dphi[p]);
-							float e2 = 1.0f;
-							rd_vec3 f1, f2;
-							double e;
+			for (a = 0; a < 5 * 5 * 4 * 4; a++) {
+				struct rd_bsdf b =
+				    bsdf_make(all_kinds[k], rs[r]);
+				int t = a & 1; /* wi on the other side */
+				float so = a & 2 ? -1.0f : 1.0f;
+				float si = t ? -so : so;
+				rd_vec3 wo = dir_cos(so * cs[a / 4 % 5], 0.4f);
+				rd_vec3 wi = dir_cos(si * cs[a / 20 % 5],
+						     0.4f + dphi[a / 100]);
+				float e = wo.z > 0.0f ? 1.5f : 1.0f / 1.5f;
 
-							if (side & 2) {
-								/* n_wi / n_wo */
-								float eta_wi = wo.z > 0.0f ? 1.5f : 1.0f / 1.5f;
-
-								/* the half vector in the plane: which
-								 * way it flips to +z is rounding */
-								if (fabsf(eta_wi * wi.z + wo.z) < 1e-3f)
-									continue;
-								e2 = eta_wi * eta_wi;
-							}
-							f1 = rd_v3_scale(
-							    rd_bsdf_eval(&b, wo, wi, NULL), e2);
-							f2 = rd_bsdf_eval(&b, wi, wo, NULL);
-							e = fmax(rel_diff(f1.x, f2.x),
-								 rel_diff(f1.z, f2.z));
-							if (side & 2) {
-								worst_t = fmax(worst_t, e);
-								CHECK(e <= 1e-3);
-							} else {
-								worst = fmax(worst, e);
-								CHECK(e <= 1e-5);
-							}
-							n++;
-							nz += f1.x > 0.0f;
-						}
-	/* Transmission is computed from its two ends with the two Fresnel
-	 * cosines: near the critical angle the inner one has lost digits (cos
-	 * t = sqrt(1 - 2.25 sin^2) cancels), hence 1e-3 */
+				/* the half vector in the plane: which way it
+				 * turns to +z is rounding */
+				if (t && fabsf(e * wi.z + wo.z) < 1e-3f)
+					continue;
+				worst[t] =
+				    fmax(worst[t], recip_err(&b, wo, wi, &nz));
+				n++;
+			}
 	printf("  %ld pairs (%ld nonzero), worst relative difference %.3g "
-	       "for reflection (tolerance 1e-5), %.3g for transmission "
-	       "(1e-3)\n",
-	       n, nz, worst, worst_t);
+	       "for reflection, %.3g for transmission (tolerance 1e-5)\n",
+	       n, nz, worst[0], worst[1]);
+	CHECK(worst[0] <= 1e-5);
+	CHECK(worst[1] <= 1e-5);
 	CHECK(nz > n / 3);
 }
 
@@ -1037,13 +1042,13 @@ static void albedo_sampled(const struct rd_bsdf *b, rd_vec3 wo, int n,
 		struct rd_bsdf_sample sm;
 		float u0 = rd_pcg32_unit(&rng), u1 = rd_pcg32_unit(&rng);
 		float u2 = rd_pcg32_unit(&rng);
-		const float *w = &sm.weight.x;
 
 		if (!rd_bsdf_sample(b, wo, u0, u1, u2, &sm) ||
 		    (no_delta && sm.delta))
 			continue;
 		for (ch = 0; ch < 3; ch++) {
-			double v = w[ch] * (double)sm.eta * sm.eta;
+			double v =
+			    v3_at(sm.weight, ch) * (double)sm.eta * sm.eta;
 
 			s[ch] += v;
 			s2[ch] += v * v;
@@ -1070,7 +1075,6 @@ static void albedo_uniform(const struct rd_bsdf *b, rd_vec3 wo, int n,
 		rd_vec3 wi = rd_sample_uniform_sphere(rd_pcg32_unit(&rng),
 						      rd_pcg32_unit(&rng));
 		rd_vec3 f = rd_bsdf_eval(b, wo, wi, NULL);
-		const float *ff = &f.x;
 		double e2 = 1.0;
 
 		if (wi.z * wo.z < 0.0f) {
@@ -1079,7 +1083,7 @@ static void albedo_uniform(const struct rd_bsdf *b, rd_vec3 wo, int n,
 			e2 = e * e;
 		}
 		for (ch = 0; ch < 3; ch++) {
-			double v = ff[ch] * fabs(wi.z) * 4.0 * PI_D * e2;
+			double v = v3_at(f, ch) * fabs(wi.z) * 4.0 * PI_D * e2;
 
 			s[ch] += v;
 			s2[ch] += v * v;
@@ -1093,72 +1097,75 @@ static void albedo_uniform(const struct rd_bsdf *b, rd_vec3 wo, int n,
 	}
 }
 
-/* White BSDFs (albedo, F0 and tint 1) over wo x roughness 0..1 */
+/* One white BSDF's albedo at wo, checked: <= 1 + 3 se; exactly 1 for the
+ * smooth white mirror and glass (every weight is 1, eta^2 undone); 1
+ * within 4 se for the white Lambert and smooth-coated plastic. *z gets the
+ * largest (albedo - 1) / se so far. */
+static double energy_one(enum rd_bsdf_kind kind, float ior, float rough,
+			 float cz, unsigned seed, double *z)
+{
+	struct rd_bsdf b = bsdf_make(kind, rough);
+	struct albedo al[3];
+
+	b.albedo = rd_v3(1.0f, 1.0f, 1.0f);
+	b.ior = ior;
+	albedo_sampled(&b, dir_cos(cz, 0.2f), N_ENERGY, seed, 0, al);
+	if (al[0].se > 1e-9)
+		*z = fmax(*z, (al[0].mean - 1.0) / al[0].se);
+	if (!(al[0].mean <= 1.0 + 3.0 * al[0].se + 1e-6)) {
+		printf("  %s r %.2f wo.z %.2f: albedo %.6f +- %.2g\n",
+		       kind_name(kind), rough, cz, al[0].mean, al[0].se);
+		CHECK(!"albedo above 1 + 3 se");
+	}
+	if (rough == 0.0f &&
+	    (kind == RD_BSDF_CONDUCTOR || kind == RD_BSDF_DIELECTRIC))
+		CHECK_NEAR(al[0].mean, 1.0, 1e-6);
+	if (rough == 0.0f &&
+	    (kind == RD_BSDF_LAMBERT || kind == RD_BSDF_PLASTIC))
+		CHECK_NEAR(al[0].mean, 1.0, 4.0 * al[0].se + 1e-6);
+	return al[0].mean;
+}
+
+/* White BSDFs (albedo, F0 and tint 1) over wo x roughness 0..1: the
+ * directional albedo from N_ENERGY samples. Plastic at ior 1.3 too, where
+ * the rough coat reflects most beyond F(zo) (see bsdf.c). */
 static void test_energy(void)
 {
 	const float rs[] = {0.0f, 0.05f, 0.3f, 0.7f, 1.0f};
 	const float cs[] = {0.05f, 0.3f, 0.7f, 1.0f, -0.3f, -0.8f};
-	struct {
+	const struct {
 		enum rd_bsdf_kind kind;
 		float ior;
-		const char *name;
 	} cases[] = {
-	    {RD_BSDF_LAMBERT, 1.5f, "lambert"},
-	    {RD_BSDF_CONDUCTOR, 1.5f, "conductor F0 1"},
-	    {RD_BSDF_DIELECTRIC, 1.5f, "dielectric 1.5"},
-	    {RD_BSDF_PLASTIC, 1.5f, "plastic 1.5"},
-	    {RD_BSDF_PLASTIC, 1.3f, "plastic 1.3"},
+	    {RD_BSDF_LAMBERT, 1.5f},	{RD_BSDF_CONDUCTOR, 1.5f},
+	    {RD_BSDF_DIELECTRIC, 1.5f}, {RD_BSDF_PLASTIC, 1.5f},
+	    {RD_BSDF_PLASTIC, 1.3f},
 	};
-	int c, r, w, fails = 0;
+	int c, r, w;
 
 	for (c = 0; c < 5; c++) {
-		double amax = 0.0, amin = 1e9, zmax = -1e9;
+		enum rd_bsdf_kind kind = cases[c].kind;
+		double z = -INFINITY;
 
-		for (r = 0; r < 5; r++)
-			for (w = 0; w < 6; w++) {
-				struct rd_bsdf b = bsdf_make(cases[c].kind, rs[r]);
-				struct albedo al[3];
-				rd_vec3 wo = dir_cos(cs[w], 0.2f);
+		printf("  %s %.1f, largest albedo over wo by roughness:",
+		       kind_name(kind), cases[c].ior);
+		for (r = 0; r < (kind == RD_BSDF_LAMBERT ? 1 : 5); r++) {
+			/* both sides; the two-sided kinds once below */
+			int nw = kind == RD_BSDF_DIELECTRIC ? 6 : 5;
+			double amax = 0.0;
 
-				if (cases[c].kind == RD_BSDF_LAMBERT && r > 0)
-					continue;
-				if (cases[c].kind != RD_BSDF_DIELECTRIC &&
-				    cs[w] < 0.0f && w == 5)
-					continue; /* two-sided: one is enough */
-				b.albedo = rd_v3(1.0f, 1.0f, 1.0f);
-				b.ior = cases[c].ior;
-				albedo_sampled(&b, wo, N_ENERGY,
-					       (unsigned)(c * 100 + r * 10 + w), 0,
-					       al);
-				amax = fmax(amax, al[0].mean);
-				amin = fmin(amin, al[0].mean);
-				if (al[0].se > 0.0)
-					zmax = fmax(zmax, (al[0].mean - 1.0) /
-							      al[0].se);
-				if (!(al[0].mean <= 1.0 + 3.0 * al[0].se +
-							1e-6)) {
-					printf("  %s r %.2f wo.z %.2f: albedo "
-					       "%.6f +- %.2g\n",
-					       cases[c].name, rs[r], cs[w],
-					       al[0].mean, al[0].se);
-					fails++;
-				}
-				/* smooth white lobes: every weight is 1 */
-				if (r == 0 &&
-				    (cases[c].kind == RD_BSDF_CONDUCTOR ||
-				     cases[c].kind == RD_BSDF_DIELECTRIC))
-					CHECK_NEAR(al[0].mean, 1.0, 1e-6);
-				/* the white Lambert and smooth plastic: 1 */
-				if (r == 0 && (cases[c].kind == RD_BSDF_LAMBERT ||
-					       cases[c].kind == RD_BSDF_PLASTIC))
-					CHECK_NEAR(al[0].mean, 1.0,
-						   4.0 * al[0].se + 1e-6);
+			for (w = 0; w < nw; w++) {
+				unsigned seed =
+				    (unsigned)(c * 100 + r * 10 + w);
+
+				amax = fmax(amax,
+					    energy_one(kind, cases[c].ior,
+						       rs[r], cs[w], seed, &z));
 			}
-		printf("  %s: albedo %.5f..%.5f, largest (albedo - 1) / se "
-		       "%.2f\n",
-		       cases[c].name, amin, amax, zmax);
+			printf(" %.5f", amax);
+		}
+		printf("; largest (albedo - 1) / se %.2f\n", z);
 	}
-	CHECK(fails == 0);
 }
 
 /* Lambert integrates to its albedo, from eval alone; the sampler's
@@ -1169,11 +1176,16 @@ static void test_albedo_eval(void)
 		enum rd_bsdf_kind kind;
 		float rough, cz;
 	} cases[] = {
-	    {RD_BSDF_LAMBERT, 0.0f, 0.6f},     {RD_BSDF_LAMBERT, 0.0f, -0.2f},
-	    {RD_BSDF_CONDUCTOR, 0.3f, 0.5f},   {RD_BSDF_CONDUCTOR, 0.7f, 0.1f},
-	    {RD_BSDF_CONDUCTOR, 1.0f, 0.9f},   {RD_BSDF_PLASTIC, 0.3f, 0.5f},
-	    {RD_BSDF_PLASTIC, 1.0f, 0.2f},     {RD_BSDF_PLASTIC, 0.0f, 0.7f},
-	    {RD_BSDF_DIELECTRIC, 0.7f, 0.5f},  {RD_BSDF_DIELECTRIC, 1.0f, -0.8f},
+	    {RD_BSDF_LAMBERT, 0.0f, 0.6f},
+	    {RD_BSDF_LAMBERT, 0.0f, -0.2f},
+	    {RD_BSDF_CONDUCTOR, 0.3f, 0.5f},
+	    {RD_BSDF_CONDUCTOR, 0.7f, 0.1f},
+	    {RD_BSDF_CONDUCTOR, 1.0f, 0.9f},
+	    {RD_BSDF_PLASTIC, 0.3f, 0.5f},
+	    {RD_BSDF_PLASTIC, 1.0f, 0.2f},
+	    {RD_BSDF_PLASTIC, 0.0f, 0.7f},
+	    {RD_BSDF_DIELECTRIC, 0.7f, 0.5f},
+	    {RD_BSDF_DIELECTRIC, 1.0f, -0.8f},
 	    {RD_BSDF_DIELECTRIC, 0.7f, -0.3f},
 	};
 	int c, ch;
@@ -1197,9 +1209,10 @@ static void test_albedo_eval(void)
 
 			CHECK_NEAR(as[ch].mean, au[ch].mean, tol);
 			if (cases[c].kind == RD_BSDF_LAMBERT) {
-				CHECK_NEAR(au[ch].mean, (&b.albedo.x)[ch],
+				CHECK_NEAR(au[ch].mean, v3_at(b.albedo, ch),
 					   4.0 * au[ch].se);
-				CHECK_NEAR(as[ch].mean, (&b.albedo.x)[ch], 1e-6);
+				CHECK_NEAR(as[ch].mean, v3_at(b.albedo, ch),
+					   1e-6);
 			}
 		}
 	}
@@ -1214,23 +1227,22 @@ static float pick(struct rd_pcg32 *rng, const float *v, int n)
 
 static rd_vec3 random_dir(struct rd_pcg32 *rng)
 {
-	const float zs[] = {0.0f, -0.0f, 1.0f, -1.0f, 1e-7f, -1e-7f,
-			    1e-30f, 0.05f, -0.05f};
+	const float zs[] = {0.0f,   -0.0f,  1.0f,  -1.0f, 1e-7f,
+			    -1e-7f, 1e-30f, 0.05f, -0.05f};
 	float phi = 2.0f * (float)PI_D * rd_pcg32_unit(rng);
 	uint32_t k = rd_pcg32_next(rng) % 4;
 
 	if (k == 0)
 		return dir_cos(pick(rng, zs, 9), phi);
-	return rd_sample_uniform_sphere(rd_pcg32_unit(rng),
-					rd_pcg32_unit(rng));
+	return rd_sample_uniform_sphere(rd_pcg32_unit(rng), rd_pcg32_unit(rng));
 }
 
 static void test_finite_random(void)
 {
-	const float alphas[] = {0.0f, 1e-9f, 1e-4f, 9.99e-4f, 1e-3f,
-				0.0025f, 0.3f, 1.0f, 5.0f, -1.0f, NAN};
-	const float iors[] = {1.0f, 1.0005f, 1.0011f, 1.5f, 0.7f, 2.4f,
-			      16.0f, 100.0f, 0.0f, -2.0f, NAN, INFINITY};
+	const float alphas[] = {0.0f, 1e-9f, 1e-4f, 9.99e-4f, 1e-3f, 0.0025f,
+				0.3f, 1.0f,  5.0f,  -1.0f,    NAN};
+	const float iors[] = {1.0f,  1.0005f, 1.0011f, 1.5f,  0.7f, 2.4f,
+			      16.0f, 100.0f,  0.0f,    -2.0f, NAN,  INFINITY};
 	const float ch[] = {0.0f, 1.0f, 0.5f, 1e-6f, 2.0f};
 	struct rd_pcg32 rng;
 	long bad = 0, sampled = 0, i;
@@ -1299,12 +1311,13 @@ static void test_finite_random(void)
 			rd_bsdf_eval(&b, wo, s.wi, &pdf);
 			if (!(pdf > 0.0f)) {
 				if (bad < 5)
-					printf("  pdf 0 at a sample: kind %d "
-					       "alpha %g ior %g wo (%g %g %g) wi "
-					       "(%g %g %g) pdf %g\n",
-					       b.kind, b.alpha, b.ior, wo.x,
-					       wo.y, wo.z, s.wi.x, s.wi.y,
-					       s.wi.z, s.pdf);
+					printf(
+					    "  pdf 0 at a sample: kind %d "
+					    "alpha %g ior %g wo (%g %g %g) wi "
+					    "(%g %g %g) pdf %g\n",
+					    b.kind, b.alpha, b.ior, wo.x, wo.y,
+					    wo.z, s.wi.x, s.wi.y, s.wi.z,
+					    s.pdf);
 				bad++;
 			}
 		}
@@ -1317,18 +1330,18 @@ static void test_finite_random(void)
 /* The grazing and in-plane cases by hand */
 static void test_edge_cases(void)
 {
-	const enum rd_bsdf_kind kinds[] = {RD_BSDF_LAMBERT, RD_BSDF_CONDUCTOR,
-					   RD_BSDF_DIELECTRIC, RD_BSDF_PLASTIC};
 	struct rd_bsdf_sample s;
 	int k;
 
 	for (k = 0; k < 4; k++) {
-		struct rd_bsdf b = bsdf_make(kinds[k], 0.5f);
+		enum rd_bsdf_kind kind = all_kinds[k];
+		struct rd_bsdf b = bsdf_make(kind, 0.5f);
 		float pdf = 1.0f;
 		rd_vec3 f;
 
 		/* wo in the plane: no direction, f and pdf 0 */
-		CHECK(!rd_bsdf_sample(&b, rd_v3(1, 0, 0), 0.5f, 0.5f, 0.5f, &s));
+		CHECK(
+		    !rd_bsdf_sample(&b, rd_v3(1, 0, 0), 0.5f, 0.5f, 0.5f, &s));
 		CHECK(!rd_bsdf_sample(&b, rd_v3(1, 0, -0.0f), 0.5f, 0.5f, 0.5f,
 				      &s));
 		CHECK(s.pdf == 0.0f && s.weight.x == 0.0f);
@@ -1338,14 +1351,14 @@ static void test_edge_cases(void)
 		f = rd_bsdf_eval(&b, rd_v3(0, 0, 1), rd_v3(0, 1, 0), &pdf);
 		CHECK(f.x == 0.0f && pdf == 0.0f);
 		/* reflection-only BSDFs are black through the surface */
-		if (kinds[k] != RD_BSDF_DIELECTRIC) {
+		if (kind != RD_BSDF_DIELECTRIC) {
 			pdf = 1.0f;
-			f = rd_bsdf_eval(&b, dir_cos(0.5f, 0), dir_cos(-0.5f, 1),
-					 &pdf);
+			f = rd_bsdf_eval(&b, dir_cos(0.5f, 0),
+					 dir_cos(-0.5f, 1), &pdf);
 			CHECK(f.x == 0.0f && pdf == 0.0f);
 		}
 		/* two-sided: the same from below, mirrored */
-		if (kinds[k] != RD_BSDF_DIELECTRIC) {
+		if (kind != RD_BSDF_DIELECTRIC) {
 			float p1, p2;
 			rd_vec3 a = rd_bsdf_eval(&b, dir_cos(0.4f, 0),
 						 dir_cos(0.7f, 2), &p1);
