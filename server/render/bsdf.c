@@ -10,15 +10,25 @@
 #define PI_F RD_SAMPLE_PI
 #define INV_PI_F RD_SAMPLE_INV_PI
 
-/* Parameters, sanitised */
+/* Parameters, sanitised. fminf and friends are calls to libm (their NaN
+ * rules keep GCC from inlining them), so the hot paths use these, which
+ * take NaN to the lower bound. */
+
+static float clampf(float x, float lo, float hi)
+{
+	return x > lo ? (x < hi ? x : hi) : lo;
+}
+
+static double clampd(double x, double lo, double hi)
+{
+	return x > lo ? (x < hi ? x : hi) : lo;
+}
 
 static float bsdf_alpha(const struct rd_bsdf *b)
 {
 	float a = b->alpha;
 
-	if (!(a >= RD_BSDF_ALPHA_MIN)) /* NaN too */
-		return RD_BSDF_ALPHA_MIN;
-	return fminf(a, 1.0f);
+	return clampf(a, RD_BSDF_ALPHA_MIN, 1.0f); /* NaN: the minimum */
 }
 
 static float bsdf_ior(const struct rd_bsdf *b)
@@ -27,12 +37,12 @@ static float bsdf_ior(const struct rd_bsdf *b)
 
 	if (!(e > 0.0f) || !isfinite(e))
 		return 1.0f;
-	return fminf(fmaxf(e, 1.0f / 16.0f), 16.0f);
+	return clampf(e, 1.0f / 16.0f, 16.0f);
 }
 
 static float clamp01(float x)
 {
-	return x > 0.0f ? fminf(x, 1.0f) : 0.0f; /* NaN: 0 */
+	return clampf(x, 0.0f, 1.0f); /* NaN: 0 */
 }
 
 static rd_vec3 v3_clamp01(rd_vec3 a)
@@ -54,7 +64,7 @@ static rd_vec3 v3_flip_z(rd_vec3 a)
  * 1 - c^2 as (1 - c)(1 + c) keeps sin^2 accurate near normal incidence. */
 static double fresnel_dielectric_d(double cos_i, double eta, double *cos_t)
 {
-	double ci = fmin(fabs(cos_i), 1.0);
+	double ci = clampd(fabs(cos_i), 0.0, 1.0);
 	double e = cos_i < 0.0 ? 1.0 / eta : eta; /* n_t / n_i */
 	double s2t = (1.0 - ci) * (1.0 + ci) / (e * e);
 	double ct, rs, rp;
@@ -65,9 +75,12 @@ static double fresnel_dielectric_d(double cos_i, double eta, double *cos_t)
 	}
 	ct = sqrt(1.0 - s2t);
 	*cos_t = ct;
-	rs = (ci - e * ct) / (ci + e * ct);
-	rp = (e * ci - ct) / (e * ci + ct);
-	return fmin(0.5 * (rs * rs + rp * rp), 1.0);
+	/* r_s = (ci - e ct) / (ci + e ct), r_p = (e ci - ct) / (e ci + ct),
+	 * over one division: the sums are > 0 unless ci = ct = 0 (caught) */
+	rs = (ci - e * ct) * (e * ci + ct);
+	rp = (e * ci - ct) * (ci + e * ct);
+	ct = (ci + e * ct) * (e * ci + ct);
+	return clampd(0.5 * (rs * rs + rp * rp) / (ct * ct), 0.0, 1.0);
 }
 
 static float fresnel_dielectric(float cos_i, float eta, float *cos_t)
@@ -98,7 +111,7 @@ static float fresnel_complex(double c, double eta, double k)
 	double t0 = eta2 - k2 - s2;
 	double a2b2 = sqrt(t0 * t0 + 4.0 * eta2 * k2);
 	double t1 = a2b2 + c2;
-	double a = sqrt(fmax(0.5 * (a2b2 + t0), 0.0));
+	double a = sqrt(clampd(0.5 * (a2b2 + t0), 0.0, INFINITY));
 	double t2 = 2.0 * c * a;
 	double rs = (t1 - t2) / (t1 + t2); /* t1 + t2 >= c^2 + s^2 = 1 */
 	double t3 = c2 * a2b2 + s2 * s2;
@@ -112,10 +125,13 @@ rd_vec3 rd_bsdf_fresnel_conductor(float cos_i, rd_vec3 eta, rd_vec3 k)
 {
 	double c = clamp01(fabsf(cos_i));
 
-	/* fmax(NaN, 0) is 0: a missing or bad channel is a perfect mirror */
-	return rd_v3(fresnel_complex(c, fmax(eta.x, 0.0), fmax(k.x, 0.0)),
-		     fresnel_complex(c, fmax(eta.y, 0.0), fmax(k.y, 0.0)),
-		     fresnel_complex(c, fmax(eta.z, 0.0), fmax(k.z, 0.0)));
+	/* negative and NaN parts are 0: eta = k = 0 is a perfect mirror */
+	return rd_v3(fresnel_complex(c, clampd(eta.x, 0.0, INFINITY),
+				     clampd(k.x, 0.0, INFINITY)),
+		     fresnel_complex(c, clampd(eta.y, 0.0, INFINITY),
+				     clampd(k.y, 0.0, INFINITY)),
+		     fresnel_complex(c, clampd(eta.z, 0.0, INFINITY),
+				     clampd(k.z, 0.0, INFINITY)));
 }
 
 /* Schlick's approximation with F0 per channel, F0 = 1 giving exactly 1 */
@@ -218,13 +234,13 @@ static rd_vec3 ggx_sample_vndf(rd_vec3 w, float a, float u1, float u2)
 	p1 = r * cosf(phi);
 	p2 = r * sinf(phi);
 	s = 0.5f * (1.0f + vh.z);
-	p2 = (1.0f - s) * sqrtf(fmaxf(1.0f - p1 * p1, 0.0f)) + s * p2;
+	p2 = (1.0f - s) * sqrtf(clampf(1.0f - p1 * p1, 0.0f, 1.0f)) + s * p2;
 
 	/* Onto the hemisphere, then back to the ellipsoid */
-	nh = rd_v3_add(
-	    rd_v3_add(rd_v3_scale(t1, p1), rd_v3_scale(t2, p2)),
-	    rd_v3_scale(vh, sqrtf(fmaxf(1.0f - p1 * p1 - p2 * p2, 0.0f))));
-	return rd_v3_norm(rd_v3(a * nh.x, a * nh.y, fmaxf(nh.z, 0.0f)));
+	nh = rd_v3_add(rd_v3_add(rd_v3_scale(t1, p1), rd_v3_scale(t2, p2)),
+		       rd_v3_scale(vh, sqrtf(clampf(1.0f - p1 * p1 - p2 * p2,
+						    0.0f, 1.0f))));
+	return rd_v3_norm(rd_v3(a * nh.x, a * nh.y, clampf(nh.z, 0.0f, 1.0f)));
 }
 
 static rd_vec3 reflect(rd_vec3 w, rd_vec3 m)
@@ -252,7 +268,7 @@ struct half {
  * at constant z (a transmission lobe's) */
 static void unit_keep_z(rd_vec3 w, double o[3])
 {
-	double z = fmin(fmax((double)w.z, -1.0), 1.0);
+	double z = clampd(w.z, -1.0, 1.0);
 	double s2 = (double)w.x * w.x + (double)w.y * w.y;
 	double k = s2 > 0.0 ? sqrt((1.0 - z) * (1.0 + z) / s2) : 0.0;
 
@@ -524,7 +540,7 @@ static void plastic_init(const struct rd_bsdf *b, rd_vec3 wo, struct plastic *p)
 	p->a = bsdf_alpha(b);
 	p->a2 = p->a * p->a;
 	p->smooth = p->a < RD_BSDF_ALPHA_DELTA;
-	p->ior = fmaxf(bsdf_ior(b), 1.0f);
+	p->ior = clampf(bsdf_ior(b), 1.0f, 16.0f);
 	p->fo = fresnel_dielectric(wo.z, p->ior, &ct);
 	p->kd = rd_v3_scale(
 	    v3_clamp01(b->albedo),

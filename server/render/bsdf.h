@@ -33,7 +33,9 @@ enum rd_bsdf_kind {
 #define RD_BSDF_ALPHA_MIN 1e-4f
 #define RD_BSDF_ALPHA_DELTA 1e-3f
 
-/* Plain data, filled by the material code; no init or release. */
+/* Plain data, filled by the material code; no init or release. Colours
+ * (albedo, tint, F0) are clamped to [0, 1] per channel, NaN to 0, so no
+ * BSDF reflects more than it receives. */
 struct rd_bsdf {
 	enum rd_bsdf_kind kind;
 	rd_vec3 albedo; /* Lambert / plastic base reflectance; conductor: F0
@@ -72,8 +74,9 @@ rd_vec3 rd_bsdf_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
  * microfacet sample below the surface, wo in the plane, a black BSDF): the
  * path is then absorbed. On 1, s->pdf > 0 and s->weight is finite and not
  * all zero; for a non-delta sample, rd_bsdf_eval(b, wo, s->wi) * |wi.z| /
- * s->pdf equals s->weight and its pdf equals s->pdf (to float rounding).
- * Pure; any thread. */
+ * s->pdf is s->weight and its pdf is s->pdf (the sampler computes both
+ * with eval, so they agree to rounding wherever float can resolve the
+ * microfacet). Pure; any thread. */
 int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
 		   float u2, struct rd_bsdf_sample *s);
 
