@@ -285,11 +285,18 @@ static int quad_is_rectangle(rd_vec3 v0, rd_vec3 v1, rd_vec3 v2, rd_vec3 v3)
 	rd_vec3 e1 = rd_v3_sub(v1, v0), e2 = rd_v3_sub(v3, v0);
 	rd_vec3 d = rd_v3_sub(rd_v3_add(v0, v2), rd_v3_add(v1, v3));
 	float l1 = rd_v3_len(e1), l2 = rd_v3_len(e2);
+	/* float rounding of the corners scales with their distance from the
+	 * origin, not with the edges: a 1 cm light 5 m away is still a
+	 * rectangle */
+	float m = fmaxf(fmaxf(rd_v3_maxc(rd_v3(fabsf(v0.x), fabsf(v0.y), fabsf(v0.z))),
+			      rd_v3_maxc(rd_v3(fabsf(v2.x), fabsf(v2.y), fabsf(v2.z)))),
+			1e-30f);
+	float slack = 8 * 1.2e-7f * m;
 	if (l1 <= 0 || l2 <= 0)
 		return 0;
-	if (rd_v3_len(d) > 1e-5f * (l1 + l2))
+	if (rd_v3_len(d) > 1e-5f * (l1 + l2) + 2 * slack)
 		return 0;
-	return fabsf(rd_v3_dot(e1, e2)) <= 1e-5f * l1 * l2;
+	return fabsf(rd_v3_dot(e1, e2)) <= 1e-5f * l1 * l2 + slack * (l1 + l2);
 }
 
 static float light_power(const struct rd_light *l)

@@ -90,9 +90,39 @@ static void many_meshes_grow(void)
 	rd_scene_destroy(s);
 }
 
+/* A small rectangle far from the origin is still one rectangle light (the
+ * test allows for corner rounding that grows with the distance); a skewed
+ * quad is two triangle lights. */
+static void small_far_rectangle_light(void)
+{
+	struct rd_scene_builder b;
+	struct rd_error err;
+	struct rd_material m;
+	struct rd_scene *s = NULL;
+	uint32_t mat;
+	CHECK(rd_scene_builder_init(&b, &err) == RD_OK);
+	rd_material_init(&m, "e", RD_MAT_EMITTER);
+	m.radiance = rd_v3(1, 1, 1);
+	CHECK(rd_scene_builder_add_material(&b, &m, &mat, &err) == RD_OK);
+	rd_vec3 q[4] = {rd_v3(5.1f, 5.3f, 4.7f), rd_v3(5.11f, 5.3f, 4.7f), rd_v3(5.11f, 5.3f, 4.71f),
+			rd_v3(5.1f, 5.3f, 4.71f)};
+	CHECK(rd_scene_builder_add_quad(&b, q, mat, &err) == RD_OK);
+	rd_vec3 k[4] = {rd_v3(0, 0, 0), rd_v3(1, 0, 0), rd_v3(1.1f, 0, 1), rd_v3(0.1f, 0, 1)};
+	CHECK(rd_scene_builder_add_quad(&b, k, mat, &err) == RD_OK);
+	CHECK(rd_scene_builder_finish(&b, &s, &err) == RD_OK);
+	rd_scene_builder_release(&b);
+	if (!s)
+		return;
+	CHECK(s->nlights == 3);
+	CHECK(s->lights[0].kind == RD_LIGHT_RECT);
+	CHECK(s->lights[1].kind == RD_LIGHT_TRIANGLE && s->lights[2].kind == RD_LIGHT_TRIANGLE);
+	rd_scene_destroy(s);
+}
+
 int main(void)
 {
 	RUN(mesh_attributes_and_plain_triangles);
 	RUN(many_meshes_grow);
+	RUN(small_far_rectangle_light);
 	TEST_MAIN_END();
 }
