@@ -206,7 +206,6 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	rb->flags[i] = RD_PATH_ALIVE | RD_PATH_CAMERA;
 	cs->started++;
 	cs->c.camera_rays++;
-	(void)h;
 }
 
 /* --- stage: shade one hit --- */

@@ -131,22 +131,33 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 	rd_v3_basis(ns, &s->t, &s->b);
 }
 
+/* An RGB texel of tex taken into the rendering space (textures hold sRGB
+ * primaries), negatives clamped; a[3] gets the alpha when a is not NULL. */
+static rd_vec3 texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, float v, float *a)
+{
+	float t4[4];
+	rd_texture_sample(scene, tex, u, v, t4);
+	rd_vec3 t = rd_v3(t4[0], t4[1], t4[2]);
+	if (scene->tex_convert) {
+		t = rd_color_apply(scene->tex_to_space, t);
+		t = rd_v3(fmaxf(t.x, 0), fmaxf(t.y, 0), fmaxf(t.z, 0));
+	}
+	if (a)
+		*a = t4[3];
+	return t;
+}
+
 void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scene,
 			 const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
 			 rd_vec3 *emission, float *alpha)
 {
-	float base[4] = {1, 1, 1, 1};
+	float base_alpha = 1;
 	rd_vec3 albedo = m->albedo;
 	float rough = m->roughness, metal = m->metallic;
 
 	if (m->tex_base) {
-		rd_texture_sample(scene, m->tex_base, s->u, s->v, base);
-		rd_vec3 t = rd_v3(base[0], base[1], base[2]);
-		if (scene->tex_convert) {
-			t = rd_color_apply(scene->tex_to_space, t);
-			t = rd_v3(fminf(fmaxf(t.x, 0), 1), fminf(fmaxf(t.y, 0), 1), fminf(fmaxf(t.z, 0), 1));
-		}
-		albedo = rd_v3_mul(albedo, t);
+		rd_vec3 t = texture_rgb(scene, m->tex_base, s->u, s->v, &base_alpha);
+		albedo = rd_v3_mul(albedo, rd_v3(fminf(t.x, 1), fminf(t.y, 1), fminf(t.z, 1)));
 	}
 	if (m->tex_mr) {
 		float mr[4];
@@ -154,18 +165,10 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 		rough *= mr[1];
 		metal *= mr[2];
 	}
-	*alpha = m->alpha_mode == RD_ALPHA_OPAQUE ? 1.0f : m->alpha * base[3];
+	*alpha = m->alpha_mode == RD_ALPHA_OPAQUE ? 1.0f : m->alpha * base_alpha;
 	*emission = m->radiance;
-	if (m->tex_emissive) {
-		float e[4];
-		rd_texture_sample(scene, m->tex_emissive, s->u, s->v, e);
-		rd_vec3 t = rd_v3(e[0], e[1], e[2]);
-		if (scene->tex_convert) {
-			t = rd_color_apply(scene->tex_to_space, t);
-			t = rd_v3(fmaxf(t.x, 0), fmaxf(t.y, 0), fmaxf(t.z, 0));
-		}
-		*emission = rd_v3_mul(*emission, t);
-	}
+	if (m->tex_emissive)
+		*emission = rd_v3_mul(*emission, texture_rgb(scene, m->tex_emissive, s->u, s->v, NULL));
 
 	bsdf->albedo = albedo;
 	bsdf->alpha = rough * rough;

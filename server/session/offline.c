@@ -293,7 +293,6 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	pg.on = o->progress;
 	pg.tty = isatty(2);
 	uint64_t npix = (uint64_t)set.width * (uint64_t)set.height;
-	double cpu0 = rd_time_process_cpu();
 	t0 = rd_time_now();
 	for (;;) {
 		double elapsed = rd_time_now() - t0, frac;
@@ -330,7 +329,6 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 			      elapsed, 0);
 	}
 	seconds = rd_time_now() - t0;
-	(void)cpu0;
 	{
 		struct rd_render_counters c;
 		rd_renderer_counters(r, &c);
