@@ -398,15 +398,22 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 							fabsf(wi.z) * w / ls.pdf);
 				if (rd_v3_maxc(c) > 0) {
 					rd_vec3 po = offset_point(p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng));
-					rd_vec3 d = rd_v3_sub(ls.point, po);
-					float dist = rd_v3_len(d);
-					rd_raybuf_set_shadow(rb, i, po, rd_v3_scale(d, 1.0f / dist),
-							     dist * (1.0f - 1e-4f), c);
+					rd_vec3 sd = ls.wi;
+					float tfar = INFINITY;
+					/* a finite light: aim from the offset origin at its
+					 * point; suns and the environment keep wi (their
+					 * far point's distance would overflow a float) */
+					if (isfinite(ls.dist)) {
+						rd_vec3 d = rd_v3_sub(ls.point, po);
+						float dist = rd_v3_len(d);
+						sd = rd_v3_scale(d, 1.0f / dist);
+						tfar = dist * (1.0f - 1e-4f);
+					}
+					rd_raybuf_set_shadow(rb, i, po, sd, tfar, c);
 					flags |= RD_PATH_SHADOW;
 					cs->c.shadow_rays++;
 					if (r->rec)
-						record(r, po, rd_v3_scale(d, 1.0f / dist), 0,
-						       dist * (1.0f - 1e-4f), 2);
+						record(r, po, sd, 0, tfar, 2);
 				}
 			}
 		}

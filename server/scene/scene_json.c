@@ -100,6 +100,80 @@ static rd_vec3 to_space(const struct parse *p, enum rd_color_space src, rd_vec3 
 
 /* --- materials --- */
 
+/* A number field of a material in [lo, hi]; absent leaves *out. */
+static enum rd_status ranged(struct parse *p, const cJSON *m, const char *path,
+			     const char *key, float lo, float hi, float *out)
+{
+	const cJSON *it = cJSON_GetObjectItemCaseSensitive(m, key);
+	char sub[200], what[80];
+	float v;
+
+	if (!it)
+		return RD_OK;
+	snprintf(sub, sizeof(sub), "%s.%s", path, key);
+	if (get_number(p, it, sub, &v))
+		return RD_ERR_INPUT;
+	if (v < lo || v > hi) {
+		snprintf(what, sizeof(what), "must be in [%g, %g]", lo, hi);
+		return fail(p, sub, "", what);
+	}
+	*out = v;
+	return RD_OK;
+}
+
+/* The lobe parameters: roughness, metallic, transmission, ior, and a
+ * conductor's complex IOR (eta and k, per channel, both or neither). A
+ * field the type does not use is an error, so a typo'd scene says so. */
+static enum rd_status parse_lobe_params(struct parse *p, const cJSON *m, const char *path,
+					struct rd_material *mat)
+{
+	static const struct {
+		const char *key;
+		unsigned types; /* bit per rd_material_type that uses it */
+	} use[] = {
+		{"roughness", 1u << RD_MAT_CONDUCTOR | 1u << RD_MAT_DIELECTRIC | 1u << RD_MAT_PLASTIC |
+				      1u << RD_MAT_PBR},
+		{"ior", 1u << RD_MAT_DIELECTRIC | 1u << RD_MAT_PLASTIC | 1u << RD_MAT_PBR},
+		{"metallic", 1u << RD_MAT_PBR},
+		{"transmission", 1u << RD_MAT_PBR},
+		{"eta", 1u << RD_MAT_CONDUCTOR},
+		{"k", 1u << RD_MAT_CONDUCTOR},
+	};
+	const cJSON *eta = cJSON_GetObjectItemCaseSensitive(m, "eta");
+	const cJSON *k = cJSON_GetObjectItemCaseSensitive(m, "k");
+	char sub[200];
+
+	for (size_t i = 0; i < sizeof(use) / sizeof(use[0]); i++)
+		if (cJSON_GetObjectItemCaseSensitive(m, use[i].key) &&
+		    !(use[i].types & (1u << mat->type))) {
+			char what[96];
+			snprintf(what, sizeof(what), "not used by a %s material",
+				 cJSON_GetObjectItemCaseSensitive(m, "type")->valuestring);
+			snprintf(sub, sizeof(sub), "%s.%s", path, use[i].key);
+			return fail(p, sub, "", what);
+		}
+	if (ranged(p, m, path, "roughness", 0, 1, &mat->roughness) ||
+	    ranged(p, m, path, "ior", 1.0f, 4.0f, &mat->ior) ||
+	    ranged(p, m, path, "metallic", 0, 1, &mat->metallic) ||
+	    ranged(p, m, path, "transmission", 0, 1, &mat->transmission))
+		return RD_ERR_INPUT;
+	if ((eta != NULL) != (k != NULL))
+		return fail(p, path, eta ? ".k" : ".eta", "eta and k go together");
+	if (eta) {
+		snprintf(sub, sizeof(sub), "%s.eta", path);
+		if (get_vec3(p, eta, sub, &mat->eta))
+			return RD_ERR_INPUT;
+		if (!(mat->eta.x > 0 && mat->eta.y > 0 && mat->eta.z > 0))
+			return fail(p, sub, "", "each channel must be > 0");
+		snprintf(sub, sizeof(sub), "%s.k", path);
+		if (get_vec3(p, k, sub, &mat->k))
+			return RD_ERR_INPUT;
+		if (mat->k.x < 0 || mat->k.y < 0 || mat->k.z < 0)
+			return fail(p, sub, "", "each channel must be >= 0");
+	}
+	return RD_OK;
+}
+
 static enum rd_status parse_material(struct parse *p, const cJSON *m)
 {
 	struct rd_material mat;
@@ -123,12 +197,24 @@ static enum rd_status parse_material(struct parse *p, const cJSON *m)
 	} else if (strcmp(type->valuestring, "emitter") == 0) {
 		mat.type = RD_MAT_EMITTER;
 		mat.albedo = rd_v3(0, 0, 0);
+	} else if (strcmp(type->valuestring, "conductor") == 0) {
+		mat.type = RD_MAT_CONDUCTOR;
+	} else if (strcmp(type->valuestring, "dielectric") == 0) {
+		mat.type = RD_MAT_DIELECTRIC;
+		mat.albedo = rd_v3(1, 1, 1);
+		mat.roughness = 0;
+	} else if (strcmp(type->valuestring, "plastic") == 0) {
+		mat.type = RD_MAT_PLASTIC;
+	} else if (strcmp(type->valuestring, "pbr") == 0) {
+		mat.type = RD_MAT_PBR;
 	} else {
-		char what[120];
-		snprintf(what, sizeof(what), "unknown material type \"%.60s\" (lambert, emitter)",
-			 type->valuestring);
+		char what[160];
+		snprintf(what, sizeof(what), "unknown material type \"%.60s\" (lambert, emitter, "
+			 "conductor, dielectric, plastic, pbr)", type->valuestring);
 		return fail(p, path, ".type", what);
 	}
+	if (parse_lobe_params(p, m, path, &mat))
+		return RD_ERR_INPUT;
 
 	char sub[200];
 	if ((it = cJSON_GetObjectItemCaseSensitive(m, "albedo"))) {

@@ -747,6 +747,8 @@ static const struct {
 } real_scenes[] = {
 	{"Stanford bunny", "../shared/scenes/stanford-bunny/bun_zipper.ply"},
 	{"Sponza (Dabrovic)", "../shared/scenes/sponza-dabrovic/sponza.obj.gz"},
+	/* the usual benchmark view: inside the atrium, sun and sky */
+	{"Sponza, interior", "tests/bench/scenes/sponza_interior.json"},
 };
 #define NREAL ((int)(sizeof(real_scenes) / sizeof(real_scenes[0])))
 
@@ -909,7 +911,9 @@ static void emit_real(struct bench *b)
 
 int main(int argc, char **argv)
 {
-	const char *path = argc > 1 ? argv[1] : "tests/bench/RESULTS.md";
+	/* --real: only the real-geometry section, printed (for quick runs) */
+	int real_only = argc > 1 && strcmp(argv[1], "--real") == 0;
+	const char *path = argc > 1 && !real_only ? argv[1] : "tests/bench/RESULTS.md";
 	struct bench b = {0};
 	struct rd_error err = {0};
 	char load0[64], load1[64], cpu_model[256], date[64];
@@ -930,6 +934,11 @@ int main(int argc, char **argv)
 		goto out;
 	}
 	b.rtscene = (RTCScene)rd_accel_handle(b.accel);
+	if (real_only) {
+		emit_real(&b);
+		rc = 0;
+		goto out;
+	}
 	b.md = fopen(path, "w");
 	if (!b.md) {
 		fprintf(stderr, "bench_render: cannot write %s\n", path);

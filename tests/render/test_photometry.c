@@ -186,6 +186,51 @@ static void plane_under_environment(void)
 	}
 }
 
+/* A plane under an opaque roof: the sun straight above and a uniform sky
+ * (radiance 2) light it only where the roof does not hide them. Direct
+ * light only, so the estimate under the roof is the sky seen below the
+ * roof's edge: a 100 m roof 1 m up hides all but sin^2(1.15 deg) = 4e-4 of
+ * the cosine-weighted sky, rho L 4e-4 = 4e-4 nits here, and the sun not at
+ * all. The floor is Lambert (the flat kernel) and plastic (the general
+ * kernel), whose shadow rays toward suns and the environment once had a
+ * zero direction and were never occluded. */
+static void roof_blocks_sun_and_sky(void)
+{
+	const char *floors[2] = {"{\"type\":\"lambert\",\"albedo\":[0.5,0.5,0.5]}",
+				 "{\"type\":\"plastic\",\"albedo\":[0.5,0.5,0.5],\"roughness\":0.6}"};
+	for (int k = 0; k < 2; k++) {
+		char json[2048];
+		struct rd_error err;
+		struct rd_scene *s = NULL;
+		struct rd_render_settings set;
+		struct rt_image img;
+		snprintf(json, sizeof(json),
+			 "{\"camera\":{\"origin\":[0,0.5,0],\"target\":[0,0,0],\"up\":[0,0,1],\"vfov_deg\":2},"
+			 "\"materials\":{\"f\":%s,\"roof\":{\"type\":\"lambert\",\"albedo\":[0,0,0]}},"
+			 "\"shapes\":[{\"material\":\"f\",\"quads\":[[[-1e3,0,-1e3],[-1e3,0,1e3],[1e3,0,1e3],[1e3,0,-1e3]]]},"
+			 "{\"material\":\"roof\",\"quads\":[[[-50,1,-50],[50,1,-50],[50,1,50],[-50,1,50]]]}],"
+			 "\"lights\":[{\"type\":\"sun\",\"direction\":[0.1,1,0.05],\"illuminance_lux\":100000}],"
+			 "\"environment\":{\"radiance\":[2,2,2]}}", floors[k]);
+		if (rd_scene_parse_json(json, strlen(json), "roof.json", &s, &err)) {
+			printf("  %s\n", err.msg);
+			CHECK(0);
+			continue;
+		}
+		rd_render_settings_default(&set);
+		set.width = set.height = 8;
+		set.max_bounces = 0;
+		CHECK(rt_render_scene(s, &set, 1, 64, &img) == 0);
+		double m, se;
+		rt_image_channel_mean(&img, 1, &m, &se);
+		printf("  %s floor under the roof: %.3g nits (unblocked: about 8000)\n",
+		       k ? "plastic" : "lambert", m);
+		/* 100x the sky leak, 1e-6 of what an unblocked sun gives */
+		CHECK(m < 0.04);
+		rt_image_release(&img);
+		rd_scene_destroy(s);
+	}
+}
+
 static void bad_lights_are_errors(void)
 {
 	const char *bad[][2] = {
@@ -223,6 +268,7 @@ int main(void)
 	RUN(sun_illuminance);
 	RUN(rendered_plane_radiance);
 	RUN(plane_under_environment);
+	RUN(roof_blocks_sun_and_sky);
 	RUN(bad_lights_are_errors);
 	TEST_MAIN_END();
 }

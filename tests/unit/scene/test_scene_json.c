@@ -170,6 +170,55 @@ static void minimal_scene_parses(void)
 	rd_scene_destroy(s);
 }
 
+static void material_types(void)
+{
+	struct rd_error err;
+	struct rd_scene *s = parse(
+		"{\"camera\":{\"origin\":[0,0,-1],\"target\":[0,0,0],\"up\":[0,1,0],\"vfov_deg\":40},"
+		"\"materials\":{\"w\":{\"type\":\"lambert\"},"
+		"\"gold\":{\"type\":\"conductor\",\"roughness\":0.2,\"eta\":[0.18,0.42,1.37],\"k\":[3.42,2.35,1.77]},"
+		"\"glass\":{\"type\":\"dielectric\",\"ior\":1.45},"
+		"\"coat\":{\"type\":\"plastic\",\"albedo\":[0.2,0.3,0.4],\"roughness\":0.1,\"ior\":1.6},"
+		"\"gltf\":{\"type\":\"pbr\",\"metallic\":0.5,\"transmission\":0.25}},"
+		"\"shapes\":[{\"material\":\"gold\",\"triangles\":[[[0,0,0],[1,0,0],[0,1,0]]]}]}",
+		&err);
+	CHECK(s != NULL);
+	if (!s) {
+		printf("  %s\n", err.msg);
+		return;
+	}
+	CHECK(s->nmaterials == 5);
+	for (size_t i = 0; i < s->nmaterials; i++) {
+		const struct rd_material *m = &s->materials[i];
+		if (!strcmp(m->name, "gold")) {
+			CHECK(m->type == RD_MAT_CONDUCTOR);
+			CHECK_NEAR(m->roughness, 0.2, 1e-7);
+			CHECK_NEAR(m->eta.z, 1.37, 1e-6);
+			CHECK_NEAR(m->k.x, 3.42, 1e-6);
+		} else if (!strcmp(m->name, "glass")) {
+			CHECK(m->type == RD_MAT_DIELECTRIC);
+			CHECK_NEAR(m->ior, 1.45, 1e-6);
+			CHECK(m->roughness == 0); /* glass is smooth unless told */
+		} else if (!strcmp(m->name, "coat")) {
+			CHECK(m->type == RD_MAT_PLASTIC);
+			CHECK_NEAR(m->ior, 1.6, 1e-6);
+		} else if (!strcmp(m->name, "gltf")) {
+			CHECK(m->type == RD_MAT_PBR);
+			CHECK_NEAR(m->metallic, 0.5, 1e-7);
+			CHECK_NEAR(m->transmission, 0.25, 1e-7);
+		}
+	}
+	rd_scene_destroy(s);
+	expect_error("{\"materials\":{\"m\":{\"type\":\"lambert\",\"roughness\":0.5}}}",
+		     "materials.m.roughness: not used by a lambert material");
+	expect_error("{\"materials\":{\"m\":{\"type\":\"plastic\",\"roughness\":1.5}}}",
+		     "materials.m.roughness: must be in [0, 1]");
+	expect_error("{\"materials\":{\"m\":{\"type\":\"conductor\",\"eta\":[1,1,1]}}}",
+		     "materials.m.k: eta and k go together");
+	expect_error("{\"materials\":{\"m\":{\"type\":\"dielectric\",\"ior\":0.5}}}",
+		     "materials.m.ior: must be in [1, 4]");
+}
+
 static void missing_file_is_io_error(void)
 {
 	struct rd_error err;
@@ -270,6 +319,7 @@ int main(void)
 	RUN(zero_area_light);
 	RUN(wrong_types_and_ranges);
 	RUN(minimal_scene_parses);
+	RUN(material_types);
 	RUN(missing_file_is_io_error);
 	RUN(allocation_failures_are_errors);
 	RUN(rendering_space_conversions);
