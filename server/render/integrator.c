@@ -39,10 +39,12 @@ struct rd_renderer {
 	uint64_t alive, passes, started;
 	struct rd_render_counters totals;
 	int allow_new; /* this tick, continuous mode: regenerate finished slots */
+	int new_pass;  /* this tick, sync mode: every slot starts a path */
 
 	/* camera frame */
 	rd_vec3 cam_o, cam_f, cam_r, cam_u;
 	float tan_half, aspect, lens_radius, focus_distance;
+	float pixel_spread; /* a camera ray cone's spread angle: one pixel's */
 
 	struct rd_lighttree *tree; /* many-light selection; NULL: by power */
 
@@ -133,6 +135,7 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 	r->cam_u = rd_v3_cross(r->cam_r, r->cam_f);
 	r->tan_half = tanf(0.5f * c->vfov_deg * 3.14159265358979f / 180.0f);
 	r->aspect = (float)s->width / (float)s->height;
+	r->pixel_spread = 2.0f * r->tan_half / (float)s->height;
 	r->lens_radius = c->lens_radius;
 	r->focus_distance = c->focus_distance > 0 ? c->focus_distance
 						  : rd_v3_len(rd_v3_sub(c->target, c->origin));
@@ -172,6 +175,24 @@ static inline rd_vec3 offset_point(rd_vec3 p, rd_vec3 n)
 	return rd_v3_add(p, rd_v3_scale(n, 1e-5f * (1.0f + m)));
 }
 
+/* Ray cones: the width grows by the spread times the distance travelled;
+ * a bounce widens the spread by what its lobe scatters. One path sample
+ * stands for its lobe, so a diffuse bounce adds a wide angle: the
+ * textures it sees next are read from coarse mip levels, which keep their
+ * mean (box filter) and cost few cache misses. */
+#define RD_CONE_DIFFUSE 0.25f /* rad added by a diffuse bounce */
+
+static inline float cone_width_at_hit(const struct rd_raybuf *rb, size_t i)
+{
+	return rb->cone_w[i] + rb->cone_s[i] * rb->tfar[i];
+}
+
+static inline void cone_bounce(struct rd_raybuf *rb, size_t i, float spread)
+{
+	rb->cone_w[i] = cone_width_at_hit(rb, i);
+	rb->cone_s[i] += spread;
+}
+
 /* --- stage: new camera rays --- */
 
 static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
@@ -203,6 +224,8 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	rb->rad_r[i] = rb->rad_g[i] = rb->rad_b[i] = 0;
 	rb->depth[i] = 0;
 	rb->pdf_bsdf[i] = 0;
+	rb->cone_w[i] = 0;
+	rb->cone_s[i] = r->pixel_spread;
 	rb->flags[i] = RD_PATH_ALIVE | RD_PATH_CAMERA;
 	cs->started++;
 	cs->c.camera_rays++;
@@ -227,7 +250,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	int camera = rb->flags[i] & RD_PATH_CAMERA;
 	float u[2];
 
-	rd_vec3 n = s->tri_normal[prim];
+	rd_vec3 n = s->tri_shade[prim].n;
 	int front = rd_v3_dot(dir, n) < 0;
 
 	/* Emission, MIS-weighted against the light sampler that could have
@@ -235,7 +258,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	if ((m->radiance.x > 0 || m->radiance.y > 0 || m->radiance.z > 0) &&
 	    (front || m->two_sided)) {
 		float w = 1.0f;
-		int32_t light = s->tri_light[prim];
+		int32_t light = s->tri_shade[prim].light;
 		if (!camera && !(rb->flags[i] & RD_PATH_SPECULAR) && light >= 0) {
 			float pl = rd_light_pdf(s, r->tree, (size_t)light, org, p);
 			w = rd_sample_power_heuristic(rb->pdf_bsdf[i], pl);
@@ -305,6 +328,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	}
 	rd_raybuf_set_beta(rb, i, beta);
 	rd_raybuf_set_ray(rb, i, po, wo, 0.0f, INFINITY);
+	cone_bounce(rb, i, RD_CONE_DIFFUSE);
 	rb->pdf_bsdf[i] = pdf;
 	rb->depth[i] = depth + 1;
 	rb->flags[i] = flags;
@@ -320,6 +344,7 @@ static void pass_through(struct rd_renderer *r, size_t i, rd_vec3 p, rd_vec3 dir
 		rb->flags[i] = RD_PATH_DONE;
 		return;
 	}
+	cone_bounce(rb, i, 0.0f);
 	rd_raybuf_set_ray(rb, i, offset_point(p, dir), dir, 0.0f, INFINITY);
 	rb->depth[i] = (rb->depth[i] & 0xffffu) | (t << 16);
 	/* Shadow rays stop at cut-outs, so next-event estimation cannot reach
@@ -349,7 +374,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_vec3 le;
 	float alpha, lobe[2], pick[2], ua[2], u[2];
 
-	rd_surface_init(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir, m);
+	rd_surface_init(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir, cone_width_at_hit(rb, i), m);
 	rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 3), lobe);
 	rd_surface_material(&sf, s, m, lobe[0], &bsdf, &le, &alpha);
 
@@ -367,7 +392,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	/* Emission, MIS-weighted unless seen directly or through a delta lobe */
 	if ((le.x > 0 || le.y > 0 || le.z > 0) && (sf.front || m->two_sided)) {
 		float w = 1.0f;
-		int32_t light = s->tri_light[prim];
+		int32_t light = s->tri_shade[prim].light;
 		if (!camera && !specular && light >= 0)
 			w = rd_sample_power_heuristic(rb->pdf_bsdf[i], rd_light_pdf(s, r->tree, (size_t)light, org, p));
 		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(beta, le), w));
@@ -446,6 +471,12 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	if (bs.delta)
 		flags |= RD_PATH_SPECULAR;
 	rd_raybuf_set_beta(rb, i, beta);
+	/* the spread a lobe adds: none for a delta lobe, the diffuse angle
+	 * for diffuse and coated lobes, scaled by GGX alpha for rough ones */
+	cone_bounce(rb, i, bs.delta ? 0.0f
+			: (bsdf.kind == RD_BSDF_LAMBERT || bsdf.kind == RD_BSDF_PLASTIC)
+				? RD_CONE_DIFFUSE
+				: RD_CONE_DIFFUSE * fminf(1.0f, bsdf.alpha));
 	rd_raybuf_set_ray(rb, i, offset_point(p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng)), wi, 0.0f,
 			  INFINITY);
 	rb->pdf_bsdf[i] = bs.pdf;
@@ -475,9 +506,10 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 		rb->flags[i] = RD_PATH_DONE;
 		return;
 	}
-	const struct rd_material *m = &s->materials[s->tri_material[prim]];
+	const struct rd_tri_shade *ts = &s->tri_shade[prim];
+	const struct rd_material *m = &s->materials[ts->material];
 	rd_vec3 p = rd_v3_add(rd_raybuf_org(rb, i), rd_v3_scale(rd_raybuf_dir(rb, i), rb->tfar[i]));
-	if (rd_material_is_plain_lambert(m) && !(s->tri_flags[prim] & RD_TRI_NORMALS) &&
+	if (rd_material_is_plain_lambert(m) && !(ts->flags & RD_TRI_NORMALS) &&
 	    !(rb->flags[i] & RD_PATH_WAS_CAMERA) && (rb->depth[i] >> 16) == 0)
 		shade_lambert(r, i, cs, m, p);
 	else
@@ -517,10 +549,22 @@ static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_s
 	rd_trace_closest_camera(r->rtscene, rb, b, e);
 	rd_trace_closest_bounce(r->rtscene, rb, b, e, (int)r->set.trace_mode);
 
-	/* Shade */
-	for (size_t i = b; i < e; i++)
+	/* Shade. Hits land on random triangles: fetch each one's record 16
+	 * slots ahead and, once that is in, its vertex normals 8 ahead, so
+	 * the misses overlap instead of stalling one by one. */
+	const struct rd_scene *sc = r->scene;
+	for (size_t i = b; i < e; i++) {
+		if (i + 16 < e && rb->hit_prim[i + 16] != RD_RAYBUF_NO_HIT)
+			__builtin_prefetch(&sc->tri_shade[rb->hit_prim[i + 16]]);
+		if (i + 8 < e && rb->hit_prim[i + 8] != RD_RAYBUF_NO_HIT && sc->normals) {
+			const struct rd_tri_shade *ts = &sc->tri_shade[rb->hit_prim[i + 8]];
+			if (ts->flags & RD_TRI_NORMALS)
+				for (int k = 0; k < 3; k++)
+					__builtin_prefetch(sc->normals + 3 * (size_t)ts->idx[k]);
+		}
 		if (rb->flags[i] & RD_PATH_ALIVE)
 			shade(r, i, cs);
+	}
 
 	/* Shadow rays; unoccluded ones add their light */
 	rd_trace_shadow(r->rtscene, rb, b, e, (int)r->set.trace_mode);
@@ -555,6 +599,10 @@ static void chunk_task(void *ctx, int task, int worker)
 
 	memset(&cs->c, 0, sizeof(cs->c));
 	cs->started = 0;
+	/* the tail of a sync pass: a chunk whose paths have all ended has
+	 * nothing to scan until the next pass */
+	if (r->set.regen == RD_REGEN_SYNC && !r->new_pass && cs->alive == 0)
+		return;
 	for (int k = 0; k < r->set.bounces_per_tick; k++)
 		step_chunk(r, b, e, cs);
 	cs->alive = 0;
@@ -570,12 +618,14 @@ uint64_t rd_renderer_tick(struct rd_renderer *r, struct rd_pool *pool, int allow
 				return 0;
 			memset(r->rb.flags, RD_PATH_NEW, r->nslots);
 			r->passes++;
+			r->new_pass = 1;
 		}
 		r->allow_new = 0;
 	} else {
 		r->allow_new = allow_new;
 	}
 	rd_pool_run(pool, (int)r->nchunks, chunk_task, r);
+	r->new_pass = 0;
 
 	/* Reduce in chunk order, so counts do not depend on the threads */
 	r->alive = 0;

@@ -39,6 +39,10 @@ struct rd_raybuf {
 	float *beta_r, *beta_g, *beta_b; /* throughput */
 	float *rad_r, *rad_g, *rad_b;    /* radiance gathered so far */
 	float *pdf_bsdf;                 /* solid-angle pdf of the last BSDF sample */
+	/* ray cone (Akenine-Möller et al. 2019, "Texture Level of Detail
+	 * Strategies for Real-Time Ray Tracing"): width at the ray's origin
+	 * (m) and spread angle (rad), for texture filtering */
+	float *cone_w, *cone_s;
 	uint32_t *pixel, *sample;
 	uint32_t *depth; /* bounces (low 16 bits), alpha pass-throughs at this depth (high 16) */
 	uint8_t *flags;

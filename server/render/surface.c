@@ -17,23 +17,26 @@ static void srgb_lut_init(void)
 	}
 }
 
-static void texel(const struct rd_texture *t, int x, int y, float out[4])
+static void texel(const struct rd_texture *t, const unsigned char *px8, int w, int x, int y,
+		  float out[4])
 {
-	size_t i = 4 * ((size_t)y * (size_t)t->width + (size_t)x);
+	size_t i = 4 * ((size_t)y * (size_t)w + (size_t)x);
 	if (t->rgbaf) {
 		for (int c = 0; c < 4; c++)
 			out[c] = t->rgbaf[i + (size_t)c];
 		return;
 	}
 	for (int c = 0; c < 3; c++)
-		out[c] = t->srgb ? srgb_lut[t->rgba8[i + (size_t)c]] : t->rgba8[i + (size_t)c] / 255.0f;
-	out[3] = t->rgba8[i + 3] / 255.0f;
+		out[c] = t->srgb ? srgb_lut[px8[i + (size_t)c]] : px8[i + (size_t)c] / 255.0f;
+	out[3] = px8[i + 3] / 255.0f;
 }
 
-void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float out[4])
+void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw,
+		       float out[4])
 {
 	const struct rd_texture *t;
 	float a[4], b[4], c[4], d[4];
+	int level = 0, w, h;
 
 	out[0] = out[1] = out[2] = out[3] = 1.0f;
 	if (tex == 0 || tex > scene->ntextures)
@@ -44,22 +47,36 @@ void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, floa
 	pthread_once(&srgb_once, srgb_lut_init);
 	if (!isfinite(u) || !isfinite(v))
 		u = v = 0;
+	/* the mip level whose texels are no larger than the footprint (the
+	 * sharper of the two around it: a converging image stays sharp) */
+	if (t->nlevels > 1 && fw > 0) {
+		float texels = fw * (float)(t->width > t->height ? t->width : t->height);
+		if (texels >= 2.0f) {
+			int e;
+			frexpf(texels, &e); /* texels in [2^(e-1), 2^e) */
+			level = e - 1 < t->nlevels - 1 ? e - 1 : t->nlevels - 1;
+		}
+	}
+	w = t->nlevels > 0 ? t->level_w[level] : t->width;
+	h = t->nlevels > 0 ? t->level_h[level] : t->height;
+	const unsigned char *px8 = t->rgba8 ? t->rgba8 + (t->nlevels > 0 ? t->level_off[level] : 0) : NULL;
 	/* repeat wrapping; texel centres at half-integers; v = 0 is the
 	 * bottom row (OpenGL's and assimp's convention; images are stored top
 	 * row first) */
-	float x = (u - floorf(u)) * (float)t->width - 0.5f;
-	float y = (1.0f - (v - floorf(v))) * (float)t->height - 0.5f;
+	float x = (u - floorf(u)) * (float)w - 0.5f;
+	float y = (1.0f - (v - floorf(v))) * (float)h - 0.5f;
 	int x0 = (int)floorf(x), y0 = (int)floorf(y);
 	float fx = x - (float)x0, fy = y - (float)y0;
 	int x1 = x0 + 1, y1 = y0 + 1;
-	x0 = (x0 % t->width + t->width) % t->width;
-	x1 = (x1 % t->width + t->width) % t->width;
-	y0 = (y0 % t->height + t->height) % t->height;
-	y1 = (y1 % t->height + t->height) % t->height;
-	texel(t, x0, y0, a);
-	texel(t, x1, y0, b);
-	texel(t, x0, y1, c);
-	texel(t, x1, y1, d);
+	/* x, y are in [-0.5, side - 0.5]: one step of wrapping suffices */
+	x0 = x0 < 0 ? x0 + w : (x0 >= w ? x0 - w : x0);
+	x1 = x1 >= w ? x1 - w : x1;
+	y0 = y0 < 0 ? y0 + h : (y0 >= h ? y0 - h : y0);
+	y1 = y1 >= h ? y1 - h : y1;
+	texel(t, px8, w, x0, y0, a);
+	texel(t, px8, w, x1, y0, b);
+	texel(t, px8, w, x0, y1, c);
+	texel(t, px8, w, x1, y1, d);
 	for (int k = 0; k < 4; k++)
 		out[k] = (1 - fy) * ((1 - fx) * a[k] + fx * b[k]) + fy * ((1 - fx) * c[k] + fx * d[k]);
 }
@@ -79,21 +96,28 @@ static rd_vec3 vattr3(const float *a, const uint32_t *idx, float w0, float w1, f
 }
 
 void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
-		     rd_vec3 p, float bu, float bv, rd_vec3 dir, const struct rd_material *m)
+		     rd_vec3 p, float bu, float bv, rd_vec3 dir, float cone_width,
+		     const struct rd_material *m)
 {
-	const uint32_t *idx = scene->indices + 3 * (size_t)prim;
-	uint8_t flags = scene->tri_flags[prim];
+	const struct rd_tri_shade *ts = &scene->tri_shade[prim];
+	const uint32_t *idx = ts->idx;
+	uint8_t flags = ts->flags;
 	float w0 = 1.0f - bu - bv;
-	rd_vec3 n = scene->tri_normal[prim];
+	rd_vec3 n = ts->n;
 
 	s->p = p;
 	s->front = rd_v3_dot(dir, n) < 0;
 	s->ng = s->front ? n : rd_v3_neg(n);
 	s->u = s->v = 0;
+	s->uv_fw = 0;
 	if (flags & RD_TRI_UVS) {
-		const float *a = scene->uvs;
-		s->u = w0 * a[2 * idx[0]] + bu * a[2 * idx[1]] + bv * a[2 * idx[2]];
-		s->v = w0 * a[2 * idx[0] + 1] + bu * a[2 * idx[1] + 1] + bv * a[2 * idx[2] + 1];
+		/* the cone's footprint, stretched on a slanted surface (at most 4x:
+		 * an isotropic filter blurs grazing views along the short axis) */
+		float c = fmaxf(fabsf(rd_v3_dot(dir, n)), 0.25f);
+		s->uv_fw = cone_width / c * ts->uv_scale;
+		const float *a = ts->uv;
+		s->u = w0 * a[0] + bu * a[2] + bv * a[4];
+		s->v = w0 * a[1] + bu * a[3] + bv * a[5];
 	}
 	rd_vec3 ns = s->ng;
 	if (flags & RD_TRI_NORMALS) {
@@ -108,7 +132,7 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 	if (m->tex_normal && (flags & RD_TRI_UVS)) {
 		float tn[4];
 		rd_vec3 t, bt;
-		rd_texture_sample(scene, m->tex_normal, s->u, s->v, tn);
+		rd_texture_sample(scene, m->tex_normal, s->u, s->v, s->uv_fw, tn);
 		rd_vec3 d = rd_v3((2 * tn[0] - 1) * m->normal_scale, (2 * tn[1] - 1) * m->normal_scale,
 				  2 * tn[2] - 1);
 		if (flags & RD_TRI_TANGENTS) {
@@ -133,10 +157,11 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 
 /* An RGB texel of tex taken into the rendering space (textures hold sRGB
  * primaries), negatives clamped; a[3] gets the alpha when a is not NULL. */
-static rd_vec3 texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, float v, float *a)
+static rd_vec3 texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, float v,
+			   float fw, float *a)
 {
 	float t4[4];
-	rd_texture_sample(scene, tex, u, v, t4);
+	rd_texture_sample(scene, tex, u, v, fw, t4);
 	rd_vec3 t = rd_v3(t4[0], t4[1], t4[2]);
 	if (scene->tex_convert) {
 		t = rd_color_apply(scene->tex_to_space, t);
@@ -156,19 +181,22 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 	float rough = m->roughness, metal = m->metallic;
 
 	if (m->tex_base) {
-		rd_vec3 t = texture_rgb(scene, m->tex_base, s->u, s->v, &base_alpha);
+		/* a cut-out decides on the full-resolution alpha: averaged
+		 * alpha thins foliage at a distance */
+		float fw = m->alpha_mode == RD_ALPHA_MASK ? 0.0f : s->uv_fw;
+		rd_vec3 t = texture_rgb(scene, m->tex_base, s->u, s->v, fw, &base_alpha);
 		albedo = rd_v3_mul(albedo, rd_v3(fminf(t.x, 1), fminf(t.y, 1), fminf(t.z, 1)));
 	}
 	if (m->tex_mr) {
 		float mr[4];
-		rd_texture_sample(scene, m->tex_mr, s->u, s->v, mr);
+		rd_texture_sample(scene, m->tex_mr, s->u, s->v, s->uv_fw, mr);
 		rough *= mr[1];
 		metal *= mr[2];
 	}
 	*alpha = m->alpha_mode == RD_ALPHA_OPAQUE ? 1.0f : m->alpha * base_alpha;
 	*emission = m->radiance;
 	if (m->tex_emissive)
-		*emission = rd_v3_mul(*emission, texture_rgb(scene, m->tex_emissive, s->u, s->v, NULL));
+		*emission = rd_v3_mul(*emission, texture_rgb(scene, m->tex_emissive, s->u, s->v, s->uv_fw, NULL));
 
 	bsdf->albedo = albedo;
 	bsdf->alpha = rough * rough;

@@ -16,13 +16,16 @@ struct rd_surface {
 	rd_vec3 ns;    /* unit shading normal, in ng's hemisphere */
 	rd_vec3 t, b;  /* tangent frame around ns */
 	float u, v;    /* texture coordinates (0 when the mesh has none) */
+	float uv_fw;   /* texture filter width in uv units (0: the finest level) */
 	int front;     /* the ray hit the side the triangle normal points to */
 };
 
 /* Fills s for triangle prim hit at p with Embree barycentrics (bu, bv)
- * by a ray of direction dir. Normal maps of m are applied. */
+ * by a ray of direction dir whose ray cone is cone_width wide there (m;
+ * 0: textures at full resolution). Normal maps of m are applied. */
 void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
-		     rd_vec3 p, float bu, float bv, rd_vec3 dir, const struct rd_material *m);
+		     rd_vec3 p, float bu, float bv, rd_vec3 dir, float cone_width,
+		     const struct rd_material *m);
 
 /* The material at s: its BSDF (a metal/rough PBR material picks metal,
  * glass or plastic with probability metallic / transmission using u_lobe,
@@ -37,8 +40,11 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 int rd_material_is_plain_lambert(const struct rd_material *m);
 
 /* Bilinear lookup with wrapping of texture index+1 `tex` at (u, v), in
- * linear values (sRGB textures decoded); (1,1,1,1) when tex is 0. */
-void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float out[4]);
+ * linear values (sRGB textures decoded); (1,1,1,1) when tex is 0. fw is
+ * the filter width in uv units: the lookup reads the mip level whose
+ * texels are at most fw wide (0: level 0). */
+void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw,
+		       float out[4]);
 
 /* World direction to and from the local frame (t, b, ns). */
 static inline rd_vec3 rd_surface_to_local(const struct rd_surface *s, rd_vec3 w)

@@ -207,7 +207,8 @@ enum rd_status rd_scene_builder_add_texture(struct rd_scene_builder *b, struct r
 					    uint32_t *index, struct rd_error *err)
 {
 	struct rd_scene *s = b->scene;
-	if (grow((void **)&s->textures, &b->cap_textures, s->ntextures + 1, sizeof(*t), err)) {
+	if (rd_scene__texture_mips(t, err) ||
+	    grow((void **)&s->textures, &b->cap_textures, s->ntextures + 1, sizeof(*t), err)) {
 		rd_free(t->rgba8);
 		rd_free(t->rgbaf);
 		t->rgba8 = NULL;
@@ -338,13 +339,24 @@ static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *
 
 	s->tri_light = rd_calloc(s->ntriangles ? s->ntriangles : 1, sizeof(int32_t));
 	s->tri_normal = rd_calloc(s->ntriangles ? s->ntriangles : 1, sizeof(rd_vec3));
-	if (!s->tri_light || !s->tri_normal)
+	s->tri_uv_scale = rd_calloc(s->ntriangles ? s->ntriangles : 1, sizeof(float));
+	if (!s->tri_light || !s->tri_normal || !s->tri_uv_scale)
 		return rd_error_set(err, RD_ERR_NOMEM, "out of memory building lights");
 	for (size_t t = 0; t < s->ntriangles; t++) {
 		rd_vec3 v0 = vertex(s, t, 0), v1 = vertex(s, t, 1), v2 = vertex(s, t, 2);
 		rd_vec3 c = rd_v3_cross(rd_v3_sub(v1, v0), rd_v3_sub(v2, v0));
 		s->tri_normal[t] = rd_v3_norm(c);
 		s->tri_light[t] = -1;
+		if ((s->tri_flags[t] & RD_TRI_UVS) && s->uvs) {
+			const uint32_t *ix = s->indices + 3 * t;
+			const float *a = s->uvs + 2 * (size_t)ix[0], *bb = s->uvs + 2 * (size_t)ix[1];
+			const float *cc = s->uvs + 2 * (size_t)ix[2];
+			double uva = fabs((double)(bb[0] - a[0]) * (cc[1] - a[1]) -
+					  (double)(cc[0] - a[0]) * (bb[1] - a[1]));
+			double wa = rd_v3_len(c);
+			float k = wa > 0 ? (float)sqrt(uva / wa) : 0.0f;
+			s->tri_uv_scale[t] = isfinite(k) ? k : 0.0f;
+		}
 	}
 	for (size_t t = 0; t < s->ntriangles; t++) {
 		const struct rd_material *m = &s->materials[s->tri_material[t]];
@@ -461,6 +473,30 @@ static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *
 	return RD_OK;
 }
 
+static enum rd_status build_tri_shade(struct rd_scene *s, struct rd_error *err)
+{
+	s->tri_shade = rd_aligned_alloc((s->ntriangles ? s->ntriangles : 1) * sizeof(*s->tri_shade));
+	if (!s->tri_shade)
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for triangle records");
+	for (size_t t = 0; t < s->ntriangles; t++) {
+		struct rd_tri_shade *ts = &s->tri_shade[t];
+		memset(ts, 0, sizeof(*ts));
+		ts->n = s->tri_normal[t];
+		ts->material = s->tri_material[t];
+		ts->light = s->tri_light[t];
+		ts->flags = s->tri_flags[t];
+		ts->uv_scale = s->tri_uv_scale[t];
+		for (int k = 0; k < 3; k++) {
+			ts->idx[k] = s->indices[3 * t + (size_t)k];
+			if ((ts->flags & RD_TRI_UVS) && s->uvs) {
+				ts->uv[2 * k] = s->uvs[2 * (size_t)ts->idx[k]];
+				ts->uv[2 * k + 1] = s->uvs[2 * (size_t)ts->idx[k] + 1];
+			}
+		}
+	}
+	return RD_OK;
+}
+
 enum rd_status rd_scene_builder_finish(struct rd_scene_builder *b, struct rd_scene **out,
 				       struct rd_error *err)
 {
@@ -468,6 +504,8 @@ enum rd_status rd_scene_builder_finish(struct rd_scene_builder *b, struct rd_sce
 
 	*out = NULL;
 	st = build_lights(b, err);
+	if (!st)
+		st = build_tri_shade(b->scene, err);
 	if (st)
 		return st;
 	*out = b->scene;
@@ -507,6 +545,8 @@ void rd_scene_destroy(struct rd_scene *s)
 	rd_free(s->tri_material);
 	rd_free(s->tri_light);
 	rd_free(s->tri_normal);
+	rd_free(s->tri_uv_scale);
+	rd_aligned_free(s->tri_shade);
 	rd_free(s->materials);
 	rd_free(s->lights);
 	rd_free(s->light_cdf);

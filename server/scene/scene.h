@@ -62,16 +62,37 @@ struct rd_material {
 
 /* An image a material samples. 8-bit textures keep their bytes (RGBA8) with
  * a flag for the sRGB curve; HDR images (environment maps) are RGBA float. */
+#define RD_TEX_MAX_LEVELS 16 /* a 16384 side has 15 halvings */
 struct rd_texture {
 	char name[256];
 	int width, height;
 	int srgb;
-	unsigned char *rgba8; /* 4 per pixel, or NULL */
-	float *rgbaf;         /* 4 per pixel, or NULL */
+	unsigned char *rgba8; /* 4 per pixel, or NULL; level 0 then its mips */
+	float *rgbaf;         /* 4 per pixel, or NULL (one level) */
+	/* mip levels of rgba8 (2x2 box filter, in linear light for sRGB
+	 * textures): level k is level_w[k] x level_h[k] at rgba8 +
+	 * level_off[k]; nlevels 1 for float images */
+	int nlevels;
+	int level_w[RD_TEX_MAX_LEVELS], level_h[RD_TEX_MAX_LEVELS];
+	size_t level_off[RD_TEX_MAX_LEVELS];
 };
 
 /* Per-triangle flags: which vertex attributes the triangle's vertices carry. */
 enum { RD_TRI_NORMALS = 1u << 0, RD_TRI_UVS = 1u << 1, RD_TRI_TANGENTS = 1u << 2 };
+
+/* A triangle as the shading kernels read it: a hit costs one cache miss
+ * here instead of one in each per-triangle array. */
+struct rd_tri_shade {
+	rd_vec3 n;          /* unit geometric normal */
+	uint32_t material;
+	uint32_t idx[3];    /* vertex indices */
+	float uv[6];        /* texture coordinates of the three vertices (0 without) */
+	float uv_scale;     /* tri_uv_scale */
+	int32_t light;      /* tri_light */
+	uint8_t flags;      /* RD_TRI_* */
+	uint8_t pad[3];
+};
+_Static_assert(sizeof(struct rd_tri_shade) == 64, "one cache line a triangle");
 
 enum rd_light_kind {
 	RD_LIGHT_RECT = 1, /* area lights made of scene triangles */
@@ -144,6 +165,12 @@ struct rd_scene {
 	uint32_t *tri_material; /* material index per triangle */
 	int32_t *tri_light;     /* light index per triangle, -1 if not emitting */
 	rd_vec3 *tri_normal;    /* unit (v1 - v0) x (v2 - v0) per triangle */
+	/* sqrt(uv area / world area) per triangle: texture-space units per
+	 * metre, for mip selection from a ray cone's width; 0 without uvs */
+	float *tri_uv_scale;
+	/* what shading reads of a triangle, one cache line each (built by
+	 * rd_scene_builder_finish from the arrays above; 64-byte aligned) */
+	struct rd_tri_shade *tri_shade;
 
 	size_t nmaterials;
 	struct rd_material *materials;

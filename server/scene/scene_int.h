@@ -77,6 +77,11 @@ enum rd_status rd_scene__add_texture_rgba8(struct rd_scene_builder *b, const cha
 					   unsigned flags, uint32_t *index_plus_1,
 					   struct rd_error *err);
 
+/* Fills t's mip chain: an RGBA8 image gets its levels appended to rgba8
+ * (reallocated; 2x2 box filter down to 1x1, averaged in linear light when
+ * t->srgb), a float image one level. RD_ERR_NOMEM leaves t as it was. */
+enum rd_status rd_scene__texture_mips(struct rd_texture *t, struct rd_error *err);
+
 /* rd_scene_builder_warn, unless the same message is already kept. */
 void rd_scene__warn_once(struct rd_scene_builder *b, const char *fmt, ...)
 	__attribute__((format(printf, 2, 3)));

@@ -2,6 +2,8 @@
  * (8-bit RGBA, .hdr as float RGBA), bump maps turned into normal maps, each
  * image loaded once per scene however many materials use it. scene/ */
 #include <errno.h>
+#include <math.h>
+#include <pthread.h>
 #include <stb_image.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -76,6 +78,88 @@ static void bump_to_normal(unsigned char *rgba, int w, int h, float strength, fl
 			o[3] = 255;
 		}
 	}
+}
+
+/* --- mip levels --- */
+
+static float srgb_decode_lut[256];
+
+static void srgb_decode_lut_init(void)
+{
+	for (int i = 0; i < 256; i++) {
+		float c = (float)i / 255.0f;
+		srgb_decode_lut[i] = c <= 0.04045f ? c / 12.92f : powf((c + 0.055f) / 1.055f, 2.4f);
+	}
+}
+
+/* The 8-bit sRGB code whose decoded value is nearest to linear x. */
+static unsigned char srgb_nearest(float x)
+{
+	int lo = 0, hi = 255;
+	while (lo < hi) { /* first code with lut >= x */
+		int mid = (lo + hi) / 2;
+		if (srgb_decode_lut[mid] < x)
+			lo = mid + 1;
+		else
+			hi = mid;
+	}
+	if (lo > 0 && x - srgb_decode_lut[lo - 1] < srgb_decode_lut[lo] - x)
+		lo--;
+	return (unsigned char)lo;
+}
+
+enum rd_status rd_scene__texture_mips(struct rd_texture *t, struct rd_error *err)
+{
+	static pthread_once_t once = PTHREAD_ONCE_INIT;
+	int w = t->width, h = t->height, n = 1;
+	size_t total = (size_t)w * (size_t)h * 4;
+
+	t->nlevels = 1;
+	t->level_w[0] = w;
+	t->level_h[0] = h;
+	t->level_off[0] = 0;
+	if (!t->rgba8 || w < 1 || h < 1)
+		return RD_OK;
+	while ((w > 1 || h > 1) && n < RD_TEX_MAX_LEVELS) {
+		w = w > 1 ? w / 2 : 1;
+		h = h > 1 ? h / 2 : 1;
+		t->level_w[n] = w;
+		t->level_h[n] = h;
+		t->level_off[n] = total;
+		total += (size_t)w * (size_t)h * 4;
+		n++;
+	}
+	unsigned char *px = rd_realloc(t->rgba8, total);
+	if (!px)
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for the mip levels of %s", t->name);
+	t->rgba8 = px;
+	t->nlevels = n;
+	pthread_once(&once, srgb_decode_lut_init);
+	for (int k = 1; k < n; k++) {
+		const unsigned char *src = px + t->level_off[k - 1];
+		unsigned char *dst = px + t->level_off[k];
+		int sw = t->level_w[k - 1], sh = t->level_h[k - 1];
+		for (int y = 0; y < t->level_h[k]; y++)
+			for (int x = 0; x < t->level_w[k]; x++) {
+				/* the 2x2 block, clamped where an odd side has no pair */
+				int x0 = 2 * x < sw ? 2 * x : sw - 1, y0 = 2 * y < sh ? 2 * y : sh - 1;
+				int x1 = x0 + 1 < sw ? x0 + 1 : x0, y1 = y0 + 1 < sh ? y0 + 1 : y0;
+				const unsigned char *q[4] = {
+					src + 4 * ((size_t)y0 * sw + x0), src + 4 * ((size_t)y0 * sw + x1),
+					src + 4 * ((size_t)y1 * sw + x0), src + 4 * ((size_t)y1 * sw + x1)};
+				unsigned char *o = dst + 4 * ((size_t)y * t->level_w[k] + x);
+				for (int c = 0; c < 4; c++) {
+					if (t->srgb && c < 3) {
+						float a = 0.25f * (srgb_decode_lut[q[0][c]] + srgb_decode_lut[q[1][c]] +
+								   srgb_decode_lut[q[2][c]] + srgb_decode_lut[q[3][c]]);
+						o[c] = srgb_nearest(a);
+					} else {
+						o[c] = (unsigned char)((q[0][c] + q[1][c] + q[2][c] + q[3][c] + 2) / 4);
+					}
+				}
+			}
+	}
+	return RD_OK;
 }
 
 /* Checks an image's size against the caps; 0 when it fits. */
