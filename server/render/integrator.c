@@ -220,6 +220,7 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 		d = rd_v3_norm(rd_v3_sub(focus, o));
 	}
 	rd_raybuf_set_ray(rb, i, o, d, 0.0f, INFINITY);
+	rd_raybuf_set_vertex(rb, i, o);
 	rd_raybuf_set_beta(rb, i, rd_v3(1, 1, 1));
 	rb->rad_r[i] = rb->rad_g[i] = rb->rad_b[i] = 0;
 	rb->depth[i] = 0;
@@ -328,6 +329,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	}
 	rd_raybuf_set_beta(rb, i, beta);
 	rd_raybuf_set_ray(rb, i, po, wo, 0.0f, INFINITY);
+	rd_raybuf_set_vertex(rb, i, p);
 	cone_bounce(rb, i, RD_CONE_DIFFUSE);
 	rb->pdf_bsdf[i] = pdf;
 	rb->depth[i] = depth + 1;
@@ -347,11 +349,11 @@ static void pass_through(struct rd_renderer *r, size_t i, rd_vec3 p, rd_vec3 dir
 	cone_bounce(rb, i, 0.0f);
 	rd_raybuf_set_ray(rb, i, offset_point(p, dir), dir, 0.0f, INFINITY);
 	rb->depth[i] = (rb->depth[i] & 0xffffu) | (t << 16);
-	/* Shadow rays stop at cut-outs, so next-event estimation cannot reach
-	 * what lies behind one: the emitter found through it takes the whole
-	 * weight, as after a delta bounce. */
+	/* Shadow rays see through the same cut-outs (trace.c's filter), so
+	 * an emitter found past one is MIS-weighted as usual, from the last
+	 * vertex (vtx, which a pass-through keeps). */
 	rb->flags[i] &= (uint8_t)~RD_PATH_CAMERA;
-	rb->flags[i] |= RD_PATH_ALIVE | RD_PATH_SPECULAR;
+	rb->flags[i] |= RD_PATH_ALIVE;
 }
 
 /* The general kernel: interpolated and mapped normals, textures, every
@@ -364,7 +366,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	uint32_t prim = rb->hit_prim[i], depth = rb->depth[i] & 0xffffu, tc = rb->depth[i] >> 16;
 	uint32_t px = rb->pixel[i], sample = rb->sample[i] - 1;
 	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
-	rd_vec3 org = rd_raybuf_org(rb, i);
+	rd_vec3 org = rd_raybuf_vertex(rb, i); /* the last vertex, not the last cut-out */
 	enum rd_sampler_kind sk = r->set.sampler;
 	uint32_t ph = rd_sampler_pixel_hash(r->set.seed, px);
 	int camera = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA);
@@ -378,10 +380,11 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 3), lobe);
 	rd_surface_material(&sf, s, m, lobe[0], &bsdf, &le, &alpha);
 
-	/* Alpha: cut out (mask) or stochastically transparent (blend) */
-	if (alpha < 1.0f) {
+	/* Alpha: cut out (mask) or stochastically transparent (blend), the
+	 * same test shadow rays make (trace.c) */
+	if (s->tri_shade[prim].flags & RD_TRI_ALPHA) {
 		rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 4), ua);
-		if (m->alpha_mode == RD_ALPHA_MASK ? alpha < m->alpha_cutoff : ua[0] >= alpha) {
+		if (rd_surface_transparent(s, prim, rb->hit_u[i], rb->hit_v[i], ua[0])) {
 			if (camera)
 				rb->flags[i] |= RD_PATH_WAS_CAMERA;
 			pass_through(r, i, p, dir);
@@ -479,6 +482,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 				: RD_CONE_DIFFUSE * fminf(1.0f, bsdf.alpha));
 	rd_raybuf_set_ray(rb, i, offset_point(p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng)), wi, 0.0f,
 			  INFINITY);
+	rd_raybuf_set_vertex(rb, i, p);
 	rb->pdf_bsdf[i] = bs.pdf;
 	rb->depth[i] = depth + 1;
 	rb->flags[i] = flags;
@@ -497,7 +501,8 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 		rd_vec3 l = s->env ? rd_v3(0, 0, 0) : s->background;
 		if (s->nsuns || s->env) {
 			float pl;
-			rd_vec3 sun = rd_light_sun_radiance(s, r->tree, rd_raybuf_org(rb, i), rd_raybuf_dir(rb, i), &pl);
+			rd_vec3 sun = rd_light_sun_radiance(s, r->tree, rd_raybuf_vertex(rb, i),
+							    rd_raybuf_dir(rb, i), &pl);
 			int direct = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA | RD_PATH_SPECULAR);
 			float w = direct ? 1.0f : rd_sample_power_heuristic(rb->pdf_bsdf[i], pl);
 			l = rd_v3_add(l, rd_v3_scale(sun, w));
@@ -567,7 +572,7 @@ static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_s
 	}
 
 	/* Shadow rays; unoccluded ones add their light */
-	rd_trace_shadow(r->rtscene, rb, b, e, (int)r->set.trace_mode);
+	rd_trace_shadow(r->rtscene, r->scene, rb, b, e, (int)r->set.trace_mode);
 	for (size_t i = b; i < e; i++) {
 		if (!(rb->flags[i] & RD_PATH_SHADOW))
 			continue;

@@ -12,7 +12,7 @@ enum rd_status rd_raybuf_init(struct rd_raybuf *rb, size_t n, struct rd_error *e
 	float **f32[] = {&rb->org_x, &rb->org_y, &rb->org_z, &rb->dir_x, &rb->dir_y,
 			 &rb->dir_z, &rb->tnear, &rb->tfar, &rb->hit_u, &rb->hit_v,
 			 &rb->beta_r, &rb->beta_g, &rb->beta_b, &rb->rad_r, &rb->rad_g,
-			 &rb->rad_b, &rb->pdf_bsdf, &rb->cone_w, &rb->cone_s, &rb->sh_org_x, &rb->sh_org_y,
+			 &rb->rad_b, &rb->pdf_bsdf, &rb->cone_w, &rb->cone_s, &rb->vtx_x, &rb->vtx_y, &rb->vtx_z, &rb->sh_org_x, &rb->sh_org_y,
 			 &rb->sh_org_z, &rb->sh_dir_x, &rb->sh_dir_y, &rb->sh_dir_z,
 			 &rb->sh_tfar, &rb->sh_r, &rb->sh_g, &rb->sh_b};
 	uint32_t **u32[] = {&rb->hit_prim, &rb->pixel, &rb->sample, &rb->depth};

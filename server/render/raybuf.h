@@ -43,6 +43,10 @@ struct rd_raybuf {
 	 * Strategies for Real-Time Ray Tracing"): width at the ray's origin
 	 * (m) and spread angle (rad), for texture filtering */
 	float *cone_w, *cone_s;
+	/* the path's last scattering vertex (the camera for camera rays):
+	 * where MIS weights are taken, even past alpha cut-outs, whose
+	 * pass-throughs move the ray origin but are not vertices */
+	float *vtx_x, *vtx_y, *vtx_z;
 	uint32_t *pixel, *sample;
 	uint32_t *depth; /* bounces (low 16 bits), alpha pass-throughs at this depth (high 16) */
 	uint8_t *flags;
@@ -71,6 +75,14 @@ static inline void rd_raybuf_set_ray(struct rd_raybuf *rb, size_t i, rd_vec3 o, 
 	rb->dir_x[i] = d.x; rb->dir_y[i] = d.y; rb->dir_z[i] = d.z;
 	rb->tnear[i] = tnear;
 	rb->tfar[i] = tfar;
+}
+static inline rd_vec3 rd_raybuf_vertex(const struct rd_raybuf *rb, size_t i)
+{
+	return rd_v3(rb->vtx_x[i], rb->vtx_y[i], rb->vtx_z[i]);
+}
+static inline void rd_raybuf_set_vertex(struct rd_raybuf *rb, size_t i, rd_vec3 p)
+{
+	rb->vtx_x[i] = p.x; rb->vtx_y[i] = p.y; rb->vtx_z[i] = p.z;
 }
 static inline rd_vec3 rd_raybuf_beta(const struct rd_raybuf *rb, size_t i)
 {

@@ -155,6 +155,27 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 	rd_v3_basis(ns, &s->t, &s->b);
 }
 
+int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu, float bv,
+			   float u)
+{
+	const struct rd_tri_shade *ts = &scene->tri_shade[prim];
+	const struct rd_material *m = &scene->materials[ts->material];
+	float alpha = m->alpha;
+
+	if (m->alpha_mode == RD_ALPHA_OPAQUE)
+		return 0;
+	if (m->tex_base && (ts->flags & RD_TRI_UVS)) {
+		/* the full-resolution alpha, whatever the ray's cone: shadow rays
+		 * have none, and both must see the same surface */
+		float w0 = 1.0f - bu - bv, t4[4];
+		const float *a = ts->uv;
+		rd_texture_sample(scene, m->tex_base, w0 * a[0] + bu * a[2] + bv * a[4],
+				  w0 * a[1] + bu * a[3] + bv * a[5], 0.0f, t4);
+		alpha *= t4[3];
+	}
+	return m->alpha_mode == RD_ALPHA_MASK ? alpha < m->alpha_cutoff : u >= alpha;
+}
+
 /* An RGB texel of tex taken into the rendering space (textures hold sRGB
  * primaries), negatives clamped; a[3] gets the alpha when a is not NULL. */
 static rd_vec3 texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, float v,

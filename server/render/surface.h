@@ -35,6 +35,14 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 			 const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
 			 rd_vec3 *emission, float *alpha);
 
+/* Whether a ray passes through triangle prim at barycentrics (bu, bv):
+ * for a cut-out (mask) material when its alpha is below the cutoff, for a
+ * blended one with probability 1 - alpha, decided by u in [0, 1). Paths and
+ * shadow rays both ask this, so next-event estimation sees through exactly
+ * the surfaces paths pass. Opaque materials: 0. */
+int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu, float bv,
+			   float u);
+
 /* Whether material m needs the general path (textures, vertex normals or a
  * BSDF other than Lambert) rather than the flat Lambert one. */
 int rd_material_is_plain_lambert(const struct rd_material *m);

@@ -7,6 +7,10 @@
 
 #include <embree3/rtcore.h>
 #include <math.h>
+#include <string.h>
+
+#include "core/rng.h"
+#include "render/surface.h"
 
 #define ALIGN64 __attribute__((aligned(64)))
 
@@ -180,11 +184,73 @@ void rd_trace_closest_bounce(void *scene, struct rd_raybuf *rb, size_t begin, si
 		closest_single((RTCScene)scene, rb, begin, end);
 }
 
-static void shadow_single(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
-{
-	struct RTCIntersectContext ctx;
+/* --- shadow rays through alpha materials --- */
 
-	rtcInitIntersectContext(&ctx);
+/* The intersect context with the scene the filter reads (Embree passes
+ * the context pointer to the filter unchanged). */
+struct shadow_ctx {
+	struct RTCIntersectContext ctx; /* first: the filter casts back */
+	const struct rd_scene *scene;
+};
+
+static inline uint32_t float_bits(float f)
+{
+	uint32_t u;
+	memcpy(&u, &f, sizeof(u));
+	return u;
+}
+
+/* RTCRayN / RTCHitN members of lane k of an N-wide packet: Embree's
+ * accessors are C++ only; the layout (rtcore_ray.h) is one array of N per
+ * member, in declaration order (ray: org_x, org_y, org_z, tnear, dir_x, ...;
+ * hit: Ng_x, Ng_y, Ng_z, u, v, primID, ...). */
+#define RAYN_F(ray, n, member, k) (((const float *)(const void *)(ray))[(member) * (n) + (k)])
+#define HITN_F(hit, n, member, k) (((const float *)(const void *)(hit))[(member) * (n) + (k)])
+#define HITN_U32(hit, n, member, k) (((const uint32_t *)(const void *)(hit))[(member) * (n) + (k)])
+enum { RAYN_ORG_X = 0, RAYN_ORG_Y = 1, RAYN_ORG_Z = 2, RAYN_DIR_X = 4 };
+enum { HITN_U = 3, HITN_V = 4, HITN_PRIM = 5 };
+
+/* Rejects hits on the surfaces a path would pass through. Blended surfaces
+ * draw their coin from the ray and the triangle, so the decision does not
+ * depend on threads or packet lanes. */
+static void shadow_filter(const struct RTCFilterFunctionNArguments *args)
+{
+	const struct shadow_ctx *sc = (const struct shadow_ctx *)(const void *)args->context;
+	const struct rd_scene *s = sc->scene;
+	unsigned n = args->N;
+
+	for (unsigned k = 0; k < n; k++) {
+		if (args->valid[k] != -1)
+			continue;
+		uint32_t prim = HITN_U32(args->hit, n, HITN_PRIM, k);
+		if (!(s->tri_shade[prim].flags & RD_TRI_ALPHA))
+			continue;
+		uint32_t h = rd_hash_combine(float_bits(RAYN_F(args->ray, n, RAYN_ORG_X, k)), prim);
+		h = rd_hash_combine(h, float_bits(RAYN_F(args->ray, n, RAYN_ORG_Y, k)));
+		h = rd_hash_combine(h, float_bits(RAYN_F(args->ray, n, RAYN_ORG_Z, k)));
+		h = rd_hash_combine(h, float_bits(RAYN_F(args->ray, n, RAYN_DIR_X, k)));
+		if (rd_surface_transparent(s, prim, HITN_F(args->hit, n, HITN_U, k),
+					   HITN_F(args->hit, n, HITN_V, k), rd_u32_to_unit(h)))
+			args->valid[k] = 0;
+	}
+}
+
+static void shadow_ctx_init(struct shadow_ctx *sc, const struct rd_scene *scene, int coherent)
+{
+	rtcInitIntersectContext(&sc->ctx);
+	sc->ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
+				 : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+	sc->scene = scene;
+	if (scene && scene->has_alpha)
+		sc->ctx.filter = shadow_filter;
+}
+
+static void shadow_single(RTCScene scene, const struct rd_scene *s, struct rd_raybuf *rb,
+			  size_t begin, size_t end)
+{
+	struct shadow_ctx sc;
+
+	shadow_ctx_init(&sc, s, 0);
 	for (size_t i = begin; i < end; i++) {
 		struct RTCRay r;
 		if (!(rb->flags[i] & RD_PATH_SHADOW))
@@ -201,19 +267,19 @@ static void shadow_single(RTCScene scene, struct rd_raybuf *rb, size_t begin, si
 		r.mask = 0xffffffffu;
 		r.id = 0;
 		r.flags = 0;
-		rtcOccluded1(scene, &ctx, &r);
+		rtcOccluded1(scene, &sc.ctx, &r);
 		if (r.tfar == -INFINITY)
 			rb->flags[i] &= (uint8_t)~RD_PATH_SHADOW;
 	}
 }
 
-static void shadow_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
+static void shadow_packet8(RTCScene scene, const struct rd_scene *s, struct rd_raybuf *rb,
+			   size_t begin, size_t end)
 {
-	struct RTCIntersectContext ctx;
+	struct shadow_ctx sc;
 	size_t i = begin;
 
-	rtcInitIntersectContext(&ctx);
-	ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+	shadow_ctx_init(&sc, s, 0);
 	while (i < end) {
 		ALIGN64 struct RTCRay8 r;
 		ALIGN64 int valid[8];
@@ -249,17 +315,18 @@ static void shadow_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, s
 			r.id[k] = (unsigned)k;
 			r.flags[k] = 0;
 		}
-		rtcOccluded8(valid, scene, &ctx, &r);
+		rtcOccluded8(valid, scene, &sc.ctx, &r);
 		for (int k = 0; k < n; k++)
 			if (r.tfar[k] == -INFINITY)
 				rb->flags[slot[k]] &= (uint8_t)~RD_PATH_SHADOW;
 	}
 }
 
-void rd_trace_shadow(void *scene, struct rd_raybuf *rb, size_t begin, size_t end, int mode)
+void rd_trace_shadow(void *rtscene, const struct rd_scene *scene, struct rd_raybuf *rb,
+		     size_t begin, size_t end, int mode)
 {
 	if (mode == 1)
-		shadow_packet8((RTCScene)scene, rb, begin, end);
+		shadow_packet8((RTCScene)rtscene, scene, rb, begin, end);
 	else
-		shadow_single((RTCScene)scene, rb, begin, end);
+		shadow_single((RTCScene)rtscene, scene, rb, begin, end);
 }

@@ -6,6 +6,7 @@
 #include <stddef.h>
 
 #include "render/raybuf.h"
+#include "scene/scene.h"
 
 /* Closest hits for the slots in [begin, end) whose flags contain all of
  * `want` and none of `skip`. Camera rays go as 16-wide packets with the
@@ -17,7 +18,11 @@ void rd_trace_closest_bounce(void *scene, struct rd_raybuf *rb, size_t begin, si
 			     int mode);
 
 /* Occlusion of the pending shadow rays (RD_PATH_SHADOW) in [begin, end):
- * clears RD_PATH_SHADOW on slots whose shadow ray is blocked. */
-void rd_trace_shadow(void *scene, struct rd_raybuf *rb, size_t begin, size_t end, int mode);
+ * clears RD_PATH_SHADOW on slots whose shadow ray is blocked. When scene
+ * has alpha materials (the BVH was built with context filters), hits on
+ * them go through rd_surface_transparent, with a hash of the ray and the
+ * triangle for blended ones. */
+void rd_trace_shadow(void *rtscene, const struct rd_scene *scene, struct rd_raybuf *rb,
+		     size_t begin, size_t end, int mode);
 
 #endif

@@ -74,7 +74,8 @@ enum rd_status rd_accel_build(struct rd_rtdevice *dev, const struct rd_scene *s,
 		goto fail;
 	/* ROBUST: rays must not slip through the shared edges of a closed room;
 	 * build quality HIGH for small scenes, where spatial splits are cheap. */
-	rtcSetSceneFlags(a->scene, RTC_SCENE_FLAG_ROBUST);
+	rtcSetSceneFlags(a->scene, RTC_SCENE_FLAG_ROBUST |
+					   (s->has_alpha ? RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION : 0));
 	rtcSetSceneBuildQuality(a->scene, s->ntriangles < 2000000 ? RTC_BUILD_QUALITY_HIGH
 								  : RTC_BUILD_QUALITY_MEDIUM);
 

@@ -485,6 +485,10 @@ static enum rd_status build_tri_shade(struct rd_scene *s, struct rd_error *err)
 		ts->material = s->tri_material[t];
 		ts->light = s->tri_light[t];
 		ts->flags = s->tri_flags[t];
+		if (s->materials[ts->material].alpha_mode != RD_ALPHA_OPAQUE) {
+			ts->flags |= RD_TRI_ALPHA;
+			s->has_alpha = 1;
+		}
 		ts->uv_scale = s->tri_uv_scale[t];
 		for (int k = 0; k < 3; k++) {
 			ts->idx[k] = s->indices[3 * t + (size_t)k];

@@ -78,7 +78,8 @@ struct rd_texture {
 };
 
 /* Per-triangle flags: which vertex attributes the triangle's vertices carry. */
-enum { RD_TRI_NORMALS = 1u << 0, RD_TRI_UVS = 1u << 1, RD_TRI_TANGENTS = 1u << 2 };
+enum { RD_TRI_NORMALS = 1u << 0, RD_TRI_UVS = 1u << 1, RD_TRI_TANGENTS = 1u << 2,
+       RD_TRI_ALPHA = 1u << 3 /* tri_shade only: its material is cut out or blended */ };
 
 /* A triangle as the shading kernels read it: a hit costs one cache miss
  * here instead of one in each per-triangle array. */
@@ -171,6 +172,7 @@ struct rd_scene {
 	/* what shading reads of a triangle, one cache line each (built by
 	 * rd_scene_builder_finish from the arrays above; 64-byte aligned) */
 	struct rd_tri_shade *tri_shade;
+	int has_alpha; /* some triangle has RD_TRI_ALPHA: shadow rays filter hits */
 
 	size_t nmaterials;
 	struct rd_material *materials;

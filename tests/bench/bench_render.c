@@ -676,7 +676,7 @@ static int time_scans(struct bench *b, struct pieces *p)
 				else if (k == 1)
 					rd_trace_closest_bounce(b->rtscene, &rb, 0, n, (int)b->mode);
 				else
-					rd_trace_shadow(b->rtscene, &rb, 0, n, (int)b->mode);
+					rd_trace_shadow(b->rtscene, b->scene, &rb, 0, n, (int)b->mode);
 			}
 			double t = (rd_time_now() - t0) / ((double)reps * (double)n);
 			if (rep == 0 || t < best[k])

@@ -31,6 +31,7 @@ static int add_face_normals(struct rd_scene *s)
 			n[2] = s->tri_normal[t].z;
 		}
 		s->tri_flags[t] |= RD_TRI_NORMALS;
+		s->tri_shade[t].flags |= RD_TRI_NORMALS; /* what the kernels read */
 	}
 	return 0;
 }
@@ -85,16 +86,17 @@ static void plastic_of_index_one_is_lambert(void)
 	rd_scene_destroy(s);
 }
 
-/* A fully cut-out quad between the camera and the box must not show, and
- * camera rays that pass through it still see emitters directly. */
-static void cutout_at(const rd_vec3 q[4], const char *what)
+/* The Cornell box plus a quad q of a material with the given alpha mode
+ * and opacity (alpha 0 mask: fully cut out). */
+static struct rd_scene *cornell_with_sheet(const rd_vec3 q[4], enum rd_alpha_mode mode,
+					   float alpha)
 {
 	struct rd_scene_builder b;
 	struct rd_error err;
 	struct rd_scene *base = cornell(), *s = NULL;
 	if (!base)
-		return;
-	/* rebuild the Cornell triangles plus the window in a builder */
+		return NULL;
+	/* rebuild the Cornell triangles plus the sheet in a builder */
 	CHECK(rd_scene_builder_init(&b, &err) == RD_OK);
 	for (size_t i = 0; i < base->nmaterials; i++) {
 		uint32_t k;
@@ -102,9 +104,10 @@ static void cutout_at(const rd_vec3 q[4], const char *what)
 	}
 	struct rd_material w;
 	uint32_t wi;
-	rd_material_init(&w, "window", RD_MAT_LAMBERT);
-	w.alpha_mode = RD_ALPHA_MASK;
-	w.alpha = 0.0f;
+	rd_material_init(&w, "sheet", RD_MAT_LAMBERT);
+	w.albedo = rd_v3(0, 0, 0); /* what it does not let through, it absorbs */
+	w.alpha_mode = mode;
+	w.alpha = alpha;
 	CHECK(rd_scene_builder_add_material(&b, &w, &wi, &err) == RD_OK);
 	for (size_t t = 0; t < base->ntriangles; t++) {
 		const float *p = base->positions + 9 * t;
@@ -118,10 +121,20 @@ static void cutout_at(const rd_vec3 q[4], const char *what)
 	if (s) {
 		s->camera = base->camera;
 		s->background = base->background;
+	}
+	rd_scene_destroy(base);
+	return s;
+}
+
+/* A fully cut-out quad between the camera and the box must not show, and
+ * camera rays that pass through it still see emitters directly. */
+static void cutout_at(const rd_vec3 q[4], const char *what)
+{
+	struct rd_scene *s = cornell_with_sheet(q, RD_ALPHA_MASK, 0.0f);
+	if (s) {
 		compare(s, 256, what);
 		rd_scene_destroy(s);
 	}
-	rd_scene_destroy(base);
 }
 
 static void cutout_window_is_invisible(void)
@@ -131,15 +144,73 @@ static void cutout_window_is_invisible(void)
 	cutout_at(q, "cut-out window before the camera");
 }
 
-/* A cut-out sheet just under the light: shadow rays stop at it, so next-
- * event estimation finds nothing through it, and the BSDF rays that pass
- * through it and reach the light take the whole weight — still the same
- * image (unbiased), only noisier. */
+/* A cut-out sheet just under the light: shadow rays pass it as paths do
+ * (the occlusion filter), so the image is the plain box's. */
 static void cutout_under_the_light(void)
 {
 	rd_vec3 q[4] = {rd_v3(0.1f, 0.54f, 0.1f), rd_v3(0.1f, 0.54f, 0.45f),
 			rd_v3(0.45f, 0.54f, 0.45f), rd_v3(0.45f, 0.54f, 0.1f)};
 	cutout_at(q, "cut-out sheet under the light");
+}
+
+/* The floor's mean green over a 32x12 block, relative to ref, with its
+ * standard error (ref's own error included). */
+static double floor_ratio(const struct rt_image *a, const struct rt_image *ref, double *se)
+{
+	double sa = 0, sb = 0, va = 0, vb = 0;
+	for (int y = 52; y < 64; y++)
+		for (int x = 16; x < 48; x++) {
+			size_t i = (size_t)y * 64 + (size_t)x;
+			sa += a->mean[3 * i + 1];
+			sb += ref->mean[3 * i + 1];
+			va += a->var[3 * i + 1];
+			vb += ref->var[3 * i + 1];
+		}
+	*se = sqrt(va + 0.25 * vb) / sb;
+	return sa / sb;
+}
+
+/* A blended sheet of opacity 0.5 (black where it is opaque) just under the
+ * whole light, direct light only: the floor gets half the light. Paths and
+ * shadow rays must agree on the sheet: with the occlusion filter off
+ * (has_alpha cleared, so shadow rays stop at the sheet) the floor gets only
+ * what BSDF rays find through it, MIS-weighted as if next-event estimation
+ * had covered the rest: measured 0.0001 +- 0.0015 (against 0.4996 +- 0.0046
+ * with the filter; 128 spp, seed 5). */
+static void blended_sheet_halves_direct_light(void)
+{
+	rd_vec3 q[4] = {rd_v3(0.0f, 0.545f, 0.0f), rd_v3(0.0f, 0.545f, 0.56f),
+			rd_v3(0.56f, 0.545f, 0.56f), rd_v3(0.56f, 0.545f, 0.0f)};
+	struct rd_scene *s = cornell_with_sheet(q, RD_ALPHA_BLEND, 0.5f);
+	struct rd_scene *plain = cornell();
+	struct rd_render_settings set;
+	struct rt_image a, b, c;
+	if (!s || !plain) {
+		rd_scene_destroy(s);
+		rd_scene_destroy(plain);
+		return;
+	}
+	settings(&set);
+	set.max_bounces = 0;
+	set.seed = 5;
+	CHECK(rt_render_scene(s, &set, 2, 128, &a) == 0);
+	CHECK(rt_render_scene(plain, &set, 2, 128, &b) == 0);
+	s->has_alpha = 0;
+	CHECK(rt_render_scene(s, &set, 2, 128, &c) == 0);
+	if (a.mean && b.mean && c.mean) {
+		double se, sec, ratio = floor_ratio(&a, &b, &se);
+		double off = floor_ratio(&c, &b, &sec);
+		printf("  floor through a 50%% sheet: %.4f +- %.4f of the plain box (filter off: "
+		       "%.4f +- %.4f)\n", ratio, se, off, sec);
+		CHECK(fabs(ratio - 0.5) <= 4.4 * se); /* 1e-5 two-sided */
+		CHECK(fabs(off - 0.5) > 4.4 * sec);   /* the check can fail */
+		CHECK(a.counters.nan_inf_dropped == 0);
+	}
+	rt_image_release(&a);
+	rt_image_release(&b);
+	rt_image_release(&c);
+	rd_scene_destroy(s);
+	rd_scene_destroy(plain);
 }
 
 /* The furnace through the general kernel still converges to 2. */
@@ -177,6 +248,7 @@ int main(void)
 	RUN(plastic_of_index_one_is_lambert);
 	RUN(cutout_window_is_invisible);
 	RUN(cutout_under_the_light);
+	RUN(blended_sheet_halves_direct_light);
 	RUN(furnace_general_kernel);
 	rt_image_release(&flat);
 	TEST_MAIN_END();
