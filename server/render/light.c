@@ -5,6 +5,7 @@
 #include "render/lighttree.h"
 #include "scene/envmap.h"
 #include "render/sphrect.h"
+#include "render/surface.h"
 
 /* Solid-angle pdf of area sampling: d^2 / (|cos at the light| * area). */
 static float area_pdf(const struct rd_light *l, rd_vec3 p, rd_vec3 q)
@@ -167,7 +168,7 @@ int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, r
 	float pick_pdf, pdf;
 	size_t i;
 	const struct rd_light *l;
-	rd_vec3 q, d;
+	rd_vec3 q, d, radiance;
 
 	if (s->nlights == 0)
 		return 0;
@@ -200,6 +201,7 @@ int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, r
 	}
 	if (!faces(l, p))
 		return 0;
+	radiance = l->radiance;
 	if (l->kind == RD_LIGHT_RECT) {
 		struct rd_sphrect sr;
 		if (by_solid_angle(l, p) && rd_sphrect_init(&sr, p, l->p, l->e1, l->e2)) {
@@ -214,6 +216,9 @@ int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, r
 		rd_sample_uniform_triangle(u1, u2, &b0, &b1);
 		q = rd_v3_add(l->p, rd_v3_add(rd_v3_scale(l->e1, b0), rd_v3_scale(l->e2, b1)));
 		pdf = area_pdf(l, p, q);
+		/* p = v0, e1 = v1 - v0, e2 = v2 - v0: b0, b1 are Embree's u, v */
+		if (l->textured)
+			radiance = rd_surface_emission(s, l->tri, b0, b1);
 	}
 	d = rd_v3_sub(q, p);
 	out->dist = rd_v3_len(d);
@@ -221,7 +226,7 @@ int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, r
 		return 0;
 	out->point = q;
 	out->wi = rd_v3_scale(d, 1.0f / out->dist);
-	out->radiance = l->radiance;
+	out->radiance = radiance;
 	out->pdf = pdf * pick_pdf;
 	return 1;
 }

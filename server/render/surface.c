@@ -193,6 +193,18 @@ static rd_vec3 texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, 
 	return t;
 }
 
+rd_vec3 rd_surface_emission(const struct rd_scene *scene, uint32_t prim, float bu, float bv)
+{
+	const struct rd_tri_shade *ts = &scene->tri_shade[prim];
+	const struct rd_material *m = &scene->materials[ts->material];
+	if (!m->tex_emissive || !(ts->flags & RD_TRI_UVS))
+		return m->radiance;
+	float w0 = 1.0f - bu - bv;
+	const float *a = ts->uv;
+	return rd_v3_mul(m->radiance, texture_rgb(scene, m->tex_emissive, w0 * a[0] + bu * a[2] + bv * a[4],
+						  w0 * a[1] + bu * a[3] + bv * a[5], 0.0f, NULL));
+}
+
 void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scene,
 			 const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
 			 rd_vec3 *emission, float *alpha)
@@ -216,8 +228,10 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 	}
 	*alpha = m->alpha_mode == RD_ALPHA_OPAQUE ? 1.0f : m->alpha * base_alpha;
 	*emission = m->radiance;
+	/* emission at full resolution: next-event estimation reads it so
+	 * (rd_surface_emission), and MIS needs both to see one emitter */
 	if (m->tex_emissive)
-		*emission = rd_v3_mul(*emission, texture_rgb(scene, m->tex_emissive, s->u, s->v, s->uv_fw, NULL));
+		*emission = rd_v3_mul(*emission, texture_rgb(scene, m->tex_emissive, s->u, s->v, 0.0f, NULL));
 
 	bsdf->albedo = albedo;
 	bsdf->alpha = rough * rough;

@@ -35,6 +35,10 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 			 const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
 			 rd_vec3 *emission, float *alpha);
 
+/* The radiance triangle prim emits at barycentrics (bu, bv): its
+ * material's radiance times its emission texture (full resolution). */
+rd_vec3 rd_surface_emission(const struct rd_scene *scene, uint32_t prim, float bu, float bv);
+
 /* Whether a ray passes through triangle prim at barycentrics (bu, bv):
  * for a cut-out (mask) material when its alpha is below the cutoff, for a
  * blended one with probability 1 - alpha, decided by u in [0, 1). Paths and

@@ -369,7 +369,11 @@ static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *
 		memset(&l, 0, sizeof(l));
 		l.radiance = m->radiance;
 		l.two_sided = m->two_sided;
-		if (b->tri_quad[t] == 1 && t + 1 < s->ntriangles && b->tri_quad[t + 1] == 2 &&
+		l.tri = (uint32_t)t;
+		l.textured = m->tex_emissive != 0;
+		/* textured emitters stay triangles: the texture is looked up
+		 * from a sample's barycentrics */
+		if (!l.textured && b->tri_quad[t] == 1 && t + 1 < s->ntriangles && b->tri_quad[t + 1] == 2 &&
 		    quad_is_rectangle(v0, v1, v2, vertex(s, t + 1, 2))) {
 			l.kind = RD_LIGHT_RECT;
 			l.p = v0;

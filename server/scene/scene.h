@@ -129,6 +129,8 @@ struct rd_light {
 	float radius, cos_outer, cos_inner;
 	float sun_omc; /* SUN: 1 - cos of the angular radius, without cancellation */
 	float power; /* luminous power proxy for light selection */
+	uint32_t tri; /* TRIANGLE / RECT: the (first) triangle it was made from */
+	int textured; /* TRIANGLE: its material has an emission texture */
 };
 
 /* A pinhole (lens_radius 0) or thin-lens camera, and its exposure:

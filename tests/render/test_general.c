@@ -213,6 +213,98 @@ static void blended_sheet_halves_direct_light(void)
 	rd_scene_destroy(plain);
 }
 
+/* A floor under an emitting square (two triangles) 1 m up, seen from
+ * above. textured: the square's emission texture is white on triangle A
+ * and black on triangle B; else only A emits. */
+static struct rd_scene *emitter_scene(int textured)
+{
+	struct rd_scene_builder b;
+	struct rd_error err;
+	struct rd_material fl, ea, eb;
+	struct rd_scene *s = NULL;
+	uint32_t mf, ma, mb;
+	const float floor_p[] = {-2, 0, -2, 2, 0, -2, 2, 0, 2, -2, 0, 2};
+	const uint32_t floor_i[] = {0, 2, 1, 0, 3, 2};
+	/* the square faces down; A = (0, 1, 2) maps to u = 0.25, B to 0.75 */
+	const float lp[] = {-0.5f, 1, -0.5f, 0.5f, 1, -0.5f, 0.5f, 1, 0.5f,
+			    -0.5f, 1, -0.5f, 0.5f, 1, 0.5f, -0.5f, 1, 0.5f};
+	const float luv[] = {0.25f, 0.5f, 0.25f, 0.5f, 0.25f, 0.5f, 0.75f, 0.5f, 0.75f, 0.5f, 0.75f, 0.5f};
+	const uint32_t li[] = {0, 1, 2, 3, 4, 5};
+
+	CHECK(rd_scene_builder_init(&b, &err) == RD_OK);
+	rd_material_init(&fl, "floor", RD_MAT_LAMBERT);
+	rd_material_init(&ea, "a", RD_MAT_EMITTER);
+	ea.radiance = rd_v3(10, 10, 10);
+	eb = ea;
+	snprintf(eb.name, sizeof(eb.name), "b");
+	if (textured) {
+		struct rd_texture t;
+		uint32_t ti;
+		memset(&t, 0, sizeof(t));
+		snprintf(t.name, sizeof(t.name), "half");
+		t.width = 2;
+		t.height = 1;
+		t.rgba8 = rd_malloc(8);
+		memcpy(t.rgba8, (const unsigned char[8]){255, 255, 255, 255, 0, 0, 0, 255}, 8);
+		CHECK(rd_scene_builder_add_texture(&b, &t, &ti, &err) == RD_OK);
+		ea.tex_emissive = eb.tex_emissive = ti + 1;
+	} else {
+		eb.radiance = rd_v3(0, 0, 0);
+		eb.type = RD_MAT_LAMBERT;
+		eb.albedo = rd_v3(0, 0, 0);
+	}
+	CHECK(rd_scene_builder_add_material(&b, &fl, &mf, &err) == RD_OK);
+	CHECK(rd_scene_builder_add_material(&b, &ea, &ma, &err) == RD_OK);
+	CHECK(rd_scene_builder_add_material(&b, &eb, &mb, &err) == RD_OK);
+	CHECK(rd_scene_builder_add_mesh(&b, floor_p, NULL, NULL, NULL, 4, floor_i, 2, mf, &err) == RD_OK);
+	CHECK(rd_scene_builder_add_mesh(&b, lp, NULL, luv, NULL, 3, li, 1, ma, &err) == RD_OK);
+	CHECK(rd_scene_builder_add_mesh(&b, lp + 9, NULL, luv + 6, NULL, 3, li, 1, mb, &err) == RD_OK);
+	CHECK(rd_scene_builder_finish(&b, &s, &err) == RD_OK);
+	rd_scene_builder_release(&b);
+	if (s) {
+		s->camera.origin = rd_v3(0, 3, 0.01f);
+		s->camera.target = rd_v3(0, 0, 0);
+		s->camera.up = rd_v3(0, 0, 1);
+		s->camera.vfov_deg = 60;
+	}
+	return s;
+}
+
+/* Next-event estimation reads an emission texture where it samples: the
+ * textured square (half black) lights the floor as its white half alone
+ * does. Before, shadow rays carried the untextured radiance and the floor
+ * came out about twice as bright under the black half. */
+static void textured_emitter_sampled_with_its_texture(void)
+{
+	struct rd_scene *tex = emitter_scene(1), *half = emitter_scene(0);
+	struct rd_render_settings set;
+	struct rt_image a, b;
+	double worst, zmax = rt_bonferroni_z(1e-3, 48); /* 4x4 blocks, 3 channels */
+	if (!tex || !half) {
+		rd_scene_destroy(tex);
+		rd_scene_destroy(half);
+		return;
+	}
+	CHECK(tex->nlights == 2 && tex->lights[0].textured && tex->lights[0].kind == RD_LIGHT_TRIANGLE);
+	rd_render_settings_default(&set);
+	set.width = set.height = 32;
+	set.max_bounces = 0;
+	set.seed = 3;
+	CHECK(rt_render_scene(tex, &set, 2, 256, &a) == 0);
+	set.seed = 4;
+	CHECK(rt_render_scene(half, &set, 2, 256, &b) == 0);
+	if (a.mean && b.mean) {
+		int bad = rt_compare_blocks(&a, &b, 4, 4, zmax, &worst);
+		printf("  textured emitter vs its white half: worst block |z| %.2f (limit %.2f)\n",
+		       worst, zmax);
+		CHECK(bad == 0);
+	}
+	rt_image_release(&a);
+	rt_image_release(&b);
+	rd_scene_destroy(tex);
+	rd_scene_destroy(half);
+}
+
 /* The furnace through the general kernel still converges to 2. */
 static void furnace_general_kernel(void)
 {
@@ -249,6 +341,7 @@ int main(void)
 	RUN(cutout_window_is_invisible);
 	RUN(cutout_under_the_light);
 	RUN(blended_sheet_halves_direct_light);
+	RUN(textured_emitter_sampled_with_its_texture);
 	RUN(furnace_general_kernel);
 	rt_image_release(&flat);
 	TEST_MAIN_END();
