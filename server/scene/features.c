@@ -60,7 +60,7 @@ void rd_scene_features(const struct rd_scene *s, struct rd_scene_features *f)
 		f->alpha |= m->alpha_mode != RD_ALPHA_OPAQUE;
 		if (rd_v3_maxc(m->radiance) > 0) {
 			f->emission = 1;
-			float lum = rd_v3_luminance(m->radiance);
+			float lum = rd_color_luminance(s->space, m->radiance);
 			if (lum > f->max_radiance)
 				f->max_radiance = lum;
 		}
@@ -71,7 +71,7 @@ void rd_scene_features(const struct rd_scene *s, struct rd_scene_features *f)
 	rd_free(used);
 	for (size_t i = 0; i < s->nlights; i++) {
 		const struct rd_light *l = &s->lights[i];
-		float lum = rd_v3_luminance(l->radiance);
+		float lum = rd_color_luminance(s->space, l->radiance);
 		switch (l->kind) {
 		case RD_LIGHT_RECT:
 		case RD_LIGHT_TRIANGLE: f->lights |= RD_FEAT_AREA; break;

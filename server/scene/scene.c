@@ -300,9 +300,11 @@ static int quad_is_rectangle(rd_vec3 v0, rd_vec3 v1, rd_vec3 v2, rd_vec3 v3)
 	return fabsf(rd_v3_dot(e1, e2)) <= 1e-5f * l1 * l2 + slack * (l1 + l2);
 }
 
-static float light_power(const struct rd_light *l)
+/* Selection power from the luminance in the rendering space (its own Y
+ * weights: Rec.709's would misjudge saturated ACEScg colours). */
+static float light_power(const struct rd_scene *s, const struct rd_light *l)
 {
-	float lum = rd_v3_luminance(l->radiance);
+	float lum = rd_color_luminance(s->space, l->radiance);
 	if (!(lum > 0))
 		lum = rd_v3_maxc(l->radiance);
 	return l->area * lum * 3.14159265f * (l->two_sided ? 2.0f : 1.0f);
@@ -395,7 +397,7 @@ static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *
 		l.n = s->tri_normal[t];
 		l.c = rd_v3_add(l.p, rd_v3_scale(rd_v3_add(l.e1, l.e2),
 						 l.kind == RD_LIGHT_RECT ? 0.5f : 1.0f / 3.0f));
-		l.power = light_power(&l);
+		l.power = light_power(s, &l);
 		if (grow((void **)&s->lights, &cap, s->nlights + 1, sizeof(*s->lights), err))
 			return RD_ERR_NOMEM;
 		s->lights[s->nlights] = l;
@@ -421,7 +423,7 @@ static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *
 	/* Analytic lights after the triangle ones */
 	for (size_t k = 0; k < b->nextra; k++) {
 		struct rd_light l = b->extra_lights[k];
-		float lum = rd_v3_luminance(l.radiance);
+		float lum = rd_color_luminance(s->space, l.radiance);
 		const float pi = 3.14159265f;
 		if (!(lum > 0))
 			lum = rd_v3_maxc(l.radiance);

@@ -25,7 +25,9 @@ static void cornell_is_diffuse_area_flat(void)
 	CHECK(!f.textures && !f.alpha && !f.vertex_normals && f.emission);
 	CHECK(f.flat_lambert);
 	CHECK(f.materials_used == 4);
-	CHECK_NEAR(f.max_radiance, 0.2126 * 17 + 0.7152 * 12 + 0.0722 * 4, 1e-4);
+	/* Y of Rec.709 from its primaries (IEC 61966-2-1's 0.2126/0.7152/0.0722
+	 * rounded): 0.2126390059, 0.7151686788, 0.0721923154 */
+	CHECK_NEAR(f.max_radiance, 0.2126390059 * 17 + 0.7151686788 * 12 + 0.0721923154 * 4, 2e-5);
 	size_t n = rd_scene_features_json(&f, json, sizeof(json));
 	CHECK(n < sizeof(json));
 	CHECK(strstr(json, "\"lobes\": [\"diffuse\"]") != NULL);
