@@ -120,13 +120,17 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 		s->v = w0 * a[1] + bu * a[3] + bv * a[5];
 	}
 	rd_vec3 ns = s->ng;
+	/* the tangents were built around the normal the triangle's vertices
+	 * carry (or its own): flipped when ns is its reverse */
+	int flipped = !s->front;
 	if (flags & RD_TRI_NORMALS) {
 		rd_vec3 vn = vattr3(scene->normals, idx, w0, bu, bv, 3);
 		float l = rd_v3_len(vn);
 		if (l > 1e-12f && isfinite(l)) {
 			vn = rd_v3_scale(vn, 1.0f / l);
 			/* the shading normal follows the side that was hit */
-			ns = rd_v3_dot(vn, s->ng) < 0 ? rd_v3_neg(vn) : vn;
+			flipped = rd_v3_dot(vn, s->ng) < 0;
+			ns = flipped ? rd_v3_neg(vn) : vn;
 		}
 	}
 	if (m->tex_normal && (flags & RD_TRI_UVS)) {
@@ -141,6 +145,10 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 			float sign = ta[4 * idx[0] + 3] < 0 ? -1.0f : 1.0f;
 			t = rd_v3_norm(rd_v3_sub(tt, rd_v3_scale(ns, rd_v3_dot(tt, ns))));
 			bt = rd_v3_scale(rd_v3_cross(ns, t), sign);
+			/* a back face reverses the whole frame (glTF: the mapped
+			 * normal is negated); ns and bt are reversed already */
+			if (flipped)
+				t = rd_v3_neg(t);
 		} else {
 			rd_v3_basis(ns, &t, &bt);
 		}

@@ -611,7 +611,7 @@ static void mirrored_instance(void)
  * mapped cells come out lit from the wrong side. Until that is fixed this
  * case checks that the fault is still there (and fails, saying so, once
  * it is gone: then set BACK_FACES_FIXED to 1). */
-#define BACK_FACES_FIXED 0
+#define BACK_FACES_FIXED 1
 #define MAX_BACK_RATIO 0.5
 
 static void back_faces_look_concave(void)
