@@ -10,12 +10,14 @@
 
 #include "core/err.h"
 #include "scene/scene.h"
+#include "session/colorcmd.h"
 #include "session/session.h"
 
 #define RAYD_VERSION "0.1.0"
 
 static const char usage_text[] =
 	"usage: rayd render SCENE [options]\n"
+	"       rayd color --display NAME [options] < rgb.txt   (see rayd color --help)\n"
 	"       rayd --help | --version\n"
 	"\n"
 	"rayd render: render SCENE (a JSON scene file or builtin:NAME) progressively\n"
@@ -241,5 +243,7 @@ int main(int argc, char **argv)
 	}
 	if (strcmp(argv[1], "render") == 0)
 		return cmd_render(argc - 2, argv + 2);
+	if (!strcmp(argv[1], "color"))
+		return rd_colorcmd_main(argc - 1, argv + 1);
 	return usage_error("unknown command \"%s\"", argv[1]);
 }
