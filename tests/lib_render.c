@@ -67,6 +67,14 @@ int rt_render_scene(const struct rd_scene *scene, const struct rd_render_setting
 	rd_accum_mean(a, out->mean);
 	rd_accum_variance_of_mean(a, out->var);
 	memcpy(out->count, a->count, npix * sizeof(uint32_t));
+	if (s->aovs) {
+		out->albedo = malloc(3 * npix * sizeof(float));
+		out->normal = malloc(3 * npix * sizeof(float));
+		out->depth = malloc(npix * sizeof(float));
+		if (!out->albedo || !out->normal || !out->depth)
+			goto out;
+		rd_accum_aovs(a, out->albedo, out->normal, out->depth);
+	}
 	rd_renderer_counters(r, &out->counters);
 	rc = 0;
 out:
@@ -81,6 +89,9 @@ void rt_image_release(struct rt_image *img)
 {
 	free(img->mean);
 	free(img->var);
+	free(img->albedo);
+	free(img->normal);
+	free(img->depth);
 	free(img->count);
 	memset(img, 0, sizeof(*img));
 }

@@ -14,6 +14,7 @@ struct rt_image {
 	int width, height;
 	float *mean, *var;
 	uint32_t *count;
+	float *albedo, *normal, *depth; /* first-hit AOVs when settings.aovs, else NULL */
 	double seconds;
 	struct rd_render_counters counters;
 };

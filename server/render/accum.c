@@ -1,6 +1,7 @@
 /* Accumulation buffers and their read-out. render/ */
 #include "accum.h"
 
+#include <math.h>
 #include <string.h>
 
 #include "core/mem.h"
@@ -22,8 +23,46 @@ enum rd_status rd_accum_init(struct rd_accum *a, int width, int height, struct r
 	return RD_OK;
 }
 
+enum rd_status rd_accum_enable_aovs(struct rd_accum *a, struct rd_error *err)
+{
+	size_t n = (size_t)a->width * (size_t)a->height;
+	if (a->aov)
+		return RD_OK;
+	a->aov = rd_calloc(RD_AOV_N * n, sizeof(float));
+	a->aov_hits = rd_calloc(n, sizeof(uint32_t));
+	if (!a->aov || !a->aov_hits) {
+		rd_free(a->aov);
+		rd_free(a->aov_hits);
+		a->aov = NULL;
+		a->aov_hits = NULL;
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for %dx%d AOVs", a->width,
+				    a->height);
+	}
+	return RD_OK;
+}
+
+void rd_accum_aovs(const struct rd_accum *a, float *albedo, float *normal, float *depth)
+{
+	size_t n = (size_t)a->width * (size_t)a->height;
+	for (size_t i = 0; i < n; i++) {
+		const float *o = a->aov ? a->aov + RD_AOV_N * i : NULL;
+		float inv = o && a->count[i] ? 1.0f / (float)a->count[i] : 0.0f;
+		for (int c = 0; c < 3; c++) {
+			if (albedo)
+				albedo[3 * i + (size_t)c] = o ? o[RD_AOV_ALBEDO + c] * inv : 0.0f;
+			if (normal)
+				normal[3 * i + (size_t)c] = o ? o[RD_AOV_NORMAL + c] * inv : 0.0f;
+		}
+		if (depth)
+			depth[i] = o && a->aov_hits[i] ? o[RD_AOV_DEPTH] / (float)a->aov_hits[i]
+						      : INFINITY;
+	}
+}
+
 void rd_accum_release(struct rd_accum *a)
 {
+	rd_free(a->aov);
+	rd_free(a->aov_hits);
 	rd_free(a->sum);
 	rd_free(a->sumsq);
 	rd_free(a->count);
@@ -36,6 +75,10 @@ void rd_accum_clear(struct rd_accum *a)
 	memset(a->sum, 0, 3 * n * sizeof(double));
 	memset(a->sumsq, 0, 3 * n * sizeof(double));
 	memset(a->count, 0, n * sizeof(uint32_t));
+	if (a->aov) {
+		memset(a->aov, 0, RD_AOV_N * n * sizeof(float));
+		memset(a->aov_hits, 0, n * sizeof(uint32_t));
+	}
 }
 
 void rd_accum_mean(const struct rd_accum *a, float *rgb)

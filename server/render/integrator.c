@@ -114,6 +114,8 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 		goto fail;
 	}
 	build_slot_map(r->slot_pixel, s->width, s->height);
+	if (s->aovs && (st = rd_accum_enable_aovs(&r->accum, err)))
+		goto fail;
 	/* A light tree pays once there are several lights to choose from: with
 	 * 100 lights it cut next-event variance 6.7x at equal samples
 	 * (tests/bench/RESULTS.md, "Many lights"). */
@@ -254,6 +256,10 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_vec3 n = s->tri_shade[prim].n;
 	int front = rd_v3_dot(dir, n) < 0;
 
+	if (camera)
+		rd_accum_add_aov(&r->accum, px, m->albedo, front ? n : rd_v3_neg(n),
+				 rd_v3_len(rd_v3_sub(p, org)));
+
 	/* Emission, MIS-weighted against the light sampler that could have
 	 * found it from the previous vertex */
 	if ((m->radiance.x > 0 || m->radiance.y > 0 || m->radiance.z > 0) &&
@@ -391,6 +397,10 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 			return;
 		}
 	}
+
+	/* the first surface a camera ray stops at (cut-outs passed) */
+	if (camera)
+		rd_accum_add_aov(&r->accum, px, bsdf.albedo, sf.ns, rd_v3_len(rd_v3_sub(p, org)));
 
 	/* Emission, MIS-weighted unless seen directly or through a delta lobe */
 	if ((le.x > 0 || le.y > 0 || le.z > 0) && (sf.front || m->two_sided)) {

@@ -34,6 +34,7 @@ struct rd_render_settings {
 	int rr_depth; /* Russian roulette from this many reflections on; < 0: off */
 	enum rd_sampler_kind sampler;
 	enum rd_trace_mode trace_mode;
+	int aovs; /* also accumulate first-hit albedo, normal and depth */
 };
 
 /* Fills s with the defaults: 8 bounces, 1 bounce per tick, sync, seed 1,

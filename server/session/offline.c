@@ -80,7 +80,7 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 	int w = acc->width, h = acc->height;
 	size_t n = (size_t)w * (size_t)h;
 	float *mean = rd_malloc(3 * n * sizeof(float));
-	float *var = NULL, *spp = NULL;
+	float *var = NULL, *spp = NULL, *aov = NULL;
 	unsigned char *rgba = NULL;
 	enum rd_status st = RD_OK;
 
@@ -90,7 +90,7 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 	for (int k = 0; k < o->nouts && !st; k++) {
 		const char *path = o->outs[k], *ext = extension(path);
 		if (strcasecmp(ext, "exr") == 0) {
-			struct rd_exr_channel ch[7] = {
+			struct rd_exr_channel ch[14] = {
 				{"R", mean + 0, 3, 3 * (size_t)w}, {"G", mean + 1, 3, 3 * (size_t)w},
 				{"B", mean + 2, 3, 3 * (size_t)w}};
 			int nch = 3;
@@ -116,6 +116,20 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 				ch[5] = (struct rd_exr_channel){"variance.G", var + 1, 3, 3 * (size_t)w};
 				ch[6] = (struct rd_exr_channel){"variance.B", var + 2, 3, 3 * (size_t)w};
 				nch = 7;
+				/* first-hit AOVs: albedo, world normal, distance along
+				 * the camera ray (+inf where no sample hit) */
+				if (!aov && !(aov = rd_malloc(7 * n * sizeof(float)))) {
+					st = rd_error_set(err, RD_ERR_NOMEM, "out of memory for AOVs");
+					break;
+				}
+				rd_accum_aovs(acc, aov, aov + 3 * n, aov + 6 * n);
+				static const char *names[7] = {"albedo.R", "albedo.G", "albedo.B", "normal.X",
+							       "normal.Y", "normal.Z", "depth.Z"};
+				for (int c = 0; c < 7; c++) {
+					const float *base = c < 3 ? aov + c : c < 6 ? aov + 3 * n + (c - 3) : aov + 6 * n;
+					size_t ps = c < 6 ? 3 : 1;
+					ch[nch++] = (struct rd_exr_channel){names[c], base, ps, ps * (size_t)w};
+				}
 			}
 			st = rd_exr_write(path, w, h, ch, nch, &chroma, err);
 		} else if (strcasecmp(ext, "png") == 0) {
@@ -154,6 +168,7 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 	rd_free(mean);
 	rd_free(var);
 	rd_free(spp);
+	rd_free(aov);
 	rd_free(rgba);
 	return st;
 }
@@ -284,6 +299,7 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	set.rr_depth = o->rr_depth;
 	set.sampler = o->sampler;
 	set.trace_mode = o->trace_mode;
+	set.aovs = o->aovs;
 	if (spp <= 0 && o->time_limit <= 0)
 		spp = scene->spp > 0 ? scene->spp : 64;
 	if ((st = rd_renderer_create(&r, scene, accel, &set, err)))
