@@ -1,0 +1,185 @@
+/* Frame encoding: exposure, LUT, dither, quantisation, light levels.
+ * color/ */
+#include "frame.h"
+
+#include <math.h>
+#include <strings.h>
+
+#include "core/rng.h"
+
+size_t rd_frame_format_bytes(enum rd_frame_format f)
+{
+	switch (f) {
+	case RD_FRAME_RGBA8: return 4;
+	case RD_FRAME_RGB10A2: return 4;
+	case RD_FRAME_RGBA16F: return 8;
+	}
+	return 0;
+}
+
+static const char *const format_names[] = {NULL, "rgba8", "rgb10a2", "rgba16f"};
+
+const char *rd_frame_format_name(enum rd_frame_format f)
+{
+	return f >= RD_FRAME_RGBA8 && f <= RD_FRAME_RGBA16F ? format_names[f] : NULL;
+}
+
+int rd_frame_format_parse(const char *s, enum rd_frame_format *out)
+{
+	for (int f = RD_FRAME_RGBA8; s && f <= RD_FRAME_RGBA16F; f++)
+		if (strcasecmp(s, format_names[f]) == 0) {
+			*out = (enum rd_frame_format)f;
+			return 0;
+		}
+	return -1;
+}
+
+uint16_t rd_frame_half(float f)
+{
+	uint32_t x;
+	memcpy(&x, &f, sizeof(x));
+	uint32_t sign = (x >> 16) & 0x8000u, e = (x >> 23) & 0xffu, m = x & 0x7fffffu;
+	if (e == 0xff) /* inf, NaN (kept quiet) */
+		return (uint16_t)(sign | 0x7c00u | (m ? 0x200u : 0));
+	int ee = (int)e - 127 + 15;
+	if (ee >= 31)
+		return (uint16_t)(sign | 0x7c00u);
+	if (ee <= 0) { /* subnormal half, or zero */
+		if (ee < -10)
+			return (uint16_t)sign;
+		m |= 0x800000u;
+		int shift = 14 - ee;
+		uint32_t h = m >> shift, rest = m & ((1u << shift) - 1), half = 1u << (shift - 1);
+		if (rest > half || (rest == half && (h & 1)))
+			h++;
+		return (uint16_t)(sign | h);
+	}
+	uint32_t h = ((uint32_t)ee << 10) | (m >> 13), rest = m & 0x1fffu;
+	if (rest > 0x1000u || (rest == 0x1000u && (h & 1)))
+		h++; /* may carry into the exponent, up to infinity: correct */
+	return (uint16_t)(sign | h);
+}
+
+float rd_frame_half_to_float(uint16_t h)
+{
+	uint32_t sign = (uint32_t)(h & 0x8000u) << 16, e = (h >> 10) & 0x1fu, m = h & 0x3ffu, x;
+	if (e == 0) {
+		float v = ldexpf((float)m, -24);
+		return sign ? -v : v;
+	}
+	if (e == 31)
+		x = sign | 0x7f800000u | (m << 13);
+	else
+		x = sign | ((e - 15 + 127) << 23) | (m << 13);
+	float f;
+	memcpy(&f, &x, sizeof(f));
+	return f;
+}
+
+/* The display light (cd/m^2) of a signal value of the LUT's display. */
+static double signal_nits(enum rd_display d, double s)
+{
+	switch (d) {
+	case RD_DISPLAY_SDR_SRGB: /* 100 cd/m^2 white, IEC 61966-2-1 */
+		s = s < 0 ? 0 : s > 1 ? 1 : s;
+		return 100.0 * (s <= 0.04045 ? s / 12.92 : pow((s + 0.055) / 1.055, 2.4));
+	case RD_DISPLAY_SDR_REC709: /* BT.1886, Lw 100, Lb 0 */
+		s = s < 0 ? 0 : s > 1 ? 1 : s;
+		return 100.0 * pow(s, 2.4);
+	case RD_DISPLAY_SCRGB:
+		return 80.0 * s;
+	default:
+		return rd_pq_decode(s);
+	}
+}
+
+/* Triangular noise in (-1, 1) from two hashed uniforms. */
+static inline float tri_noise(uint32_t h)
+{
+	uint32_t h2 = rd_hash32(h ^ 0x9e3779b9u);
+	return rd_u32_to_unit(h) + rd_u32_to_unit(h2) - 1.0f;
+}
+
+static inline int quantise(float s, float levels, float noise, int max)
+{
+	float q = s * levels + 0.5f + noise;
+	if (!(q >= 0)) /* NaN too */
+		return 0;
+	int v = (int)q;
+	return v > max ? max : v;
+}
+
+void rd_frame_encode_rows(const struct rd_lut3d *lut, float exposure, const float *rgb, int width,
+			  int y0, int y1, uint32_t dither_seed, enum rd_frame_format fmt, void *out,
+			  size_t out_stride, struct rd_frame_levels *levels)
+{
+	enum rd_display d = lut->aces.display;
+	float nits[1024];
+	int ncodes = fmt == RD_FRAME_RGBA8 ? 256 : fmt == RD_FRAME_RGB10A2 ? 1024 : 0;
+	double max_cll = 0, fall = 0;
+
+	if (levels)
+		for (int i = 0; i < ncodes; i++)
+			nits[i] = (float)signal_nits(d, (double)i / (ncodes - 1));
+	for (int y = y0; y < y1; y++) {
+		const float *src = rgb + 3 * (size_t)y * (size_t)width;
+		unsigned char *row = (unsigned char *)out + (size_t)y * out_stride;
+		uint32_t hy = rd_hash_combine(dither_seed, (uint32_t)y);
+		for (int x = 0; x < width; x++) {
+			float in[3], s[3];
+			for (int c = 0; c < 3; c++) {
+				float v = src[3 * x + c] * exposure;
+				in[c] = v > 0 ? v : 0; /* NaN too */
+			}
+			rd_lut3d_apply(lut, in, s);
+			if (fmt == RD_FRAME_RGBA16F) {
+				uint16_t *o = (uint16_t *)(void *)(row + 8 * (size_t)x);
+				float m = 0;
+				for (int c = 0; c < 3; c++) {
+					o[c] = rd_frame_half(s[c]);
+					m = fmaxf(m, s[c]);
+				}
+				o[3] = 0x3c00u; /* 1.0 */
+				if (levels) {
+					double n = signal_nits(d, m);
+					max_cll = fmax(max_cll, n);
+					fall += n;
+				}
+				continue;
+			}
+			uint32_t h = rd_hash_combine(hy, (uint32_t)x);
+			int q[3], qmax = 0;
+			for (int c = 0; c < 3; c++) {
+				/* one noise per channel: independent, as colour
+				 * banding needs */
+				float nz = tri_noise(rd_hash_combine(h, (uint32_t)c));
+				q[c] = quantise(s[c], (float)(ncodes - 1), nz, ncodes - 1);
+				qmax = q[c] > qmax ? q[c] : qmax;
+			}
+			if (fmt == RD_FRAME_RGBA8) {
+				unsigned char *o = row + 4 * (size_t)x;
+				o[0] = (unsigned char)q[0];
+				o[1] = (unsigned char)q[1];
+				o[2] = (unsigned char)q[2];
+				o[3] = 255;
+			} else {
+				uint32_t w = (uint32_t)q[0] | (uint32_t)q[1] << 10 | (uint32_t)q[2] << 20 |
+					     3u << 30;
+				unsigned char *o = row + 4 * (size_t)x;
+				o[0] = (unsigned char)w;
+				o[1] = (unsigned char)(w >> 8);
+				o[2] = (unsigned char)(w >> 16);
+				o[3] = (unsigned char)(w >> 24);
+			}
+			if (levels) {
+				max_cll = fmax(max_cll, nits[qmax]);
+				fall += nits[qmax];
+			}
+		}
+	}
+	if (levels) {
+		levels->max_cll = fmax(levels->max_cll, max_cll);
+		levels->fall_sum += fall;
+		levels->pixels += (uint64_t)(y1 - y0) * (uint64_t)width;
+	}
+}
