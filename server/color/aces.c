@@ -445,38 +445,36 @@ static void rd_aces__sweeteners(const struct rd_aces *a, const double in[3], dou
 	}
 }
 
-/* Output transforms */
+/* Output transforms
+ *
+ * One pixel is a long chain of dependent steps (up to eight exp/log in a
+ * row), too long for the CPU to overlap with the next pixel's. So pixels
+ * go through the stages in blocks: each stage is a loop of independent
+ * iterations over a block's pixels or its 3n values, which the CPU runs
+ * side by side. rd_aces_apply is a block of one, with the same arithmetic
+ * bit for bit. */
+#define RD_ACES_BLOCK 16
 
 /* moncurve_r(y, 2.4, 0.055) and bt1886_r(L, 2.4, 1, 0) of Utilities_Color */
-static double rd_aces__moncurve_r(const struct rd_aces *a, double y)
+static inline double rd_aces__moncurve_r(const struct rd_aces *a, double y)
 {
 	return y >= a->mon_yb ? 1.055 * rd_aces__pow(y, 1.0 / 2.4) - 0.055 : y * a->mon_rs;
 }
 
-static double rd_aces__bt1886_r(double l)
+static inline double rd_aces__bt1886_r(double l)
 {
 	/* Lw = 1, Lb = 0: a = 1, b = 0 */
 	return l > 0 ? rd_aces__pow(l, 1.0 / 2.4) : 0.0;
 }
 
-/* ODT.Academy.{RGBmonitor,Rec709}_100nits_dim a1.0.3 after the RRT. */
-static void rd_aces__sdr(const struct rd_aces *a, const double pre[3], double out[3])
+/* ODT.Academy.{RGBmonitor,Rec709}_100nits_dim a1.0.3 between the tone
+ * scale and the curve: linear code values -> display RGB in 0..1. */
+static inline void rd_aces__sdr_display(const struct rd_aces *a, double v[3])
 {
-	double lin[3], xyz[3], d[3], s, x, y, lum;
-
-	/* RRT tone scale, then the 48-nit ODT tone scale. The OCES round
-	 * trip between them (AP1 -> AP0 -> AP1) is the identity, and the C5
-	 * output is at least 1e-4 > HALF_MIN, so the C9 takes its log as is. */
-	for (int c = 0; c < 3; c++) {
-		double ly = rd_aces__spline_log(&a->rrt,
-						rd_aces__log10(rd_aces__max(pre[c], RD_ACES_HALF_MIN)));
-		double yv = rd_aces__spline_y(&a->odt, ly);
-
-		lin[c] = (yv - a->cinema_black) / (RD_ACES_CINEMA_WHITE - a->cinema_black);
-	}
+	double xyz[3], s, x, y, lum;
 
 	/* darkSurround_to_dimSurround: Y^0.9811 in xyY */
-	rd_aces__apply3(a->ap1_xyz, lin, xyz);
+	rd_aces__apply3(a->ap1_xyz, v, xyz);
 	s = xyz[0] + xyz[1] + xyz[2];
 	if (s == 0.0)
 		s = 1e-10;
@@ -489,56 +487,87 @@ static void rd_aces__sdr(const struct rd_aces *a, const double pre[3], double ou
 
 	/* XYZ -> AP1, ODT_SAT_MAT, AP1 -> XYZ, D60 -> D65 CAT, XYZ -> display
 	 * (one matrix), then the clip to the display cube */
-	rd_aces__apply3(a->out_m, xyz, d);
+	rd_aces__apply3(a->out_m, xyz, v);
 	for (int c = 0; c < 3; c++)
-		d[c] = rd_aces__clamp(d[c], 0.0, 1.0);
+		v[c] = rd_aces__clamp(v[c], 0.0, 1.0);
 	if (a->remap) {
-		rd_aces__apply3(a->remap_m, d, d);
+		rd_aces__apply3(a->remap_m, v, v);
 		for (int c = 0; c < 3; c++)
-			d[c] = rd_aces__clamp(d[c], 0.0, 1.0);
+			v[c] = rd_aces__clamp(v[c], 0.0, 1.0);
 	}
-	for (int c = 0; c < 3; c++)
-		out[c] = a->display == RD_DISPLAY_SDR_SRGB ? rd_aces__moncurve_r(a, d[c])
-							   : rd_aces__bt1886_r(d[c]);
 }
 
-/* outputTransform of ACESlib.OutputTransforms a1.1.0 with EOTF 0 (PQ),
- * SURROUND 0 (dark), STRETCH_BLACK, no D60 sim, full range. */
-static void rd_aces__ssts(const struct rd_aces *a, const double pre[3], double out[3])
+/* The RRT's AP1 values of n pixels -> SDR display signals, in place. */
+static void rd_aces__sdr(const struct rd_aces *a, double (*v)[3], int n)
 {
-	double lin[3], d[3];
+	double *p = &v[0][0];
 
-	for (int c = 0; c < 3; c++) {
-		double yv = rd_aces__spline_y(&a->ts,
-					      rd_aces__log10(rd_aces__max(pre[c], RD_ACES_HALF_MIN)));
+	/* RRT tone scale, then the 48-nit ODT tone scale and Y_2_linCV. The
+	 * OCES round trip between them (AP1 -> AP0 -> AP1) is the identity,
+	 * and the C5 output is at least 1e-4 > HALF_MIN, so the C9 takes its
+	 * log as is. */
+	for (int k = 0; k < 3 * n; k++) {
+		double ly = rd_aces__spline_log(&a->rrt,
+						rd_aces__log10(rd_aces__max(p[k], RD_ACES_HALF_MIN)));
+		double yv = rd_aces__spline_y(&a->odt, ly);
 
-		lin[c] = (yv - a->y_min) / (a->y_max - a->y_min); /* Y_2_linCV */
+		p[k] = (yv - a->cinema_black) / (RD_ACES_CINEMA_WHITE - a->cinema_black);
 	}
+	for (int i = 0; i < n; i++)
+		rd_aces__sdr_display(a, v[i]);
+	if (a->display == RD_DISPLAY_SDR_SRGB)
+		for (int k = 0; k < 3 * n; k++)
+			p[k] = rd_aces__moncurve_r(a, p[k]);
+	else
+		for (int k = 0; k < 3 * n; k++)
+			p[k] = rd_aces__bt1886_r(p[k]);
+}
+
+/* outputTransform between the tone scale and the curve: linear code
+ * values -> display RGB (SSTS displays). */
+static inline void rd_aces__ssts_display(const struct rd_aces *a, double v[3])
+{
 	/* limit_to_primaries: AP1 -> XYZ -> limiting RGB (no CAT), clamp 0..1 */
-	rd_aces__apply3(a->lim_m, lin, d);
+	rd_aces__apply3(a->lim_m, v, v);
 	for (int c = 0; c < 3; c++)
-		d[c] = rd_aces__clamp(d[c], 0.0, 1.0);
+		v[c] = rd_aces__clamp(v[c], 0.0, 1.0);
 	/* -> XYZ, D60_2_D65_CAT, XYZ -> display RGB */
-	rd_aces__apply3(a->out_m, d, d);
+	rd_aces__apply3(a->out_m, v, v);
 	if (a->linear) {
 		/* scRGB: out_m already took cd/m^2 / 80; nothing is clamped */
 		if (a->remap)
-			rd_aces__apply3(a->remap_m, d, d);
-		out[0] = d[0];
-		out[1] = d[1];
-		out[2] = d[2];
+			rd_aces__apply3(a->remap_m, v, v);
 		return;
 	}
 	for (int c = 0; c < 3; c++)
-		d[c] = rd_aces__max(d[c], 0.0);
+		v[c] = rd_aces__max(v[c], 0.0);
 	if (a->remap) {
-		rd_aces__apply3(a->remap_m, d, d);
+		rd_aces__apply3(a->remap_m, v, v);
 		for (int c = 0; c < 3; c++)
-			d[c] = rd_aces__max(d[c], 0.0);
+			v[c] = rd_aces__max(v[c], 0.0);
 	}
+}
+
+/* outputTransform of ACESlib.OutputTransforms a1.1.0 with EOTF 0 (PQ),
+ * SURROUND 0 (dark), STRETCH_BLACK, no D60 sim, full range: the RRT's AP1
+ * values of n pixels -> signals, in place. */
+static void rd_aces__ssts(const struct rd_aces *a, double (*v)[3], int n)
+{
+	double *p = &v[0][0];
+
+	for (int k = 0; k < 3 * n; k++) {
+		double yv = rd_aces__spline_y(&a->ts,
+					      rd_aces__log10(rd_aces__max(p[k], RD_ACES_HALF_MIN)));
+
+		p[k] = (yv - a->y_min) / (a->y_max - a->y_min); /* Y_2_linCV */
+	}
+	for (int i = 0; i < n; i++)
+		rd_aces__ssts_display(a, v[i]);
+	if (a->linear)
+		return;
 	/* Stretch black: PQ(clamp(linCV * Y_MAX, 0, inf)) */
-	for (int c = 0; c < 3; c++)
-		out[c] = rd_color__pq_encode(rd_aces__max(d[c] * a->y_max, 0.0));
+	for (int k = 0; k < 3 * n; k++)
+		p[k] = rd_color__pq_encode(rd_aces__max(p[k] * a->y_max, 0.0));
 }
 
 static double rd_aces__finite(double v)
@@ -548,22 +577,37 @@ static double rd_aces__finite(double v)
 	return rd_aces__clamp(v, -RD_ACES_INPUT_LIMIT, RD_ACES_INPUT_LIMIT);
 }
 
-void rd_aces_apply(const struct rd_aces *a, const double in[3], double out[3])
+/* Linear RGB in the set-up space -> the RRT's AP1 values before its tone
+ * scale. */
+static inline void rd_aces__input(const struct rd_aces *a, double r, double g, double b,
+				  double pre[3])
 {
-	double v[3], aces[3], pre[3];
+	double v[3] = {rd_aces__finite(r), rd_aces__finite(g), rd_aces__finite(b)}, aces[3];
 
 	/* Rendering space -> AP0, exposure and the blue-light LMT blend */
-	for (int c = 0; c < 3; c++)
-		v[c] = rd_aces__finite(in[c]);
 	rd_aces__apply3(a->in_m, v, aces);
 	for (int c = 0; c < 3; c++)
 		aces[c] = rd_aces__finite(aces[c]);
-
 	rd_aces__sweeteners(a, aces, pre);
+}
+
+static void rd_aces__output(const struct rd_aces *a, double (*v)[3], int n)
+{
 	if (a->ssts)
-		rd_aces__ssts(a, pre, out);
+		rd_aces__ssts(a, v, n);
 	else
-		rd_aces__sdr(a, pre, out);
+		rd_aces__sdr(a, v, n);
+}
+
+void rd_aces_apply(const struct rd_aces *a, const double in[3], double out[3])
+{
+	double v[1][3];
+
+	rd_aces__input(a, in[0], in[1], in[2], v[0]);
+	rd_aces__output(a, v, 1);
+	out[0] = v[0][0];
+	out[1] = v[0][1];
+	out[2] = v[0][2];
 }
 
 /* Set-up */
@@ -712,13 +756,17 @@ enum rd_status rd_aces_image(const struct rd_aces *a, const struct rd_image_view
 								 (size_t)y * in->stride);
 		float *dst = (float *)(void *)((char *)out->data + (size_t)y * out->stride);
 
-		for (int x = 0; x < in->width; x++) {
-			double v[3] = {src[3 * x], src[3 * x + 1], src[3 * x + 2]};
+		for (int x0 = 0; x0 < in->width; x0 += RD_ACES_BLOCK) {
+			double v[RD_ACES_BLOCK][3];
+			int n = in->width - x0 < RD_ACES_BLOCK ? in->width - x0 : RD_ACES_BLOCK;
+			const float *s = src + 3 * x0;
 
-			rd_aces_apply(a, v, v);
-			dst[3 * x] = (float)v[0];
-			dst[3 * x + 1] = (float)v[1];
-			dst[3 * x + 2] = (float)v[2];
+			for (int i = 0; i < n; i++)
+				rd_aces__input(a, s[3 * i], s[3 * i + 1], s[3 * i + 2], v[i]);
+			rd_aces__output(a, v, n);
+			for (int i = 0; i < n; i++)
+				for (int c = 0; c < 3; c++)
+					dst[3 * (x0 + i) + c] = (float)v[i][c];
 		}
 	}
 	return RD_OK;
