@@ -1,11 +1,14 @@
-/* Unit tests for encode/png.c: exact RGBA8 round trips through strided
- * views, PNGs of every colour type built by hand with zlib, error paths. */
+/* Unit tests for encode/png.c: exact RGBA8 and RGB16 round trips, PNGs of
+ * every colour type built by hand with zlib, the cICP/mDCv/cLLi chunks
+ * byte for byte and in order, error paths. `test_png --write DIR` writes
+ * the files that test_png_chunks.sh checks with its own reader. */
 #include <dirent.h>
 #include <stdint.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 
+#include "color/hdrmeta.h"
 #include "core/mem.h"
 #include "encode/encode.h"
 #include "../test.h"
@@ -778,8 +781,536 @@ static void test_png_alloc_failures(void)
 	unlink(path);
 }
 
-int main(void)
+/* 16-bit RGB and the HDR chunks */
+
+static uint16_t pattern16(int x, int y, int c, int w, int h)
 {
+	static const uint16_t corner[3] = {65535, 0, 65535};
+
+	/* the last pixel holds both extremes; the same formula is in
+	 * test_png_chunks.sh, which checks the file with its own reader */
+	if (x == w - 1 && y == h - 1)
+		return corner[c];
+	return (uint16_t)(x * 1031 + y * 2053 + c * 17389 + (x ^ y) * 97 * (c + 1));
+}
+
+static uint16_t *make_rgb16(int w, int h)
+{
+	uint16_t *px = malloc((size_t)w * h * 3 * sizeof(uint16_t));
+
+	for (int y = 0; y < h; y++)
+		for (int x = 0; x < w; x++)
+			for (int c = 0; c < 3; c++)
+				px[((size_t)y * w + x) * 3 + c] =
+					pattern16(x, y, c, w, h);
+	return px;
+}
+
+/* Rec.2100 PQ, BT.2020 mastering 1000 / 0.0001 cd/m^2, MaxCLL 1000 and
+ * MaxFALL 250.5, from color/hdrmeta as a session would make them. */
+static struct rd_png_hdr pq_hdr(void)
+{
+	struct rd_png_hdr hdr = {.cicp = RD_PNG_CICP_PQ2020};
+	struct rd_hdrmeta m;
+	struct rd_hdrmeta_png u;
+
+	CHECK(rd_hdrmeta_default(RD_SPACE_REC2020, 1000, 0.0001, &m, NULL) ==
+	      RD_OK);
+	m.max_cll = 1000;
+	m.max_fall = 250.5;
+	rd_hdrmeta_to_png(&m, &u);
+	hdr.has_mdcv = 1;
+	memcpy(hdr.mdcv_xy, u.xy, sizeof(u.xy));
+	hdr.mdcv_max_lum = u.max_lum;
+	hdr.mdcv_min_lum = u.min_lum;
+	hdr.has_clli = 1;
+	hdr.max_cll = u.max_cll;
+	hdr.max_fall = u.max_fall;
+	return hdr;
+}
+
+/* The bytes the PNG 3rd edition gives for pq_hdr(): cICP 09 10 00 01;
+ * mDCv R, G, B, W then max, min; cLLi 1000 -> 00 98 96 80 */
+static const unsigned char want_cicp[4] = {0x09, 0x10, 0x00, 0x01};
+static const unsigned char want_mdcv[24] = {
+	0x8a, 0x48, 0x39, 0x08, /* R 35400 14600 */
+	0x21, 0x34, 0x9b, 0xaa, /* G 8500 39850 */
+	0x19, 0x96, 0x08, 0xfc, /* B 6550 2300 */
+	0x3d, 0x13, 0x40, 0x42, /* W 15635 16450 */
+	0x00, 0x98, 0x96, 0x80, /* 10000000: 1000 cd/m^2 */
+	0x00, 0x00, 0x00, 0x01  /* 1: 0.0001 cd/m^2 */
+};
+static const unsigned char want_clli[8] = {0x00, 0x98, 0x96, 0x80,
+					   0x00, 0x26, 0x39, 0x28}; /* 2505000 */
+
+/* Every chunk of a file in order, with the first bytes of each. */
+struct chunk_list {
+	int n;
+	char type[64][5];
+	uint32_t len[64];
+	unsigned char data[64][32];
+};
+
+static int list_chunk(const char *type, const unsigned char *d, uint32_t len,
+		      void *ctx)
+{
+	struct chunk_list *l = ctx;
+
+	if (l->n == 64)
+		return -1;
+	memcpy(l->type[l->n], type, 5);
+	l->len[l->n] = len;
+	memset(l->data[l->n], 0, 32);
+	memcpy(l->data[l->n], d, len < 32 ? len : 32);
+	l->n++;
+	return 0;
+}
+
+static int list_file(const char *path, struct chunk_list *l)
+{
+	size_t n;
+	unsigned char *d = read_file(path, &n);
+	int r;
+
+	l->n = 0;
+	r = d ? walk_chunks(d, n, list_chunk, l) : -1;
+	free(d);
+	return r;
+}
+
+/* Index of the first chunk of that type, or -1. */
+static int chunk_index(const struct chunk_list *l, const char *type)
+{
+	for (int i = 0; i < l->n; i++)
+		if (!strcmp(l->type[i], type))
+			return i;
+	return -1;
+}
+
+static int chunk_count(const struct chunk_list *l, const char *type)
+{
+	int k = 0;
+
+	for (int i = 0; i < l->n; i++)
+		k += !strcmp(l->type[i], type);
+	return k;
+}
+
+static void rgb16_roundtrip(int w, int h, const struct rd_png_hdr *hdr)
+{
+	uint16_t *px = make_rgb16(w, h), *back = NULL;
+	struct rd_error err = {0};
+	struct rd_png_chunks ch;
+	int bw = -1, bh = -1;
+	size_t bad = 0;
+	char path[256];
+
+	tmp_path(path, sizeof(path), "rt16.png");
+	CHECK(rd_png_write_rgb16(path, w, h, px, hdr, &err) == RD_OK);
+	if (err.msg[0])
+		printf("  %s\n", err.msg);
+	CHECK(rd_png_read_rgb16(path, &back, &bw, &bh, &ch, &err) == RD_OK);
+	CHECK(bw == w && bh == h && back != NULL);
+	for (size_t i = 0; back && bw == w && bh == h && i < (size_t)w * h * 3;
+	     i++)
+		if (back[i] != px[i] && bad++ < 5)
+			printf("  sample %zu = %u, want %u\n", i, back[i], px[i]);
+	CHECK(bad == 0);
+	CHECK(ch.n == (hdr ? 1 + hdr->has_mdcv + hdr->has_clli : 0));
+	CHECK(count_dir_entries(tmpdir) == 1);
+	rd_free(back);
+	free(px);
+	unlink(path);
+}
+
+static void test_png16_roundtrip_exact(void)
+{
+	struct rd_png_hdr hdr = pq_hdr();
+
+	rgb16_roundtrip(1, 1, NULL);
+	rgb16_roundtrip(1, 1, &hdr);
+	rgb16_roundtrip(7, 5, &hdr);
+	rgb16_roundtrip(67, 33, NULL);
+	rgb16_roundtrip(257, 129, &hdr);
+	hdr.has_mdcv = 0;
+	rgb16_roundtrip(3, 200, &hdr);
+	hdr.has_clli = 0;
+	rgb16_roundtrip(200, 3, &hdr);
+}
+
+static void test_png16_hdr_chunks_read_back(void)
+{
+	struct rd_png_hdr hdr = pq_hdr();
+	uint16_t *px = make_rgb16(9, 4), *back = NULL;
+	const struct rd_png_chunk *c;
+	struct rd_error err = {0};
+	struct rd_png_chunks ch;
+	char path[256];
+	int w, h;
+
+	/* hdrmeta's units are the note's example values */
+	static const uint16_t xy[8] = {35400, 14600, 8500, 39850,
+				       6550,  2300,  15635, 16450};
+	CHECK(memcmp(hdr.mdcv_xy, xy, sizeof(xy)) == 0);
+	CHECK(hdr.mdcv_max_lum == 10000000u && hdr.mdcv_min_lum == 1u);
+	CHECK(hdr.max_cll == 10000000u && hdr.max_fall == 2505000u);
+
+	tmp_path(path, sizeof(path), "hdr16.png");
+	CHECK(rd_png_write_rgb16(path, 9, 4, px, &hdr, &err) == RD_OK);
+	CHECK(rd_png_read_rgb16(path, &back, &w, &h, &ch, &err) == RD_OK);
+	/* through libpng's unknown-chunk list: in order, all before PLTE
+	 * and IDAT, byte for byte */
+	CHECK(ch.n == 3);
+	CHECK(!strcmp(ch.chunk[0].type, "cICP"));
+	CHECK(!strcmp(ch.chunk[1].type, "mDCv"));
+	CHECK(!strcmp(ch.chunk[2].type, "cLLi"));
+	c = rd_png_chunks_find(&ch, "cICP");
+	CHECK(c && c->len == 4 && !memcmp(c->data, want_cicp, 4));
+	CHECK(c && c->before_plte && c->before_idat);
+	c = rd_png_chunks_find(&ch, "mDCv");
+	CHECK(c && c->len == 24 && !memcmp(c->data, want_mdcv, 24));
+	CHECK(c && c->before_plte && c->before_idat);
+	c = rd_png_chunks_find(&ch, "cLLi");
+	CHECK(c && c->len == 8 && !memcmp(c->data, want_clli, 8));
+	CHECK(c && c->before_idat);
+	CHECK(rd_png_chunks_find(&ch, "sRGB") == NULL);
+	CHECK(rd_png_chunks_find(NULL, "cICP") == NULL);
+	rd_free(back);
+
+	/* the same read without asking for chunks still works */
+	CHECK(rd_png_read_rgb16(path, &back, &w, &h, NULL, &err) == RD_OK);
+	CHECK(back && back[0] == px[0] && back[26 * 3 + 2] == px[26 * 3 + 2]);
+	rd_free(back);
+	free(px);
+	unlink(path);
+}
+
+static void test_png16_file_layout(void)
+{
+	struct rd_png_hdr hdr = pq_hdr();
+	uint16_t *px = make_rgb16(5, 3);
+	struct rd_error err = {0};
+	struct chunk_list l;
+	char path[256];
+
+	/* by this file's own walk of the bytes: IHDR 5 x 3, 16-bit RGB,
+	 * not interlaced; cICP, mDCv, cLLi once each, in that order, before
+	 * the first IDAT; no sRGB, gAMA, cHRM or iCCP to contradict cICP */
+	tmp_path(path, sizeof(path), "layout16.png");
+	CHECK(rd_png_write_rgb16(path, 5, 3, px, &hdr, &err) == RD_OK);
+	CHECK(list_file(path, &l) > 0);
+	CHECK(l.n > 0 && !strcmp(l.type[0], "IHDR") && l.len[0] == 13);
+	CHECK(be32(l.data[0]) == 5 && be32(l.data[0] + 4) == 3);
+	CHECK(l.data[0][8] == 16 && l.data[0][9] == 2 && l.data[0][12] == 0);
+	int ci = chunk_index(&l, "cICP"), mi = chunk_index(&l, "mDCv"),
+	    li = chunk_index(&l, "cLLi"), di = chunk_index(&l, "IDAT");
+	CHECK(ci > 0 && mi > ci && li > mi && di > li);
+	CHECK(chunk_count(&l, "cICP") == 1 && chunk_count(&l, "mDCv") == 1 &&
+	      chunk_count(&l, "cLLi") == 1);
+	CHECK(chunk_index(&l, "PLTE") < 0);
+	CHECK(ci >= 0 && l.len[ci] == 4 && !memcmp(l.data[ci], want_cicp, 4));
+	CHECK(mi >= 0 && l.len[mi] == 24 && !memcmp(l.data[mi], want_mdcv, 24));
+	CHECK(li >= 0 && l.len[li] == 8 && !memcmp(l.data[li], want_clli, 8));
+	CHECK(chunk_index(&l, "sRGB") < 0 && chunk_index(&l, "gAMA") < 0 &&
+	      chunk_index(&l, "cHRM") < 0 && chunk_index(&l, "iCCP") < 0);
+	CHECK(!strcmp(l.type[l.n - 1], "IEND"));
+
+	/* no hdr: a plain 16-bit file, no colour chunks at all */
+	CHECK(rd_png_write_rgb16(path, 5, 3, px, NULL, &err) == RD_OK);
+	CHECK(list_file(path, &l) > 0);
+	CHECK(l.data[0][8] == 16 && l.data[0][9] == 2);
+	CHECK(chunk_index(&l, "cICP") < 0 && chunk_index(&l, "mDCv") < 0 &&
+	      chunk_index(&l, "cLLi") < 0 && chunk_index(&l, "sRGB") < 0 &&
+	      chunk_index(&l, "gAMA") < 0 && chunk_index(&l, "cHRM") < 0 &&
+	      chunk_index(&l, "iCCP") < 0);
+
+	/* cICP alone */
+	hdr.has_mdcv = hdr.has_clli = 0;
+	CHECK(rd_png_write_rgb16(path, 5, 3, px, &hdr, &err) == RD_OK);
+	CHECK(list_file(path, &l) > 0);
+	CHECK(chunk_index(&l, "cICP") > 0 &&
+	      chunk_index(&l, "cICP") < chunk_index(&l, "IDAT"));
+	CHECK(chunk_index(&l, "mDCv") < 0 && chunk_index(&l, "cLLi") < 0);
+
+	/* cLLi without mDCv */
+	hdr.has_clli = 1;
+	CHECK(rd_png_write_rgb16(path, 5, 3, px, &hdr, &err) == RD_OK);
+	CHECK(list_file(path, &l) > 0);
+	CHECK(chunk_index(&l, "cLLi") > chunk_index(&l, "cICP") &&
+	      chunk_index(&l, "cLLi") < chunk_index(&l, "IDAT"));
+	CHECK(chunk_index(&l, "mDCv") < 0);
+	free(px);
+	unlink(path);
+}
+
+static void test_png8_cicp(void)
+{
+	unsigned char px[4 * 3 * 4];
+	struct rd_image_view v = {4, 3, 16, RD_PIXEL_RGBA8, px};
+	struct rd_png_hdr srgb = {.cicp = RD_PNG_CICP_SRGB};
+	struct rd_png_hdr p3 = {.cicp = {12, 13, 0, 1}};
+	static const unsigned char want_srgb[4] = {0x01, 0x0d, 0x00, 0x01};
+	static const unsigned char want_p3[4] = {0x0c, 0x0d, 0x00, 0x01};
+	struct rd_error err = {0};
+	struct rd_png_chunks ch;
+	struct chunk_list l;
+	unsigned char *back = NULL;
+	uint16_t *back16 = NULL;
+	char path[256];
+	int w, h;
+
+	for (size_t i = 0; i < sizeof(px); i++)
+		px[i] = (unsigned char)(i * 19 + 3);
+	tmp_path(path, sizeof(path), "cicp8.png");
+
+	/* sRGB cICP: the sRGB, gAMA and cHRM fallbacks stay */
+	CHECK(rd_png_write_rgba8_cicp(path, &v, &srgb, &err) == RD_OK);
+	CHECK(list_file(path, &l) > 0);
+	CHECK(l.data[0][8] == 8 && l.data[0][9] == 2);
+	int ci = chunk_index(&l, "cICP");
+	CHECK(ci > 0 && ci < chunk_index(&l, "IDAT"));
+	CHECK(ci > 0 && l.len[ci] == 4 && !memcmp(l.data[ci], want_srgb, 4));
+	CHECK(chunk_index(&l, "sRGB") > 0 && chunk_index(&l, "gAMA") > 0 &&
+	      chunk_index(&l, "cHRM") > 0);
+	CHECK(chunk_index(&l, "mDCv") < 0 && chunk_index(&l, "cLLi") < 0);
+	CHECK(rd_png_read_rgba8(path, &back, &w, &h, &err) == RD_OK);
+	CHECK(back && w == 4 && h == 3 && back[0] == px[0] && back[3] == 255 &&
+	      back[46] == px[46]);
+	rd_free(back);
+	/* the 16-bit reader: 8-bit samples v come back as v * 257 */
+	CHECK(rd_png_read_rgb16(path, &back16, &w, &h, &ch, &err) == RD_OK);
+	CHECK(back16 && back16[0] == px[0] * 257 && back16[1] == px[1] * 257 &&
+	      back16[3] == px[4] * 257 && back16[35] == px[46] * 257);
+	CHECK(ch.n == 1 && !memcmp(ch.chunk[0].data, want_srgb, 4));
+	rd_free(back16);
+
+	/* Display P3: cICP only, no sRGB chunk that would say otherwise */
+	CHECK(rd_png_write_rgba8_cicp(path, &v, &p3, &err) == RD_OK);
+	CHECK(list_file(path, &l) > 0);
+	ci = chunk_index(&l, "cICP");
+	CHECK(ci > 0 && !memcmp(l.data[ci], want_p3, 4));
+	CHECK(chunk_index(&l, "sRGB") < 0 && chunk_index(&l, "gAMA") < 0 &&
+	      chunk_index(&l, "cHRM") < 0);
+
+	/* the old entry point is the NULL case: no cICP */
+	CHECK(rd_png_write_rgba8(path, &v, &err) == RD_OK);
+	CHECK(list_file(path, &l) > 0);
+	CHECK(chunk_index(&l, "cICP") < 0 && chunk_index(&l, "sRGB") > 0);
+	CHECK(rd_png_read_rgb16(path, &back16, &w, &h, &ch, &err) == RD_OK);
+	CHECK(ch.n == 0);
+	rd_free(back16);
+	unlink(path);
+}
+
+static void test_png_read_chunk_after_idat(void)
+{
+	/* a hand-made file with cICP between IDAT and IEND: read back, but
+	 * marked as not before IDAT (so a test of our writer would catch a
+	 * misplaced chunk) */
+	static const unsigned char rows[] = {1, 2, 3, 4, 5, 6};
+	const struct png_spec s = {2, 1, 8, 2, 0, rows, NULL, 0, NULL, 0};
+	struct obuf b = build_png(&s), out = {NULL, 0};
+	struct rd_error err = {0};
+	struct rd_png_chunks ch;
+	uint16_t *px = NULL;
+	char path[256];
+	int w, h;
+
+	oput(&out, b.d, b.n - 12); /* all but IEND */
+	oput_chunk(&out, "cICP", want_cicp, 4);
+	oput_chunk(&out, "IEND", NULL, 0);
+	tmp_path(path, sizeof(path), "late.png");
+	write_file(path, out.d, out.n);
+	CHECK(rd_png_read_rgb16(path, &px, &w, &h, &ch, &err) == RD_OK);
+	CHECK(ch.n == 1 && !strcmp(ch.chunk[0].type, "cICP"));
+	CHECK(ch.n == 1 && !ch.chunk[0].before_idat && !ch.chunk[0].before_plte);
+	CHECK(ch.n == 1 && !memcmp(ch.chunk[0].data, want_cicp, 4));
+	CHECK(px && px[0] == 257 && px[5] == 6 * 257);
+	rd_free(px);
+	free(b.d);
+	free(out.d);
+	unlink(path);
+}
+
+static void test_png_read_rgb16_layouts(void)
+{
+	/* RGBA16 loses its alpha; gray16 spreads to three channels */
+	static const unsigned char rgba16[] = {0x01, 0x02, 0x03, 0x04, 0x05,
+					       0x06, 0x80, 0x80};
+	static const unsigned char gray16[] = {0xab, 0xcd, 0x00, 0x01};
+	const struct png_spec a = {1, 1, 16, 6, 0, rgba16, NULL, 0, NULL, 0};
+	const struct png_spec g = {2, 1, 16, 0, 0, gray16, NULL, 0, NULL, 0};
+	struct rd_error err = {0};
+	uint16_t *px = NULL;
+	char path[256];
+	int w, h;
+
+	tmp_path(path, sizeof(path), "l16.png");
+	struct obuf b = build_png(&a);
+	write_file(path, b.d, b.n);
+	free(b.d);
+	CHECK(rd_png_read_rgb16(path, &px, &w, &h, NULL, &err) == RD_OK);
+	CHECK(px && w == 1 && h == 1 && px[0] == 0x0102 && px[1] == 0x0304 &&
+	      px[2] == 0x0506);
+	rd_free(px);
+	b = build_png(&g);
+	write_file(path, b.d, b.n);
+	free(b.d);
+	CHECK(rd_png_read_rgb16(path, &px, &w, &h, NULL, &err) == RD_OK);
+	CHECK(px && w == 2 && px[0] == 0xabcd && px[2] == 0xabcd &&
+	      px[3] == 1 && px[5] == 1);
+	rd_free(px);
+	unlink(path);
+
+	/* failures leave the outputs cleared */
+	struct rd_png_chunks ch = {.n = 5};
+	px = (uint16_t *)(void *)"junk";
+	w = h = 9;
+	tmp_path(path, sizeof(path), "nothing.png");
+	check_error(rd_png_read_rgb16(path, &px, &w, &h, &ch, &err), RD_ERR_IO,
+		    &err, path);
+	CHECK(px == NULL && w == 0 && h == 0 && ch.n == 0);
+	CHECK(rd_png_read_rgb16(path, NULL, &w, &h, NULL, &err) ==
+	      RD_ERR_INPUT);
+	CHECK(rd_png_read_rgb16(NULL, &px, &w, &h, NULL, &err) ==
+	      RD_ERR_INPUT);
+}
+
+static void test_png16_write_bad_input(void)
+{
+	uint16_t px[3 * 4] = {0};
+	struct rd_png_hdr hdr = pq_hdr(), bad;
+	struct rd_image_view v;
+	unsigned char px8[16] = {0};
+	struct rd_error err = {0};
+	char path[256];
+
+	tmp_path(path, sizeof(path), "bad16.png");
+	check_error(rd_png_write_rgb16(path, 2, 2, NULL, &hdr, &err),
+		    RD_ERR_INPUT, &err, path);
+	check_error(rd_png_write_rgb16(path, 0, 2, px, &hdr, &err),
+		    RD_ERR_INPUT, &err, path);
+	check_error(rd_png_write_rgb16(path, 2, -1, px, NULL, &err),
+		    RD_ERR_INPUT, &err, path);
+	/* over the cap (px is never read: the size is checked first) */
+	check_error(rd_png_write_rgb16(path, 16385, 1, px, NULL, &err),
+		    RD_ERR_INPUT, &err, path);
+	CHECK(strstr(err.msg, "16385x1") && strstr(err.msg, "16384"));
+	check_error(rd_png_write_rgb16(path, 1, 16385, px, NULL, &err),
+		    RD_ERR_INPUT, &err, path);
+	/* PNG's cICP holds RGB only (matrix 0) and a 0/1 range flag */
+	bad = hdr;
+	bad.cicp.matrix = 9;
+	check_error(rd_png_write_rgb16(path, 2, 2, px, &bad, &err),
+		    RD_ERR_INPUT, &err, path);
+	CHECK(strstr(err.msg, "matrix") != NULL);
+	bad = hdr;
+	bad.cicp.full_range = 2;
+	check_error(rd_png_write_rgb16(path, 2, 2, px, &bad, &err),
+		    RD_ERR_INPUT, &err, path);
+	CHECK(strstr(err.msg, "full-range") != NULL);
+	CHECK(rd_png_write_rgb16(NULL, 2, 2, px, &hdr, &err) == RD_ERR_INPUT);
+	CHECK(rd_png_write_rgb16("", 2, 2, px, &hdr, &err) == RD_ERR_INPUT);
+
+	/* the 8-bit writer has the same cap and cICP rules */
+	v = (struct rd_image_view){16385, 1, 16385 * 4, RD_PIXEL_RGBA8, px8};
+	check_error(rd_png_write_rgba8_cicp(path, &v, NULL, &err),
+		    RD_ERR_INPUT, &err, path);
+	v = (struct rd_image_view){2, 2, 8, RD_PIXEL_RGBA8, px8};
+	bad = (struct rd_png_hdr){.cicp = {1, 13, 1, 1}};
+	check_error(rd_png_write_rgba8_cicp(path, &v, &bad, &err),
+		    RD_ERR_INPUT, &err, path);
+	check_error(rd_png_write_rgba8_cicp(path, NULL, &bad, &err),
+		    RD_ERR_INPUT, &err, path);
+	CHECK(count_dir_entries(tmpdir) == 0);
+
+	/* the largest size is accepted: 16384 x 1 */
+	uint16_t *wide = calloc(16384 * 3, sizeof(uint16_t));
+	CHECK(rd_png_write_rgb16(path, 16384, 1, wide, &hdr, NULL) == RD_OK);
+	CHECK(count_dir_entries(tmpdir) == 1);
+	free(wide);
+	unlink(path);
+
+	tmp_path(path, sizeof(path), "no/such/dir/out16.png");
+	check_error(rd_png_write_rgb16(path, 2, 2, px, &hdr, &err), RD_ERR_IO,
+		    &err, path);
+}
+
+static void test_png16_alloc_failures(void)
+{
+	struct rd_png_hdr hdr = pq_hdr();
+	uint16_t *px = make_rgb16(6, 5), *back = NULL;
+	struct rd_error err = {0};
+	struct rd_png_chunks ch;
+	char path[256];
+	enum rd_status st;
+	int w, h;
+	long n;
+
+	tmp_path(path, sizeof(path), "oom16.png");
+	for (n = 0; n < 1000; n++) {
+		rd_mem_fail_after(n);
+		st = rd_png_write_rgb16(path, 6, 5, px, &hdr, &err);
+		rd_mem_fail_after(-1);
+		if (st == RD_OK)
+			break;
+		CHECK(st == RD_ERR_NOMEM);
+		CHECK(count_dir_entries(tmpdir) == 0);
+	}
+	CHECK(n > 0 && n < 1000);
+	for (n = 0; n < 1000; n++) {
+		rd_mem_fail_after(n);
+		st = rd_png_read_rgb16(path, &back, &w, &h, &ch, &err);
+		rd_mem_fail_after(-1);
+		if (st == RD_OK)
+			break;
+		CHECK(st == RD_ERR_NOMEM);
+		CHECK(back == NULL);
+	}
+	CHECK(n > 0 && n < 1000);
+	CHECK(back && w == 6 && h == 5 && back[7] == px[7] && back[89] == px[89]);
+	CHECK(ch.n == 3);
+	rd_free(back);
+	free(px);
+	unlink(path);
+}
+
+/* test_png_chunks.sh: files for an independent reader, written into dir
+ * (the same pattern16 and pq_hdr as above). Returns the exit status. */
+static int write_files(const char *dir)
+{
+	enum { W = 67, H = 33 };
+	struct rd_png_hdr hdr = pq_hdr(), srgb = {.cicp = RD_PNG_CICP_SRGB};
+	uint16_t *px = make_rgb16(W, H);
+	unsigned char px8[W * H * 4];
+	struct rd_image_view v = {W, H, W * 4, RD_PIXEL_RGBA8, px8};
+	struct rd_error err = {0};
+	char path[512];
+	int rc = 0;
+
+	for (int y = 0; y < H; y++)
+		for (int x = 0; x < W; x++)
+			for (int c = 0; c < 4; c++)
+				px8[(y * W + x) * 4 + c] = pattern(x, y, c);
+	snprintf(path, sizeof(path), "%s/hdr16.png", dir);
+	if (rd_png_write_rgb16(path, W, H, px, &hdr, &err) != RD_OK)
+		rc = 1;
+	snprintf(path, sizeof(path), "%s/plain16.png", dir);
+	if (!rc && rd_png_write_rgb16(path, W, H, px, NULL, &err) != RD_OK)
+		rc = 1;
+	snprintf(path, sizeof(path), "%s/srgb8.png", dir);
+	if (!rc && rd_png_write_rgba8_cicp(path, &v, &srgb, &err) != RD_OK)
+		rc = 1;
+	if (rc)
+		fprintf(stderr, "test_png --write: %s\n", err.msg);
+	free(px);
+	return rc;
+}
+
+int main(int argc, char **argv)
+{
+	if (argc == 3 && !strcmp(argv[1], "--write"))
+		return write_files(argv[2]);
 	make_tmpdir();
 	RUN(test_png_roundtrip_strided);
 	RUN(test_png_roundtrip_sizes);
@@ -801,6 +1332,14 @@ int main(void)
 	RUN(test_png_read_bad_crc);
 	RUN(test_png_read_bad_header_values);
 	RUN(test_png_alloc_failures);
+	RUN(test_png16_roundtrip_exact);
+	RUN(test_png16_hdr_chunks_read_back);
+	RUN(test_png16_file_layout);
+	RUN(test_png8_cicp);
+	RUN(test_png_read_chunk_after_idat);
+	RUN(test_png_read_rgb16_layouts);
+	RUN(test_png16_write_bad_input);
+	RUN(test_png16_alloc_failures);
 	remove_tmpdir();
 	TEST_MAIN_END();
 }
