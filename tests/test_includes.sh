@@ -21,7 +21,15 @@ check assimp '#include <assimp/' server/scene/model.c
 check stb '#include <stb_image' server/scene/texture.c
 # stages never include the session layer; only main.c and session/ do
 check session_is_top '#include "session/' server/main.c
-# render/ does not reach into color/ or encode/; color/ not into encode/
-check render_no_color '#include "(color|encode)/' server/session/offline.c
+# data flows scene -> render -> color -> encode; only session/ chains them
+check_none() { # NAME PATTERN DIRS...
+	name=$1; pat=$2; shift 2
+	found=$(grep -rlE "$pat" "$@" | sort | tr '\n' ' ')
+	if [ -z "$found" ]; then echo "ok $name"; pass=$((pass + 1))
+	else echo "FAIL $name: included by $found"; fail=$((fail + 1)); fi
+}
+check_none lower_stages_no_color '#include "(color|encode|session|net)/' server/core server/scene server/render
+check_none color_no_encode '#include "(encode|render|session|net)/' server/color
+check_none encode_no_upper '#include "(render|color|session|net)/' server/encode
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
