@@ -14,6 +14,8 @@
 
 /* Longest input line accepted (bytes, without the newline). */
 #define RD_COLORCMD_MAX_LINE 4096
+/* Between the numbers of a line */
+#define RD_COLORCMD_SEPARATORS " \t,"
 
 static const char rd_colorcmd__usage[] =
 	"usage: rayd color --display NAME [--from SPACE] [options] < rgb.txt\n"
@@ -22,8 +24,9 @@ static const char rd_colorcmd__usage[] =
 	"rayd color: the ACES display transforms as a calculator. Each line \"r g b\"\n"
 	"on stdin (linear RGB in the --from space) gives one line \"r g b\" of the\n"
 	"display signal on stdout (%.9g, unquantised and undithered; scrgb prints\n"
-	"linear values, 1.0 = 80 cd/m^2). Blank lines and lines starting with #\n"
-	"are skipped.\n"
+	"linear values, 1.0 = 80 cd/m^2). Numbers are separated by blanks or\n"
+	"commas; blank lines and lines starting with # are skipped. Options also\n"
+	"take the form --name=value.\n"
 	"  --from SPACE         rec709 | acescg | ap0 | rec2020 | p3d65 (default rec709)\n"
 	"  --display NAME       sdr-srgb | sdr-rec709 | hdr10-1000 | hdr10-2000 |\n"
 	"                       hdr10-4000 | p3d65-pq-1000 | scrgb\n"
@@ -136,18 +139,35 @@ static int rd_colorcmd__parse(int argc, char **argv, struct rd_colorcmd__opts *o
 	*help = 0;
 	for (int i = 1; i < argc; i++) {
 		const char *a = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
-		int yi = -1;
+		const char *eq = a[0] == '-' && a[1] == '-' ? strchr(a, '=') : NULL;
+		char name[32];
+		int yi = -1, inline_val = 0;
+
+		/* --name=value */
+		if (eq) {
+			if ((size_t)(eq - a) >= sizeof(name))
+				return rd_colorcmd__usage_error("unknown option %.40s", a);
+			memcpy(name, a, (size_t)(eq - a));
+			name[eq - a] = 0;
+			a = name;
+			val = eq + 1;
+			inline_val = 1;
+		}
 
 #define NEED_VALUE()                                                                               \
 	do {                                                                                       \
 		if (!val)                                                                          \
 			return rd_colorcmd__usage_error("%s needs a value", a);                    \
-		i++;                                                                               \
+		if (!inline_val)                                                                   \
+			i++;                                                                       \
 	} while (0)
 #define BAD_VALUE(what) return rd_colorcmd__usage_error("bad value \"%s\" for %s (%s)", val, a, what)
 		for (int k = 0; k < 3; k++)
 			if (!strcmp(a, y_names[k]))
 				yi = k;
+		if (inline_val && (!strcmp(a, "--help") || !strcmp(a, "--pq-encode") ||
+				   !strcmp(a, "--pq-decode")))
+			return rd_colorcmd__usage_error("%s takes no value", a);
 		if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
 			*help = 1;
 			return 0;
@@ -291,25 +311,25 @@ static int rd_colorcmd__getline(struct rd_colorcmd__input *in, char *out, size_t
 	return bad ? -1 : 1;
 }
 
-/* Splits line at blanks into at most max numbers. Returns the count, 0
+/* Splits line at blanks and commas into at most max numbers. Returns the count, 0
  * for a blank or # line, or -1 after reporting a bad token or count. */
 static int rd_colorcmd__numbers(char *line, long lineno, double *v, int want, const char *what)
 {
 	int n = 0;
-	char *s = line + strspn(line, " \t");
+	char *s = line + strspn(line, RD_COLORCMD_SEPARATORS);
 
 	if (*s == 0 || *s == '#')
 		return 0;
 	while (*s) {
 		char *tok = s;
-		size_t len = strcspn(s, " \t");
+		size_t len = strcspn(s, RD_COLORCMD_SEPARATORS);
 		char *end;
 		double x;
 
 		s += len;
 		if (*s)
 			*s++ = 0;
-		s += strspn(s, " \t");
+		s += strspn(s, RD_COLORCMD_SEPARATORS);
 		if (n == want) {
 			n++;
 			continue; /* counted for the message */

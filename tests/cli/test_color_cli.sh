@@ -53,6 +53,8 @@ near scrgb_white "$(run '1 1 1\n' --from ap0 --display scrgb)" "1.343 1.343 1.34
 out=$(run '0.1 0.2 0.3\n\n# a comment\n  1\t2   3  \r\n0 0 0\n' --display sdr-srgb)
 same lines_in_lines_out "$(echo "$out" | wc -l | tr -d ' ')" 3
 same black_is_zero "$(echo "$out" | tail -n 1)" "0 0 0"
+same commas_and_equals "$(run '0.1,0.2, 0.3\n' --display=sdr-srgb --from=rec709)" \
+	"$(run '0.1 0.2 0.3\n' --display sdr-srgb)"
 same default_from_is_rec709 "$(run '0.1 0.2 0.3\n' --display sdr-srgb)" \
 	"$(run '0.1 0.2 0.3\n' --from rec709 --display sdr-srgb)"
 [ "$(run '0.1 0.2 0.3\n' --from acescg --display sdr-srgb)" != "$(run '0.1 0.2 0.3\n' --display sdr-srgb)" ] &&
@@ -94,6 +96,8 @@ expect_fail y_range "Y_MAX" '' -- --display hdr10-1000 --y-max 20
 expect_fail primaries_count "--display-primaries" '' -- --display sdr-srgb --display-primaries 0.64,0.33
 expect_fail primaries_degenerate "primaries" '' -- --display sdr-srgb --display-primaries 0.1,0.1,0.2,0.2,0.3,0.3,0.3127,0.329
 expect_fail pq_both "exclude each other" '' -- --pq-encode --pq-decode
+expect_fail flag_value "--pq-encode takes no value" '' -- --pq-encode=1
+expect_fail empty_value "bad value \"\" for --display" '' -- --display=
 expect_fail pq_with_display "takes no other option" '' -- --pq-encode --display sdr-srgb
 expect_fail two_numbers "stdin line 2: expected 3 numbers" '0.1 0.2 0.3\n0.1 0.2\n' -- --display sdr-srgb
 expect_fail four_numbers "stdin line 1: expected 3 numbers" '1 2 3 4\n' -- --display sdr-srgb
