@@ -142,8 +142,9 @@ enum rd_status rd_aces_output(const double in[3], enum rd_color_space from,
 
 /* Converts a linear RGB32F view to a RGB32F view of display signals with
  * rd_aces_apply per pixel (computed in double, stored as float). The views
- * must have the same size and must not overlap; to split the work between
- * threads, pass views of disjoint row ranges. Returns RD_OK, or
+ * must have the same size; they may be the same view (in place: a block of
+ * pixels is read before it is written) but must not overlap otherwise. To
+ * split the work between threads, pass views of disjoint row ranges. Returns RD_OK, or
  * RD_ERR_INPUT (err may be NULL) for a wrong format or size. Does not
  * allocate. */
 enum rd_status rd_aces_image(const struct rd_aces *a,

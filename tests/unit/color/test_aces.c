@@ -532,6 +532,16 @@ static void image_matches_single_colours(void)
 				for (int c = 0; c < 3; c++)
 					CHECK(out[y][3 * x + c] == (float)o[c]);
 			}
+		/* in place gives the same */
+		{
+			float copy[H][STRIDE];
+			struct rd_image_view vc = {W, H, sizeof(copy[0]), RD_PIXEL_RGB32F, copy};
+
+			memcpy(copy, in, sizeof(copy));
+			CHECK(rd_aces_image(&a, &vc, &vc, NULL) == RD_OK);
+			for (int y = 0; y < H; y++)
+				CHECK(memcmp(copy[y], out[y], sizeof(float) * 3 * W) == 0);
+		}
 		/* wrong format or size */
 		{
 			struct rd_image_view bad = top;
