@@ -20,8 +20,8 @@
  * mid grey): 2^-20 .. 2^16, 36 stops; the RRT's own curve spans 0.18 *
  * 2^-15 .. 0.18 * 2^18. Values below (and negatives) read the first plane,
  * values above the last. */
-#define RD_LUT3D_LOG2_LO (-20)
-#define RD_LUT3D_LOG2_HI 16
+#define RD_LUT3D_LOG2_LO (-17)
+#define RD_LUT3D_LOG2_HI 13
 
 struct rd_lut3d {
 	int n;           /* grid points per axis */
