@@ -348,8 +348,10 @@ static int bloom_bright_row(const float *in, int w, float t, float *br, float *b
 
 /* Level 1 from the image's bright part: each bright row is made once,
  * into a ring of 8 that holds the 6 rows a coarse row needs (they lie
- * within 6 consecutive rows, so distinct rows never share a slot). */
-static void bloom_down_first(struct rd_bloom_scratch *s, const struct rd_image_view *img, float t)
+ * within 6 consecutive rows, so distinct rows never share a slot). Rows
+ * above `first` are known to have nothing above t. */
+static void bloom_down_first(struct rd_bloom_scratch *s, const struct rd_image_view *img, float t,
+			     int first)
 {
 	struct rd_bloom__level *lv = &s->level[1];
 	size_t rs = bloom_round16((size_t)s->width + 16);
@@ -370,7 +372,12 @@ static void bloom_down_first(struct rd_bloom_scratch *s, const struct rd_image_v
 				const float *in = (const float *)(const void *)((const char *)img->data +
 										 (size_t)y * img->stride);
 
-				nz[k] = bloom_bright_row(in, w, t, slot, slot + rs, slot + 2 * rs);
+				if (y < first) {
+					memset(slot, 0, 3 * rs * sizeof(float));
+					nz[k] = 0;
+				} else {
+					nz[k] = bloom_bright_row(in, w, t, slot, slot + rs, slot + 2 * rs);
+				}
 				have[k] = y;
 			}
 			any |= nz[k];
@@ -548,21 +555,22 @@ static void bloom_drop_nan_row(float *p, int n)
 
 /* Apply */
 
-static int bloom_any_above(const struct rd_image_view *img, float t)
+/* The first row with a channel above t, or -1. */
+static int bloom_first_above(const struct rd_image_view *img, float t)
 {
 	for (int y = 0; y < img->height; y++)
 		if (bloom_any_above_n((const float *)(const void *)((const char *)img->data +
 								     (size_t)y * img->stride),
 				      3 * img->width, t))
-			return 1;
-	return 0;
+			return y;
+	return -1;
 }
 
 int rd_bloom_apply(const struct rd_bloom_params *p, struct rd_image_view *img,
 		   struct rd_bloom_scratch *s, struct rd_error *err)
 {
 	float t, k[BLOOM_TAPS_MAX + 1], sigma_t, big_r, weight;
-	int top;
+	int top, first;
 
 	/* Check the parameters and the image */
 	if (!p || !img || !s) {
@@ -602,7 +610,8 @@ int rd_bloom_apply(const struct rd_bloom_params *p, struct rd_image_view *img,
 	if (p->intensity == 0.0f)
 		return 0;
 	t = rd_bloom_threshold(p);
-	if (!bloom_any_above(img, t))
+	first = bloom_first_above(img, t);
+	if (first < 0)
 		return 0;
 
 	/* Levels: the widest Gaussian is radius * height, SIGMA0 level pixels
@@ -614,7 +623,7 @@ int rd_bloom_apply(const struct rd_bloom_params *p, struct rd_image_view *img,
 	weight = 1.0f / (float)top;
 
 	/* Bright pass and the downsample chain */
-	bloom_down_first(s, img, t);
+	bloom_down_first(s, img, t, first);
 	for (int l = 1; l < top; l++)
 		bloom_down_level(s, l);
 

@@ -429,6 +429,25 @@ static void bad_input_is_an_error(void)
 	free(m.px);
 }
 
+/* Best of 7 runs of bloom on a copy of orig, in ms. */
+static double time_bloom(const struct rd_bloom_params *p, struct img *m, const float *orig,
+			 struct rd_bloom_scratch *s, int want)
+{
+	size_t bytes = (size_t)m->w * m->h * 12;
+	struct rd_error err;
+	double best = 1e9;
+
+	for (int rep = 0; rep < 7; rep++) {
+		double t0;
+
+		memcpy(m->px, orig, bytes);
+		t0 = rd_time_now();
+		CHECK(rd_bloom_apply(p, &m->view, s, &err) == want);
+		best = fmin(best, rd_time_now() - t0);
+	}
+	return 1e3 * best;
+}
+
 /* Not a test: the speed of 1920x1080 on one core, printed. */
 static void timing_1080p(void)
 {
@@ -436,43 +455,36 @@ static void timing_1080p(void)
 	struct rd_bloom_scratch s;
 	struct rd_error err;
 	struct img m;
-	double best_run = 1e9, best_skip = 1e9;
+	double lamps, dense, wide, skip;
 	uint32_t seed = 1;
 	float *orig;
-	size_t bytes;
+	size_t n;
 
 	img_init(&m, 1920, 1080, 0.0f, 0.0f, 0.0f);
-	bytes = (size_t)m.w * m.h * 12;
-	for (size_t i = 0; i < (size_t)m.w * m.h * 3; i++) {
+	n = (size_t)m.w * m.h * 3;
+	orig = malloc(n * sizeof(float));
+	for (size_t i = 0; i < n; i++) {
 		seed = seed * 1664525u + 1013904223u;
-		m.px[i] = (float)(seed >> 8) * (1.0f / 16777216.0f); /* [0, 1) */
+		orig[i] = (float)(seed >> 8) * (1.0f / 16777216.0f); /* [0, 1) */
 	}
-	/* a lamp or two: about 1 % of the pixels above the threshold */
+	/* a lamp: 1 % of the pixels above the threshold */
 	for (int y = 500; y < 600; y++)
 		for (int x = 900; x < 1100; x++)
-			px(&m, x, y)[0] = px(&m, x, y)[1] = 40.0f;
-	orig = malloc(bytes);
-	memcpy(orig, m.px, bytes);
+			orig[3 * ((size_t)y * m.w + x)] = orig[3 * ((size_t)y * m.w + x) + 1] = 40.0f;
 	CHECK(rd_bloom_scratch_init(&s, m.w, m.h, &err) == RD_OK);
-	for (int rep = 0; rep < 7; rep++) {
-		double t0;
-
-		memcpy(m.px, orig, bytes);
-		t0 = rd_time_now();
-		CHECK(rd_bloom_apply(&p, &m.view, &s, &err) == 1);
-		best_run = fmin(best_run, rd_time_now() - t0);
-	}
+	lamps = time_bloom(&p, &m, orig, &s, 1);
+	p.radius = 0.2f;
+	wide = time_bloom(&p, &m, orig, &s, 1);
+	p.radius = 0.04f;
 	p.ev100 = 8.0f; /* nothing above 307 nit: a full read-only scan */
-	memcpy(m.px, orig, bytes);
-	for (int rep = 0; rep < 7; rep++) {
-		double t0 = rd_time_now();
-
-		CHECK(rd_bloom_apply(&p, &m.view, &s, &err) == 0);
-		best_skip = fmin(best_skip, rd_time_now() - t0);
-	}
-	printf("  timing: bloom 1920x1080, one core: %.2f ms (radius %.2f, best of 7); "
-	       "skipped (full scan): %.2f ms\n",
-	       1e3 * best_run, (double)p.radius, 1e3 * best_skip);
+	skip = time_bloom(&p, &m, orig, &s, 0);
+	/* every pixel above the threshold */
+	p.ev100 = -8.0f;
+	dense = time_bloom(&p, &m, orig, &s, 1);
+	printf("  timing: bloom 1920x1080, one core, best of 7: a lamp (1 %% of the pixels) "
+	       "%.2f ms, at radius 0.2 %.2f ms; every pixel bright %.2f ms; "
+	       "skipped (a full scan) %.2f ms\n",
+	       lamps, wide, dense, skip);
 	rd_bloom_scratch_release(&s);
 	free(orig);
 	free(m.px);
