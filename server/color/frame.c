@@ -6,6 +6,9 @@
 #include <strings.h>
 
 #include "core/rng.h"
+#include "frame_int.h"
+
+int rd_frame__scalar_only;
 
 size_t rd_frame_format_bytes(enum rd_frame_format f)
 {
@@ -93,11 +96,33 @@ static double signal_nits(enum rd_display d, double s)
 	}
 }
 
-/* Triangular noise in (-1, 1) from two hashed uniforms. */
-static inline float tri_noise(uint32_t h)
+/* Dither noise: interleaved gradient noise (J. Jimenez, "Next Generation
+ * Post Processing in Call of Duty: Advanced Warfare", SIGGRAPH 2014),
+ * fract(52.9829189 fract(0.06711056 x + 0.00583715 y)), a cheap, blue-ish
+ * pattern; two of them at offsets drawn from the seed make triangular noise
+ * in (-1, 1). Per channel and frame the offsets differ. frame_avx2.c
+ * computes the same. */
+static inline float ign(float x, float y)
 {
-	uint32_t h2 = rd_hash32(h ^ 0x9e3779b9u);
-	return rd_u32_to_unit(h) + rd_u32_to_unit(h2) - 1.0f;
+	float t = 0.06711056f * x + 0.00583715f * y;
+	t -= floorf(t);
+	t *= 52.9829189f;
+	return t - floorf(t);
+}
+
+void rd_frame__dither_offsets(uint32_t seed, float off[6][2])
+{
+	for (int k = 0; k < 6; k++) {
+		uint32_t h = rd_hash_combine(seed, (uint32_t)k);
+		off[k][0] = (float)(h & 0xffffu) * (1.0f / 64);
+		off[k][1] = (float)(h >> 16) * (1.0f / 64);
+	}
+}
+
+static inline float tri_noise(const float off[6][2], int c, float x, float y)
+{
+	return ign(x + off[2 * c][0], y + off[2 * c][1]) +
+	       ign(x + off[2 * c + 1][0], y + off[2 * c + 1][1]) - 1.0f;
 }
 
 static inline int quantise(float s, float levels, float noise, int max)
@@ -118,14 +143,22 @@ void rd_frame_encode_rows(const struct rd_lut3d *lut, float exposure, const floa
 	int ncodes = fmt == RD_FRAME_RGBA8 ? 256 : fmt == RD_FRAME_RGB10A2 ? 1024 : 0;
 	double max_cll = 0, fall = 0;
 
+	float off[6][2];
+
 	if (levels)
 		for (int i = 0; i < ncodes; i++)
 			nits[i] = (float)signal_nits(d, (double)i / (ncodes - 1));
+	rd_frame__dither_offsets(dither_seed, off);
 	for (int y = y0; y < y1; y++) {
 		const float *src = rgb + 3 * (size_t)y * (size_t)width;
 		unsigned char *row = (unsigned char *)out + (size_t)y * out_stride;
-		uint32_t hy = rd_hash_combine(dither_seed, (uint32_t)y);
-		for (int x = 0; x < width; x++) {
+		int x = 0;
+		if (fmt != RD_FRAME_RGBA16F && !rd_frame__scalar_only && rd_frame__have_avx2()) {
+			/* whole groups of 8 pixels in AVX2 (frame_avx2.c) */
+			x = rd_frame__encode_avx2(lut, exposure, src, width, y, off, fmt, row,
+						  levels ? nits : NULL, &max_cll, &fall);
+		}
+		for (; x < width; x++) {
 			float in[3], s[3];
 			for (int c = 0; c < 3; c++) {
 				float v = src[3 * x + c] * exposure;
@@ -147,12 +180,11 @@ void rd_frame_encode_rows(const struct rd_lut3d *lut, float exposure, const floa
 				}
 				continue;
 			}
-			uint32_t h = rd_hash_combine(hy, (uint32_t)x);
 			int q[3], qmax = 0;
 			for (int c = 0; c < 3; c++) {
 				/* one noise per channel: independent, as colour
 				 * banding needs */
-				float nz = tri_noise(rd_hash_combine(h, (uint32_t)c));
+				float nz = tri_noise(off, c, (float)x, (float)y);
 				q[c] = quantise(s[c], (float)(ncodes - 1), nz, ncodes - 1);
 				qmax = q[c] > qmax ? q[c] : qmax;
 			}

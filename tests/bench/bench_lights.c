@@ -13,6 +13,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "lib_bench.h"
 #include "core/mem.h"
 #include "core/rng.h"
 #include "core/time.h"
@@ -368,55 +369,10 @@ static int bench_build(size_t n)
 	return 0;
 }
 
-/* Replaces the "## Many lights" section of path (up to the next "## "
- * heading) or appends it. */
+/* Replaces the "## Many lights" section of path or appends it. */
 static int write_section(const char *path)
 {
-	FILE *f = fopen(path, "rb");
-	char *old = NULL;
-	size_t n = 0;
-
-	if (f) {
-		fseek(f, 0, SEEK_END);
-		long sz = ftell(f);
-		fseek(f, 0, SEEK_SET);
-		old = malloc(sz > 0 ? (size_t)sz + 1 : 1);
-		if (!old) {
-			fclose(f);
-			return -1;
-		}
-		n = sz > 0 ? fread(old, 1, (size_t)sz, f) : 0;
-		old[n] = 0;
-		fclose(f);
-	}
-	char *start = old ? strstr(old, "\n## Many lights") : NULL, *end = NULL;
-	if (start) {
-		start++;
-		end = strstr(start + 1, "\n## ");
-		if (end)
-			end++;
-	}
-	f = fopen(path, "wb");
-	if (!f) {
-		free(old);
-		return -1;
-	}
-	if (start) {
-		fwrite(old, 1, (size_t)(start - old), f);
-		fwrite(section, 1, section_len, f);
-		if (end)
-			fprintf(f, "\n%s", end);
-	} else {
-		if (n) {
-			fwrite(old, 1, n, f);
-			if (old[n - 1] != '\n')
-				fputc('\n', f);
-			fputc('\n', f);
-		}
-		fwrite(section, 1, section_len, f);
-	}
-	free(old);
-	return fclose(f) ? -1 : 0;
+	return rt_bench_write_section(path, "## Many lights", section, section_len);
 }
 
 int main(int argc, char **argv)

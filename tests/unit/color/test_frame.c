@@ -3,6 +3,7 @@
 #include "../test.h"
 
 #include "color/frame.h"
+#include "color/frame_int.h"
 
 static void half_floats(void)
 {
@@ -128,6 +129,55 @@ static void scrgb_halves(void)
 	rd_lut3d_release(&l);
 }
 
+/* The AVX2 path (where the CPU has it) and the scalar loop agree: codes
+ * differ by at most one, and only where FMA contraction moves a value
+ * across a rounding boundary (measured: none or a handful in 10^4). */
+static void vector_path_matches_scalar(void)
+{
+	enum { WW = 203, HH = 17 }; /* not a multiple of 8: the tail is scalar */
+	static float rgb[3 * WW * HH];
+	static unsigned char a[4 * WW * HH], b[4 * WW * HH];
+	struct rd_frame_levels la = {0}, lb = {0};
+	struct rd_lut3d l = lut_for(RD_DISPLAY_HDR10_1000);
+	if (!rd_frame__have_avx2()) {
+		printf("  no AVX2 here: nothing to compare\n");
+		rd_lut3d_release(&l);
+		return;
+	}
+	for (int i = 0; i < 3 * WW * HH; i++)
+		rgb[i] = ldexpf(1.0f, (int)((i * 2654435761u) >> 27) - 16) * (1 + (i % 7) * 0.1f);
+	rgb[5] = NAN;
+	rgb[7] = -3;
+	for (int fmt = RD_FRAME_RGBA8; fmt <= RD_FRAME_RGB10A2; fmt++) {
+		rd_frame__scalar_only = 1;
+		rd_frame_encode_rows(&l, 2.0f, rgb, WW, 0, HH, 9, (enum rd_frame_format)fmt, a, 4 * WW, &la);
+		rd_frame__scalar_only = 0;
+		rd_frame_encode_rows(&l, 2.0f, rgb, WW, 0, HH, 9, (enum rd_frame_format)fmt, b, 4 * WW, &lb);
+		int worst = 0, differ = 0;
+		for (int i = 0; i < WW * HH; i++) {
+			uint32_t wa, wb;
+			memcpy(&wa, a + 4 * i, 4);
+			memcpy(&wb, b + 4 * i, 4);
+			int bits = fmt == RD_FRAME_RGBA8 ? 8 : 10;
+			for (int c = 0; c < 3; c++) {
+				int qa = (int)((wa >> (bits * c)) & ((1u << bits) - 1));
+				int qb = (int)((wb >> (bits * c)) & ((1u << bits) - 1));
+				worst = abs(qa - qb) > worst ? abs(qa - qb) : worst;
+				differ += qa != qb;
+			}
+			CHECK((wa >> 24) == (wb >> 24) || fmt == RD_FRAME_RGB10A2);
+			CHECK((wa >> 30) == (wb >> 30));
+		}
+		printf("  %s: AVX2 vs scalar: %d of %d codes differ, by at most %d\n",
+		       rd_frame_format_name((enum rd_frame_format)fmt), differ, 3 * WW * HH, worst);
+		CHECK(worst <= 1);
+		CHECK(differ <= 3 * WW * HH / 100);
+	}
+	CHECK_NEAR(la.max_cll, lb.max_cll, 1e-3 * la.max_cll + 1e-6);
+	CHECK(la.pixels == lb.pixels);
+	rd_lut3d_release(&l);
+}
+
 static void format_names(void)
 {
 	enum rd_frame_format f;
@@ -143,6 +193,7 @@ int main(void)
 	RUN(dither_keeps_the_mean);
 	RUN(rgb10a2_and_levels);
 	RUN(scrgb_halves);
+	RUN(vector_path_matches_scalar);
 	RUN(format_names);
 	TEST_MAIN_END();
 }
