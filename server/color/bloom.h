@@ -20,7 +20,9 @@ struct rd_bloom_params {
 	float threshold_scale;
 	/* (0, 1]: the standard deviation of the widest Gaussian of the
 	 * pyramid, as a fraction of the image height; the finer levels have
-	 * half, a quarter, … of it (their count follows from the radius) */
+	 * half, a quarter, … of it (their count follows from the radius;
+	 * an image too small for the levels a radius needs gets a narrower
+	 * bloom, at most 4 pixels of its 1x1 level) */
 	float radius;
 	float intensity;       /* [0, 1000]: 1 adds the bright part's energy once */
 };
