@@ -82,7 +82,7 @@ run: deps
 	@$(MAKE) --no-print-directory all
 	@mkdir -p $(BUILD)/out
 	$(BUILD)/rayd render builtin:cornell --width 512 --height 512 --spp 256 \
-	    --out $(BUILD)/out/cornell.exr --out $(BUILD)/out/cornell.png
+	    --exposure 1.5 --out $(BUILD)/out/cornell.exr --out $(BUILD)/out/cornell.png
 
 test: deps
 	@$(MAKE) --no-print-directory all $(TEST_BIN)

@@ -8,6 +8,7 @@
 #include <string.h>
 #include <strings.h>
 
+#include "color/aces.h"
 #include "core/err.h"
 #include "scene/scene.h"
 #include "session/colorcmd.h"
@@ -46,7 +47,12 @@ static const char usage_text[] =
 	"                       with Rec.709 chromaticities, PNG is 8-bit sRGB\n"
 	"                       (default: render.exr)\n"
 	"  --aovs               add spp and variance.R/G/B channels to EXR outputs\n"
-	"  --exposure S         scale the PNG by 2^S before the sRGB curve (default 0;\n"
+	"  --display NAME       the PNG's display transform (ACES 1.x RRT + ODT):\n"
+	"                       sdr-srgb (default; 8-bit), sdr-rec709 (8-bit BT.1886),\n"
+	"                       hdr10-1000|2000|4000, p3d65-pq-1000 (16-bit PQ with cICP,\n"
+	"                       mDCv and cLLi chunks); scrgb is linear: use EXR\n"
+	"  --blue-fix F         blend in ACES's blue-light artifact fix LMT, 0..1\n"
+	"  --exposure S         scale the PNG by 2^S before the display transform (default 0;\n"
 	"                       EXR is always unscaled radiance in nits)\n"
 	"  --stats FILE.json    write render statistics\n"
 	"  --quiet              no progress on stderr\n"
@@ -198,6 +204,18 @@ static int cmd_render(int argc, char **argv)
 			if (parse_double(val, -64, 64, &d))
 				BAD_VALUE("stops, -64..64");
 			o.exposure = d;
+		} else if (strcmp(a, "--display") == 0) {
+			enum rd_display dsp;
+			NEED_VALUE();
+			if (rd_display_parse(val, &dsp) != 0)
+				BAD_VALUE("sdr-srgb, sdr-rec709, hdr10-1000, hdr10-2000, hdr10-4000, "
+					  "p3d65-pq-1000 or scrgb");
+			o.display = (int)dsp;
+		} else if (strcmp(a, "--blue-fix") == 0) {
+			NEED_VALUE();
+			if (parse_double(val, 0, 1, &d))
+				BAD_VALUE("a strength 0..1");
+			o.blue_fix = d;
 		} else if (strcmp(a, "--aovs") == 0) {
 			o.aovs = 1;
 		} else if (strcmp(a, "--quiet") == 0) {

@@ -134,6 +134,30 @@ static inline int quantise(float s, float levels, float noise, int max)
 	return v > max ? max : v;
 }
 
+void rd_frame_quantise_rows(const float *signal, int width, int y0, int y1, uint32_t dither_seed,
+			    int bits, void *out, size_t out_stride)
+{
+	float off[6][2];
+	rd_frame__dither_offsets(dither_seed, off);
+	for (int y = y0; y < y1; y++) {
+		const float *src = signal + 3 * (size_t)y * (size_t)width;
+		unsigned char *row = (unsigned char *)out + (size_t)y * out_stride;
+		for (int x = 0; x < width; x++) {
+			if (bits == 16) {
+				uint16_t *o = (uint16_t *)(void *)(row + 6 * (size_t)x);
+				for (int c = 0; c < 3; c++)
+					o[c] = (uint16_t)quantise(src[3 * x + c], 65535.0f, 0.0f, 65535);
+				continue;
+			}
+			unsigned char *o = row + 4 * (size_t)x;
+			for (int c = 0; c < 3; c++)
+				o[c] = (unsigned char)quantise(src[3 * x + c], 255.0f,
+							       tri_noise(off, c, (float)x, (float)y), 255);
+			o[3] = 255;
+		}
+	}
+}
+
 void rd_frame_encode_rows(const struct rd_lut3d *lut, float exposure, const float *rgb, int width,
 			  int y0, int y1, uint32_t dither_seed, enum rd_frame_format fmt, void *out,
 			  size_t out_stride, struct rd_frame_levels *levels)

@@ -44,6 +44,13 @@ void rd_frame_encode_rows(const struct rd_lut3d *lut, float exposure, const floa
 			  int y0, int y1, uint32_t dither_seed, enum rd_frame_format fmt, void *out,
 			  size_t out_stride, struct rd_frame_levels *levels);
 
+/* Quantises rows [y0, y1) of display signals (3 floats a pixel, 0..1) to
+ * RGBA8 (alpha 255) with the frames' dither, or to 16-bit RGB (bits 16;
+ * rounded, no dither: a step is 1.5e-5), for images written once (the
+ * analytic transform's output). */
+void rd_frame_quantise_rows(const float *signal, int width, int y0, int y1, uint32_t dither_seed,
+			    int bits, void *out, size_t out_stride);
+
 /* IEEE 754 binary16 from a float, rounded to nearest even; overflow gives
  * infinity, NaN stays NaN. */
 uint16_t rd_frame_half(float f);

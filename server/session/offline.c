@@ -8,7 +8,9 @@
 #include <strings.h>
 #include <unistd.h>
 
-#include "color/color.h"
+#include "color/aces.h"
+#include "color/frame.h"
+#include "color/hdrmeta.h"
 #include "core/mem.h"
 #include "core/pool.h"
 #include "core/time.h"
@@ -73,6 +75,75 @@ static void progress_show(struct progress *pg, double frac, double spp_mean, dou
 
 /* --- outputs --- */
 
+/* The PNG through the ACES display transform (analytic, double precision):
+ * SDR displays as dithered 8-bit with an sRGB or BT.709 cICP, HDR ones as
+ * 16-bit PQ with cICP, ST 2086 mastering (the display's primaries, D65,
+ * Y_MAX / Y_MIN) and CTA-861.3 light levels of the image written. */
+static enum rd_status write_png(const struct rd_offline_opts *o, const char *path,
+				const float *mean, int w, int h, float display_scale,
+				enum rd_color_space space, struct rd_error *err)
+{
+	size_t n = (size_t)w * (size_t)h;
+	enum rd_display dsp = (enum rd_display)o->display;
+	struct rd_display_params dp;
+	struct rd_aces aces;
+	enum rd_status st;
+	float *sig;
+	void *px;
+
+	rd_display_params_default(dsp, &dp);
+	dp.exposure = display_scale;
+	dp.blue_fix = o->blue_fix;
+	if ((st = rd_aces_init(&aces, space, &dp, err)))
+		return st;
+	sig = rd_malloc(3 * n * sizeof(float));
+	px = rd_malloc(6 * n);
+	if (!sig || !px) {
+		rd_free(sig);
+		rd_free(px);
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for the PNG");
+	}
+	struct rd_image_view in = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, (void *)mean};
+	struct rd_image_view out = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, sig};
+	if (!(st = rd_aces_image(&aces, &in, &out, err))) {
+		if (!rd_display_is_ssts(dsp)) {
+			struct rd_png_hdr hdr = {0};
+			hdr.cicp = dsp == RD_DISPLAY_SDR_SRGB ? RD_PNG_CICP_SRGB
+							      : (struct rd_png_cicp){1, 1, 0, 1};
+			rd_frame_quantise_rows(sig, w, 0, h, 1, 8, px, 4 * (size_t)w);
+			struct rd_image_view v = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, px};
+			st = rd_png_write_rgba8_cicp(path, &v, &hdr, err);
+		} else {
+			struct rd_hdrmeta meta;
+			struct rd_hdrmeta_light light;
+			struct rd_hdrmeta_png units;
+			struct rd_png_hdr hdr = {0};
+			enum rd_color_space prim = dsp == RD_DISPLAY_P3D65_PQ_1000 ? RD_SPACE_P3D65
+										  : RD_SPACE_REC2020;
+			if (!(st = rd_hdrmeta_default(prim, dp.y_max, dp.y_min, &meta, err)) &&
+			    !(st = rd_hdrmeta_frame_light_pq(&out, &light, err))) {
+				meta.max_cll = light.max_cll;
+				meta.max_fall = light.fall;
+				rd_hdrmeta_to_png(&meta, &units);
+				/* H.273: primaries 9 BT.2020, 12 P3-D65; transfer 16 PQ */
+				hdr.cicp = (struct rd_png_cicp){prim == RD_SPACE_P3D65 ? 12 : 9, 16, 0, 1};
+				hdr.has_mdcv = 1;
+				memcpy(hdr.mdcv_xy, units.xy, sizeof(hdr.mdcv_xy));
+				hdr.mdcv_max_lum = units.max_lum;
+				hdr.mdcv_min_lum = units.min_lum;
+				hdr.has_clli = 1;
+				hdr.max_cll = units.max_cll;
+				hdr.max_fall = units.max_fall;
+				rd_frame_quantise_rows(sig, w, 0, h, 1, 16, px, 6 * (size_t)w);
+				st = rd_png_write_rgb16(path, w, h, px, &hdr, err);
+			}
+		}
+	}
+	rd_free(sig);
+	rd_free(px);
+	return st;
+}
+
 static enum rd_status write_outputs(const struct rd_offline_opts *o, const struct rd_accum *acc,
 				    float display_scale, enum rd_color_space space,
 				    struct rd_error *err)
@@ -81,7 +152,6 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 	size_t n = (size_t)w * (size_t)h;
 	float *mean = rd_malloc(3 * n * sizeof(float));
 	float *var = NULL, *spp = NULL, *aov = NULL;
-	unsigned char *rgba = NULL;
 	enum rd_status st = RD_OK;
 
 	if (!mean)
@@ -133,34 +203,7 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 			}
 			st = rd_exr_write(path, w, h, ch, nch, &chroma, err);
 		} else if (strcasecmp(ext, "png") == 0) {
-			if (!rgba && !(rgba = rd_malloc(4 * n))) {
-				st = rd_error_set(err, RD_ERR_NOMEM, "out of memory for the PNG");
-				break;
-			}
-			/* the plain sRGB curve wants Rec.709 primaries (the ACES
-			 * display transforms come with the colour pipeline) */
-			float *lin709 = mean;
-			if (space != RD_SPACE_REC709 && (lin709 = rd_malloc(3 * n * sizeof(float)))) {
-				float mtx[3][3];
-				rd_color_matrix_space(space, RD_SPACE_REC709, mtx);
-				for (size_t i = 0; i < n; i++) {
-					rd_vec3 c = rd_color_apply(mtx, rd_v3(mean[3 * i], mean[3 * i + 1],
-									      mean[3 * i + 2]));
-					lin709[3 * i] = c.x;
-					lin709[3 * i + 1] = c.y;
-					lin709[3 * i + 2] = c.z;
-				}
-			} else if (!lin709) {
-				st = rd_error_set(err, RD_ERR_NOMEM, "out of memory for the PNG");
-				break;
-			}
-			struct rd_image_view lin = {w, h, 3 * sizeof(float) * (size_t)w,
-						    RD_PIXEL_RGB32F, lin709};
-			struct rd_image_view out = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, rgba};
-			rd_color_linear_to_srgb8(&lin, display_scale, &out);
-			if (lin709 != mean)
-				rd_free(lin709);
-			st = rd_png_write_rgba8(path, &out, err);
+			st = write_png(o, path, mean, w, h, display_scale, space, err);
 		} else {
 			st = rd_error_set(err, RD_ERR_USAGE, "%s: unknown output type (.exr, .png)", path);
 		}
@@ -169,7 +212,6 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 	rd_free(var);
 	rd_free(spp);
 	rd_free(aov);
-	rd_free(rgba);
 	return st;
 }
 
@@ -237,8 +279,12 @@ static enum rd_status check_outputs(const struct rd_offline_opts *o, struct rd_e
 	const char *paths[RD_OFFLINE_MAX_OUTS + 1];
 	int n = 0;
 
-	for (int k = 0; k < o->nouts; k++)
+	for (int k = 0; k < o->nouts; k++) {
 		paths[n++] = o->outs[k];
+		if (o->display == RD_DISPLAY_SCRGB && strcasecmp(extension(o->outs[k]), "png") == 0)
+			return rd_error_set(err, RD_ERR_USAGE, "%s: --display scrgb is linear light "
+					    "with negatives: write it as .exr", o->outs[k]);
+	}
 	if (o->stats_path)
 		paths[n++] = o->stats_path;
 	for (int k = 0; k < n; k++) {

@@ -28,6 +28,8 @@ struct rd_offline_opts {
 	int nouts;
 	int aovs;           /* EXR: add spp and variance.R/G/B */
 	double exposure;    /* PNG: scale by 2^exposure */
+	int display;        /* PNG: the display transform (enum rd_display; default sdr-srgb) */
+	double blue_fix;    /* PNG: blue-light artifact fix strength 0..1 */
 	const char *stats_path;
 	int progress;       /* 0: quiet, 1: progress on stderr */
 };

@@ -13,6 +13,11 @@ if awk -v l="$load" 'BEGIN { exit !(l > 1.5) }'; then
 	echo "bench: the machine is busy; the numbers will be noisy (see uptime)"
 fi
 "$bin" "$out" || { echo "run.sh: $bin failed" >&2; exit 1; }
+# the colour-pipeline bench replaces only its own section
+color="$BUILD/tests/bench/bench_color"
+if [ -x "$color" ]; then
+	"$color" "$out" || { echo "run.sh: $color failed" >&2; exit 1; }
+fi
 # the many-light bench replaces only its own section of the file
 lights="$BUILD/tests/bench/bench_lights"
 if [ -x "$lights" ]; then

@@ -1,0 +1,107 @@
+/* rayd render --display: the PNG carries the ACES transform of the EXR's
+ * linear pixels, with the chunks its display needs (cICP; for HDR also
+ * mDCv and cLLi with the light levels of the image written). */
+#include "../unit/test.h"
+
+#include "color/aces.h"
+#include "color/hdrmeta.h"
+#include "core/mem.h"
+#include "encode/encode.h"
+
+static uint32_t be32(const unsigned char *p)
+{
+	return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3];
+}
+
+/* Renders the Cornell box to an EXR and a PNG of display d in one run. */
+static int render(const char *display, const char *exr, const char *png)
+{
+	char cmd[512];
+	snprintf(cmd, sizeof(cmd),
+		 "./build/rayd render builtin:cornell --width 48 --height 48 --spp 8 --quiet "
+		 "--exposure 1.5 --display %s --out %s --out %s", display, exr, png);
+	return system(cmd);
+}
+
+/* Each PNG pixel is the analytic transform of the EXR's pixel, times the
+ * exposure: 8-bit to within the dither, 16-bit to rounding. */
+static void pixels_follow_the_exr(const char *display, enum rd_display d, int bits)
+{
+	const char *exr = "build/test_display.exr", *png = "build/test_display.png";
+	struct rd_exr_image img;
+	struct rd_png_chunks ch;
+	struct rd_error err;
+	uint16_t *px = NULL;
+	int w, h;
+	double worst = 0;
+
+	CHECK(render(display, exr, png) == 0);
+	if (rd_exr_read(exr, &img, &err) || rd_png_read_rgb16(png, &px, &w, &h, &ch, &err)) {
+		printf("  %s\n", err.msg);
+		CHECK(0);
+		return;
+	}
+	struct rd_display_params p;
+	struct rd_aces a;
+	rd_display_params_default(d, &p);
+	p.exposure = exp2(1.5);
+	CHECK(rd_aces_init(&a, RD_SPACE_REC709, &p, &err) == RD_OK);
+	const float *pl[3] = {rd_exr_image_plane(&img, "R"), rd_exr_image_plane(&img, "G"),
+			      rd_exr_image_plane(&img, "B")};
+	double peak = 0, sum = 0;
+	for (int i = 0; i < w * h; i++) {
+		double in[3] = {pl[0][i], pl[1][i], pl[2][i]}, out[3];
+		rd_aces_apply(&a, in, out);
+		double mx = 0;
+		for (int c = 0; c < 3; c++) {
+			double want = out[c] * (bits == 8 ? 255.0 : 65535.0);
+			double got = bits == 8 ? px[3 * i + c] / 257.0 : px[3 * i + c];
+			double e = fabs(got - want);
+			worst = e > worst ? e : worst;
+			mx = out[c] > mx ? out[c] : mx;
+		}
+		double nits = rd_pq_decode((double)(int)lrint(mx * 65535) / 65535);
+		peak = nits > peak ? nits : peak;
+		sum += nits;
+	}
+	/* triangular dither of one step, then rounding: within 1.5 steps;
+	 * 16-bit is rounded only: 0.5 (plus float32 rounding of the signal) */
+	printf("  %s: worst pixel off by %.3f code(s) of %d bits\n", display, worst, bits);
+	CHECK(worst < (bits == 8 ? 1.5 : 0.5 + 1e-7 * 65535));
+	const struct rd_png_chunk *cicp = rd_png_chunks_find(&ch, "cICP");
+	CHECK(cicp && cicp->len == 4 && cicp->before_idat);
+	if (bits == 8) {
+		/* sRGB: primaries 1 (BT.709), transfer 13 (sRGB), RGB, full range */
+		CHECK(cicp && cicp->data[0] == 1 && cicp->data[1] == 13 && cicp->data[2] == 0 &&
+		      cicp->data[3] == 1);
+	} else {
+		const struct rd_png_chunk *clli = rd_png_chunks_find(&ch, "cLLi");
+		const struct rd_png_chunk *mdcv = rd_png_chunks_find(&ch, "mDCv");
+		CHECK(cicp && cicp->data[0] == 9 && cicp->data[1] == 16);
+		CHECK(clli && mdcv && clli->before_idat && mdcv->before_idat);
+		if (clli && mdcv) {
+			double max_cll = be32(clli->data) * 1e-4, max_fall = be32(clli->data + 4) * 1e-4;
+			printf("  %s: MaxCLL %.2f (pixels %.2f), MaxFALL %.3f (pixels %.3f), mastering "
+			       "max %u\n", display, max_cll, peak, max_fall, sum / (w * h),
+			       be32(mdcv->data + 16));
+			CHECK_NEAR(max_cll, peak, 1e-3 * peak + 1e-3);
+			CHECK_NEAR(max_fall, sum / (w * h), 1e-3 * max_fall + 1e-3);
+			CHECK(max_cll > 10 && max_cll <= 1000.5);
+			CHECK(be32(mdcv->data + 16) == 10000000); /* 1000 cd/m^2 */
+		}
+	}
+	rd_free(px);
+	rd_exr_image_release(&img);
+	remove(exr);
+	remove(png);
+}
+
+static void sdr_srgb(void) { pixels_follow_the_exr("sdr-srgb", RD_DISPLAY_SDR_SRGB, 8); }
+static void hdr10(void) { pixels_follow_the_exr("hdr10-1000", RD_DISPLAY_HDR10_1000, 16); }
+
+int main(void)
+{
+	RUN(sdr_srgb);
+	RUN(hdr10);
+	TEST_MAIN_END();
+}
