@@ -12,7 +12,8 @@ CC ?= cc
 SAN ?=
 
 DEB_PKGS := pkg-config libembree-dev libopenexr-dev libcjson-dev libpng-dev \
-            libzstd-dev zlib1g-dev libassimp-dev libstb-dev
+            libzstd-dev zlib1g-dev libassimp-dev libstb-dev libmicrohttpd-dev \
+            nettle-dev libturbojpeg0-dev curl python3-websockets python3-numpy
 
 WARN := -Wall -Wextra -Wshadow -Wpointer-arith -Wstrict-prototypes \
         -Wmissing-prototypes -Wmissing-declarations -Wold-style-definition \
@@ -27,7 +28,8 @@ OPT ?= -O2 -g
 PKG_CFLAGS = $(shell pkg-config --cflags OpenEXR 2>/dev/null) $(shell pkg-config --cflags stb 2>/dev/null)
 CFLAGS_ALL = -std=gnu11 $(OPT) $(WARN) -fno-math-errno -pthread \
              -Iserver -Itests $(PKG_CFLAGS) $(if $(SAN),-fsanitize=$(SAN) -fno-omit-frame-pointer -fno-sanitize-recover=all) $(CFLAGS)
-LIBS = -lembree3 -lOpenEXRCore-3_1 -lcjson -lpng16 -lassimp -lstb -lz -lm -lpthread
+LIBS = -lembree3 -lOpenEXRCore-3_1 -lcjson -lpng16 -lassimp -lstb -lmicrohttpd -lnettle \
+       -lturbojpeg -lzstd -lz -lm -lpthread
 LDFLAGS_ALL = -pthread $(if $(SAN),-fsanitize=$(SAN)) $(LDFLAGS)
 
 SRC := $(shell find server -name '*.c' | sort)
