@@ -610,6 +610,88 @@ void rd_aces_apply(const struct rd_aces *a, const double in[3], double out[3])
 	out[2] = v[0][2];
 }
 
+/* --- SDR overlay over the HDR image (the published HDR post's method) --- */
+
+double rd_aces_overlay_y_max(double y_max, double ui_nits, double alpha, double blend_pow)
+{
+	/* Y_MAX moves to the UI's brightness as the UI grows opaque: the
+	 * background keeps (1 - alpha)^BlendPow of its headroom. Below the UI
+	 * level the power is inverted, so a dim display is not brightened. */
+	double p = y_max >= ui_nits ? blend_pow : 1.0 / blend_pow;
+	double w = pow(rd_aces__clamp(1.0 - alpha, 0.0, 1.0), p);
+	return ui_nits + (y_max - ui_nits) * w;
+}
+
+void rd_aces_apply_overlay(const struct rd_aces *a, const double in[3], const double ui[4],
+			   const struct rd_aces_overlay *o, double out[3])
+{
+	double alpha = rd_aces__clamp(ui[3], 0.0, 1.0);
+
+	if (!(alpha > 0)) {
+		rd_aces_apply(a, in, out);
+		return;
+	}
+	if (!a->ssts) {
+		/* SDR: the UI is SDR already; blend the display signals */
+		double ui_sig[3];
+		rd_aces_apply(a, in, out);
+		for (int c = 0; c < 3; c++) {
+			double v = rd_aces__clamp(ui[c], 0.0, 1.0);
+			ui_sig[c] = a->display == RD_DISPLAY_SDR_SRGB ? rd_aces__moncurve_r(a, v)
+								      : rd_aces__bt1886_r(v);
+			out[c] = (1.0 - alpha) * out[c] + alpha * ui_sig[c];
+		}
+		return;
+	}
+
+	/* HDR: blend in AP1 at the tone scale's normalised step (Y_2_linCV),
+	 * where 1 is the display's white, then map to display light with the
+	 * interpolated Y_MAX. Y_MIN enters only through Y_2_linCV: with
+	 * stretch black (every HDR preset here) black is 0 cd/m^2 whatever the
+	 * UI does. */
+	double v[3], ap1[3];
+	rd_aces__input(a, in[0], in[1], in[2], v);
+	for (int c = 0; c < 3; c++) {
+		double yv = rd_aces__spline_y(&a->ts, rd_aces__log10(rd_aces__max(v[c], RD_ACES_HALF_MIN)));
+		v[c] = (yv - a->y_min) / (a->y_max - a->y_min);
+	}
+	double lin[3] = {rd_aces__clamp(ui[0], 0.0, 1.0), rd_aces__clamp(ui[1], 0.0, 1.0),
+			 rd_aces__clamp(ui[2], 0.0, 1.0)};
+	rd_aces__apply3(o->rec709_to_ap1, lin, ap1);
+	for (int c = 0; c < 3; c++)
+		v[c] = (1.0 - alpha) * v[c] + alpha * ap1[c];
+	double y_max = rd_aces_overlay_y_max(a->y_max, o->ui_nits, alpha, o->blend_pow);
+	rd_aces__apply3(a->lim_m, v, v);
+	for (int c = 0; c < 3; c++)
+		v[c] = rd_aces__clamp(v[c], 0.0, 1.0);
+	rd_aces__apply3(a->out_m, v, v);
+	for (int c = 0; c < 3; c++) {
+		if (a->linear) /* scRGB: out_m gave 80-nit units at the preset's Y_MAX */
+			out[c] = v[c] * y_max / a->y_max;
+		else /* stretch black: linCV * Y_MAX, clamped at 0 */
+			out[c] = rd_color__pq_encode(rd_aces__max(v[c], 0.0) * y_max);
+	}
+}
+
+enum rd_status rd_aces_overlay_init(struct rd_aces_overlay *o, double ui_nits, double blend_pow,
+				    struct rd_error *err)
+{
+	float m[3][3];
+	if (!(ui_nits >= 80 && ui_nits <= 300))
+		return rd_error_set(err, RD_ERR_INPUT, "overlay brightness %g cd/m^2 is outside 80..300",
+				    ui_nits);
+	if (!(blend_pow >= 1 && blend_pow <= 16))
+		return rd_error_set(err, RD_ERR_INPUT, "overlay blend power %g is outside 1..16",
+				    blend_pow);
+	o->ui_nits = ui_nits;
+	o->blend_pow = blend_pow;
+	rd_color_matrix_space(RD_SPACE_REC709, RD_SPACE_ACESCG, m);
+	for (int i = 0; i < 3; i++)
+		for (int j = 0; j < 3; j++)
+			o->rec709_to_ap1[i][j] = m[i][j];
+	return RD_OK;
+}
+
 /* Set-up */
 
 static int rd_aces__same_primaries(const struct rd_primaries *a, const struct rd_primaries *b)

@@ -135,6 +135,33 @@ enum rd_status rd_aces_init(struct rd_aces *a, enum rd_color_space from,
  * +-1e100, so the output is always finite. */
 void rd_aces_apply(const struct rd_aces *a, const double in[3], double out[3]);
 
+/* An SDR overlay (a UI in 8-bit Rec.709 sRGB) composited into the output,
+ * as the published HDR post does it: on HDR displays the UI, converted to
+ * AP1, is blended with the image at the tone scale's normalised step
+ * (Y_2_linCV: 1 = the display's white), then the normalised values become
+ * display light with Y_MAX moved toward the UI brightness by alpha:
+ * Y_MAX' = UI + (Y_MAX - UI) (1 - alpha)^P, P = BlendPow when Y_MAX >= UI
+ * and 1 / BlendPow below (so a dim display is not brightened). The post's
+ * formula was an image; this form reproduces its stated behaviour: no
+ * bleed-through of a 1000-nit background at alpha > 0.5, no brightening
+ * when Y_MAX is below the UI level (tests/unit/color/test_overlay.c). On SDR
+ * displays the UI is blended with the display signal. */
+struct rd_aces_overlay {
+	double ui_nits;   /* the UI's white, 80..300 cd/m^2 */
+	double blend_pow; /* BlendPow, 1..16 (the post's default: 5) */
+	double rec709_to_ap1[3][3];
+};
+
+enum rd_status rd_aces_overlay_init(struct rd_aces_overlay *o, double ui_nits, double blend_pow,
+				    struct rd_error *err);
+/* Y_MAX' for a UI alpha (see above). */
+double rd_aces_overlay_y_max(double y_max, double ui_nits, double alpha, double blend_pow);
+/* rd_aces_apply with the UI pixel ui (linear Rec.709 RGB in 0..1, decoded
+ * from sRGB, and alpha in ui[3]) composited; alpha 0 is rd_aces_apply. The
+ * remap of custom primaries is not applied to overlaid pixels. */
+void rd_aces_apply_overlay(const struct rd_aces *a, const double in[3], const double ui[4],
+			   const struct rd_aces_overlay *o, double out[3]);
+
 /* rd_aces_init + rd_aces_apply for a single colour. */
 enum rd_status rd_aces_output(const double in[3], enum rd_color_space from,
 			      const struct rd_display_params *p, double out[3],
