@@ -14,7 +14,6 @@
 #include "session/colorcmd.h"
 #include "session/session.h"
 
-#define RAYD_VERSION "0.1.0"
 
 static const char usage_text[] =
 	"usage: rayd render SCENE [options]\n"
@@ -256,7 +255,7 @@ int main(int argc, char **argv)
 		return 0;
 	}
 	if (strcmp(argv[1], "--version") == 0) {
-		printf("rayd %s\n", RAYD_VERSION);
+		printf("rayd %s\n", RD_VERSION);
 		return 0;
 	}
 	if (strcmp(argv[1], "render") == 0)

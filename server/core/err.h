@@ -3,6 +3,9 @@
 #ifndef RD_CORE_ERR_H
 #define RD_CORE_ERR_H
 
+/* The release, for --version, receipts and the service's /healthz. */
+#define RD_VERSION "0.1.0"
+
 enum rd_status {
 	RD_OK = 0,
 	RD_ERR_USAGE,   /* bad command line or option value (exit 2) */

@@ -27,8 +27,28 @@ enum rd_status rd_exr_write(const char *path, int width, int height,
 			    const struct rd_chromaticities *chroma,
 			    struct rd_error *err);
 
+/* A string attribute of an EXR header (name and value copied). */
+struct rd_exr_attr {
+	const char *name, *value;
+};
+
+/* rd_exr_write plus string attributes in the header. */
+enum rd_status rd_exr_write_attrs(const char *path, int width, int height,
+				  const struct rd_exr_channel *channels, int nchannels,
+				  const struct rd_chromaticities *chroma,
+				  const struct rd_exr_attr *attrs, int nattrs,
+				  struct rd_error *err);
+
+#define RD_EXR_MAX_ATTRS 8
+struct rd_exr_read_attr {
+	char name[64];
+	char value[2048]; /* truncated */
+};
+
 /* An EXR read back into float planes (every channel converted to float). */
 struct rd_exr_image {
+	int nattrs; /* string attributes of the header, the first RD_EXR_MAX_ATTRS */
+	struct rd_exr_read_attr attrs[RD_EXR_MAX_ATTRS];
 	int width, height;
 	int nchannels;
 	char (*names)[64];  /* nchannels names */

@@ -185,7 +185,8 @@ static enum rd_status check_write_args(const char *path, int width, int height,
 static exr_result_t write_image(exr_context_t ctx, int width, int height,
 				const struct rd_exr_channel *channels,
 				int nchannels,
-				const struct rd_chromaticities *chroma)
+				const struct rd_chromaticities *chroma,
+				const struct rd_exr_attr *attrs, int nattrs)
 {
 	exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
 	int map[EXR_MAX_CHANNELS];
@@ -219,6 +220,11 @@ static exr_result_t write_image(exr_context_t ctx, int width, int height,
 			chroma->white_x, chroma->white_y};
 		rv = exr_attr_set_chromaticities(ctx, part, "chromaticities",
 						 &c);
+		if (rv != EXR_ERR_SUCCESS)
+			return rv;
+	}
+	for (int i = 0; i < nattrs; i++) {
+		rv = exr_attr_set_string(ctx, part, attrs[i].name, attrs[i].value);
 		if (rv != EXR_ERR_SUCCESS)
 			return rv;
 	}
@@ -292,6 +298,15 @@ enum rd_status rd_exr_write(const char *path, int width, int height,
 			    const struct rd_chromaticities *chroma,
 			    struct rd_error *err)
 {
+	return rd_exr_write_attrs(path, width, height, channels, nchannels, chroma, NULL, 0, err);
+}
+
+enum rd_status rd_exr_write_attrs(const char *path, int width, int height,
+				  const struct rd_exr_channel *channels, int nchannels,
+				  const struct rd_chromaticities *chroma,
+				  const struct rd_exr_attr *attrs, int nattrs,
+				  struct rd_error *err)
+{
 	exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
 	struct exr_stream s = {.fd = -1};
 	exr_context_t ctx = NULL;
@@ -314,7 +329,7 @@ enum rd_status rd_exr_write(const char *path, int width, int height,
 	rv = exr_start_write(&ctx, tmp, EXR_WRITE_FILE_DIRECTLY, &init);
 	if (rv == EXR_ERR_SUCCESS)
 		rv = write_image(ctx, width, height, channels, nchannels,
-				 chroma);
+				 chroma, attrs, nattrs);
 	if (ctx) {
 		/* finish writes the chunk offset table, so its result counts */
 		exr_result_t frv = exr_finish(&ctx);
@@ -546,6 +561,20 @@ enum rd_status rd_exr_read(const char *path, struct rd_exr_image *out,
 	} else if (rv != EXR_ERR_NO_ATTR_BY_NAME) {
 		goto exr_failed;
 	}
+
+	/* String attributes (a receipt, the software), the first few */
+	int nattr = 0;
+	if (exr_get_attribute_count(ctx, 0, &nattr) == EXR_ERR_SUCCESS)
+		for (int i = 0; i < nattr && out->nattrs < RD_EXR_MAX_ATTRS; i++) {
+			const exr_attribute_t *at = NULL;
+			if (exr_get_attribute_by_index(ctx, 0, EXR_ATTR_LIST_FILE_ORDER, i, &at) !=
+				    EXR_ERR_SUCCESS || !at || at->type != EXR_ATTR_STRING || !at->string)
+				continue;
+			struct rd_exr_read_attr *ra = &out->attrs[out->nattrs++];
+			snprintf(ra->name, sizeof(ra->name), "%s", at->name);
+			snprintf(ra->value, sizeof(ra->value), "%.*s", (int)at->string->length,
+				 at->string->str ? at->string->str : "");
+		}
 
 	/* Pixels */
 	st = alloc_image(out, chl, path, err);

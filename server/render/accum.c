@@ -122,3 +122,20 @@ void rd_accum_spp(const struct rd_accum *a, uint32_t *min, double *mean)
 	*min = n ? lo : 0;
 	*mean = n ? sum / (double)n : 0;
 }
+
+double rd_accum_relmse_estimate(const struct rd_accum *a)
+{
+	size_t n = (size_t)a->width * (size_t)a->height;
+	double sum = 0;
+	for (size_t i = 0; i < n; i++) {
+		double k = a->count[i];
+		if (k < 2)
+			continue;
+		for (int c = 0; c < 3; c++) {
+			double m = a->sum[3 * i + (size_t)c] / k;
+			double v = (a->sumsq[3 * i + (size_t)c] - k * m * m) / (k - 1) / k;
+			sum += (v > 0 ? v : 0) / (m * m + 0.01);
+		}
+	}
+	return n ? sum / (3.0 * (double)n) : 0.0;
+}

@@ -62,6 +62,11 @@ void rd_accum_mean(const struct rd_accum *a, float *rgb);
 /* Writes the per-pixel variance of the mean (3 floats a pixel): the sample
  * variance (n - 1 denominator) divided by n; 0 where n < 2. */
 void rd_accum_variance_of_mean(const struct rd_accum *a, float *rgb);
+/* The estimated relative MSE of the mean image: over pixels and channels,
+ * the mean of var_of_mean / (mean^2 + 0.01) — the usual relMSE with the
+ * per-pixel variance of the mean standing in for the squared error.
+ * Pixels with fewer than 2 samples count as 0 (no estimate). */
+double rd_accum_relmse_estimate(const struct rd_accum *a);
 /* min and mean of the per-pixel sample counts. */
 void rd_accum_spp(const struct rd_accum *a, uint32_t *min, double *mean);
 

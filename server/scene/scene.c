@@ -594,3 +594,62 @@ float rd_scene_light_pick_pdf(const struct rd_scene *s, size_t i)
 {
 	return s->light_cdf[i + 1] - s->light_cdf[i];
 }
+
+static uint64_t fnv(uint64_t h, const void *p, size_t n)
+{
+	const unsigned char *b = p;
+	for (size_t i = 0; i < n; i++) {
+		h ^= b[i];
+		h *= 0x100000001b3ull;
+	}
+	return h;
+}
+
+uint64_t rd_scene_hash(const struct rd_scene *s)
+{
+	uint64_t h = 0xcbf29ce484222325ull;
+	h = fnv(h, &s->nvertices, sizeof(s->nvertices));
+	h = fnv(h, &s->ntriangles, sizeof(s->ntriangles));
+	if (s->positions)
+		h = fnv(h, s->positions, 3 * s->nvertices * sizeof(float));
+	if (s->indices)
+		h = fnv(h, s->indices, 3 * s->ntriangles * sizeof(uint32_t));
+	if (s->normals)
+		h = fnv(h, s->normals, 3 * s->nvertices * sizeof(float));
+	if (s->uvs)
+		h = fnv(h, s->uvs, 2 * s->nvertices * sizeof(float));
+	if (s->tri_material)
+		h = fnv(h, s->tri_material, s->ntriangles * sizeof(uint32_t));
+	for (size_t i = 0; i < s->nmaterials; i++) {
+		const struct rd_material *m = &s->materials[i];
+		h = fnv(h, &m->type, sizeof(m->type));
+		h = fnv(h, &m->albedo, sizeof(m->albedo));
+		h = fnv(h, &m->radiance, sizeof(m->radiance));
+		h = fnv(h, &m->two_sided, sizeof(m->two_sided));
+		h = fnv(h, &m->roughness, sizeof(float) * 4); /* roughness .. transmission */
+		h = fnv(h, &m->eta, 2 * sizeof(rd_vec3));
+		h = fnv(h, &m->alpha_mode, sizeof(m->alpha_mode));
+		h = fnv(h, &m->alpha, 3 * sizeof(float));
+		h = fnv(h, &m->tex_base, 5 * sizeof(uint32_t));
+	}
+	for (size_t i = 0; i < s->ntextures; i++) {
+		const struct rd_texture *t = &s->textures[i];
+		h = fnv(h, &t->width, 2 * sizeof(int));
+		if (t->rgba8)
+			h = fnv(h, t->rgba8, (size_t)t->width * (size_t)t->height * 4);
+		else if (t->rgbaf)
+			h = fnv(h, t->rgbaf, (size_t)t->width * (size_t)t->height * 4 * sizeof(float));
+	}
+	for (size_t i = 0; i < s->nlights; i++) {
+		const struct rd_light *l = &s->lights[i];
+		h = fnv(h, &l->kind, sizeof(l->kind));
+		h = fnv(h, &l->p, 4 * sizeof(rd_vec3));
+		h = fnv(h, &l->radiance, sizeof(l->radiance));
+		h = fnv(h, &l->radius, 4 * sizeof(float));
+	}
+	h = fnv(h, &s->camera.origin, 3 * sizeof(rd_vec3));
+	h = fnv(h, &s->camera.vfov_deg, 3 * sizeof(float));
+	h = fnv(h, &s->background, sizeof(s->background));
+	h = fnv(h, &s->space, sizeof(s->space));
+	return h;
+}

@@ -233,6 +233,11 @@ enum rd_status rd_scene_parse_json(const char *text, size_t len, const char *nam
 /* The names rd_scene_load accepts after "builtin:", NULL-terminated. */
 extern const char *const rd_scene_builtin_names[];
 
+/* A 64-bit FNV-1a hash of what the scene renders: geometry, vertex
+ * attributes, materials, lights, camera, background and rendering space
+ * (not names or warnings), for render receipts. */
+uint64_t rd_scene_hash(const struct rd_scene *s);
+
 void rd_scene_destroy(struct rd_scene *scene);
 
 /* Picks a light proportionally to power with u in [0,1); returns its index

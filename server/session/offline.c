@@ -144,9 +144,34 @@ static enum rd_status write_png(const struct rd_offline_opts *o, const char *pat
 	return st;
 }
 
+/* The render receipt an EXR header carries (JSON in "rayd.receipt"):
+ * enough to say what produced the pixels and how accurate they are. */
+static void receipt_json(char *buf, size_t cap, const struct rd_scene *scene,
+			 const struct rd_renderer *r, double seconds)
+{
+	const struct rd_render_settings *s = rd_renderer_settings(r);
+	const struct rd_accum *a = rd_renderer_accum(r);
+	uint32_t spp_min;
+	double spp_mean;
+	rd_accum_spp(a, &spp_min, &spp_mean);
+	snprintf(buf, cap,
+		 "{\"software\": \"rayd " RD_VERSION "\", \"scene_hash\": \"%016llx\", "
+		 "\"spp\": {\"min\": %u, \"mean\": %.6f}, \"seed\": %u, \"seconds\": %.3f, "
+		 "\"relmse_estimate\": %.6g, \"rendering_space\": \"%s\", "
+		 "\"settings\": {\"width\": %d, \"height\": %d, \"max_bounces\": %d, "
+		 "\"rr_depth\": %d, \"bounces_per_tick\": %d, \"regen\": \"%s\", "
+		 "\"sampler\": \"%s\", \"trace\": \"%s\"}}",
+		 (unsigned long long)rd_scene_hash(scene), spp_min, spp_mean, s->seed, seconds,
+		 rd_accum_relmse_estimate(a), rd_color_space_name(scene->space), s->width, s->height,
+		 s->max_bounces, s->rr_depth, s->bounces_per_tick,
+		 s->regen == RD_REGEN_SYNC ? "sync" : "continuous",
+		 s->sampler == RD_SAMPLER_SOBOL ? "sobol" : "random",
+		 s->trace_mode == RD_TRACE_PACKET8 ? "packet8" : "single");
+}
+
 static enum rd_status write_outputs(const struct rd_offline_opts *o, const struct rd_accum *acc,
 				    float display_scale, enum rd_color_space space,
-				    struct rd_error *err)
+				    const char *receipt, struct rd_error *err)
 {
 	int w = acc->width, h = acc->height;
 	size_t n = (size_t)w * (size_t)h;
@@ -201,7 +226,9 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 					ch[nch++] = (struct rd_exr_channel){names[c], base, ps, ps * (size_t)w};
 				}
 			}
-			st = rd_exr_write(path, w, h, ch, nch, &chroma, err);
+			struct rd_exr_attr attrs[2] = {{"software", "rayd " RD_VERSION},
+						       {"rayd.receipt", receipt}};
+			st = rd_exr_write_attrs(path, w, h, ch, nch, &chroma, attrs, 2, err);
 		} else if (strcasecmp(ext, "png") == 0) {
 			st = write_png(o, path, mean, w, h, display_scale, space, err);
 		} else {
@@ -246,6 +273,7 @@ static enum rd_status write_stats(const struct rd_offline_opts *o, const struct 
 	fprintf(f, "  \"rays_per_second\": %.1f,\n", seconds > 0 ? (double)rays / seconds : 0.0);
 	fprintf(f, "  \"samples_per_second\": %.1f,\n", seconds > 0 ? (double)c.paths / seconds : 0.0);
 	fprintf(f, "  \"nan_inf_dropped\": %llu,\n", (unsigned long long)c.nan_inf_dropped);
+	fprintf(f, "  \"relmse_estimate\": %.6g,\n", rd_accum_relmse_estimate(rd_renderer_accum(r)));
 	fprintf(f, "  \"ticks\": %zu,\n", ts->n);
 	fprintf(f, "  \"tick_ms\": {\"min\": %.4f, \"median\": %.4f, \"p95\": %.4f, \"max\": %.4f},\n",
 		rd_tick_stats_percentile(ts, 0, 0), rd_tick_stats_percentile(ts, 0, 50),
@@ -403,7 +431,10 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	/* Outputs: a failure here, after the checks, is a runtime failure */
 	/* the display scale: the camera's EV100 exposure and --exposure stops */
 	float display_scale = rd_camera_exposure_scale(&scene->camera) * (float)exp2(o->exposure);
-	if (!(st = write_outputs(o, rd_renderer_accum(r), display_scale, scene->space, err)) && o->stats_path)
+	char receipt[1024];
+	receipt_json(receipt, sizeof(receipt), scene, r, seconds);
+	if (!(st = write_outputs(o, rd_renderer_accum(r), display_scale, scene->space, receipt,
+				 err)) && o->stats_path)
 		st = write_stats(o, scene, r, &ts, seconds, load_seconds, rd_accel_build_seconds(accel),
 				 rd_pool_threads(pool), err);
 	if (st == RD_ERR_IO)

@@ -2,6 +2,8 @@
  * on a scene whose answers are known; and the EXR channels rayd render
  * --aovs writes. */
 #include "../unit/test.h"
+#include <cjson/cJSON.h>
+
 #include "encode/encode.h"
 #include "lib_render.h"
 
@@ -94,6 +96,28 @@ static void exr_channels_from_the_cli(void)
 		size_t i = 30 * 32 + 16; /* the floor near the camera */
 		CHECK(ny[i] > 0.99f);
 		CHECK(d[i] > 0.5f && d[i] < 1.5f && isfinite(d[i]));
+	}
+	/* the receipt: spp, seed, the scene's hash, settings, the error */
+	const char *receipt = NULL;
+	for (int k = 0; k < img.nattrs; k++)
+		if (!strcmp(img.attrs[k].name, "rayd.receipt"))
+			receipt = img.attrs[k].value;
+	CHECK(receipt != NULL);
+	cJSON *j = receipt ? cJSON_Parse(receipt) : NULL;
+	CHECK(j != NULL);
+	if (j) {
+		struct rd_scene *sc = NULL;
+		char hash[32];
+		CHECK(rd_scene_load("builtin:cornell", &sc, &err) == RD_OK);
+		snprintf(hash, sizeof(hash), "%016llx", sc ? (unsigned long long)rd_scene_hash(sc) : 0ull);
+		const cJSON *spp = cJSON_GetObjectItem(j, "spp"), *set = cJSON_GetObjectItem(j, "settings");
+		CHECK(cJSON_GetObjectItem(spp, "min")->valueint == 4);
+		CHECK(cJSON_GetObjectItem(j, "seed")->valueint == 1);
+		CHECK(!strcmp(cJSON_GetObjectItem(j, "scene_hash")->valuestring, hash));
+		CHECK(cJSON_GetObjectItem(set, "width")->valueint == 32);
+		CHECK(cJSON_GetObjectItem(j, "relmse_estimate")->valuedouble > 0);
+		cJSON_Delete(j);
+		rd_scene_destroy(sc);
 	}
 	rd_exr_image_release(&img);
 	remove(out);

@@ -55,9 +55,47 @@ static void million_samples_add_up(void)
 	rd_accum_release(&a);
 }
 
+/* relMSE estimate: one pixel of samples 1 and 3 (mean 2, sample variance
+ * 2, variance of the mean 1) gives 1 / (4 + 0.01) per channel; a pixel of
+ * one sample adds 0; the mean is over all pixels and channels. */
+static void relmse_estimate(void)
+{
+	struct rd_accum a;
+	struct rd_error err;
+	CHECK(rd_accum_init(&a, 2, 1, &err) == RD_OK);
+	rd_accum_add(&a, 0, rd_v3(1, 1, 1));
+	rd_accum_add(&a, 0, rd_v3(3, 3, 3));
+	rd_accum_add(&a, 1, rd_v3(5, 5, 5));
+	CHECK_NEAR(rd_accum_relmse_estimate(&a), (3 * (1.0 / 4.01)) / 6.0, 1e-12);
+	rd_accum_clear(&a);
+	CHECK(rd_accum_relmse_estimate(&a) == 0);
+	rd_accum_release(&a);
+}
+
+/* AOVs exist only when asked for, and average over every sample. */
+static void aovs(void)
+{
+	struct rd_accum a;
+	struct rd_error err;
+	float alb[3], nrm[3], dep[1];
+	CHECK(rd_accum_init(&a, 1, 1, &err) == RD_OK);
+	rd_accum_add_aov(&a, 0, rd_v3(1, 1, 1), rd_v3(0, 1, 0), 2); /* no AOVs: ignored */
+	CHECK(rd_accum_enable_aovs(&a, &err) == RD_OK);
+	rd_accum_add(&a, 0, rd_v3(0, 0, 0));
+	rd_accum_add(&a, 0, rd_v3(0, 0, 0));
+	rd_accum_add_aov(&a, 0, rd_v3(0.5f, 0.2f, 0.1f), rd_v3(0, 1, 0), 3);
+	rd_accum_aovs(&a, alb, nrm, dep);
+	CHECK_NEAR(alb[0], 0.25, 1e-7);   /* one hit of two samples */
+	CHECK_NEAR(nrm[1], 0.5, 1e-7);
+	CHECK_NEAR(dep[0], 3, 1e-7);      /* depth: over the hits */
+	rd_accum_release(&a);
+}
+
 int main(void)
 {
 	RUN(mean_and_variance);
 	RUN(million_samples_add_up);
+	RUN(relmse_estimate);
+	RUN(aovs);
 	TEST_MAIN_END();
 }
