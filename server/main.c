@@ -51,6 +51,8 @@ static const char usage_text[] =
 	"                       hdr10-1000|2000|4000, p3d65-pq-1000 (16-bit PQ with cICP,\n"
 	"                       mDCv and cLLi chunks); scrgb is linear: use EXR\n"
 	"  --blue-fix F         blend in ACES's blue-light artifact fix LMT, 0..1\n"
+	"  --resolution-scale S render at S (0.1..1) of the output size and upscale\n"
+	"                       bilinearly (not with --aovs)\n"
 	"  --exposure S         scale the PNG by 2^S before the display transform (default 0;\n"
 	"                       EXR is always unscaled radiance in nits)\n"
 	"  --stats FILE.json    write render statistics\n"
@@ -215,6 +217,11 @@ static int cmd_render(int argc, char **argv)
 			if (parse_double(val, 0, 1, &d))
 				BAD_VALUE("a strength 0..1");
 			o.blue_fix = d;
+		} else if (strcmp(a, "--resolution-scale") == 0) {
+			NEED_VALUE();
+			if (parse_double(val, 0.1, 1, &d))
+				BAD_VALUE("a fraction 0.1..1");
+			o.resolution_scale = d;
 		} else if (strcmp(a, "--aovs") == 0) {
 			o.aovs = 1;
 		} else if (strcmp(a, "--quiet") == 0) {
@@ -233,6 +240,8 @@ static int cmd_render(int argc, char **argv)
 		return usage_error("render needs a SCENE (a file or builtin:NAME)");
 	if (o.nouts == 0)
 		o.outs[o.nouts++] = "render.exr";
+	if (o.aovs && o.resolution_scale < 1)
+		return usage_error("--aovs needs the full resolution (no --resolution-scale)");
 
 	rd_error_clear(&err);
 	enum rd_status st = rd_session_offline_run(&o, &err);

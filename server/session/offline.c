@@ -11,6 +11,7 @@
 #include "color/aces.h"
 #include "color/frame.h"
 #include "color/hdrmeta.h"
+#include "color/upscale.h"
 #include "core/mem.h"
 #include "core/pool.h"
 #include "core/time.h"
@@ -27,6 +28,7 @@ void rd_offline_opts_default(struct rd_offline_opts *o)
 	o->bounces_per_tick = 1;
 	o->regen = RD_REGEN_SYNC;
 	o->seed = 1;
+	o->resolution_scale = 1.0;
 	o->rr_depth = 3;
 	o->sampler = RD_SAMPLER_SOBOL;
 	o->trace_mode = RD_TRACE_PACKET8;
@@ -171,7 +173,7 @@ static void receipt_json(char *buf, size_t cap, const struct rd_scene *scene,
 
 static enum rd_status write_outputs(const struct rd_offline_opts *o, const struct rd_accum *acc,
 				    float display_scale, enum rd_color_space space,
-				    const char *receipt, struct rd_error *err)
+				    const char *receipt, int out_w, int out_h, struct rd_error *err)
 {
 	int w = acc->width, h = acc->height;
 	size_t n = (size_t)w * (size_t)h;
@@ -182,6 +184,23 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 	if (!mean)
 		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for the output image");
 	rd_accum_mean(acc, mean);
+	/* a resolution scale below 1: the image comes up to the output size */
+	if (out_w != w || out_h != h) {
+		float *big = rd_malloc(3 * (size_t)out_w * (size_t)out_h * sizeof(float));
+		struct rd_image_view vi = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, mean};
+		struct rd_image_view vo = {out_w, out_h, 3 * sizeof(float) * (size_t)out_w,
+					   RD_PIXEL_RGB32F, big};
+		if (!big || (st = rd_upscale_rows(&vi, &vo, 0, out_h, err))) {
+			rd_free(big);
+			rd_free(mean);
+			return st ? st : rd_error_set(err, RD_ERR_NOMEM, "out of memory for the output image");
+		}
+		rd_free(mean);
+		mean = big;
+		w = out_w;
+		h = out_h;
+		n = (size_t)w * (size_t)h;
+	}
 	for (int k = 0; k < o->nouts && !st; k++) {
 		const char *path = o->outs[k], *ext = extension(path);
 		if (strcasecmp(ext, "exr") == 0) {
@@ -363,8 +382,10 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 
 	/* Settings: command line over scene file over defaults */
 	rd_render_settings_default(&set);
-	set.width = o->width ? o->width : scene->width ? scene->width : 512;
-	set.height = o->height ? o->height : scene->height ? scene->height : 512;
+	int out_w = o->width ? o->width : scene->width ? scene->width : 512;
+	int out_h = o->height ? o->height : scene->height ? scene->height : 512;
+	set.width = rd_upscale_size(out_w, o->resolution_scale);
+	set.height = rd_upscale_size(out_h, o->resolution_scale);
 	set.max_bounces = o->have_max_bounces ? o->max_bounces
 			  : scene->max_bounces != RD_SCENE_UNSET ? scene->max_bounces : 8;
 	set.bounces_per_tick = o->bounces_per_tick;
@@ -434,7 +455,7 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	char receipt[1024];
 	receipt_json(receipt, sizeof(receipt), scene, r, seconds);
 	if (!(st = write_outputs(o, rd_renderer_accum(r), display_scale, scene->space, receipt,
-				 err)) && o->stats_path)
+				 out_w, out_h, err)) && o->stats_path)
 		st = write_stats(o, scene, r, &ts, seconds, load_seconds, rd_accel_build_seconds(accel),
 				 rd_pool_threads(pool), err);
 	if (st == RD_ERR_IO)

@@ -30,6 +30,7 @@ struct rd_offline_opts {
 	double exposure;    /* PNG: scale by 2^exposure */
 	int display;        /* PNG: the display transform (enum rd_display; default sdr-srgb) */
 	double blue_fix;    /* PNG: blue-light artifact fix strength 0..1 */
+	double resolution_scale; /* render at this fraction of the output size (0.1..1) */
 	const char *stats_path;
 	int progress;       /* 0: quiet, 1: progress on stderr */
 };

@@ -33,6 +33,16 @@ expect_exit unknown_option 2 "unknown option --fast" -- render builtin:cornell -
 expect_exit no_scene 2 "needs a SCENE" -- render
 expect_exit bad_out_ext 2 "--out" -- render builtin:cornell --out x.tiff
 expect_exit unknown_builtin 2 "builtin:nope" -- render builtin:nope
+expect_exit bad_display 2 "--display" -- render builtin:cornell --display hdr9000
+expect_exit scrgb_png 2 "write it as .exr" -- render builtin:cornell --display scrgb --out "$T/x.png"
+expect_exit res_scale_range 2 "--resolution-scale" -- render builtin:cornell --resolution-scale 2
+expect_exit res_scale_aovs 2 "--aovs needs" -- render builtin:cornell --resolution-scale 0.5 --aovs
+# a resolution scale renders smaller and writes the output size
+if "$RAYD" render builtin:cornell --width 200 --height 100 --spp 2 --resolution-scale 0.5 \
+	--quiet --out "$T/rs.png" --stats "$T/rs.json" 2>"$T/err" &&
+	python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(24); sys.exit(0 if struct.unpack('>II', d[16:24]) == (200, 100) else 1)" "$T/rs.png" &&
+	grep -q '"width": 100' "$T/rs.json"; then ok resolution_scale
+else bad resolution_scale "$(cat "$T/err")"; fi
 expect_exit missing_file 2 "$T/missing.json: cannot open" -- render "$T/missing.json"
 printf '{\n  "camera": {\n    "origin": [0, 0,\n' >"$T/trunc.json"
 expect_exit malformed_file 2 "$T/trunc.json: line" -- render "$T/trunc.json"
