@@ -94,10 +94,14 @@ else
 	bad render_outputs "render failed: $(cat "$T/progress")"
 fi
 
-# The shared description renders like builtin:cornell (same seed: same file)
-"$RAYD" render ../shared/scenes/cornell-pcg/scene.json --width 16 --height 16 --spp 2 --quiet --out "$T/f.exr" &&
-	"$RAYD" render builtin:cornell --width 16 --height 16 --spp 2 --quiet --out "$T/b.exr" &&
-	cmp -s "$T/f.exr" "$T/b.exr" && ok shared_file_equals_builtin || bad shared_file_equals_builtin "images differ"
+# The shared description renders like builtin:cornell (same seed: the same
+# PNG; EXR headers carry a receipt with the render time, so compare PNGs
+# and the receipts' scene hashes)
+"$RAYD" render ../shared/scenes/cornell-pcg/scene.json --width 16 --height 16 --spp 2 --quiet --out "$T/f.png" --out "$T/f.exr" &&
+	"$RAYD" render builtin:cornell --width 16 --height 16 --spp 2 --quiet --out "$T/b.png" --out "$T/b.exr" &&
+	cmp -s "$T/f.png" "$T/b.png" &&
+	[ "$(grep -ao 'scene_hash": "[0-9a-f]*' "$T/f.exr")" = "$(grep -ao 'scene_hash": "[0-9a-f]*' "$T/b.exr")" ] &&
+	ok shared_file_equals_builtin || bad shared_file_equals_builtin "images differ"
 
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
