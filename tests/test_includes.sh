@@ -16,7 +16,13 @@ check() { # NAME PATTERN ALLOWED-FILES...
 check embree '#include <embree3/' server/render/trace.c server/scene/accel.c
 check openexr '#include <openexr' server/encode/exr.c
 check libpng '#include <png\.h>' server/encode/png.c
-check cjson '#include <cjson/' server/scene/scene_json.c
+# cJSON: the scene parser and the service's request handling (a proto/
+# module takes the latter when the protocol grows)
+check cjson '#include <cjson/' server/scene/scene_json.c server/session/service.c
+check microhttpd '#include <microhttpd' server/net/http.c server/net/ws_io.c
+check nettle '#include <nettle/' server/net/ws.c
+check zstd '#include <zstd' server/encode/zstd.c
+check turbojpeg '#include <turbojpeg' server/encode/jpeg.c
 check assimp '#include <assimp/' server/scene/model.c
 check stb '#include <stb_image' server/scene/texture.c
 # stages never include the session layer; only main.c and session/ do

@@ -78,6 +78,8 @@ static void build_slot_map(uint32_t *map, int w, int h)
 					map[k++] = (uint32_t)(y * w + x);
 }
 
+static void camera_frame(struct rd_renderer *r);
+
 enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scene *scene,
 				  struct rd_accel *accel, const struct rd_render_settings *s,
 				  struct rd_error *err)
@@ -128,9 +130,20 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 	if (s->regen == RD_REGEN_SYNC)
 		memset(r->rb.flags, 0, r->nslots);
 
-	/* The camera frame of the shared scene description: right =
-	 * normalize(forward x up), up2 = right x forward. */
-	const struct rd_camera *c = &scene->camera;
+	camera_frame(r);
+	*out = r;
+	return RD_OK;
+fail:
+	rd_renderer_destroy(r);
+	return st;
+}
+
+/* The camera frame of the shared scene description: right =
+ * normalize(forward x up), up2 = right x forward. */
+static void camera_frame(struct rd_renderer *r)
+{
+	const struct rd_render_settings *s = &r->set;
+	const struct rd_camera *c = &r->scene->camera;
 	r->cam_o = c->origin;
 	r->cam_f = rd_v3_norm(rd_v3_sub(c->target, c->origin));
 	r->cam_r = rd_v3_norm(rd_v3_cross(r->cam_f, c->up));
@@ -141,11 +154,24 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 	r->lens_radius = c->lens_radius;
 	r->focus_distance = c->focus_distance > 0 ? c->focus_distance
 						  : rd_v3_len(rd_v3_sub(c->target, c->origin));
-	*out = r;
-	return RD_OK;
-fail:
-	rd_renderer_destroy(r);
-	return st;
+}
+
+void rd_renderer_reset(struct rd_renderer *r)
+{
+	camera_frame(r);
+	rd_accum_clear(&r->accum);
+	memset(&r->totals, 0, sizeof(r->totals));
+	for (size_t k = 0; k < r->nchunks; k++)
+		memset(&r->chunks[k], 0, sizeof(r->chunks[k]));
+	r->alive = r->passes = r->started = 0;
+	/* every path starts over: sync waits for the next pass, continuous
+	 * slots take a new camera ray at once */
+	memset(r->rb.flags, r->set.regen == RD_REGEN_SYNC ? 0 : RD_PATH_NEW, r->nslots);
+	for (size_t i = 0; i < r->nslots; i++)
+		r->rb.sample[i] = 0;
+	if (r->set.regen != RD_REGEN_SYNC)
+		for (size_t k = 0; k < r->nchunks; k++)
+			r->chunks[k].alive = 1; /* not a finished chunk */
 }
 
 void rd_renderer_destroy(struct rd_renderer *r)

@@ -55,6 +55,10 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 				  struct rd_accel *accel, const struct rd_render_settings *s,
 				  struct rd_error *err);
 void rd_renderer_destroy(struct rd_renderer *r);
+/* Starts over after an edit: re-reads the scene's camera, clears the
+ * accumulation and counters, ends every path in flight. Not while a tick
+ * runs. */
+void rd_renderer_reset(struct rd_renderer *r);
 
 /* Advances every live path by bounces_per_tick bounces on pool.
  * allow_new: sync mode — when no path is alive, start a new pass;

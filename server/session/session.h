@@ -5,6 +5,8 @@
 
 #include <stdint.h>
 
+#include "color/aces.h"
+#include "core/colorspace.h"
 #include "core/err.h"
 #include "render/render.h"
 
@@ -40,6 +42,14 @@ void rd_offline_opts_default(struct rd_offline_opts *o);
 /* Renders o->scene until the spp or time target and writes every output.
  * Errors name the file and field; RD_ERR_INPUT/USAGE/IO for bad input. */
 enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd_error *err);
+
+/* The PNG of a linear mean image (3 floats a pixel, rendering space
+ * `space`) times display_scale through display dsp (session/export.c):
+ * dithered 8-bit with a cICP for SDR, 16-bit PQ with cICP, mDCv and cLLi
+ * for HDR; scRGB is refused (RD_ERR_USAGE). */
+enum rd_status rd_session_write_png(const char *path, const float *mean, int w, int h,
+				    float display_scale, enum rd_color_space space,
+				    enum rd_display dsp, double blue_fix, struct rd_error *err);
 
 /* Tick timing statistics (session/stats.c). */
 struct rd_tick_stats {

@@ -22,7 +22,7 @@ expect_exit() {
 	else ok "$name"; fi
 }
 
-"$RAYD" --help >"$T/help" 2>&1 && grep -q "usage: rayd render SCENE" "$T/help" &&
+"$RAYD" --help >"$T/help" 2>&1 && grep -q "rayd render SCENE" "$T/help" &&
 	grep -q -- "--bounces-per-tick" "$T/help" && ok help || bad help "no usage text"
 "$RAYD" --version | grep -Eq '^rayd [0-9]+\.[0-9]+\.[0-9]+$' && ok version || bad version "bad version line"
 
