@@ -23,4 +23,9 @@ lights="$BUILD/tests/bench/bench_lights"
 if [ -x "$lights" ]; then
 	"$lights" "$out" || { echo "run.sh: $lights failed" >&2; exit 1; }
 fi
+# the frame-encoding bench replaces only its own section
+framepack="$BUILD/tests/bench/bench_framepack"
+if [ -x "$framepack" ]; then
+	"$framepack" "$out" || { echo "run.sh: $framepack failed" >&2; exit 1; }
+fi
 echo "bench: results written to $out"
