@@ -1,7 +1,8 @@
 # rayd — one non-recursive makefile.
 #   make            build build/rayd
 #   make deps       install the Debian packages the build and tests need
-#   make run        deps + build + render the built-in default scene
+#   make run        deps + build + start rayd serve with the built-in default scene
+#   make render     deps + build + render the default scene to build/out/
 #   make test       deps + build + every test; ends with "N passed, N failed"
 #   make bench      benchmarks -> tests/bench/RESULTS.md
 #   make asan|ubsan the tests under a sanitizer (build/asan, build/ubsan)
@@ -46,7 +47,7 @@ TESTLIB_OBJ := $(TESTLIB_SRC:%.c=$(BUILD)/obj/%.o)
 BENCH_SRC := $(shell find tests/bench -name 'bench_*.c' 2>/dev/null | sort)
 BENCH_BIN := $(BENCH_SRC:%.c=$(BUILD)/%)
 
-.PHONY: all deps run test bench asan ubsan clean format check-includes
+.PHONY: all deps run render test bench asan ubsan clean format check-includes
 .DEFAULT_GOAL := all
 .SECONDARY:
 
@@ -82,6 +83,12 @@ deps:
 	fi
 
 run: deps
+	@$(MAKE) --no-print-directory all
+	@echo "make run: rayd serve with the built-in default scene (builtin:cornell); Ctrl-C stops it"
+	$(BUILD)/rayd serve --port $${PORT:-8080} --default-scene builtin:cornell \
+	    $$([ -d ../shared/scenes ] && echo --scene-root ../shared/scenes)
+
+render: deps
 	@$(MAKE) --no-print-directory all
 	@mkdir -p $(BUILD)/out
 	$(BUILD)/rayd render builtin:cornell --width 512 --height 512 --spp 256 \

@@ -12,11 +12,13 @@
 #include "core/err.h"
 #include "scene/scene.h"
 #include "session/colorcmd.h"
+#include "session/serve.h"
 #include "session/session.h"
 
 
 static const char usage_text[] =
-	"usage: rayd render SCENE [options]\n"
+	"usage: rayd serve [--port N] [--bind ADDR] [--scene-root DIR] ...  (see rayd serve --help)\n"
+	"       rayd render SCENE [options]\n"
 	"       rayd color --display NAME [options] < rgb.txt   (see rayd color --help)\n"
 	"       rayd --help | --version\n"
 	"\n"
@@ -271,5 +273,7 @@ int main(int argc, char **argv)
 		return cmd_render(argc - 2, argv + 2);
 	if (!strcmp(argv[1], "color"))
 		return rd_colorcmd_main(argc - 1, argv + 1);
+	if (!strcmp(argv[1], "serve"))
+		return rd_serve_main(argc - 1, argv + 1);
 	return usage_error("unknown command \"%s\"", argv[1]);
 }

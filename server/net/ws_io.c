@@ -4,6 +4,8 @@
 
 #include <errno.h>
 #include <microhttpd.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <poll.h>
 #include <pthread.h>
 #include <stdatomic.h>
@@ -239,6 +241,14 @@ struct rd_ws_conn *rd_ws_io_adopt(struct rd_ws_io *io, int sock,
 	struct rd_ws_conn *c = rd_calloc(1, sizeof(*c));
 	if (!c)
 		return NULL;
+	/* a small kernel send buffer: frames wait here (where a newer one
+	 * replaces them), not in the socket, so an edit's frame is not queued
+	 * behind seconds of older ones */
+	int sndbuf = 128 * 1024, one = 1;
+	setsockopt(sock, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof(sndbuf));
+	/* no Nagle: a frame's last segment must not wait for the client's
+	 * delayed ACK (40 ms of latency otherwise) */
+	setsockopt(sock, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
 	atomic_init(&c->refs, 2); /* the caller's and the I/O thread's */
 	c->io = io;
 	c->fd = sock;

@@ -40,6 +40,7 @@ struct rd_renderer {
 	struct rd_render_counters totals;
 	int allow_new; /* this tick, continuous mode: regenerate finished slots */
 	int new_pass;  /* this tick, sync mode: every slot starts a path */
+	size_t chunk0; /* this tick runs chunks [chunk0, chunk0 + its task count) */
 
 	/* camera frame */
 	rd_vec3 cam_o, cam_f, cam_r, cam_u;
@@ -634,6 +635,7 @@ static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_s
 static void chunk_task(void *ctx, int task, int worker)
 {
 	struct rd_renderer *r = ctx;
+	task += (int)r->chunk0;
 	size_t b = (size_t)task * CHUNK, e = b + CHUNK < r->nslots ? b + CHUNK : r->nslots;
 	struct chunk_state *cs = &r->chunks[task];
 	(void)worker;
@@ -651,8 +653,10 @@ static void chunk_task(void *ctx, int task, int worker)
 		cs->alive += (r->rb.flags[i] & (RD_PATH_ALIVE | RD_PATH_NEW)) != 0;
 }
 
-uint64_t rd_renderer_tick(struct rd_renderer *r, struct rd_pool *pool, int allow_new)
+uint64_t rd_renderer_tick_part(struct rd_renderer *r, struct rd_pool *pool, int allow_new,
+			       int part, int nparts)
 {
+	size_t c0 = 0, c1 = r->nchunks;
 	if (r->set.regen == RD_REGEN_SYNC) {
 		if (r->alive == 0) {
 			if (!allow_new)
@@ -664,15 +668,26 @@ uint64_t rd_renderer_tick(struct rd_renderer *r, struct rd_pool *pool, int allow
 		r->allow_new = 0;
 	} else {
 		r->allow_new = allow_new;
+		/* continuous slots are independent: a tick may run a part */
+		if (nparts > 1 && part >= 0 && part < nparts) {
+			c0 = r->nchunks * (size_t)part / (size_t)nparts;
+			c1 = r->nchunks * (size_t)(part + 1) / (size_t)nparts;
+		}
 	}
-	rd_pool_run(pool, (int)r->nchunks, chunk_task, r);
+	r->chunk0 = c0;
+	if (c1 > c0)
+		rd_pool_run(pool, (int)(c1 - c0), chunk_task, r);
+	r->chunk0 = 0;
 	r->new_pass = 0;
 
-	/* Reduce in chunk order, so counts do not depend on the threads */
+	/* Reduce in chunk order, so counts do not depend on the threads: the
+	 * counters of the chunks that ran, the live paths of all */
 	r->alive = 0;
 	for (size_t k = 0; k < r->nchunks; k++) {
 		const struct chunk_state *cs = &r->chunks[k];
 		r->alive += cs->alive;
+		if (k < c0 || k >= c1)
+			continue;
 		r->started += cs->started;
 		r->totals.camera_rays += cs->c.camera_rays;
 		r->totals.extension_rays += cs->c.extension_rays;
@@ -681,6 +696,11 @@ uint64_t rd_renderer_tick(struct rd_renderer *r, struct rd_pool *pool, int allow
 		r->totals.nan_inf_dropped += cs->c.nan_inf_dropped;
 	}
 	return r->alive;
+}
+
+uint64_t rd_renderer_tick(struct rd_renderer *r, struct rd_pool *pool, int allow_new)
+{
+	return rd_renderer_tick_part(r, pool, allow_new, 0, 1);
 }
 
 uint64_t rd_renderer_alive(const struct rd_renderer *r) { return r->alive; }

@@ -55,6 +55,11 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 				  struct rd_accel *accel, const struct rd_render_settings *s,
 				  struct rd_error *err);
 void rd_renderer_destroy(struct rd_renderer *r);
+/* rd_renderer_tick over part `part` of `nparts` equal slices of the ray
+ * buffer (continuous mode; sync ticks are whole), so a tick can be short
+ * enough for an edit to wait little for it. */
+uint64_t rd_renderer_tick_part(struct rd_renderer *r, struct rd_pool *pool, int allow_new,
+			       int part, int nparts);
 /* Starts over after an edit: re-reads the scene's camera, clears the
  * accumulation and counters, ends every path in flight. Not while a tick
  * runs. */

@@ -28,4 +28,8 @@ framepack="$BUILD/tests/bench/bench_framepack"
 if [ -x "$framepack" ]; then
 	"$framepack" "$out" || { echo "run.sh: $framepack failed" >&2; exit 1; }
 fi
+# the service bench starts its own daemon and replaces its own section
+if [ -x /usr/bin/python3 ] && [ -x "$BUILD/rayd" ]; then
+	/usr/bin/python3 tests/bench/bench_service.py "$out" || { echo "run.sh: bench_service failed" >&2; exit 1; }
+fi
 echo "bench: results written to $out"

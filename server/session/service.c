@@ -1,0 +1,1139 @@
+/* Sessions, the scheduler and the HTTP/WebSocket handlers of rayd serve.
+ * session/ */
+#include "service.h"
+
+#include <cjson/cJSON.h>
+#include <fcntl.h>
+#include <limits.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "color/aces.h"
+#include "color/frame.h"
+#include "color/lut3d.h"
+#include "color/upscale.h"
+#include "core/mem.h"
+#include "core/pool.h"
+#include "core/time.h"
+#include "encode/framepack.h"
+#include "net/ws_io.h"
+#include "render/render.h"
+#include "scene/accel.h"
+#include "scene/features.h"
+#include "scene/scene.h"
+#include "session.h"
+
+#define MAX_SESSIONS 64
+#define MAX_SUBS 16
+#define MAX_EDITS 64
+#define LUT_SLOTS 4
+#define INTERACT_S 0.25 /* seconds after the last camera edit */
+#define RD_INTERACT_SCALE (1.0 / 3) /* the interaction renderer's share of each side */
+#define RD_TICK_PARTS 8             /* a full-size tick's slices */
+
+struct sub {
+	struct rd_ws_conn *conn;
+	enum rd_display display;
+	enum rd_frame_format fmt;
+	struct rd_framepack_params fp;
+	struct rd_framepack_enc *enc;
+	double interval, next_t;
+	uint64_t seq, skipped;
+	unsigned char *pix; /* encoded pixels, w * h * 8 */
+};
+
+struct lut_slot {
+	int valid;
+	enum rd_display display;
+	struct rd_lut3d lut;
+};
+
+struct session {
+	int refs; /* the table's and each handler's in flight (service mu) */
+	char id[17], token[33];
+	pthread_mutex_t emu; /* the edit queue only: never held while rendering */
+	int waiters;         /* handlers waiting for mu (atomic): the scheduler yields */
+	pthread_mutex_t mu;  /* everything below */
+	struct rd_scene *scene;
+	struct rd_accel *accel;
+	struct rd_renderer *r;
+	struct rd_render_settings set;
+	/* interaction: after a camera edit a renderer at a third of the width
+	 * and height takes the ticks until input stops (INTERACT_S), its frames
+	 * upscaled and flagged preview */
+	struct rd_renderer *preview;
+	double interact_until;
+	float *pmean;
+	double exposure_stops;
+	enum rd_display display;
+	int paused, target_spp;
+	double created, render_s;
+	uint64_t ticks;
+	char *edits[MAX_EDITS];
+	int nedits;
+	uint64_t edit_seq; /* the last edit applied */
+	uint64_t edit_seq_queued; /* emu: edits taken off the queue so far */
+	uint64_t resets;
+	float *mean;
+	struct sub subs[MAX_SUBS];
+	int nsubs;
+	struct lut_slot luts[LUT_SLOTS];
+	char error[256]; /* the last edit's error, for the status */
+};
+
+struct rd_service {
+	struct rd_service_config cfg;
+	char scene_root[PATH_MAX];
+	struct rd_rtdevice *dev;
+	struct rd_pool *pool;
+	pthread_mutex_t mu;
+	pthread_cond_t cv;
+	struct session *sessions[MAX_SESSIONS];
+	int n;
+	int stop;
+	pthread_t sched;
+	uint64_t ticks_total, frames_total, drops_total;
+};
+
+/* --- sessions --- */
+
+static void random_hex(char *out, size_t nhex)
+{
+	unsigned char b[32];
+	int fd = open("/dev/urandom", O_RDONLY | O_CLOEXEC);
+	size_t got = 0;
+	if (fd >= 0) {
+		ssize_t r = read(fd, b, (nhex + 1) / 2);
+		got = r > 0 ? (size_t)r : 0;
+		close(fd);
+	}
+	for (size_t i = got; i < (nhex + 1) / 2; i++) /* no urandom: time-seeded */
+		b[i] = (unsigned char)(rand() ^ (int)(rd_time_now() * 1e9));
+	for (size_t i = 0; i < nhex; i++)
+		out[i] = "0123456789abcdef"[(b[i / 2] >> ((i & 1) * 4)) & 15];
+	out[nhex] = '\0';
+}
+
+/* A handler's lock of se->mu: the scheduler, which takes it back to back,
+ * yields while someone waits. */
+static void lock_for_handler(struct session *se)
+{
+	__atomic_add_fetch(&se->waiters, 1, __ATOMIC_RELAXED);
+	pthread_mutex_lock(&se->mu);
+	__atomic_sub_fetch(&se->waiters, 1, __ATOMIC_RELAXED);
+}
+
+static void session_free(struct session *se)
+{
+	if (!se)
+		return;
+	for (int i = 0; i < se->nsubs; i++) {
+		rd_ws_conn_close(se->subs[i].conn, 1001, "session deleted");
+		rd_ws_conn_release(se->subs[i].conn);
+		rd_framepack_enc_destroy(se->subs[i].enc);
+		rd_free(se->subs[i].pix);
+	}
+	for (int i = 0; i < se->nedits; i++)
+		rd_free(se->edits[i]);
+	for (int i = 0; i < LUT_SLOTS; i++)
+		if (se->luts[i].valid)
+			rd_lut3d_release(&se->luts[i].lut);
+	rd_renderer_destroy(se->r);
+	rd_renderer_destroy(se->preview);
+	rd_free(se->pmean);
+	rd_accel_release(se->accel);
+	rd_scene_destroy(se->scene);
+	rd_free(se->mean);
+	pthread_mutex_destroy(&se->mu);
+	pthread_mutex_destroy(&se->emu);
+	rd_free(se);
+}
+
+static void session_put(struct rd_service *s, struct session *se)
+{
+	pthread_mutex_lock(&s->mu);
+	int last = --se->refs == 0;
+	pthread_mutex_unlock(&s->mu);
+	if (last)
+		session_free(se);
+}
+
+/* The session with this id whose token matches (a reference), or NULL
+ * with the answer filled in. */
+static struct session *session_get(struct rd_service *s, const char *id, const char *token,
+				   struct rd_http_response *res)
+{
+	struct session *se = NULL;
+	pthread_mutex_lock(&s->mu);
+	for (int i = 0; i < s->n; i++)
+		if (strcmp(s->sessions[i]->id, id) == 0)
+			se = s->sessions[i];
+	if (se && strcmp(se->token, token) == 0)
+		se->refs++;
+	pthread_mutex_unlock(&s->mu);
+	if (!se) {
+		rd_http_respond_error(res, 404, "session_not_found", "no session %s", id);
+		return NULL;
+	}
+	if (strcmp(se->token, token) != 0) {
+		rd_http_respond_error(res, token[0] ? 403 : 401, token[0] ? "bad_token" : "no_token",
+				      "session %s needs its token (Authorization: Bearer, or ?token=)", id);
+		return NULL;
+	}
+	return se;
+}
+
+/* Loads the scene a create request names: a builtin, a file under the
+ * scene root (no escape by .. or symlinks), or an inline JSON object. */
+static enum rd_status load_scene(struct rd_service *s, const cJSON *spec, struct rd_scene **out,
+				 struct rd_error *err)
+{
+	if (cJSON_IsObject(spec)) {
+		char *text = cJSON_PrintUnformatted(spec);
+		if (!text)
+			return rd_error_set(err, RD_ERR_NOMEM, "out of memory");
+		enum rd_status st = rd_scene_parse_json(text, strlen(text), "scene", out, err);
+		free(text);
+		return st;
+	}
+	if (!cJSON_IsString(spec))
+		return rd_error_set(err, RD_ERR_INPUT, "scene: a builtin name, a path or an object");
+	const char *name = spec->valuestring;
+	if (strncmp(name, "builtin:", 8) == 0)
+		return rd_scene_load(name, out, err);
+	if (!s->scene_root[0])
+		return rd_error_set(err, RD_ERR_INPUT, "scene: %.200s: files are off (no --scene-root)",
+				    name);
+	char path[PATH_MAX * 2], real[PATH_MAX];
+	if (name[0] == '/' || strstr(name, ".."))
+		return rd_error_set(err, RD_ERR_INPUT, "scene: %.200s: must be a relative path under "
+				    "the scene root, without ..", name);
+	snprintf(path, sizeof(path), "%s/%s", s->scene_root, name);
+	if (!realpath(path, real))
+		return rd_error_set(err, RD_ERR_INPUT, "scene: %.200s: not found under the scene root",
+				    name);
+	size_t rl = strlen(s->scene_root);
+	if (strncmp(real, s->scene_root, rl) != 0 || (real[rl] != '/' && real[rl] != '\0'))
+		return rd_error_set(err, RD_ERR_INPUT, "scene: %.200s: leaves the scene root", name);
+	return rd_scene_load(real, out, err);
+}
+
+static const char *status_code_name(enum rd_status st)
+{
+	switch (st) {
+	case RD_ERR_NOMEM: return "out_of_memory";
+	case RD_ERR_INPUT: return "bad_scene";
+	case RD_ERR_USAGE: return "bad_request";
+	default: return "internal";
+	}
+}
+
+/* --- edits (applied on the scheduler, between ticks) --- */
+
+static int get_vec3(const cJSON *o, const char *k, rd_vec3 *v)
+{
+	const cJSON *a = cJSON_GetObjectItemCaseSensitive(o, k);
+	if (!a)
+		return 0;
+	if (!cJSON_IsArray(a) || cJSON_GetArraySize(a) != 3)
+		return -1;
+	float f[3];
+	for (int i = 0; i < 3; i++) {
+		const cJSON *e = cJSON_GetArrayItem(a, i);
+		if (!cJSON_IsNumber(e) || !isfinite(e->valuedouble) || fabs(e->valuedouble) > 1e7)
+			return -1;
+		f[i] = (float)e->valuedouble;
+	}
+	*v = rd_v3(f[0], f[1], f[2]);
+	return 1;
+}
+
+/* Applies one edit; 0 or -1 with se->error set. Resets the accumulation
+ * only where the image changes (camera, render settings); display edits
+ * keep every sample. */
+static int apply_edit(struct rd_service *s, struct session *se, const char *text)
+{
+	cJSON *j = cJSON_Parse(text);
+	const cJSON *type = j ? cJSON_GetObjectItemCaseSensitive(j, "type") : NULL;
+	int rc = -1, reset = 0;
+	(void)s;
+	se->error[0] = '\0';
+	if (!cJSON_IsString(type)) {
+		snprintf(se->error, sizeof(se->error), "bad_edit: an object with a type");
+		goto out;
+	}
+	if (strcmp(type->valuestring, "camera") == 0) {
+		struct rd_camera c = se->scene->camera;
+		const cJSON *fov = cJSON_GetObjectItemCaseSensitive(j, "vfov_deg");
+		if (get_vec3(j, "origin", &c.origin) < 0 || get_vec3(j, "target", &c.target) < 0 ||
+		    get_vec3(j, "up", &c.up) < 0) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: camera vectors are 3 finite numbers");
+			goto out;
+		}
+		if (fov && (!cJSON_IsNumber(fov) || !(fov->valuedouble > 0 && fov->valuedouble < 179))) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: vfov_deg in (0, 179)");
+			goto out;
+		}
+		if (fov)
+			c.vfov_deg = (float)fov->valuedouble;
+		rd_vec3 f = rd_v3_sub(c.target, c.origin);
+		if (!(rd_v3_len(f) > 0) || !(rd_v3_len(rd_v3_cross(f, c.up)) > 0)) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: target equals origin or up is "
+				 "along the view");
+			goto out;
+		}
+		se->scene->camera = c;
+		reset = 1;
+	} else if (strcmp(type->valuestring, "exposure") == 0) {
+		const cJSON *st = cJSON_GetObjectItemCaseSensitive(j, "stops");
+		if (!cJSON_IsNumber(st) || !(fabs(st->valuedouble) <= 64)) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: stops in -64..64");
+			goto out;
+		}
+		se->exposure_stops = st->valuedouble;
+	} else if (strcmp(type->valuestring, "display") == 0) {
+		const cJSON *d = cJSON_GetObjectItemCaseSensitive(j, "display");
+		enum rd_display dsp;
+		if (!cJSON_IsString(d) || rd_display_parse(d->valuestring, &dsp) != 0) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: unknown display");
+			goto out;
+		}
+		se->display = dsp;
+	} else if (strcmp(type->valuestring, "render") == 0) {
+		struct rd_render_settings set = se->set;
+		const cJSON *mb = cJSON_GetObjectItemCaseSensitive(j, "max_bounces");
+		const cJSON *bpt = cJSON_GetObjectItemCaseSensitive(j, "bounces_per_tick");
+		if ((mb && (!cJSON_IsNumber(mb) || mb->valuedouble < -1 || mb->valuedouble > 1024)) ||
+		    (bpt && (!cJSON_IsNumber(bpt) || bpt->valuedouble < 1 || bpt->valuedouble > 64))) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: max_bounces -1..1024, "
+				 "bounces_per_tick 1..64");
+			goto out;
+		}
+		if (mb)
+			set.max_bounces = mb->valueint;
+		if (bpt)
+			set.bounces_per_tick = bpt->valueint;
+		struct rd_renderer *nr = NULL;
+		struct rd_error err;
+		if (rd_renderer_create(&nr, se->scene, se->accel, &set, &err)) {
+			snprintf(se->error, sizeof(se->error), "internal: %.200s", err.msg);
+			goto out;
+		}
+		rd_renderer_destroy(se->r);
+		se->r = nr;
+		se->set = set;
+		if (se->preview) {
+			struct rd_render_settings ps = set;
+			struct rd_renderer *np = NULL;
+			ps.width = rd_upscale_size(set.width, RD_INTERACT_SCALE);
+			ps.height = rd_upscale_size(set.height, RD_INTERACT_SCALE);
+			if (rd_renderer_create(&np, se->scene, se->accel, &ps, &err) == RD_OK) {
+				rd_renderer_destroy(se->preview);
+				se->preview = np;
+			}
+		}
+		se->resets++;
+	} else if (strcmp(type->valuestring, "pause") == 0 || strcmp(type->valuestring, "resume") == 0) {
+		se->paused = type->valuestring[0] == 'p';
+	} else {
+		snprintf(se->error, sizeof(se->error), "bad_edit: unknown edit type '%.60s'",
+			 type->valuestring);
+		goto out;
+	}
+	if (reset) {
+		rd_renderer_reset(se->r);
+		if (se->preview) {
+			rd_renderer_reset(se->preview);
+			se->interact_until = rd_time_now() + INTERACT_S;
+		}
+		se->resets++;
+	}
+	rc = 0;
+out:
+	cJSON_Delete(j);
+	return rc;
+}
+
+/* Queues an edit (copied); its sequence number, or 0 when the queue is
+ * full. */
+static uint64_t queue_edit(struct session *se, const char *text)
+{
+	uint64_t seq = 0;
+	pthread_mutex_lock(&se->emu);
+	if (se->nedits < MAX_EDITS) {
+		char *c = rd_malloc(strlen(text) + 1);
+		if (c) {
+			strcpy(c, text);
+			se->edits[se->nedits++] = c;
+			seq = se->edit_seq_queued + (uint64_t)se->nedits;
+		}
+	}
+	pthread_mutex_unlock(&se->emu);
+	return seq;
+}
+
+/* --- frames --- */
+
+static const struct rd_lut3d *lut_for(struct session *se, enum rd_display d)
+{
+	for (int i = 0; i < LUT_SLOTS; i++)
+		if (se->luts[i].valid && se->luts[i].display == d)
+			return &se->luts[i].lut;
+	int k = 0;
+	for (int i = 0; i < LUT_SLOTS; i++)
+		if (!se->luts[i].valid) {
+			k = i;
+			break;
+		}
+	if (se->luts[k].valid)
+		rd_lut3d_release(&se->luts[k].lut);
+	se->luts[k].valid = 0;
+	struct rd_display_params p;
+	struct rd_aces a;
+	rd_display_params_default(d, &p);
+	if (rd_aces_init(&a, se->scene->space, &p, NULL) ||
+	    rd_lut3d_build(&se->luts[k].lut, &a, RD_LUT3D_SIZE, NULL))
+		return NULL;
+	se->luts[k].valid = 1;
+	se->luts[k].display = d;
+	return &se->luts[k].lut;
+}
+
+static void send_frame(struct rd_service *s, struct session *se, struct sub *sb, double now,
+		       int preview)
+{
+	int w = se->set.width, h = se->set.height;
+	const struct rd_lut3d *lut = lut_for(se, sb->display);
+	struct rd_error err;
+	if (!lut)
+		return;
+	double t0 = rd_time_now();
+	float scale = rd_camera_exposure_scale(&se->scene->camera) * (float)exp2(se->exposure_stops);
+	struct rd_frame_levels lv = {0};
+	size_t bpp = rd_frame_format_bytes(sb->fmt);
+	rd_frame_encode_rows(lut, scale, se->mean, w, 0, h, (uint32_t)sb->seq, sb->fmt, sb->pix,
+			     (size_t)w * bpp, &lv);
+	double enc0 = rd_time_now();
+
+	struct rd_frame_header hd;
+	memset(&hd, 0, sizeof(hd));
+	snprintf(hd.session, sizeof(hd.session), "%s", se->id);
+	hd.sequence = ++sb->seq;
+	hd.edit_seq = se->edit_seq;
+	hd.width = (uint32_t)w;
+	hd.height = (uint32_t)h;
+	hd.format = (enum rd_framepack_format)sb->fmt;
+	int hdr = rd_display_is_ssts(sb->display);
+	hd.transfer = sb->display == RD_DISPLAY_SCRGB ? RD_FRAMEPACK_TRANSFER_LINEAR
+		      : hdr ? RD_FRAMEPACK_TRANSFER_PQ
+		      : sb->display == RD_DISPLAY_SDR_SRGB ? RD_FRAMEPACK_TRANSFER_SRGB
+							   : RD_FRAMEPACK_TRANSFER_BT1886;
+	hd.primaries = sb->display == RD_DISPLAY_P3D65_PQ_1000 ? RD_FRAMEPACK_PRIMARIES_P3D65
+		       : (hdr && sb->display != RD_DISPLAY_SCRGB) ? RD_FRAMEPACK_PRIMARIES_BT2020
+								   : RD_FRAMEPACK_PRIMARIES_BT709;
+	uint32_t spp_min;
+	double spp_mean;
+	const struct rd_accum *acc = rd_renderer_accum(preview ? se->preview : se->r);
+	rd_accum_spp(acc, &spp_min, &spp_mean);
+	hd.spp_min = spp_min;
+	hd.spp_mean = (float)spp_mean;
+	hd.error = (float)rd_accum_relmse_estimate(acc);
+	if (preview)
+		hd.flags |= RD_FRAME_FLAG_PREVIEW;
+	hd.render_ms = (float)((enc0 - t0) * 1e3);
+	if (hdr && lv.pixels) {
+		hd.flags |= RD_FRAME_FLAG_CLL;
+		hd.max_cll = (uint16_t)fmin(65535, lrint(lv.max_cll));
+		hd.max_fall = (uint16_t)fmin(65535, lrint(lv.fall_sum / (double)lv.pixels));
+	}
+	size_t cap = rd_framepack_message_bound(hd.format, w, h, sb->fp.encoding);
+	struct rd_ws_buf *b = cap ? rd_ws_buf_new(cap) : NULL;
+	size_t len = 0;
+	if (!b)
+		return;
+	if (rd_framepack_pack(sb->enc, &sb->fp, &hd, sb->pix, (size_t)w * bpp,
+			      b->data + RD_WS_BUF_PAYLOAD, cap, &len, &err) == RD_OK) {
+		rd_ws_buf_finish(b, len);
+		if (rd_ws_conn_send_latest(sb->conn, b))
+			s->drops_total++;
+		s->frames_total++;
+	}
+	rd_ws_buf_release(b);
+	sb->next_t = now + sb->interval;
+}
+
+/* --- the scheduler --- */
+
+static void tick_session(struct rd_service *s, struct session *se)
+{
+	char *edits[MAX_EDITS];
+	int nedits;
+	pthread_mutex_lock(&se->emu);
+	nedits = se->nedits;
+	memcpy(edits, se->edits, sizeof(edits[0]) * (size_t)nedits);
+	se->nedits = 0;
+	se->edit_seq_queued += (uint64_t)nedits;
+	pthread_mutex_unlock(&se->emu);
+	pthread_mutex_lock(&se->mu);
+	/* edits first: a frame after this tick reflects them, and goes out at
+	 * once whatever the subscriber's rate (edit-to-frame latency) */
+	int edited = nedits > 0;
+	for (int i = 0; i < nedits; i++) {
+		apply_edit(s, se, edits[i]);
+		se->edit_seq++;
+		rd_free(edits[i]);
+	}
+	if (edited)
+		for (int i = 0; i < se->nsubs; i++)
+			se->subs[i].next_t = 0;
+	uint32_t spp_min;
+	double spp_mean;
+	rd_accum_spp(rd_renderer_accum(se->r), &spp_min, &spp_mean);
+	int done = se->paused || (se->target_spp > 0 && spp_min >= (uint32_t)se->target_spp);
+	int interacting = se->preview && rd_time_now() < se->interact_until;
+	if (!done) {
+		double t0 = rd_time_now();
+		int allow = se->target_spp <= 0 ||
+			    rd_renderer_passes(se->r) < (uint64_t)se->target_spp;
+		/* full-size ticks in eighths: an edit waits for an eighth at most */
+		if (interacting)
+			rd_renderer_tick(se->preview, s->pool, allow);
+		else
+			rd_renderer_tick_part(se->r, s->pool, allow, (int)(se->ticks % RD_TICK_PARTS), RD_TICK_PARTS);
+		se->render_s += rd_time_now() - t0;
+		se->ticks++;
+		s->ticks_total++;
+	}
+	/* frames for the subscribers that are due and not still sending */
+	double now = rd_time_now();
+	int mean_ready = 0;
+	for (int i = 0; i < se->nsubs; i++) {
+		struct sub *sb = &se->subs[i];
+		if (now < sb->next_t || !rd_ws_conn_open(sb->conn))
+			continue;
+		if (rd_ws_conn_busy(sb->conn)) {
+			sb->skipped++; /* a slow client: skip, never wait */
+			continue;
+		}
+		if (!mean_ready) {
+			if (interacting) {
+				/* the preview's mean, brought up to the session's size */
+				const struct rd_accum *pa = rd_renderer_accum(se->preview);
+				rd_accum_mean(pa, se->pmean);
+				struct rd_image_view vi = {pa->width, pa->height,
+							   3 * sizeof(float) * (size_t)pa->width,
+							   RD_PIXEL_RGB32F, se->pmean};
+				struct rd_image_view vo = {se->set.width, se->set.height,
+							   3 * sizeof(float) * (size_t)se->set.width,
+							   RD_PIXEL_RGB32F, se->mean};
+				rd_upscale_rows(&vi, &vo, 0, se->set.height, NULL);
+			} else {
+				rd_accum_mean(rd_renderer_accum(se->r), se->mean);
+			}
+			mean_ready = 1;
+		}
+		send_frame(s, se, sb, now, interacting);
+	}
+	/* forget subscribers whose connection ended */
+	for (int i = 0; i < se->nsubs;) {
+		if (!rd_ws_conn_open(se->subs[i].conn)) {
+			rd_ws_conn_release(se->subs[i].conn);
+			rd_framepack_enc_destroy(se->subs[i].enc);
+			rd_free(se->subs[i].pix);
+			se->subs[i] = se->subs[--se->nsubs];
+		} else {
+			i++;
+		}
+	}
+	pthread_mutex_unlock(&se->mu);
+}
+
+static void *sched_main(void *arg)
+{
+	struct rd_service *s = arg;
+	size_t rr = 0;
+	for (;;) {
+		pthread_mutex_lock(&s->mu);
+		if (s->stop) {
+			pthread_mutex_unlock(&s->mu);
+			return NULL;
+		}
+		struct session *se = NULL;
+		if (s->n) {
+			se = s->sessions[rr++ % (size_t)s->n];
+			se->refs++;
+		}
+		pthread_mutex_unlock(&s->mu);
+		if (!se) {
+			struct timespec ms = {0, 5000000};
+			nanosleep(&ms, NULL);
+			continue;
+		}
+		tick_session(s, se);
+		/* a handler waiting for this session gets it before the next tick */
+		for (int k = 0; k < 200 && __atomic_load_n(&se->waiters, __ATOMIC_RELAXED); k++) {
+			struct timespec us = {0, 50000};
+			nanosleep(&us, NULL);
+		}
+		/* a session with nothing to do must not spin the CPU */
+		pthread_mutex_lock(&se->mu);
+		uint32_t spp_min;
+		double spp_mean;
+		rd_accum_spp(rd_renderer_accum(se->r), &spp_min, &spp_mean);
+		int idle = se->paused || (se->target_spp > 0 && spp_min >= (uint32_t)se->target_spp);
+		pthread_mutex_unlock(&se->mu);
+		session_put(s, se);
+		if (idle) {
+			struct timespec ms = {0, 2000000};
+			nanosleep(&ms, NULL);
+		}
+	}
+}
+
+/* --- HTTP handlers (net workers) --- */
+
+static void status_json(struct rd_service *s, struct session *se, char *buf, size_t cap)
+{
+	/* the error may quote what a client sent: keep it a plain JSON string */
+	for (char *p = se->error; *p; p++)
+		if (*p == '"' || *p == '\\' || (unsigned char)*p < 0x20)
+			*p = '?';
+	struct rd_render_counters c;
+	uint32_t spp_min;
+	double spp_mean;
+	(void)s;
+	rd_renderer_counters(se->r, &c);
+	rd_accum_spp(rd_renderer_accum(se->r), &spp_min, &spp_mean);
+	uint64_t rays = c.camera_rays + c.extension_rays + c.shadow_rays;
+	double err = rd_accum_relmse_estimate(rd_renderer_accum(se->r));
+	size_t k = (size_t)snprintf(
+		buf, cap,
+		"{\"id\":\"%s\",\"width\":%d,\"height\":%d,\"spp\":{\"min\":%u,\"mean\":%.4f},"
+		"\"target_spp\":%d,\"paused\":%s,\"seconds\":%.4f,\"rays_per_second\":%.1f,"
+		"\"relmse_estimate\":%.6g,\"nan_inf_dropped\":%llu,\"ticks\":%llu,\"edit_seq\":%llu,"
+		"\"resets\":%llu,\"display\":\"%s\",\"exposure_stops\":%g,\"last_edit_error\":\"%s\","
+		"\"subscribers\":[",
+		se->id, se->set.width, se->set.height, spp_min, spp_mean, se->target_spp,
+		se->paused ? "true" : "false", se->render_s, se->render_s > 0 ? rays / se->render_s : 0.0,
+		err, (unsigned long long)c.nan_inf_dropped, (unsigned long long)se->ticks,
+		(unsigned long long)se->edit_seq, (unsigned long long)se->resets,
+		rd_display_name(se->display), se->exposure_stops, se->error);
+	for (int i = 0; i < se->nsubs && k < cap; i++) {
+		struct rd_ws_conn_stats st;
+		rd_ws_conn_stats(se->subs[i].conn, &st);
+		k += (size_t)snprintf(buf + k, cap - k,
+				      "%s{\"display\":\"%s\",\"format\":\"%s\",\"frames\":%llu,"
+				      "\"frames_sent\":%llu,\"frames_dropped\":%llu,\"ticks_skipped\":%llu,"
+				      "\"bytes_sent\":%llu}",
+				      i ? "," : "", rd_display_name(se->subs[i].display),
+				      rd_frame_format_name(se->subs[i].fmt),
+				      (unsigned long long)se->subs[i].seq, (unsigned long long)st.frames_sent,
+				      (unsigned long long)st.frames_dropped,
+				      (unsigned long long)se->subs[i].skipped,
+				      (unsigned long long)st.bytes_sent);
+	}
+	if (k < cap)
+		snprintf(buf + k, cap - k, "]}");
+}
+
+static void create_session(struct rd_service *s, const struct rd_http_request *req,
+			   struct rd_http_response *res)
+{
+	struct rd_error err = {0};
+	cJSON *j = req->body_len ? cJSON_ParseWithLength(req->body, req->body_len) : cJSON_CreateObject();
+	struct session *se = NULL;
+	enum rd_status st;
+
+	if (s->cfg.server_token && strcmp(req->token, s->cfg.server_token) != 0) {
+		rd_http_respond_error(res, 401, "no_token", "creating sessions needs the server token");
+		goto out;
+	}
+	if (!cJSON_IsObject(j)) {
+		rd_http_respond_error(res, 400, "bad_json", "the body must be a JSON object");
+		goto out;
+	}
+	const cJSON *scene = cJSON_GetObjectItemCaseSensitive(j, "scene");
+	cJSON *def = NULL;
+	if (!scene && s->cfg.default_scene)
+		scene = def = cJSON_CreateString(s->cfg.default_scene);
+	if (!scene) {
+		cJSON_Delete(def);
+		rd_http_respond_error(res, 400, "bad_request", "scene: required");
+		goto out;
+	}
+	se = rd_calloc(1, sizeof(*se));
+	if (!se) {
+		cJSON_Delete(def);
+		rd_http_respond_error(res, 503, "out_of_memory", "out of memory");
+		goto out;
+	}
+	pthread_mutex_init(&se->mu, NULL);
+	pthread_mutex_init(&se->emu, NULL);
+	se->refs = 1;
+	st = load_scene(s, scene, &se->scene, &err);
+	cJSON_Delete(def);
+	if (st) {
+		rd_http_respond_error(res, st == RD_ERR_NOMEM ? 503 : 400, status_code_name(st), "%s",
+				      err.msg);
+		goto fail;
+	}
+	rd_render_settings_default(&se->set);
+	se->set.width = se->scene->width ? se->scene->width : 640;
+	se->set.height = se->scene->height ? se->scene->height : 360;
+	se->set.regen = RD_REGEN_CONTINUOUS; /* even progress, no pass tails */
+	const cJSON *wv = cJSON_GetObjectItemCaseSensitive(j, "width");
+	const cJSON *hv = cJSON_GetObjectItemCaseSensitive(j, "height");
+	const cJSON *spp = cJSON_GetObjectItemCaseSensitive(j, "spp");
+	if ((wv && (!cJSON_IsNumber(wv) || wv->valuedouble < 1 || wv->valuedouble > 16384)) ||
+	    (hv && (!cJSON_IsNumber(hv) || hv->valuedouble < 1 || hv->valuedouble > 16384)) ||
+	    (spp && (!cJSON_IsNumber(spp) || spp->valuedouble < 0 || spp->valuedouble > 1e7))) {
+		rd_http_respond_error(res, 400, "bad_request",
+				      "width and height 1..16384, spp 0..1e7 (0: no target)");
+		goto fail;
+	}
+	if (wv)
+		se->set.width = wv->valueint;
+	if (hv)
+		se->set.height = hv->valueint;
+	if ((long)se->set.width * se->set.height > (long)s->cfg.max_pixels) {
+		rd_http_respond_error(res, 400, "too_large", "%dx%d is over the %d-pixel cap",
+				      se->set.width, se->set.height, s->cfg.max_pixels);
+		goto fail;
+	}
+	se->target_spp = spp ? spp->valueint : 0;
+	se->mean = rd_malloc(3 * sizeof(float) * (size_t)se->set.width * (size_t)se->set.height);
+	if (!se->mean || (st = rd_accel_build(s->dev, se->scene, &se->accel, &err)) ||
+	    (st = rd_renderer_create(&se->r, se->scene, se->accel, &se->set, &err))) {
+		rd_http_respond_error(res, 503, "internal", "%s", se->mean ? err.msg : "out of memory");
+		goto fail;
+	}
+	/* the interaction renderer: a third of the width and height (a ninth
+	 * of the work a tick), when the session is big enough to need it */
+	if ((long)se->set.width * se->set.height >= 128L * 128) {
+		struct rd_render_settings ps = se->set;
+		ps.width = rd_upscale_size(se->set.width, RD_INTERACT_SCALE);
+		ps.height = rd_upscale_size(se->set.height, RD_INTERACT_SCALE);
+		se->pmean = rd_malloc(3 * sizeof(float) * (size_t)ps.width * (size_t)ps.height);
+		if (!se->pmean || rd_renderer_create(&se->preview, se->scene, se->accel, &ps, &err)) {
+			rd_http_respond_error(res, 503, "internal", "%s", se->pmean ? err.msg : "out of memory");
+			goto fail;
+		}
+	}
+	se->created = rd_time_now();
+	random_hex(se->id, 12);
+	random_hex(se->token, 32);
+	pthread_mutex_lock(&s->mu);
+	if (s->n >= s->cfg.max_sessions) {
+		pthread_mutex_unlock(&s->mu);
+		rd_http_respond_error(res, 503, "too_many_sessions", "%d sessions at most",
+				      s->cfg.max_sessions);
+		goto fail;
+	}
+	s->sessions[s->n++] = se;
+	pthread_mutex_unlock(&s->mu);
+	char out[256];
+	snprintf(out, sizeof(out), "{\"id\":\"%s\",\"token\":\"%s\",\"width\":%d,\"height\":%d}",
+		 se->id, se->token, se->set.width, se->set.height);
+	rd_http_respond_json(res, 201, out);
+	cJSON_Delete(j);
+	return;
+fail:
+	session_free(se);
+out:
+	cJSON_Delete(j);
+}
+
+static void delete_session(struct rd_service *s, struct session *se, struct rd_http_response *res)
+{
+	int found = 0;
+	pthread_mutex_lock(&s->mu);
+	for (int i = 0; i < s->n; i++)
+		if (s->sessions[i] == se) {
+			s->sessions[i] = s->sessions[--s->n];
+			found = 1;
+		}
+	if (found)
+		se->refs--; /* the table's */
+	pthread_mutex_unlock(&s->mu);
+	rd_http_respond_json(res, 200, "{\"deleted\":true}");
+}
+
+static void frame_png(struct session *se, const struct rd_http_request *req,
+		      struct rd_http_response *res)
+{
+	enum rd_display d = se->display;
+	const char *dn = rd_http_arg(req, "display");
+	struct rd_error err;
+	char path[] = "/tmp/rayd-frame-XXXXXX";
+	if (dn && rd_display_parse(dn, &d) != 0) {
+		rd_http_respond_error(res, 400, "bad_request", "display: unknown display %.60s", dn);
+		return;
+	}
+	if (d == RD_DISPLAY_SCRGB) {
+		rd_http_respond_error(res, 400, "bad_request", "scrgb is linear light: ask for frame.exr");
+		return;
+	}
+	int fd = mkstemp(path);
+	if (fd < 0) {
+		rd_http_respond_error(res, 500, "internal", "no temporary file");
+		return;
+	}
+	close(fd);
+	lock_for_handler(se);
+	rd_accum_mean(rd_renderer_accum(se->r), se->mean);
+	float scale = rd_camera_exposure_scale(&se->scene->camera) * (float)exp2(se->exposure_stops);
+	enum rd_status st = rd_session_write_png(path, se->mean, se->set.width, se->set.height, scale,
+						 se->scene->space, d, 0, &err);
+	pthread_mutex_unlock(&se->mu);
+	FILE *f = st ? NULL : fopen(path, "rb");
+	if (f) {
+		fseek(f, 0, SEEK_END);
+		long n = ftell(f);
+		fseek(f, 0, SEEK_SET);
+		res->body = rd_malloc(n > 0 ? (size_t)n : 1);
+		if (res->body && n > 0 && fread(res->body, 1, (size_t)n, f) == (size_t)n) {
+			res->len = (size_t)n;
+			res->status = 200;
+			snprintf(res->content_type, sizeof(res->content_type), "image/png");
+		}
+		fclose(f);
+	}
+	unlink(path);
+	if (res->status != 200)
+		rd_http_respond_error(res, 500, "internal", "%s", st ? err.msg : "cannot read the PNG");
+}
+
+static void probe(struct session *se, const struct rd_http_request *req,
+		  struct rd_http_response *res)
+{
+	const char *xs = rd_http_arg(req, "x"), *ys = rd_http_arg(req, "y");
+	char *e1, *e2;
+	long x = xs ? strtol(xs, &e1, 10) : -1, y = ys ? strtol(ys, &e2, 10) : -1;
+	if (!xs || !ys || *e1 || *e2 || x < 0 || y < 0 || x >= se->set.width || y >= se->set.height) {
+		rd_http_respond_error(res, 400, "bad_request", "x and y: a pixel inside %dx%d",
+				      se->set.width, se->set.height);
+		return;
+	}
+	char out[512];
+	lock_for_handler(se);
+	const struct rd_accum *a = rd_renderer_accum(se->r);
+	size_t i = (size_t)y * (size_t)se->set.width + (size_t)x;
+	double k = a->count[i], m[3], sd[3];
+	for (int c = 0; c < 3; c++) {
+		m[c] = k ? a->sum[3 * i + c] / k : 0;
+		double v = k > 1 ? (a->sumsq[3 * i + c] - k * m[c] * m[c]) / (k - 1) / k : 0;
+		sd[c] = sqrt(v > 0 ? v : 0);
+	}
+	double lum = rd_color_luminance(se->scene->space, rd_v3((float)m[0], (float)m[1], (float)m[2]));
+	pthread_mutex_unlock(&se->mu);
+	snprintf(out, sizeof(out),
+		 "{\"x\":%ld,\"y\":%ld,\"radiance\":[%.6g,%.6g,%.6g],\"luminance_nits\":%.6g,"
+		 "\"samples\":%.0f,\"standard_error\":[%.6g,%.6g,%.6g]}",
+		 x, y, m[0], m[1], m[2], lum, k, sd[0], sd[1], sd[2]);
+	rd_http_respond_json(res, 200, out);
+}
+
+static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_response *res)
+{
+	struct rd_service *s = ctx;
+	char id[64] = "", rest[64] = "";
+	const char *p = req->path;
+
+	if (strcmp(p, "/") == 0) {
+		/* the browser viewer replaces this page (clients/web) */
+		rd_http_respond_json(res, 200,
+				     "<!doctype html><meta charset=utf-8><title>rayd</title>"
+				     "<h1>rayd " RD_VERSION "</h1><p>The render service is running. "
+				     "Create a session with <code>POST /api/v1/sessions</code> "
+				     "and stream it from <code>/api/v1/sessions/{id}/stream</code> "
+				     "(protocol/PROTOCOL.md); <a href=/healthz>/healthz</a>, "
+				     "<a href=/metrics>/metrics</a>.</p>");
+		snprintf(res->content_type, sizeof(res->content_type), "text/html; charset=utf-8");
+		return;
+	}
+	if (strcmp(p, "/healthz") == 0) {
+		rd_http_respond_json(res, 200, "{\"status\":\"ok\",\"version\":\"" RD_VERSION "\"}");
+		return;
+	}
+	if (strcmp(p, "/metrics") == 0) {
+		char out[1024];
+		pthread_mutex_lock(&s->mu);
+		snprintf(out, sizeof(out),
+			 "# HELP rayd_sessions Sessions open.\n# TYPE rayd_sessions gauge\nrayd_sessions %d\n"
+			 "# HELP rayd_ticks_total Ticks rendered.\n# TYPE rayd_ticks_total counter\n"
+			 "rayd_ticks_total %llu\n# HELP rayd_frames_total Frames sent to subscribers.\n"
+			 "# TYPE rayd_frames_total counter\nrayd_frames_total %llu\n"
+			 "# HELP rayd_frames_dropped_total Frames replaced before a slow subscriber took them.\n"
+			 "# TYPE rayd_frames_dropped_total counter\nrayd_frames_dropped_total %llu\n",
+			 s->n, (unsigned long long)s->ticks_total, (unsigned long long)s->frames_total,
+			 (unsigned long long)s->drops_total);
+		pthread_mutex_unlock(&s->mu);
+		rd_http_respond_json(res, 200, out);
+		snprintf(res->content_type, sizeof(res->content_type), "text/plain; version=0.0.4");
+		return;
+	}
+	if (strcmp(p, "/api/v1/sessions") == 0) {
+		if (!strcmp(req->method, "POST")) {
+			create_session(s, req, res);
+		} else if (!strcmp(req->method, "GET")) {
+			char out[64 * 40] = "{\"sessions\":[";
+			size_t k = strlen(out);
+			pthread_mutex_lock(&s->mu);
+			for (int i = 0; i < s->n; i++)
+				k += (size_t)snprintf(out + k, sizeof(out) - k, "%s\"%s\"", i ? "," : "",
+						      s->sessions[i]->id);
+			pthread_mutex_unlock(&s->mu);
+			snprintf(out + k, sizeof(out) - k, "]}");
+			rd_http_respond_json(res, 200, out);
+		} else {
+			rd_http_respond_error(res, 405, "method_not_allowed", "%s %s", req->method, p);
+		}
+		return;
+	}
+	if (sscanf(p, "/api/v1/sessions/%63[^/]/%63s", id, rest) < 1 ||
+	    strncmp(p, "/api/v1/sessions/", 17) != 0) {
+		rd_http_respond_error(res, 404, "not_found", "no route %s", p);
+		return;
+	}
+	struct session *se = session_get(s, id, req->token, res);
+	if (!se)
+		return;
+	if (!rest[0] && !strcmp(req->method, "GET")) {
+		char out[8192];
+		lock_for_handler(se);
+		status_json(s, se, out, sizeof(out));
+		pthread_mutex_unlock(&se->mu);
+		rd_http_respond_json(res, 200, out);
+	} else if (!rest[0] && !strcmp(req->method, "DELETE")) {
+		delete_session(s, se, res);
+	} else if (!strcmp(rest, "edits") && !strcmp(req->method, "POST")) {
+		cJSON *j = cJSON_ParseWithLength(req->body, req->body_len);
+		if (!cJSON_IsObject(j)) {
+			rd_http_respond_error(res, 400, "bad_json", "an edit is a JSON object");
+		} else {
+			uint64_t seq = queue_edit(se, req->body);
+			char out[96];
+			snprintf(out, sizeof(out), "{\"edit_seq\":%llu}", (unsigned long long)seq);
+			if (seq)
+				rd_http_respond_json(res, 202, out);
+			else
+				rd_http_respond_error(res, 429, "too_many_edits", "%d edits queued", MAX_EDITS);
+		}
+		cJSON_Delete(j);
+	} else if (!strcmp(rest, "frame.png") && !strcmp(req->method, "GET")) {
+		frame_png(se, req, res);
+	} else if (!strcmp(rest, "probe") && !strcmp(req->method, "GET")) {
+		probe(se, req, res);
+	} else if (!strcmp(rest, "scene") && !strcmp(req->method, "GET")) {
+		char out[2048];
+		struct rd_scene_features f;
+		char feat[1024];
+		lock_for_handler(se);
+		const struct rd_camera *c = &se->scene->camera;
+		rd_scene_features(se->scene, &f);
+		rd_scene_features_json(&f, feat, sizeof(feat));
+		snprintf(out, sizeof(out),
+			 "{\"cameras\":[{\"id\":\"camera\",\"origin\":[%g,%g,%g],\"target\":[%g,%g,%g],"
+			 "\"up\":[%g,%g,%g],\"vfov_deg\":%g}],\"lights\":%zu,\"materials\":%zu,"
+			 "\"triangles\":%zu,\"features\":%s}",
+			 c->origin.x, c->origin.y, c->origin.z, c->target.x, c->target.y, c->target.z,
+			 c->up.x, c->up.y, c->up.z, c->vfov_deg, se->scene->nlights,
+			 se->scene->nmaterials, se->scene->ntriangles, feat);
+		pthread_mutex_unlock(&se->mu);
+		rd_http_respond_json(res, 200, out);
+	} else {
+		rd_http_respond_error(res, 404, "not_found", "no route %s %s", req->method, p);
+	}
+	session_put(s, se);
+}
+
+/* --- WebSocket streams --- */
+
+struct stream_user {
+	struct rd_service *s;
+	struct session *se;
+	enum rd_display display;
+	enum rd_frame_format fmt;
+	struct rd_framepack_params fp;
+	double fps;
+};
+
+static int ws_open(void *ctx, const struct rd_http_request *req, struct rd_http_response *res,
+		   void **conn_user)
+{
+	struct rd_service *s = ctx;
+	char id[64] = "", rest[64] = "";
+	if (sscanf(req->path, "/api/v1/sessions/%63[^/]/%63s", id, rest) != 2 ||
+	    strcmp(rest, "stream") != 0) {
+		rd_http_respond_error(res, 404, "not_found", "no stream at %s", req->path);
+		return -1;
+	}
+	struct session *se = session_get(s, id, req->token, res);
+	if (!se)
+		return -1;
+	struct stream_user *u = rd_calloc(1, sizeof(*u));
+	if (!u) {
+		session_put(s, se);
+		rd_http_respond_error(res, 503, "out_of_memory", "out of memory");
+		return -1;
+	}
+	u->s = s;
+	u->se = se;
+	u->display = RD_DISPLAY_SDR_SRGB;
+	u->fmt = RD_FRAME_RGBA8;
+	u->fps = 30;
+	rd_framepack_params_default(&u->fp);
+	const char *d = rd_http_arg(req, "display"), *f = rd_http_arg(req, "format");
+	const char *fps = rd_http_arg(req, "fps");
+	if ((d && rd_display_parse(d, &u->display) != 0) ||
+	    (f && rd_frame_format_parse(f, &u->fmt) != 0) ||
+	    (fps && !(atof(fps) > 0 && atof(fps) <= 240))) {
+		rd_free(u);
+		session_put(s, se);
+		rd_http_respond_error(res, 400, "bad_request", "display, format (rgba8, rgb10a2, "
+				      "rgba16f) or fps (0..240) not understood");
+		return -1;
+	}
+	if (fps)
+		u->fps = atof(fps);
+	if (u->display == RD_DISPLAY_SCRGB)
+		u->fmt = RD_FRAME_RGBA16F;
+	else if (rd_display_is_ssts(u->display) && u->fmt == RD_FRAME_RGBA8)
+		u->fmt = RD_FRAME_RGB10A2;
+	*conn_user = u;
+	return 0;
+}
+
+static void on_text(void *user, struct rd_ws_conn *c, const char *text, size_t len)
+{
+	struct stream_user *u = user;
+	cJSON *j = cJSON_ParseWithLength(text, len);
+	const cJSON *ref = j ? cJSON_GetObjectItemCaseSensitive(j, "id") : NULL;
+	char refs[80] = "null", out[256];
+	if (cJSON_IsNumber(ref))
+		snprintf(refs, sizeof(refs), "%.0f", ref->valuedouble);
+	else if (cJSON_IsString(ref) && strlen(ref->valuestring) < 60)
+		snprintf(refs, sizeof(refs), "\"%s\"", ref->valuestring);
+	if (!cJSON_IsObject(j)) {
+		snprintf(out, sizeof(out), "{\"type\":\"error\",\"code\":\"bad_json\",\"message\":"
+			 "\"messages are JSON objects\",\"ref\":%s}", refs);
+		rd_ws_conn_send_text(c, out);
+	} else {
+		/* edits are queued for the scheduler: the I/O thread never waits */
+		uint64_t seq = queue_edit(u->se, text);
+		if (seq)
+			snprintf(out, sizeof(out), "{\"type\":\"ack\",\"edit_seq\":%llu,\"ref\":%s}",
+				 (unsigned long long)seq, refs);
+		else
+			snprintf(out, sizeof(out), "{\"type\":\"error\",\"code\":\"too_many_edits\","
+				 "\"message\":\"the edit queue is full\",\"ref\":%s}", refs);
+		rd_ws_conn_send_text(c, out);
+	}
+	cJSON_Delete(j);
+}
+
+static void on_closed(void *user, struct rd_ws_conn *c)
+{
+	struct stream_user *u = user;
+	(void)c;
+	session_put(u->s, u->se);
+	rd_free(u);
+}
+
+static void ws_ready(void *ctx, void *conn_user, struct rd_ws_conn *c)
+{
+	struct rd_service *s = ctx;
+	struct stream_user *u = conn_user;
+	struct session *se = u->se;
+	struct rd_framepack_enc *enc = NULL;
+	struct rd_error err;
+	(void)s;
+	unsigned char *pix = rd_malloc((size_t)se->set.width * (size_t)se->set.height * 8);
+	lock_for_handler(se);
+	if (!pix || se->nsubs >= s->cfg.max_subscribers || rd_framepack_enc_create(&enc, &err)) {
+		pthread_mutex_unlock(&se->mu);
+		rd_free(pix);
+		rd_ws_conn_close(c, 1013, "no room for another subscriber");
+	} else {
+		struct sub *sb = &se->subs[se->nsubs++];
+		memset(sb, 0, sizeof(*sb));
+		rd_ws_conn_retain(c);
+		sb->conn = c;
+		sb->display = u->display;
+		sb->fmt = u->fmt;
+		sb->fp = u->fp;
+		sb->enc = enc;
+		sb->pix = pix;
+		sb->interval = 1.0 / u->fps;
+		pthread_mutex_unlock(&se->mu);
+	}
+	struct rd_ws_conn_handlers h = {u, on_text, on_closed};
+	rd_ws_conn_set_handlers(c, &h);
+}
+
+void rd_service_http_handlers(struct rd_service *s, struct rd_http_handlers *out)
+{
+	out->ctx = s;
+	out->handle = handle;
+	out->ws_open = ws_open;
+	out->ws_ready = ws_ready;
+}
+
+enum rd_status rd_service_create(struct rd_service **out, const struct rd_service_config *cfg,
+				 struct rd_error *err)
+{
+	struct rd_service *s = rd_calloc(1, sizeof(*s));
+	enum rd_status st;
+	*out = NULL;
+	if (!s)
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory");
+	s->cfg = *cfg;
+	if (s->cfg.max_sessions <= 0 || s->cfg.max_sessions > MAX_SESSIONS)
+		s->cfg.max_sessions = cfg->max_sessions > MAX_SESSIONS ? MAX_SESSIONS : 8;
+	if (s->cfg.max_subscribers <= 0 || s->cfg.max_subscribers > MAX_SUBS)
+		s->cfg.max_subscribers = 8;
+	if (s->cfg.max_pixels <= 0)
+		s->cfg.max_pixels = 3840 * 2160;
+	if (cfg->scene_root && !realpath(cfg->scene_root, s->scene_root)) {
+		rd_free(s);
+		return rd_error_set(err, RD_ERR_USAGE, "--scene-root %s: not a directory", cfg->scene_root);
+	}
+	pthread_mutex_init(&s->mu, NULL);
+	if ((st = rd_rtdevice_create(&s->dev, cfg->threads, err)) ||
+	    (st = rd_pool_create(&s->pool, cfg->threads, err))) {
+		rd_service_destroy(s);
+		return st;
+	}
+	if (pthread_create(&s->sched, NULL, sched_main, s) != 0) {
+		rd_service_destroy(s);
+		return rd_error_set(err, RD_ERR_RUNTIME, "cannot start the scheduler");
+	}
+	s->stop = 0;
+	*out = s;
+	return RD_OK;
+}
+
+void rd_service_destroy(struct rd_service *s)
+{
+	if (!s)
+		return;
+	pthread_mutex_lock(&s->mu);
+	int running = s->pool != NULL;
+	s->stop = 1;
+	pthread_mutex_unlock(&s->mu);
+	if (running && s->sched)
+		pthread_join(s->sched, NULL);
+	for (int i = 0; i < s->n; i++)
+		session_put(s, s->sessions[i]);
+	rd_pool_destroy(s->pool);
+	rd_rtdevice_destroy(s->dev);
+	pthread_mutex_destroy(&s->mu);
+	rd_free(s);
+}

@@ -1,0 +1,288 @@
+"""Integration test of rayd serve: a real daemon on a loopback port, driven
+over HTTP (urllib) and WebSocket (python3-websockets), frames decoded with
+python3-zstandard. Run by test_service.sh with Debian's /usr/bin/python3.
+Every wait is bounded in count and time; nothing asserts wall-clock speed."""
+import asyncio
+import json
+import struct
+import sys
+import time
+import urllib.error
+import urllib.request
+
+import websockets
+import zstandard
+
+BASE = sys.argv[1]  # http://127.0.0.1:PORT
+passed = failed = 0
+
+
+def check(name, cond, detail=""):
+    global passed, failed
+    if cond:
+        passed += 1
+        print("ok", name)
+    else:
+        failed += 1
+        print("FAIL", name, detail)
+
+
+def http(method, path, body=None, token=None, raw=False):
+    data = None if body is None else (body if isinstance(body, bytes) else json.dumps(body).encode())
+    req = urllib.request.Request(BASE + path, data=data, method=method)
+    if token:
+        req.add_header("Authorization", "Bearer " + token)
+    try:
+        with urllib.request.urlopen(req, timeout=20) as r:
+            out = r.read()
+            return r.status, (out if raw else json.loads(out or b"null")), r.headers
+    except urllib.error.HTTPError as e:
+        out = e.read()
+        try:
+            return e.code, json.loads(out), e.headers
+        except ValueError:
+            return e.code, out, e.headers
+
+
+def parse_frame(msg):
+    """The fixed little-endian header of protocol/frame.md and the payload."""
+    magic = msg[:4]
+    version, hbytes = struct.unpack_from("<HH", msg, 4)
+    session = msg[8:40].rstrip(b"\0").decode()
+    seq, edit_seq, w, h = struct.unpack_from("<QQII", msg, 40)
+    fmt, transfer, prim, enc = msg[64], msg[65], msg[66], msg[67]
+    spp_min, spp_mean, err = struct.unpack_from("<Iff", msg, 72)
+    payload_bytes, raw_bytes = struct.unpack_from("<II", msg, 92)
+    max_cll, max_fall = struct.unpack_from("<HH", msg, 124)
+    return dict(magic=magic, version=version, hbytes=hbytes, session=session, seq=seq,
+                edit_seq=edit_seq, w=w, h=h, fmt=fmt, transfer=transfer, prim=prim, enc=enc,
+                spp_min=spp_min, spp_mean=spp_mean, err=err, payload=msg[hbytes:hbytes + payload_bytes],
+                payload_bytes=payload_bytes, raw_bytes=raw_bytes, max_cll=max_cll)
+
+
+# --- HTTP ---
+st, body, hdr = http("GET", "/healthz")
+check("healthz", st == 200 and body.get("status") == "ok")
+st, body, hdr = http("GET", "/metrics", raw=True)
+check("metrics", st == 200 and b"rayd_sessions" in body and hdr.get("Content-Type", "").startswith("text/plain"))
+
+st, s1, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 96, "height": 64})
+check("create", st == 201 and len(s1.get("token", "")) == 32 and s1.get("width") == 96, (st, s1))
+sid, tok = s1["id"], s1["token"]
+
+bad_cases = [
+    ("malformed_json", b"{\"scene\": ", 400, "bad_json"),
+    ("not_object", b"[1,2]", 400, "bad_json"),
+    ("escape_root", {"scene": "../../etc/passwd"}, 400, "bad_scene"),
+    ("absolute_path", {"scene": "/etc/passwd"}, 400, "bad_scene"),
+    ("unknown_builtin", {"scene": "builtin:nope"}, 400, "bad_scene"),
+    ("huge_size", {"scene": "builtin:cornell", "width": 100000}, 400, "bad_request"),
+    ("wrong_type", {"scene": "builtin:cornell", "width": "wide"}, 400, "bad_request"),
+    ("bad_inline_scene", {"scene": {"camera": {}}}, 400, "bad_scene"),
+]
+for name, b, want_st, want_code in bad_cases:
+    st, body, _ = http("POST", "/api/v1/sessions", b)
+    check("create_" + name, st == want_st and isinstance(body, dict) and body.get("code") == want_code
+          and body.get("type") == "error", (st, body))
+
+st, body, _ = http("GET", "/api/v1/sessions/" + sid)
+check("no_token_401", st == 401 and body.get("code") == "no_token", (st, body))
+st, body, _ = http("GET", "/api/v1/sessions/" + sid, token="0" * 32)
+check("bad_token_403", st == 403 and body.get("code") == "bad_token", (st, body))
+st, body, _ = http("GET", "/api/v1/sessions/nosuch", token=tok)
+check("unknown_session_404", st == 404 and body.get("code") == "session_not_found")
+st, body, _ = http("GET", "/nothing/here")
+check("unknown_route_404", st == 404 and body.get("code") == "not_found")
+
+# progress: spp grows
+st, a, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
+for _ in range(50):
+    time.sleep(0.1)
+    st, b, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
+    if b["spp"]["mean"] > a["spp"]["mean"] + 2:
+        break
+check("spp_grows", b["spp"]["mean"] > a["spp"]["mean"], (a["spp"], b["spp"]))
+check("status_keys", all(k in b for k in ("seconds", "rays_per_second", "relmse_estimate",
+                                           "nan_inf_dropped", "ticks", "edit_seq")), b)
+
+st, png, hdr = http("GET", "/api/v1/sessions/%s/frame.png?display=sdr-srgb" % sid, token=tok, raw=True)
+check("frame_png", st == 200 and png[:8] == b"\x89PNG\r\n\x1a\n" and hdr["Content-Type"] == "image/png")
+st, png, _ = http("GET", "/api/v1/sessions/%s/frame.png?display=hdr10-1000&token=%s" % (sid, tok), raw=True)
+check("frame_png_hdr_query_token", st == 200 and b"cICP" in png[:200], st)
+st, pr, _ = http("GET", "/api/v1/sessions/%s/probe?x=48&y=32" % sid, token=tok)
+check("probe", st == 200 and pr["samples"] > 0 and len(pr["standard_error"]) == 3, pr)
+st, pr, _ = http("GET", "/api/v1/sessions/%s/probe?x=999&y=0" % sid, token=tok)
+check("probe_outside", st == 400 and pr.get("code") == "bad_request")
+st, sc, _ = http("GET", "/api/v1/sessions/%s/scene" % sid, token=tok)
+check("scene_listing", st == 200 and sc["cameras"][0]["id"] == "camera" and sc["triangles"] == 32, sc)
+
+# display edits keep the samples, camera edits reset them
+st, a, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % sid, {"type": "exposure", "stops": 1}, token=tok)
+check("edit_accepted", st == 202 and e["edit_seq"] >= 1, (st, e))
+for _ in range(50):
+    time.sleep(0.05)
+    st, b, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
+    if b["edit_seq"] >= e["edit_seq"]:
+        break
+check("exposure_keeps_samples", b["resets"] == a["resets"] and b["spp"]["mean"] >= a["spp"]["mean"], (a, b))
+cam = sc["cameras"][0]
+st, e2, _ = http("POST", "/api/v1/sessions/%s/edits" % sid,
+                 {"type": "camera", "origin": [0.3, 0.3, -0.9], "target": cam["target"]}, token=tok)
+for _ in range(50):
+    time.sleep(0.05)
+    st, c, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
+    if c["edit_seq"] >= e2["edit_seq"]:
+        break
+check("camera_resets", c["resets"] == b["resets"] + 1, (b["resets"], c["resets"]))
+st, e3, _ = http("POST", "/api/v1/sessions/%s/edits" % sid, {"type": "camera", "origin": [1, "x", 0]}, token=tok)
+for _ in range(50):
+    time.sleep(0.05)
+    st, d, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
+    if d["edit_seq"] >= e3["edit_seq"]:
+        break
+check("bad_edit_reported", d["last_edit_error"].startswith("bad_edit") and d["resets"] == c["resets"], d)
+
+
+# --- WebSocket ---
+async def stream_tests():
+    url = BASE.replace("http://", "ws://") + "/api/v1/sessions/%s/stream?token=%s" % (sid, tok)
+    dctx = zstandard.ZstdDecompressor()
+    async with websockets.connect(url, max_size=1 << 26) as ws:
+        frames = []
+        deadline = time.time() + 20
+        while len(frames) < 3 and time.time() < deadline:
+            m = await asyncio.wait_for(ws.recv(), 10)
+            if isinstance(m, bytes):
+                frames.append(parse_frame(m))
+        f = frames[-1]
+        check("ws_frames", len(frames) == 3 and f["magic"] == b"RAYD" and f["w"] == 96 and f["h"] == 64
+              and f["fmt"] == 1 and f["transfer"] == 13 and f["session"] == sid, f if frames else None)
+        raw = dctx.decompress(f["payload"], max_output_size=f["raw_bytes"])
+        check("ws_zstd_payload", len(raw) == 96 * 64 * 4 and raw[3] == 255 and f["raw_bytes"] == len(raw))
+        check("ws_sequence", [x["seq"] for x in frames] == sorted(x["seq"] for x in frames))
+        # an edit over the socket is acknowledged, and a later frame reflects it
+        await ws.send(json.dumps({"type": "exposure", "stops": 2, "id": 7}))
+        ack = None
+        while ack is None and time.time() < deadline:
+            m = await asyncio.wait_for(ws.recv(), 10)
+            if isinstance(m, str):
+                ack = json.loads(m)
+        check("ws_ack", ack and ack["type"] == "ack" and ack["ref"] == 7, ack)
+        seen = 0
+        while time.time() < deadline:
+            m = await asyncio.wait_for(ws.recv(), 10)
+            if isinstance(m, bytes) and parse_frame(m)["edit_seq"] >= ack["edit_seq"]:
+                seen = 1
+                break
+        check("ws_frame_reflects_edit", seen)
+        await ws.send("{not json")
+        err = None
+        while err is None and time.time() < deadline:
+            m = await asyncio.wait_for(ws.recv(), 10)
+            if isinstance(m, str):
+                err = json.loads(m)
+        check("ws_bad_json_error", err and err["type"] == "error" and err["code"] == "bad_json", err)
+    # two subscribers with different display transforms watch one accumulation
+    url_hdr = url + "&display=hdr10-1000"
+    async with websockets.connect(url, max_size=1 << 26) as a, websockets.connect(url_hdr, max_size=1 << 26) as b:
+        fa = fb = None
+        t_end = time.time() + 20
+        while (fa is None or fb is None) and time.time() < t_end:
+            if fa is None:
+                m = await asyncio.wait_for(a.recv(), 10)
+                if isinstance(m, bytes):
+                    fa = parse_frame(m)
+            if fb is None:
+                m = await asyncio.wait_for(b.recv(), 10)
+                if isinstance(m, bytes):
+                    fb = parse_frame(m)
+        check("two_displays", fa and fb and fa["transfer"] == 13 and fb["transfer"] == 16 and
+              fb["fmt"] == 2 and fb["prim"] == 9 and fb["max_cll"] > 0, (fa and fa["transfer"], fb and fb["transfer"]))
+    # a slow subscriber: a raw socket that upgrades and then reads nothing.
+    # Its frames are skipped or replaced (counters), the session keeps
+    # ticking, and a second subscriber keeps getting frames meanwhile.
+    st, big, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 480, "height": 270})
+    host, port = BASE.split("//")[1].split(":")[0], int(BASE.rsplit(":", 1)[1])
+    r2, w2 = await asyncio.open_connection(host, port)
+    w2.write(("GET /api/v1/sessions/%s/stream?token=%s&fps=240 HTTP/1.1\r\nHost: x\r\n"
+              "Upgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: "
+              "dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n" % (big["id"], big["token"])).encode())
+    await w2.drain()
+    await asyncio.wait_for(r2.readline(), 10)
+    good_url = BASE.replace("http://", "ws://") + "/api/v1/sessions/%s/stream?token=%s&fps=20" % (big["id"], big["token"])
+    got = 0
+    async with websockets.connect(good_url, max_size=1 << 26) as good:
+        st0 = http("GET", "/api/v1/sessions/" + big["id"], token=big["token"])[1]
+        t_end = time.time() + 3
+        while time.time() < t_end:
+            try:
+                m = await asyncio.wait_for(good.recv(), 1)
+                got += isinstance(m, bytes)
+            except asyncio.TimeoutError:
+                pass
+        st1 = http("GET", "/api/v1/sessions/" + big["id"], token=big["token"])[1]
+    subs = st1["subscribers"]
+    slow = [x for x in subs if x["ticks_skipped"] + x["frames_dropped"] > 0]
+    check("slow_subscriber_counted", len(slow) >= 1 and st1["ticks"] > st0["ticks"], subs)
+    check("others_unaffected", got >= 5, got)
+    w2.close()
+    http("DELETE", "/api/v1/sessions/" + big["id"], token=big["token"])
+    # a connection cut mid-stream leaves the daemon serving
+    r, w = await asyncio.open_connection(BASE.split("//")[1].split(":")[0], int(BASE.rsplit(":", 1)[1]))
+    w.write(("GET /api/v1/sessions/%s/stream?token=%s HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\n"
+             "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+             "Sec-WebSocket-Version: 13\r\n\r\n" % (sid, tok)).encode())
+    await w.drain()
+    line = await asyncio.wait_for(r.readline(), 10)
+    check("raw_upgrade_101", line.startswith(b"HTTP/1.1 101"), line)
+    await asyncio.wait_for(r.read(100), 10)  # a piece of a frame, then cut
+    w.close()
+    # a broken frame: an unmasked client frame gets close 1002 and the
+    # daemon goes on
+    r3, w3 = await asyncio.open_connection(host, port)
+    w3.write(("GET /api/v1/sessions/%s/stream?token=%s HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\n"
+              "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+              "Sec-WebSocket-Version: 13\r\n\r\n" % (sid, tok)).encode())
+    await w3.drain()
+    head = await asyncio.wait_for(r3.readuntil(b"\r\n\r\n"), 10)
+    w3.write(b"\x81\x05hello")  # FIN text, no mask bit
+    await w3.drain()
+    code = None
+    t_end = time.time() + 10
+    buf = b""
+    while code is None and time.time() < t_end:
+        chunk = await asyncio.wait_for(r3.read(65536), 10)
+        if not chunk:
+            break
+        buf += chunk
+        # walk server frames looking for a close (opcode 8)
+        i = 0
+        while i + 2 <= len(buf):
+            op, ln = buf[i] & 15, buf[i + 1] & 127
+            hl = 2 + (2 if ln == 126 else 8 if ln == 127 else 0)
+            if i + hl > len(buf):
+                break
+            if ln == 126:
+                ln = struct.unpack(">H", buf[i + 2:i + 4])[0]
+            elif ln == 127:
+                ln = struct.unpack(">Q", buf[i + 2:i + 10])[0]
+            if i + hl + ln > len(buf):
+                break
+            if op == 8:
+                code = struct.unpack(">H", buf[i + hl:i + hl + 2])[0]
+                break
+            i += hl + ln
+    check("unmasked_frame_1002", head.startswith(b"HTTP/1.1 101") and code == 1002, code)
+    w3.close()
+
+
+asyncio.run(stream_tests())
+st, body, _ = http("GET", "/healthz")
+check("still_serving", st == 200)
+st, body, _ = http("DELETE", "/api/v1/sessions/" + sid, token=tok)
+check("delete", st == 200 and body.get("deleted") is True)
+st, body, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
+check("deleted_404", st == 404)
+print("%d passed, %d failed" % (passed, failed))
+sys.exit(1 if failed else 0)
