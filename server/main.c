@@ -53,6 +53,11 @@ static const char usage_text[] =
 	"                       hdr10-1000|2000|4000, p3d65-pq-1000 (16-bit PQ with cICP,\n"
 	"                       mDCv and cLLi chunks); scrgb is linear: use EXR\n"
 	"  --blue-fix F         blend in ACES's blue-light artifact fix LMT, 0..1\n"
+	"  --bloom I            bloom the PNG with intensity I (threshold from the EV100;\n"
+	"                       --bloom-radius R, a fraction of the height)\n"
+	"  --debug-view V       write the PNG as a debug view: luminance (scene nits),\n"
+	"                       luminance-display (display nits), gamut (outside Rec.709\n"
+	"                       in cyan) or split (SDR left, HDR right)\n"
 	"  --resolution-scale S render at S (0.1..1) of the output size and upscale\n"
 	"                       bilinearly (not with --aovs)\n"
 	"  --exposure S         scale the PNG by 2^S before the display transform (default 0;\n"
@@ -219,6 +224,20 @@ static int cmd_render(int argc, char **argv)
 			if (parse_double(val, 0, 1, &d))
 				BAD_VALUE("a strength 0..1");
 			o.blue_fix = d;
+		} else if (strcmp(a, "--bloom") == 0) {
+			NEED_VALUE();
+			if (parse_double(val, 0, 1000, &d))
+				BAD_VALUE("an intensity 0..1000 (1: the bright part's energy once)");
+			o.bloom = (float)d;
+		} else if (strcmp(a, "--bloom-radius") == 0) {
+			NEED_VALUE();
+			if (parse_double(val, 0.001, 1, &d))
+				BAD_VALUE("a fraction of the height, 0.001..1");
+			o.bloom_radius = (float)d;
+		} else if (strcmp(a, "--debug-view") == 0) {
+			NEED_VALUE();
+			if ((o.debug_view = rd_session_debug_view_parse(val)) < 0)
+				BAD_VALUE("luminance, luminance-display, gamut or split");
 		} else if (strcmp(a, "--resolution-scale") == 0) {
 			NEED_VALUE();
 			if (parse_double(val, 0.1, 1, &d))

@@ -46,6 +46,7 @@ struct rd_renderer {
 	rd_vec3 cam_o, cam_f, cam_r, cam_u;
 	float tan_half, aspect, lens_radius, focus_distance;
 	float pixel_spread; /* a camera ray cone's spread angle: one pixel's */
+	int cones;          /* the scene has textures: track ray cones */
 
 	struct rd_lighttree *tree; /* many-light selection; NULL: by power */
 
@@ -152,6 +153,7 @@ static void camera_frame(struct rd_renderer *r)
 	r->tan_half = tanf(0.5f * c->vfov_deg * 3.14159265358979f / 180.0f);
 	r->aspect = (float)s->width / (float)s->height;
 	r->pixel_spread = 2.0f * r->tan_half / (float)s->height;
+	r->cones = r->scene->ntextures > 0;
 	r->lens_radius = c->lens_radius;
 	r->focus_distance = c->focus_distance > 0 ? c->focus_distance
 						  : rd_v3_len(rd_v3_sub(c->target, c->origin));
@@ -211,6 +213,13 @@ static inline rd_vec3 offset_point(rd_vec3 p, rd_vec3 n)
  * mean (box filter) and cost few cache misses. */
 #define RD_CONE_DIFFUSE 0.25f /* rad added by a diffuse bounce */
 
+/* The vertex a ray left from: its origin, or after alpha pass-throughs
+ * at this depth the vertex kept by the first of them. */
+static inline rd_vec3 last_vertex(const struct rd_raybuf *rb, size_t i)
+{
+	return (rb->depth[i] >> 16) ? rd_raybuf_vertex(rb, i) : rd_raybuf_org(rb, i);
+}
+
 static inline float cone_width_at_hit(const struct rd_raybuf *rb, size_t i)
 {
 	return rb->cone_w[i] + rb->cone_s[i] * rb->tfar[i];
@@ -249,7 +258,6 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 		d = rd_v3_norm(rd_v3_sub(focus, o));
 	}
 	rd_raybuf_set_ray(rb, i, o, d, 0.0f, INFINITY);
-	rd_raybuf_set_vertex(rb, i, o);
 	rd_raybuf_set_beta(rb, i, rd_v3(1, 1, 1));
 	rb->rad_r[i] = rb->rad_g[i] = rb->rad_b[i] = 0;
 	rb->depth[i] = 0;
@@ -362,8 +370,8 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	}
 	rd_raybuf_set_beta(rb, i, beta);
 	rd_raybuf_set_ray(rb, i, po, wo, 0.0f, INFINITY);
-	rd_raybuf_set_vertex(rb, i, p);
-	cone_bounce(rb, i, RD_CONE_DIFFUSE);
+	if (r->cones)
+		cone_bounce(rb, i, RD_CONE_DIFFUSE);
 	rb->pdf_bsdf[i] = pdf;
 	rb->depth[i] = depth + 1;
 	rb->flags[i] = flags;
@@ -379,7 +387,12 @@ static void pass_through(struct rd_renderer *r, size_t i, rd_vec3 p, rd_vec3 dir
 		rb->flags[i] = RD_PATH_DONE;
 		return;
 	}
-	cone_bounce(rb, i, 0.0f);
+	if (r->cones)
+		cone_bounce(rb, i, 0.0f);
+	/* the first pass-through at this depth keeps the vertex the ray
+	 * left from: MIS weights are taken there */
+	if (t == 1)
+		rd_raybuf_set_vertex(rb, i, rd_raybuf_org(rb, i));
 	rd_raybuf_set_ray(rb, i, offset_point(p, dir), dir, 0.0f, INFINITY);
 	rb->depth[i] = (rb->depth[i] & 0xffffu) | (t << 16);
 	/* Shadow rays see through the same cut-outs (trace.c's filter), so
@@ -399,7 +412,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	uint32_t prim = rb->hit_prim[i], depth = rb->depth[i] & 0xffffu, tc = rb->depth[i] >> 16;
 	uint32_t px = rb->pixel[i], sample = rb->sample[i] - 1;
 	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
-	rd_vec3 org = rd_raybuf_vertex(rb, i); /* the last vertex, not the last cut-out */
+	rd_vec3 org = last_vertex(rb, i); /* the last vertex, not the last cut-out */
 	enum rd_sampler_kind sk = r->set.sampler;
 	uint32_t ph = rd_sampler_pixel_hash(r->set.seed, px);
 	int camera = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA);
@@ -409,7 +422,8 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_vec3 le;
 	float alpha, lobe[2], pick[2], ua[2], u[2];
 
-	rd_surface_init(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir, cone_width_at_hit(rb, i), m);
+	rd_surface_init(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir,
+			r->cones ? cone_width_at_hit(rb, i) : 0.0f, m);
 	rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 3), lobe);
 	rd_surface_material(&sf, s, m, lobe[0], &bsdf, &le, &alpha);
 
@@ -513,13 +527,13 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_raybuf_set_beta(rb, i, beta);
 	/* the spread a lobe adds: none for a delta lobe, the diffuse angle
 	 * for diffuse and coated lobes, scaled by GGX alpha for rough ones */
-	cone_bounce(rb, i, bs.delta ? 0.0f
+	if (r->cones)
+		cone_bounce(rb, i, bs.delta ? 0.0f
 			: (bsdf.kind == RD_BSDF_LAMBERT || bsdf.kind == RD_BSDF_PLASTIC)
 				? RD_CONE_DIFFUSE
 				: RD_CONE_DIFFUSE * fminf(1.0f, bsdf.alpha));
 	rd_raybuf_set_ray(rb, i, offset_point(p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng)), wi, 0.0f,
 			  INFINITY);
-	rd_raybuf_set_vertex(rb, i, p);
 	rb->pdf_bsdf[i] = bs.pdf;
 	rb->depth[i] = depth + 1;
 	rb->flags[i] = flags;
@@ -538,7 +552,7 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 		rd_vec3 l = s->env ? rd_v3(0, 0, 0) : s->background;
 		if (s->nsuns || s->env) {
 			float pl;
-			rd_vec3 sun = rd_light_sun_radiance(s, r->tree, rd_raybuf_vertex(rb, i),
+			rd_vec3 sun = rd_light_sun_radiance(s, r->tree, last_vertex(rb, i),
 							    rd_raybuf_dir(rb, i), &pl);
 			int direct = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA | RD_PATH_SPECULAR);
 			float w = direct ? 1.0f : rd_sample_power_heuristic(rb->pdf_bsdf[i], pl);
@@ -595,7 +609,14 @@ static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_s
 	 * slots ahead and, once that is in, its vertex normals 8 ahead, so
 	 * the misses overlap instead of stalling one by one. */
 	const struct rd_scene *sc = r->scene;
+	/* a small scene stays in cache: prefetching would only cost */
+	int prefetch = sc->ntriangles > 8192;
 	for (size_t i = b; i < e; i++) {
+		if (!prefetch) {
+			if (rb->flags[i] & RD_PATH_ALIVE)
+				shade(r, i, cs);
+			continue;
+		}
 		if (i + 16 < e && rb->hit_prim[i + 16] != RD_RAYBUF_NO_HIT)
 			__builtin_prefetch(&sc->tri_shade[rb->hit_prim[i + 16]]);
 		if (i + 8 < e && rb->hit_prim[i + 8] != RD_RAYBUF_NO_HIT && sc->normals) {

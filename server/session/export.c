@@ -1,8 +1,11 @@
 /* Image exports shared by rayd render and the service: the PNG through a
  * display transform. session/ */
+#include <math.h>
 #include <string.h>
 
 #include "color/aces.h"
+#include "color/bloom.h"
+#include "color/debugview.h"
 #include "color/frame.h"
 #include "color/hdrmeta.h"
 #include "core/mem.h"
@@ -79,3 +82,120 @@ enum rd_status rd_session_write_png(const char *path, const float *mean, int w, 
 	return st;
 }
 
+
+/* --- bloom and debug views for rayd render --- */
+
+enum rd_status rd_session_bloom(float *mean, int w, int h, float display_scale, float intensity,
+				float radius, struct rd_error *err)
+{
+	struct rd_bloom_params p;
+	struct rd_bloom_scratch sc;
+	enum rd_status st;
+	rd_bloom_params_default(&p);
+	/* the EV100 the display scale stands for: scale = 1 / (1.2 * 2^EV) */
+	p.ev100 = (float)log2(1.0 / (1.2 * (double)display_scale));
+	if (!(p.ev100 > -30 && p.ev100 < 40))
+		return rd_error_set(err, RD_ERR_USAGE, "bloom: exposure EV100 %.1f outside (-30, 40)",
+				    p.ev100);
+	p.intensity = intensity;
+	if (radius > 0)
+		p.radius = radius;
+	if ((st = rd_bloom_scratch_init(&sc, w, h, err)))
+		return st;
+	struct rd_image_view v = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, mean};
+	int ran = rd_bloom_apply(&p, &v, &sc, err);
+	rd_bloom_scratch_release(&sc);
+	return ran < 0 ? (err ? err->code : RD_ERR_INPUT) : RD_OK;
+}
+
+int rd_session_debug_view_parse(const char *s)
+{
+	static const char *names[] = {NULL, "luminance", "luminance-display", "gamut", "split"};
+	for (int i = 1; s && i < 5; i++)
+		if (strcmp(s, names[i]) == 0)
+			return i;
+	return -1;
+}
+
+enum rd_status rd_session_write_debug_png(const char *path, const float *mean, int w, int h,
+					  float display_scale, enum rd_color_space space,
+					  enum rd_display dsp, int view, struct rd_error *err)
+{
+	size_t n = (size_t)w * (size_t)h;
+	unsigned char *rgba = rd_malloc(4 * n), *rgba2 = NULL;
+	float *sig = NULL;
+	enum rd_status st = RD_OK;
+	struct rd_image_view in = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, (void *)mean};
+	struct rd_image_view out = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, rgba};
+
+	if (!rgba)
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for the debug view");
+	if (view == RD_DEBUG_LUMINANCE || view == RD_DEBUG_GAMUT) {
+		if (view == RD_DEBUG_LUMINANCE) {
+			/* scene luminance in cd/m^2, before exposure and tone mapping */
+			struct rd_debugview_luminance_params p = {space, 1.0f, 1};
+			st = rd_debugview_luminance(&p, &in, &out, err);
+		} else {
+			struct rd_debugview_gamut_params p = {space, display_scale, 0.0f};
+			st = rd_debugview_gamut(&p, &in, &out, err);
+		}
+	} else {
+		/* the display's light in cd/m^2 after tone mapping (luminance-
+		 * display), or SDR left and this display right (split) */
+		struct rd_display_params dp;
+		struct rd_aces aces;
+		enum rd_display shown = view == RD_DEBUG_SPLIT && !rd_display_is_ssts(dsp)
+						? RD_DISPLAY_HDR10_1000 : dsp;
+		sig = rd_malloc(3 * n * sizeof(float));
+		rgba2 = rd_malloc(4 * n);
+		if (!sig || !rgba2) {
+			st = rd_error_set(err, RD_ERR_NOMEM, "out of memory for the debug view");
+			goto out;
+		}
+		rd_display_params_default(shown, &dp);
+		dp.exposure = display_scale;
+		struct rd_image_view sv = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, sig};
+		if ((st = rd_aces_init(&aces, space, &dp, err)) || (st = rd_aces_image(&aces, &in, &sv, err)))
+			goto out;
+		if (view == RD_DEBUG_LUMINANCE_DISPLAY) {
+			/* signal -> display light, in the display's primaries */
+			for (size_t i = 0; i < 3 * n; i++) {
+				double s = sig[i] < 0 ? 0 : sig[i] > 1 ? 1 : sig[i];
+				sig[i] = (float)(rd_display_is_ssts(shown)
+							 ? rd_pq_decode(s)
+							 : 100.0 * (shown == RD_DISPLAY_SDR_SRGB
+									    ? (s <= 0.04045 ? s / 12.92
+										: pow((s + 0.055) / 1.055, 2.4))
+									    : pow(s, 2.4)));
+			}
+			enum rd_color_space ps = shown == RD_DISPLAY_P3D65_PQ_1000 ? RD_SPACE_P3D65
+						 : rd_display_is_ssts(shown) ? RD_SPACE_REC2020
+									     : RD_SPACE_REC709;
+			struct rd_debugview_luminance_params p = {ps, 1.0f, 1};
+			st = rd_debugview_luminance(&p, &sv, &out, err);
+		} else {
+			/* the HDR half shows its PQ code values as 8-bit (flat on an
+			 * SDR screen: the point is the side-by-side on one display) */
+			rd_frame_quantise_rows(sig, w, 0, h, 1, 8, rgba2, 4 * (size_t)w);
+			struct rd_display_params sp;
+			struct rd_aces sa;
+			rd_display_params_default(RD_DISPLAY_SDR_SRGB, &sp);
+			sp.exposure = display_scale;
+			if ((st = rd_aces_init(&sa, space, &sp, err)) || (st = rd_aces_image(&sa, &in, &sv, err)))
+				goto out;
+			rd_frame_quantise_rows(sig, w, 0, h, 1, 8, rgba, 4 * (size_t)w);
+			struct rd_image_view hv = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, rgba2};
+			st = rd_debugview_split(&out, &hv, w / 2, &out, err);
+		}
+	}
+	if (!st) {
+		struct rd_png_hdr hdr = {0};
+		hdr.cicp = RD_PNG_CICP_SRGB;
+		st = rd_png_write_rgba8_cicp(path, &out, &hdr, err);
+	}
+out:
+	rd_free(rgba);
+	rd_free(rgba2);
+	rd_free(sig);
+	return st;
+}

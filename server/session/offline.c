@@ -180,8 +180,28 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 						       {"rayd.receipt", receipt}};
 			st = rd_exr_write_attrs(path, w, h, ch, nch, &chroma, attrs, 2, err);
 		} else if (strcasecmp(ext, "png") == 0) {
-			st = rd_session_write_png(path, mean, w, h, display_scale, space,
-						  (enum rd_display)o->display, o->blue_fix, err);
+			if (o->debug_view) {
+				st = rd_session_write_debug_png(path, mean, w, h, display_scale, space,
+								(enum rd_display)o->display, o->debug_view,
+								err);
+			} else if (o->bloom > 0) {
+				/* bloom is a display effect: the EXR keeps the radiance */
+				float *bl = rd_malloc(3 * n * sizeof(float));
+				if (!bl) {
+					st = rd_error_set(err, RD_ERR_NOMEM, "out of memory for bloom");
+					break;
+				}
+				memcpy(bl, mean, 3 * n * sizeof(float));
+				if (!(st = rd_session_bloom(bl, w, h, display_scale, o->bloom,
+							    o->bloom_radius, err)))
+					st = rd_session_write_png(path, bl, w, h, display_scale, space,
+								  (enum rd_display)o->display, o->blue_fix,
+								  err);
+				rd_free(bl);
+			} else {
+				st = rd_session_write_png(path, mean, w, h, display_scale, space,
+							  (enum rd_display)o->display, o->blue_fix, err);
+			}
 		} else {
 			st = rd_error_set(err, RD_ERR_USAGE, "%s: unknown output type (.exr, .png)", path);
 		}

@@ -33,6 +33,9 @@ struct rd_offline_opts {
 	int display;        /* PNG: the display transform (enum rd_display; default sdr-srgb) */
 	double blue_fix;    /* PNG: blue-light artifact fix strength 0..1 */
 	double resolution_scale; /* render at this fraction of the output size (0.1..1) */
+	float bloom;        /* PNG: bloom intensity (0: off) */
+	float bloom_radius; /* fraction of the height (0: default) */
+	int debug_view;     /* PNG: RD_DEBUG_* instead of the image */
 	const char *stats_path;
 	int progress;       /* 0: quiet, 1: progress on stderr */
 };
@@ -50,6 +53,23 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 enum rd_status rd_session_write_png(const char *path, const float *mean, int w, int h,
 				    float display_scale, enum rd_color_space space,
 				    enum rd_display dsp, double blue_fix, struct rd_error *err);
+
+/* Bloom on a linear mean image in place (session/export.c): threshold from
+ * the EV100 display_scale stands for, 1 / (1.2 * 2^EV100); intensity and
+ * radius (fraction of the height, 0: default) as color/bloom.h. */
+enum rd_status rd_session_bloom(float *mean, int w, int h, float display_scale, float intensity,
+				float radius, struct rd_error *err);
+
+/* Debug views written as 8-bit PNG instead of the image: scene luminance in
+ * cd/m^2 (false colour, legend), the display's light after tone mapping,
+ * the gamut-clip test (outside Rec.709 in cyan), SDR left / HDR right. */
+enum { RD_DEBUG_NONE = 0, RD_DEBUG_LUMINANCE, RD_DEBUG_LUMINANCE_DISPLAY, RD_DEBUG_GAMUT,
+       RD_DEBUG_SPLIT };
+/* The view of "luminance", "luminance-display", "gamut", "split"; -1. */
+int rd_session_debug_view_parse(const char *s);
+enum rd_status rd_session_write_debug_png(const char *path, const float *mean, int w, int h,
+					  float display_scale, enum rd_color_space space,
+					  enum rd_display dsp, int view, struct rd_error *err);
 
 /* Tick timing statistics (session/stats.c). */
 struct rd_tick_stats {

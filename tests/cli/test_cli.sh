@@ -37,6 +37,19 @@ expect_exit bad_display 2 "--display" -- render builtin:cornell --display hdr900
 expect_exit scrgb_png 2 "write it as .exr" -- render builtin:cornell --display scrgb --out "$T/x.png"
 expect_exit res_scale_range 2 "--resolution-scale" -- render builtin:cornell --resolution-scale 2
 expect_exit res_scale_aovs 2 "--aovs needs" -- render builtin:cornell --resolution-scale 0.5 --aovs
+expect_exit bad_debug_view 2 "--debug-view" -- render builtin:cornell --debug-view xray
+expect_exit bad_bloom 2 "--bloom" -- render builtin:cornell --bloom -1
+# every debug view writes a PNG of the image's size; bloom changes the PNG
+dv_ok=1
+for v in luminance luminance-display gamut split; do
+	"$RAYD" render builtin:cornell --width 64 --height 48 --spp 2 --quiet --debug-view $v \
+		--out "$T/dv.png" 2>"$T/err" &&
+		python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(24); sys.exit(0 if struct.unpack('>II', d[16:24]) == (64, 48) else 1)" "$T/dv.png" || dv_ok=0
+done
+[ $dv_ok = 1 ] && ok debug_views || bad debug_views "$(cat "$T/err")"
+"$RAYD" render builtin:cornell --width 64 --height 48 --spp 4 --quiet --exposure 4 --out "$T/nb.png" &&
+	"$RAYD" render builtin:cornell --width 64 --height 48 --spp 4 --quiet --exposure 4 --bloom 1 --out "$T/b.png" &&
+	! cmp -s "$T/nb.png" "$T/b.png" && ok bloom_changes_png || bad bloom_changes_png "same bytes"
 # a resolution scale renders smaller and writes the output size
 if "$RAYD" render builtin:cornell --width 200 --height 100 --spp 2 --resolution-scale 0.5 \
 	--quiet --out "$T/rs.png" --stats "$T/rs.json" 2>"$T/err" &&
