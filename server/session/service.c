@@ -80,6 +80,7 @@ struct session {
 	int nedits;
 	uint64_t edit_seq; /* the last edit applied */
 	uint64_t edit_seq_queued; /* emu: edits taken off the queue so far */
+	struct rd_camera cam_snap; /* emu: the camera after the last edits, for checks */
 	uint64_t resets;
 	float *mean;
 	struct sub subs[MAX_SUBS];
@@ -258,7 +259,7 @@ static int get_vec3(const cJSON *o, const char *k, rd_vec3 *v)
 /* Applies one edit; 0 or -1 with se->error set. Resets the accumulation
  * only where the image changes (camera, render settings); display edits
  * keep every sample. */
-static int apply_edit(struct rd_service *s, struct session *se, const char *text)
+static int apply_edit(struct rd_service *s, struct session *se, const char *text, int dry)
 {
 	cJSON *j = cJSON_Parse(text);
 	const cJSON *type = j ? cJSON_GetObjectItemCaseSensitive(j, "type") : NULL;
@@ -270,7 +271,7 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		goto out;
 	}
 	if (strcmp(type->valuestring, "camera") == 0) {
-		struct rd_camera c = se->scene->camera;
+		struct rd_camera c = dry ? se->cam_snap : se->scene->camera;
 		const cJSON *fov = cJSON_GetObjectItemCaseSensitive(j, "vfov_deg");
 		if (get_vec3(j, "origin", &c.origin) < 0 || get_vec3(j, "target", &c.target) < 0 ||
 		    get_vec3(j, "up", &c.up) < 0) {
@@ -289,6 +290,8 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 				 "along the view");
 			goto out;
 		}
+		if (dry)
+			goto ok;
 		se->scene->camera = c;
 		reset = 1;
 	} else if (strcmp(type->valuestring, "exposure") == 0) {
@@ -297,6 +300,8 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 			snprintf(se->error, sizeof(se->error), "bad_edit: stops in -64..64");
 			goto out;
 		}
+		if (dry)
+			goto ok;
 		se->exposure_stops = st->valuedouble;
 	} else if (strcmp(type->valuestring, "display") == 0) {
 		const cJSON *d = cJSON_GetObjectItemCaseSensitive(j, "display");
@@ -305,6 +310,8 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 			snprintf(se->error, sizeof(se->error), "bad_edit: unknown display");
 			goto out;
 		}
+		if (dry)
+			goto ok;
 		se->display = dsp;
 	} else if (strcmp(type->valuestring, "render") == 0) {
 		struct rd_render_settings set = se->set;
@@ -316,6 +323,8 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 				 "bounces_per_tick 1..64");
 			goto out;
 		}
+		if (dry)
+			goto ok;
 		if (mb)
 			set.max_bounces = mb->valueint;
 		if (bpt)
@@ -341,12 +350,16 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		}
 		se->resets++;
 	} else if (strcmp(type->valuestring, "pause") == 0 || strcmp(type->valuestring, "resume") == 0) {
+		if (dry)
+			goto ok;
 		se->paused = type->valuestring[0] == 'p';
 	} else {
 		snprintf(se->error, sizeof(se->error), "bad_edit: unknown edit type '%.60s'",
 			 type->valuestring);
 		goto out;
 	}
+	if (dry)
+		goto ok;
 	if (reset) {
 		rd_renderer_reset(se->r);
 		if (se->preview) {
@@ -355,9 +368,32 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		}
 		se->resets++;
 	}
+ok:
 	rc = 0;
 out:
 	cJSON_Delete(j);
+	return rc;
+}
+
+/* Checks an edit without applying it (under se->mu, as apply_edit reads
+ * the scene); 0, or -1 with the reason in why. */
+static int check_edit(struct rd_service *s, struct session *se, const char *text, char *why,
+		      size_t cap)
+{
+	/* a scratch session holding only what a check reads: the camera
+	 * snapshot (emu, never held while rendering) */
+	struct session *tmp = rd_calloc(1, sizeof(*tmp));
+	int rc;
+	if (!tmp) {
+		snprintf(why, cap, "internal: out of memory");
+		return -1;
+	}
+	pthread_mutex_lock(&se->emu);
+	tmp->cam_snap = se->cam_snap;
+	pthread_mutex_unlock(&se->emu);
+	rc = apply_edit(s, tmp, text, 1);
+	snprintf(why, cap, "%s", tmp->error);
+	rd_free(tmp);
 	return rc;
 }
 
@@ -486,9 +522,14 @@ static void tick_session(struct rd_service *s, struct session *se)
 	 * once whatever the subscriber's rate (edit-to-frame latency) */
 	int edited = nedits > 0;
 	for (int i = 0; i < nedits; i++) {
-		apply_edit(s, se, edits[i]);
+		apply_edit(s, se, edits[i], 0);
 		se->edit_seq++;
 		rd_free(edits[i]);
+	}
+	if (edited) {
+		pthread_mutex_lock(&se->emu);
+		se->cam_snap = se->scene->camera;
+		pthread_mutex_unlock(&se->emu);
 	}
 	if (edited)
 		for (int i = 0; i < se->nsubs; i++)
@@ -726,6 +767,7 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 			goto fail;
 		}
 	}
+	se->cam_snap = se->scene->camera;
 	se->created = rd_time_now();
 	random_hex(se->id, 12);
 	random_hex(se->token, 32);
@@ -915,8 +957,11 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 		delete_session(s, se, res);
 	} else if (!strcmp(rest, "edits") && !strcmp(req->method, "POST")) {
 		cJSON *j = cJSON_ParseWithLength(req->body, req->body_len);
+		char why[256];
 		if (!cJSON_IsObject(j)) {
 			rd_http_respond_error(res, 400, "bad_json", "an edit is a JSON object");
+		} else if (check_edit(s, se, req->body, why, sizeof(why))) {
+			rd_http_respond_error(res, 400, "bad_edit", "%s", why + (strncmp(why, "bad_edit: ", 10) ? 0 : 10));
 		} else {
 			uint64_t seq = queue_edit(se, req->body);
 			char out[96];
@@ -1025,8 +1070,17 @@ static void on_text(void *user, struct rd_ws_conn *c, const char *text, size_t l
 		snprintf(out, sizeof(out), "{\"type\":\"error\",\"code\":\"bad_json\",\"message\":"
 			 "\"messages are JSON objects\",\"ref\":%s}", refs);
 		rd_ws_conn_send_text(c, out);
+	} else if (check_edit(u->s, u->se, text, out, sizeof(out)) != 0) {
+		char msg[300];
+		for (char *p = out; *p; p++)
+			if (*p == '"' || *p == '\\')
+				*p = '\'';
+		snprintf(msg, sizeof(msg), "{\"type\":\"error\",\"code\":\"bad_edit\",\"message\":"
+			 "\"%.200s\",\"ref\":%s}", out + (strncmp(out, "bad_edit: ", 10) ? 0 : 10), refs);
+		rd_ws_conn_send_text(c, msg);
 	} else {
-		/* edits are queued for the scheduler: the I/O thread never waits */
+		/* edits are queued for the scheduler: the I/O thread waits only
+		 * for the short check above */
 		uint64_t seq = queue_edit(u->se, text);
 		if (seq)
 			snprintf(out, sizeof(out), "{\"type\":\"ack\",\"edit_seq\":%llu,\"ref\":%s}",

@@ -136,12 +136,51 @@ for _ in range(50):
         break
 check("camera_resets", c["resets"] == b["resets"] + 1, (b["resets"], c["resets"]))
 st, e3, _ = http("POST", "/api/v1/sessions/%s/edits" % sid, {"type": "camera", "origin": [1, "x", 0]}, token=tok)
-for _ in range(50):
-    time.sleep(0.05)
-    st, d, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
-    if d["edit_seq"] >= e3["edit_seq"]:
-        break
-check("bad_edit_reported", d["last_edit_error"].startswith("bad_edit") and d["resets"] == c["resets"], d)
+st2, d, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
+check("bad_edit_400", st == 400 and e3.get("code") == "bad_edit" and d["resets"] == c["resets"], (st, e3))
+
+# protocol/examples: every valid example is accepted, every invalid one
+# answered with the code its file name records; examples checked against
+# the JSON Schemas too (an invalid example may be schema-valid: a path
+# outside the root, an unknown builtin)
+import glob
+import os
+import jsonschema
+schemas = {}
+for f in glob.glob("protocol/schemas/*.json"):
+    schemas[os.path.basename(f)[:-5]] = json.load(open(f))
+for f in sorted(glob.glob("protocol/examples/valid/*.json")):
+    kind = os.path.basename(f).split("__")[0]
+    body = json.load(open(f))
+    try:
+        jsonschema.validate(body, schemas[kind])
+        sv = True
+    except jsonschema.ValidationError as ex:
+        sv = ex.message
+    if kind == "create_session":
+        st, ans, _ = http("POST", "/api/v1/sessions", body)
+        okv = st == 201
+        if okv:
+            jsonschema.validate(ans, schemas["session_created"])
+            http("DELETE", "/api/v1/sessions/" + ans["id"], token=ans["token"])
+    else:
+        st, ans, _ = http("POST", "/api/v1/sessions/%s/edits" % sid, body, token=tok)
+        okv = st == 202
+    check("valid_example_" + os.path.basename(f), okv and sv is True, (st, ans, sv))
+http("POST", "/api/v1/sessions/%s/edits" % sid, {"type": "resume"}, token=tok)
+for f in sorted(glob.glob("protocol/examples/invalid/*.json")):
+    kind, code = os.path.basename(f).split("__")[:2]
+    raw = open(f, "rb").read()
+    if kind == "create_session":
+        st, ans, _ = http("POST", "/api/v1/sessions", raw)
+    else:
+        st, ans, _ = http("POST", "/api/v1/sessions/%s/edits" % sid, raw, token=tok)
+    okc = isinstance(ans, dict) and ans.get("code") == code and 400 <= st < 500
+    if okc:
+        jsonschema.validate(ans, schemas["error"])
+    check("invalid_example_" + os.path.basename(f), okc, (st, ans))
+st, body, _ = http("GET", "/healthz")
+check("serving_after_examples", st == 200)
 
 
 # --- WebSocket ---
