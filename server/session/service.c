@@ -16,6 +16,8 @@
 #include <unistd.h>
 
 #include "color/aces.h"
+#include "color/bloom.h"
+#include "color/debugview.h"
 #include "color/frame.h"
 #include "color/lut3d.h"
 #include "color/upscale.h"
@@ -73,6 +75,13 @@ struct session {
 	float *pmean;
 	double exposure_stops;
 	enum rd_display display;
+	/* display effects (keep every sample): bloom on a copy of the mean,
+	 * and a debug view sent instead of the image (RGBA8, sRGB) */
+	float bloom, bloom_radius;
+	int debug_view; /* RD_DEBUG_*: luminance or gamut */
+	float *fx;      /* the bloomed copy */
+	struct rd_bloom_scratch bloom_sc;
+	int have_bloom_sc;
 	int paused, target_spp;
 	double created, render_s;
 	uint64_t ticks;
@@ -149,6 +158,9 @@ static void session_free(struct session *se)
 	rd_renderer_destroy(se->r);
 	rd_renderer_destroy(se->preview);
 	rd_free(se->pmean);
+	rd_free(se->fx);
+	if (se->have_bloom_sc)
+		rd_bloom_scratch_release(&se->bloom_sc);
 	rd_accel_release(se->accel);
 	rd_scene_destroy(se->scene);
 	rd_free(se->mean);
@@ -313,6 +325,31 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		if (dry)
 			goto ok;
 		se->display = dsp;
+	} else if (strcmp(type->valuestring, "bloom") == 0) {
+		const cJSON *in = cJSON_GetObjectItemCaseSensitive(j, "intensity");
+		const cJSON *ra = cJSON_GetObjectItemCaseSensitive(j, "radius");
+		if (!cJSON_IsNumber(in) || !(in->valuedouble >= 0 && in->valuedouble <= 1000) ||
+		    (ra && (!cJSON_IsNumber(ra) || !(ra->valuedouble > 0 && ra->valuedouble <= 1)))) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: intensity 0..1000 (0: off), "
+				 "radius in (0, 1]");
+			goto out;
+		}
+		if (dry)
+			goto ok;
+		se->bloom = (float)in->valuedouble;
+		if (ra)
+			se->bloom_radius = (float)ra->valuedouble;
+	} else if (strcmp(type->valuestring, "debug_view") == 0) {
+		const cJSON *v = cJSON_GetObjectItemCaseSensitive(j, "view");
+		int view = cJSON_IsString(v) && !strcmp(v->valuestring, "none") ? 0
+			   : cJSON_IsString(v) ? rd_session_debug_view_parse(v->valuestring) : -1;
+		if (view != RD_DEBUG_NONE && view != RD_DEBUG_LUMINANCE && view != RD_DEBUG_GAMUT) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: view none, luminance or gamut");
+			goto out;
+		}
+		if (dry)
+			goto ok;
+		se->debug_view = view;
 	} else if (strcmp(type->valuestring, "render") == 0) {
 		struct rd_render_settings set = se->set;
 		const cJSON *mb = cJSON_GetObjectItemCaseSensitive(j, "max_bounces");
@@ -453,9 +490,44 @@ static void send_frame(struct rd_service *s, struct session *se, struct sub *sb,
 	double t0 = rd_time_now();
 	float scale = rd_camera_exposure_scale(&se->scene->camera) * (float)exp2(se->exposure_stops);
 	struct rd_frame_levels lv = {0};
-	size_t bpp = rd_frame_format_bytes(sb->fmt);
-	rd_frame_encode_rows(lut, scale, se->mean, w, 0, h, (uint32_t)sb->seq, sb->fmt, sb->pix,
-			     (size_t)w * bpp, &lv);
+	enum rd_frame_format fmt = se->debug_view ? RD_FRAME_RGBA8 : sb->fmt;
+	size_t bpp = rd_frame_format_bytes(fmt);
+	const float *img = se->mean;
+	if (se->bloom > 0 && !se->debug_view) {
+		/* bloom on a copy: the accumulation keeps the radiance */
+		size_t bytes = 3 * sizeof(float) * (size_t)w * (size_t)h;
+		if (!se->fx)
+			se->fx = rd_malloc(bytes);
+		if (!se->have_bloom_sc && rd_bloom_scratch_init(&se->bloom_sc, w, h, NULL) == RD_OK)
+			se->have_bloom_sc = 1;
+		if (se->fx && se->have_bloom_sc) {
+			memcpy(se->fx, se->mean, bytes);
+			struct rd_bloom_params bp;
+			rd_bloom_params_default(&bp);
+			bp.ev100 = (float)log2(1.0 / (1.2 * (double)scale));
+			bp.intensity = se->bloom;
+			if (se->bloom_radius > 0)
+				bp.radius = se->bloom_radius;
+			struct rd_image_view v = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, se->fx};
+			if (bp.ev100 > -30 && bp.ev100 < 40 && rd_bloom_apply(&bp, &v, &se->bloom_sc, NULL) >= 0)
+				img = se->fx;
+		}
+	}
+	if (se->debug_view) {
+		struct rd_image_view in = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F,
+					   (void *)se->mean};
+		struct rd_image_view out = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, sb->pix};
+		if (se->debug_view == RD_DEBUG_LUMINANCE) {
+			struct rd_debugview_luminance_params p = {se->scene->space, 1.0f, 1};
+			rd_debugview_luminance(&p, &in, &out, NULL);
+		} else {
+			struct rd_debugview_gamut_params p = {se->scene->space, scale, 0.0f};
+			rd_debugview_gamut(&p, &in, &out, NULL);
+		}
+	} else {
+		rd_frame_encode_rows(lut, scale, img, w, 0, h, (uint32_t)sb->seq, fmt, sb->pix,
+				     (size_t)w * bpp, &lv);
+	}
 	double enc0 = rd_time_now();
 
 	struct rd_frame_header hd;
@@ -465,13 +537,15 @@ static void send_frame(struct rd_service *s, struct session *se, struct sub *sb,
 	hd.edit_seq = se->edit_seq;
 	hd.width = (uint32_t)w;
 	hd.height = (uint32_t)h;
-	hd.format = (enum rd_framepack_format)sb->fmt;
-	int hdr = rd_display_is_ssts(sb->display);
-	hd.transfer = sb->display == RD_DISPLAY_SCRGB ? RD_FRAMEPACK_TRANSFER_LINEAR
+	hd.format = (enum rd_framepack_format)fmt;
+	int hdr = !se->debug_view && rd_display_is_ssts(sb->display);
+	hd.transfer = se->debug_view ? RD_FRAMEPACK_TRANSFER_SRGB
+		      : sb->display == RD_DISPLAY_SCRGB ? RD_FRAMEPACK_TRANSFER_LINEAR
 		      : hdr ? RD_FRAMEPACK_TRANSFER_PQ
 		      : sb->display == RD_DISPLAY_SDR_SRGB ? RD_FRAMEPACK_TRANSFER_SRGB
 							   : RD_FRAMEPACK_TRANSFER_BT1886;
-	hd.primaries = sb->display == RD_DISPLAY_P3D65_PQ_1000 ? RD_FRAMEPACK_PRIMARIES_P3D65
+	hd.primaries = se->debug_view ? RD_FRAMEPACK_PRIMARIES_BT709
+		       : sb->display == RD_DISPLAY_P3D65_PQ_1000 ? RD_FRAMEPACK_PRIMARIES_P3D65
 		       : (hdr && sb->display != RD_DISPLAY_SCRGB) ? RD_FRAMEPACK_PRIMARIES_BT2020
 								   : RD_FRAMEPACK_PRIMARIES_BT709;
 	uint32_t spp_min;

@@ -215,6 +215,27 @@ async def stream_tests():
                 seen = 1
                 break
         check("ws_frame_reflects_edit", seen)
+        # a debug view keeps the samples and sends RGBA8 sRGB false colour
+        await ws.send(json.dumps({"type": "debug_view", "view": "luminance", "id": 8}))
+        dv = None
+        while time.time() < deadline:
+            m = await asyncio.wait_for(ws.recv(), 10)
+            if isinstance(m, str):
+                a8 = json.loads(m)
+                continue
+            fr = parse_frame(m)
+            if fr["edit_seq"] >= ack["edit_seq"] + 1:
+                dv = fr
+                break
+        check("ws_debug_view", dv and dv["fmt"] == 1 and dv["transfer"] == 13, dv and (dv["fmt"], dv["transfer"]))
+        await ws.send(json.dumps({"type": "debug_view", "view": "none"}))
+        await ws.send(json.dumps({"type": "bloom", "intensity": "lots", "id": 9}))
+        be = None
+        while be is None and time.time() < deadline:
+            m = await asyncio.wait_for(ws.recv(), 10)
+            if isinstance(m, str) and json.loads(m).get("ref") == 9:
+                be = json.loads(m)
+        check("ws_bad_edit_error", be and be["type"] == "error" and be["code"] == "bad_edit", be)
         await ws.send("{not json")
         err = None
         while err is None and time.time() < deadline:
