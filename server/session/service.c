@@ -36,6 +36,8 @@
 #define MAX_SUBS 16
 #define MAX_EDITS 64
 #define LUT_SLOTS 4
+#define HISTORY_N 512
+#define HISTORY_DT 0.25
 #define INTERACT_S 0.25 /* seconds after the last camera edit */
 #define RD_INTERACT_SCALE (1.0 / 3) /* the interaction renderer's share of each side */
 #define RD_TICK_PARTS 8             /* a full-size tick's slices */
@@ -83,6 +85,14 @@ struct session {
 	struct rd_bloom_scratch bloom_sc;
 	int have_bloom_sc;
 	int paused, target_spp;
+	double target_error;   /* relMSE estimate to stop at (0: none) */
+	double target_seconds; /* render seconds to stop at (0: none) */
+	double last_error;     /* the estimate after the last tick */
+	/* error-vs-time history for the viewer's plot: (render seconds, relMSE)
+	 * every HISTORY_DT, the oldest half thinned when full */
+	double hist_t[HISTORY_N], hist_e[HISTORY_N];
+	int nhist;
+	double next_hist;
 	double created, render_s;
 	uint64_t ticks;
 	char *edits[MAX_EDITS];
@@ -268,6 +278,65 @@ static int get_vec3(const cJSON *o, const char *k, rd_vec3 *v)
 	return 1;
 }
 
+/* New renderers and buffers at w x h; the session's old ones stay on
+ * failure. Subscribers get frames of the new size. */
+static int resize(struct session *se, int w, int h)
+{
+	struct rd_render_settings set = se->set, ps;
+	struct rd_renderer *nr = NULL, *np = NULL;
+	struct rd_error err;
+	size_t n = (size_t)w * (size_t)h;
+	float *mean = rd_malloc(3 * sizeof(float) * n), *pmean = NULL;
+	unsigned char *pix[MAX_SUBS] = {0};
+	set.width = w;
+	set.height = h;
+	ps = set;
+	ps.width = rd_upscale_size(w, RD_INTERACT_SCALE);
+	ps.height = rd_upscale_size(h, RD_INTERACT_SCALE);
+	int ok = mean && rd_renderer_create(&nr, se->scene, se->accel, &set, &err) == RD_OK;
+	if (ok && se->preview)
+		ok = (pmean = rd_malloc(3 * sizeof(float) * (size_t)ps.width * (size_t)ps.height)) &&
+		     rd_renderer_create(&np, se->scene, se->accel, &ps, &err) == RD_OK;
+	for (int i = 0; ok && i < se->nsubs; i++)
+		ok = (pix[i] = rd_malloc(n * 8)) != NULL;
+	if (!ok) {
+		rd_free(mean);
+		rd_free(pmean);
+		rd_renderer_destroy(nr);
+		rd_renderer_destroy(np);
+		for (int i = 0; i < se->nsubs; i++)
+			rd_free(pix[i]);
+		return -1;
+	}
+	rd_renderer_destroy(se->r);
+	se->r = nr;
+	if (se->preview) {
+		rd_renderer_destroy(se->preview);
+		se->preview = np;
+		rd_free(se->pmean);
+		se->pmean = pmean;
+	}
+	rd_free(se->mean);
+	se->mean = mean;
+	rd_free(se->fx);
+	se->fx = NULL;
+	if (se->have_bloom_sc) {
+		rd_bloom_scratch_release(&se->bloom_sc);
+		se->have_bloom_sc = 0;
+	}
+	for (int i = 0; i < se->nsubs; i++) {
+		rd_free(se->subs[i].pix);
+		se->subs[i].pix = pix[i];
+	}
+	se->set = set;
+	se->nhist = 0;
+	se->render_s = 0;
+	se->next_hist = 0;
+	se->last_error = 0;
+	se->resets++;
+	return 0;
+}
+
 /* Applies one edit; 0 or -1 with se->error set. Resets the accumulation
  * only where the image changes (camera, render settings); display edits
  * keep every sample. */
@@ -325,6 +394,41 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		if (dry)
 			goto ok;
 		se->display = dsp;
+	} else if (strcmp(type->valuestring, "target") == 0) {
+		const cJSON *sp = cJSON_GetObjectItemCaseSensitive(j, "spp");
+		const cJSON *er = cJSON_GetObjectItemCaseSensitive(j, "error");
+		const cJSON *se_ = cJSON_GetObjectItemCaseSensitive(j, "seconds");
+		if ((sp && (!cJSON_IsNumber(sp) || sp->valuedouble < 0 || sp->valuedouble > 1e7)) ||
+		    (er && (!cJSON_IsNumber(er) || !(er->valuedouble >= 0 && er->valuedouble < 1e6))) ||
+		    (se_ && (!cJSON_IsNumber(se_) || !(se_->valuedouble >= 0 && se_->valuedouble < 1e7)))) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: spp 0..1e7, error >= 0, seconds "
+				 ">= 0 (0: no target)");
+			goto out;
+		}
+		if (dry)
+			goto ok;
+		if (sp)
+			se->target_spp = sp->valueint;
+		if (er)
+			se->target_error = er->valuedouble;
+		if (se_)
+			se->target_seconds = se_->valuedouble;
+	} else if (strcmp(type->valuestring, "resize") == 0) {
+		const cJSON *wv = cJSON_GetObjectItemCaseSensitive(j, "width");
+		const cJSON *hv = cJSON_GetObjectItemCaseSensitive(j, "height");
+		if (!cJSON_IsNumber(wv) || !cJSON_IsNumber(hv) || wv->valuedouble < 1 ||
+		    hv->valuedouble < 1 || wv->valuedouble > 16384 || hv->valuedouble > 16384 ||
+		    wv->valuedouble * hv->valuedouble > 3840.0 * 2160) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: width and height 1..16384, at "
+				 "most 3840x2160 pixels");
+			goto out;
+		}
+		if (dry)
+			goto ok;
+		if (resize(se, wv->valueint, hv->valueint) != 0) {
+			snprintf(se->error, sizeof(se->error), "internal: out of memory resizing");
+			goto out;
+		}
 	} else if (strcmp(type->valuestring, "bloom") == 0) {
 		const cJSON *in = cJSON_GetObjectItemCaseSensitive(j, "intensity");
 		const cJSON *ra = cJSON_GetObjectItemCaseSensitive(j, "radius");
@@ -398,6 +502,10 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 	if (dry)
 		goto ok;
 	if (reset) {
+		se->nhist = 0;
+		se->last_error = 0;
+		se->render_s = 0;
+		se->next_hist = 0;
 		rd_renderer_reset(se->r);
 		if (se->preview) {
 			rd_renderer_reset(se->preview);
@@ -581,6 +689,39 @@ static void send_frame(struct rd_service *s, struct session *se, struct sub *sb,
 
 /* --- the scheduler --- */
 
+/* Whether the session has reached a stop target or is paused (se->mu). */
+static int session_done(struct session *se)
+{
+	uint32_t spp_min;
+	double spp_mean;
+	if (se->paused)
+		return 1;
+	rd_accum_spp(rd_renderer_accum(se->r), &spp_min, &spp_mean);
+	if (se->target_spp > 0 && spp_min >= (uint32_t)se->target_spp)
+		return 1;
+	if (se->target_seconds > 0 && se->render_s >= se->target_seconds)
+		return 1;
+	return se->target_error > 0 && spp_min >= 4 && se->last_error > 0 &&
+	       se->last_error <= se->target_error;
+}
+
+static void record_history(struct session *se)
+{
+	if (se->render_s < se->next_hist)
+		return;
+	se->next_hist = se->render_s + HISTORY_DT;
+	if (se->nhist == HISTORY_N) { /* keep every other old point */
+		for (int i = 0; i < HISTORY_N / 2; i++) {
+			se->hist_t[i] = se->hist_t[2 * i];
+			se->hist_e[i] = se->hist_e[2 * i];
+		}
+		se->nhist = HISTORY_N / 2;
+	}
+	se->hist_t[se->nhist] = se->render_s;
+	se->hist_e[se->nhist] = se->last_error;
+	se->nhist++;
+}
+
 static void tick_session(struct rd_service *s, struct session *se)
 {
 	char *edits[MAX_EDITS];
@@ -608,10 +749,7 @@ static void tick_session(struct rd_service *s, struct session *se)
 	if (edited)
 		for (int i = 0; i < se->nsubs; i++)
 			se->subs[i].next_t = 0;
-	uint32_t spp_min;
-	double spp_mean;
-	rd_accum_spp(rd_renderer_accum(se->r), &spp_min, &spp_mean);
-	int done = se->paused || (se->target_spp > 0 && spp_min >= (uint32_t)se->target_spp);
+	int done = session_done(se);
 	int interacting = se->preview && rd_time_now() < se->interact_until;
 	if (!done) {
 		double t0 = rd_time_now();
@@ -625,6 +763,12 @@ static void tick_session(struct rd_service *s, struct session *se)
 		se->render_s += rd_time_now() - t0;
 		se->ticks++;
 		s->ticks_total++;
+		/* the error estimate, for stop targets and the history: a pass
+		 * over the accumulation, so at most every eighth tick */
+		if (!interacting && (se->ticks % RD_TICK_PARTS) == 0) {
+			se->last_error = rd_accum_relmse_estimate(rd_renderer_accum(se->r));
+			record_history(se);
+		}
 	}
 	/* frames for the subscribers that are due and not still sending */
 	double now = rd_time_now();
@@ -699,10 +843,7 @@ static void *sched_main(void *arg)
 		}
 		/* a session with nothing to do must not spin the CPU */
 		pthread_mutex_lock(&se->mu);
-		uint32_t spp_min;
-		double spp_mean;
-		rd_accum_spp(rd_renderer_accum(se->r), &spp_min, &spp_mean);
-		int idle = se->paused || (se->target_spp > 0 && spp_min >= (uint32_t)se->target_spp);
+		int idle = session_done(se);
 		pthread_mutex_unlock(&se->mu);
 		session_put(s, se);
 		if (idle) {
@@ -728,16 +869,23 @@ static void status_json(struct rd_service *s, struct session *se, char *buf, siz
 	rd_accum_spp(rd_renderer_accum(se->r), &spp_min, &spp_mean);
 	uint64_t rays = c.camera_rays + c.extension_rays + c.shadow_rays;
 	double err = rd_accum_relmse_estimate(rd_renderer_accum(se->r));
+	/* Monte Carlo error falls as 1 / samples, so as 1 / render time: the
+	 * time to a target error is now * err / target (-1: no target) */
+	double predicted = -1;
+	if (se->target_error > 0 && err > 0 && se->render_s > 0)
+		predicted = err <= se->target_error ? 0 : se->render_s * (err / se->target_error - 1);
 	size_t k = (size_t)snprintf(
 		buf, cap,
 		"{\"id\":\"%s\",\"width\":%d,\"height\":%d,\"spp\":{\"min\":%u,\"mean\":%.4f},"
-		"\"target_spp\":%d,\"paused\":%s,\"seconds\":%.4f,\"rays_per_second\":%.1f,"
-		"\"relmse_estimate\":%.6g,\"nan_inf_dropped\":%llu,\"ticks\":%llu,\"edit_seq\":%llu,"
+		"\"target_spp\":%d,\"target_error\":%g,\"target_seconds\":%g,\"done\":%s,"
+		"\"paused\":%s,\"seconds\":%.4f,\"rays_per_second\":%.1f,"
+		"\"relmse_estimate\":%.6g,\"predicted_seconds_to_target\":%g,\"nan_inf_dropped\":%llu,\"ticks\":%llu,\"edit_seq\":%llu,"
 		"\"resets\":%llu,\"display\":\"%s\",\"exposure_stops\":%g,\"last_edit_error\":\"%s\","
 		"\"subscribers\":[",
 		se->id, se->set.width, se->set.height, spp_min, spp_mean, se->target_spp,
+		se->target_error, se->target_seconds, session_done(se) ? "true" : "false",
 		se->paused ? "true" : "false", se->render_s, se->render_s > 0 ? rays / se->render_s : 0.0,
-		err, (unsigned long long)c.nan_inf_dropped, (unsigned long long)se->ticks,
+		err, predicted, (unsigned long long)c.nan_inf_dropped, (unsigned long long)se->ticks,
 		(unsigned long long)se->edit_seq, (unsigned long long)se->resets,
 		rd_display_name(se->display), se->exposure_stops, se->error);
 	for (int i = 0; i < se->nsubs && k < cap; i++) {
@@ -1048,6 +1196,55 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 		cJSON_Delete(j);
 	} else if (!strcmp(rest, "frame.png") && !strcmp(req->method, "GET")) {
 		frame_png(se, req, res);
+	} else if (!strcmp(rest, "history") && !strcmp(req->method, "GET")) {
+		/* error vs render time: relMSE falls as 1/t once converging */
+		size_t cap = 64 + 48 * HISTORY_N;
+		char *out = rd_malloc(cap);
+		if (!out) {
+			rd_http_respond_error(res, 503, "out_of_memory", "out of memory");
+		} else {
+			lock_for_handler(se);
+			size_t k = (size_t)snprintf(out, cap, "{\"seconds\":[");
+			for (int i = 0; i < se->nhist; i++)
+				k += (size_t)snprintf(out + k, cap - k, "%s%.4f", i ? "," : "", se->hist_t[i]);
+			k += (size_t)snprintf(out + k, cap - k, "],\"relmse\":[");
+			for (int i = 0; i < se->nhist; i++)
+				k += (size_t)snprintf(out + k, cap - k, "%s%.6g", i ? "," : "", se->hist_e[i]);
+			snprintf(out + k, cap - k, "]}");
+			pthread_mutex_unlock(&se->mu);
+			rd_http_respond_json(res, 200, out);
+			rd_free(out);
+		}
+	} else if (!strcmp(rest, "histogram") && !strcmp(req->method, "GET")) {
+		/* luminance of the mean image in cd/m^2 (scene light, before
+		 * exposure), in half-stop bins from 2^-12 to 2^20; below and
+		 * above count in the first and last bin, black apart */
+		enum { NB = 64 };
+		uint64_t bins[NB] = {0}, black = 0;
+		char out[2048];
+		lock_for_handler(se);
+		const struct rd_accum *a = rd_renderer_accum(se->r);
+		size_t n = (size_t)a->width * (size_t)a->height;
+		for (size_t i = 0; i < n; i++) {
+			double k = a->count[i] ? 1.0 / a->count[i] : 0;
+			rd_vec3 c = rd_v3((float)(a->sum[3 * i] * k), (float)(a->sum[3 * i + 1] * k),
+					  (float)(a->sum[3 * i + 2] * k));
+			double y = rd_color_luminance(se->scene->space, c);
+			if (!(y > 0)) {
+				black++;
+				continue;
+			}
+			int b = (int)floor((log2(y) + 12) * 2);
+			bins[b < 0 ? 0 : b >= NB ? NB - 1 : b]++;
+		}
+		pthread_mutex_unlock(&se->mu);
+		size_t k = (size_t)snprintf(out, sizeof(out), "{\"log2_nits_min\":-12,\"bin_stops\":0.5,"
+					    "\"black\":%llu,\"counts\":[", (unsigned long long)black);
+		for (int b = 0; b < NB; b++)
+			k += (size_t)snprintf(out + k, sizeof(out) - k, "%s%llu", b ? "," : "",
+					      (unsigned long long)bins[b]);
+		snprintf(out + k, sizeof(out) - k, "]}");
+		rd_http_respond_json(res, 200, out);
 	} else if (!strcmp(rest, "probe") && !strcmp(req->method, "GET")) {
 		probe(se, req, res);
 	} else if (!strcmp(rest, "scene") && !strcmp(req->method, "GET")) {

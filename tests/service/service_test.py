@@ -139,6 +139,44 @@ st, e3, _ = http("POST", "/api/v1/sessions/%s/edits" % sid, {"type": "camera", "
 st2, d, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
 check("bad_edit_400", st == 400 and e3.get("code") == "bad_edit" and d["resets"] == c["resets"], (st, e3))
 
+# stop targets, history, histogram, resize
+st, t1, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 48, "height": 32})
+tid, ttok = t1["id"], t1["token"]
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % tid, {"type": "target", "error": 0.05}, token=ttok)
+done = None
+for _ in range(100):
+    time.sleep(0.1)
+    st, done = http("GET", "/api/v1/sessions/" + tid, token=ttok)[:2]
+    if done["done"]:
+        break
+check("error_target_stops", done["done"] and 0 < done["relmse_estimate"] <= 0.05 * 1.1, done)
+t_a = done["ticks"]
+time.sleep(0.3)
+st, d2, _ = http("GET", "/api/v1/sessions/" + tid, token=ttok)
+check("stopped_means_no_ticks", d2["ticks"] == t_a, (t_a, d2["ticks"]))
+st, h, _ = http("GET", "/api/v1/sessions/%s/history" % tid, token=ttok)
+check("history", st == 200 and len(h["seconds"]) == len(h["relmse"]) >= 1 and
+      all(a <= b for a, b in zip(h["seconds"], h["seconds"][1:])), h)
+st, hg, _ = http("GET", "/api/v1/sessions/%s/histogram" % tid, token=ttok)
+check("histogram", st == 200 and sum(hg["counts"]) + hg["black"] == 48 * 32 and len(hg["counts"]) == 64, hg)
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % tid, {"type": "target", "error": 0, "seconds": 0.5}, token=ttok)
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % tid, {"type": "resize", "width": 40, "height": 24}, token=ttok)
+for _ in range(100):
+    time.sleep(0.05)
+    st, r2, _ = http("GET", "/api/v1/sessions/" + tid, token=ttok)
+    if r2["edit_seq"] >= e["edit_seq"]:
+        break
+check("resize", r2["width"] == 40 and r2["height"] == 24, r2)
+for _ in range(60):
+    time.sleep(0.1)
+    st, r3, _ = http("GET", "/api/v1/sessions/" + tid, token=ttok)
+    if r3["done"]:
+        break
+check("time_target_stops", r3["done"] and r3["seconds"] >= 0.5, r3)
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % tid, {"type": "resize", "width": 100000, "height": 1}, token=ttok)
+check("resize_too_big", st == 400 and e["code"] == "bad_edit", e)
+http("DELETE", "/api/v1/sessions/" + tid, token=ttok)
+
 # protocol/examples: every valid example is accepted, every invalid one
 # answered with the code its file name records; examples checked against
 # the JSON Schemas too (an invalid example may be schema-valid: a path
@@ -149,6 +187,7 @@ import jsonschema
 schemas = {}
 for f in glob.glob("protocol/schemas/*.json"):
     schemas[os.path.basename(f)[:-5]] = json.load(open(f))
+st, ex, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 32, "height": 32})
 for f in sorted(glob.glob("protocol/examples/valid/*.json")):
     kind = os.path.basename(f).split("__")[0]
     body = json.load(open(f))
@@ -164,10 +203,10 @@ for f in sorted(glob.glob("protocol/examples/valid/*.json")):
             jsonschema.validate(ans, schemas["session_created"])
             http("DELETE", "/api/v1/sessions/" + ans["id"], token=ans["token"])
     else:
-        st, ans, _ = http("POST", "/api/v1/sessions/%s/edits" % sid, body, token=tok)
+        st, ans, _ = http("POST", "/api/v1/sessions/%s/edits" % ex["id"], body, token=ex["token"])
         okv = st == 202
     check("valid_example_" + os.path.basename(f), okv and sv is True, (st, ans, sv))
-http("POST", "/api/v1/sessions/%s/edits" % sid, {"type": "resume"}, token=tok)
+http("DELETE", "/api/v1/sessions/" + ex["id"], token=ex["token"])
 for f in sorted(glob.glob("protocol/examples/invalid/*.json")):
     kind, code = os.path.basename(f).split("__")[:2]
     raw = open(f, "rb").read()
@@ -196,7 +235,8 @@ async def stream_tests():
                 frames.append(parse_frame(m))
         f = frames[-1]
         check("ws_frames", len(frames) == 3 and f["magic"] == b"RAYD" and f["w"] == 96 and f["h"] == 64
-              and f["fmt"] == 1 and f["transfer"] == 13 and f["session"] == sid, f if frames else None)
+              and f["fmt"] == 1 and f["transfer"] == 13 and f["session"] == sid,
+              {k: v for k, v in f.items() if k != "payload"} if frames else None)
         raw = dctx.decompress(f["payload"], max_output_size=f["raw_bytes"])
         check("ws_zstd_payload", len(raw) == 96 * 64 * 4 and raw[3] == 255 and f["raw_bytes"] == len(raw))
         check("ws_sequence", [x["seq"] for x in frames] == sorted(x["seq"] for x in frames))
