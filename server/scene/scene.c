@@ -653,3 +653,41 @@ uint64_t rd_scene_hash(const struct rd_scene *s)
 	h = fnv(h, &s->space, sizeof(s->space));
 	return h;
 }
+
+void rd_scene_light_cdf_refresh(struct rd_scene *s)
+{
+	double total = 0, run = 0;
+	for (size_t i = 0; i < s->nlights; i++)
+		total += s->lights[i].power;
+	for (size_t i = 0; i < s->nlights && s->light_cdf; i++) {
+		run += s->lights[i].power;
+		s->light_cdf[i + 1] = total > 0 ? (float)(run / total) : (float)(i + 1) / (float)s->nlights;
+	}
+	if (s->nlights && s->light_cdf)
+		s->light_cdf[s->nlights] = 1.0f;
+}
+
+void rd_scene_light_scale(struct rd_scene *s, size_t i, float k)
+{
+	struct rd_light *l = &s->lights[i];
+	l->radiance = rd_v3_scale(l->radiance, k);
+	l->power *= k;
+	rd_scene_light_cdf_refresh(s);
+}
+
+int rd_scene_material_emission_scale(struct rd_scene *s, size_t m, float k)
+{
+	int n = 0;
+	s->materials[m].radiance = rd_v3_scale(s->materials[m].radiance, k);
+	for (size_t i = 0; i < s->nlights; i++) {
+		const struct rd_light *l = &s->lights[i];
+		if ((l->kind == RD_LIGHT_RECT || l->kind == RD_LIGHT_TRIANGLE) &&
+		    s->tri_material[l->tri] == (uint32_t)m) {
+			s->lights[i].radiance = rd_v3_scale(l->radiance, k);
+			s->lights[i].power *= k;
+			n++;
+		}
+	}
+	rd_scene_light_cdf_refresh(s);
+	return n;
+}

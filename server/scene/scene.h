@@ -238,6 +238,15 @@ extern const char *const rd_scene_builtin_names[];
  * (not names or warnings), for render receipts. */
 uint64_t rd_scene_hash(const struct rd_scene *s);
 
+/* Edits of a finished scene (between renders; renderers made before must
+ * be remade: their light trees hold the old powers). Light i's radiance
+ * and selection power times k > 0; material m's emission times k (its
+ * emitting triangles' lights too; returns how many). The selection CDF is
+ * rebuilt. */
+void rd_scene_light_cdf_refresh(struct rd_scene *s);
+void rd_scene_light_scale(struct rd_scene *s, size_t i, float k);
+int rd_scene_material_emission_scale(struct rd_scene *s, size_t m, float k);
+
 void rd_scene_destroy(struct rd_scene *scene);
 
 /* Picks a light proportionally to power with u in [0,1); returns its index

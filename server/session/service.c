@@ -100,6 +100,7 @@ struct session {
 	uint64_t edit_seq; /* the last edit applied */
 	uint64_t edit_seq_queued; /* emu: edits taken off the queue so far */
 	struct rd_camera cam_snap; /* emu: the camera after the last edits, for checks */
+	const struct rd_scene *scene_ro; /* for checks: names, kinds and counts never change */
 	uint64_t resets;
 	float *mean;
 	struct sub subs[MAX_SUBS];
@@ -394,6 +395,92 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		if (dry)
 			goto ok;
 		se->display = dsp;
+	} else if (strcmp(type->valuestring, "light") == 0 || strcmp(type->valuestring, "material") == 0) {
+		/* light: {"index", "scale", "position", "direction"}; material:
+		 * {"name", "albedo" (rendering space, 0..1), "roughness",
+		 * "emission_scale"}. They change the image: accumulation reset,
+		 * BVH kept (a light that is geometry is moved as a geometry edit,
+		 * which needs the BVH rebuild of a later version: refused) */
+		int is_light = type->valuestring[0] == 'l';
+		const cJSON *sc = cJSON_GetObjectItemCaseSensitive(j, is_light ? "scale" : "emission_scale");
+		if (sc && (!cJSON_IsNumber(sc) || !(sc->valuedouble > 0 && sc->valuedouble < 1e6))) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: scale in (0, 1e6)");
+			goto out;
+		}
+		const struct rd_scene *scn = dry ? se->scene_ro : se->scene;
+		if (is_light) {
+			const cJSON *ix = cJSON_GetObjectItemCaseSensitive(j, "index");
+			rd_vec3 pos, dir;
+			int hp = get_vec3(j, "position", &pos), hd = get_vec3(j, "direction", &dir);
+			if (!cJSON_IsNumber(ix) || ix->valuedouble < 0 || ix->valuedouble >= (double)scn->nlights ||
+			    ix->valuedouble != floor(ix->valuedouble)) {
+				snprintf(se->error, sizeof(se->error), "bad_edit: index: a light of the scene "
+					 "(0..%zu)", scn->nlights ? scn->nlights - 1 : 0);
+				goto out;
+			}
+			const struct rd_light *l = &scn->lights[ix->valueint];
+			int analytic = l->kind == RD_LIGHT_POINT || l->kind == RD_LIGHT_SPOT ||
+				       l->kind == RD_LIGHT_SPHERE || l->kind == RD_LIGHT_SUN;
+			if (hp < 0 || hd < 0 || ((hp || hd) && !analytic) ||
+			    (hd && !(rd_v3_len(dir) > 0))) {
+				snprintf(se->error, sizeof(se->error), "bad_edit: position/direction are 3 finite "
+					 "numbers, for point, spot, sphere and sun lights only");
+				goto out;
+			}
+			if (dry)
+				goto ok;
+			struct rd_light *lw = &se->scene->lights[ix->valueint];
+			if (hp && lw->kind != RD_LIGHT_SUN)
+				lw->p = lw->c = pos;
+			if (hd)
+				lw->n = rd_v3_norm(dir);
+			if (sc)
+				rd_scene_light_scale(se->scene, (size_t)ix->valueint, (float)sc->valuedouble);
+		} else {
+			const cJSON *nm = cJSON_GetObjectItemCaseSensitive(j, "name");
+			const cJSON *ro = cJSON_GetObjectItemCaseSensitive(j, "roughness");
+			rd_vec3 alb;
+			int ha = get_vec3(j, "albedo", &alb);
+			long mi = -1;
+			for (size_t k = 0; cJSON_IsString(nm) && k < scn->nmaterials; k++)
+				if (!strcmp(scn->materials[k].name, nm->valuestring))
+					mi = (long)k;
+			if (mi < 0 || ha < 0 || (ha && (alb.x < 0 || alb.y < 0 || alb.z < 0 || alb.x > 1 ||
+							alb.y > 1 || alb.z > 1)) ||
+			    (ro && (!cJSON_IsNumber(ro) || ro->valuedouble < 0 || ro->valuedouble > 1)) ||
+			    (sc && !(rd_v3_maxc(scn->materials[mi].radiance) > 0))) {
+				snprintf(se->error, sizeof(se->error), "bad_edit: name of a material, albedo "
+					 "in [0, 1], roughness 0..1, emission_scale for emitters");
+				goto out;
+			}
+			if (dry)
+				goto ok;
+			struct rd_material *m = &se->scene->materials[mi];
+			if (ha)
+				m->albedo = alb;
+			if (ro)
+				m->roughness = (float)ro->valuedouble;
+			if (sc)
+				rd_scene_material_emission_scale(se->scene, (size_t)mi, (float)sc->valuedouble);
+		}
+		/* remade renderers: the light tree holds the powers */
+		struct rd_renderer *nr = NULL;
+		struct rd_error err;
+		if (rd_renderer_create(&nr, se->scene, se->accel, &se->set, &err) == RD_OK) {
+			rd_renderer_destroy(se->r);
+			se->r = nr;
+		}
+		if (se->preview) {
+			struct rd_render_settings ps = se->set;
+			ps.width = rd_upscale_size(se->set.width, RD_INTERACT_SCALE);
+			ps.height = rd_upscale_size(se->set.height, RD_INTERACT_SCALE);
+			struct rd_renderer *np = NULL;
+			if (rd_renderer_create(&np, se->scene, se->accel, &ps, &err) == RD_OK) {
+				rd_renderer_destroy(se->preview);
+				se->preview = np;
+			}
+		}
+		reset = 1;
 	} else if (strcmp(type->valuestring, "target") == 0) {
 		const cJSON *sp = cJSON_GetObjectItemCaseSensitive(j, "spp");
 		const cJSON *er = cJSON_GetObjectItemCaseSensitive(j, "error");
@@ -535,6 +622,7 @@ static int check_edit(struct rd_service *s, struct session *se, const char *text
 	}
 	pthread_mutex_lock(&se->emu);
 	tmp->cam_snap = se->cam_snap;
+	tmp->scene_ro = se->scene;
 	pthread_mutex_unlock(&se->emu);
 	rc = apply_edit(s, tmp, text, 1);
 	snprintf(why, cap, "%s", tmp->error);
@@ -1248,22 +1336,55 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 	} else if (!strcmp(rest, "probe") && !strcmp(req->method, "GET")) {
 		probe(se, req, res);
 	} else if (!strcmp(rest, "scene") && !strcmp(req->method, "GET")) {
-		char out[2048];
+		static const char *kinds[] = {"?", "rect", "triangle", "point", "spot", "sphere", "sun", "environment"};
+		size_t cap = 4096 + 160 * (size_t)(se->scene->nlights < 256 ? se->scene->nlights : 256) +
+			     96 * (size_t)(se->scene->nmaterials < 256 ? se->scene->nmaterials : 256);
+		char *out = rd_malloc(cap);
 		struct rd_scene_features f;
 		char feat[1024];
+		if (!out) {
+			rd_http_respond_error(res, 503, "out_of_memory", "out of memory");
+			session_put(s, se);
+			return;
+		}
 		lock_for_handler(se);
 		const struct rd_camera *c = &se->scene->camera;
 		rd_scene_features(se->scene, &f);
 		rd_scene_features_json(&f, feat, sizeof(feat));
-		snprintf(out, sizeof(out),
-			 "{\"cameras\":[{\"id\":\"camera\",\"origin\":[%g,%g,%g],\"target\":[%g,%g,%g],"
-			 "\"up\":[%g,%g,%g],\"vfov_deg\":%g}],\"lights\":%zu,\"materials\":%zu,"
-			 "\"triangles\":%zu,\"features\":%s}",
-			 c->origin.x, c->origin.y, c->origin.z, c->target.x, c->target.y, c->target.z,
-			 c->up.x, c->up.y, c->up.z, c->vfov_deg, se->scene->nlights,
-			 se->scene->nmaterials, se->scene->ntriangles, feat);
+		size_t k = (size_t)snprintf(
+			out, cap,
+			"{\"cameras\":[{\"id\":\"camera\",\"origin\":[%g,%g,%g],\"target\":[%g,%g,%g],"
+			"\"up\":[%g,%g,%g],\"vfov_deg\":%g}],\"lights\":[",
+			c->origin.x, c->origin.y, c->origin.z, c->target.x, c->target.y, c->target.z, c->up.x,
+			c->up.y, c->up.z, c->vfov_deg);
+		/* the first 256 of each: ids are indices and names edits address */
+		for (size_t i = 0; i < se->scene->nlights && i < 256 && k < cap; i++) {
+			const struct rd_light *l = &se->scene->lights[i];
+			unsigned kind = (unsigned)l->kind < 8 ? (unsigned)l->kind : 0;
+			k += (size_t)snprintf(out + k, cap - k,
+					      "%s{\"index\":%zu,\"kind\":\"%s\",\"position\":[%g,%g,%g],"
+					      "\"radiance\":[%g,%g,%g]}", i ? "," : "", i, kinds[kind],
+					      l->p.x, l->p.y, l->p.z, l->radiance.x, l->radiance.y, l->radiance.z);
+		}
+		k += (size_t)snprintf(out + k, cap > k ? cap - k : 0, "],\"materials\":[");
+		for (size_t i = 0; i < se->scene->nmaterials && i < 256 && k < cap; i++) {
+			const struct rd_material *m = &se->scene->materials[i];
+			char name[64];
+			snprintf(name, sizeof(name), "%s", m->name);
+			for (char *q = name; *q; q++)
+				if (*q == '"' || *q == '\\' || (unsigned char)*q < 0x20)
+					*q = '?';
+			k += (size_t)snprintf(out + k, cap - k, "%s{\"name\":\"%s\",\"albedo\":[%g,%g,%g],"
+					      "\"emits\":%s}", i ? "," : "", name, m->albedo.x, m->albedo.y,
+					      m->albedo.z, rd_v3_maxc(m->radiance) > 0 ? "true" : "false");
+		}
+		if (k < cap)
+			snprintf(out + k, cap - k, "],\"objects\":[{\"id\":\"mesh\",\"triangles\":%zu}],"
+				 "\"triangles\":%zu,\"features\":%s}", se->scene->ntriangles,
+				 se->scene->ntriangles, feat);
 		pthread_mutex_unlock(&se->mu);
 		rd_http_respond_json(res, 200, out);
+		rd_free(out);
 	} else {
 		rd_http_respond_error(res, 404, "not_found", "no route %s %s", req->method, p);
 	}

@@ -114,7 +114,8 @@ check("probe", st == 200 and pr["samples"] > 0 and len(pr["standard_error"]) == 
 st, pr, _ = http("GET", "/api/v1/sessions/%s/probe?x=999&y=0" % sid, token=tok)
 check("probe_outside", st == 400 and pr.get("code") == "bad_request")
 st, sc, _ = http("GET", "/api/v1/sessions/%s/scene" % sid, token=tok)
-check("scene_listing", st == 200 and sc["cameras"][0]["id"] == "camera" and sc["triangles"] == 32, sc)
+check("scene_listing", st == 200 and sc["cameras"][0]["id"] == "camera" and sc["triangles"] == 32
+      and sc["lights"][0]["kind"] == "rect" and any(m["emits"] for m in sc["materials"]), sc)
 
 # display edits keep the samples, camera edits reset them
 st, a, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
@@ -138,6 +139,39 @@ check("camera_resets", c["resets"] == b["resets"] + 1, (b["resets"], c["resets"]
 st, e3, _ = http("POST", "/api/v1/sessions/%s/edits" % sid, {"type": "camera", "origin": [1, "x", 0]}, token=tok)
 st2, d, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
 check("bad_edit_400", st == 400 and e3.get("code") == "bad_edit" and d["resets"] == c["resets"], (st, e3))
+
+# light and material edits reset the accumulation and change the image
+st, lm, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 32, "height": 32, "spp": 16})
+lid, ltok = lm["id"], lm["token"]
+def wait_done(i, t):
+    for _ in range(100):
+        time.sleep(0.1)
+        st, d = http("GET", "/api/v1/sessions/" + i, token=t)[:2]
+        if d["done"]:
+            return d
+    return d
+def probe_lum(i, t):
+    return http("GET", "/api/v1/sessions/%s/probe?x=16&y=28" % i, token=t)[1]["luminance_nits"]
+d0 = wait_done(lid, ltok)
+p0 = probe_lum(lid, ltok)
+scl = http("GET", "/api/v1/sessions/%s/scene" % lid, token=ltok)[1]
+emitter = [m["name"] for m in scl["materials"] if m["emits"]][0]
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "material", "name": emitter, "emission_scale": 2}, token=ltok)
+d1 = None
+for _ in range(100):
+    time.sleep(0.1)
+    st, d1 = http("GET", "/api/v1/sessions/" + lid, token=ltok)[:2]
+    if d1["edit_seq"] >= e["edit_seq"] and d1["done"]:
+        break
+p1 = probe_lum(lid, ltok)
+check("emission_edit_resets_and_doubles", st == 200 and d1["resets"] == d0["resets"] + 1 and 1.6 < p1 / p0 < 2.4, (p0, p1))
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "light", "index": 0, "position": [0, 1, 0]}, token=ltok)
+check("area_light_move_refused", st == 400 and e["code"] == "bad_edit", e)
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "light", "index": 0, "scale": 0.5}, token=ltok)
+check("light_scale_accepted", st == 202, e)
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "material", "name": "nope", "albedo": [1, 1, 1]}, token=ltok)
+check("unknown_material_refused", st == 400 and e["code"] == "bad_edit", e)
+http("DELETE", "/api/v1/sessions/" + lid, token=ltok)
 
 # stop targets, history, histogram, resize
 st, t1, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 48, "height": 32})
