@@ -15,7 +15,7 @@ SAN ?=
 DEB_PKGS := pkg-config libembree-dev libopenexr-dev libcjson-dev libpng-dev \
             libzstd-dev zlib1g-dev libassimp-dev libstb-dev libmicrohttpd-dev \
             nettle-dev libturbojpeg0-dev curl python3-websockets python3-numpy \
-            python3-zstandard python3-jsonschema
+            python3-zstandard python3-jsonschema node-ws
 
 WARN := -Wall -Wextra -Wshadow -Wpointer-arith -Wstrict-prototypes \
         -Wmissing-prototypes -Wmissing-declarations -Wold-style-definition \

@@ -14,8 +14,20 @@ if [ -z "$url" ]; then
 	echo "0 passed, 1 failed"
 	exit 1
 fi
-timeout 120 /usr/bin/python3 tests/service/service_test.py "$url"
+timeout 120 /usr/bin/python3 tests/service/service_test.py "$url" | tee "$T/py"
 rc=$?
+# a second client library: node's ws
+if command -v node >/dev/null && [ -f /usr/share/nodejs/ws/index.js ]; then
+	timeout 60 node tests/service/node_client.js "$url" | tee "$T/node" || rc=1
+fi
+# one summary line for tests/run.sh: the sum of both clients' checks
+p=0; f=0
+for l in $(cat "$T/py" "$T/node" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
+	p=$((p + ${l%%:*})); f=$((f + ${l##*:}))
+done
+grep -q ' passed, ' "$T/py" || f=$((f + 1)) # the Python client died before its summary
+echo "$p passed, $f failed"
+[ "$f" -eq 0 ] || rc=1
 kill -INT $pid
 i=0
 while kill -0 $pid 2>/dev/null && [ $i -lt 50 ]; do sleep 0.1; i=$((i + 1)); done
