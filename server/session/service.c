@@ -1463,7 +1463,7 @@ static void on_text(void *user, struct rd_ws_conn *c, const char *text, size_t l
 			 "\"messages are JSON objects\",\"ref\":%s}", refs);
 		rd_ws_conn_send_text(c, out);
 	} else if (check_edit(u->s, u->se, text, out, sizeof(out)) != 0) {
-		char msg[300];
+		char msg[400];
 		for (char *p = out; *p; p++)
 			if (*p == '"' || *p == '\\')
 				*p = '\'';

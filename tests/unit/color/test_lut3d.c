@@ -118,8 +118,8 @@ static void nodes_are_exact(void)
 	}
 	CHECK(rd_lut3d_node_value(&l, 0) == ldexpf(1.0f, RD_LUT3D_LOG2_LO));
 	CHECK(rd_lut3d_node_value(&l, 16) == ldexpf(1.0f, RD_LUT3D_LOG2_HI));
-	CHECK(rd_lut3d_init(&l, &a, 1, NULL) == RD_ERR_INPUT);
 	rd_lut3d_release(&l);
+	CHECK(rd_lut3d_init(&l, &a, 1, NULL) == RD_ERR_INPUT);
 }
 
 int main(void)
