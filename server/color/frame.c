@@ -119,10 +119,18 @@ void rd_frame__dither_offsets(uint32_t seed, float off[6][2])
 	}
 }
 
+/* Two patterns a pixel; channel c shifts them by c times the golden
+ * ratio's fractions (mod 1), so each channel's noise is triangular and
+ * unbiased at a third of the cost of three independent pairs. */
+#define RD_DITHER_PHI1 0.38196601f
+#define RD_DITHER_PHI2 0.61803399f
+
+static inline float fract1(float v) { return v - floorf(v); }
+
 static inline float tri_noise(const float off[6][2], int c, float x, float y)
 {
-	return ign(x + off[2 * c][0], y + off[2 * c][1]) +
-	       ign(x + off[2 * c + 1][0], y + off[2 * c + 1][1]) - 1.0f;
+	float u1 = ign(x + off[0][0], y + off[0][1]), u2 = ign(x + off[1][0], y + off[1][1]);
+	return fract1(u1 + (float)c * RD_DITHER_PHI1) + fract1(u2 + (float)c * RD_DITHER_PHI2) - 1.0f;
 }
 
 static inline int quantise(float s, float levels, float noise, int max)

@@ -31,6 +31,49 @@ TGT static inline __m256 ign8(__m256 x, __m256 y)
 	return _mm256_sub_ps(t, _mm256_floor_ps(t));
 }
 
+/* Eight RGB pixels (24 floats) into three vectors of R, G and B. */
+TGT static inline void deinterleave3(const float *p, __m256 out[3])
+{
+	__m256 a = _mm256_loadu_ps(p), b = _mm256_loadu_ps(p + 8), c = _mm256_loadu_ps(p + 16);
+	/* a = r0 g0 b0 r1 g1 b1 r2 g2, b = b2 r3 g3 b3 r4 g4 b4 r5,
+	 * c = g5 b5 r6 g6 b6 r7 g7 b7 */
+	__m256 ra = _mm256_permutevar8x32_ps(a, _mm256_setr_epi32(0, 3, 6, 0, 0, 0, 0, 0));
+	__m256 rb = _mm256_permutevar8x32_ps(b, _mm256_setr_epi32(0, 0, 0, 1, 4, 7, 0, 0));
+	__m256 rc = _mm256_permutevar8x32_ps(c, _mm256_setr_epi32(0, 0, 0, 0, 0, 0, 2, 5));
+	out[0] = _mm256_blend_ps(_mm256_blend_ps(ra, rb, 0x38), rc, 0xc0);
+	__m256 ga = _mm256_permutevar8x32_ps(a, _mm256_setr_epi32(1, 4, 7, 0, 0, 0, 0, 0));
+	__m256 gb = _mm256_permutevar8x32_ps(b, _mm256_setr_epi32(0, 0, 0, 2, 5, 0, 0, 0));
+	__m256 gc = _mm256_permutevar8x32_ps(c, _mm256_setr_epi32(0, 0, 0, 0, 0, 0, 3, 6));
+	gc = _mm256_blend_ps(gc, _mm256_permutevar8x32_ps(c, _mm256_setr_epi32(0, 0, 0, 0, 0, 0, 0, 0)), 0x20);
+	out[1] = _mm256_blend_ps(_mm256_blend_ps(ga, gb, 0x18), gc, 0xe0);
+	__m256 ba = _mm256_permutevar8x32_ps(a, _mm256_setr_epi32(2, 5, 0, 0, 0, 0, 0, 0));
+	__m256 bb = _mm256_permutevar8x32_ps(b, _mm256_setr_epi32(0, 0, 0, 3, 6, 0, 0, 0));
+	bb = _mm256_blend_ps(bb, _mm256_permutevar8x32_ps(b, _mm256_setr_epi32(0, 0, 0, 0, 0, 0, 0, 0)), 0x04);
+	__m256 bc = _mm256_permutevar8x32_ps(c, _mm256_setr_epi32(0, 0, 0, 0, 0, 1, 4, 7));
+	out[2] = _mm256_blend_ps(_mm256_blend_ps(ba, bb, 0x1c), bc, 0xe0);
+}
+
+/* The R, G, B of eight 16-bit nodes (indices idx) as floats in 0..1: two
+ * 4-wide 64-bit gathers, then the 16-bit fields regrouped by channel. */
+TGT static inline void corner16(const uint16_t *nodes, __m256i idx, __m256 out[3])
+{
+	const long long *base = (const long long *)(const void *)nodes;
+	__m256i lo = _mm256_i32gather_epi64(base, _mm256_castsi256_si128(idx), 8);
+	__m256i hi = _mm256_i32gather_epi64(base, _mm256_extracti128_si256(idx, 1), 8);
+	/* per 128-bit lane (two nodes): R0 R1 G0 G1 B0 B1 x x as 16-bit pairs */
+	const __m256i sh = _mm256_setr_epi8(0, 1, 8, 9, 2, 3, 10, 11, 4, 5, 12, 13, 6, 7, 14, 15,
+					    0, 1, 8, 9, 2, 3, 10, 11, 4, 5, 12, 13, 6, 7, 14, 15);
+	const __m256i pm = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+	lo = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(lo, sh), pm); /* R0-3 G0-3 B0-3 x */
+	hi = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(hi, sh), pm); /* R4-7 G4-7 B4-7 x */
+	__m256i rb = _mm256_unpacklo_epi64(lo, hi); /* lane 0: R0-7, lane 1: B0-7 */
+	__m256i gx = _mm256_unpackhi_epi64(lo, hi); /* lane 0: G0-7 */
+	const __m256 k = _mm256_set1_ps(1.0f / 65535.0f);
+	out[0] = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(rb))), k);
+	out[1] = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(gx))), k);
+	out[2] = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_extracti128_si256(rb, 1))), k);
+}
+
 TGT static inline __m256 coord8(const struct rd_lut3d *l, __m256 v)
 {
 	__m256i bits = _mm256_castps_si256(v);
@@ -52,7 +95,6 @@ TGT int rd_frame__encode_avx2(const struct rd_lut3d *l, float exposure, const fl
 			      unsigned char *row, const float *nits, double *max_cll, double *fall)
 {
 	const int n = l->n;
-	const __m256i idx3 = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21);
 	const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
 	const __m256 expo = _mm256_set1_ps(exposure);
 	const __m256i sr = _mm256_set1_epi32(1), sg = _mm256_set1_epi32(n),
@@ -68,8 +110,10 @@ TGT int rd_frame__encode_avx2(const struct rd_lut3d *l, float exposure, const fl
 		const float *p = src + 3 * (size_t)x;
 		__m256 d[3];
 		__m256i ii[3];
+		__m256 in3[3];
+		deinterleave3(p, in3);
 		for (int c = 0; c < 3; c++) {
-			__m256 v = _mm256_mul_ps(_mm256_i32gather_ps(p + c, idx3, 4), expo);
+			__m256 v = _mm256_mul_ps(in3[c], expo);
 			v = _mm256_max_ps(v, zero); /* NaN and negatives -> 0 */
 			__m256 f = coord8(l, v);
 			__m256i i = _mm256_min_epi32(_mm256_cvttps_epi32(f), _mm256_set1_epi32(n - 2));
@@ -108,20 +152,44 @@ TGT int rd_frame__encode_avx2(const struct rd_lut3d *l, float exposure, const fl
 		__m256i i1 = _mm256_slli_epi32(_mm256_add_epi32(base, sall), 2);
 
 		__m256i q[3], qm;
+		__m256 sig[3];
+		if (l->node16) {
+			/* node indices (not float offsets): base + corner offsets */
+			__m256i c0 = base, ca = _mm256_add_epi32(base, omax);
+			__m256i cb = _mm256_sub_epi32(_mm256_add_epi32(base, sall), omin);
+			__m256i c1 = _mm256_add_epi32(base, sall);
+			__m256 k0[3], ka[3], kb[3], k1[3];
+			corner16(l->node16, c0, k0);
+			corner16(l->node16, ca, ka);
+			corner16(l->node16, cb, kb);
+			corner16(l->node16, c1, k1);
+			for (int c = 0; c < 3; c++) {
+				__m256 v = _mm256_mul_ps(w0, k0[c]);
+				v = _mm256_add_ps(v, _mm256_mul_ps(w1, ka[c]));
+				v = _mm256_add_ps(v, _mm256_mul_ps(w2, kb[c]));
+				sig[c] = _mm256_add_ps(v, _mm256_mul_ps(w3, k1[c]));
+			}
+		} else {
+			for (int c = 0; c < 3; c++) {
+				const float *nd = l->node + c;
+				__m256 v = _mm256_mul_ps(w0, _mm256_i32gather_ps(nd, i0, 4));
+				v = _mm256_add_ps(v, _mm256_mul_ps(w1, _mm256_i32gather_ps(nd, ia, 4)));
+				v = _mm256_add_ps(v, _mm256_mul_ps(w2, _mm256_i32gather_ps(nd, ib, 4)));
+				sig[c] = _mm256_add_ps(v, _mm256_mul_ps(w3, _mm256_i32gather_ps(nd, i1, 4)));
+			}
+		}
+		__m256 xv = _mm256_add_ps(_mm256_set1_ps((float)x), _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7));
+		__m256 u1 = ign8(_mm256_add_ps(xv, _mm256_set1_ps(off[0][0])),
+				 _mm256_add_ps(yv, _mm256_set1_ps(off[0][1])));
+		__m256 u2 = ign8(_mm256_add_ps(xv, _mm256_set1_ps(off[1][0])),
+				 _mm256_add_ps(yv, _mm256_set1_ps(off[1][1])));
 		for (int c = 0; c < 3; c++) {
-			const float *nd = l->node + c;
-			__m256 s = _mm256_mul_ps(w0, _mm256_i32gather_ps(nd, i0, 4));
-			s = _mm256_add_ps(s, _mm256_mul_ps(w1, _mm256_i32gather_ps(nd, ia, 4)));
-			s = _mm256_add_ps(s, _mm256_mul_ps(w2, _mm256_i32gather_ps(nd, ib, 4)));
-			s = _mm256_add_ps(s, _mm256_mul_ps(w3, _mm256_i32gather_ps(nd, i1, 4)));
-			__m256 xv = _mm256_add_ps(_mm256_set1_ps((float)x),
-						  _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7));
-			__m256 nz = _mm256_sub_ps(
-				_mm256_add_ps(ign8(_mm256_add_ps(xv, _mm256_set1_ps(off[2 * c][0])),
-						   _mm256_add_ps(yv, _mm256_set1_ps(off[2 * c][1]))),
-					      ign8(_mm256_add_ps(xv, _mm256_set1_ps(off[2 * c + 1][0])),
-						   _mm256_add_ps(yv, _mm256_set1_ps(off[2 * c + 1][1])))),
-				one);
+			__m256 s = sig[c];
+			__m256 f1 = _mm256_add_ps(u1, _mm256_set1_ps((float)c * 0.38196601f));
+			__m256 f2 = _mm256_add_ps(u2, _mm256_set1_ps((float)c * 0.61803399f));
+			f1 = _mm256_sub_ps(f1, _mm256_floor_ps(f1));
+			f2 = _mm256_sub_ps(f2, _mm256_floor_ps(f2));
+			__m256 nz = _mm256_sub_ps(_mm256_add_ps(f1, f2), one);
 			__m256 qf = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(s, lv), half), nz);
 			qf = _mm256_max_ps(qf, zero); /* NaN and below 0 -> code 0 */
 			q[c] = _mm256_min_epi32(_mm256_cvttps_epi32(qf), qmaxv);

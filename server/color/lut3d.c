@@ -21,6 +21,14 @@ enum rd_status rd_lut3d_init(struct rd_lut3d *l, const struct rd_aces *a, int n,
 	l->node = rd_aligned_alloc((size_t)n * n * n * 4 * sizeof(float));
 	if (!l->node)
 		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for a %d^3 LUT", n);
+	if (!a->linear) {
+		l->node16 = rd_aligned_alloc((size_t)n * n * n * 4 * sizeof(uint16_t));
+		if (!l->node16) {
+			rd_aligned_free(l->node);
+			l->node = NULL;
+			return rd_error_set(err, RD_ERR_NOMEM, "out of memory for a %d^3 LUT", n);
+		}
+	}
 	l->n = n;
 	l->lo_bits = bits_of(ldexpf(1.0f, RD_LUT3D_LOG2_LO));
 	l->scale = (float)(n - 1) /
@@ -55,6 +63,14 @@ void rd_lut3d_bake(struct rd_lut3d *l, int b0, int b1)
 				o[1] = (float)out[1];
 				o[2] = (float)out[2];
 				o[3] = 0.0f;
+				if (l->node16) {
+					uint16_t *q = l->node16 + 4 * (((size_t)b * n + (size_t)g) * n + (size_t)r);
+					for (int c = 0; c < 3; c++) {
+						double sv = out[c] < 0 ? 0 : out[c] > 1 ? 1 : out[c];
+						q[c] = (uint16_t)lrint(sv * 65535.0);
+					}
+					q[3] = 0;
+				}
 			}
 }
 
@@ -71,5 +87,6 @@ enum rd_status rd_lut3d_build(struct rd_lut3d *l, const struct rd_aces *a, int n
 void rd_lut3d_release(struct rd_lut3d *l)
 {
 	rd_aligned_free(l->node);
+	rd_aligned_free(l->node16);
 	memset(l, 0, sizeof(*l));
 }

@@ -29,6 +29,10 @@ struct rd_lut3d {
 	float scale;     /* (n - 1) / (bits(hi) - bits(lo)) */
 	float *node;     /* n^3 nodes of 4 floats (display signal RGB, pad),
 			  * index (b * n + g) * n + r */
+	/* the same nodes as 16-bit fixed point (signal * 65535, R G B pad:
+	 * one 64-bit load a node, half the cache of the floats) for the AVX2
+	 * frame encoder; NULL for scRGB, whose signal leaves 0..1 */
+	uint16_t *node16;
 	/* what it was baked from */
 	struct rd_aces aces;
 };
