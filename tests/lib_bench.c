@@ -1,6 +1,7 @@
 /* Section replacement in the benchmark results file. */
 #include "lib_bench.h"
 
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -53,4 +54,21 @@ int rt_bench_write_section(const char *path, const char *heading, const char *te
 	}
 	free(old);
 	return fclose(f) ? -1 : 0;
+}
+
+void rt_bench_emit(char *sec, size_t cap, size_t *len, const char *fmt, ...)
+{
+	va_list ap;
+	va_start(ap, fmt);
+	vprintf(fmt, ap);
+	va_end(ap);
+	if (*len + 1 < cap) {
+		va_start(ap, fmt);
+		int n = vsnprintf(sec + *len, cap - *len, fmt, ap);
+		va_end(ap);
+		if (n > 0)
+			*len += (size_t)n;
+		if (*len > cap - 1)
+			*len = cap - 1;
+	}
 }

@@ -24,23 +24,8 @@
 static char section[65536];
 static size_t section_len;
 
-__attribute__((format(printf, 1, 2))) static void emit(const char *fmt, ...)
-{
-	va_list ap;
-	va_start(ap, fmt);
-	vprintf(fmt, ap);
-	va_end(ap);
-	fflush(stdout);
-	if (section_len < sizeof(section)) {
-		va_start(ap, fmt);
-		int n = vsnprintf(section + section_len, sizeof(section) - section_len, fmt, ap);
-		va_end(ap);
-		if (n > 0)
-			section_len += (size_t)n;
-		if (section_len > sizeof(section) - 1)
-			section_len = sizeof(section) - 1;
-	}
-}
+/* To stdout and to the section (tests/lib_bench.c). */
+#define emit(...) rt_bench_emit(section, sizeof(section), &section_len, __VA_ARGS__)
 
 struct frame {
 	int w, h, spp;
