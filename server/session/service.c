@@ -675,6 +675,30 @@ static const struct rd_lut3d *lut_for(struct session *se, enum rd_display d)
 	return &se->luts[k].lut;
 }
 
+#define ENCODE_TASKS 8
+
+struct encode_job {
+	const struct rd_lut3d *lut;
+	float scale;
+	const float *img;
+	int w, h;
+	uint32_t seed;
+	enum rd_frame_format fmt;
+	void *out;
+	size_t stride;
+	struct rd_frame_levels lv[ENCODE_TASKS];
+	int tasks;
+};
+
+static void encode_task(void *ctx, int task, int worker)
+{
+	struct encode_job *j = ctx;
+	int y0 = j->h * task / j->tasks, y1 = j->h * (task + 1) / j->tasks;
+	(void)worker;
+	rd_frame_encode_rows(j->lut, j->scale, j->img, j->w, y0, y1, j->seed, j->fmt, j->out,
+			     j->stride, &j->lv[task]);
+}
+
 static void send_frame(struct rd_service *s, struct session *se, struct sub *sb, double now,
 		       int preview)
 {
@@ -721,8 +745,25 @@ static void send_frame(struct rd_service *s, struct session *se, struct sub *sb,
 			rd_debugview_gamut(&p, &in, &out, NULL);
 		}
 	} else {
-		rd_frame_encode_rows(lut, scale, img, w, 0, h, (uint32_t)sb->seq, fmt, sb->pix,
-				     (size_t)w * bpp, &lv);
+		/* rows split over the pool (the scheduler would wait anyway) */
+		struct encode_job ej;
+		memset(&ej, 0, sizeof(ej));
+		ej.lut = lut;
+		ej.scale = scale;
+		ej.img = img;
+		ej.w = w;
+		ej.h = h;
+		ej.seed = (uint32_t)sb->seq;
+		ej.fmt = fmt;
+		ej.out = sb->pix;
+		ej.stride = (size_t)w * bpp;
+		ej.tasks = ENCODE_TASKS;
+		rd_pool_run(s->pool, ENCODE_TASKS, encode_task, &ej);
+		for (int k = 0; k < ENCODE_TASKS; k++) {
+			lv.max_cll = fmax(lv.max_cll, ej.lv[k].max_cll);
+			lv.fall_sum += ej.lv[k].fall_sum;
+			lv.pixels += ej.lv[k].pixels;
+		}
 	}
 	double enc0 = rd_time_now();
 

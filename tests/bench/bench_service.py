@@ -76,12 +76,48 @@ async def measure(base, w, h):
                 mx=lat[-1], fps=fps, bytes=statistics.median(sizes), raw=w * h * 4)
 
 
+async def sessions_at_once(base, n, seconds=3.0):
+    """n sessions of 320x180 at once, each watched by one subscriber at
+    30 frames/s: per-session ticks/s (from the status) and frames/s."""
+    ss = [post(base, "/api/v1/sessions", {"scene": "builtin:cornell", "width": 320, "height": 180})
+          for _ in range(n)]
+    counts = [0] * n
+
+    async def watch(k, s):
+        url = base.replace("http://", "ws://") + "/api/v1/sessions/%s/stream?token=%s&fps=30" % (s["id"], s["token"])
+        async with websockets.connect(url, max_size=1 << 26) as ws:
+            t_end = time.time() + seconds
+            while time.time() < t_end:
+                try:
+                    m = await asyncio.wait_for(ws.recv(), max(0.01, t_end - time.time()))
+                except asyncio.TimeoutError:
+                    break
+                if isinstance(m, bytes):
+                    counts[k] += 1
+
+    def status(s):
+        req = urllib.request.Request(base + "/api/v1/sessions/" + s["id"])
+        req.add_header("Authorization", "Bearer " + s["token"])
+        return json.loads(urllib.request.urlopen(req, timeout=10).read())
+    t0 = [status(s)["ticks"] for s in ss]
+    await asyncio.gather(*(watch(k, s) for k, s in enumerate(ss)))
+    t1 = [status(s)["ticks"] for s in ss]
+    for s in ss:
+        req = urllib.request.Request(base + "/api/v1/sessions/" + s["id"], method="DELETE")
+        req.add_header("Authorization", "Bearer " + s["token"])
+        urllib.request.urlopen(req, timeout=10).read()
+    ticks = [(b - a) / seconds for a, b in zip(t0, t1)]
+    return dict(n=n, ticks=statistics.mean(ticks), ticks_min=min(ticks),
+                fps=statistics.mean(counts) / seconds, fps_min=min(counts) / seconds)
+
+
 def main():
     proc = subprocess.Popen(["build/rayd", "serve", "--port", "0"], stdout=subprocess.PIPE, text=True)
     try:
         line = proc.stdout.readline()
         base = re.search(r"(http://\S+?)/?$", line.strip()).group(1)
         rows = [asyncio.run(measure(base, w, h)) for (w, h) in ((640, 360), (1280, 720))]
+        many = [asyncio.run(sessions_at_once(base, n)) for n in (1, 2, 4, 8)]
     finally:
         proc.terminate()
         proc.wait(10)
@@ -101,6 +137,13 @@ def main():
     for r in rows:
         out.append("| %dx%d | **%.1f** | **%.1f** | %.1f | %.1f | %d | %d |\n" %
                    (r["w"], r["h"], r["p50"], r["p95"], r["mx"], r["fps"], r["bytes"], r["raw"]))
+    out.append("\nSessions at once: each of N sessions (builtin:cornell, 320x180) is watched by "
+               "one subscriber at 30 frames/s for 3 s; ticks/s per session from the status (one "
+               "scheduler shares the pool round-robin, so a session's tick rate is about the "
+               "single-session rate over N), frames/s as received.\n\n")
+    out.append("| sessions | ticks/s per session (mean / min) | frames/s per subscriber (mean / min) |\n|--:|--:|--:|\n")
+    for r in many:
+        out.append("| %d | %.1f / %.1f | %.1f / %.1f |\n" % (r["n"], r["ticks"], r["ticks_min"], r["fps"], r["fps_min"]))
     out.append("\n")
     text = "".join(out)
     print(text)
