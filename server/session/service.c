@@ -1479,6 +1479,31 @@ static int ws_open(void *ctx, const struct rd_http_request *req, struct rd_http_
 				      "rgba16f) or fps (0..240) not understood");
 		return -1;
 	}
+	/* the payload: zstd (default), delta-zstd (PNG-style filter + byte
+	 * planes, lossless, 13-41 % smaller), jpeg (lossy, SDR RGBA8 only,
+	 * 8-16x smaller: the low-bandwidth path) with quality 1..100 */
+	const char *enc = rd_http_arg(req, "encoding"), *qual = rd_http_arg(req, "quality");
+	if (enc) {
+		if (!strcmp(enc, "zstd"))
+			u->fp.encoding = RD_FRAMEPACK_ZSTD;
+		else if (!strcmp(enc, "delta-zstd"))
+			u->fp.encoding = RD_FRAMEPACK_DELTA_ZSTD;
+		else if (!strcmp(enc, "jpeg"))
+			u->fp.encoding = RD_FRAMEPACK_JPEG;
+		else
+			u->fp.encoding = 0;
+	}
+	if (qual)
+		u->fp.quality = atoi(qual);
+	if (!u->fp.encoding || !(u->fp.quality >= 1 && u->fp.quality <= 100) ||
+	    (u->fp.encoding == RD_FRAMEPACK_JPEG &&
+	     (rd_display_is_ssts(u->display) || (f && u->fmt != RD_FRAME_RGBA8)))) {
+		rd_free(u);
+		session_put(s, se);
+		rd_http_respond_error(res, 400, "bad_request", "encoding zstd, delta-zstd or jpeg "
+				      "(jpeg: SDR displays, rgba8), quality 1..100");
+		return -1;
+	}
 	if (fps)
 		u->fps = atof(fps);
 	if (u->display == RD_DISPLAY_SCRGB)

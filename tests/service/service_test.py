@@ -317,6 +317,23 @@ async def stream_tests():
             if isinstance(m, str):
                 err = json.loads(m)
         check("ws_bad_json_error", err and err["type"] == "error" and err["code"] == "bad_json", err)
+    # the low-bandwidth path: JPEG frames (SOI marker), and delta-zstd
+    for enc, want in (("jpeg", 3), ("delta-zstd", 2)):
+        async with websockets.connect(url + "&encoding=" + enc + "&quality=80", max_size=1 << 26) as wj:
+            fj = None
+            t_end = time.time() + 10
+            while fj is None and time.time() < t_end:
+                m = await asyncio.wait_for(wj.recv(), 10)
+                if isinstance(m, bytes):
+                    fj = parse_frame(m)
+            ok_payload = fj and (fj["payload"][:2] == b"\xff\xd8" if enc == "jpeg" else len(fj["payload"]) > 0)
+            check("ws_encoding_" + enc, fj and fj["enc"] == want and ok_payload, fj and fj["enc"])
+    try:
+        async with websockets.connect(url + "&display=hdr10-1000&encoding=jpeg") as wbad:
+            await wbad.recv()
+        check("jpeg_hdr_refused", False)
+    except websockets.exceptions.InvalidStatusCode as ex:
+        check("jpeg_hdr_refused", ex.status_code == 400, ex.status_code)
     # two subscribers with different display transforms watch one accumulation
     url_hdr = url + "&display=hdr10-1000"
     async with websockets.connect(url, max_size=1 << 26) as a, websockets.connect(url_hdr, max_size=1 << 26) as b:
