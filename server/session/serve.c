@@ -26,6 +26,7 @@ static const char serve_usage[] =
 	"  --port N             TCP port, 0 = a free one (default 8080)\n"
 	"  --scene-root DIR     scene files sessions may name (relative paths under DIR)\n"
 	"  --default-scene S    the scene of a session that names none (default builtin:cornell)\n"
+	"  --web-root DIR       the browser viewer's files, served at / (default clients/web)\n"
 	"  --threads N          render threads (default: one per core)\n"
 	"  --max-sessions N     sessions at once (default 8, at most 64)\n"
 	"  --server-token T     required (Authorization: Bearer T) to create sessions\n"
@@ -54,6 +55,7 @@ int rd_serve_main(int argc, char **argv)
 	struct rd_error err = {0};
 
 	cfg.default_scene = "builtin:cornell";
+	cfg.web_root = "clients/web";
 	for (int i = 1; i < argc; i++) {
 		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
 		char *end;
@@ -72,6 +74,8 @@ int rd_serve_main(int argc, char **argv)
 				return bad("--port: 0..65535, not %s", v);
 		} else if (!strcmp(a, "--scene-root")) {
 			cfg.scene_root = v;
+		} else if (!strcmp(a, "--web-root")) {
+			cfg.web_root = v;
 		} else if (!strcmp(a, "--default-scene")) {
 			cfg.default_scene = v;
 		} else if (!strcmp(a, "--threads")) {

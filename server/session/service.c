@@ -112,6 +112,7 @@ struct session {
 struct rd_service {
 	struct rd_service_config cfg;
 	char scene_root[PATH_MAX];
+	char web_root[PATH_MAX];
 	struct rd_rtdevice *dev;
 	struct rd_pool *pool;
 	pthread_mutex_t mu;
@@ -1233,14 +1234,61 @@ static void probe(struct session *se, const struct rd_http_request *req,
 	rd_http_respond_json(res, 200, out);
 }
 
+/* A file under the web root: "/" is index.html; no "..", no escape by
+ * symlinks, regular files of at most 32 MiB; the type from the extension. */
+static void serve_static(struct rd_service *s, const char *path, struct rd_http_response *res)
+{
+	static const struct {
+		const char *ext, *type;
+	} types[] = {{".html", "text/html; charset=utf-8"}, {".js", "text/javascript; charset=utf-8"},
+		     {".mjs", "text/javascript; charset=utf-8"}, {".css", "text/css; charset=utf-8"},
+		     {".json", "application/json"}, {".wasm", "application/wasm"},
+		     {".png", "image/png"}, {".svg", "image/svg+xml"}, {".ico", "image/x-icon"}};
+	char full[PATH_MAX * 2], real[PATH_MAX];
+	struct stat st;
+
+	if (strstr(path, "..") || strchr(path, '\\') || path[0] != '/') {
+		rd_http_respond_error(res, 400, "bad_request", "bad path");
+		return;
+	}
+	snprintf(full, sizeof(full), "%s%s", s->web_root, strcmp(path, "/") ? path : "/index.html");
+	size_t rl = strlen(s->web_root);
+	if (!realpath(full, real) || strncmp(real, s->web_root, rl) != 0 || real[rl] != '/' ||
+	    stat(real, &st) != 0 || !S_ISREG(st.st_mode) || st.st_size > (32 << 20)) {
+		rd_http_respond_error(res, 404, "not_found", "no file %s", path);
+		return;
+	}
+	FILE *f = fopen(real, "rb");
+	res->body = rd_malloc(st.st_size ? (size_t)st.st_size : 1);
+	if (!f || !res->body || fread(res->body, 1, (size_t)st.st_size, f) != (size_t)st.st_size) {
+		if (f)
+			fclose(f);
+		rd_http_respond_error(res, 500, "internal", "cannot read %s", path);
+		return;
+	}
+	fclose(f);
+	res->len = (size_t)st.st_size;
+	res->status = 200;
+	snprintf(res->content_type, sizeof(res->content_type), "application/octet-stream");
+	const char *dot = strrchr(real, '.');
+	for (size_t i = 0; dot && i < sizeof(types) / sizeof(types[0]); i++)
+		if (!strcmp(dot, types[i].ext))
+			snprintf(res->content_type, sizeof(res->content_type), "%s", types[i].type);
+}
+
 static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_response *res)
 {
 	struct rd_service *s = ctx;
 	char id[64] = "", rest[64] = "";
 	const char *p = req->path;
 
+	if (s->web_root[0] && strcmp(req->method, "GET") == 0 && strncmp(p, "/api/", 5) != 0 &&
+	    strcmp(p, "/healthz") != 0 && strcmp(p, "/metrics") != 0) {
+		serve_static(s, p, res);
+		return;
+	}
 	if (strcmp(p, "/") == 0) {
-		/* the browser viewer replaces this page (clients/web) */
+		/* without a web root: a page that says where the API is */
 		rd_http_respond_json(res, 200,
 				     "<!doctype html><meta charset=utf-8><title>rayd</title>"
 				     "<h1>rayd " RD_VERSION "</h1><p>The render service is running. "
@@ -1613,6 +1661,8 @@ enum rd_status rd_service_create(struct rd_service **out, const struct rd_servic
 		s->cfg.max_subscribers = 8;
 	if (s->cfg.max_pixels <= 0)
 		s->cfg.max_pixels = 3840 * 2160;
+	if (cfg->web_root && !realpath(cfg->web_root, s->web_root))
+		s->web_root[0] = '\0'; /* no viewer: / answers the placeholder page */
 	if (cfg->scene_root && !realpath(cfg->scene_root, s->scene_root)) {
 		rd_free(s);
 		return rd_error_set(err, RD_ERR_USAGE, "--scene-root %s: not a directory", cfg->scene_root);

@@ -14,6 +14,7 @@ struct rd_service_config {
 	const char *scene_root;   /* files sessions may name (NULL: builtins only) */
 	const char *server_token; /* required to create sessions (NULL: none) */
 	const char *default_scene;/* a session's scene when the request names none */
+	const char *web_root;     /* static files served at / (the viewer; NULL: none) */
 	int threads;              /* tick pool threads (0: one per core) */
 	int max_sessions;         /* default 8 */
 	int max_subscribers;      /* per session, default 8 */

@@ -61,6 +61,10 @@ def parse_frame(msg):
 
 
 # --- HTTP ---
+st, page, hdr = http("GET", "/", raw=True)
+check("root_page", st == 200 and hdr.get("Content-Type", "").startswith("text/html"), st)
+st, body, _ = http("GET", "/no/such/file.js")
+check("static_404", st == 404 and body.get("code") == "not_found", (st, body))
 st, body, hdr = http("GET", "/healthz")
 check("healthz", st == 200 and body.get("status") == "ok")
 st, body, hdr = http("GET", "/metrics", raw=True)
