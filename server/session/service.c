@@ -85,6 +85,7 @@ struct session {
 	struct rd_bloom_scratch bloom_sc;
 	int have_bloom_sc;
 	int paused, target_spp;
+	int weight; /* ticks a scheduler visit (1..16): weighted round-robin */
 	double target_error;   /* relMSE estimate to stop at (0: none) */
 	double target_seconds; /* render seconds to stop at (0: none) */
 	double last_error;     /* the estimate after the last tick */
@@ -482,6 +483,16 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 			}
 		}
 		reset = 1;
+	} else if (strcmp(type->valuestring, "weight") == 0) {
+		const cJSON *wt = cJSON_GetObjectItemCaseSensitive(j, "weight");
+		if (!cJSON_IsNumber(wt) || wt->valuedouble < 1 || wt->valuedouble > 16 ||
+		    wt->valuedouble != floor(wt->valuedouble)) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: weight: an integer 1..16");
+			goto out;
+		}
+		if (dry)
+			goto ok;
+		__atomic_store_n(&se->weight, wt->valueint, __ATOMIC_RELAXED);
 	} else if (strcmp(type->valuestring, "target") == 0) {
 		const cJSON *sp = cJSON_GetObjectItemCaseSensitive(j, "spp");
 		const cJSON *er = cJSON_GetObjectItemCaseSensitive(j, "error");
@@ -965,7 +976,9 @@ static void *sched_main(void *arg)
 			nanosleep(&ms, NULL);
 			continue;
 		}
-		tick_session(s, se);
+		int w = __atomic_load_n(&se->weight, __ATOMIC_RELAXED);
+		for (int k = 0; k < (w > 0 ? w : 1); k++)
+			tick_session(s, se);
 		/* a handler waiting for this session gets it before the next tick */
 		for (int k = 0; k < 200 && __atomic_load_n(&se->waiters, __ATOMIC_RELAXED); k++) {
 			struct timespec us = {0, 50000};
@@ -1010,13 +1023,13 @@ static void status_json(struct rd_service *s, struct session *se, char *buf, siz
 		"\"target_spp\":%d,\"target_error\":%g,\"target_seconds\":%g,\"done\":%s,"
 		"\"paused\":%s,\"seconds\":%.4f,\"rays_per_second\":%.1f,"
 		"\"relmse_estimate\":%.6g,\"predicted_seconds_to_target\":%g,\"nan_inf_dropped\":%llu,\"ticks\":%llu,\"edit_seq\":%llu,"
-		"\"resets\":%llu,\"display\":\"%s\",\"exposure_stops\":%g,\"last_edit_error\":\"%s\","
+		"\"resets\":%llu,\"weight\":%d,\"display\":\"%s\",\"exposure_stops\":%g,\"last_edit_error\":\"%s\","
 		"\"subscribers\":[",
 		se->id, se->set.width, se->set.height, spp_min, spp_mean, se->target_spp,
 		se->target_error, se->target_seconds, session_done(se) ? "true" : "false",
 		se->paused ? "true" : "false", se->render_s, se->render_s > 0 ? rays / se->render_s : 0.0,
 		err, predicted, (unsigned long long)c.nan_inf_dropped, (unsigned long long)se->ticks,
-		(unsigned long long)se->edit_seq, (unsigned long long)se->resets,
+		(unsigned long long)se->edit_seq, (unsigned long long)se->resets, se->weight,
 		rd_display_name(se->display), se->exposure_stops, se->error);
 	for (int i = 0; i < se->nsubs && k < cap; i++) {
 		struct rd_ws_conn_stats st;
@@ -1120,6 +1133,15 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 		}
 	}
 	se->cam_snap = se->scene->camera;
+	se->weight = 1;
+	const cJSON *wt = cJSON_GetObjectItemCaseSensitive(j, "weight");
+	if (wt && (!cJSON_IsNumber(wt) || wt->valuedouble < 1 || wt->valuedouble > 16 ||
+		   wt->valuedouble != floor(wt->valuedouble))) {
+		rd_http_respond_error(res, 400, "bad_request", "weight: an integer 1..16");
+		goto fail;
+	}
+	if (wt)
+		se->weight = wt->valueint;
 	se->created = rd_time_now();
 	random_hex(se->id, 12);
 	random_hex(se->token, 32);

@@ -177,6 +177,22 @@ st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "material", 
 check("unknown_material_refused", st == 400 and e["code"] == "bad_edit", e)
 http("DELETE", "/api/v1/sessions/" + lid, token=ltok)
 
+# weighted round-robin: a session of weight 3 gets about 3x the ticks of
+# one of weight 1 (same size, both rendering; bounds 2..4.5 for noise)
+st, wa, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 48, "height": 32, "weight": 3})
+st, wb, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 48, "height": 32})
+a0 = http("GET", "/api/v1/sessions/" + wa["id"], token=wa["token"])[1]["ticks"]
+b0 = http("GET", "/api/v1/sessions/" + wb["id"], token=wb["token"])[1]["ticks"]
+time.sleep(1.0)
+a1 = http("GET", "/api/v1/sessions/" + wa["id"], token=wa["token"])[1]
+b1 = http("GET", "/api/v1/sessions/" + wb["id"], token=wb["token"])[1]
+ratio = (a1["ticks"] - a0) / max(1, b1["ticks"] - b0)
+check("weighted_round_robin", a1["weight"] == 3 and 2.0 <= ratio <= 4.5, ratio)
+st, e, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "weight": 99})
+check("weight_range", st == 400 and e["code"] == "bad_request", e)
+http("DELETE", "/api/v1/sessions/" + wa["id"], token=wa["token"])
+http("DELETE", "/api/v1/sessions/" + wb["id"], token=wb["token"])
+
 # stop targets, history, histogram, resize
 st, t1, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 48, "height": 32})
 tid, ttok = t1["id"], t1["token"]
