@@ -89,6 +89,20 @@ for name, b, want_st, want_code in bad_cases:
     check("create_" + name, st == want_st and isinstance(body, dict) and body.get("code") == want_code
           and body.get("type") == "error", (st, body))
 
+# a body over the 8 MiB cap: 413, and the daemon goes on
+st, body, _ = http("POST", "/api/v1/sessions", b"{" + b" " * (9 << 20) + b"}")
+check("body_cap_413", st == 413 and body.get("code") == "too_large", (st, body if isinstance(body, dict) else "..."))
+# the session cap (8 by default): the ninth answers 503 too_many_sessions
+extra = []
+for _ in range(12):
+    st, b, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 16, "height": 16})
+    if st == 201:
+        extra.append(b)
+    else:
+        break
+check("session_cap", len(extra) == 7 and st == 503 and b.get("code") == "too_many_sessions", (len(extra), st))
+for b in extra:
+    http("DELETE", "/api/v1/sessions/" + b["id"], token=b["token"])
 st, body, _ = http("GET", "/api/v1/sessions/" + sid)
 check("no_token_401", st == 401 and body.get("code") == "no_token", (st, body))
 st, body, _ = http("GET", "/api/v1/sessions/" + sid, token="0" * 32)
