@@ -55,6 +55,9 @@ static const char usage_text[] =
 	"  --blue-fix F         blend in ACES's blue-light artifact fix LMT, 0..1\n"
 	"  --bloom I            bloom the PNG with intensity I (threshold from the EV100;\n"
 	"                       --bloom-radius R, a fraction of the height)\n"
+	"  --overlay UI.png     composite an RGBA8 sRGB overlay of the output size into the\n"
+	"                       PNG (over HDR: blended in AP1, Y_MAX moved toward the UI's\n"
+	"                       white, --overlay-nits N, 80..300, default 200)\n"
 	"  --debug-view V       write the PNG as a debug view: luminance (scene nits),\n"
 	"                       luminance-display (display nits), gamut (outside Rec.709\n"
 	"                       in cyan) or split (SDR left, HDR right)\n"
@@ -234,6 +237,14 @@ static int cmd_render(int argc, char **argv)
 			if (parse_double(val, 0.001, 1, &d))
 				BAD_VALUE("a fraction of the height, 0.001..1");
 			o.bloom_radius = (float)d;
+		} else if (strcmp(a, "--overlay") == 0) {
+			NEED_VALUE();
+			o.overlay = val;
+		} else if (strcmp(a, "--overlay-nits") == 0) {
+			NEED_VALUE();
+			if (parse_double(val, 80, 300, &d))
+				BAD_VALUE("the UI's white in cd/m^2, 80..300");
+			o.overlay_nits = d;
 		} else if (strcmp(a, "--debug-view") == 0) {
 			NEED_VALUE();
 			if ((o.debug_view = rd_session_debug_view_parse(val)) < 0)

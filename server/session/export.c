@@ -5,6 +5,7 @@
 
 #include "color/aces.h"
 #include "color/bloom.h"
+#include "color/color.h"
 #include "color/debugview.h"
 #include "color/frame.h"
 #include "color/hdrmeta.h"
@@ -19,6 +20,16 @@
 enum rd_status rd_session_write_png(const char *path, const float *mean, int w, int h,
 				    float display_scale, enum rd_color_space space,
 				    enum rd_display dsp, double blue_fix, struct rd_error *err)
+{
+	return rd_session_write_png_overlay(path, mean, w, h, display_scale, space, dsp, blue_fix,
+					    NULL, 0, err);
+}
+
+enum rd_status rd_session_write_png_overlay(const char *path, const float *mean, int w, int h,
+					    float display_scale, enum rd_color_space space,
+					    enum rd_display dsp, double blue_fix,
+					    const unsigned char *overlay, double overlay_nits,
+					    struct rd_error *err)
 {
 	size_t n = (size_t)w * (size_t)h;
 	struct rd_display_params dp;
@@ -43,7 +54,25 @@ enum rd_status rd_session_write_png(const char *path, const float *mean, int w, 
 	}
 	struct rd_image_view in = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, (void *)mean};
 	struct rd_image_view out = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, sig};
-	if (!(st = rd_aces_image(&aces, &in, &out, err))) {
+	if (overlay) {
+		/* the SDR overlay composited per pixel (rd_aces_apply_overlay) */
+		struct rd_aces_overlay ov;
+		if ((st = rd_aces_overlay_init(&ov, overlay_nits, 5.0, err)))
+			goto done;
+		for (size_t i = 0; i < n; i++) {
+			double pin[3] = {mean[3 * i], mean[3 * i + 1], mean[3 * i + 2]}, o[3];
+			double ui[4];
+			for (int c = 0; c < 3; c++)
+				ui[c] = rd_color_srgb_decode(overlay[4 * i + (size_t)c] / 255.0f);
+			ui[3] = overlay[4 * i + 3] / 255.0;
+			rd_aces_apply_overlay(&aces, pin, ui, &ov, o);
+			for (int c = 0; c < 3; c++)
+				sig[3 * i + (size_t)c] = (float)o[c];
+		}
+	} else {
+		st = rd_aces_image(&aces, &in, &out, err);
+	}
+	if (!st) {
 		if (!rd_display_is_ssts(dsp)) {
 			struct rd_png_hdr hdr = {0};
 			hdr.cicp = dsp == RD_DISPLAY_SDR_SRGB ? RD_PNG_CICP_SRGB
@@ -77,6 +106,7 @@ enum rd_status rd_session_write_png(const char *path, const float *mean, int w, 
 			}
 		}
 	}
+done:
 	rd_free(sig);
 	rd_free(px);
 	return st;

@@ -29,6 +29,7 @@ void rd_offline_opts_default(struct rd_offline_opts *o)
 	o->regen = RD_REGEN_SYNC;
 	o->seed = 1;
 	o->resolution_scale = 1.0;
+	o->overlay_nits = 200.0;
 	o->rr_depth = 3;
 	o->sampler = RD_SAMPLER_SOBOL;
 	o->trace_mode = RD_TRACE_PACKET8;
@@ -198,6 +199,20 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 								  (enum rd_display)o->display, o->blue_fix,
 								  err);
 				rd_free(bl);
+			} else if (o->overlay) {
+				unsigned char *ov = NULL;
+				int ow, oh;
+				if (!(st = rd_png_read_rgba8(o->overlay, &ov, &ow, &oh, err))) {
+					if (ow != w || oh != h)
+						st = rd_error_set(err, RD_ERR_USAGE, "--overlay %s: %dx%d, the "
+								  "image is %dx%d", o->overlay, ow, oh, w, h);
+					else
+						st = rd_session_write_png_overlay(
+							path, mean, w, h, display_scale, space,
+							(enum rd_display)o->display, o->blue_fix, ov,
+							o->overlay_nits, err);
+				}
+				rd_free(ov);
 			} else {
 				st = rd_session_write_png(path, mean, w, h, display_scale, space,
 							  (enum rd_display)o->display, o->blue_fix, err);

@@ -36,6 +36,8 @@ struct rd_offline_opts {
 	float bloom;        /* PNG: bloom intensity (0: off) */
 	float bloom_radius; /* fraction of the height (0: default) */
 	int debug_view;     /* PNG: RD_DEBUG_* instead of the image */
+	const char *overlay;  /* PNG: an RGBA8 PNG of the output size composited on top */
+	double overlay_nits;  /* its white, 80..300 cd/m^2 (default 200) */
 	const char *stats_path;
 	int progress;       /* 0: quiet, 1: progress on stderr */
 };
@@ -53,6 +55,15 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 enum rd_status rd_session_write_png(const char *path, const float *mean, int w, int h,
 				    float display_scale, enum rd_color_space space,
 				    enum rd_display dsp, double blue_fix, struct rd_error *err);
+
+/* The same with an SDR overlay (RGBA8 sRGB, w x h, alpha unpremultiplied)
+ * composited as the published HDR post does (rd_aces_apply_overlay; UI
+ * white at overlay_nits, 80..300, BlendPow 5); overlay NULL: none. */
+enum rd_status rd_session_write_png_overlay(const char *path, const float *mean, int w, int h,
+					    float display_scale, enum rd_color_space space,
+					    enum rd_display dsp, double blue_fix,
+					    const unsigned char *overlay, double overlay_nits,
+					    struct rd_error *err);
 
 /* Bloom on a linear mean image in place (session/export.c): threshold from
  * the EV100 display_scale stands for, 1 / (1.2 * 2^EV100); intensity and

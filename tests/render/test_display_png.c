@@ -1,6 +1,8 @@
 /* rayd render --display: the PNG carries the ACES transform of the EXR's
  * linear pixels, with the chunks its display needs (cICP; for HDR also
  * mDCv and cLLi with the light levels of the image written). */
+#include <png.h>
+
 #include "../unit/test.h"
 
 #include "color/aces.h"
@@ -96,6 +98,82 @@ static void pixels_follow_the_exr(const char *display, enum rd_display d, int bi
 	remove(png);
 }
 
+/* An RGBA8 PNG: the left half opaque black, the right half transparent. */
+static int write_overlay(const char *path, int w, int h)
+{
+	FILE *f = fopen(path, "wb");
+	png_structp p = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
+	png_infop info = p ? png_create_info_struct(p) : NULL;
+	unsigned char *row = malloc(4 * (size_t)w);
+	if (!f || !p || !info || !row || setjmp(png_jmpbuf(p))) {
+		if (f)
+			fclose(f);
+		free(row);
+		return -1;
+	}
+	png_init_io(p, f);
+	png_set_IHDR(p, info, (png_uint_32)w, (png_uint_32)h, 8, PNG_COLOR_TYPE_RGBA, PNG_INTERLACE_NONE,
+		     PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+	png_write_info(p, info);
+	for (int x = 0; x < w; x++) {
+		row[4 * x] = row[4 * x + 1] = row[4 * x + 2] = 0;
+		row[4 * x + 3] = x < w / 2 ? 255 : 0;
+	}
+	for (int y = 0; y < h; y++)
+		png_write_row(p, row);
+	png_write_end(p, info);
+	png_destroy_write_struct(&p, &info);
+	fclose(f);
+	free(row);
+	return 0;
+}
+
+/* --overlay over HDR10: under the opaque black half the image is black
+ * (PQ of 0), under the transparent half it is the plain image's. */
+static void overlay_over_hdr(void)
+{
+	const char *ov = "build/test_overlay_ui.png", *a = "build/test_overlay_a.png",
+		   *b = "build/test_overlay_b.png";
+	uint16_t *pa = NULL, *pb = NULL;
+	int w, h, w2, h2;
+	struct rd_error err;
+	char cmd[512];
+	CHECK(write_overlay(ov, 48, 48) == 0);
+	snprintf(cmd, sizeof(cmd), "./build/rayd render builtin:cornell --width 48 --height 48 --spp 4 "
+		 "--quiet --exposure 6 --display hdr10-1000 --out %s --overlay %s", a, ov);
+	CHECK(system(cmd) == 0);
+	snprintf(cmd, sizeof(cmd), "./build/rayd render builtin:cornell --width 48 --height 48 --spp 4 "
+		 "--quiet --exposure 6 --display hdr10-1000 --out %s", b);
+	CHECK(system(cmd) == 0);
+	if (rd_png_read_rgb16(a, &pa, &w, &h, NULL, &err) || rd_png_read_rgb16(b, &pb, &w2, &h2, NULL, &err)) {
+		printf("  %s\n", err.msg);
+		CHECK(0);
+		rd_free(pa);
+		return;
+	}
+	double left = 0, right_diff = 0;
+	for (int y = 0; y < h; y++)
+		for (int x = 0; x < w; x++)
+			for (int c = 0; c < 3; c++) {
+				size_t i = 3 * ((size_t)y * w + x) + c;
+				if (x < w / 2)
+					left = fmax(left, pa[i]);
+				else
+					right_diff = fmax(right_diff, fabs((double)pa[i] - pb[i]));
+			}
+	printf("  overlay: largest code under the black half %.0f (PQ of 0 is 0); right half "
+	       "differs by %.0f codes\n", left, right_diff);
+	CHECK(left <= 1);
+	CHECK(right_diff <= 1);
+	CHECK(system("./build/rayd render builtin:cornell --width 32 --height 32 --spp 1 --quiet "
+		     "--out build/test_overlay_c.png --overlay build/test_overlay_ui.png 2>/dev/null") != 0);
+	rd_free(pa);
+	rd_free(pb);
+	remove(a);
+	remove(b);
+	remove(ov);
+}
+
 static void sdr_srgb(void) { pixels_follow_the_exr("sdr-srgb", RD_DISPLAY_SDR_SRGB, 8); }
 static void hdr10(void) { pixels_follow_the_exr("hdr10-1000", RD_DISPLAY_HDR10_1000, 16); }
 
@@ -103,5 +181,6 @@ int main(void)
 {
 	RUN(sdr_srgb);
 	RUN(hdr10);
+	RUN(overlay_over_hdr);
 	TEST_MAIN_END();
 }
