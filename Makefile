@@ -12,7 +12,7 @@ BUILD ?= build
 CC ?= cc
 SAN ?=
 
-DEB_PKGS := pkg-config libembree-dev libopenexr-dev libcjson-dev libpng-dev \
+DEB_PKGS := pkg-config chromium libembree-dev libopenexr-dev libcjson-dev libpng-dev \
             libzstd-dev zlib1g-dev libassimp-dev libstb-dev libmicrohttpd-dev \
             nettle-dev libturbojpeg0-dev curl python3-websockets python3-numpy \
             python3-zstandard python3-jsonschema node-ws

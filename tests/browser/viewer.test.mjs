@@ -1,0 +1,118 @@
+// Headless Chromium tests of the rayd web viewer. Run by tests/browser/test_browser.sh,
+// which starts the daemon and passes RAYD_URL.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { mkdirSync, writeFileSync } from 'node:fs';
+import { chromium } from 'playwright-core';
+
+const URL0 = process.env.RAYD_URL;
+const ART = process.env.ARTIFACTS || 'build/browser';
+mkdirSync(ART, { recursive: true });
+
+let browser, page;
+const consoleErrors = [];
+
+async function until(fn, what, timeout = 20000) {
+  const t0 = Date.now();
+  let last;
+  while (Date.now() - t0 < timeout) {
+    last = await fn();
+    if (last) return last;
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  throw new Error(`timed out after ${timeout} ms waiting for ${what}`);
+}
+const rayd = () => page.evaluate(() => ({
+  frames: window.rayd.frames, lastFrame: window.rayd.lastFrame,
+  status: window.rayd.status, session: window.rayd.session, errors: window.rayd.errors,
+}));
+async function status() {
+  const { session } = await rayd();
+  const r = await fetch(`${URL0}api/v1/sessions/${session.id}`,
+    { headers: { Authorization: `Bearer ${session.token}` } });
+  assert.equal(r.status, 200);
+  return r.json();
+}
+async function canvasPixels() {
+  return page.evaluate(() => {
+    const c = document.getElementById('view');
+    const gl = c.getContext('webgl2');
+    const px = new Uint8Array(c.width * c.height * 4);
+    gl.readPixels(0, 0, c.width, c.height, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    let sum = 0; for (let i = 0; i < px.length; i += 4) sum += px[i] + px[i + 1] + px[i + 2];
+    return { w: c.width, h: c.height, sum, sample: Array.from(px.subarray(0, 0)), hash: (() => {
+      let h = 2166136261; for (let i = 0; i < px.length; i++) { h ^= px[i]; h = Math.imul(h, 16777619); } return h >>> 0; })() };
+  });
+}
+
+before(async () => {
+  assert.ok(URL0, 'RAYD_URL is set');
+  browser = await chromium.launch({
+    executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+    headless: true,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--no-first-run'],
+    timeout: 20000,
+  });
+  page = await browser.newPage({ viewport: { width: 480, height: 320 } });
+  page.setDefaultTimeout(20000);
+  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+  page.on('pageerror', (e) => consoleErrors.push(`pageerror: ${e.message}`));
+});
+after(async () => { if (browser) await browser.close(); });
+
+test('page loads with no console errors', async () => {
+  await page.goto(URL0, { waitUntil: 'load', timeout: 20000 });
+  await until(async () => (await rayd()).frames > 0, 'the first frame');
+  await page.screenshot({ path: `${ART}/viewer-first.png` });
+  const r = await rayd();
+  assert.deepEqual(consoleErrors, []);
+  assert.deepEqual(r.errors, []);
+  assert.ok(r.session && r.session.id, 'a session was created');
+});
+
+test('frames arrive and the canvas changes as spp grows', async () => {
+  const f0 = (await rayd()).frames;
+  const a = await canvasPixels();
+  const spp0 = (await rayd()).lastFrame.spp_mean;
+  await page.screenshot({ path: `${ART}/viewer-spp-a.png` });
+  await until(async () => {
+    const r = await rayd();
+    return r.frames >= f0 + 3 && r.lastFrame.spp_mean >= spp0 * 2 + 1;
+  }, 'more frames with more samples');
+  const b = await canvasPixels();
+  await page.screenshot({ path: `${ART}/viewer-spp-b.png` });
+  assert.ok(a.sum > 0, 'the canvas is not black');
+  assert.notEqual(a.hash, b.hash, 'the canvas changed');
+  const lf = (await rayd()).lastFrame;
+  assert.ok(lf.width > 0 && lf.height > 0 && lf.sequence > 1);
+});
+
+test('a mouse drag sends a camera edit that frames reflect', async () => {
+  const s0 = await status();
+  const box = await page.locator('#view').boundingBox();
+  const x = box.x + box.width * 0.9, y = box.y + box.height * 0.85;
+  assert.equal(await page.evaluate(([px, py]) => document.elementFromPoint(px, py).id, [x, y]), 'view');
+  await page.mouse.move(x, y);
+  await page.mouse.down();
+  for (let i = 1; i <= 8; i++) { await page.mouse.move(x - i * 4, y - i); await page.waitForTimeout(40); }
+  await page.mouse.up();
+  const s1 = await until(async () => { const s = await status(); return s.edit_seq > s0.edit_seq && s; },
+    'the status edit_seq to grow');
+  assert.ok(s1.resets > s0.resets, 'the accumulation restarted');
+  await until(async () => (await rayd()).lastFrame.edit_seq >= s1.edit_seq, 'a frame reflecting the edit');
+  await page.screenshot({ path: `${ART}/viewer-after-drag.png` });
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('the exposure slider round-trips', async () => {
+  const s0 = await status();
+  assert.equal(s0.exposure_stops, 0);
+  await page.$eval('#exposure', (el) => { el.value = '1.5'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+  const s1 = await until(async () => { const s = await status(); return s.exposure_stops === 1.5 && s; },
+    'the status exposure_stops to become 1.5');
+  assert.equal(s1.exposure_stops, 1.5);
+  await page.screenshot({ path: `${ART}/viewer-exposure.png` });
+  writeFileSync(`${ART}/viewer-status.json`, JSON.stringify(s1, null, 2));
+  assert.deepEqual(consoleErrors, []);
+});
