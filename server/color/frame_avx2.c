@@ -68,10 +68,10 @@ TGT static inline void corner16(const uint16_t *nodes, __m256i idx, __m256 out[3
 	hi = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(hi, sh), pm); /* R4-7 G4-7 B4-7 x */
 	__m256i rb = _mm256_unpacklo_epi64(lo, hi); /* lane 0: R0-7, lane 1: B0-7 */
 	__m256i gx = _mm256_unpackhi_epi64(lo, hi); /* lane 0: G0-7 */
-	const __m256 k = _mm256_set1_ps(1.0f / 65535.0f);
-	out[0] = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(rb))), k);
-	out[1] = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(gx))), k);
-	out[2] = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_extracti128_si256(rb, 1))), k);
+	/* in code units: the caller's weights carry the 1 / 65535 */
+	out[0] = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(rb)));
+	out[1] = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(gx)));
+	out[2] = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_extracti128_si256(rb, 1)));
 }
 
 TGT static inline __m256 coord8(const struct rd_lut3d *l, __m256 v)
@@ -163,11 +163,14 @@ TGT int rd_frame__encode_avx2(const struct rd_lut3d *l, float exposure, const fl
 			corner16(l->node16, ca, ka);
 			corner16(l->node16, cb, kb);
 			corner16(l->node16, c1, k1);
+			const __m256 inv = _mm256_set1_ps(1.0f / 65535.0f);
+			__m256 v0 = _mm256_mul_ps(w0, inv), v1 = _mm256_mul_ps(w1, inv);
+			__m256 v2 = _mm256_mul_ps(w2, inv), v3 = _mm256_mul_ps(w3, inv);
 			for (int c = 0; c < 3; c++) {
-				__m256 v = _mm256_mul_ps(w0, k0[c]);
-				v = _mm256_add_ps(v, _mm256_mul_ps(w1, ka[c]));
-				v = _mm256_add_ps(v, _mm256_mul_ps(w2, kb[c]));
-				sig[c] = _mm256_add_ps(v, _mm256_mul_ps(w3, k1[c]));
+				__m256 v = _mm256_mul_ps(v0, k0[c]);
+				v = _mm256_add_ps(v, _mm256_mul_ps(v1, ka[c]));
+				v = _mm256_add_ps(v, _mm256_mul_ps(v2, kb[c]));
+				sig[c] = _mm256_add_ps(v, _mm256_mul_ps(v3, k1[c]));
 			}
 		} else {
 			for (int c = 0; c < 3; c++) {
