@@ -116,3 +116,14 @@ test('the exposure slider round-trips', async () => {
   writeFileSync(`${ART}/viewer-status.json`, JSON.stringify(s1, null, 2));
   assert.deepEqual(consoleErrors, []);
 });
+
+test('the viewer reconnects to the same session after the socket drops', async () => {
+  const r0 = await page.evaluate(() => ({ connects: window.rayd.connects, id: window.rayd.session.id }));
+  await page.evaluate(() => window.rayd.ws.close(4000, 'test drop'));
+  await until(async () => (await page.evaluate(() => window.rayd.connects)) > r0.connects, 'a reconnect');
+  const f0 = (await rayd()).frames;
+  await until(async () => (await rayd()).frames > f0 + 2, 'frames after the reconnect');
+  const r1 = await rayd();
+  assert.equal(r1.session.id, r0.id, 'the same session');
+  assert.deepEqual(consoleErrors, []);
+});
