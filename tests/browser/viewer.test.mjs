@@ -127,3 +127,13 @@ test('the viewer reconnects to the same session after the socket drops', async (
   assert.equal(r1.session.id, r0.id, 'the same session');
   assert.deepEqual(consoleErrors, []);
 });
+
+test('daemon errors are shown in plain words', async () => {
+  await page.evaluate(() => window.rayd.sendEdit({ type: 'no_such_edit' }));
+  const text = await until(async () => page.evaluate(() => {
+    const e = document.getElementById('error');
+    return !e.hidden && e.textContent;
+  }), 'the error element to show');
+  assert.match(text, /bad_edit/);
+  await page.screenshot({ path: `${ART}/viewer-error.png` });
+});
