@@ -132,7 +132,10 @@ function draw(h, pixels) {
   const s = Math.min(cw / h.width, ch / h.height);
   const vw = Math.round(h.width * s), vh = Math.round(h.height * s);
   gl.viewport(0, 0, cw, ch); gl.clear(gl.COLOR_BUFFER_BIT);
-  gl.viewport((cw - vw) >> 1, (ch - vh) >> 1, vw, vh);
+  const ox = (cw - vw) >> 1, oy = (ch - vh) >> 1;
+  gl.viewport(ox, oy, vw, vh);
+  // where the image lies, in canvas pixels from the top-left (for the probe)
+  rayd.layout = { ox, oy, top: ch - oy - vh, vw, vh, cw, ch, width: h.width, height: h.height };
   gl.useProgram(prog);
   gl.drawArrays(gl.TRIANGLES, 0, 3);
 }
@@ -194,7 +197,7 @@ function connect() {
     if (typeof ev.data !== 'string') { onFrame(ev.data); return; }
     let m; try { m = JSON.parse(ev.data); } catch { return; }
     if (m.type === 'error') showError(`The renderer refused a request (${m.code}): ${m.message}`);
-    else if (m.type === 'ack') rayd.acks++;
+    else if (m.type === 'ack') { rayd.acks++; rayd.lastAck = m; }
   };
   s.onclose = (ev) => {
     if (ws !== s) return;
@@ -280,7 +283,7 @@ function flushCamera() {
 const pointers = new Map();
 canvas.addEventListener('pointerdown', (e) => {
   canvas.setPointerCapture(e.pointerId);
-  pointers.set(e.pointerId, { x: e.clientX, y: e.clientY });
+  pointers.set(e.pointerId, { x: e.clientX, y: e.clientY, x0: e.clientX, y0: e.clientY, t0: performance.now() });
   canvas.classList.add('dragging');
 });
 canvas.addEventListener('pointermove', (e) => {
@@ -295,11 +298,19 @@ canvas.addEventListener('pointermove', (e) => {
     if (d0 > 0 && d1 > 0) dolly(d0 / d1);
     return;
   }
+  if (!p.moved && Math.hypot(e.clientX - p.x0, e.clientY - p.y0) < 4) return; // still a click
+  p.moved = true;
   p.x = e.clientX; p.y = e.clientY;
   if (dx || dy) orbit(dx, dy);
 });
 const endPointer = (e) => { pointers.delete(e.pointerId); if (!pointers.size) canvas.classList.remove('dragging'); };
-canvas.addEventListener('pointerup', endPointer);
+canvas.addEventListener('pointerup', (e) => {
+  const p = pointers.get(e.pointerId);
+  const single = pointers.size === 1;
+  endPointer(e);
+  if (p && single && !p.moved && Math.hypot(e.clientX - p.x0, e.clientY - p.y0) < 4 &&
+      performance.now() - p.t0 < 800) probeAt(e.clientX, e.clientY);
+});
 canvas.addEventListener('pointercancel', endPointer);
 canvas.addEventListener('wheel', (e) => { e.preventDefault(); dolly(Math.exp(e.deltaY * 0.001)); }, { passive: false });
 
@@ -332,11 +343,194 @@ async function pollStatus() {
     $('relmse').textContent = s.relmse_estimate >= 0 ? s.relmse_estimate.toExponential(2) : 'not yet';
     $('nan').textContent = String(s.nan_inf_dropped ?? '–');
     $('editseq').textContent = String(s.edit_seq ?? '–');
+    updateProgress(s);
     if (s.last_edit_error) showError(`An edit could not be applied: ${s.last_edit_error}`);
   } catch (e) {
     if (e.status) rayd.statusError = e.message; // the socket's reconnect logic reports loss
   }
 }
+
+// ---------- progress toward the target ----------
+function fmtSeconds(t) {
+  if (!(t >= 0) || !isFinite(t)) return '–';
+  if (t < 60) return `${t.toFixed(1)} s`;
+  if (t < 3600) return `${Math.floor(t / 60)} min ${Math.round(t % 60)} s`;
+  return `${(t / 3600).toFixed(1)} h`;
+}
+function updateProgress(s) {
+  const parts = [];
+  let frac = -1, eta = -1;
+  const mean = s.spp ? s.spp.mean : 0;
+  if (s.target_spp > 0) {
+    frac = Math.max(frac, mean / s.target_spp); parts.push(`${s.target_spp} spp`);
+    if (s.seconds > 0 && mean > 0) eta = Math.max(0, (s.target_spp - mean) * s.seconds / mean);
+  }
+  if (s.target_error > 0) {
+    // relMSE falls as 1/time: the fraction of the time to the target is target / estimate
+    if (s.relmse_estimate > 0) frac = Math.max(frac, s.target_error / s.relmse_estimate);
+    parts.push(`relMSE ${s.target_error.toExponential(1)}`);
+  }
+  if (s.target_seconds > 0) { frac = Math.max(frac, s.seconds / s.target_seconds); parts.push(`${s.target_seconds} s`); }
+  if (s.done) frac = 1;
+  frac = frac < 0 ? 0 : Math.min(1, frac);
+  const pct = Math.round(frac * 100);
+  rayd.progress = parts.length ? pct : null;
+  $('progress-fill').style.width = `${parts.length ? pct : 0}%`;
+  $('progress').setAttribute('aria-valuenow', String(parts.length ? pct : 0));
+  $('progress-text').textContent = parts.length
+    ? `${pct} %${s.done ? ' done' : ''} (target ${parts.join(', ')})` : 'no target';
+  const p = s.predicted_seconds_to_target;
+  if (s.done) $('predicted').textContent = 'reached';
+  else if (typeof p === 'number' && p >= 0) $('predicted').textContent = fmtSeconds(p);
+  else if (eta >= 0) $('predicted').textContent = `≈ ${fmtSeconds(eta)} (spp rate)`;
+  else $('predicted').textContent = parts.length ? 'not yet known' : 'no target';
+}
+$('target-set').addEventListener('click', () => {
+  const v = Number($('target-value').value);
+  if (!(v >= 0) || !isFinite(v)) { showError('The target must be a number of at least 0.'); return; }
+  const kind = $('target-kind').value;
+  sendEdit(kind === 'spp' ? { type: 'target', spp: Math.round(v) } : { type: 'target', error: v });
+});
+$('target-clear').addEventListener('click', () => sendEdit({ type: 'target', spp: 0, error: 0, seconds: 0 }));
+$('target-kind').addEventListener('change', () => {
+  $('target-value').value = $('target-kind').value === 'spp' ? '256' : '0.001';
+});
+
+// ---------- plots (2D canvas) ----------
+function plotSetup(c) {
+  const ctx = c.getContext('2d');
+  ctx.fillStyle = '#000'; ctx.fillRect(0, 0, c.width, c.height);
+  ctx.font = '10px system-ui, sans-serif';
+  return ctx;
+}
+function drawErrorPlot(hist) {
+  const c = $('errplot'), ctx = plotSetup(c);
+  const pts = [];
+  const n = Math.min(hist.seconds.length, hist.relmse.length);
+  for (let i = 0; i < n; i++) {
+    const t = hist.seconds[i], e = hist.relmse[i];
+    if (t > 0 && e > 0 && isFinite(t) && isFinite(e)) pts.push([Math.log10(t), Math.log10(e)]);
+  }
+  rayd.plotPoints = pts.length;
+  const L = 34, R = 6, T = 12, B = 16, W = c.width - L - R, H = c.height - T - B;
+  ctx.fillStyle = '#999';
+  ctx.fillText('relMSE vs time (log-log)', L, 10);
+  if (pts.length < 1) { ctx.fillText('waiting for samples', L + 4, T + H / 2); return; }
+  let x0 = Math.min(...pts.map((p) => p[0])), x1 = Math.max(...pts.map((p) => p[0]));
+  let y0 = Math.min(...pts.map((p) => p[1])), y1 = Math.max(...pts.map((p) => p[1]));
+  x0 = Math.floor(x0); x1 = Math.max(x0 + 1, Math.ceil(x1));
+  y0 = Math.floor(y0); y1 = Math.max(y0 + 1, Math.ceil(y1));
+  const X = (v) => L + (v - x0) / (x1 - x0) * W, Y = (v) => T + H - (v - y0) / (y1 - y0) * H;
+  ctx.strokeStyle = '#333'; ctx.lineWidth = 1; ctx.fillStyle = '#888';
+  for (let d = x0; d <= x1; d++) {
+    ctx.beginPath(); ctx.moveTo(X(d) + 0.5, T); ctx.lineTo(X(d) + 0.5, T + H); ctx.stroke();
+    ctx.fillText(d >= 0 ? `${10 ** d}s` : `1e${d}s`, X(d) - 8, c.height - 4);
+  }
+  for (let d = y0; d <= y1; d++) {
+    ctx.beginPath(); ctx.moveTo(L, Y(d) + 0.5); ctx.lineTo(L + W, Y(d) + 0.5); ctx.stroke();
+    ctx.fillText(`1e${d}`, 2, Y(d) + 3);
+  }
+  ctx.strokeStyle = '#6cf'; ctx.lineWidth = 1.5; ctx.beginPath();
+  pts.forEach(([a, b], i) => (i ? ctx.lineTo(X(a), Y(b)) : ctx.moveTo(X(a), Y(b))));
+  ctx.stroke();
+  if (pts.length === 1) { ctx.fillStyle = '#6cf'; ctx.fillRect(X(pts[0][0]) - 2, Y(pts[0][1]) - 2, 4, 4); }
+  const s = rayd.status;
+  if (s && s.target_error > 0) {
+    const ty = Math.log10(s.target_error);
+    if (ty >= y0 && ty <= y1) {
+      ctx.strokeStyle = '#c84'; ctx.setLineDash([3, 3]); ctx.beginPath();
+      ctx.moveTo(L, Y(ty)); ctx.lineTo(L + W, Y(ty)); ctx.stroke(); ctx.setLineDash([]);
+    }
+  }
+}
+function drawHistogram(hg) {
+  const c = $('histplot'), ctx = plotSetup(c);
+  const counts = hg.counts || [];
+  const L = 4, R = 4, T = 12, B = 14, W = c.width - L - R, H = c.height - T - B;
+  ctx.fillStyle = '#999';
+  ctx.fillText(`luminance (cd/m², half stops); black ${hg.black ?? 0}`, L, 10);
+  const max = Math.max(1, ...counts);
+  const bw = W / Math.max(1, counts.length);
+  ctx.fillStyle = '#ccc';
+  counts.forEach((n, i) => {
+    if (!n) return;
+    const h = Math.log1p(n) / Math.log1p(max) * H; // log counts keep small bins visible
+    ctx.fillRect(L + i * bw, T + H - h, Math.max(1, bw - 1), h);
+  });
+  ctx.fillStyle = '#888';
+  const lo = hg.log2_nits_min ?? -12, st = hg.bin_stops || 0.5;
+  for (let i = 0; i <= counts.length; i += 8) {
+    const stops = lo + i * st;
+    const nits = 2 ** stops;
+    const lab = nits >= 1 ? String(Math.round(nits)) : nits.toExponential(0);
+    ctx.fillText(lab, L + i * bw - (i ? 8 : 0), c.height - 3);
+  }
+  rayd.histogram = hg;
+}
+let plotBusy = false;
+async function pollPlots() {
+  if (plotBusy || !rayd.session) return;
+  plotBusy = true;
+  try {
+    const [hist, hg] = await Promise.all([api('GET', `${sessionPath()}/history`),
+      api('GET', `${sessionPath()}/histogram`)]);
+    rayd.history = hist;
+    drawErrorPlot(hist);
+    drawHistogram(hg);
+  } catch (e) {
+    if (e.status) rayd.statusError = e.message;
+  } finally { plotBusy = false; }
+}
+
+// ---------- pixel probe ----------
+function clientToPixel(clientX, clientY) {
+  const L = rayd.layout;
+  if (!L) return null;
+  const r = canvas.getBoundingClientRect();
+  const cx = (clientX - r.left) * (canvas.width / r.width); // CSS px -> canvas px (devicePixelRatio)
+  const cy = (clientY - r.top) * (canvas.height / r.height);
+  const u = (cx - L.ox) / L.vw, v = (cy - L.top) / L.vh; // inside the letterboxed image
+  if (u < 0 || u >= 1 || v < 0 || v >= 1) return null;
+  return [Math.min(L.width - 1, Math.floor(u * L.width)), Math.min(L.height - 1, Math.floor(v * L.height))];
+}
+rayd.clientToPixel = clientToPixel;
+const fmtN = (v) => (typeof v === 'number' && isFinite(v) ? (Math.abs(v) >= 0.01 && Math.abs(v) < 1e5 ? v.toPrecision(4) : v.toExponential(3)) : '–');
+async function probeAt(clientX, clientY) {
+  const p = clientToPixel(clientX, clientY);
+  if (!p) { $('probe-hint').textContent = 'outside the image'; return; }
+  const [x, y] = p;
+  $('probe-hint').textContent = 'probing…';
+  try {
+    const r = await api('GET', `${sessionPath()}/probe?x=${x}&y=${y}`);
+    rayd.probe = r;
+    $('probe-xy').textContent = `${x}, ${y}`;
+    $('probe-rad').textContent = (r.radiance || []).map(fmtN).join(' ') + ' nits';
+    $('probe-lum').textContent = `${fmtN(r.luminance_nits)} cd/m²`;
+    $('probe-n').textContent = String(r.samples);
+    $('probe-se').textContent = (r.standard_error || []).map(fmtN).join(' ');
+    $('probe-hint').textContent = 'click the image to read a pixel';
+  } catch (e) {
+    showError(`The pixel probe failed: ${e.message}`);
+    $('probe-hint').textContent = 'probe failed';
+  }
+}
+
+// ---------- display, bloom, debug view, bounces ----------
+$('display').addEventListener('change', () => sendEdit({ type: 'display', display: $('display').value }));
+$('debugview').addEventListener('change', () => sendEdit({ type: 'debug_view', view: $('debugview').value }));
+const bloom = $('bloom');
+let bloomTimer = null;
+bloom.addEventListener('input', () => {
+  $('bloom-out').textContent = bloom.value;
+  if (bloomTimer) return;
+  bloomTimer = setTimeout(() => { bloomTimer = null; sendEdit({ type: 'bloom', intensity: Number(bloom.value) }); }, 50);
+});
+$('render-set').addEventListener('click', () => {
+  const b = Math.round(Number($('bpt').value)), m = Math.round(Number($('maxb').value));
+  if (!(b >= 1 && b <= 64)) { showError('Bounces per tick must be 1 to 64.'); return; }
+  if (!(m >= -1 && m <= 1024)) { showError('Max bounces must be -1 (unlimited) to 1024.'); return; }
+  sendEdit({ type: 'render', bounces_per_tick: b, max_bounces: m });
+});
 
 // ---------- start ----------
 async function start() {
@@ -366,5 +560,7 @@ async function start() {
   connect();
   pollStatus();
   setInterval(pollStatus, 500);
+  pollPlots();
+  setInterval(pollPlots, 1000);
 }
 start();

@@ -137,3 +137,126 @@ test('daemon errors are shown in plain words', async () => {
   assert.match(text, /bad_edit/);
   await page.screenshot({ path: `${ART}/viewer-error.png` });
 });
+
+// ---------- progress, accuracy, probe, controls ----------
+const plotInfo = (id) => page.evaluate((cid) => {
+  const c = document.getElementById(cid);
+  const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+  let lit = 0, line = 0;
+  for (let i = 0; i < d.length; i += 4) {
+    if (d[i] + d[i + 1] + d[i + 2] > 30) lit++;
+    if (Math.abs(d[i] - 0x66) < 40 && Math.abs(d[i + 1] - 0xcc) < 40 && d[i + 2] > 200) line++;
+  }
+  return { lit, line, points: window.rayd.plotPoints || 0 };
+}, id);
+async function openBox(id) { await page.evaluate((b) => { document.getElementById(b).open = true; }, id); }
+
+test('the error-vs-time plot grows and is drawn', async () => {
+  const p0 = await until(async () => { const p = await plotInfo('errplot'); return p.points >= 2 && p; },
+    'a first error plot');
+  const { session } = await rayd();
+  const hist = async () => (await (await fetch(`${URL0}api/v1/sessions/${session.id}/history`,
+    { headers: { Authorization: `Bearer ${session.token}` } })).json());
+  const h0 = await hist();
+  assert.equal(h0.seconds.length, h0.relmse.length);
+  await until(async () => (await hist()).seconds.length > h0.seconds.length + 2, 'the history to grow');
+  const p1 = await until(async () => { const p = await plotInfo('errplot'); return p.points > p0.points && p; },
+    'the plot to show more points');
+  assert.ok(p1.lit > 100, 'the plot canvas is not blank');
+  assert.ok(p1.line > 10, 'the error curve is drawn');
+  const hg = await until(async () => (await plotInfo('histplot')).lit > 50 &&
+    page.evaluate(() => window.rayd.histogram), 'the histogram');
+  assert.equal(hg.counts.length, 64);
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('a click on the image probes a pixel', async () => {
+  const box = await page.locator('#view').boundingBox();
+  const x = box.x + box.width * 0.75, y = box.y + box.height * 0.5;
+  assert.equal(await page.evaluate(([px, py]) => document.elementFromPoint(px, py).id, [x, y]), 'view');
+  const s0 = await status();
+  await page.mouse.click(x, y);
+  const pr = await until(async () => page.evaluate(() => window.rayd.probe), 'a probe answer', 10000);
+  assert.equal(pr.radiance.length, 3);
+  assert.ok(pr.samples > 0, 'samples > 0');
+  assert.ok(pr.luminance_nits >= 0);
+  const px = await page.evaluate(([cx, cy]) => window.rayd.clientToPixel(cx, cy), [x, y]);
+  assert.deepEqual([pr.x, pr.y], px, 'the probed pixel is the one under the pointer');
+  const lf = (await rayd()).lastFrame;
+  assert.ok(Math.abs(px[0] - 0.75 * lf.width) <= 2 && Math.abs(px[1] - 0.5 * lf.height) <= 2);
+  assert.equal(await page.$eval('#probe-n', (e) => e.textContent), String(pr.samples));
+  assert.match(await page.$eval('#probe-rad', (e) => e.textContent), /nits/);
+  const s1 = await status();
+  assert.equal(s1.edit_seq, s0.edit_seq, 'a click is not a camera drag');
+  await page.screenshot({ path: `${ART}/viewer-probe.png` });
+  assert.deepEqual(consoleErrors, []);
+});
+
+async function lastAckAtLeast(n) {
+  return until(async () => page.evaluate((k) => window.rayd.acks >= k && window.rayd.lastAck, n), 'an ack');
+}
+// the bottom row of the letterboxed image, at the centre of legend band k of 13
+const legendPixel = (k) => page.evaluate((band) => {
+  const L = window.rayd.layout, c = document.getElementById('view'), gl = c.getContext('webgl2');
+  const px = new Uint8Array(4);
+  gl.readPixels(L.ox + Math.floor(L.vw * (band + 0.5) / 13), L.oy + 1, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  return Array.from(px.subarray(0, 3));
+}, k);
+const near = (a, b, tol = 16) => a.every((v, i) => Math.abs(v - b[i]) <= tol);
+
+test('the debug-view selector shows the luminance legend', async () => {
+  await openBox('controls-box');
+  const acks = await page.evaluate(() => window.rayd.acks);
+  await page.selectOption('#debugview', 'luminance');
+  const ack = await lastAckAtLeast(acks + 1);
+  await until(async () => (await rayd()).lastFrame.edit_seq >= ack.edit_seq, 'a frame in the luminance view');
+  await until(async () => near(await legendPixel(2), [0, 0, 200]) && near(await legendPixel(5), [0, 190, 0]),
+    'the legend strip (blue 0.01 band, green 10 band) at the bottom', 5000);
+  await page.screenshot({ path: `${ART}/viewer-debug-luminance.png` });
+  const acks2 = await page.evaluate(() => window.rayd.acks);
+  await page.selectOption('#debugview', 'none');
+  const ack2 = await lastAckAtLeast(acks2 + 1);
+  await until(async () => (await rayd()).lastFrame.edit_seq >= ack2.edit_seq, 'a frame in the normal view');
+  await until(async () => !(near(await legendPixel(2), [0, 0, 200]) && near(await legendPixel(5), [0, 190, 0])),
+    'the legend to go away', 5000);
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('the display, bloom and bounces controls round-trip', async () => {
+  await openBox('controls-box');
+  await page.selectOption('#display', 'sdr-rec709');
+  await until(async () => (await status()).display === 'sdr-rec709', 'the status display to become sdr-rec709');
+  await page.selectOption('#display', 'sdr-srgb');
+  await until(async () => (await status()).display === 'sdr-srgb', 'the display back to sdr-srgb');
+  let acks = await page.evaluate(() => window.rayd.acks);
+  await page.$eval('#bloom', (el) => { el.value = '2'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+  await lastAckAtLeast(acks + 1);
+  const s0 = await status();
+  acks = await page.evaluate(() => window.rayd.acks);
+  await page.fill('#bpt', '2'); await page.fill('#maxb', '6');
+  await page.click('#render-set');
+  await lastAckAtLeast(acks + 1);
+  const s1 = await until(async () => { const s = await status(); return s.resets > s0.resets && s; },
+    'the render edit to reset the accumulation');
+  assert.equal(s1.last_edit_error, '');
+  await page.$eval('#bloom', (el) => { el.value = '0'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('an spp target makes the session done and the progress bar full', async () => {
+  const s0 = await until(async () => { const s = await status(); return s.spp.mean >= 1 && s; }, 'some samples');
+  assert.equal(s0.done, false);
+  const target = Math.ceil(s0.spp.mean) + 4;
+  await page.selectOption('#target-kind', 'spp');
+  await page.fill('#target-value', String(target));
+  await page.click('#target-set');
+  const s1 = await until(async () => { const s = await status(); return s.done && s; }, 'status.done', 20000);
+  assert.equal(s1.target_spp, target);
+  await until(async () => page.evaluate(() => window.rayd.progress === 100 &&
+    document.getElementById('progress-fill').style.width === '100%'), 'the progress bar at 100 %');
+  assert.match(await page.$eval('#progress-text', (e) => e.textContent), /100 %/);
+  await page.screenshot({ path: `${ART}/viewer-target-done.png` });
+  await page.click('#target-clear');
+  await until(async () => !(await status()).done, 'the target cleared');
+  assert.deepEqual(consoleErrors, []);
+});
