@@ -515,6 +515,13 @@ async function probeAt(clientX, clientY) {
   }
 }
 
+// ---------- panel collapse ----------
+$('panel-toggle').addEventListener('click', () => {
+  const c = $('panel').classList.toggle('collapsed');
+  $('panel-toggle').textContent = c ? 'show' : 'hide';
+  $('panel-toggle').setAttribute('aria-expanded', String(!c));
+});
+
 // ---------- display, bloom, debug view, bounces ----------
 $('display').addEventListener('change', () => sendEdit({ type: 'display', display: $('display').value }));
 $('debugview').addEventListener('change', () => sendEdit({ type: 'debug_view', view: $('debugview').value }));

@@ -260,3 +260,15 @@ test('an spp target makes the session done and the progress bar full', async () 
   await until(async () => !(await status()).done, 'the target cleared');
   assert.deepEqual(consoleErrors, []);
 });
+
+test('the panel collapses and expands', async () => {
+  const h0 = (await page.locator('#panel').boundingBox()).height;
+  await page.click('#panel-toggle');
+  assert.equal(await page.isVisible('#status'), false);
+  assert.equal(await page.isVisible('#errplot'), false);
+  const h1 = (await page.locator('#panel').boundingBox()).height;
+  assert.ok(h1 < h0 / 2, `the collapsed panel is small (${h1} < ${h0} / 2)`);
+  await page.click('#panel-toggle');
+  assert.equal(await page.isVisible('#status'), true);
+  assert.deepEqual(consoleErrors, []);
+});
