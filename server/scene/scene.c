@@ -3,6 +3,7 @@
 #include "scene.h"
 
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -557,6 +558,7 @@ void rd_scene_destroy(struct rd_scene *s)
 	rd_free(s->tri_normal);
 	rd_free(s->tri_uv_scale);
 	rd_aligned_free(s->tri_shade);
+	rd_free(s->objects);
 	rd_free(s->materials);
 	rd_free(s->lights);
 	rd_free(s->light_cdf);
@@ -690,4 +692,57 @@ int rd_scene_material_emission_scale(struct rd_scene *s, size_t m, float k)
 	}
 	rd_scene_light_cdf_refresh(s);
 	return n;
+}
+
+enum rd_status rd_scene_builder_add_object(struct rd_scene_builder *b, const char *name,
+					   size_t first, size_t count, struct rd_error *err)
+{
+	struct rd_scene *s = b->scene;
+	struct rd_object *o;
+	if (!count)
+		return RD_OK;
+	o = rd_realloc(s->objects, (s->nobjects + 1) * sizeof(*o));
+	if (!o)
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory naming objects");
+	s->objects = o;
+	o = &s->objects[s->nobjects++];
+	snprintf(o->name, sizeof(o->name), "%s", name);
+	o->first = (uint32_t)first;
+	o->count = (uint32_t)count;
+	return RD_OK;
+}
+
+void rd_scene_object_translate(const struct rd_scene *s, size_t oi, rd_vec3 t, float *pos)
+{
+	const struct rd_object *o = &s->objects[oi];
+	/* a vertex shared by two of the object's triangles moves once: the
+	 * object's vertices are a contiguous block (the builder appends them)
+	 * from its lowest index to its highest */
+	uint32_t lo = UINT32_MAX, hi = 0;
+	for (uint32_t k = o->first; k < o->first + o->count; k++)
+		for (int c = 0; c < 3; c++) {
+			uint32_t v = s->indices[3 * (size_t)k + (size_t)c];
+			lo = v < lo ? v : lo;
+			hi = v > hi ? v : hi;
+		}
+	for (uint32_t v = lo; v <= hi && lo != UINT32_MAX; v++) {
+		pos[3 * (size_t)v] += t.x;
+		pos[3 * (size_t)v + 1] += t.y;
+		pos[3 * (size_t)v + 2] += t.z;
+	}
+}
+
+void rd_scene_object_moved(struct rd_scene *s, size_t oi, rd_vec3 t)
+{
+	const struct rd_object *o = &s->objects[oi];
+	for (size_t i = 0; i < s->nlights; i++) {
+		struct rd_light *l = &s->lights[i];
+		if ((l->kind == RD_LIGHT_RECT || l->kind == RD_LIGHT_TRIANGLE) && l->tri >= o->first &&
+		    l->tri < o->first + o->count) {
+			l->p = rd_v3_add(l->p, t);
+			l->c = rd_v3_add(l->c, t);
+		}
+	}
+	s->bounds_min = rd_v3_add(s->bounds_min, rd_v3(fminf(t.x, 0), fminf(t.y, 0), fminf(t.z, 0)));
+	s->bounds_max = rd_v3_add(s->bounds_max, rd_v3(fmaxf(t.x, 0), fmaxf(t.y, 0), fmaxf(t.z, 0)));
 }

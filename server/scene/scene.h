@@ -77,6 +77,12 @@ struct rd_texture {
 	size_t level_off[RD_TEX_MAX_LEVELS];
 };
 
+/* A named range of triangles. */
+struct rd_object {
+	char name[64];
+	uint32_t first, count;
+};
+
 /* Per-triangle flags: which vertex attributes the triangle's vertices carry. */
 enum { RD_TRI_NORMALS = 1u << 0, RD_TRI_UVS = 1u << 1, RD_TRI_TANGENTS = 1u << 2,
        RD_TRI_ALPHA = 1u << 3 /* tri_shade only: its material is cut out or blended */ };
@@ -181,6 +187,11 @@ struct rd_scene {
 
 	size_t ntextures;
 	struct rd_texture *textures;
+
+	/* named triangle ranges (JSON shapes, models, geometry lights) that
+	 * geometry edits address; each owns its vertices */
+	size_t nobjects;
+	struct rd_object *objects;
 
 	size_t nlights;
 	struct rd_light *lights;
@@ -297,6 +308,16 @@ enum rd_status rd_scene_builder_add_quad(struct rd_scene_builder *b, const rd_ve
 					 uint32_t material, struct rd_error *err);
 /* Adds an analytic light (POINT, SPOT, SPHERE, SUN), checked: RD_ERR_INPUT
  * for a non-finite or negative value, a zero direction, more than 8 suns. */
+/* Names triangles [first, first + count) as an object. */
+enum rd_status rd_scene_builder_add_object(struct rd_scene_builder *b, const char *name,
+					   size_t first, size_t count, struct rd_error *err);
+
+/* Moves object o's vertices by t in the positions array pos (the scene's
+ * or a copy of it, nvertices * 3 floats); each vertex once. */
+void rd_scene_object_translate(const struct rd_scene *s, size_t o, rd_vec3 t, float *pos);
+/* After object o moved by t: its emitting triangles' lights move too. */
+void rd_scene_object_moved(struct rd_scene *s, size_t o, rd_vec3 t);
+
 enum rd_status rd_scene_builder_add_light(struct rd_scene_builder *b, const struct rd_light *l,
 					  struct rd_error *err);
 /* Validates, builds the light list from emitting triangles and hands the

@@ -1006,9 +1006,20 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 		goto out;
 	}
 	int i = 0;
-	for (const cJSON *sh = it ? it->child : NULL; sh; sh = sh->next, i++)
+	for (const cJSON *sh = it ? it->child : NULL; sh; sh = sh->next, i++) {
+		size_t t0 = p.b.scene->ntriangles;
+		char oname[64];
+		const cJSON *nm = cJSON_IsObject(sh) ? cJSON_GetObjectItemCaseSensitive(sh, "name") : NULL;
 		if ((st = parse_shape(&p, sh, i)))
 			goto out;
+		/* geometry edits address a shape by its name, else shapes[i] */
+		if (cJSON_IsString(nm))
+			snprintf(oname, sizeof(oname), "%.63s", nm->valuestring);
+		else
+			snprintf(oname, sizeof(oname), "shapes[%d]", i);
+		if ((st = rd_scene_builder_add_object(&p.b, oname, t0, p.b.scene->ntriangles - t0, p.err)))
+			goto out;
+	}
 
 	/* Models after the materials they may be given */
 	it = cJSON_GetObjectItemCaseSensitive(root, "models");
@@ -1017,9 +1028,15 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 		goto out;
 	}
 	i = 0;
-	for (const cJSON *m = it ? it->child : NULL; m; m = m->next, i++)
+	for (const cJSON *m = it ? it->child : NULL; m; m = m->next, i++) {
+		size_t t0 = p.b.scene->ntriangles;
+		char oname[64];
 		if ((st = parse_model(&p, m, i)))
 			goto out;
+		snprintf(oname, sizeof(oname), "models[%d]", i);
+		if ((st = rd_scene_builder_add_object(&p.b, oname, t0, p.b.scene->ntriangles - t0, p.err)))
+			goto out;
+	}
 
 	it = cJSON_GetObjectItemCaseSensitive(root, "lights");
 	if (it && !cJSON_IsArray(it)) {
@@ -1027,9 +1044,20 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 		goto out;
 	}
 	i = 0;
-	for (const cJSON *l = it ? it->child : NULL; l; l = l->next, i++)
+	for (const cJSON *l = it ? it->child : NULL; l; l = l->next, i++) {
+		size_t t0 = p.b.scene->ntriangles;
+		char oname[64];
 		if ((st = parse_light(&p, l, i)))
 			goto out;
+		/* a light that is geometry (quad, triangle) is an object too */
+		const cJSON *nm = cJSON_IsObject(l) ? cJSON_GetObjectItemCaseSensitive(l, "name") : NULL;
+		if (cJSON_IsString(nm))
+			snprintf(oname, sizeof(oname), "%.63s", nm->valuestring);
+		else
+			snprintf(oname, sizeof(oname), "lights[%d]", i);
+		if ((st = rd_scene_builder_add_object(&p.b, oname, t0, p.b.scene->ntriangles - t0, p.err)))
+			goto out;
+	}
 
 	if (p.b.scene->ntriangles == 0) {
 		st = fail(&p, "shapes", "", "the scene has no geometry");

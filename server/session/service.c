@@ -101,6 +101,12 @@ struct session {
 	uint64_t edit_seq; /* the last edit applied */
 	uint64_t edit_seq_queued; /* emu: edits taken off the queue so far */
 	struct rd_camera cam_snap; /* emu: the camera after the last edits, for checks */
+	/* geometry edits: built off the tick path (a net worker), swapped in
+	 * by the scheduler. geo_mu serialises builds; geo_pos is the newest
+	 * geometry (builder-owned); ready (emu) a built swap not yet taken */
+	pthread_mutex_t geo_mu;
+	float *geo_pos;
+	struct geo_swap *ready;
 	const struct rd_scene *scene_ro; /* for checks: names, kinds and counts never change */
 	uint64_t resets;
 	float *mean;
@@ -108,6 +114,15 @@ struct session {
 	int nsubs;
 	struct lut_slot luts[LUT_SLOTS];
 	char error[256]; /* the last edit's error, for the status */
+};
+
+#define GEO_MOVES 8
+struct geo_swap {
+	float *positions;         /* the new vertex positions (taken by the scene) */
+	struct rd_accel *accel;   /* their BVH */
+	int nmoves;               /* the moves it holds (an untaken swap's too) */
+	size_t object[GEO_MOVES];
+	rd_vec3 t[GEO_MOVES];
 };
 
 struct rd_service {
@@ -179,6 +194,13 @@ static void session_free(struct session *se)
 	rd_free(se->mean);
 	pthread_mutex_destroy(&se->mu);
 	pthread_mutex_destroy(&se->emu);
+	pthread_mutex_destroy(&se->geo_mu);
+	rd_free(se->geo_pos);
+	if (se->ready) {
+		rd_free(se->ready->positions);
+		rd_accel_release(se->ready->accel);
+		rd_free(se->ready);
+	}
 	rd_free(se);
 }
 
@@ -482,6 +504,61 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 				se->preview = np;
 			}
 		}
+		reset = 1;
+	} else if (strcmp(type->valuestring, "object") == 0) {
+		/* checked here, built by geometry_edit, swapped in as "_swap" */
+		const cJSON *id = cJSON_GetObjectItemCaseSensitive(j, "id");
+		rd_vec3 t;
+		const struct rd_scene *scn = dry ? se->scene_ro : se->scene;
+		long oi = -1;
+		for (size_t k = 0; cJSON_IsString(id) && k < scn->nobjects; k++)
+			if (!strcmp(scn->objects[k].name, id->valuestring))
+				oi = (long)k;
+		if (oi < 0 || get_vec3(j, "translate", &t) != 1) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: id: an object of the scene "
+				 "listing; translate: 3 finite numbers");
+			goto out;
+		}
+		if (dry)
+			goto ok;
+		snprintf(se->error, sizeof(se->error), "bad_edit: object edits go through POST /edits");
+		goto out;
+	} else if (strcmp(type->valuestring, "_swap") == 0) {
+		if (dry) { /* internal: never from a client */
+			snprintf(se->error, sizeof(se->error), "bad_edit: unknown edit type '_swap'");
+			goto out;
+		}
+		pthread_mutex_lock(&se->emu);
+		struct geo_swap *g = se->ready;
+		se->ready = NULL;
+		pthread_mutex_unlock(&se->emu);
+		if (!g)
+			goto ok;
+		/* the swap: new positions and BVH, the moved lights, new renderers
+		 * holding the new BVH; the old BVH goes when its last holder lets
+		 * go (Embree must not re-commit a scene others trace) */
+		rd_free(se->scene->positions);
+		se->scene->positions = g->positions;
+		for (int k = 0; k < g->nmoves; k++)
+			rd_scene_object_moved(se->scene, g->object[k], g->t[k]);
+		rd_accel_release(se->accel);
+		se->accel = g->accel;
+		struct rd_renderer *nr = NULL, *np = NULL;
+		struct rd_error err;
+		if (rd_renderer_create(&nr, se->scene, se->accel, &se->set, &err) == RD_OK) {
+			rd_renderer_destroy(se->r);
+			se->r = nr;
+		}
+		if (se->preview) {
+			struct rd_render_settings ps = se->set;
+			ps.width = rd_upscale_size(se->set.width, RD_INTERACT_SCALE);
+			ps.height = rd_upscale_size(se->set.height, RD_INTERACT_SCALE);
+			if (rd_renderer_create(&np, se->scene, se->accel, &ps, &err) == RD_OK) {
+				rd_renderer_destroy(se->preview);
+				se->preview = np;
+			}
+		}
+		rd_free(g);
 		reset = 1;
 	} else if (strcmp(type->valuestring, "weight") == 0) {
 		const cJSON *wt = cJSON_GetObjectItemCaseSensitive(j, "weight");
@@ -1082,6 +1159,7 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 	}
 	pthread_mutex_init(&se->mu, NULL);
 	pthread_mutex_init(&se->emu, NULL);
+	pthread_mutex_init(&se->geo_mu, NULL);
 	se->refs = 1;
 	st = load_scene(s, scene, &se->scene, &err);
 	cJSON_Delete(def);
@@ -1256,6 +1334,90 @@ static void probe(struct session *se, const struct rd_http_request *req,
 	rd_http_respond_json(res, 200, out);
 }
 
+/* A geometry edit on a net worker: the object's vertices moved in the
+ * builder's copy of the geometry, a new BVH built from it while the
+ * session keeps rendering the old one, then a "_swap" edit queued for the
+ * scheduler. Returns the swap's edit sequence, or 0 with *why set. */
+static uint64_t geometry_edit(struct rd_service *s, struct session *se, const char *text,
+			      const char **why)
+{
+	cJSON *j = cJSON_Parse(text);
+	const cJSON *id = j ? cJSON_GetObjectItemCaseSensitive(j, "id") : NULL;
+	rd_vec3 t;
+	uint64_t seq = 0;
+	struct rd_error err;
+	*why = "internal";
+	get_vec3(j, "translate", &t);
+	pthread_mutex_lock(&se->geo_mu);
+	const struct rd_scene *scn = se->scene; /* geometry fields: only swaps change them */
+	size_t n3 = 3 * scn->nvertices;
+	long oi = -1;
+	for (size_t k = 0; cJSON_IsString(id) && k < scn->nobjects; k++)
+		if (!strcmp(scn->objects[k].name, id->valuestring))
+			oi = (long)k;
+	if (oi < 0)
+		goto out;
+	if (!se->geo_pos) {
+		lock_for_handler(se);
+		se->geo_pos = rd_malloc(n3 * sizeof(float));
+		if (se->geo_pos)
+			memcpy(se->geo_pos, scn->positions, n3 * sizeof(float));
+		pthread_mutex_unlock(&se->mu);
+		if (!se->geo_pos)
+			goto out;
+	}
+	rd_scene_object_translate(scn, (size_t)oi, t, se->geo_pos);
+	struct geo_swap *g = rd_calloc(1, sizeof(*g));
+	float *pos = rd_malloc(n3 * sizeof(float));
+	if (!g || !pos) {
+		rd_free(g);
+		rd_free(pos);
+		goto out;
+	}
+	memcpy(pos, se->geo_pos, n3 * sizeof(float));
+	/* the BVH of the new positions: a shallow view of the scene, whose
+	 * other fields accel.c only reads */
+	struct rd_scene view = *scn;
+	view.positions = pos;
+	if (rd_accel_build(s->dev, &view, &g->accel, &err) != RD_OK) {
+		rd_free(g);
+		rd_free(pos);
+		goto out;
+	}
+	g->positions = pos;
+	pthread_mutex_lock(&se->emu);
+	if (se->ready) { /* an older build not yet taken: this one holds its geometry */
+		if (se->ready->nmoves >= GEO_MOVES) {
+			pthread_mutex_unlock(&se->emu);
+			rd_accel_release(g->accel);
+			rd_free(pos);
+			rd_free(g);
+			/* undo this move in the builder's geometry */
+			rd_scene_object_translate(scn, (size_t)oi, rd_v3(-t.x, -t.y, -t.z), se->geo_pos);
+			*why = "too_many_edits";
+			goto out;
+		}
+		g->nmoves = se->ready->nmoves;
+		memcpy(g->object, se->ready->object, sizeof(g->object));
+		memcpy(g->t, se->ready->t, sizeof(g->t));
+		rd_free(se->ready->positions);
+		rd_accel_release(se->ready->accel);
+		rd_free(se->ready);
+	}
+	g->object[g->nmoves] = (size_t)oi;
+	g->t[g->nmoves] = t;
+	g->nmoves++;
+	se->ready = g;
+	pthread_mutex_unlock(&se->emu);
+	seq = queue_edit(se, "{\"type\":\"_swap\"}");
+	if (!seq)
+		*why = "too_many_edits";
+out:
+	pthread_mutex_unlock(&se->geo_mu);
+	cJSON_Delete(j);
+	return seq;
+}
+
 /* A file under the web root: "/" is index.html; no "..", no escape by
  * symlinks, regular files of at most 32 MiB; the type from the extension. */
 static void serve_static(struct rd_service *s, const char *path, struct rd_http_response *res)
@@ -1381,6 +1543,18 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 		char why[256];
 		if (!cJSON_IsObject(j)) {
 			rd_http_respond_error(res, 400, "bad_json", "an edit is a JSON object");
+		} else if (check_edit(s, se, req->body, why, sizeof(why)) == 0 &&
+			   cJSON_IsString(cJSON_GetObjectItemCaseSensitive(j, "type")) &&
+			   !strcmp(cJSON_GetObjectItemCaseSensitive(j, "type")->valuestring, "object")) {
+			const char *code;
+			uint64_t seq = geometry_edit(s, se, req->body, &code);
+			char out[96];
+			snprintf(out, sizeof(out), "{\"edit_seq\":%llu}", (unsigned long long)seq);
+			if (seq)
+				rd_http_respond_json(res, 202, out);
+			else
+				rd_http_respond_error(res, strcmp(code, "too_many_edits") ? 500 : 429, code,
+						      "the geometry edit could not be built");
 		} else if (check_edit(s, se, req->body, why, sizeof(why))) {
 			rd_http_respond_error(res, 400, "bad_edit", "%s", why + (strncmp(why, "bad_edit: ", 10) ? 0 : 10));
 		} else {
@@ -1449,6 +1623,7 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 	} else if (!strcmp(rest, "scene") && !strcmp(req->method, "GET")) {
 		static const char *kinds[] = {"?", "rect", "triangle", "point", "spot", "sphere", "sun", "environment"};
 		size_t cap = 4096 + 160 * (size_t)(se->scene->nlights < 256 ? se->scene->nlights : 256) +
+			     100 * (size_t)(se->scene->nobjects < 256 ? se->scene->nobjects : 256) +
 			     96 * (size_t)(se->scene->nmaterials < 256 ? se->scene->nmaterials : 256);
 		char *out = rd_malloc(cap);
 		struct rd_scene_features f;
@@ -1489,9 +1664,18 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 					      "\"emits\":%s}", i ? "," : "", name, m->albedo.x, m->albedo.y,
 					      m->albedo.z, rd_v3_maxc(m->radiance) > 0 ? "true" : "false");
 		}
+		k += (size_t)snprintf(out + k, cap > k ? cap - k : 0, "],\"objects\":[");
+		for (size_t i = 0; i < se->scene->nobjects && i < 256 && k < cap; i++) {
+			char name[64];
+			snprintf(name, sizeof(name), "%s", se->scene->objects[i].name);
+			for (char *q = name; *q; q++)
+				if (*q == '"' || *q == '\\' || (unsigned char)*q < 0x20)
+					*q = '?';
+			k += (size_t)snprintf(out + k, cap - k, "%s{\"id\":\"%s\",\"triangles\":%u}",
+					      i ? "," : "", name, se->scene->objects[i].count);
+		}
 		if (k < cap)
-			snprintf(out + k, cap - k, "],\"objects\":[{\"id\":\"mesh\",\"triangles\":%zu}],"
-				 "\"triangles\":%zu,\"features\":%s}", se->scene->ntriangles,
+			snprintf(out + k, cap - k, "],\"triangles\":%zu,\"features\":%s}",
 				 se->scene->ntriangles, feat);
 		pthread_mutex_unlock(&se->mu);
 		rd_http_respond_json(res, 200, out);
@@ -1597,6 +1781,12 @@ static void on_text(void *user, struct rd_ws_conn *c, const char *text, size_t l
 	if (!cJSON_IsObject(j)) {
 		snprintf(out, sizeof(out), "{\"type\":\"error\",\"code\":\"bad_json\",\"message\":"
 			 "\"messages are JSON objects\",\"ref\":%s}", refs);
+		rd_ws_conn_send_text(c, out);
+	} else if (cJSON_IsString(cJSON_GetObjectItemCaseSensitive(j, "type")) &&
+		   !strcmp(cJSON_GetObjectItemCaseSensitive(j, "type")->valuestring, "object")) {
+		/* a BVH build would hold the I/O thread: geometry goes by REST */
+		snprintf(out, sizeof(out), "{\"type\":\"error\",\"code\":\"bad_edit\",\"message\":"
+			 "\"object edits go through POST /api/v1/sessions/{id}/edits\",\"ref\":%s}", refs);
 		rd_ws_conn_send_text(c, out);
 	} else if (check_edit(u->s, u->se, text, out, sizeof(out)) != 0) {
 		char msg[400];

@@ -183,6 +183,32 @@ for _ in range(100):
         break
 p1 = probe_lum(lid, ltok)
 check("emission_edit_resets_and_doubles", st == 200 and d1["resets"] == d0["resets"] + 1 and 1.6 < p1 / p0 < 2.4, (p0, p1))
+# a geometry edit: the ceiling light (an emitting object) moved down; the
+# BVH is rebuilt off the tick path and swapped in, the light's sampling
+# moves with it, the floor under it brightens
+objs = [o["id"] for o in scl["objects"]]
+check("objects_listed", "tall_block" in objs and "ceiling_light" in objs, objs)
+d2 = wait_done(lid, ltok)
+# the light as the camera sees it: the brightest pixel of the top rows
+def lum_at(x, y):
+    return http("GET", "/api/v1/sessions/%s/probe?x=%d&y=%d" % (lid, x, y), token=ltok)[1]["luminance_nits"]
+bright = max(((lum_at(x, y), x, y) for y in range(0, 8) for x in range(12, 21)))
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "object", "id": "ceiling_light", "translate": [0, -0.25, 0]}, token=ltok)
+check("object_edit_accepted", st == 202 and e["edit_seq"] > 0, (st, e))
+d3 = None
+for _ in range(100):
+    time.sleep(0.1)
+    d3 = http("GET", "/api/v1/sessions/" + lid, token=ltok)[1]
+    if d3["edit_seq"] >= e["edit_seq"] and d3["done"]:
+        break
+after = lum_at(bright[1], bright[2])
+light_y = http("GET", "/api/v1/sessions/%s/scene" % lid, token=ltok)[1]["lights"][0]["position"][1]
+# the emitter left that pixel (now the ceiling behind it), and its sampled
+# position moved with the geometry
+check("object_edit_moves_light", d3["resets"] > d2["resets"] and bright[0] > 1 and after < 0.2 * bright[0]
+      and abs(light_y - (0.5478 - 0.25)) < 1e-3, (bright, after, light_y))
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "object", "id": "nope", "translate": [0, 1, 0]}, token=ltok)
+check("object_unknown", st == 400 and e["code"] == "bad_edit", e)
 st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "light", "index": 0, "position": [0, 1, 0]}, token=ltok)
 check("area_light_move_refused", st == 400 and e["code"] == "bad_edit", e)
 st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "light", "index": 0, "scale": 0.5}, token=ltok)
