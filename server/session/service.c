@@ -1100,14 +1100,17 @@ static void status_json(struct rd_service *s, struct session *se, char *buf, siz
 		"\"target_spp\":%d,\"target_error\":%g,\"target_seconds\":%g,\"done\":%s,"
 		"\"paused\":%s,\"seconds\":%.4f,\"rays_per_second\":%.1f,"
 		"\"relmse_estimate\":%.6g,\"predicted_seconds_to_target\":%g,\"nan_inf_dropped\":%llu,\"ticks\":%llu,\"edit_seq\":%llu,"
-		"\"resets\":%llu,\"weight\":%d,\"display\":\"%s\",\"exposure_stops\":%g,\"last_edit_error\":\"%s\","
+		"\"resets\":%llu,\"weight\":%d,\"bloom\":%g,\"debug_view\":\"%s\","
+		"\"max_bounces\":%d,\"bounces_per_tick\":%d,\"display\":\"%s\",\"exposure_stops\":%g,\"last_edit_error\":\"%s\","
 		"\"subscribers\":[",
 		se->id, se->set.width, se->set.height, spp_min, spp_mean, se->target_spp,
 		se->target_error, se->target_seconds, session_done(se) ? "true" : "false",
 		se->paused ? "true" : "false", se->render_s, se->render_s > 0 ? rays / se->render_s : 0.0,
 		err, predicted, (unsigned long long)c.nan_inf_dropped, (unsigned long long)se->ticks,
 		(unsigned long long)se->edit_seq, (unsigned long long)se->resets, se->weight,
-		rd_display_name(se->display), se->exposure_stops, se->error);
+		se->bloom, se->debug_view == RD_DEBUG_LUMINANCE ? "luminance"
+			   : se->debug_view == RD_DEBUG_GAMUT ? "gamut" : "none",
+		se->set.max_bounces, se->set.bounces_per_tick, rd_display_name(se->display), se->exposure_stops, se->error);
 	for (int i = 0; i < se->nsubs && k < cap; i++) {
 		struct rd_ws_conn_stats st;
 		rd_ws_conn_stats(se->subs[i].conn, &st);

@@ -121,7 +121,8 @@ for _ in range(50):
         break
 check("spp_grows", b["spp"]["mean"] > a["spp"]["mean"], (a["spp"], b["spp"]))
 check("status_keys", all(k in b for k in ("seconds", "rays_per_second", "relmse_estimate",
-                                           "nan_inf_dropped", "ticks", "edit_seq")), b)
+                                           "nan_inf_dropped", "ticks", "edit_seq", "bloom",
+                                           "debug_view", "max_bounces", "bounces_per_tick")), b)
 
 st, png, hdr = http("GET", "/api/v1/sessions/%s/frame.png?display=sdr-srgb" % sid, token=tok, raw=True)
 check("frame_png", st == 200 and png[:8] == b"\x89PNG\r\n\x1a\n" and hdr["Content-Type"] == "image/png")
