@@ -200,10 +200,9 @@ static void record(struct rd_renderer *r, rd_vec3 o, rd_vec3 d, float tnear, flo
 }
 
 /* Offset a surface point along the normal on the side a ray leaves from. */
-static inline rd_vec3 offset_point(rd_vec3 p, rd_vec3 n)
+static inline rd_vec3 offset_point(const struct rd_renderer *r, rd_vec3 p, rd_vec3 n)
 {
-	float m = fmaxf(fabsf(p.x), fmaxf(fabsf(p.y), fabsf(p.z)));
-	return rd_v3_add(p, rd_v3_scale(n, 1e-5f * (1.0f + m)));
+	return rd_trace_offset(p, n, rd_trace_offset_scale(r->scene));
 }
 
 /* Ray cones: the width grows by the spread times the distance travelled;
@@ -317,7 +316,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	}
 
 	rd_vec3 ns = front ? n : rd_v3_neg(n);
-	rd_vec3 po = offset_point(p, ns);
+	rd_vec3 po = offset_point(r, p, ns);
 	rd_vec3 f = rd_v3_scale(m->albedo, 1.0f / 3.14159265358979f);
 	float pick[2];
 	uint8_t flags = RD_PATH_ALIVE;
@@ -393,7 +392,7 @@ static void pass_through(struct rd_renderer *r, size_t i, rd_vec3 p, rd_vec3 dir
 	 * left from: MIS weights are taken there */
 	if (t == 1)
 		rd_raybuf_set_vertex(rb, i, rd_raybuf_org(rb, i));
-	rd_raybuf_set_ray(rb, i, offset_point(p, dir), dir, 0.0f, INFINITY);
+	rd_raybuf_set_ray(rb, i, offset_point(r, p, dir), dir, 0.0f, INFINITY);
 	rb->depth[i] = (rb->depth[i] & 0xffffu) | (t << 16);
 	/* Shadow rays see through the same cut-outs (trace.c's filter), so
 	 * an emitter found past one is MIS-weighted as usual, from the last
@@ -476,7 +475,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 				rd_vec3 c = rd_v3_scale(rd_v3_mul(rd_v3_mul(beta, f), ls.radiance),
 							fabsf(wi.z) * w / ls.pdf);
 				if (rd_v3_maxc(c) > 0) {
-					rd_vec3 po = offset_point(p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng));
+					rd_vec3 po = offset_point(r, p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng));
 					rd_vec3 sd = ls.wi;
 					float tfar = INFINITY;
 					/* a finite light: aim from the offset origin at its
@@ -532,7 +531,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 			: (bsdf.kind == RD_BSDF_LAMBERT || bsdf.kind == RD_BSDF_PLASTIC)
 				? RD_CONE_DIFFUSE
 				: RD_CONE_DIFFUSE * fminf(1.0f, bsdf.alpha));
-	rd_raybuf_set_ray(rb, i, offset_point(p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng)), wi, 0.0f,
+	rd_raybuf_set_ray(rb, i, offset_point(r, p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng)), wi, 0.0f,
 			  INFINITY);
 	rb->pdf_bsdf[i] = bs.pdf;
 	rb->depth[i] = depth + 1;

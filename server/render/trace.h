@@ -3,6 +3,7 @@
 #ifndef RD_RENDER_TRACE_H
 #define RD_RENDER_TRACE_H
 
+#include <math.h>
 #include <stddef.h>
 
 #include "render/raybuf.h"
@@ -24,5 +25,30 @@ void rd_trace_closest_bounce(void *scene, struct rd_raybuf *rb, size_t begin, si
  * triangle for blended ones. */
 void rd_trace_shadow(void *rtscene, const struct rd_scene *scene, struct rd_raybuf *rb,
 		     size_t begin, size_t end, int mode);
+
+/* A ray origin just off a surface: the hit point p moved along the unit
+ * normal n (towards the side the new ray leaves from) by 1e-5 of the larger
+ * of |p| (its largest coordinate) and the scene's scale (the largest
+ * coordinate magnitude of its bounds, with the camera at the origin after
+ * rebasing). The error of a hit point grows with both, about 1e-7 of each
+ * (float rounding of o + t d and of Embree's hit distance against the
+ * triangle's coordinates), so 1e-5 keeps a 100x margin at any scale; a fixed
+ * floor, as Waechter and Binder's 1/65536 near the origin (Ray Tracing Gems,
+ * ch. 6), would be the whole scene in one of 1e-4 m. */
+static inline rd_vec3 rd_trace_offset(rd_vec3 p, rd_vec3 n, float scale)
+{
+	float m = fmaxf(fabsf(p.x), fmaxf(fabsf(p.y), fabsf(p.z)));
+	return rd_v3_add(p, rd_v3_scale(n, 1e-5f * fmaxf(m, scale)));
+}
+
+/* The scale rd_trace_offset takes for a scene: its bounds' largest
+ * coordinate magnitude (1 for a scene without geometry). */
+static inline float rd_trace_offset_scale(const struct rd_scene *s)
+{
+	rd_vec3 a = s->bounds_min, b = s->bounds_max;
+	float m = fmaxf(fmaxf(fabsf(a.x), fabsf(b.x)), fmaxf(fmaxf(fabsf(a.y), fabsf(b.y)),
+							     fmaxf(fabsf(a.z), fabsf(b.z))));
+	return m > 0 && isfinite(m) ? m : 1.0f;
+}
 
 #endif
