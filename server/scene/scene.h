@@ -226,7 +226,19 @@ struct rd_scene {
 	 * background: a map leaves background black, a constant environment
 	 * (a 1x1 map) also copies its radiance there */
 	struct rd_envmap *env;
+
+	/* Where the stored coordinates' origin is in the world the scene file
+	 * describes: world = stored + world_offset. The JSON loader rebases a
+	 * scene whose camera is RD_SCENE_REBASE_DISTANCE or more from the
+	 * origin (or that many times the distance to its target) so the camera is
+	 * at 0 (computed in double), which keeps float
+	 * precision where the image is made; otherwise 0. Camera edits and
+	 * reported positions are in stored coordinates. */
+	double world_offset[3];
 };
+
+#define RD_SCENE_REBASE_DISTANCE 1024.0 /* m: float steps reach 0.12 mm there */
+#define RD_SCENE_REBASE_RATIO 1024.0    /* times |target - origin|: steps of 1e-4 of it */
 
 #define RD_SCENE_UNSET (-1000)
 

@@ -18,6 +18,9 @@ struct parse {
 	const char *dir;  /* where "models" paths start; NULL: models not allowed */
 	struct rd_scene_builder b;
 	struct rd_error *err;
+	/* subtracted from every position as it is read, in double: the
+	 * camera's origin when it is far from the world origin (rebase) */
+	double shift[3];
 };
 
 /* Sets "FILE: PATH[SUFFIX]: what", naming the field at fault. */
@@ -50,6 +53,28 @@ static enum rd_status get_vec3(struct parse *p, const cJSON *it, const char *pat
 		snprintf(sub, sizeof(sub), "%s[%d]", path, i);
 		if (get_number(p, cJSON_GetArrayItem(it, i), sub, &v[i]))
 			return RD_ERR_INPUT;
+	}
+	*out = rd_v3(v[0], v[1], v[2]);
+	return RD_OK;
+}
+
+/* A position: 3 numbers, minus the rebasing shift taken in double before
+ * the result is rounded to float, so a scene 1e5 m from the origin keeps
+ * its sub-millimetre detail (float steps there are 8 mm). */
+static enum rd_status get_point(struct parse *p, const cJSON *it, const char *path,
+				rd_vec3 *out)
+{
+	char sub[160];
+	float v[3];
+
+	if (!cJSON_IsArray(it) || cJSON_GetArraySize(it) != 3)
+		return fail(p, path, "", it ? "not an array of 3 numbers" : "missing");
+	for (int i = 0; i < 3; i++) {
+		const cJSON *c = cJSON_GetArrayItem(it, i);
+		snprintf(sub, sizeof(sub), "%s[%d]", path, i);
+		if (get_number(p, c, sub, &v[i]))
+			return RD_ERR_INPUT;
+		v[i] = (float)(c->valuedouble - p->shift[i]);
 	}
 	*out = rd_v3(v[0], v[1], v[2]);
 	return RD_OK;
@@ -274,7 +299,7 @@ static enum rd_status parse_polygon(struct parse *p, const cJSON *poly, int nv,
 	}
 	for (int k = 0; k < nv; k++) {
 		snprintf(sub, sizeof(sub), "%s[%d]", path, k);
-		if (get_vec3(p, cJSON_GetArrayItem(poly, k), sub, &v[k]))
+		if (get_point(p, cJSON_GetArrayItem(poly, k), sub, &v[k]))
 			return RD_ERR_INPUT;
 	}
 	return RD_OK;
@@ -302,6 +327,7 @@ static enum rd_status parse_indexed(struct parse *p, const cJSON *shape, const c
 		snprintf(sub, sizeof(sub), "%s.positions[%d]", path, i);
 		if ((st = get_number(p, it, sub, &xyz[i])))
 			goto out;
+		xyz[i] = (float)(it->valuedouble - p->shift[i % 3]);
 	}
 	i = 0;
 	int tri[3];
@@ -460,7 +486,7 @@ static enum rd_status parse_analytic_light(struct parse *p, const cJSON *light, 
 		return RD_ERR_INPUT;
 	if (strcmp(type, "sun") != 0) {
 		snprintf(sub, sizeof(sub), "%s.position", path);
-		if (get_vec3(p, cJSON_GetObjectItemCaseSensitive(light, "position"), sub, &l.p))
+		if (get_point(p, cJSON_GetObjectItemCaseSensitive(light, "position"), sub, &l.p))
 			return RD_ERR_INPUT;
 	}
 	if (strcmp(type, "spot") == 0 || strcmp(type, "sun") == 0) {
@@ -549,6 +575,9 @@ static enum rd_status parse_transform(struct parse *p, const cJSON *t, const cha
 		}
 		if (m[12] != 0 || m[13] != 0 || m[14] != 0 || m[15] != 1)
 			return fail(p, path, "", "the last row must be 0 0 0 1 (affine)");
+		/* the translation column, rebased in double */
+		for (int i = 0; i < 3; i++)
+			m[4 * i + 3] = (float)(cJSON_GetArrayItem(t, 4 * i + 3)->valuedouble - p->shift[i]);
 	} else if (cJSON_IsObject(t)) {
 		rd_vec3 tr = rd_v3(0, 0, 0), sc = rd_v3(1, 1, 1), rot = rd_v3(0, 0, 0);
 		const cJSON *it;
@@ -580,6 +609,10 @@ static enum rd_status parse_transform(struct parse *p, const cJSON *t, const cha
 			       sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx,
 			       -sy, cy * sx, cy * cx};
 		double s3[3] = {sc.x, sc.y, sc.z}, t3[3] = {tr.x, tr.y, tr.z};
+		/* the translation, rebased in double */
+		const cJSON *tj = cJSON_GetObjectItemCaseSensitive(t, "translate");
+		for (int i = 0; i < 3; i++)
+			t3[i] = (tj ? cJSON_GetArrayItem(tj, i)->valuedouble : 0.0) - p->shift[i];
 		for (int i = 0; i < 3; i++) {
 			for (int j = 0; j < 3; j++)
 				m[4 * i + j] = (float)(r[3 * i + j] * s3[j]);
@@ -622,6 +655,13 @@ static enum rd_status parse_model(struct parse *p, const cJSON *model, int index
 		snprintf(sub, sizeof(sub), "%s.transform", path);
 		if (parse_transform(p, it, sub, m))
 			return RD_ERR_INPUT;
+		has_xform = 1;
+	} else if (p->shift[0] != 0 || p->shift[1] != 0 || p->shift[2] != 0) {
+		/* a rebased scene moves an untransformed model by the shift */
+		memset(m, 0, sizeof(m));
+		m[0] = m[5] = m[10] = m[15] = 1;
+		for (int i = 0; i < 3; i++)
+			m[4 * i + 3] = (float)-p->shift[i];
 		has_xform = 1;
 	}
 	if ((it = cJSON_GetObjectItemCaseSensitive(model, "material"))) {
@@ -807,6 +847,41 @@ static enum rd_status parse_environment(struct parse *p, const cJSON *env)
 
 /* --- camera and settings --- */
 
+/* Sets p->shift to the camera's origin when it is RD_SCENE_REBASE_DISTANCE
+ * or more from the world origin along an axis, or RD_SCENE_REBASE_RATIO
+ * times the camera-to-target distance or more, and records the shift in the
+ * scene (world = stored + world_offset) with a warning. Nearer scenes are
+ * stored as given. A malformed camera is left to parse_camera to report. */
+static enum rd_status rebase(struct parse *p, const cJSON *cam)
+{
+	const cJSON *o = cJSON_IsObject(cam) ? cJSON_GetObjectItemCaseSensitive(cam, "origin") : NULL;
+	const cJSON *t = cJSON_IsObject(cam) ? cJSON_GetObjectItemCaseSensitive(cam, "target") : NULL;
+	double v[3], w[3], far = 0, view = 0;
+	if (!cJSON_IsArray(o) || cJSON_GetArraySize(o) != 3 || !cJSON_IsArray(t) ||
+	    cJSON_GetArraySize(t) != 3)
+		return RD_OK;
+	for (int i = 0; i < 3; i++) {
+		const cJSON *c = cJSON_GetArrayItem(o, i), *d = cJSON_GetArrayItem(t, i);
+		if (!cJSON_IsNumber(c) || !isfinite(c->valuedouble) || fabs(c->valuedouble) > 3.0e38 ||
+		    !cJSON_IsNumber(d) || !isfinite(d->valuedouble) || fabs(d->valuedouble) > 3.0e38)
+			return RD_OK;
+		v[i] = c->valuedouble;
+		w[i] = d->valuedouble - v[i];
+		far = fmax(far, fabs(v[i]));
+		view = fmax(view, fabs(w[i]));
+	}
+	/* far from the origin, or far compared with the distance the camera
+	 * looks at (a 1e-4 m scene 10 m out) */
+	if (far < fmin(RD_SCENE_REBASE_DISTANCE, RD_SCENE_REBASE_RATIO * view))
+		return RD_OK;
+	for (int i = 0; i < 3; i++)
+		p->shift[i] = p->b.scene->world_offset[i] = v[i];
+	rd_scene_builder_warn(&p->b, "the camera is %.3g m from the origin: the scene is stored "
+			      "relative to it (world = stored + (%.17g, %.17g, %.17g))", far, v[0],
+			      v[1], v[2]);
+	return RD_OK;
+}
+
 static enum rd_status parse_camera(struct parse *p, const cJSON *cam)
 {
 	struct rd_camera *c = &p->b.scene->camera;
@@ -819,8 +894,8 @@ static enum rd_status parse_camera(struct parse *p, const cJSON *cam)
 	if (type && (!cJSON_IsString(type) || (strcmp(type->valuestring, "pinhole") != 0 &&
 						 !(thin = strcmp(type->valuestring, "thin_lens") == 0))))
 		return fail(p, "camera.type", "", "unsupported (pinhole, thin_lens)");
-	if (get_vec3(p, cJSON_GetObjectItemCaseSensitive(cam, "origin"), "camera.origin", &c->origin) ||
-	    get_vec3(p, cJSON_GetObjectItemCaseSensitive(cam, "target"), "camera.target", &c->target))
+	if (get_point(p, cJSON_GetObjectItemCaseSensitive(cam, "origin"), "camera.origin", &c->origin) ||
+	    get_point(p, cJSON_GetObjectItemCaseSensitive(cam, "target"), "camera.target", &c->target))
 		return RD_ERR_INPUT;
 	if (cJSON_GetObjectItemCaseSensitive(cam, "up") &&
 	    get_vec3(p, cJSON_GetObjectItemCaseSensitive(cam, "up"), "camera.up", &c->up))
@@ -989,6 +1064,11 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 		st = fail(&p, "rendering_space", "", "unknown (rec709, acescg, rec2020)");
 		goto out;
 	}
+
+	/* Rebasing: a camera far from the world origin becomes the origin, so
+	 * positions keep float precision where the image is made */
+	if ((st = rebase(&p, cJSON_GetObjectItemCaseSensitive(root, "camera"))))
+		goto out;
 
 	/* Materials first: shapes and lights refer to them by name */
 	it = cJSON_GetObjectItemCaseSensitive(root, "materials");
