@@ -79,23 +79,6 @@ float rd_frame_half_to_float(uint16_t h)
 	return f;
 }
 
-/* The display light (cd/m^2) of a signal value of the LUT's display. */
-static double signal_nits(enum rd_display d, double s)
-{
-	switch (d) {
-	case RD_DISPLAY_SDR_SRGB: /* 100 cd/m^2 white, IEC 61966-2-1 */
-		s = s < 0 ? 0 : s > 1 ? 1 : s;
-		return 100.0 * (s <= 0.04045 ? s / 12.92 : pow((s + 0.055) / 1.055, 2.4));
-	case RD_DISPLAY_SDR_REC709: /* BT.1886, Lw 100, Lb 0 */
-		s = s < 0 ? 0 : s > 1 ? 1 : s;
-		return 100.0 * pow(s, 2.4);
-	case RD_DISPLAY_SCRGB:
-		return 80.0 * s;
-	default:
-		return rd_pq_decode(s);
-	}
-}
-
 /* Dither noise: interleaved gradient noise (J. Jimenez, "Next Generation
  * Post Processing in Call of Duty: Advanced Warfare", SIGGRAPH 2014),
  * fract(52.9829189 fract(0.06711056 x + 0.00583715 y)), a cheap, blue-ish
@@ -170,27 +153,30 @@ void rd_frame_encode_rows(const struct rd_lut3d *lut, float exposure, const floa
 			  int y0, int y1, uint32_t dither_seed, enum rd_frame_format fmt, void *out,
 			  size_t out_stride, struct rd_frame_levels *levels)
 {
-	enum rd_display d = lut->aces.display;
-	float nits[1024];
+	float local[1024];
+	const float *nits = NULL;
 	int ncodes = fmt == RD_FRAME_RGBA8 ? 256 : fmt == RD_FRAME_RGB10A2 ? 1024 : 0;
 	double max_cll = 0, fall = 0;
-
 	float off[6][2];
+	int done = 0; /* pixels a row done by the AVX2 path */
 
-	if (levels)
-		for (int i = 0; i < ncodes; i++)
-			nits[i] = (float)signal_nits(d, (double)i / (ncodes - 1));
+	if (levels && ncodes) {
+		if (lut->nits) /* baked with the LUT */
+			nits = lut->nits + (ncodes == 256 ? 0 : 256);
+		else {
+			for (int i = 0; i < ncodes; i++)
+				local[i] = (float)rd_lut3d_signal_nits(lut, (double)i / (ncodes - 1));
+			nits = local;
+		}
+	}
 	rd_frame__dither_offsets(dither_seed, off);
+	if (!rd_frame__scalar_only && rd_frame__have_avx2())
+		done = rd_frame__encode_avx2(lut, exposure, rgb, width, y0, y1, off, fmt, out, out_stride,
+					     nits, &max_cll, &fall);
 	for (int y = y0; y < y1; y++) {
 		const float *src = rgb + 3 * (size_t)y * (size_t)width;
 		unsigned char *row = (unsigned char *)out + (size_t)y * out_stride;
-		int x = 0;
-		if (fmt != RD_FRAME_RGBA16F && !rd_frame__scalar_only && rd_frame__have_avx2()) {
-			/* whole groups of 8 pixels in AVX2 (frame_avx2.c) */
-			x = rd_frame__encode_avx2(lut, exposure, src, width, y, off, fmt, row,
-						  levels ? nits : NULL, &max_cll, &fall);
-		}
-		for (; x < width; x++) {
+		for (int x = done; x < width; x++) {
 			float in[3], s[3];
 			for (int c = 0; c < 3; c++) {
 				float v = src[3 * x + c] * exposure;
@@ -206,7 +192,7 @@ void rd_frame_encode_rows(const struct rd_lut3d *lut, float exposure, const floa
 				}
 				o[3] = 0x3c00u; /* 1.0 */
 				if (levels) {
-					double n = signal_nits(d, m);
+					double n = rd_lut3d_signal_nits(lut, m);
 					max_cll = fmax(max_cll, n);
 					fall += n;
 				}

@@ -1,8 +1,9 @@
-/* The frame encoder's AVX2 path: eight pixels at a time through the LUT
- * (gathers, the tetrahedron chosen with masks), dither and quantisation,
- * the same arithmetic as frame.c's scalar loop (FMA contraction may move a
- * code by one where a value sits on a rounding boundary). Compiled for
- * AVX2 + FMA by target attributes and chosen at run time. color/ */
+/* The frame encoder's AVX2 path: eight pixels at a time through the LUT's
+ * 16-bit nodes in fixed point, dither and quantisation; the same
+ * arithmetic as frame.c's scalar loop up to the nodes' 16-bit rounding and
+ * FMA contraction (a code may move by one where a value sits on a rounding
+ * boundary). Compiled for AVX2 + FMA by target attributes and chosen at
+ * run time. color/ */
 #include <immintrin.h>
 #include <math.h>
 
@@ -21,18 +22,48 @@ int rd_frame__have_avx2(void)
 }
 
 #define TGT __attribute__((target("avx2,fma")))
+#define INL TGT static inline __attribute__((always_inline))
 
-TGT static inline __m256 ign8(__m256 x, __m256 y)
+/* Grid coordinates in fixed point: index above bit 14, fraction below, so
+ * the tetrahedral weights are exact 14-bit integers that sum to 2^14. */
+#define FRAC_BITS 14
+#define ONE (1 << FRAC_BITS)
+/* A sort key: the fraction above bit 15, the axis's node stride below
+ * (n^2 <= 16641 < 2^15), so sorting the keys sorts the strides along. */
+#define KEY_SHIFT 15
+
+/* What the row loops need of the LUT and the call. The noise and quantiser
+ * constants follow frame.c (tri_noise, quantise). */
+struct k8 {
+	const int16_t *q0, *q1; /* node16, and node16 at the (1, 1, 1) corner */
+	__m256 expo, cs, co, ctop;
+	__m256i n1, n2, nall; /* node strides: n, n^2, 1 + n + n^2 */
+	int levels;            /* codes - 1 */
+	float off[6][2];
+};
+
+INL void k8_init(struct k8 *k, const struct rd_lut3d *l, float exposure, const float off[6][2],
+		 int levels)
 {
-	__m256 t = _mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(0.06711056f), x),
-				 _mm256_mul_ps(_mm256_set1_ps(0.00583715f), y));
-	t = _mm256_sub_ps(t, _mm256_floor_ps(t));
-	t = _mm256_mul_ps(t, _mm256_set1_ps(52.9829189f));
-	return _mm256_sub_ps(t, _mm256_floor_ps(t));
+	int n = l->n;
+	/* coordinate * 2^14 = (bits - lo_bits) * scale * 2^14, as one FMA on
+	 * the float of the bits (exact to 2^-6 of a 14-bit step here) */
+	float s = l->scale * (float)ONE;
+	k->q0 = l->node16;
+	k->q1 = l->node16 + 4 * (size_t)(1 + n + n * n);
+	k->expo = _mm256_set1_ps(exposure);
+	k->cs = _mm256_set1_ps(s);
+	k->co = _mm256_set1_ps(-(float)((double)l->lo_bits * s));
+	k->ctop = _mm256_set1_ps((float)((n - 1) * ONE - 1));
+	k->n1 = _mm256_set1_epi32(n);
+	k->n2 = _mm256_set1_epi32(n * n);
+	k->nall = _mm256_set1_epi32(1 + n + n * n);
+	k->levels = levels;
+	memcpy(k->off, off, sizeof(k->off));
 }
 
 /* Eight RGB pixels (24 floats) into three vectors of R, G and B. */
-TGT static inline void deinterleave3(const float *p, __m256 out[3])
+INL void deinterleave3(const float *p, __m256 out[3])
 {
 	__m256 a = _mm256_loadu_ps(p), b = _mm256_loadu_ps(p + 8), c = _mm256_loadu_ps(p + 16);
 	/* a = r0 g0 b0 r1 g1 b1 r2 g2, b = b2 r3 g3 b3 r4 g4 b4 r5,
@@ -53,175 +84,250 @@ TGT static inline void deinterleave3(const float *p, __m256 out[3])
 	out[2] = _mm256_blend_ps(_mm256_blend_ps(ba, bb, 0x1c), bc, 0xe0);
 }
 
-/* The R, G, B of eight 16-bit nodes (indices idx) as floats in 0..1: two
- * 4-wide 64-bit gathers, then the 16-bit fields regrouped by channel. */
-TGT static inline void corner16(const uint16_t *nodes, __m256i idx, __m256 out[3])
+/* The shaper (lut3d.h's rd_lut3d__coord) in 14-bit fixed point, clamped to
+ * the last cell; NaN and values <= 0 give 0. */
+INL __m256i coord8(const struct k8 *k, __m256 v)
 {
-	const long long *base = (const long long *)(const void *)nodes;
-	__m256i lo = _mm256_i32gather_epi64(base, _mm256_castsi256_si128(idx), 8);
-	__m256i hi = _mm256_i32gather_epi64(base, _mm256_extracti128_si256(idx, 1), 8);
-	/* per 128-bit lane (two nodes): R0 R1 G0 G1 B0 B1 x x as 16-bit pairs */
-	const __m256i sh = _mm256_setr_epi8(0, 1, 8, 9, 2, 3, 10, 11, 4, 5, 12, 13, 6, 7, 14, 15,
-					    0, 1, 8, 9, 2, 3, 10, 11, 4, 5, 12, 13, 6, 7, 14, 15);
-	const __m256i pm = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
-	lo = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(lo, sh), pm); /* R0-3 G0-3 B0-3 x */
-	hi = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(hi, sh), pm); /* R4-7 G4-7 B4-7 x */
-	__m256i rb = _mm256_unpacklo_epi64(lo, hi); /* lane 0: R0-7, lane 1: B0-7 */
-	__m256i gx = _mm256_unpackhi_epi64(lo, hi); /* lane 0: G0-7 */
-	/* in code units: the caller's weights carry the 1 / 65535 */
-	out[0] = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(rb)));
-	out[1] = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(gx)));
-	out[2] = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_extracti128_si256(rb, 1)));
+	v = _mm256_max_ps(_mm256_mul_ps(v, k->expo), _mm256_setzero_ps()); /* NaN -> 0 */
+	__m256 c = _mm256_fmadd_ps(_mm256_cvtepi32_ps(_mm256_castps_si256(v)), k->cs, k->co);
+	c = _mm256_min_ps(_mm256_max_ps(c, _mm256_setzero_ps()), k->ctop);
+	return _mm256_cvtps_epi32(c);
 }
 
-TGT static inline __m256 coord8(const struct rd_lut3d *l, __m256 v)
+/* Two nodes (indices i, j) as [node i, - | node j, -] (64 bits each). */
+INL __m256i node2(const int16_t *q, uint32_t i, uint32_t j)
 {
-	__m256i bits = _mm256_castps_si256(v);
-	__m256i lo = _mm256_set1_epi32((int)l->lo_bits);
-	__m256 above = _mm256_castsi256_ps(_mm256_cmpgt_epi32(bits, lo));
-	__m256 c = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_sub_epi32(bits, lo)),
-				 _mm256_set1_ps(l->scale));
-	c = _mm256_min_ps(c, _mm256_set1_ps((float)(l->n - 1)));
-	return _mm256_and_ps(c, above);
+	__m128i a = _mm_loadl_epi64((const __m128i *)(const void *)(q + 4 * (size_t)i));
+	__m128i b = _mm_loadu_si128((const __m128i *)(const void *)(q + 4 * (size_t)j));
+	return _mm256_inserti128_si256(_mm256_castsi128_si256(a), b, 1);
 }
 
-TGT static inline __m256 sel(__m256 m, __m256 a, __m256 b) /* m ? a : b */
+/* Y[k] (k < 4) holds, for pixels k and k + 4, the 16-bit pairs (corner u,
+ * corner v) of R, G, B, pad as 32-bit words; out: the R, G and B pairs of
+ * pixels 0..7 (a 4x4 transpose in each 128-bit lane). */
+INL void pairs_soa(const __m256i Y[4], __m256i out[3])
 {
-	return _mm256_blendv_ps(b, a, m);
+	__m256i t0 = _mm256_unpacklo_epi32(Y[0], Y[1]), t1 = _mm256_unpacklo_epi32(Y[2], Y[3]);
+	__m256i t2 = _mm256_unpackhi_epi32(Y[0], Y[1]), t3 = _mm256_unpackhi_epi32(Y[2], Y[3]);
+	out[0] = _mm256_unpacklo_epi64(t0, t1);
+	out[1] = _mm256_unpackhi_epi64(t0, t1);
+	out[2] = _mm256_unpacklo_epi64(t2, t3);
 }
 
-TGT int rd_frame__encode_avx2(const struct rd_lut3d *l, float exposure, const float *src, int width,
-			      int y, const float off[6][2], enum rd_frame_format fmt,
-			      unsigned char *row, const float *nits, double *max_cll, double *fall)
+/* Tetrahedral interpolation of pixels src[0..7]: sum[c] = sum over the
+ * four corners of weight (14 bits) * (node16 value), so that the signal is
+ * (sum + 2^15 * 2^14) / (65535 * 2^14). */
+INL void lut8(const struct k8 *k, const float *src, __m256i sum[3])
 {
-	const int n = l->n;
-	const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
-	const __m256 expo = _mm256_set1_ps(exposure);
-	const __m256i sr = _mm256_set1_epi32(1), sg = _mm256_set1_epi32(n),
-		      sb = _mm256_set1_epi32(n * n), sall = _mm256_set1_epi32(1 + n + n * n);
-	const int levels = fmt == RD_FRAME_RGBA8 ? 255 : 1023;
-	const __m256 lv = _mm256_set1_ps((float)levels), half = _mm256_set1_ps(0.5f);
-	const __m256i qmaxv = _mm256_set1_epi32(levels);
-	const __m256 yv = _mm256_set1_ps((float)y);
-	__m256 cll = zero, sum = zero;
-	int x = 0;
+	__m256 in[3];
+	__m256i ci[3], key[3];
+	const __m256i fmask = _mm256_set1_epi32(ONE - 1);
+	deinterleave3(src, in);
+#pragma GCC unroll 8
+	for (int c = 0; c < 3; c++)
+		ci[c] = coord8(k, in[c]);
+	/* the tetrahedron: sort the fractions, carrying each axis's stride */
+	key[0] = _mm256_or_si256(_mm256_slli_epi32(_mm256_and_si256(ci[0], fmask), KEY_SHIFT),
+				 _mm256_set1_epi32(1));
+	key[1] = _mm256_or_si256(_mm256_slli_epi32(_mm256_and_si256(ci[1], fmask), KEY_SHIFT), k->n1);
+	key[2] = _mm256_or_si256(_mm256_slli_epi32(_mm256_and_si256(ci[2], fmask), KEY_SHIFT), k->n2);
+	__m256i hi = _mm256_max_epi32(key[0], key[1]), lo = _mm256_min_epi32(key[0], key[1]);
+	__m256i kmax = _mm256_max_epi32(hi, key[2]), t = _mm256_min_epi32(hi, key[2]);
+	__m256i kmid = _mm256_max_epi32(lo, t), kmin = _mm256_min_epi32(lo, t);
+	__m256i dmax = _mm256_srli_epi32(kmax, KEY_SHIFT), dmid = _mm256_srli_epi32(kmid, KEY_SHIFT);
+	__m256i dmin = _mm256_srli_epi32(kmin, KEY_SHIFT);
+	const __m256i smask = _mm256_set1_epi32((1 << KEY_SHIFT) - 1);
+	/* corners: c000, c000 + e_max, c111 - e_min, c111; weights
+	 * 1 - dmax, dmax - dmid, dmid - dmin, dmin, paired for pmaddwd as
+	 * (c000, c111) and (c000 + e_max, c111 - e_min) */
+	__m256i w01 = _mm256_or_si256(_mm256_sub_epi32(_mm256_set1_epi32(ONE), dmax),
+				      _mm256_slli_epi32(dmin, 16));
+	__m256i wab = _mm256_or_si256(_mm256_sub_epi32(dmax, dmid),
+				      _mm256_slli_epi32(_mm256_sub_epi32(dmid, dmin), 16));
+	__m256i base = _mm256_add_epi32(
+		_mm256_add_epi32(_mm256_srli_epi32(ci[0], FRAC_BITS),
+				 _mm256_mullo_epi32(_mm256_srli_epi32(ci[1], FRAC_BITS), k->n1)),
+		_mm256_mullo_epi32(_mm256_srli_epi32(ci[2], FRAC_BITS), k->n2));
+	__m256i ia = _mm256_add_epi32(base, _mm256_and_si256(kmax, smask));
+	__m256i ib = _mm256_sub_epi32(_mm256_add_epi32(base, k->nall), _mm256_and_si256(kmin, smask));
+	uint32_t b8[8] __attribute__((aligned(32))), a8[8] __attribute__((aligned(32)));
+	uint32_t c8[8] __attribute__((aligned(32)));
+	_mm256_store_si256((__m256i *)(void *)b8, base);
+	_mm256_store_si256((__m256i *)(void *)a8, ia);
+	_mm256_store_si256((__m256i *)(void *)c8, ib);
 
-	for (; x + 8 <= width; x += 8) {
-		const float *p = src + 3 * (size_t)x;
-		__m256 d[3];
-		__m256i ii[3];
-		__m256 in3[3];
-		deinterleave3(p, in3);
-		for (int c = 0; c < 3; c++) {
-			__m256 v = _mm256_mul_ps(in3[c], expo);
-			v = _mm256_max_ps(v, zero); /* NaN and negatives -> 0 */
-			__m256 f = coord8(l, v);
-			__m256i i = _mm256_min_epi32(_mm256_cvttps_epi32(f), _mm256_set1_epi32(n - 2));
-			ii[c] = i;
-			d[c] = _mm256_sub_ps(f, _mm256_cvtepi32_ps(i));
-		}
-		__m256i base = _mm256_add_epi32(
-			_mm256_mullo_epi32(_mm256_add_epi32(_mm256_mullo_epi32(ii[2], sg), ii[1]), sg),
-			ii[0]);
-		/* the tetrahedron, with frame.c's (lut3d.h's) tie-breaking */
-		__m256 dr = d[0], dg = d[1], db = d[2];
-		__m256 A = _mm256_cmp_ps(dr, dg, _CMP_GE_OQ), B = _mm256_cmp_ps(dg, db, _CMP_GE_OQ);
-		__m256 C = _mm256_cmp_ps(dr, db, _CMP_GE_OQ), D = _mm256_cmp_ps(db, dg, _CMP_GE_OQ);
-		__m256 E = _mm256_cmp_ps(db, dr, _CMP_GE_OQ);
-		/* inside the dr >= dg branch: r>g>b (B), r>b>g (C), b>r>g; else
-		 * b>g>r (D), g>b>r (E), g>r>b */
-		__m256 dmax_a = sel(B, dr, sel(C, dr, db)), dmid_a = sel(B, dg, sel(C, db, dr));
-		__m256 dmin_a = sel(B, db, dg);
-		__m256 dmax_b = sel(D, db, dg), dmid_b = sel(D, dg, sel(E, db, dr));
-		__m256 dmin_b = sel(D, dr, sel(E, dr, db));
-		__m256 dmax = sel(A, dmax_a, dmax_b), dmid = sel(A, dmid_a, dmid_b);
-		__m256 dmin = sel(A, dmin_a, dmin_b);
-		__m256i omax_a = _mm256_castps_si256(sel(B, _mm256_castsi256_ps(sr),
-						 sel(C, _mm256_castsi256_ps(sr), _mm256_castsi256_ps(sb))));
-		__m256i omin_a = _mm256_castps_si256(sel(B, _mm256_castsi256_ps(sb), _mm256_castsi256_ps(sg)));
-		__m256i omax_b = _mm256_castps_si256(sel(D, _mm256_castsi256_ps(sb), _mm256_castsi256_ps(sg)));
-		__m256i omin_b = _mm256_castps_si256(sel(D, _mm256_castsi256_ps(sr),
-						 sel(E, _mm256_castsi256_ps(sr), _mm256_castsi256_ps(sb))));
-		__m256i omax = _mm256_castps_si256(sel(A, _mm256_castsi256_ps(omax_a), _mm256_castsi256_ps(omax_b)));
-		__m256i omin = _mm256_castps_si256(sel(A, _mm256_castsi256_ps(omin_a), _mm256_castsi256_ps(omin_b)));
-		__m256 w0 = _mm256_sub_ps(one, dmax), w1 = _mm256_sub_ps(dmax, dmid);
-		__m256 w2 = _mm256_sub_ps(dmid, dmin), w3 = dmin;
-		__m256i i0 = _mm256_slli_epi32(base, 2);
-		__m256i ia = _mm256_slli_epi32(_mm256_add_epi32(base, omax), 2);
-		__m256i ib = _mm256_slli_epi32(_mm256_sub_epi32(_mm256_add_epi32(base, sall), omin), 2);
-		__m256i i1 = _mm256_slli_epi32(_mm256_add_epi32(base, sall), 2);
+	/* the corners' nodes, paired per channel, then per channel a sum */
+	__m256i Y01[4], Yab[4], p01[3], pab[3];
+#pragma GCC unroll 8
+	for (int j = 0; j < 4; j++) {
+		Y01[j] = _mm256_unpacklo_epi16(node2(k->q0, b8[j], b8[j + 4]),
+					       node2(k->q1, b8[j], b8[j + 4]));
+		Yab[j] = _mm256_unpacklo_epi16(node2(k->q0, a8[j], a8[j + 4]),
+					       node2(k->q0, c8[j], c8[j + 4]));
+	}
+	pairs_soa(Y01, p01);
+	pairs_soa(Yab, pab);
+#pragma GCC unroll 8
+	for (int c = 0; c < 3; c++)
+		sum[c] = _mm256_add_epi32(_mm256_madd_epi16(p01[c], w01), _mm256_madd_epi16(pab[c], wab));
+}
 
-		__m256i q[3], qm;
-		__m256 sig[3];
-		if (l->node16) {
-			/* node indices (not float offsets): base + corner offsets */
-			__m256i c0 = base, ca = _mm256_add_epi32(base, omax);
-			__m256i cb = _mm256_sub_epi32(_mm256_add_epi32(base, sall), omin);
-			__m256i c1 = _mm256_add_epi32(base, sall);
-			__m256 k0[3], ka[3], kb[3], k1[3];
-			corner16(l->node16, c0, k0);
-			corner16(l->node16, ca, ka);
-			corner16(l->node16, cb, kb);
-			corner16(l->node16, c1, k1);
-			const __m256 inv = _mm256_set1_ps(1.0f / 65535.0f);
-			__m256 v0 = _mm256_mul_ps(w0, inv), v1 = _mm256_mul_ps(w1, inv);
-			__m256 v2 = _mm256_mul_ps(w2, inv), v3 = _mm256_mul_ps(w3, inv);
-			for (int c = 0; c < 3; c++) {
-				__m256 v = _mm256_mul_ps(v0, k0[c]);
-				v = _mm256_add_ps(v, _mm256_mul_ps(v1, ka[c]));
-				v = _mm256_add_ps(v, _mm256_mul_ps(v2, kb[c]));
-				sig[c] = _mm256_add_ps(v, _mm256_mul_ps(v3, k1[c]));
+/* The dither of pixels x .. x + 7 of a row (frame.c's tri_noise), plus
+ * bias: noise[c] = tri_noise(c) + bias. by[i] = 0.00583715 (y + off[i][1]). */
+INL __m256 ign8(__m256 xo, float by)
+{
+	__m256 t = _mm256_fmadd_ps(_mm256_set1_ps(0.06711056f), xo, _mm256_set1_ps(by));
+	t = _mm256_sub_ps(t, _mm256_floor_ps(t));
+	t = _mm256_mul_ps(t, _mm256_set1_ps(52.9829189f));
+	return _mm256_sub_ps(t, _mm256_floor_ps(t));
+}
+
+INL void noise8(const struct k8 *k, __m256 xv, const float by[2], float bias, __m256 noise[3])
+{
+	__m256 u1 = ign8(_mm256_add_ps(xv, _mm256_set1_ps(k->off[0][0])), by[0]);
+	__m256 u2 = ign8(_mm256_add_ps(xv, _mm256_set1_ps(k->off[1][0])), by[1]);
+	/* fract(u1 + c phi1) + fract(u2 + c phi2) - 1 + bias; phi1 + phi2 = 1 */
+	__m256 s = _mm256_add_ps(u1, u2);
+	noise[0] = _mm256_add_ps(s, _mm256_set1_ps(bias - 1.0f));
+#pragma GCC unroll 8
+	for (int c = 1; c < 3; c++) {
+		__m256 a1 = _mm256_add_ps(u1, _mm256_set1_ps((float)c * 0.38196601f));
+		__m256 a2 = _mm256_add_ps(u2, _mm256_set1_ps((float)c * 0.61803399f));
+		__m256 f = _mm256_add_ps(_mm256_floor_ps(a1), _mm256_floor_ps(a2));
+		noise[c] = _mm256_sub_ps(_mm256_add_ps(s, _mm256_set1_ps((float)c - 1.0f + bias)), f);
+	}
+}
+
+/* Rows [y0, y1) into RGBA8 (levels 255) or RGB10A2 (levels 1023), with or
+ * without light levels; fmt and with_levels are constants where this is
+ * inlined. */
+INL int rows(const struct k8 *k, const float *rgb, int width, int y0, int y1,
+	     enum rd_frame_format fmt, unsigned char *out, size_t stride, const float *nits,
+	     double *max_cll, double *fall, const int with_levels)
+{
+	const int L = k->levels;
+	/* code = sig * L + 0.5 + noise, sig = (sum + 2^29) / (65535 * 2^14) */
+	const __m256 ks = _mm256_set1_ps((float)((double)L / (65535.0 * ONE)));
+	const float bias = (float)(0.5 + (double)L * 32768.0 / 65535.0);
+	const __m256i lv = _mm256_set1_epi32(L);
+	int done = width & ~7;
+	__m256i cmax = _mm256_setzero_si256();
+	double fsum = 0;
+
+	for (int y = y0; y < y1; y++) {
+		const float *src = rgb + 3 * (size_t)y * (size_t)width;
+		unsigned char *row = out + (size_t)y * stride;
+		float by[2] = {0.00583715f * ((float)y + k->off[0][1]),
+			       0.00583715f * ((float)y + k->off[1][1])};
+		__m256 xv = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
+		__m256 rsum = _mm256_setzero_ps();
+		for (int x = 0; x < done; x += 8, xv = _mm256_add_ps(xv, _mm256_set1_ps(8.0f))) {
+			__m256i sum[3], q[3];
+			__m256 nz[3];
+			lut8(k, src + 3 * (size_t)x, sum);
+			noise8(k, xv, by, bias, nz);
+#pragma GCC unroll 8
+			for (int c = 0; c < 3; c++) /* truncation: the sum is >= 0 */
+				q[c] = _mm256_cvttps_epi32(
+					_mm256_fmadd_ps(_mm256_cvtepi32_ps(sum[c]), ks, nz[c]));
+			__m256i w, qm = _mm256_setzero_si256();
+			if (fmt == RD_FRAME_RGBA8) {
+				/* saturating packs clamp to 0..255; per lane R0-3
+				 * G0-3 B0-3 A0-3, then pixel by pixel */
+				__m256i rg = _mm256_packus_epi32(q[0], q[1]);
+				__m256i ba = _mm256_packus_epi32(q[2], _mm256_set1_epi32(255));
+				w = _mm256_shuffle_epi8(_mm256_packus_epi16(rg, ba),
+							_mm256_setr_epi8(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14,
+									 3, 7, 11, 15, 0, 4, 8, 12, 1, 5, 9,
+									 13, 2, 6, 10, 14, 3, 7, 11, 15));
+				if (with_levels)
+					qm = _mm256_min_epi32(
+						_mm256_max_epi32(_mm256_max_epi32(q[0], q[1]), q[2]), lv);
+			} else {
+#pragma GCC unroll 8
+				for (int c = 0; c < 3; c++) /* q >= 0: the sum is */
+					q[c] = _mm256_min_epi32(q[c], lv);
+				w = _mm256_or_si256(
+					_mm256_or_si256(q[0], _mm256_slli_epi32(q[1], 10)),
+					_mm256_or_si256(_mm256_slli_epi32(q[2], 20),
+							_mm256_set1_epi32((int)0xc0000000u)));
+				if (with_levels)
+					qm = _mm256_max_epi32(_mm256_max_epi32(q[0], q[1]), q[2]);
 			}
-		} else {
-			for (int c = 0; c < 3; c++) {
-				const float *nd = l->node + c;
-				__m256 v = _mm256_mul_ps(w0, _mm256_i32gather_ps(nd, i0, 4));
-				v = _mm256_add_ps(v, _mm256_mul_ps(w1, _mm256_i32gather_ps(nd, ia, 4)));
-				v = _mm256_add_ps(v, _mm256_mul_ps(w2, _mm256_i32gather_ps(nd, ib, 4)));
-				sig[c] = _mm256_add_ps(v, _mm256_mul_ps(w3, _mm256_i32gather_ps(nd, i1, 4)));
+			_mm256_storeu_si256((__m256i *)(void *)(row + 4 * (size_t)x), w);
+			if (with_levels) {
+				/* MaxCLL from the largest code (nits rise with the
+				 * code); FALL from eight loads, cheaper than a gather */
+				uint32_t m8[8] __attribute__((aligned(32)));
+				cmax = _mm256_max_epi32(cmax, qm);
+				_mm256_store_si256((__m256i *)(void *)m8, qm);
+				rsum = _mm256_add_ps(rsum, _mm256_setr_ps(nits[m8[0]], nits[m8[1]], nits[m8[2]],
+									  nits[m8[3]], nits[m8[4]], nits[m8[5]],
+									  nits[m8[6]], nits[m8[7]]));
 			}
 		}
-		__m256 xv = _mm256_add_ps(_mm256_set1_ps((float)x), _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7));
-		__m256 u1 = ign8(_mm256_add_ps(xv, _mm256_set1_ps(off[0][0])),
-				 _mm256_add_ps(yv, _mm256_set1_ps(off[0][1])));
-		__m256 u2 = ign8(_mm256_add_ps(xv, _mm256_set1_ps(off[1][0])),
-				 _mm256_add_ps(yv, _mm256_set1_ps(off[1][1])));
-		for (int c = 0; c < 3; c++) {
-			__m256 s = sig[c];
-			__m256 f1 = _mm256_add_ps(u1, _mm256_set1_ps((float)c * 0.38196601f));
-			__m256 f2 = _mm256_add_ps(u2, _mm256_set1_ps((float)c * 0.61803399f));
-			f1 = _mm256_sub_ps(f1, _mm256_floor_ps(f1));
-			f2 = _mm256_sub_ps(f2, _mm256_floor_ps(f2));
-			__m256 nz = _mm256_sub_ps(_mm256_add_ps(f1, f2), one);
-			__m256 qf = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(s, lv), half), nz);
-			qf = _mm256_max_ps(qf, zero); /* NaN and below 0 -> code 0 */
-			q[c] = _mm256_min_epi32(_mm256_cvttps_epi32(qf), qmaxv);
-		}
-		__m256i w;
-		if (fmt == RD_FRAME_RGBA8)
-			w = _mm256_or_si256(
-				_mm256_or_si256(q[0], _mm256_slli_epi32(q[1], 8)),
-				_mm256_or_si256(_mm256_slli_epi32(q[2], 16), _mm256_set1_epi32((int)0xff000000u)));
-		else
-			w = _mm256_or_si256(
-				_mm256_or_si256(q[0], _mm256_slli_epi32(q[1], 10)),
-				_mm256_or_si256(_mm256_slli_epi32(q[2], 20), _mm256_set1_epi32((int)0xc0000000u)));
-		_mm256_storeu_si256((__m256i *)(void *)(row + 4 * (size_t)x), w);
-		if (nits) {
-			qm = _mm256_max_epi32(q[0], _mm256_max_epi32(q[1], q[2]));
-			__m256 lum = _mm256_i32gather_ps(nits, qm, 4);
-			cll = _mm256_max_ps(cll, lum);
-			sum = _mm256_add_ps(sum, lum);
+		if (with_levels) {
+			float s8[8];
+			_mm256_storeu_ps(s8, rsum);
+#pragma GCC unroll 8
+			for (int j = 0; j < 8; j++)
+				fsum += s8[j];
 		}
 	}
-	if (nits && x) {
-		float c8[8], s8[8];
-		_mm256_storeu_ps(c8, cll);
-		_mm256_storeu_ps(s8, sum);
-		for (int k = 0; k < 8; k++) {
-			*max_cll = c8[k] > *max_cll ? c8[k] : *max_cll;
-			*fall += s8[k];
-		}
+	if (with_levels && done) {
+		int32_t c8[8];
+		_mm256_storeu_si256((__m256i *)(void *)c8, cmax);
+#pragma GCC unroll 8
+		for (int j = 0; j < 8; j++)
+			*max_cll = nits[c8[j]] > *max_cll ? nits[c8[j]] : *max_cll;
+		*fall += fsum;
 	}
-	return x;
+	return done;
+}
+
+TGT int rd_frame__encode_avx2(const struct rd_lut3d *l, float exposure, const float *rgb, int width,
+			      int y0, int y1, const float off[6][2], enum rd_frame_format fmt,
+			      void *out, size_t stride, const float *nits, double *max_cll,
+			      double *fall)
+{
+	struct k8 k;
+	unsigned char *o = out;
+	if (!l->node16 || (fmt != RD_FRAME_RGBA8 && fmt != RD_FRAME_RGB10A2))
+		return 0;
+	k8_init(&k, l, exposure, off, fmt == RD_FRAME_RGBA8 ? 255 : 1023);
+	if (fmt == RD_FRAME_RGBA8)
+		return nits ? rows(&k, rgb, width, y0, y1, RD_FRAME_RGBA8, o, stride, nits, max_cll,
+				   fall, 1)
+			    : rows(&k, rgb, width, y0, y1, RD_FRAME_RGBA8, o, stride, NULL, NULL, NULL, 0);
+	return nits ? rows(&k, rgb, width, y0, y1, RD_FRAME_RGB10A2, o, stride, nits, max_cll, fall, 1)
+		    : rows(&k, rgb, width, y0, y1, RD_FRAME_RGB10A2, o, stride, NULL, NULL, NULL, 0);
+}
+
+TGT int rd_frame__signal_avx2(const struct rd_lut3d *l, float exposure, const float *rgb, int width,
+			      int y0, int y1, float *out)
+{
+	struct k8 k;
+	float off[6][2] = {{0}};
+	int done = width & ~7;
+	if (!l->node16 || !rd_frame__have_avx2())
+		return 0;
+	k8_init(&k, l, exposure, off, 1);
+	for (int y = y0; y < y1; y++)
+		for (int x = 0; x < done; x += 8) {
+			size_t i = 3 * ((size_t)y * (size_t)width + (size_t)x);
+			__m256i sum[3];
+			float s[3][8];
+			lut8(&k, rgb + i, sum);
+#pragma GCC unroll 8
+			for (int c = 0; c < 3; c++)
+				_mm256_storeu_ps(s[c], _mm256_fmadd_ps(_mm256_cvtepi32_ps(sum[c]),
+								       _mm256_set1_ps((float)(1.0 / (65535.0 * ONE))),
+								       _mm256_set1_ps((float)(32768.0 / 65535.0))));
+#pragma GCC unroll 8
+			for (int j = 0; j < 8; j++)
+#pragma GCC unroll 8
+				for (int c = 0; c < 3; c++)
+					out[i + 3 * (size_t)j + (size_t)c] = s[c][j];
+		}
+	return done;
 }

@@ -13,12 +13,20 @@ extern int rd_frame__scalar_only;
 /* Whether this CPU runs the AVX2 + FMA path (checked once). */
 int rd_frame__have_avx2(void);
 
-/* Encodes the largest multiple of 8 pixels of row y (RGBA8 or RGB10A2) as
- * rd_frame_encode_rows does, from src (the row's first pixel) into row;
- * returns the pixels done. nits (code -> cd/m^2, NULL: no levels) feeds
- * *max_cll and *fall. */
-int rd_frame__encode_avx2(const struct rd_lut3d *lut, float exposure, const float *src, int width,
-			  int y, const float off[6][2], enum rd_frame_format fmt, unsigned char *row,
-			  const float *nits, double *max_cll, double *fall);
+/* Encodes rows [y0, y1) (RGBA8 or RGB10A2, with a LUT that has node16) as
+ * rd_frame_encode_rows does, the largest multiple of 8 pixels of each row;
+ * returns the pixels done a row (0: none, the format or LUT has no AVX2
+ * path), the caller encodes the rest. nits (the format's code -> cd/m^2
+ * table, NULL: no levels) feeds *max_cll and *fall. */
+int rd_frame__encode_avx2(const struct rd_lut3d *lut, float exposure, const float *rgb, int width,
+			  int y0, int y1, const float off[6][2], enum rd_frame_format fmt, void *out,
+			  size_t out_stride, const float *nits, double *max_cll, double *fall);
+
+/* The display signal (3 floats a pixel, like rgb) that the AVX2 path
+ * quantises, for rows [y0, y1): what its error against the analytic
+ * transform is measured on (tests, bench). Returns the pixels done a row
+ * (0: no AVX2 or no node16). */
+int rd_frame__signal_avx2(const struct rd_lut3d *lut, float exposure, const float *rgb, int width,
+			  int y0, int y1, float *out);
 
 #endif

@@ -17,7 +17,7 @@
 /* Grid points per axis by default: 65 (4.4 MB of float RGBA). */
 #define RD_LUT3D_SIZE 65
 /* The input domain, in linear rendering-space units after exposure (0.18 is
- * mid grey): 2^-20 .. 2^16, 36 stops; the RRT's own curve spans 0.18 *
+ * mid grey): 2^-17 .. 2^13, 30 stops; the RRT's own curve spans 0.18 *
  * 2^-15 .. 0.18 * 2^18. Values below (and negatives) read the first plane,
  * values above the last. */
 #define RD_LUT3D_LOG2_LO (-17)
@@ -29,10 +29,17 @@ struct rd_lut3d {
 	float scale;     /* (n - 1) / (bits(hi) - bits(lo)) */
 	float *node;     /* n^3 nodes of 4 floats (display signal RGB, pad),
 			  * index (b * n + g) * n + r */
-	/* the same nodes as 16-bit fixed point (signal * 65535, R G B pad:
-	 * one 64-bit load a node, half the cache of the floats) for the AVX2
-	 * frame encoder; NULL for scRGB, whose signal leaves 0..1 */
-	uint16_t *node16;
+	/* the same nodes as 16-bit fixed point for the AVX2 frame encoder:
+	 * round(signal * 65535) - 32768, so that signed 16-bit multiplies
+	 * (pmaddwd) take them (the bias cancels: the weights sum to a
+	 * constant); R G B 0, one 64-bit load a node, half the cache of the
+	 * floats. 16 bytes spare at the end: a node may be read by a 128-bit
+	 * load. NULL for scRGB, whose signal leaves 0..1 */
+	int16_t *node16;
+	/* cd/m^2 of every 8-bit code (nits[0..255]) and 10-bit code
+	 * (nits[256..1279]) of the display signal, for the frames' light
+	 * levels; NULL for scRGB */
+	float *nits;
 	/* what it was baked from */
 	struct rd_aces aces;
 };
@@ -48,6 +55,11 @@ void rd_lut3d_bake(struct rd_lut3d *l, int b0, int b1);
 enum rd_status rd_lut3d_build(struct rd_lut3d *l, const struct rd_aces *a, int n,
 			      struct rd_error *err);
 void rd_lut3d_release(struct rd_lut3d *l);
+
+/* The display light (cd/m^2) of display signal s of the LUT's display:
+ * PQ decoded; scRGB times 80; SDR: 100 cd/m^2 white through the display
+ * curve (s clamped to 0..1). */
+double rd_lut3d_signal_nits(const struct rd_lut3d *l, double s);
 
 /* The input value of grid index i along an axis. */
 float rd_lut3d_node_value(const struct rd_lut3d *l, int i);
