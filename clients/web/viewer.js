@@ -1,5 +1,9 @@
-// rayd browser viewer: session, frame stream, WebGL2 display, orbit camera,
-// status panel, exposure, reconnect. Plain ES module, no build step.
+// rayd browser viewer: session, frame stream, display surface (WebGL2, or
+// WebGPU HDR), camera (orbit, pan, dolly, fly; mouse, touch, keyboard),
+// status panel, controls, reconnect and session recovery. Plain ES module,
+// no build step.
+import { GLDisplay } from './display-gl.js';
+import * as C from './camera.js';
 
 const $ = (id) => document.getElementById(id);
 const canvas = $('view');
@@ -7,7 +11,7 @@ const errorEl = $('error');
 
 const rayd = (window.rayd = {
   frames: 0, lastFrame: null, status: null, session: null,
-  errors: [], acks: 0, connects: 0, state: 'starting',
+  errors: [], acks: 0, connects: 0, state: 'starting', sessionsCreated: 0,
 });
 
 // ---------- errors in plain words ----------
@@ -20,12 +24,13 @@ function clearError() { errorEl.hidden = true; errorEl.textContent = ''; }
 function setConn(s) { rayd.state = s; $('conn').textContent = s; }
 
 // ---------- HTTP ----------
-async function api(method, path, body) {
+async function api(method, path, body, raw) {
   const headers = {};
   if (rayd.session) headers.Authorization = `Bearer ${rayd.session.token}`;
-  if (body !== undefined) headers['Content-Type'] = 'application/json';
+  if (body !== undefined && !raw) headers['Content-Type'] = 'application/json';
+  if (raw) headers['Content-Type'] = raw;
   const r = await fetch(path, { method, headers,
-    body: body === undefined ? undefined : JSON.stringify(body) });
+    body: body === undefined ? undefined : raw ? body : JSON.stringify(body) });
   let j = null;
   try { j = await r.json(); } catch { /* not JSON */ }
   if (!r.ok) {
@@ -49,6 +54,8 @@ export function parseHeader(buf) {
   if (headerBytes < 128 || headerBytes > buf.byteLength) throw new Error('bad header_bytes');
   let session = '';
   for (let i = 8; i < 40; i++) { const c = d.getUint8(i); if (!c) break; session += String.fromCharCode(c); }
+  const mdcv = [];
+  for (let i = 0; i < 8; i++) mdcv.push(d.getUint16(100 + 2 * i, true) * 0.00002);
   const h = {
     session,
     sequence: Number(d.getBigUint64(40, true)),
@@ -61,6 +68,8 @@ export function parseHeader(buf) {
     error: d.getFloat32(80, true), render_ms: d.getFloat32(84, true),
     encode_ms: d.getFloat32(88, true),
     payload_bytes: d.getUint32(92, true), raw_bytes: d.getUint32(96, true),
+    mdcv_xy: mdcv, // R x,y, G x,y, B x,y, white x,y (CIE 1931)
+    mdcv_max_nits: d.getUint32(116, true) * 0.0001, mdcv_min_nits: d.getUint32(120, true) * 0.0001,
     max_cll: d.getUint16(124, true), max_fall: d.getUint16(126, true),
     header_bytes: headerBytes,
   };
@@ -71,88 +80,79 @@ export function parseHeader(buf) {
   return h;
 }
 
-// ---------- WebGL2 display ----------
-const gl = canvas.getContext('webgl2', { antialias: false, preserveDrawingBuffer: true });
-let tex = null, prog = null, texW = 0, texH = 0;
-function initGL() {
-  if (!gl) { showError('This browser has no WebGL2; the viewer cannot draw frames.'); return; }
-  const vs = `#version 300 es
-    out vec2 uv;
-    void main() {
-      vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
-      uv = vec2(p.x, 1.0 - p.y); // frame row 0 is the top of the image
-      gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
-    }`;
-  const fs = `#version 300 es
-    precision highp float;
-    in vec2 uv; uniform sampler2D img; out vec4 color;
-    void main() { color = vec4(texture(img, uv).rgb, 1.0); }`;
-  const sh = (type, src) => {
-    const s = gl.createShader(type); gl.shaderSource(s, src); gl.compileShader(s);
-    if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(gl.getShaderInfoLog(s));
-    return s;
-  };
-  prog = gl.createProgram();
-  gl.attachShader(prog, sh(gl.VERTEX_SHADER, vs));
-  gl.attachShader(prog, sh(gl.FRAGMENT_SHADER, fs));
-  gl.linkProgram(prog);
-  if (!gl.getProgramParameter(prog, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(prog));
-  tex = gl.createTexture();
-  gl.bindTexture(gl.TEXTURE_2D, tex);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
-  gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
-  gl.clearColor(0.07, 0.07, 0.07, 1);
-  gl.clear(gl.COLOR_BUFFER_BIT);
+// ---------- display surface ----------
+// HDR: a WebGPU rgba16float canvas (display-gpu.js) over the WebGL2 one,
+// where the display reports a high dynamic range and WebGPU works;
+// otherwise WebGL2, which shows HDR frames tonemapped to SDR.
+const hdrDisplay = matchMedia('(dynamic-range: high)').matches;
+let glDisplay = null, surface = null;
+rayd.hdrDisplay = hdrDisplay;
+async function initSurface() {
+  try { glDisplay = new GLDisplay(canvas); surface = glDisplay; } catch (e) { showError(`WebGL setup failed: ${e.message}`); }
+  rayd.gl = glDisplay;
+  const q = new URLSearchParams(location.search);
+  if (hdrDisplay && navigator.gpu && q.get('surface') !== 'webgl2') {
+    try {
+      const { GPUDisplay } = await import('./display-gpu.js');
+      const c = document.createElement('canvas');
+      c.id = 'view-hdr'; c.setAttribute('aria-hidden', 'true');
+      canvas.after(c);
+      surface = await GPUDisplay.create(c);
+      rayd.gpu = surface;
+    } catch (e) {
+      const c = $('view-hdr'); if (c) c.remove();
+      rayd.gpuError = String(e.message || e);
+      surface = glDisplay;
+    }
+  }
+  rayd.surface = surface ? surface.kind : 'none';
+  $('surface').textContent = surface === glDisplay
+    ? (hdrDisplay ? 'WebGL2 (SDR; HDR display but no WebGPU)' : 'WebGL2 (SDR)')
+    : 'WebGPU rgba16float, extended (HDR)';
 }
 
 function fitCanvas() {
   const dpr = window.devicePixelRatio || 1;
   const w = Math.max(1, Math.round(canvas.clientWidth * dpr));
   const h = Math.max(1, Math.round(canvas.clientHeight * dpr));
-  if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
+  for (const c of [canvas, $('view-hdr')]) {
+    if (c && (c.width !== w || c.height !== h)) { c.width = w; c.height = h; }
+  }
   return [w, h];
 }
 
 function draw(h, pixels) {
-  if (!gl || !prog) return;
-  fitCanvas();
-  gl.bindTexture(gl.TEXTURE_2D, tex);
-  if (h.format !== 1) { showError(`frame format ${h.format} is not shown by this viewer yet (SDR RGBA8 only)`); return; }
-  if (texW !== h.width || texH !== h.height) {
-    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA8, h.width, h.height, 0, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
-    texW = h.width; texH = h.height;
-  } else {
-    gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, h.width, h.height, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
+  if (!surface) return;
+  const [cw, ch] = fitCanvas();
+  try {
+    rayd.layout = surface.draw(h, pixels, cw, ch);
+  } catch (e) {
+    showError(`Could not show a frame: ${e.message}`);
   }
-  // letterbox: keep the frame's aspect ratio
-  const cw = canvas.width, ch = canvas.height;
-  const s = Math.min(cw / h.width, ch / h.height);
-  const vw = Math.round(h.width * s), vh = Math.round(h.height * s);
-  gl.viewport(0, 0, cw, ch); gl.clear(gl.COLOR_BUFFER_BIT);
-  const ox = (cw - vw) >> 1, oy = (ch - vh) >> 1;
-  gl.viewport(ox, oy, vw, vh);
-  // where the image lies, in canvas pixels from the top-left (for the probe)
-  rayd.layout = { ox, oy, top: ch - oy - vh, vw, vh, cw, ch, width: h.width, height: h.height };
-  gl.useProgram(prog);
-  gl.drawArrays(gl.TRIANGLES, 0, 3);
 }
 
 // ---------- decode worker (one frame in flight, latest wins) ----------
 const worker = new Worker(new URL('./decode-worker.js', import.meta.url), { type: 'module' });
 let inFlight = null, pending = null, nextId = 1;
+const FORMAT_NAMES = { 1: 'RGBA8', 2: 'RGB10A2 PQ', 3: 'RGBA16F linear' };
+const ENCODING_NAMES = { 1: 'zstd', 2: 'delta-zstd', 3: 'JPEG' };
 worker.onmessage = (ev) => {
   const job = inFlight; inFlight = null;
   if (ev.data.error) showError(`Could not decode a frame: ${ev.data.error}`);
   else if (job) {
-    draw(job.h, new Uint8Array(ev.data.pixels));
-    rayd.lastFrame = { sequence: job.h.sequence, spp_mean: job.h.spp_mean, spp_min: job.h.spp_min,
-      edit_seq: job.h.edit_seq, width: job.h.width, height: job.h.height, error: job.h.error,
-      flags: job.h.flags };
+    const h = job.h;
+    draw(h, new Uint8Array(ev.data.pixels));
+    rayd.lastFrame = { sequence: h.sequence, spp_mean: h.spp_mean, spp_min: h.spp_min,
+      edit_seq: h.edit_seq, width: h.width, height: h.height, error: h.error,
+      flags: h.flags, format: h.format, transfer: h.transfer, primaries: h.primaries,
+      encoding: h.encoding, payload_bytes: h.payload_bytes, max_cll: h.max_cll, max_fall: h.max_fall,
+      mdcv_xy: h.mdcv_xy, mdcv_max_nits: h.mdcv_max_nits, mdcv_min_nits: h.mdcv_min_nits };
     rayd.frames++;
     $('framecount').textContent = String(rayd.frames);
+    $('frameinfo').textContent = `${h.width}×${h.height} ${FORMAT_NAMES[h.format] || h.format}, ` +
+      `${ENCODING_NAMES[h.encoding] || h.encoding} ${(h.payload_bytes / 1024).toFixed(0)} KiB` +
+      (h.encoding === 3 ? ' (lossy)' : '') + (h.flags & 8 ? ', preview' : '');
+    updateHdrPanel(h);
   }
   pump();
 };
@@ -162,7 +162,8 @@ function pump() {
   inFlight = pending; pending = null;
   const { h, buf } = inFlight;
   const payload = buf.slice(h.header_bytes);
-  worker.postMessage({ id: nextId++, payload, rawBytes: h.raw_bytes, encoding: h.encoding }, [payload]);
+  worker.postMessage({ id: nextId++, payload, rawBytes: h.raw_bytes, encoding: h.encoding,
+    filter: h.filter, format: h.format, width: h.width, height: h.height }, [payload]);
 }
 let framesStopped = false;
 function onFrame(buf) {
@@ -176,17 +177,38 @@ function onFrame(buf) {
   pump();
 }
 
+// ---------- HDR10 metadata of the last frame ----------
+function updateHdrPanel(h) {
+  const el = $('hdr10');
+  if (!el) return;
+  const xy = (i) => `${h.mdcv_xy[i].toFixed(4)}, ${h.mdcv_xy[i + 1].toFixed(4)}`;
+  $('hdr-cll').textContent = h.flags & 2 ? `${h.max_cll} cd/m²` : 'not computed (SDR frame)';
+  $('hdr-fall').textContent = h.flags & 2 ? `${h.max_fall} cd/m²` : '–';
+  if (h.flags & 1) {
+    $('hdr-lum').textContent = `${+h.mdcv_min_nits.toFixed(4)} – ${+h.mdcv_max_nits.toFixed(1)} cd/m²`;
+    $('hdr-pri').textContent = `R ${xy(0)}  G ${xy(2)}  B ${xy(4)}`;
+    $('hdr-white').textContent = xy(6);
+  } else {
+    $('hdr-lum').textContent = '–'; $('hdr-pri').textContent = '–'; $('hdr-white').textContent = '–';
+  }
+}
+
 // ---------- stream + reconnect ----------
 let ws = null, retries = 0, retryTimer = null, closing = false, editId = 1;
 const MAX_RETRIES = 12;
+const stream = { display: 'sdr-srgb', encoding: 'zstd', quality: 85 };
+rayd.stream = stream;
 function streamURL() {
   const { id, token } = rayd.session;
   const proto = location.protocol === 'https:' ? 'wss:' : 'ws:';
-  return `${proto}//${location.host}/api/v1/sessions/${encodeURIComponent(id)}/stream` +
-    `?token=${encodeURIComponent(token)}&display=sdr-srgb&fps=30`;
+  let q = `?token=${encodeURIComponent(token)}&display=${encodeURIComponent(stream.display)}&fps=30` +
+    `&encoding=${stream.encoding}`;
+  if (stream.encoding === 'jpeg') q += `&quality=${stream.quality}`;
+  return `${proto}//${location.host}/api/v1/sessions/${encodeURIComponent(id)}/stream${q}`;
 }
 function connect() {
   retryTimer = null;
+  if (sessionIsLost) return;
   setConn(retries ? `reconnecting (try ${retries})` : 'connecting');
   const s = new WebSocket(streamURL());
   s.binaryType = 'arraybuffer';
@@ -206,66 +228,145 @@ function connect() {
     scheduleReconnect(ev.code);
   };
 }
+// A new stream with the current display/encoding (the old one is closed
+// without counting as a drop).
+function resubscribe() {
+  if (!rayd.session || sessionIsLost) return;
+  const old = ws;
+  ws = null;
+  if (old) { old.onclose = null; old.close(1000, 'resubscribe'); }
+  if (retryTimer) { clearTimeout(retryTimer); retryTimer = null; }
+  retries = 0;
+  connect();
+}
 async function scheduleReconnect(code) {
+  if (sessionIsLost) return;
   if (retries >= MAX_RETRIES) {
     setConn('disconnected');
     showError('The connection to the renderer was lost and could not be re-established. Reload the page to try again.');
     return;
   }
-  const delay = Math.min(8000, 250 * 2 ** retries) * (0.75 + Math.random() * 0.5);
+  const delay = Math.min(4000, 250 * 2 ** retries) * (0.75 + Math.random() * 0.5);
   retries++;
   setConn(`connection lost (code ${code}); retrying in ${(delay / 1000).toFixed(1)} s`);
   retryTimer = setTimeout(async () => {
     try { await api('GET', sessionPath()); }
     catch (e) {
-      if (e.status === 404) {
-        setConn('session lost');
-        showError('The renderer no longer has this session (it may have restarted). Reload without ?session= to start a new one.');
-        return;
-      }
+      if (e.status === 404) { sessionLost(); return; }
     }
     connect();
   }, delay);
 }
 function sendEdit(edit) {
-  if (!ws || ws.readyState !== WebSocket.OPEN) return false;
+  remember(edit);
+  if (!ws || ws.readyState !== WebSocket.OPEN) {
+    // not streaming (yet): the edit goes by REST
+    if (rayd.session && !sessionIsLost) api('POST', `${sessionPath()}/edits`, edit)
+      .catch((e) => showError(`The renderer refused a request (${e.code || e.status}): ${e.message}`));
+    return false;
+  }
   ws.send(JSON.stringify({ ...edit, id: editId++ }));
   return true;
 }
 rayd.sendEdit = sendEdit;
 
-// ---------- orbit camera ----------
-const cam = { origin: null, target: null, up: [0, 1, 0] };
-const sub = (a, b) => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-const add = (a, b) => [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
-const scale = (a, s) => [a[0] * s, a[1] * s, a[2] * s];
-const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-const norm = (a) => scale(a, 1 / (Math.hypot(...a) || 1));
-function rotate(v, axis, ang) { // Rodrigues
-  const k = norm(axis), c = Math.cos(ang), s = Math.sin(ang);
-  return add(add(scale(v, c), scale(cross(k, v), s)), scale(k, dot(k, v) * (1 - c)));
+// ---------- what a new session needs to look the same ----------
+// The create request and the last edit of each kind (camera from its
+// state), kept in localStorage so a reload after a daemon restart still
+// knows them.
+const memory = { create: {}, edits: {} };
+rayd.memory = memory;
+function editKey(e) {
+  if (e.type === 'light') return `light:${e.index}`;
+  if (e.type === 'material') return `material:${e.name}`;
+  if (e.type === 'object') return `object:${e.id}`;
+  return e.type;
 }
-function orbit(dx, dy) {
-  if (!cam.origin) return;
-  const up = norm(cam.up);
-  let off = sub(cam.origin, cam.target);
-  off = rotate(off, up, -dx * 0.008);
-  const right = cross(up, norm(off));
-  const rotated = rotate(off, right, dy * 0.008);
-  // keep away from the poles
-  if (Math.abs(dot(norm(rotated), up)) < 0.98) off = rotated;
-  cam.origin = add(cam.target, off);
-  queueCamera();
+function remember(e) {
+  if (['pause', 'resume', 'camera', 'object'].includes(e.type)) return; // camera: from cam; object: REST-only
+  const k = editKey(e);
+  memory.edits[k] = e.type === 'display' || e.type === 'light' || e.type === 'material' || e.type === 'render' ||
+    e.type === 'hdr10' || e.type === 'target' ? { ...(memory.edits[k] || {}), ...e } : { ...e };
+  if (e.type === 'hdr10' && e.reset) memory.edits[k] = { type: 'hdr10', reset: true };
+  saveMemory();
 }
-function dolly(factor) {
-  if (!cam.origin) return;
-  const off = sub(cam.origin, cam.target);
-  const len = Math.hypot(...off);
-  const nl = Math.min(1e4, Math.max(1e-3, len * factor));
-  cam.origin = add(cam.target, scale(off, nl / (len || 1)));
-  queueCamera();
+function saveMemory() {
+  if (!rayd.session) return;
+  try {
+    localStorage.setItem('rayd.memory', JSON.stringify({ id: rayd.session.id, create: memory.create,
+      edits: memory.edits, camera: cam.origin ? cam : null, stream }));
+  } catch { /* storage full or off: the recovery offer just knows less */ }
 }
+function loadMemory(id) {
+  try {
+    const m = JSON.parse(localStorage.getItem('rayd.memory') || 'null');
+    if (m && m.id === id) {
+      Object.assign(memory.create, m.create || {}); Object.assign(memory.edits, m.edits || {});
+      if (m.camera && m.camera.origin) Object.assign(cam, m.camera);
+      if (m.stream) Object.assign(stream, m.stream);
+    }
+  } catch { /* ignore */ }
+}
+
+// ---------- the session was lost (daemon restart) ----------
+let sessionIsLost = false;
+function sessionLost() {
+  if (sessionIsLost) return;
+  sessionIsLost = true;
+  if (retryTimer) { clearTimeout(retryTimer); retryTimer = null; }
+  if (ws) { const s = ws; ws = null; s.onclose = null; s.close(1000, 'session lost'); }
+  setConn('session lost');
+  rayd.lost = true;
+  $('lost').hidden = false;
+  $('lost-new').disabled = false;
+  $('lost-new').focus();
+}
+async function startReplacement() {
+  $('lost-new').disabled = true;
+  $('lost-text').textContent = 'Starting a new session…';
+  const oldId = rayd.session && rayd.session.id;
+  try {
+    rayd.session = null;
+    const c = await api('POST', '/api/v1/sessions', memory.create);
+    rayd.session = { id: c.id, token: c.token };
+    rayd.sessionsCreated++;
+    const u = new URL(location.href);
+    u.searchParams.set('session', c.id); u.searchParams.set('token', c.token);
+    history.replaceState(null, '', u);
+    // the remembered camera and settings, by REST before the stream opens
+    const edits = [];
+    if (cam.origin) edits.push({ type: 'camera', origin: cam.origin, target: cam.target, up: cam.up,
+      ...(cam.vfov_deg ? { vfov_deg: cam.vfov_deg } : {}) });
+    for (const e of Object.values(memory.edits)) edits.push(e);
+    const failed = [];
+    for (const e of edits) {
+      try { await api('POST', `${sessionPath()}/edits`, e); } catch (err) { failed.push(`${e.type}: ${err.message}`); }
+    }
+    saveMemory();
+    sessionIsLost = false; rayd.lost = false; framesStopped = false; retries = 0;
+    $('lost').hidden = true;
+    $('lost-text').textContent = LOST_TEXT;
+    clearError();
+    if (failed.length) showError(`The new session could not take every setting: ${failed.join('; ')}`);
+    rayd.replacedFrom = oldId;
+    connect();
+    loadScene();
+  } catch (e) {
+    $('lost-new').disabled = false;
+    $('lost-text').textContent = `${LOST_TEXT} (The last try failed: ${e.message})`;
+    rayd.session = rayd.session || { id: oldId, token: '' };
+  }
+}
+const LOST_TEXT = 'The renderer restarted and no longer has this session, so its samples are gone. ' +
+  'You can start a new session with the same scene, camera and settings.';
+$('lost-new').addEventListener('click', startReplacement);
+$('lost-dismiss').addEventListener('click', () => { $('lost').hidden = true; });
+
+// ---------- camera: orbit, pan, dolly, fly ----------
+const cam = { origin: null, target: null, up: [0, 1, 0], vfov_deg: 40 };
+let cam0 = null; // the scene's camera, for Home
+rayd.cam = cam;
+function setCam(c) { Object.assign(cam, c); queueCamera(); }
 let camTimer = null, camLast = 0, camDirty = false;
 const CAM_INTERVAL = 33; // ~30 edits/s
 function queueCamera() {
@@ -274,54 +375,137 @@ function queueCamera() {
   const wait = Math.max(0, camLast + CAM_INTERVAL - performance.now());
   camTimer = setTimeout(flushCamera, wait);
 }
+const r6 = (v) => v.map((x) => +x.toFixed(6));
 function flushCamera() {
   camTimer = null;
-  if (!camDirty) return;
+  if (!camDirty || !cam.origin) return;
   camDirty = false; camLast = performance.now();
-  sendEdit({ type: 'camera', origin: cam.origin.map((v) => +v.toFixed(6)) });
+  sendEdit({ type: 'camera', origin: r6(cam.origin), target: r6(cam.target) });
+  saveMemory();
 }
+let flyMode = false;
+function setFly(on) {
+  flyMode = on; rayd.flyMode = on;
+  $('fly').checked = on;
+  canvas.classList.toggle('fly', on);
+}
+$('fly').addEventListener('change', () => setFly($('fly').checked));
+
+const ORBIT_RAD_PER_PX = 0.008;
 const pointers = new Map();
+function dragKind(e) {
+  if (e.pointerType === 'touch') return 'touch';
+  if (e.button === 1 || e.button === 2 || e.shiftKey) return 'pan';
+  return flyMode ? 'look' : 'orbit';
+}
+canvas.addEventListener('contextmenu', (e) => e.preventDefault());
 canvas.addEventListener('pointerdown', (e) => {
   canvas.setPointerCapture(e.pointerId);
-  pointers.set(e.pointerId, { x: e.clientX, y: e.clientY, x0: e.clientX, y0: e.clientY, t0: performance.now() });
+  canvas.focus({ preventScroll: true });
+  pointers.set(e.pointerId, { x: e.clientX, y: e.clientY, x0: e.clientX, y0: e.clientY,
+    t0: performance.now(), kind: dragKind(e), button: e.button });
   canvas.classList.add('dragging');
 });
+function imageHeightCss() {
+  const L = rayd.layout, r = canvas.getBoundingClientRect();
+  return L ? L.vh * (r.height / canvas.height) : r.height;
+}
 canvas.addEventListener('pointermove', (e) => {
   const p = pointers.get(e.pointerId);
-  if (!p) return;
-  const dx = e.clientX - p.x, dy = e.clientY - p.y;
-  if (pointers.size === 2) { // pinch: dolly by distance change
+  if (!p || !cam.origin) return;
+  if (pointers.size === 2) { // two fingers: pinch dollies, the midpoint pans
     const [a, b] = [...pointers.values()];
-    const d0 = Math.hypot(a.x - b.x, a.y - b.y);
-    p.x = e.clientX; p.y = e.clientY;
-    const d1 = Math.hypot(a.x - b.x, a.y - b.y);
-    if (d0 > 0 && d1 > 0) dolly(d0 / d1);
+    const d0 = Math.hypot(a.x - b.x, a.y - b.y), m0 = [(a.x + b.x) / 2, (a.y + b.y) / 2];
+    p.x = e.clientX; p.y = e.clientY; p.moved = true;
+    const d1 = Math.hypot(a.x - b.x, a.y - b.y), m1 = [(a.x + b.x) / 2, (a.y + b.y) / 2];
+    let c = { ...cam };
+    if (d0 > 0 && d1 > 0) c = C.dolly(c, d0 / d1);
+    const hh = imageHeightCss();
+    c = C.pan(c, (m1[0] - m0[0]) / hh, (m1[1] - m0[1]) / hh);
+    setCam(c);
     return;
   }
   if (!p.moved && Math.hypot(e.clientX - p.x0, e.clientY - p.y0) < 4) return; // still a click
+  const dx = e.clientX - p.x, dy = e.clientY - p.y;
   p.moved = true;
   p.x = e.clientX; p.y = e.clientY;
-  if (dx || dy) orbit(dx, dy);
+  if (!dx && !dy) return;
+  const kind = p.kind === 'touch' ? (flyMode ? 'look' : 'orbit') : p.kind;
+  if (kind === 'pan') { const hh = imageHeightCss(); setCam(C.pan(cam, dx / hh, dy / hh)); }
+  else if (kind === 'look') setCam(C.look(cam, dx * 0.004, dy * 0.004));
+  else setCam(C.orbit(cam, dx * ORBIT_RAD_PER_PX, dy * ORBIT_RAD_PER_PX));
 });
 const endPointer = (e) => { pointers.delete(e.pointerId); if (!pointers.size) canvas.classList.remove('dragging'); };
 canvas.addEventListener('pointerup', (e) => {
   const p = pointers.get(e.pointerId);
   const single = pointers.size === 1;
   endPointer(e);
-  if (p && single && !p.moved && Math.hypot(e.clientX - p.x0, e.clientY - p.y0) < 4 &&
+  if (p && single && !p.moved && p.button === 0 && Math.hypot(e.clientX - p.x0, e.clientY - p.y0) < 4 &&
       performance.now() - p.t0 < 800) probeAt(e.clientX, e.clientY);
 });
 canvas.addEventListener('pointercancel', endPointer);
-canvas.addEventListener('wheel', (e) => { e.preventDefault(); dolly(Math.exp(e.deltaY * 0.001)); }, { passive: false });
+canvas.addEventListener('wheel', (e) => {
+  e.preventDefault();
+  if (cam.origin) setCam(C.dolly(cam, Math.exp(e.deltaY * 0.001)));
+}, { passive: false });
 
-// ---------- exposure ----------
-const expo = $('exposure');
-let expoTimer = null;
-expo.addEventListener('input', () => {
-  $('exposure-out').textContent = expo.value;
-  if (expoTimer) return;
-  expoTimer = setTimeout(() => { expoTimer = null; sendEdit({ type: 'exposure', stops: Number(expo.value) }); }, 50);
+// Keyboard: WASD / arrows move (fly), Q/E down/up, +/- dolly, F toggles
+// mouse look, Home goes back to the scene's camera. Shift moves 4x.
+const held = new Set();
+const MOVE_KEYS = { KeyW: [0, 0, 1], ArrowUp: [0, 0, 1], KeyS: [0, 0, -1], ArrowDown: [0, 0, -1],
+  KeyA: [-1, 0, 0], ArrowLeft: [-1, 0, 0], KeyD: [1, 0, 0], ArrowRight: [1, 0, 0],
+  KeyQ: [0, -1, 0], KeyE: [0, 1, 0] };
+const typing = (e) => e.target && /^(INPUT|SELECT|TEXTAREA|BUTTON)$/.test(e.target.tagName) && e.target.id !== 'view';
+let moveRaf = 0, moveLast = 0, moveShift = false;
+function moveStep(t) {
+  moveRaf = 0;
+  if (!held.size || !cam.origin) return;
+  const dt = Math.min(0.1, moveLast ? (t - moveLast) / 1000 : 1 / 60);
+  moveLast = t;
+  const v = [0, 0, 0];
+  for (const k of held) { const m = MOVE_KEYS[k]; v[0] += m[0]; v[1] += m[1]; v[2] += m[2]; }
+  // speed: the camera-target distance a second (4x with shift)
+  const sp = C.len(C.sub(cam.target, cam.origin)) * (moveShift ? 4 : 1) * dt;
+  if (v[0] || v[1] || v[2]) setCam(C.fly(cam, v[0] * sp, v[1] * sp, v[2] * sp));
+  moveRaf = requestAnimationFrame(moveStep);
+}
+window.addEventListener('keydown', (e) => {
+  if (typing(e) || e.ctrlKey || e.metaKey || e.altKey) return;
+  moveShift = e.shiftKey;
+  if (MOVE_KEYS[e.code]) {
+    e.preventDefault();
+    held.add(e.code);
+    if (!moveRaf) { moveLast = 0; moveRaf = requestAnimationFrame(moveStep); }
+  } else if (e.code === 'KeyF') setFly(!flyMode);
+  else if ((e.key === '+' || e.key === '=') && cam.origin) setCam(C.dolly(cam, 0.9));
+  else if ((e.key === '-' || e.key === '_') && cam.origin) setCam(C.dolly(cam, 1 / 0.9));
+  else if (e.code === 'Home' && cam0) setCam({ ...cam0 });
 });
+window.addEventListener('keyup', (e) => { held.delete(e.code); moveShift = e.shiftKey; });
+window.addEventListener('blur', () => held.clear());
+
+// ---------- resize: the session follows the canvas size ----------
+let resizeTimer = null;
+const RESIZE_DEBOUNCE_MS = 400;
+function wantedSize() {
+  let [w, h] = fitCanvas();
+  const k = Math.min(1, 3840 / w, 2160 / h);
+  return [Math.max(1, Math.floor(w * k)), Math.max(1, Math.floor(h * k))];
+}
+function onResize() {
+  if (resizeTimer) clearTimeout(resizeTimer);
+  resizeTimer = setTimeout(() => {
+    resizeTimer = null;
+    if (!rayd.session || !$('follow-size').checked) return;
+    const [w, h] = wantedSize();
+    const cur = rayd.lastFrame || rayd.status;
+    if (cur && cur.width === w && cur.height === h) return;
+    memory.create.width = w; memory.create.height = h;
+    sendEdit({ type: 'resize', width: w, height: h });
+    rayd.resizes = (rayd.resizes || 0) + 1;
+  }, RESIZE_DEBOUNCE_MS);
+}
+new ResizeObserver(onResize).observe(canvas);
 
 // ---------- status panel ----------
 const fmt = (v, d = 2) => (typeof v === 'number' && isFinite(v) ? v.toFixed(d) : '–');
@@ -334,6 +518,7 @@ function fmtRate(v) {
 }
 function sessionPath() { return `/api/v1/sessions/${encodeURIComponent(rayd.session.id)}`; }
 async function pollStatus() {
+  if (!rayd.session || sessionIsLost) return;
   try {
     const s = await api('GET', sessionPath());
     rayd.status = s;
@@ -346,7 +531,8 @@ async function pollStatus() {
     updateProgress(s);
     if (s.last_edit_error) showError(`An edit could not be applied: ${s.last_edit_error}`);
   } catch (e) {
-    if (e.status) rayd.statusError = e.message; // the socket's reconnect logic reports loss
+    if (e.status) rayd.statusError = e.message;
+    if (e.status === 404) sessionLost();
   }
 }
 
@@ -469,7 +655,7 @@ function drawHistogram(hg) {
 }
 let plotBusy = false;
 async function pollPlots() {
-  if (plotBusy || !rayd.session) return;
+  if (plotBusy || !rayd.session || sessionIsLost) return;
   plotBusy = true;
   try {
     const [hist, hg] = await Promise.all([api('GET', `${sessionPath()}/history`),
@@ -522,8 +708,38 @@ $('panel-toggle').addEventListener('click', () => {
   $('panel-toggle').setAttribute('aria-expanded', String(!c));
 });
 
-// ---------- display, bloom, debug view, bounces ----------
-$('display').addEventListener('change', () => sendEdit({ type: 'display', display: $('display').value }));
+// ---------- display transform and bandwidth (the stream's subscription) ----------
+const isHdrName = (d) => /^(hdr10|p3d65-pq|scrgb)/.test(d);
+function syncStreamControls() {
+  $('display').value = stream.display;
+  $('bandwidth').value = stream.encoding;
+  // JPEG is for SDR RGBA8 frames only (PROTOCOL.md)
+  $('bandwidth').querySelector('option[value=jpeg]').disabled = isHdrName(stream.display);
+}
+$('display').addEventListener('change', () => {
+  stream.display = $('display').value;
+  if (isHdrName(stream.display) && stream.encoding === 'jpeg') stream.encoding = 'delta-zstd';
+  syncStreamControls();
+  sendEdit({ type: 'display', display: stream.display }); // the session's default (PNG, status)
+  saveMemory();
+  resubscribe();
+});
+$('bandwidth').addEventListener('change', () => {
+  stream.encoding = $('bandwidth').value;
+  saveMemory();
+  resubscribe();
+});
+
+// ---------- exposure ----------
+const expo = $('exposure');
+let expoTimer = null;
+expo.addEventListener('input', () => {
+  $('exposure-out').textContent = expo.value;
+  if (expoTimer) return;
+  expoTimer = setTimeout(() => { expoTimer = null; sendEdit({ type: 'exposure', stops: Number(expo.value) }); }, 50);
+});
+
+// ---------- bloom, debug view, bounces ----------
 $('debugview').addEventListener('change', () => sendEdit({ type: 'debug_view', view: $('debugview').value }));
 const bloom = $('bloom');
 let bloomTimer = null;
@@ -540,31 +756,55 @@ $('render-set').addEventListener('click', () => {
 });
 
 // ---------- start ----------
+async function loadScene() {
+  const scene = await api('GET', `${sessionPath()}/scene`);
+  rayd.scene = scene;
+  const c0 = scene.cameras && scene.cameras[0];
+  if (c0) {
+    cam0 = { origin: c0.origin, target: c0.target, up: c0.up || [0, 1, 0], vfov_deg: c0.vfov_deg || 40 };
+    if (!cam.origin) Object.assign(cam, cam0);
+    else cam.vfov_deg = c0.vfov_deg || cam.vfov_deg;
+  }
+  return scene;
+}
 async function start() {
-  try { initGL(); } catch (e) { showError(`WebGL setup failed: ${e.message}`); }
+  await initSurface();
   const q = new URLSearchParams(location.search);
+  stream.display = q.get('display') || (surface && surface.kind === 'webgpu' ? 'hdr10-1000' : 'sdr-srgb');
+  if (q.get('encoding')) stream.encoding = q.get('encoding');
   try {
     if (q.get('session') && q.get('token')) {
       rayd.session = { id: q.get('session'), token: q.get('token') };
+      loadMemory(rayd.session.id);
     } else {
-      let [w, h] = fitCanvas();
-      const k = Math.min(1, 3840 / w, 2160 / h);
-      w = Math.max(1, Math.floor(w * k)); h = Math.max(1, Math.floor(h * k));
-      const c = await api('POST', '/api/v1/sessions', { width: w, height: h });
+      const [w, h] = wantedSize();
+      memory.create = { width: w, height: h };
+      if (q.get('scene')) memory.create.scene = q.get('scene');
+      const c = await api('POST', '/api/v1/sessions', memory.create);
       rayd.session = { id: c.id, token: c.token };
+      rayd.sessionsCreated++;
       const u = new URL(location.href);
       u.searchParams.set('session', c.id); u.searchParams.set('token', c.token);
       history.replaceState(null, '', u);
+      if (stream.display !== 'sdr-srgb') memory.edits.display = { type: 'display', display: stream.display };
     }
-    const scene = await api('GET', `${sessionPath()}/scene`);
-    const c0 = scene.cameras && scene.cameras[0];
-    if (c0) { cam.origin = c0.origin; cam.target = c0.target; cam.up = c0.up || [0, 1, 0]; }
+    syncStreamControls();
+    await loadScene();
+    saveMemory();
   } catch (e) {
-    setConn('no session');
-    showError(`Could not start a render session: ${e.message}`);
-    return;
+    if (e.status === 404 && rayd.session) {
+      syncStreamControls();
+      sessionLost();
+    } else {
+      setConn('no session');
+      showError(`Could not start a render session: ${e.message}`);
+      return;
+    }
   }
-  connect();
+  if (!sessionIsLost) {
+    if (stream.display !== 'sdr-srgb' && !q.get('session')) sendEdit({ type: 'display', display: stream.display });
+    connect();
+  }
   pollStatus();
   setInterval(pollStatus, 500);
   pollPlots();

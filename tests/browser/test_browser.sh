@@ -9,16 +9,20 @@ fail() { echo "test_browser: $*" >&2; echo "0 passed, 1 failed"; exit 1; }
 
 command -v node >/dev/null 2>&1 || fail "node is not installed (apt-get install nodejs npm)"
 [ -x "$CHROMIUM" ] || fail "chromium not found at $CHROMIUM (apt-get install chromium, or make deps)"
-[ -x build/rayd ] || fail "build/rayd is missing (run make all)"
+BUILD="${BUILD:-build}"
+case "$BUILD" in /*) ;; *) BUILD="$ROOT/$BUILD" ;; esac
+RAYD="$BUILD/rayd"
+[ -x "$RAYD" ] || fail "$RAYD is missing (run make all, or set BUILD)"
 if [ ! -d tests/browser/node_modules/playwright-core ]; then
   command -v npm >/dev/null 2>&1 || fail "npm is not installed"
   PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --prefix tests/browser --no-audit --no-fund >&2 \
     || fail "npm ci --prefix tests/browser failed"
 fi
 
-mkdir -p build/browser
-LOG=build/browser/rayd.log
-build/rayd serve --port 0 --threads 2 >"$LOG" 2>&1 &
+ART="$BUILD/browser"
+mkdir -p "$ART"
+LOG="$ART/rayd.log"
+"$RAYD" serve --port 0 --threads 2 >"$LOG" 2>&1 &
 RAYD_PID=$!
 trap 'kill "$RAYD_PID" 2>/dev/null; wait "$RAYD_PID" 2>/dev/null' EXIT
 URL=""
@@ -30,8 +34,8 @@ for _ in $(seq 1 100); do
 done
 [ -n "$URL" ] || { cat "$LOG" >&2; fail "rayd serve did not print its URL"; }
 
-OUT=build/browser/node-test.tap
-RAYD_URL="$URL" CHROMIUM="$CHROMIUM" ARTIFACTS="$ROOT/build/browser" \
+OUT="$ART/node-test.tap"
+RAYD_URL="$URL" CHROMIUM="$CHROMIUM" ARTIFACTS="$ART" RAYD_BIN="$RAYD" \
   timeout 180 node --test --test-reporter=tap tests/browser/viewer.test.mjs >"$OUT" 2>&1
 RC=$?
 cat "$OUT"

@@ -272,3 +272,134 @@ test('the panel collapses and expands', async () => {
   assert.equal(await page.isVisible('#status'), true);
   assert.deepEqual(consoleErrors, []);
 });
+
+// ---------- camera: pan, fly, keyboard, touch ----------
+async function sceneCam() {
+  const { session } = await rayd();
+  const r = await fetch(`${URL0}api/v1/sessions/${session.id}/scene`,
+    { headers: { Authorization: `Bearer ${session.token}` } });
+  return (await r.json()).cameras[0];
+}
+const vsub = (a, b) => a.map((v, i) => v - b[i]);
+const vlen = (a) => Math.hypot(...a);
+const vdot = (a, b) => a.reduce((s, v, i) => s + v * b[i], 0);
+async function editApplied(s0) {
+  const s1 = await until(async () => { const s = await status(); return s.edit_seq > s0.edit_seq && s; },
+    'the status edit_seq to grow');
+  await until(async () => { const s = await status(); return s.edit_seq === (await status()).edit_seq && s; }, 'edits to settle');
+  return s1;
+}
+// waits until the camera stops changing (the throttled edits have landed)
+async function settledCam() {
+  let prev = await sceneCam();
+  for (let i = 0; i < 30; i++) {
+    await page.waitForTimeout(150);
+    const c = await sceneCam();
+    if (vlen(vsub(c.origin, prev.origin)) < 1e-9 && vlen(vsub(c.target, prev.target)) < 1e-9) return c;
+    prev = c;
+  }
+  return prev;
+}
+
+test('a shift-drag pans: origin and target move together, across the view', async () => {
+  const c0 = await settledCam(), s0 = await status();
+  const box = await page.locator('#view').boundingBox();
+  const x = box.x + box.width * 0.9, y = box.y + box.height * 0.8;
+  await page.keyboard.down('Shift');
+  await page.mouse.move(x, y); await page.mouse.down();
+  for (let i = 1; i <= 6; i++) { await page.mouse.move(x - i * 6, y - i * 3); await page.waitForTimeout(30); }
+  await page.mouse.up();
+  await page.keyboard.up('Shift');
+  await editApplied(s0);
+  const c1 = await settledCam();
+  const d0 = vsub(c0.target, c0.origin), d1 = vsub(c1.target, c1.origin);
+  assert.ok(vlen(vsub(d0, d1)) < 1e-4, 'the view direction and distance are kept');
+  const move = vsub(c1.origin, c0.origin);
+  assert.ok(vlen(move) > 1e-3, `the camera moved (${vlen(move)})`);
+  assert.ok(Math.abs(vdot(move, d0)) / vlen(move) / vlen(d0) < 0.01, 'the move is across the view, not along it');
+  // dragging left moves the scene left: the camera moves right (-x in the Cornell box)
+  assert.ok(move[0] < 0 && move[1] < 0, `pointer up-left -> camera right and down (${move})`);
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('W flies forward, A strafes, and F turns drags into mouse look', async () => {
+  const c0 = await settledCam();
+  await page.locator('#view').focus();
+  await page.keyboard.down('w'); await page.waitForTimeout(300); await page.keyboard.up('w');
+  const c1 = await settledCam();
+  const f0 = vsub(c0.target, c0.origin), move = vsub(c1.origin, c0.origin);
+  assert.ok(vlen(move) > 0.02, `W moved the camera (${vlen(move)})`);
+  assert.ok(vdot(move, f0) / vlen(move) / vlen(f0) > 0.999, 'W moves along the view direction');
+  assert.ok(vlen(vsub(vsub(c1.target, c1.origin), f0)) < 1e-4, 'the target moves with it');
+  await page.keyboard.down('ArrowLeft'); await page.waitForTimeout(200); await page.keyboard.up('ArrowLeft');
+  const c2 = await settledCam();
+  const m2 = vsub(c2.origin, c1.origin);
+  assert.ok(vlen(m2) > 0.01 && Math.abs(vdot(m2, f0)) / vlen(m2) / vlen(f0) < 0.01 && m2[0] > 0,
+    `the left arrow strafes left (+x here): ${m2}`);
+  // mouse look: the origin stays, the target turns
+  await page.keyboard.press('f');
+  assert.equal(await page.evaluate(() => window.rayd.flyMode), true);
+  const box = await page.locator('#view').boundingBox();
+  const x = box.x + box.width * 0.9, y = box.y + box.height * 0.8;
+  await page.mouse.move(x, y); await page.mouse.down();
+  for (let i = 1; i <= 6; i++) { await page.mouse.move(x - i * 8, y); await page.waitForTimeout(30); }
+  await page.mouse.up();
+  const c3 = await settledCam();
+  assert.ok(vlen(vsub(c3.origin, c2.origin)) < 1e-5, 'mouse look keeps the origin');
+  const t3 = vsub(c3.target, c3.origin), t2 = vsub(c2.target, c2.origin);
+  assert.ok(vdot(t3, t2) / vlen(t3) / vlen(t2) < 0.9995, 'mouse look turns the view');
+  await page.keyboard.press('f');
+  assert.equal(await page.evaluate(() => window.rayd.flyMode), false);
+  // Home: back to the scene's camera
+  await page.locator('#view').focus();
+  await page.keyboard.press('Home');
+  const c4 = await settledCam();
+  assert.ok(vlen(vsub(c4.origin, [0.278, 0.273, -0.8])) < 1e-4, `Home resets the camera (${c4.origin})`);
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('a two-finger pinch dollies and a two-finger drag pans (touch)', async () => {
+  const c0 = await settledCam();
+  const cdp = await page.context().newCDPSession(page);
+  const box = await page.locator('#view').boundingBox();
+  const cx = box.x + box.width * 0.7, cy = box.y + box.height * 0.6;
+  const touch = (type, pts) => cdp.send('Input.dispatchTouchEvent', { type,
+    touchPoints: pts.map(([x, y], id) => ({ x, y, id, radiusX: 1, radiusY: 1, force: 1 })) });
+  // pinch out: the fingers spread from 40 to 120 px apart
+  await touch('touchStart', [[cx - 20, cy], [cx + 20, cy]]);
+  for (let i = 1; i <= 8; i++) { await touch('touchMove', [[cx - 20 - i * 5, cy], [cx + 20 + i * 5, cy]]); await page.waitForTimeout(20); }
+  await touch('touchEnd', []);
+  const c1 = await settledCam();
+  const l0 = vlen(vsub(c0.origin, c0.target)), l1 = vlen(vsub(c1.origin, c1.target));
+  assert.ok(l1 < l0 * 0.6, `spreading the fingers dollies in (${l0} -> ${l1})`);
+  // both fingers down-right: pans, the distance stays
+  await touch('touchStart', [[cx - 30, cy], [cx + 30, cy]]);
+  for (let i = 1; i <= 6; i++) { await touch('touchMove', [[cx - 30 + i * 4, cy + i * 4], [cx + 30 + i * 4, cy + i * 4]]); await page.waitForTimeout(20); }
+  await touch('touchEnd', []);
+  const c2 = await settledCam();
+  const l2 = vlen(vsub(c2.origin, c2.target));
+  assert.ok(Math.abs(l2 - l1) < 1e-4 * l1, 'a two-finger drag keeps the distance');
+  assert.ok(vlen(vsub(c2.target, c1.target)) > 1e-3, 'and moves the target');
+  await cdp.detach();
+  await page.locator('#view').focus();
+  await page.keyboard.press('Home');
+  await settledCam();
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('a window resize resizes the session (debounced) and frames follow', async () => {
+  const r0 = await page.evaluate(() => window.rayd.resizes || 0);
+  await page.setViewportSize({ width: 400, height: 300 });
+  await page.waitForTimeout(100);
+  await page.setViewportSize({ width: 420, height: 280 });
+  const s = await until(async () => { const s = await status(); return s.width === 420 && s.height === 280 && s; },
+    'the session at 420x280', 10000);
+  assert.equal(s.width, 420);
+  await until(async () => { const f = (await rayd()).lastFrame; return f.width === 420 && f.height === 280; },
+    'a 420x280 frame');
+  const n = await page.evaluate(() => window.rayd.resizes) - r0;
+  assert.equal(n, 1, 'two quick size changes give one resize edit');
+  await page.setViewportSize({ width: 480, height: 320 });
+  await until(async () => (await rayd()).lastFrame.width === 480, 'back at 480x320', 10000);
+  assert.deepEqual(consoleErrors, []);
+});
