@@ -31,8 +31,22 @@ enum rd_status rd_session_write_png_overlay(const char *path, const float *mean,
 					    const unsigned char *overlay, double overlay_nits,
 					    struct rd_error *err)
 {
-	size_t n = (size_t)w * (size_t)h;
 	struct rd_display_params dp;
+	struct rd_png_export x = {&dp, overlay, overlay_nits, NULL};
+	rd_display_params_default(dsp, &dp);
+	dp.exposure = display_scale;
+	dp.blue_fix = blue_fix;
+	return rd_session_write_png_ex(path, mean, w, h, space, &x, err);
+}
+
+enum rd_status rd_session_write_png_ex(const char *path, const float *mean, int w, int h,
+				       enum rd_color_space space, const struct rd_png_export *x,
+				       struct rd_error *err)
+{
+	const struct rd_display_params dp = *x->dp;
+	const unsigned char *overlay = x->overlay;
+	enum rd_display dsp = dp.display;
+	size_t n = (size_t)w * (size_t)h;
 	struct rd_aces aces;
 	enum rd_status st;
 	float *sig;
@@ -40,9 +54,6 @@ enum rd_status rd_session_write_png_overlay(const char *path, const float *mean,
 
 	if (dsp == RD_DISPLAY_SCRGB)
 		return rd_error_set(err, RD_ERR_USAGE, "%s: scrgb is linear light: no PNG", path);
-	rd_display_params_default(dsp, &dp);
-	dp.exposure = display_scale;
-	dp.blue_fix = blue_fix;
 	if ((st = rd_aces_init(&aces, space, &dp, err)))
 		return st;
 	sig = rd_malloc(3 * n * sizeof(float));
@@ -57,7 +68,7 @@ enum rd_status rd_session_write_png_overlay(const char *path, const float *mean,
 	if (overlay) {
 		/* the SDR overlay composited per pixel (rd_aces_apply_overlay) */
 		struct rd_aces_overlay ov;
-		if ((st = rd_aces_overlay_init(&ov, overlay_nits, 5.0, err)))
+		if ((st = rd_aces_overlay_init(&ov, x->overlay_nits, 5.0, err)))
 			goto done;
 		for (size_t i = 0; i < n; i++) {
 			double pin[3] = {mean[3 * i], mean[3 * i + 1], mean[3 * i + 2]}, o[3];
@@ -87,7 +98,9 @@ enum rd_status rd_session_write_png_overlay(const char *path, const float *mean,
 			struct rd_png_hdr hdr = {0};
 			enum rd_color_space prim = dsp == RD_DISPLAY_P3D65_PQ_1000 ? RD_SPACE_P3D65
 										  : RD_SPACE_REC2020;
-			if (!(st = rd_hdrmeta_default(prim, dp.y_max, dp.y_min, &meta, err)) &&
+			if (x->mastering)
+				meta = *x->mastering;
+			if ((x->mastering || !(st = rd_hdrmeta_default(prim, dp.y_max, dp.y_min, &meta, err))) &&
 			    !(st = rd_hdrmeta_frame_light_pq(&out, &light, err))) {
 				meta.max_cll = light.max_cll;
 				meta.max_fall = light.fall;

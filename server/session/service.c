@@ -17,13 +17,17 @@
 
 #include "color/aces.h"
 #include "color/bloom.h"
+#include "color/color.h"
 #include "color/debugview.h"
 #include "color/frame.h"
+#include "color/hdrmeta.h"
 #include "color/lut3d.h"
 #include "color/upscale.h"
+#include "core/colorspace.h"
 #include "core/mem.h"
 #include "core/pool.h"
 #include "core/time.h"
+#include "encode/encode.h"
 #include "encode/framepack.h"
 #include "net/ws_io.h"
 #include "render/render.h"
@@ -41,6 +45,7 @@
 #define INTERACT_S 0.25 /* seconds after the last camera edit */
 #define RD_INTERACT_SCALE (1.0 / 3) /* the interaction renderer's share of each side */
 #define RD_TICK_PARTS 8             /* a full-size tick's slices */
+#define ENCODE_TASKS 8              /* a frame's row slices on the pool */
 
 struct sub {
 	struct rd_ws_conn *conn;
@@ -56,7 +61,15 @@ struct sub {
 struct lut_slot {
 	int valid;
 	enum rd_display display;
+	unsigned gen; /* the session's disp_gen it was baked for */
 	struct rd_lut3d lut;
+};
+
+/* An uploaded overlay (PUT .../overlay), decoded on a net worker and taken
+ * by the scheduler as the internal "_overlay" edit. */
+struct overlay_up {
+	unsigned char *rgba; /* NULL: remove the overlay */
+	int w, h;
 };
 
 struct session {
@@ -74,13 +87,38 @@ struct session {
 	 * upscaled and flagged preview */
 	struct rd_renderer *preview;
 	double interact_until;
-	float *pmean;
+	float *pmean; /* its mean */
+	float *smean; /* the main renderer's mean when it renders smaller */
 	double exposure_stops;
 	enum rd_display display;
 	/* display effects (keep every sample): bloom on a copy of the mean,
 	 * and a debug view sent instead of the image (RGBA8, sRGB) */
 	float bloom, bloom_radius;
 	int debug_view; /* RD_DEBUG_*: luminance or gamut */
+	/* display settings beside the display name, kept with every sample:
+	 * blue-fix strength, Y_MIN/Y_MAX of the tone-scale displays (0: the
+	 * display's default), a remap to panel primaries; disp_gen counts
+	 * their changes so LUTs baked for older ones are not used */
+	double blue_fix, y_min, y_max;
+	int remap;
+	struct rd_primaries remap_to;
+	unsigned disp_gen;
+	/* HDR10 ST 2086 mastering metadata sent with HDR frames; each field
+	 * 0 (or mdcv_prim_set 0) takes the display's default (its primaries,
+	 * D65, Y_MAX, Y_MIN) */
+	int mdcv_prim_set;
+	struct rd_primaries mdcv_prim;
+	double mdcv_max, mdcv_min;
+	double last_cll, last_fall; /* of the last HDR frame sent (cd/m^2) */
+	/* the SDR overlay (RGBA8 sRGB at the session's size) composited into
+	 * every frame, UI white at overlay_nits; ov_ready an upload not yet
+	 * taken */
+	unsigned char *overlay;
+	double overlay_nits;
+	struct overlay_up *ov_ready;
+	/* resolution scale: the renderer works at this fraction of each side
+	 * and frames are upscaled to the session's size (1: off) */
+	double res_scale;
 	float *fx;      /* the bloomed copy */
 	struct rd_bloom_scratch bloom_sc;
 	int have_bloom_sc;
@@ -101,6 +139,7 @@ struct session {
 	uint64_t edit_seq; /* the last edit applied */
 	uint64_t edit_seq_queued; /* emu: edits taken off the queue so far */
 	struct rd_camera cam_snap; /* emu: the camera after the last edits, for checks */
+	int cam_w, cam_h;          /* emu: the size after the last edits */
 	/* geometry edits: built off the tick path (a net worker), swapped in
 	 * by the scheduler. geo_mu serialises builds; geo_pos is the newest
 	 * geometry (builder-owned); ready (emu) a built swap not yet taken */
@@ -186,6 +225,12 @@ static void session_free(struct session *se)
 	rd_renderer_destroy(se->r);
 	rd_renderer_destroy(se->preview);
 	rd_free(se->pmean);
+	rd_free(se->smean);
+	rd_free(se->overlay);
+	if (se->ov_ready) {
+		rd_free(se->ov_ready->rgba);
+		rd_free(se->ov_ready);
+	}
 	rd_free(se->fx);
 	if (se->have_bloom_sc)
 		rd_bloom_scratch_release(&se->bloom_sc);
@@ -303,48 +348,79 @@ static int get_vec3(const cJSON *o, const char *k, rd_vec3 *v)
 	return 1;
 }
 
+/* New renderers for `set` (the session's output size): the main one at
+ * the resolution scale, the interaction one at a third of that when the
+ * render is big enough to need it, and their buffers. The old ones stay on
+ * failure (-1, err set). */
+static int remake_renderers(struct session *se, const struct rd_render_settings *set,
+			    double res_scale, struct rd_error *err)
+{
+	struct rd_render_settings rs = *set, ps;
+	struct rd_renderer *nr = NULL, *np = NULL;
+	float *smean = NULL, *pmean = NULL;
+	rs.width = rd_upscale_size(set->width, res_scale);
+	rs.height = rd_upscale_size(set->height, res_scale);
+	ps = rs;
+	ps.width = rd_upscale_size(rs.width, RD_INTERACT_SCALE);
+	ps.height = rd_upscale_size(rs.height, RD_INTERACT_SCALE);
+	int want_preview = (long)rs.width * rs.height >= 128L * 128;
+	int scaled = rs.width != set->width || rs.height != set->height;
+	if (rd_renderer_create(&nr, se->scene, se->accel, &rs, err) != RD_OK)
+		goto fail;
+	if (want_preview &&
+	    (!(pmean = rd_malloc(3 * sizeof(float) * (size_t)ps.width * (size_t)ps.height)) ||
+	     rd_renderer_create(&np, se->scene, se->accel, &ps, err) != RD_OK))
+		goto fail;
+	if (scaled && !(smean = rd_malloc(3 * sizeof(float) * (size_t)rs.width * (size_t)rs.height)))
+		goto fail;
+	rd_renderer_destroy(se->r);
+	rd_renderer_destroy(se->preview);
+	rd_free(se->pmean);
+	rd_free(se->smean);
+	se->r = nr;
+	se->preview = np;
+	se->pmean = pmean;
+	se->smean = smean;
+	se->set = *set;
+	se->res_scale = res_scale;
+	return 0;
+fail:
+	if (nr && ((want_preview && !pmean) || (scaled && !smean)))
+		rd_error_set(err, RD_ERR_NOMEM, "out of memory for the renderers");
+	rd_renderer_destroy(nr);
+	rd_renderer_destroy(np);
+	rd_free(pmean);
+	rd_free(smean);
+	return -1;
+}
+
 /* New renderers and buffers at w x h; the session's old ones stay on
- * failure. Subscribers get frames of the new size. */
+ * failure. Subscribers get frames of the new size; an overlay of the old
+ * size is dropped. */
 static int resize(struct session *se, int w, int h)
 {
-	struct rd_render_settings set = se->set, ps;
-	struct rd_renderer *nr = NULL, *np = NULL;
+	struct rd_render_settings set = se->set;
 	struct rd_error err;
 	size_t n = (size_t)w * (size_t)h;
-	float *mean = rd_malloc(3 * sizeof(float) * n), *pmean = NULL;
+	float *mean = rd_malloc(3 * sizeof(float) * n);
 	unsigned char *pix[MAX_SUBS] = {0};
 	set.width = w;
 	set.height = h;
-	ps = set;
-	ps.width = rd_upscale_size(w, RD_INTERACT_SCALE);
-	ps.height = rd_upscale_size(h, RD_INTERACT_SCALE);
-	int ok = mean && rd_renderer_create(&nr, se->scene, se->accel, &set, &err) == RD_OK;
-	if (ok && se->preview)
-		ok = (pmean = rd_malloc(3 * sizeof(float) * (size_t)ps.width * (size_t)ps.height)) &&
-		     rd_renderer_create(&np, se->scene, se->accel, &ps, &err) == RD_OK;
+	int ok = mean != NULL;
 	for (int i = 0; ok && i < se->nsubs; i++)
 		ok = (pix[i] = rd_malloc(n * 8)) != NULL;
-	if (!ok) {
+	if (!ok || remake_renderers(se, &set, se->res_scale, &err) != 0) {
 		rd_free(mean);
-		rd_free(pmean);
-		rd_renderer_destroy(nr);
-		rd_renderer_destroy(np);
 		for (int i = 0; i < se->nsubs; i++)
 			rd_free(pix[i]);
 		return -1;
-	}
-	rd_renderer_destroy(se->r);
-	se->r = nr;
-	if (se->preview) {
-		rd_renderer_destroy(se->preview);
-		se->preview = np;
-		rd_free(se->pmean);
-		se->pmean = pmean;
 	}
 	rd_free(se->mean);
 	se->mean = mean;
 	rd_free(se->fx);
 	se->fx = NULL;
+	rd_free(se->overlay);
+	se->overlay = NULL;
 	if (se->have_bloom_sc) {
 		rd_bloom_scratch_release(&se->bloom_sc);
 		se->have_bloom_sc = 0;
@@ -353,13 +429,94 @@ static int resize(struct session *se, int w, int h)
 		rd_free(se->subs[i].pix);
 		se->subs[i].pix = pix[i];
 	}
-	se->set = set;
 	se->nhist = 0;
 	se->render_s = 0;
 	se->next_hist = 0;
 	se->last_error = 0;
 	se->resets++;
 	return 0;
+}
+
+/* Primaries and white from {"primaries":[[x,y] x3],"white":[x,y]}: 1, or
+ * -1 when malformed or degenerate (rd_color_npm). */
+static int get_primaries(const cJSON *o, struct rd_primaries *p)
+{
+	const cJSON *pr = cJSON_GetObjectItemCaseSensitive(o, "primaries");
+	const cJSON *wh = cJSON_GetObjectItemCaseSensitive(o, "white");
+	double v[8];
+	double m[3][3];
+	if (!cJSON_IsArray(pr) || cJSON_GetArraySize(pr) != 3 || !cJSON_IsArray(wh) ||
+	    cJSON_GetArraySize(wh) != 2)
+		return -1;
+	for (int i = 0; i < 4; i++) {
+		const cJSON *xy = i < 3 ? cJSON_GetArrayItem(pr, i) : wh;
+		if (!cJSON_IsArray(xy) || cJSON_GetArraySize(xy) != 2)
+			return -1;
+		for (int c = 0; c < 2; c++) {
+			const cJSON *e = cJSON_GetArrayItem(xy, c);
+			if (!cJSON_IsNumber(e) || !(e->valuedouble > -1 && e->valuedouble < 1))
+				return -1;
+			v[2 * i + c] = e->valuedouble;
+		}
+	}
+	*p = (struct rd_primaries){v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]};
+	return rd_color_npm(p, m) == 0 ? 1 : -1;
+}
+
+/* The display transform's settings for display d in this session, with
+ * `scale` the linear exposure. */
+static void session_display_params(const struct session *se, enum rd_display d, double scale,
+				   struct rd_display_params *p)
+{
+	rd_display_params_default(d, p);
+	p->exposure = scale;
+	p->blue_fix = se->blue_fix;
+	if (se->y_min > 0)
+		p->y_min = se->y_min;
+	if (se->y_max > 0)
+		p->y_max = se->y_max;
+	p->remap = se->remap;
+	p->remap_to = se->remap_to;
+}
+
+/* The ST 2086 metadata sent with display d's frames and PNGs: the
+ * display's defaults (its primaries, D65, Y_MAX, Y_MIN) where the session
+ * overrides nothing. */
+static void session_mastering(const struct session *se, enum rd_display d, struct rd_hdrmeta *m)
+{
+	struct rd_display_params p;
+	session_display_params(se, d, 1.0, &p);
+	if (rd_hdrmeta_default(d == RD_DISPLAY_P3D65_PQ_1000 ? RD_SPACE_P3D65 : RD_SPACE_REC2020,
+			       p.y_max, p.y_min, m, NULL) != RD_OK)
+		memset(m, 0, sizeof(*m));
+	if (se->mdcv_prim_set)
+		m->mastering = se->mdcv_prim;
+	if (se->mdcv_max > 0)
+		m->max_lum = se->mdcv_max;
+	if (se->mdcv_min >= 0)
+		m->min_lum = se->mdcv_min;
+}
+
+/* The luminance of a light in its own unit: cd (point, spot), nits
+ * (area, sphere and mesh lights, the environment's scale) or lux (the sun,
+ * facing it); *unit names it. */
+static double light_intensity(enum rd_color_space space, const struct rd_light *l,
+			      const char **unit)
+{
+	double y = rd_color_luminance(space, l->radiance);
+	switch (l->kind) {
+	case RD_LIGHT_POINT:
+	case RD_LIGHT_SPOT:
+		*unit = "cd";
+		return y;
+	case RD_LIGHT_SUN:
+		/* E = L pi sin^2(a), sin^2 = omc (2 - omc): scene_json.c's rule */
+		*unit = "lux";
+		return y * 3.14159265358979 * (double)l->sun_omc * (2 - (double)l->sun_omc);
+	default:
+		*unit = "nits";
+		return y;
+	}
 }
 
 /* Applies one edit; 0 or -1 with se->error set. Resets the accumulation
@@ -410,15 +567,134 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 			goto ok;
 		se->exposure_stops = st->valuedouble;
 	} else if (strcmp(type->valuestring, "display") == 0) {
+		/* {"display", "y_min", "y_max", "blue_fix", "remap"}, each
+		 * optional: the colour pipeline re-runs on the same samples */
 		const cJSON *d = cJSON_GetObjectItemCaseSensitive(j, "display");
-		enum rd_display dsp;
-		if (!cJSON_IsString(d) || rd_display_parse(d->valuestring, &dsp) != 0) {
+		const cJSON *ymn = cJSON_GetObjectItemCaseSensitive(j, "y_min");
+		const cJSON *ymx = cJSON_GetObjectItemCaseSensitive(j, "y_max");
+		const cJSON *bf = cJSON_GetObjectItemCaseSensitive(j, "blue_fix");
+		const cJSON *rm = cJSON_GetObjectItemCaseSensitive(j, "remap");
+		enum rd_display dsp = se->display;
+		struct rd_primaries rp;
+		struct rd_aces_spline ts;
+		if (d && (!cJSON_IsString(d) || rd_display_parse(d->valuestring, &dsp) != 0)) {
 			snprintf(se->error, sizeof(se->error), "bad_edit: unknown display");
+			goto out;
+		}
+		if ((ymn && !cJSON_IsNumber(ymn)) || (ymx && !cJSON_IsNumber(ymx)) ||
+		    (bf && (!cJSON_IsNumber(bf) || !(bf->valuedouble >= 0 && bf->valuedouble <= 1)))) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: y_min and y_max are numbers "
+				 "(cd/m^2), blue_fix 0..1");
+			goto out;
+		}
+		/* the tone scale's rule, with the session's values for the
+		 * one not given (at a check: the defaults) */
+		double y0 = ymn ? ymn->valuedouble : se->y_min > 0 ? se->y_min : 0.0001;
+		double y1 = ymx ? ymx->valuedouble : se->y_max > 0 ? se->y_max : 1000;
+		if ((ymn || ymx) && (!(y0 > 0 && y0 <= 0.02 && y1 >= 48 && y1 <= 10000) ||
+				     rd_aces_spline_ssts(y0, 15, y1, &ts) != 0)) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: y_min in (0, 0.02], y_max in "
+				 "[48, 10000] cd/m^2");
+			goto out;
+		}
+		if (rm && !cJSON_IsNull(rm) && (!cJSON_IsObject(rm) || get_primaries(rm, &rp) != 1)) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: remap: null, or "
+				 "{\"primaries\":[[x,y],[x,y],[x,y]],\"white\":[x,y]} that are not degenerate");
 			goto out;
 		}
 		if (dry)
 			goto ok;
 		se->display = dsp;
+		if (ymn)
+			se->y_min = y0;
+		if (ymx)
+			se->y_max = y1;
+		if (bf)
+			se->blue_fix = bf->valuedouble;
+		if (rm) {
+			se->remap = !cJSON_IsNull(rm);
+			if (se->remap)
+				se->remap_to = rp;
+		}
+		if (ymn || ymx || bf || rm)
+			se->disp_gen++;
+	} else if (strcmp(type->valuestring, "hdr10") == 0) {
+		/* ST 2086 overrides: {"max_nits", "min_nits", "primaries",
+		 * "white"} or {"reset": true} */
+		const cJSON *rs = cJSON_GetObjectItemCaseSensitive(j, "reset");
+		const cJSON *mx = cJSON_GetObjectItemCaseSensitive(j, "max_nits");
+		const cJSON *mn = cJSON_GetObjectItemCaseSensitive(j, "min_nits");
+		int hp = cJSON_GetObjectItemCaseSensitive(j, "primaries") ||
+			 cJSON_GetObjectItemCaseSensitive(j, "white");
+		struct rd_primaries mp;
+		if ((rs && !cJSON_IsBool(rs)) ||
+		    (mx && (!cJSON_IsNumber(mx) || !(mx->valuedouble >= 1 && mx->valuedouble <= 10000))) ||
+		    (mn && (!cJSON_IsNumber(mn) || !(mn->valuedouble >= 0 && mn->valuedouble <= 100))) ||
+		    (mx && mn && !(mn->valuedouble < mx->valuedouble)) || (hp && get_primaries(j, &mp) != 1)) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: max_nits 1..10000, min_nits "
+				 "0..100 and below max_nits, primaries [[x,y] x3] with white [x,y], or "
+				 "reset: true");
+			goto out;
+		}
+		if (dry)
+			goto ok;
+		if (cJSON_IsTrue(rs)) {
+			se->mdcv_prim_set = 0;
+			se->mdcv_max = 0;
+			se->mdcv_min = -1;
+		}
+		if (mx)
+			se->mdcv_max = mx->valuedouble;
+		if (mn)
+			se->mdcv_min = mn->valuedouble;
+		if (hp) {
+			se->mdcv_prim = mp;
+			se->mdcv_prim_set = 1;
+		}
+	} else if (strcmp(type->valuestring, "resolution_scale") == 0) {
+		const cJSON *sc = cJSON_GetObjectItemCaseSensitive(j, "scale");
+		if (!cJSON_IsNumber(sc) || !(sc->valuedouble >= 0.1 && sc->valuedouble <= 1)) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: scale 0.1..1");
+			goto out;
+		}
+		if (dry)
+			goto ok;
+		struct rd_error err;
+		if (remake_renderers(se, &se->set, sc->valuedouble, &err)) {
+			snprintf(se->error, sizeof(se->error), "internal: %.200s", err.msg);
+			goto out;
+		}
+		reset = 1;
+	} else if (strcmp(type->valuestring, "overlay") == 0) {
+		const cJSON *nt = cJSON_GetObjectItemCaseSensitive(j, "nits");
+		if (!cJSON_IsNumber(nt) || !(nt->valuedouble >= 80 && nt->valuedouble <= 300)) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: nits 80..300 (the overlay's "
+				 "white; the image itself is PUT .../overlay)");
+			goto out;
+		}
+		if (dry)
+			goto ok;
+		se->overlay_nits = nt->valuedouble;
+	} else if (strcmp(type->valuestring, "_overlay") == 0) {
+		if (dry) { /* internal: never from a client */
+			snprintf(se->error, sizeof(se->error), "bad_edit: unknown edit type '_overlay'");
+			goto out;
+		}
+		pthread_mutex_lock(&se->emu);
+		struct overlay_up *u = se->ov_ready;
+		se->ov_ready = NULL;
+		pthread_mutex_unlock(&se->emu);
+		if (u && (!u->rgba || (u->w == se->set.width && u->h == se->set.height))) {
+			rd_free(se->overlay);
+			se->overlay = u->rgba;
+			u->rgba = NULL;
+		} else if (u) {
+			snprintf(se->error, sizeof(se->error), "bad_overlay: %dx%d, the session is %dx%d",
+				 u->w, u->h, se->set.width, se->set.height);
+		}
+		if (u)
+			rd_free(u->rgba);
+		rd_free(u);
 	} else if (strcmp(type->valuestring, "light") == 0 || strcmp(type->valuestring, "material") == 0) {
 		/* light: {"index", "scale", "position", "direction"}; material:
 		 * {"name", "albedo" (rendering space, 0..1), "roughness",
@@ -451,6 +727,37 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 					 "numbers, for point, spot, sphere and sun lights only");
 				goto out;
 			}
+			/* intensity in the light's own unit (cd, nits or lux) and a
+			 * colour in a picker space, kept at the light's luminance */
+			const cJSON *in = cJSON_GetObjectItemCaseSensitive(j, "intensity");
+			const cJSON *cs = cJSON_GetObjectItemCaseSensitive(j, "color_space");
+			rd_vec3 col;
+			int hc = get_vec3(j, "color", &col);
+			enum rd_color_space pick = scn->space;
+			if ((in && (!cJSON_IsNumber(in) || !(in->valuedouble > 0 && in->valuedouble < 1e12))) ||
+			    hc < 0 || (cs && (!cJSON_IsString(cs) || rd_color_space_parse(cs->valuestring, &pick) != 0))) {
+				snprintf(se->error, sizeof(se->error), "bad_edit: intensity > 0 (cd, nits or lux, "
+					 "as the scene listing says), color 3 numbers >= 0, color_space rec709, "
+					 "acescg, ap0, rec2020 or p3d65");
+				goto out;
+			}
+			float pm[3][3];
+			rd_color_matrix_space(pick, scn->space, pm);
+			if (hc)
+				col = rd_color_apply(pm, col);
+			int geometry = l->kind == RD_LIGHT_RECT || l->kind == RD_LIGHT_TRIANGLE;
+			if ((in || hc) && (l->kind == RD_LIGHT_ENV ||
+					   (geometry && l->textured))) {
+				snprintf(se->error, sizeof(se->error), "bad_edit: intensity and color are for "
+					 "lights without a texture (the environment takes scale)");
+				goto out;
+			}
+			if (hc && (col.x < 0 || col.y < 0 || col.z < 0 ||
+				   !(rd_color_luminance(scn->space, col) > 0))) {
+				snprintf(se->error, sizeof(se->error), "bad_edit: color: >= 0 in the rendering "
+					 "space, with luminance");
+				goto out;
+			}
 			if (dry)
 				goto ok;
 			struct rd_light *lw = &se->scene->lights[ix->valueint];
@@ -460,6 +767,34 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 				lw->n = rd_v3_norm(dir);
 			if (sc)
 				rd_scene_light_scale(se->scene, (size_t)ix->valueint, (float)sc->valuedouble);
+			if (in || hc) {
+				const char *unit;
+				double cur = light_intensity(se->scene->space, lw, &unit);
+				double yl = rd_color_luminance(se->scene->space, lw->radiance);
+				float k = in && cur > 0 ? (float)(in->valuedouble / cur) : 1.0f;
+				rd_vec3 c = hc ? rd_v3_scale(col, (float)(yl / rd_color_luminance(se->scene->space, col)))
+					       : lw->radiance;
+				if (geometry) { /* the emitting material: all its triangles */
+					size_t mi = se->scene->tri_material[lw->tri];
+					struct rd_material *m = &se->scene->materials[mi];
+					rd_vec3 was = m->radiance;
+					for (size_t q = 0; hc && q < se->scene->nlights; q++) {
+						struct rd_light *o = &se->scene->lights[q];
+						if ((o->kind == RD_LIGHT_RECT || o->kind == RD_LIGHT_TRIANGLE) &&
+						    se->scene->tri_material[o->tri] == mi)
+							o->radiance = c;
+					}
+					if (hc)
+						m->radiance = rd_v3_scale(c, rd_color_luminance(se->scene->space, was) /
+									     (float)yl);
+					if (k != 1.0f)
+						rd_scene_material_emission_scale(se->scene, mi, k);
+				} else {
+					lw->radiance = c;
+					if (k != 1.0f)
+						rd_scene_light_scale(se->scene, (size_t)ix->valueint, k);
+				}
+			}
 		} else {
 			const cJSON *nm = cJSON_GetObjectItemCaseSensitive(j, "name");
 			const cJSON *ro = cJSON_GetObjectItemCaseSensitive(j, "roughness");
@@ -488,22 +823,8 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 				rd_scene_material_emission_scale(se->scene, (size_t)mi, (float)sc->valuedouble);
 		}
 		/* remade renderers: the light tree holds the powers */
-		struct rd_renderer *nr = NULL;
 		struct rd_error err;
-		if (rd_renderer_create(&nr, se->scene, se->accel, &se->set, &err) == RD_OK) {
-			rd_renderer_destroy(se->r);
-			se->r = nr;
-		}
-		if (se->preview) {
-			struct rd_render_settings ps = se->set;
-			ps.width = rd_upscale_size(se->set.width, RD_INTERACT_SCALE);
-			ps.height = rd_upscale_size(se->set.height, RD_INTERACT_SCALE);
-			struct rd_renderer *np = NULL;
-			if (rd_renderer_create(&np, se->scene, se->accel, &ps, &err) == RD_OK) {
-				rd_renderer_destroy(se->preview);
-				se->preview = np;
-			}
-		}
+		remake_renderers(se, &se->set, se->res_scale, &err);
 		reset = 1;
 	} else if (strcmp(type->valuestring, "object") == 0) {
 		/* checked here, built by geometry_edit, swapped in as "_swap" */
@@ -543,21 +864,8 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 			rd_scene_object_moved(se->scene, g->object[k], g->t[k]);
 		rd_accel_release(se->accel);
 		se->accel = g->accel;
-		struct rd_renderer *nr = NULL, *np = NULL;
 		struct rd_error err;
-		if (rd_renderer_create(&nr, se->scene, se->accel, &se->set, &err) == RD_OK) {
-			rd_renderer_destroy(se->r);
-			se->r = nr;
-		}
-		if (se->preview) {
-			struct rd_render_settings ps = se->set;
-			ps.width = rd_upscale_size(se->set.width, RD_INTERACT_SCALE);
-			ps.height = rd_upscale_size(se->set.height, RD_INTERACT_SCALE);
-			if (rd_renderer_create(&np, se->scene, se->accel, &ps, &err) == RD_OK) {
-				rd_renderer_destroy(se->preview);
-				se->preview = np;
-			}
-		}
+		remake_renderers(se, &se->set, se->res_scale, &err);
 		rd_free(g);
 		reset = 1;
 	} else if (strcmp(type->valuestring, "weight") == 0) {
@@ -634,10 +942,13 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		struct rd_render_settings set = se->set;
 		const cJSON *mb = cJSON_GetObjectItemCaseSensitive(j, "max_bounces");
 		const cJSON *bpt = cJSON_GetObjectItemCaseSensitive(j, "bounces_per_tick");
+		const cJSON *rg = cJSON_GetObjectItemCaseSensitive(j, "regen");
 		if ((mb && (!cJSON_IsNumber(mb) || mb->valuedouble < -1 || mb->valuedouble > 1024)) ||
-		    (bpt && (!cJSON_IsNumber(bpt) || bpt->valuedouble < 1 || bpt->valuedouble > 64))) {
+		    (bpt && (!cJSON_IsNumber(bpt) || bpt->valuedouble < 1 || bpt->valuedouble > 64)) ||
+		    (rg && (!cJSON_IsString(rg) || (strcmp(rg->valuestring, "sync") != 0 &&
+						     strcmp(rg->valuestring, "continuous") != 0)))) {
 			snprintf(se->error, sizeof(se->error), "bad_edit: max_bounces -1..1024, "
-				 "bounces_per_tick 1..64");
+				 "bounces_per_tick 1..64, regen sync or continuous");
 			goto out;
 		}
 		if (dry)
@@ -646,24 +957,12 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 			set.max_bounces = mb->valueint;
 		if (bpt)
 			set.bounces_per_tick = bpt->valueint;
-		struct rd_renderer *nr = NULL;
+		if (rg)
+			set.regen = rg->valuestring[0] == 's' ? RD_REGEN_SYNC : RD_REGEN_CONTINUOUS;
 		struct rd_error err;
-		if (rd_renderer_create(&nr, se->scene, se->accel, &set, &err)) {
+		if (remake_renderers(se, &set, se->res_scale, &err)) {
 			snprintf(se->error, sizeof(se->error), "internal: %.200s", err.msg);
 			goto out;
-		}
-		rd_renderer_destroy(se->r);
-		se->r = nr;
-		se->set = set;
-		if (se->preview) {
-			struct rd_render_settings ps = set;
-			struct rd_renderer *np = NULL;
-			ps.width = rd_upscale_size(set.width, RD_INTERACT_SCALE);
-			ps.height = rd_upscale_size(set.height, RD_INTERACT_SCALE);
-			if (rd_renderer_create(&np, se->scene, se->accel, &ps, &err) == RD_OK) {
-				rd_renderer_destroy(se->preview);
-				se->preview = np;
-			}
 		}
 		se->resets++;
 	} else if (strcmp(type->valuestring, "pause") == 0 || strcmp(type->valuestring, "resume") == 0) {
@@ -739,32 +1038,68 @@ static uint64_t queue_edit(struct session *se, const char *text)
 
 /* --- frames --- */
 
+struct upscale_job {
+	struct rd_image_view in, out;
+	int tasks;
+};
+
+static void upscale_task(void *ctx, int task, int worker)
+{
+	struct upscale_job *j = ctx;
+	(void)worker;
+	rd_upscale_rows(&j->in, &j->out, j->out.height * task / j->tasks,
+			j->out.height * (task + 1) / j->tasks, NULL);
+}
+
+/* se->mean at the session's size (se->mu): the main renderer's mean, or
+ * the interaction renderer's, upscaled on the pool where it renders
+ * smaller. */
+static void session_mean(struct rd_service *s, struct session *se, int preview)
+{
+	const struct rd_accum *a = rd_renderer_accum(preview ? se->preview : se->r);
+	int w = se->set.width, h = se->set.height;
+	if (a->width == w && a->height == h) {
+		rd_accum_mean(a, se->mean);
+		return;
+	}
+	float *small = preview ? se->pmean : se->smean;
+	rd_accum_mean(a, small);
+	struct upscale_job j = {
+		{a->width, a->height, 3 * sizeof(float) * (size_t)a->width, RD_PIXEL_RGB32F, small},
+		{w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, se->mean},
+		ENCODE_TASKS};
+	rd_pool_run(s->pool, ENCODE_TASKS, upscale_task, &j);
+}
+
 static const struct rd_lut3d *lut_for(struct session *se, enum rd_display d)
 {
 	for (int i = 0; i < LUT_SLOTS; i++)
-		if (se->luts[i].valid && se->luts[i].display == d)
+		if (se->luts[i].valid && se->luts[i].display == d && se->luts[i].gen == se->disp_gen)
 			return &se->luts[i].lut;
-	int k = 0;
-	for (int i = 0; i < LUT_SLOTS; i++)
-		if (!se->luts[i].valid) {
+	/* a free slot, else one of older settings, else the first */
+	int k = -1;
+	for (int i = 0; i < LUT_SLOTS && k < 0; i++)
+		if (!se->luts[i].valid)
 			k = i;
-			break;
-		}
+	for (int i = 0; i < LUT_SLOTS && k < 0; i++)
+		if (se->luts[i].gen != se->disp_gen)
+			k = i;
+	if (k < 0)
+		k = 0;
 	if (se->luts[k].valid)
 		rd_lut3d_release(&se->luts[k].lut);
 	se->luts[k].valid = 0;
 	struct rd_display_params p;
 	struct rd_aces a;
-	rd_display_params_default(d, &p);
+	session_display_params(se, d, 1.0, &p);
 	if (rd_aces_init(&a, se->scene->space, &p, NULL) ||
 	    rd_lut3d_build(&se->luts[k].lut, &a, RD_LUT3D_SIZE, NULL))
 		return NULL;
 	se->luts[k].valid = 1;
 	se->luts[k].display = d;
+	se->luts[k].gen = se->disp_gen;
 	return &se->luts[k].lut;
 }
-
-#define ENCODE_TASKS 8
 
 struct encode_job {
 	const struct rd_lut3d *lut;
@@ -786,6 +1121,51 @@ static void encode_task(void *ctx, int task, int worker)
 	(void)worker;
 	rd_frame_encode_rows(j->lut, j->scale, j->img, j->w, y0, y1, j->seed, j->fmt, j->out,
 			     j->stride, &j->lv[task]);
+}
+
+/* The overlay composited into an encoded frame: its pixels with alpha > 0
+ * go through the analytic transform with the UI blended in
+ * (rd_aces_apply_overlay) and are quantised again, undithered. The cost
+ * follows the overlay's coverage. */
+static void composite_overlay(struct session *se, enum rd_display d, const float *img,
+			      float scale, enum rd_frame_format fmt, unsigned char *pix)
+{
+	struct rd_display_params p;
+	struct rd_aces a;
+	struct rd_aces_overlay ov;
+	size_t n = (size_t)se->set.width * (size_t)se->set.height;
+	session_display_params(se, d, scale, &p);
+	if (rd_aces_init(&a, se->scene->space, &p, NULL) ||
+	    rd_aces_overlay_init(&ov, se->overlay_nits, 5.0, NULL))
+		return;
+	for (size_t i = 0; i < n; i++) {
+		const unsigned char *u = se->overlay + 4 * i;
+		if (!u[3])
+			continue;
+		double in[3] = {img[3 * i], img[3 * i + 1], img[3 * i + 2]}, ui[4], o[3];
+		for (int c = 0; c < 3; c++)
+			ui[c] = rd_color_srgb_decode(u[c] / 255.0f);
+		ui[3] = u[3] / 255.0;
+		rd_aces_apply_overlay(&a, in, ui, &ov, o);
+		if (fmt == RD_FRAME_RGBA8) {
+			for (int c = 0; c < 3; c++)
+				pix[4 * i + (size_t)c] = (unsigned char)lrint(fmin(fmax(o[c], 0), 1) * 255);
+			pix[4 * i + 3] = 255;
+		} else if (fmt == RD_FRAME_RGB10A2) {
+			uint32_t wd = 3u << 30;
+			for (int c = 0; c < 3; c++)
+				wd |= (uint32_t)lrint(fmin(fmax(o[c], 0), 1) * 1023) << (10 * c);
+			for (int b = 0; b < 4; b++)
+				pix[4 * i + (size_t)b] = (unsigned char)(wd >> (8 * b));
+		} else {
+			uint16_t hv[4] = {rd_frame_half((float)o[0]), rd_frame_half((float)o[1]),
+					  rd_frame_half((float)o[2]), rd_frame_half(1.0f)};
+			for (int c = 0; c < 4; c++) {
+				pix[8 * i + 2 * (size_t)c] = (unsigned char)(hv[c] & 255);
+				pix[8 * i + 2 * (size_t)c + 1] = (unsigned char)(hv[c] >> 8);
+			}
+		}
+	}
 }
 
 static void send_frame(struct rd_service *s, struct session *se, struct sub *sb, double now,
@@ -854,6 +1234,8 @@ static void send_frame(struct rd_service *s, struct session *se, struct sub *sb,
 			lv.pixels += ej.lv[k].pixels;
 		}
 	}
+	if (se->overlay && !se->debug_view)
+		composite_overlay(se, sb->display, img, scale, fmt, sb->pix);
 	double enc0 = rd_time_now();
 
 	struct rd_frame_header hd;
@@ -885,9 +1267,20 @@ static void send_frame(struct rd_service *s, struct session *se, struct sub *sb,
 		hd.flags |= RD_FRAME_FLAG_PREVIEW;
 	hd.render_ms = (float)((enc0 - t0) * 1e3);
 	if (hdr && lv.pixels) {
+		struct rd_hdrmeta m;
+		struct rd_hdrmeta_png u;
+		session_mastering(se, sb->display, &m);
+		se->last_cll = lv.max_cll;
+		se->last_fall = lv.fall_sum / (double)lv.pixels;
+		m.max_cll = se->last_cll;
+		m.max_fall = se->last_fall;
+		rd_hdrmeta_to_png(&m, &u);
 		hd.flags |= RD_FRAME_FLAG_CLL;
 		hd.max_cll = (uint16_t)fmin(65535, lrint(lv.max_cll));
-		hd.max_fall = (uint16_t)fmin(65535, lrint(lv.fall_sum / (double)lv.pixels));
+		hd.max_fall = (uint16_t)fmin(65535, lrint(se->last_fall));
+		memcpy(hd.mdcv_xy, u.xy, sizeof(hd.mdcv_xy));
+		hd.mdcv_max_lum = u.max_lum;
+		hd.mdcv_min_lum = u.min_lum;
 	}
 	size_t cap = rd_framepack_message_bound(hd.format, w, h, sb->fp.encoding);
 	struct rd_ws_buf *b = cap ? rd_ws_buf_new(cap) : NULL;
@@ -962,6 +1355,8 @@ static void tick_session(struct rd_service *s, struct session *se)
 	if (edited) {
 		pthread_mutex_lock(&se->emu);
 		se->cam_snap = se->scene->camera;
+		se->cam_w = se->set.width;
+		se->cam_h = se->set.height;
 		pthread_mutex_unlock(&se->emu);
 	}
 	if (edited)
@@ -1000,20 +1395,7 @@ static void tick_session(struct rd_service *s, struct session *se)
 			continue;
 		}
 		if (!mean_ready) {
-			if (interacting) {
-				/* the preview's mean, brought up to the session's size */
-				const struct rd_accum *pa = rd_renderer_accum(se->preview);
-				rd_accum_mean(pa, se->pmean);
-				struct rd_image_view vi = {pa->width, pa->height,
-							   3 * sizeof(float) * (size_t)pa->width,
-							   RD_PIXEL_RGB32F, se->pmean};
-				struct rd_image_view vo = {se->set.width, se->set.height,
-							   3 * sizeof(float) * (size_t)se->set.width,
-							   RD_PIXEL_RGB32F, se->mean};
-				rd_upscale_rows(&vi, &vo, 0, se->set.height, NULL);
-			} else {
-				rd_accum_mean(rd_renderer_accum(se->r), se->mean);
-			}
+			session_mean(s, se, interacting);
 			mean_ready = 1;
 		}
 		send_frame(s, se, sb, now, interacting);
@@ -1101,8 +1483,7 @@ static void status_json(struct rd_service *s, struct session *se, char *buf, siz
 		"\"paused\":%s,\"seconds\":%.4f,\"rays_per_second\":%.1f,"
 		"\"relmse_estimate\":%.6g,\"predicted_seconds_to_target\":%g,\"nan_inf_dropped\":%llu,\"ticks\":%llu,\"edit_seq\":%llu,"
 		"\"resets\":%llu,\"weight\":%d,\"bloom\":%g,\"debug_view\":\"%s\","
-		"\"max_bounces\":%d,\"bounces_per_tick\":%d,\"display\":\"%s\",\"exposure_stops\":%g,\"last_edit_error\":\"%s\","
-		"\"subscribers\":[",
+		"\"max_bounces\":%d,\"bounces_per_tick\":%d,\"display\":\"%s\",\"exposure_stops\":%g,\"last_edit_error\":\"%s\",",
 		se->id, se->set.width, se->set.height, spp_min, spp_mean, se->target_spp,
 		se->target_error, se->target_seconds, session_done(se) ? "true" : "false",
 		se->paused ? "true" : "false", se->render_s, se->render_s > 0 ? rays / se->render_s : 0.0,
@@ -1111,6 +1492,36 @@ static void status_json(struct rd_service *s, struct session *se, char *buf, siz
 		se->bloom, se->debug_view == RD_DEBUG_LUMINANCE ? "luminance"
 			   : se->debug_view == RD_DEBUG_GAMUT ? "gamut" : "none",
 		se->set.max_bounces, se->set.bounces_per_tick, rd_display_name(se->display), se->exposure_stops, se->error);
+	/* the display settings, HDR10 metadata, overlay and resolution scale */
+	struct rd_display_params dp;
+	struct rd_hdrmeta m;
+	const struct rd_accum *ra = rd_renderer_accum(se->r);
+	session_display_params(se, se->display, 1.0, &dp);
+	session_mastering(se, se->display, &m);
+	if (k < cap)
+		k += (size_t)snprintf(
+			buf + k, cap - k,
+			"\"regen\":\"%s\",\"y_min\":%g,\"y_max\":%g,\"blue_fix\":%g,\"remap\":",
+			se->set.regen == RD_REGEN_SYNC ? "sync" : "continuous", dp.y_min, dp.y_max,
+			se->blue_fix);
+	if (k < cap)
+		k += (size_t)(se->remap ? snprintf(buf + k, cap - k,
+						   "{\"primaries\":[[%g,%g],[%g,%g],[%g,%g]],\"white\":[%g,%g]},",
+						   se->remap_to.rx, se->remap_to.ry, se->remap_to.gx,
+						   se->remap_to.gy, se->remap_to.bx, se->remap_to.by,
+						   se->remap_to.wx, se->remap_to.wy)
+					: snprintf(buf + k, cap - k, "null,"));
+	if (k < cap)
+		k += (size_t)snprintf(
+			buf + k, cap - k,
+			"\"hdr10\":{\"primaries\":[[%g,%g],[%g,%g],[%g,%g]],\"white\":[%g,%g],"
+			"\"max_nits\":%g,\"min_nits\":%g,\"max_cll\":%.1f,\"max_fall\":%.1f},"
+			"\"overlay\":%s,\"overlay_nits\":%g,\"resolution_scale\":%g,"
+			"\"render_width\":%d,\"render_height\":%d,\"subscribers\":[",
+			m.mastering.rx, m.mastering.ry, m.mastering.gx, m.mastering.gy, m.mastering.bx,
+			m.mastering.by, m.mastering.wx, m.mastering.wy, m.max_lum, m.min_lum, se->last_cll,
+			se->last_fall, se->overlay ? "true" : "false", se->overlay_nits, se->res_scale,
+			ra->width, ra->height);
 	for (int i = 0; i < se->nsubs && k < cap; i++) {
 		struct rd_ws_conn_stats st;
 		rd_ws_conn_stats(se->subs[i].conn, &st);
@@ -1175,6 +1586,7 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 	se->set.width = se->scene->width ? se->scene->width : 640;
 	se->set.height = se->scene->height ? se->scene->height : 360;
 	se->set.regen = RD_REGEN_CONTINUOUS; /* even progress, no pass tails */
+	se->set.aovs = 1; /* first-hit AOVs for frame.exr */
 	const cJSON *wv = cJSON_GetObjectItemCaseSensitive(j, "width");
 	const cJSON *hv = cJSON_GetObjectItemCaseSensitive(j, "height");
 	const cJSON *spp = cJSON_GetObjectItemCaseSensitive(j, "spp");
@@ -1197,24 +1609,16 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 	se->target_spp = spp ? spp->valueint : 0;
 	se->mean = rd_malloc(3 * sizeof(float) * (size_t)se->set.width * (size_t)se->set.height);
 	if (!se->mean || (st = rd_accel_build(s->dev, se->scene, &se->accel, &err)) ||
-	    (st = rd_renderer_create(&se->r, se->scene, se->accel, &se->set, &err))) {
+	    remake_renderers(se, &se->set, 1.0, &err)) {
 		rd_http_respond_error(res, 503, "internal", "%s", se->mean ? err.msg : "out of memory");
 		goto fail;
 	}
-	/* the interaction renderer: a third of the width and height (a ninth
-	 * of the work a tick), when the session is big enough to need it */
-	if ((long)se->set.width * se->set.height >= 128L * 128) {
-		struct rd_render_settings ps = se->set;
-		ps.width = rd_upscale_size(se->set.width, RD_INTERACT_SCALE);
-		ps.height = rd_upscale_size(se->set.height, RD_INTERACT_SCALE);
-		se->pmean = rd_malloc(3 * sizeof(float) * (size_t)ps.width * (size_t)ps.height);
-		if (!se->pmean || rd_renderer_create(&se->preview, se->scene, se->accel, &ps, &err)) {
-			rd_http_respond_error(res, 503, "internal", "%s", se->pmean ? err.msg : "out of memory");
-			goto fail;
-		}
-	}
 	se->cam_snap = se->scene->camera;
+	se->cam_w = se->set.width;
+	se->cam_h = se->set.height;
 	se->weight = 1;
+	se->overlay_nits = 200;
+	se->mdcv_min = -1;
 	const cJSON *wt = cJSON_GetObjectItemCaseSensitive(j, "weight");
 	if (wt && (!cJSON_IsNumber(wt) || wt->valuedouble < 1 || wt->valuedouble > 16 ||
 		   wt->valuedouble != floor(wt->valuedouble))) {
@@ -1262,7 +1666,30 @@ static void delete_session(struct rd_service *s, struct session *se, struct rd_h
 	rd_http_respond_json(res, 200, "{\"deleted\":true}");
 }
 
-static void frame_png(struct session *se, const struct rd_http_request *req,
+/* Answers with the file at path (then removed), or the error of the
+ * export that should have written it. */
+static void respond_file(struct rd_http_response *res, const char *path, enum rd_status st,
+			 const struct rd_error *err, const char *type)
+{
+	FILE *f = st ? NULL : fopen(path, "rb");
+	if (f) {
+		fseek(f, 0, SEEK_END);
+		long n = ftell(f);
+		fseek(f, 0, SEEK_SET);
+		res->body = rd_malloc(n > 0 ? (size_t)n : 1);
+		if (res->body && n > 0 && fread(res->body, 1, (size_t)n, f) == (size_t)n) {
+			res->len = (size_t)n;
+			res->status = 200;
+			snprintf(res->content_type, sizeof(res->content_type), "%s", type);
+		}
+		fclose(f);
+	}
+	unlink(path);
+	if (res->status != 200)
+		rd_http_respond_error(res, 500, "internal", "%s", st ? err->msg : "cannot read the file");
+}
+
+static void frame_png(struct rd_service *s, struct session *se, const struct rd_http_request *req,
 		      struct rd_http_response *res)
 {
 	enum rd_display d = se->display;
@@ -1284,27 +1711,83 @@ static void frame_png(struct session *se, const struct rd_http_request *req,
 	}
 	close(fd);
 	lock_for_handler(se);
-	rd_accum_mean(rd_renderer_accum(se->r), se->mean);
+	session_mean(s, se, 0);
 	float scale = rd_camera_exposure_scale(&se->scene->camera) * (float)exp2(se->exposure_stops);
-	enum rd_status st = rd_session_write_png(path, se->mean, se->set.width, se->set.height, scale,
-						 se->scene->space, d, 0, &err);
+	struct rd_display_params dp;
+	struct rd_hdrmeta m;
+	session_display_params(se, d, scale, &dp);
+	session_mastering(se, d, &m);
+	struct rd_png_export x = {&dp, se->overlay, se->overlay_nits, &m};
+	enum rd_status st = rd_session_write_png_ex(path, se->mean, se->set.width, se->set.height,
+						    se->scene->space, &x, &err);
 	pthread_mutex_unlock(&se->mu);
-	FILE *f = st ? NULL : fopen(path, "rb");
-	if (f) {
-		fseek(f, 0, SEEK_END);
-		long n = ftell(f);
-		fseek(f, 0, SEEK_SET);
-		res->body = rd_malloc(n > 0 ? (size_t)n : 1);
-		if (res->body && n > 0 && fread(res->body, 1, (size_t)n, f) == (size_t)n) {
-			res->len = (size_t)n;
-			res->status = 200;
-			snprintf(res->content_type, sizeof(res->content_type), "image/png");
-		}
-		fclose(f);
+	respond_file(res, path, st, &err, "image/png");
+}
+
+/* GET .../frame.exr: the linear mean at the render's own size, in the
+ * rendering space (chromaticities attribute), with spp, variance.R/G/B of
+ * the mean and the first-hit AOVs albedo.R/G/B, normal.X/Y/Z, depth.Z. */
+static void frame_exr(struct session *se, struct rd_http_response *res)
+{
+	char path[] = "/tmp/rayd-frame-XXXXXX";
+	struct rd_error err = {0};
+	enum rd_status st = RD_OK;
+	int fd = mkstemp(path);
+	if (fd < 0) {
+		rd_http_respond_error(res, 500, "internal", "no temporary file");
+		return;
 	}
-	unlink(path);
-	if (res->status != 200)
-		rd_http_respond_error(res, 500, "internal", "%s", st ? err.msg : "cannot read the PNG");
+	close(fd);
+	lock_for_handler(se);
+	const struct rd_accum *a = rd_renderer_accum(se->r);
+	int w = a->width, h = a->height;
+	size_t n = (size_t)w * (size_t)h;
+	float *buf = rd_malloc(14 * n * sizeof(float));
+	if (!buf) {
+		pthread_mutex_unlock(&se->mu);
+		unlink(path);
+		rd_http_respond_error(res, 503, "out_of_memory", "out of memory for the EXR");
+		return;
+	}
+	float *mean = buf, *var = buf + 3 * n, *spp = buf + 6 * n, *aov = buf + 7 * n;
+	rd_accum_mean(a, mean);
+	rd_accum_variance_of_mean(a, var);
+	for (size_t i = 0; i < n; i++)
+		spp[i] = (float)a->count[i];
+	int nch = 7;
+	struct rd_exr_channel ch[14] = {
+		{"R", mean + 0, 3, 3 * (size_t)w}, {"G", mean + 1, 3, 3 * (size_t)w},
+		{"B", mean + 2, 3, 3 * (size_t)w}, {"spp", spp, 1, (size_t)w},
+		{"variance.R", var + 0, 3, 3 * (size_t)w}, {"variance.G", var + 1, 3, 3 * (size_t)w},
+		{"variance.B", var + 2, 3, 3 * (size_t)w}};
+	if (a->aov) {
+		static const char *names[7] = {"albedo.R", "albedo.G", "albedo.B", "normal.X",
+					       "normal.Y", "normal.Z", "depth.Z"};
+		rd_accum_aovs(a, aov, aov + 3 * n, aov + 6 * n);
+		for (int c = 0; c < 7; c++) {
+			const float *base = c < 3 ? aov + c : c < 6 ? aov + 3 * n + (c - 3) : aov + 6 * n;
+			size_t ps = c < 6 ? 3 : 1;
+			ch[nch++] = (struct rd_exr_channel){names[c], base, ps, ps * (size_t)w};
+		}
+	}
+	const struct rd_primaries *pr = rd_color_space_primaries(se->scene->space);
+	struct rd_chromaticities chroma = {(float)pr->rx, (float)pr->ry, (float)pr->gx,
+					   (float)pr->gy, (float)pr->bx, (float)pr->by,
+					   (float)pr->wx, (float)pr->wy};
+	uint32_t spp_min;
+	double spp_mean;
+	char receipt[256];
+	rd_accum_spp(a, &spp_min, &spp_mean);
+	snprintf(receipt, sizeof(receipt),
+		 "{\"session\":\"%s\",\"spp_min\":%u,\"spp_mean\":%.3f,\"seed\":%u,"
+		 "\"max_bounces\":%d,\"seconds\":%.3f,\"relmse_estimate\":%.6g}",
+		 se->id, spp_min, spp_mean, se->set.seed, se->set.max_bounces, se->render_s,
+		 rd_accum_relmse_estimate(a));
+	pthread_mutex_unlock(&se->mu);
+	struct rd_exr_attr attrs[2] = {{"software", "rayd " RD_VERSION}, {"rayd.receipt", receipt}};
+	st = rd_exr_write_attrs(path, w, h, ch, nch, &chroma, attrs, 2, &err);
+	rd_free(buf);
+	respond_file(res, path, st, &err, "image/x-exr");
 }
 
 static void probe(struct session *se, const struct rd_http_request *req,
@@ -1321,7 +1804,9 @@ static void probe(struct session *se, const struct rd_http_request *req,
 	char out[512];
 	lock_for_handler(se);
 	const struct rd_accum *a = rd_renderer_accum(se->r);
-	size_t i = (size_t)y * (size_t)se->set.width + (size_t)x;
+	/* at a resolution scale: the render pixel under the output pixel */
+	size_t i = (size_t)(y * a->height / se->set.height) * (size_t)a->width +
+		   (size_t)(x * a->width / se->set.width);
 	double k = a->count[i], m[3], sd[3];
 	for (int c = 0; c < 3; c++) {
 		m[c] = k ? a->sum[3 * i + c] / k : 0;
@@ -1335,6 +1820,61 @@ static void probe(struct session *se, const struct rd_http_request *req,
 		 "\"samples\":%.0f,\"standard_error\":[%.6g,%.6g,%.6g]}",
 		 x, y, m[0], m[1], m[2], lum, k, sd[0], sd[1], sd[2]);
 	rd_http_respond_json(res, 200, out);
+}
+
+/* PUT .../overlay: a PNG (8-bit RGB or RGBA, the session's size) decoded
+ * here on the net worker and handed to the scheduler as "_overlay";
+ * DELETE removes it. 202 with the edit's sequence. */
+static void overlay_upload(struct session *se, const struct rd_http_request *req,
+			   struct rd_http_response *res)
+{
+	struct overlay_up *u = rd_calloc(1, sizeof(*u));
+	struct rd_error err = {0};
+	if (!u) {
+		rd_http_respond_error(res, 503, "out_of_memory", "out of memory");
+		return;
+	}
+	if (!strcmp(req->method, "PUT")) {
+		char path[] = "/tmp/rayd-overlay-XXXXXX";
+		int fd = mkstemp(path);
+		int ok = fd >= 0 && req->body_len > 0 &&
+			 write(fd, req->body, req->body_len) == (ssize_t)req->body_len;
+		if (fd >= 0)
+			close(fd);
+		enum rd_status st = ok ? rd_png_read_rgba8(path, &u->rgba, &u->w, &u->h, &err) : RD_ERR_IO;
+		if (fd >= 0)
+			unlink(path);
+		if (st) {
+			rd_free(u);
+			rd_http_respond_error(res, 400, "bad_overlay", "the body must be an 8-bit PNG%s%.200s",
+					      err.msg[0] ? ": " : "", err.msg);
+			return;
+		}
+		pthread_mutex_lock(&se->emu);
+		int w = se->cam_w, h = se->cam_h;
+		pthread_mutex_unlock(&se->emu);
+		if (u->w != w || u->h != h) {
+			rd_http_respond_error(res, 400, "bad_overlay", "the overlay is %dx%d, the session "
+					      "%dx%d", u->w, u->h, w, h);
+			rd_free(u->rgba);
+			rd_free(u);
+			return;
+		}
+	}
+	pthread_mutex_lock(&se->emu);
+	if (se->ov_ready) {
+		rd_free(se->ov_ready->rgba);
+		rd_free(se->ov_ready);
+	}
+	se->ov_ready = u;
+	pthread_mutex_unlock(&se->emu);
+	uint64_t seq = queue_edit(se, "{\"type\":\"_overlay\"}");
+	char out[96];
+	snprintf(out, sizeof(out), "{\"edit_seq\":%llu}", (unsigned long long)seq);
+	if (seq)
+		rd_http_respond_json(res, 202, out);
+	else
+		rd_http_respond_error(res, 429, "too_many_edits", "%d edits queued", MAX_EDITS);
 }
 
 /* A geometry edit on a net worker: the object's vertices moved in the
@@ -1570,8 +2110,13 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 				rd_http_respond_error(res, 429, "too_many_edits", "%d edits queued", MAX_EDITS);
 		}
 		cJSON_Delete(j);
+	} else if (!strcmp(rest, "overlay") &&
+		   (!strcmp(req->method, "PUT") || !strcmp(req->method, "DELETE"))) {
+		overlay_upload(se, req, res);
+	} else if (!strcmp(rest, "frame.exr") && !strcmp(req->method, "GET")) {
+		frame_exr(se, res);
 	} else if (!strcmp(rest, "frame.png") && !strcmp(req->method, "GET")) {
-		frame_png(se, req, res);
+		frame_png(s, se, req, res);
 	} else if (!strcmp(rest, "history") && !strcmp(req->method, "GET")) {
 		/* error vs render time: relMSE falls as 1/t once converging */
 		size_t cap = 64 + 48 * HISTORY_N;
@@ -1625,7 +2170,7 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 		probe(se, req, res);
 	} else if (!strcmp(rest, "scene") && !strcmp(req->method, "GET")) {
 		static const char *kinds[] = {"?", "rect", "triangle", "point", "spot", "sphere", "sun", "environment"};
-		size_t cap = 4096 + 160 * (size_t)(se->scene->nlights < 256 ? se->scene->nlights : 256) +
+		size_t cap = 4096 + 320 * (size_t)(se->scene->nlights < 256 ? se->scene->nlights : 256) +
 			     100 * (size_t)(se->scene->nobjects < 256 ? se->scene->nobjects : 256) +
 			     96 * (size_t)(se->scene->nmaterials < 256 ? se->scene->nmaterials : 256);
 		char *out = rd_malloc(cap);
@@ -1650,10 +2195,17 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 		for (size_t i = 0; i < se->scene->nlights && i < 256 && k < cap; i++) {
 			const struct rd_light *l = &se->scene->lights[i];
 			unsigned kind = (unsigned)l->kind < 8 ? (unsigned)l->kind : 0;
+			const char *unit;
+			double in = light_intensity(se->scene->space, l, &unit);
+			double yl = rd_color_luminance(se->scene->space, l->radiance);
+			rd_vec3 lc = yl > 0 ? rd_v3_scale(l->radiance, (float)(1 / yl)) : l->radiance;
 			k += (size_t)snprintf(out + k, cap - k,
 					      "%s{\"index\":%zu,\"kind\":\"%s\",\"position\":[%g,%g,%g],"
-					      "\"radiance\":[%g,%g,%g]}", i ? "," : "", i, kinds[kind],
-					      l->p.x, l->p.y, l->p.z, l->radiance.x, l->radiance.y, l->radiance.z);
+					      "\"radiance\":[%g,%g,%g],\"intensity\":%g,\"unit\":\"%s\","
+					      "\"color\":[%g,%g,%g],\"textured\":%s}", i ? "," : "", i,
+					      kinds[kind], l->p.x, l->p.y, l->p.z, l->radiance.x, l->radiance.y,
+					      l->radiance.z, in, unit, lc.x, lc.y, lc.z,
+					      l->textured ? "true" : "false");
 		}
 		k += (size_t)snprintf(out + k, cap > k ? cap - k : 0, "],\"materials\":[");
 		for (size_t i = 0; i < se->scene->nmaterials && i < 256 && k < cap; i++) {

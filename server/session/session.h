@@ -65,6 +65,21 @@ enum rd_status rd_session_write_png_overlay(const char *path, const float *mean,
 					    const unsigned char *overlay, double overlay_nits,
 					    struct rd_error *err);
 
+/* What a PNG export takes beside the image: the display transform and its
+ * settings (dp->exposure is the display scale), an optional overlay as
+ * above, and ST 2086 mastering metadata for HDR (NULL: the display's
+ * primaries, D65, Y_MAX and Y_MIN). */
+struct rd_hdrmeta;
+struct rd_png_export {
+	const struct rd_display_params *dp;
+	const unsigned char *overlay;
+	double overlay_nits;
+	const struct rd_hdrmeta *mastering;
+};
+enum rd_status rd_session_write_png_ex(const char *path, const float *mean, int w, int h,
+				       enum rd_color_space space, const struct rd_png_export *x,
+				       struct rd_error *err);
+
 /* Bloom on a linear mean image in place (session/export.c): threshold from
  * the EV100 display_scale stands for, 1 / (1.2 * 2^EV100); intensity and
  * radius (fraction of the height, 0: default) as color/bloom.h. */

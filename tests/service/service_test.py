@@ -13,51 +13,7 @@ import urllib.request
 import websockets
 import zstandard
 
-BASE = sys.argv[1]  # http://127.0.0.1:PORT
-passed = failed = 0
-
-
-def check(name, cond, detail=""):
-    global passed, failed
-    if cond:
-        passed += 1
-        print("ok", name)
-    else:
-        failed += 1
-        print("FAIL", name, detail)
-
-
-def http(method, path, body=None, token=None, raw=False):
-    data = None if body is None else (body if isinstance(body, bytes) else json.dumps(body).encode())
-    req = urllib.request.Request(BASE + path, data=data, method=method)
-    if token:
-        req.add_header("Authorization", "Bearer " + token)
-    try:
-        with urllib.request.urlopen(req, timeout=20) as r:
-            out = r.read()
-            return r.status, (out if raw else json.loads(out or b"null")), r.headers
-    except urllib.error.HTTPError as e:
-        out = e.read()
-        try:
-            return e.code, json.loads(out), e.headers
-        except ValueError:
-            return e.code, out, e.headers
-
-
-def parse_frame(msg):
-    """The fixed little-endian header of protocol/frame.md and the payload."""
-    magic = msg[:4]
-    version, hbytes = struct.unpack_from("<HH", msg, 4)
-    session = msg[8:40].rstrip(b"\0").decode()
-    seq, edit_seq, w, h = struct.unpack_from("<QQII", msg, 40)
-    fmt, transfer, prim, enc = msg[64], msg[65], msg[66], msg[67]
-    spp_min, spp_mean, err = struct.unpack_from("<Iff", msg, 72)
-    payload_bytes, raw_bytes = struct.unpack_from("<II", msg, 92)
-    max_cll, max_fall = struct.unpack_from("<HH", msg, 124)
-    return dict(magic=magic, version=version, hbytes=hbytes, session=session, seq=seq,
-                edit_seq=edit_seq, w=w, h=h, fmt=fmt, transfer=transfer, prim=prim, enc=enc,
-                spp_min=spp_min, spp_mean=spp_mean, err=err, payload=msg[hbytes:hbytes + payload_bytes],
-                payload_bytes=payload_bytes, raw_bytes=raw_bytes, max_cll=max_cll)
+from svclib import BASE, check, http, parse_frame, summary
 
 
 # --- HTTP ---
@@ -496,5 +452,4 @@ st, body, _ = http("DELETE", "/api/v1/sessions/" + sid, token=tok)
 check("delete", st == 200 and body.get("deleted") is True)
 st, body, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
 check("deleted_404", st == 404)
-print("%d passed, %d failed" % (passed, failed))
-sys.exit(1 if failed else 0)
+summary()

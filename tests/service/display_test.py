@@ -1,0 +1,219 @@
+"""Integration test of the display-side and light edits of rayd serve:
+display settings (Y_MAX, blue fix, remap), HDR10 metadata, the SDR
+overlay upload, resolution scale, regeneration mode, light intensity and
+colour in physical units, and frame.exr. A real daemon (argv[1]); every
+wait bounded in count and time; nothing asserts wall-clock speed."""
+import asyncio
+import struct
+import time
+import zlib
+
+import websockets
+import zstandard
+
+from svclib import BASE, check, http, parse_frame, summary
+
+W, H = 64, 48
+
+
+def png_rgba(w, h, rgba):
+    """A minimal 8-bit RGBA PNG (IHDR, one IDAT, IEND), filter 0 rows."""
+    def chunk(kind, data):
+        return (struct.pack(">I", len(data)) + kind + data +
+                struct.pack(">I", zlib.crc32(kind + data) & 0xffffffff))
+    rows = b"".join(b"\0" + bytes(rgba[y * w * 4:(y + 1) * w * 4]) for y in range(h))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)) +
+            chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b""))
+
+
+def status(sid, tok):
+    return http("GET", "/api/v1/sessions/" + sid, token=tok)[1]
+
+
+def edit(sid, tok, e):
+    return http("POST", "/api/v1/sessions/%s/edits" % sid, e, token=tok)
+
+
+def wait_seq(sid, tok, seq, done=False):
+    d = None
+    for _ in range(200):
+        d = status(sid, tok)
+        if d["edit_seq"] >= seq and (not done or d["done"]):
+            return d
+        time.sleep(0.05)
+    return d
+
+
+async def frame_after(ws, seq, n=200, spp=0):
+    """The first frame whose header reflects edit seq and has at least spp
+    samples in every pixel (bounded)."""
+    for _ in range(n):
+        m = await asyncio.wait_for(ws.recv(), 10)
+        if isinstance(m, bytes):
+            f = parse_frame(m)
+            if f["edit_seq"] >= seq and f["spp_min"] >= spp:
+                return f
+    return None
+
+
+def pixels(f):
+    return zstandard.ZstdDecompressor().decompress(f["payload"], max_output_size=f["raw_bytes"])
+
+
+def rgba_at(px, x, y):
+    i = 4 * (y * W + x)
+    return px[i], px[i + 1], px[i + 2]
+
+
+st, s1, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": W, "height": H, "spp": 64})
+sid, tok = s1["id"], s1["token"]
+# two stops up: the walls well inside the SDR range (a display edit)
+st, e0, _ = http("POST", "/api/v1/sessions/%s/edits" % sid, {"type": "exposure", "stops": 2}, token=tok)
+wsurl = BASE.replace("http", "ws") + "/api/v1/sessions/%s/stream?token=%s" % (sid, tok)
+
+
+async def stream_checks():
+    # --- display settings keep the samples; Y_MAX reaches the tone scale
+    # and the ST 2086 max luminance in the frame header
+    async with websockets.connect(wsurl + "&display=hdr10-1000&format=rgb10a2&fps=30",
+                                  max_size=None) as ws:
+        d0 = wait_seq(sid, tok, e0["edit_seq"], done=True)
+        f0 = await frame_after(ws, e0["edit_seq"], spp=64)
+        st, e, _ = edit(sid, tok, {"type": "display", "y_max": 4000, "y_min": 0.001})
+        f1 = await frame_after(ws, e["edit_seq"])
+        d1 = status(sid, tok)
+        check("display_y_max_status", st == 202 and d1["y_max"] == 4000 and d1["y_min"] == 0.001, d1)
+        check("display_edit_keeps_samples", d1["resets"] == d0["resets"], (d0["resets"], d1["resets"]))
+        # mastering defaults follow Y_MAX/Y_MIN: units of 0.0001 cd/m^2
+        check("hdr10_mdcv_from_y_max", f0["mdcv_max"] == 1000 * 10000 and f1["mdcv_max"] == 4000 * 10000
+              and f1["mdcv_min"] == 10 and f1["mdcv_xy"][0] == 35400, (f0["mdcv_max"], f1["mdcv_max"], f1["mdcv_xy"]))
+        # the brightest pixels are brighter on a 4000-nit tone scale
+        def top_code(f):
+            words = struct.unpack("<%dI" % (W * H), pixels(f))
+            return max(max(w & 1023, (w >> 10) & 1023, (w >> 20) & 1023) for w in words)
+        check("y_max_brightens_highlights", top_code(f1) > top_code(f0) + 20, (top_code(f0), top_code(f1)))
+        check("cll_in_status", d1["hdr10"]["max_cll"] > 0, d1["hdr10"])
+        # explicit mastering metadata, then back to the defaults
+        st, e, _ = edit(sid, tok, {"type": "hdr10", "max_nits": 600, "min_nits": 0.005,
+                                   "primaries": [[0.68, 0.32], [0.265, 0.69], [0.15, 0.06]],
+                                   "white": [0.3127, 0.329]})
+        f2 = await frame_after(ws, e["edit_seq"])
+        check("hdr10_edit_in_header", st == 202 and f2["mdcv_max"] == 6000000 and f2["mdcv_min"] == 50
+              and f2["mdcv_xy"][:2] == (34000, 16000) and f2["mdcv_xy"][6:] == (15635, 16450), f2["mdcv_xy"])
+        st, e, _ = edit(sid, tok, {"type": "hdr10", "reset": True})
+        f3 = await frame_after(ws, e["edit_seq"])
+        check("hdr10_reset", f3["mdcv_max"] == 40000000 and f3["mdcv_xy"][0] == 35400, f3["mdcv_max"])
+        st, e, _ = edit(sid, tok, {"type": "display", "y_max": 1000, "y_min": 0.0001})
+        e_last = e["edit_seq"]
+
+    # --- SDR: remap to P3 primaries desaturates the red wall in the panel's
+    # signal and leaves the white wall; blue fix changes only the status
+    async with websockets.connect(wsurl + "&display=sdr-srgb&format=rgba8&fps=30", max_size=None) as ws:
+        f0 = await frame_after(ws, e_last)
+        st, e, _ = edit(sid, tok, {"type": "display", "display": "sdr-srgb",
+                                   "remap": {"primaries": [[0.68, 0.32], [0.265, 0.69], [0.15, 0.06]],
+                                             "white": [0.3127, 0.329]}})
+        f1 = await frame_after(ws, e["edit_seq"])
+        p0, p1 = pixels(f0), pixels(f1)
+        # the reddest pixel of the left wall and the brightest neutral one
+        red = max(((rgba_at(p0, x, y)[0] - rgba_at(p0, x, y)[1], x, y) for y in range(H) for x in range(W // 4)))
+        grey = max(((min(rgba_at(p0, x, y)) - (max(rgba_at(p0, x, y)) - min(rgba_at(p0, x, y))), x, y)
+                    for y in range(H) for x in range(W)))
+        red0, red1 = rgba_at(p0, red[1], red[2]), rgba_at(p1, red[1], red[2])
+        back0, back1 = rgba_at(p0, grey[1], grey[2]), rgba_at(p1, grey[1], grey[2])
+        # a Rec.709 red in P3 has G and B above 0 and R below the original
+        check("remap_p3_red_wall", red1[0] < red0[0] and red1[1] > red0[1] + 3, (red0, red1))
+        check("remap_keeps_white", all(abs(a - b) <= 3 for a, b in zip(back0, back1)), (back0, back1))
+        st, e, _ = edit(sid, tok, {"type": "display", "remap": None, "blue_fix": 0.7})
+        d = wait_seq(sid, tok, e["edit_seq"])
+        check("remap_off_blue_fix_status", d["remap"] is None and abs(d["blue_fix"] - 0.7) < 1e-9, d)
+        st, e, _ = edit(sid, tok, {"type": "display", "blue_fix": 0})
+
+        # --- the overlay: an opaque black 8x8 square in the top-left corner
+        # makes those pixels black; elsewhere alpha 0 changes nothing (the
+        # frames differ only by their dither: 2 codes)
+        f0 = await frame_after(ws, e["edit_seq"])
+        ov = bytearray(W * H * 4)
+        for y in range(8):
+            for x in range(8):
+                ov[4 * (y * W + x) + 3] = 255
+        st, e, _ = http("PUT", "/api/v1/sessions/%s/overlay" % sid, png_rgba(W, H, ov), token=tok)
+        f1 = await frame_after(ws, e["edit_seq"] if st == 202 else 1 << 60, 120)
+        ok = st == 202 and f1 is not None
+        if ok:
+            p0, p1 = pixels(f0), pixels(f1)
+            corner = [rgba_at(p1, x, y) for y in range(8) for x in range(8)]
+            rest = max(abs(p0[i] - p1[i]) for i in range(len(p1)) if (i // 4) % W >= 8 or (i // 4) // W >= 8)
+            ok = all(c == (0, 0, 0) for c in corner) and rest <= 2
+            check("overlay_black_corner", ok, (corner[:3], rest))
+        else:
+            check("overlay_black_corner", False, (st, e))
+        d = status(sid, tok)
+        check("overlay_status", d["overlay"] is True and d["overlay_nits"] == 200, d.get("overlay"))
+        st, e, _ = http("PUT", "/api/v1/sessions/%s/overlay" % sid, png_rgba(8, 8, bytes(256)), token=tok)
+        check("overlay_wrong_size", st == 400 and e["code"] == "bad_overlay", (st, e))
+        st, e, _ = http("PUT", "/api/v1/sessions/%s/overlay" % sid, b"not a png", token=tok)
+        check("overlay_not_png", st == 400 and e["code"] == "bad_overlay", (st, e))
+        st, e, _ = edit(sid, tok, {"type": "overlay", "nits": 300})
+        check("overlay_nits", st == 202 and wait_seq(sid, tok, e["edit_seq"])["overlay_nits"] == 300, e)
+        st, e, _ = http("DELETE", "/api/v1/sessions/%s/overlay" % sid, token=tok)
+        d = wait_seq(sid, tok, e["edit_seq"])
+        check("overlay_delete", st == 202 and d["overlay"] is False, d.get("overlay"))
+
+        # --- resolution scale: the render shrinks, frames keep their size,
+        # the image stays the same on average
+        d0 = status(sid, tok)
+        st, e, _ = edit(sid, tok, {"type": "resolution_scale", "scale": 0.5})
+        d1 = wait_seq(sid, tok, e["edit_seq"], done=True)
+        f1 = await frame_after(ws, e["edit_seq"], spp=64)
+        check("resolution_scale_status", d1["render_width"] == W // 2 and d1["render_height"] == H // 2
+              and d1["width"] == W and d1["resolution_scale"] == 0.5 and d1["resets"] > d0["resets"], d1)
+        m0 = sum(pixels(f0)) / len(pixels(f0))
+        m1 = sum(pixels(f1)) / len(pixels(f1))
+        check("resolution_scale_frames", f1["w"] == W and f1["h"] == H and abs(m1 - m0) < 0.08 * m0, (m0, m1))
+        pr = http("GET", "/api/v1/sessions/%s/probe?x=%d&y=%d" % (sid, W - 1, H - 1), token=tok)
+        check("resolution_scale_probe", pr[0] == 200 and pr[1]["samples"] > 0, pr[:2])
+        edit(sid, tok, {"type": "resolution_scale", "scale": 1})
+
+
+asyncio.run(stream_checks())
+
+# --- regeneration mode
+st, e, _ = edit(sid, tok, {"type": "render", "regen": "sync"})
+check("regen_sync", st == 202 and wait_seq(sid, tok, e["edit_seq"])["regen"] == "sync", e)
+
+# --- light intensity in its unit (nits for the Cornell area light) and
+# colour in a picker space
+sc = http("GET", "/api/v1/sessions/%s/scene" % sid, token=tok)[1]
+l0 = sc["lights"][0]
+check("light_listing_units", l0["unit"] == "nits" and l0["intensity"] > 0 and
+      abs(l0["color"][0] * 0.2126 + l0["color"][1] * 0.7152 + l0["color"][2] * 0.0722 - 1) < 1e-3, l0)
+d0 = wait_seq(sid, tok, 0, done=True)
+p0 = http("GET", "/api/v1/sessions/%s/probe?x=%d&y=%d" % (sid, W // 2, H - 4), token=tok)[1]
+st, e, _ = edit(sid, tok, {"type": "light", "index": 0, "intensity": 2 * l0["intensity"]})
+d1 = wait_seq(sid, tok, e["edit_seq"], done=True)
+p1 = http("GET", "/api/v1/sessions/%s/probe?x=%d&y=%d" % (sid, W // 2, H - 4), token=tok)[1]
+l1 = http("GET", "/api/v1/sessions/%s/scene" % sid, token=tok)[1]["lights"][0]
+# the floor under the light, 64 spp: its standard error is a few per cent,
+# so 2x within 1.6..2.4 is many sigma wide
+ratio = p1["luminance_nits"] / p0["luminance_nits"]
+check("light_intensity_doubles", abs(l1["intensity"] / l0["intensity"] - 2) < 1e-3 and 1.6 < ratio < 2.4
+      and d1["resets"] > d0["resets"], (l1["intensity"], ratio))
+st, e, _ = edit(sid, tok, {"type": "light", "index": 0, "color": [1, 0, 0], "color_space": "rec709"})
+wait_seq(sid, tok, e["edit_seq"], done=True)
+l2 = http("GET", "/api/v1/sessions/%s/scene" % sid, token=tok)[1]["lights"][0]
+p2 = http("GET", "/api/v1/sessions/%s/probe?x=%d&y=%d" % (sid, W // 2, H - 4), token=tok)[1]
+check("light_color_red", l2["color"][1] == 0 and l2["color"][2] == 0 and abs(l2["intensity"] - l1["intensity"]) < 1e-3 * l1["intensity"]
+      and p2["radiance"][0] > 20 * max(p2["radiance"][1], p2["radiance"][2], 1e-9), (l2, p2["radiance"]))
+
+# --- frame.exr: linear, with the variance and first-hit AOVs
+st, exr, hdr = http("GET", "/api/v1/sessions/%s/frame.exr" % sid, token=tok, raw=True)
+check("frame_exr", st == 200 and exr[:4] == b"\x76\x2f\x31\x01" and b"albedo.R" in exr and b"variance.G" in exr
+      and b"depth.Z" in exr and b"rayd.receipt" in exr and hdr.get("Content-Type") == "image/x-exr", (st, exr[:8]))
+st, png, hdr = http("GET", "/api/v1/sessions/%s/frame.png?display=hdr10-1000" % sid, token=tok, raw=True)
+check("frame_png_hdr_mdcv", st == 200 and b"mDCv" in png and b"cLLi" in png, st)
+
+http("DELETE", "/api/v1/sessions/" + sid, token=tok)
+st, body, _ = http("GET", "/healthz")
+check("still_serving", st == 200)
+summary()
