@@ -41,6 +41,14 @@ static const char usage_text[] =
 	"  --sampler sobol|random\n"
 	"                       sample sequence (default sobol: Owen-scrambled Sobol)\n"
 	"  --rr-depth N         Russian roulette from N reflections on, -1 off (default 3)\n"
+	"  --lights mis|nee|bsdf\n"
+	"                       light estimators: both with MIS (default), next-event\n"
+	"                       estimation only, BSDF sampling only\n"
+	"  --target-error E     stop once the relMSE estimate is at most E, with adaptive\n"
+	"                       sampling: 8x8 tiles below their share of E take no new\n"
+	"                       paths (--adaptive off: uniform until E)\n"
+	"  --streams 2|1        2 (default): odd and even samples from two independent\n"
+	"                       sequences, so the error estimate sees QMC convergence\n"
 	"  --trace single|packet8\n"
 	"                       how bounce and shadow rays are traced (default packet8)\n"
 	"  --out FILE.exr|FILE.png\n"
@@ -186,6 +194,37 @@ static int cmd_render(int argc, char **argv)
 				o.sampler = RD_SAMPLER_RANDOM;
 			else
 				BAD_VALUE("sobol or random");
+		} else if (strcmp(a, "--lights") == 0) {
+			NEED_VALUE();
+			if (strcmp(val, "mis") == 0)
+				o.lights = RD_LIGHTS_MIS;
+			else if (strcmp(val, "nee") == 0)
+				o.lights = RD_LIGHTS_NEE;
+			else if (strcmp(val, "bsdf") == 0)
+				o.lights = RD_LIGHTS_BSDF;
+			else
+				BAD_VALUE("mis, nee or bsdf");
+		} else if (strcmp(a, "--target-error") == 0) {
+			NEED_VALUE();
+			if (parse_double(val, 1e-12, 1e6, &d))
+				BAD_VALUE("a number 1e-12..1e6");
+			o.target_error = d;
+		} else if (strcmp(a, "--adaptive") == 0) {
+			NEED_VALUE();
+			if (strcmp(val, "on") == 0)
+				o.adaptive = 1;
+			else if (strcmp(val, "off") == 0)
+				o.adaptive = 0;
+			else
+				BAD_VALUE("on or off");
+		} else if (strcmp(a, "--streams") == 0) {
+			NEED_VALUE();
+			if (strcmp(val, "2") == 0)
+				o.one_stream = 0;
+			else if (strcmp(val, "1") == 0)
+				o.one_stream = 1;
+			else
+				BAD_VALUE("2 or 1");
 		} else if (strcmp(a, "--rr-depth") == 0) {
 			NEED_VALUE();
 			if (parse_int(val, -1, 100000, &v))

@@ -13,7 +13,9 @@ enum rd_status rd_accum_init(struct rd_accum *a, int width, int height, struct r
 	a->sum = rd_calloc(3 * n, sizeof(double));
 	a->sumsq = rd_calloc(3 * n, sizeof(double));
 	a->count = rd_calloc(n, sizeof(uint32_t));
-	if (!a->sum || !a->sumsq || !a->count) {
+	a->sum_b = rd_calloc(3 * n, sizeof(double));
+	a->count_b = rd_calloc(n, sizeof(uint32_t));
+	if (!a->sum || !a->sumsq || !a->count || !a->sum_b || !a->count_b) {
 		rd_accum_release(a);
 		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for a %dx%d accumulation",
 				    width, height);
@@ -66,6 +68,8 @@ void rd_accum_release(struct rd_accum *a)
 	rd_free(a->sum);
 	rd_free(a->sumsq);
 	rd_free(a->count);
+	rd_free(a->sum_b);
+	rd_free(a->count_b);
 	memset(a, 0, sizeof(*a));
 }
 
@@ -75,6 +79,8 @@ void rd_accum_clear(struct rd_accum *a)
 	memset(a->sum, 0, 3 * n * sizeof(double));
 	memset(a->sumsq, 0, 3 * n * sizeof(double));
 	memset(a->count, 0, n * sizeof(uint32_t));
+	memset(a->sum_b, 0, 3 * n * sizeof(double));
+	memset(a->count_b, 0, n * sizeof(uint32_t));
 	if (a->aov) {
 		memset(a->aov, 0, RD_AOV_N * n * sizeof(float));
 		memset(a->aov_hits, 0, n * sizeof(uint32_t));
@@ -124,6 +130,29 @@ void rd_accum_spp(const struct rd_accum *a, uint32_t *min, double *mean)
 }
 
 double rd_accum_relmse_estimate(const struct rd_accum *a)
+{
+	size_t n = (size_t)a->width * (size_t)a->height;
+	double sum = 0;
+	for (size_t i = 0; i < n; i++)
+		sum += rd_accum_pixel_relerr(a, i);
+	return n ? sum / (3.0 * (double)n) : 0.0;
+}
+
+void rd_accum_half_means(const struct rd_accum *a, float *mean_a, float *mean_b)
+{
+	size_t n = (size_t)a->width * (size_t)a->height;
+	for (size_t i = 0; i < n; i++) {
+		double k = a->count[i], kb = a->count_b[i], ka = k - kb;
+		for (int c = 0; c < 3; c++) {
+			double s = a->sum[3 * i + (size_t)c], sb = a->sum_b[3 * i + (size_t)c];
+			double m = k > 0 ? s / k : 0;
+			mean_a[3 * i + (size_t)c] = (float)(ka > 0 ? (s - sb) / ka : m);
+			mean_b[3 * i + (size_t)c] = (float)(kb > 0 ? sb / kb : m);
+		}
+	}
+}
+
+double rd_accum_relmse_estimate_iid(const struct rd_accum *a)
 {
 	size_t n = (size_t)a->width * (size_t)a->height;
 	double sum = 0;

@@ -16,6 +16,10 @@
 #include "render/trace.h"
 
 #define CHUNK 1024
+#define ADAPT_TILE 8   /* adaptive sampling decides per 8x8 pixels: 192 terms
+			* keep the two-stream estimate within about 10 % */
+#define ADAPT_EVERY 4  /* continuous: tiles updated every 4 whole ticks */
+#define RD_NO_PIXEL 0xffffffffu
 #define RD_RENDER_TREE_MIN_LIGHTS 8 /* slots per task: a multiple of 16 (camera packets) */
 
 struct chunk_state {
@@ -32,7 +36,14 @@ struct rd_renderer {
 
 	struct rd_raybuf rb;
 	struct rd_accum accum;
-	uint32_t *slot_pixel; /* slot -> pixel, 4x4 tiles so camera packets are coherent */
+	uint32_t *tile_map;   /* slot -> pixel, 4x4 tiles so camera packets are coherent */
+	/* a slot's next path: its pixel (RD_NO_PIXEL: idle), sample index
+	 * and the stride between its indices. Without adaptive sampling the
+	 * tile map, 0 and 1; adaptive sampling gives the slots of finished
+	 * tiles to the pixels still active (adapt_remap). */
+	uint32_t *slot_pixel, *slot_next, *slot_stride;
+	uint32_t *pix_next;   /* per pixel: the next unused sample index, as of the last remap */
+	uint32_t *act;        /* scratch: the active pixels of a remap */
 	size_t nslots, nchunks;
 	struct chunk_state *chunks;
 
@@ -49,6 +60,16 @@ struct rd_renderer {
 	int cones;          /* the scene has textures: track ray cones */
 
 	struct rd_lighttree *tree; /* many-light selection; NULL: by power */
+
+	/* adaptive sampling: tiles of ADAPT_TILE^2 pixels that take no new
+	 * paths (tile_done), updated between ticks */
+	uint8_t *tile_done;
+	int tiles_x, tiles_y;
+	uint64_t rounds;   /* whole ticks (or part-0 ticks), for the update rate */
+	double active;     /* fraction of pixels still taking paths */
+	int converged;     /* every tile done */
+	size_t mapped;     /* active pixels at the last remap */
+	int want_remap;    /* continuous: drain the paths in flight, then remap */
 
 	struct rd_ray_record *rec;
 	size_t rec_cap;
@@ -99,6 +120,11 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 				    s->bounces_per_tick);
 	if (s->max_bounces < -1)
 		return rd_error_set(err, RD_ERR_USAGE, "max bounces %d is below -1", s->max_bounces);
+	if (!(s->target_error >= 0) || s->adaptive_min_spp < 0 ||
+	    (unsigned)s->lights > RD_LIGHTS_BSDF)
+		return rd_error_set(err, RD_ERR_USAGE, "target error %g, adaptive min spp %d or "
+				    "light strategy %d is out of range", s->target_error,
+				    s->adaptive_min_spp, (int)s->lights);
 	r = rd_calloc(1, sizeof(*r));
 	if (!r)
 		return rd_error_set(err, RD_ERR_NOMEM, "out of memory creating a renderer");
@@ -111,13 +137,27 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 	if ((st = rd_raybuf_init(&r->rb, r->nslots, err)) ||
 	    (st = rd_accum_init(&r->accum, s->width, s->height, err)))
 		goto fail;
+	r->tile_map = rd_malloc(r->nslots * sizeof(uint32_t));
 	r->slot_pixel = rd_malloc(r->nslots * sizeof(uint32_t));
+	r->slot_next = rd_calloc(r->nslots, sizeof(uint32_t));
+	r->slot_stride = rd_malloc(r->nslots * sizeof(uint32_t));
+	r->pix_next = rd_calloc(r->nslots, sizeof(uint32_t));
+	r->act = rd_malloc(r->nslots * sizeof(uint32_t));
 	r->chunks = rd_calloc(r->nchunks, sizeof(*r->chunks));
-	if (!r->slot_pixel || !r->chunks) {
+	r->tiles_x = (s->width + ADAPT_TILE - 1) / ADAPT_TILE;
+	r->tiles_y = (s->height + ADAPT_TILE - 1) / ADAPT_TILE;
+	r->tile_done = rd_calloc((size_t)r->tiles_x * (size_t)r->tiles_y, 1);
+	r->active = 1;
+	if (!r->tile_map || !r->slot_pixel || !r->slot_next || !r->slot_stride || !r->pix_next ||
+	    !r->act || !r->chunks || !r->tile_done) {
 		st = rd_error_set(err, RD_ERR_NOMEM, "out of memory creating a renderer");
 		goto fail;
 	}
-	build_slot_map(r->slot_pixel, s->width, s->height);
+	build_slot_map(r->tile_map, s->width, s->height);
+	memcpy(r->slot_pixel, r->tile_map, r->nslots * sizeof(uint32_t));
+	for (size_t i = 0; i < r->nslots; i++)
+		r->slot_stride[i] = 1;
+	r->mapped = r->nslots;
 	if (s->aovs && (st = rd_accum_enable_aovs(&r->accum, err)))
 		goto fail;
 	/* A light tree pays once there are several lights to choose from: with
@@ -167,6 +207,17 @@ void rd_renderer_reset(struct rd_renderer *r)
 	for (size_t k = 0; k < r->nchunks; k++)
 		memset(&r->chunks[k], 0, sizeof(r->chunks[k]));
 	r->alive = r->passes = r->started = 0;
+	memset(r->tile_done, 0, (size_t)r->tiles_x * (size_t)r->tiles_y);
+	r->rounds = 0;
+	r->active = 1;
+	r->converged = 0;
+	memcpy(r->slot_pixel, r->tile_map, r->nslots * sizeof(uint32_t));
+	memset(r->slot_next, 0, r->nslots * sizeof(uint32_t));
+	memset(r->pix_next, 0, r->nslots * sizeof(uint32_t));
+	for (size_t i = 0; i < r->nslots; i++)
+		r->slot_stride[i] = 1;
+	r->mapped = r->nslots;
+	r->want_remap = 0;
 	/* every path starts over: sync waits for the next pass, continuous
 	 * slots take a new camera ray at once */
 	memset(r->rb.flags, r->set.regen == RD_REGEN_SYNC ? 0 : RD_PATH_NEW, r->nslots);
@@ -183,8 +234,14 @@ void rd_renderer_destroy(struct rd_renderer *r)
 		return;
 	rd_raybuf_release(&r->rb);
 	rd_accum_release(&r->accum);
+	rd_free(r->tile_map);
 	rd_free(r->slot_pixel);
+	rd_free(r->slot_next);
+	rd_free(r->slot_stride);
+	rd_free(r->pix_next);
+	rd_free(r->act);
 	rd_free(r->chunks);
+	rd_free(r->tile_done);
 	rd_lighttree_destroy(r->tree);
 	rd_accel_release(r->accel);
 	rd_free(r);
@@ -230,16 +287,52 @@ static inline void cone_bounce(struct rd_raybuf *rb, size_t i, float spread)
 	rb->cone_s[i] += spread;
 }
 
+/* The sampler's hash and index for sample `sample` of pixel px: two
+ * interleaved independent streams (sampler.h), or one sequence. */
+static inline uint32_t path_hash(const struct rd_renderer *r, uint32_t px, uint32_t sample)
+{
+	return r->set.one_stream ? rd_sampler_pixel_hash(r->set.seed, px)
+				 : rd_sampler_stream_hash(r->set.seed, px, sample);
+}
+static inline uint32_t path_index(const struct rd_renderer *r, uint32_t sample)
+{
+	return r->set.one_stream ? sample : sample >> 1;
+}
+
+/* The MIS weight of emission a BSDF-sampled ray found, for an emitter the
+ * light sampler draws with pdf pl, by the light strategy. */
+static inline float emission_weight(const struct rd_renderer *r, float pdf_bsdf, float pl)
+{
+	switch (r->set.lights) {
+	case RD_LIGHTS_NEE:
+		return pl > 0 ? 0.0f : 1.0f;
+	case RD_LIGHTS_BSDF:
+		return 1.0f;
+	default:
+		return rd_sample_power_heuristic(pdf_bsdf, pl);
+	}
+}
+
+/* The weight of a next-event sample of pdf pl whose BSDF pdf is pb. */
+static inline float nee_weight(const struct rd_renderer *r, int delta, float pl, float pb)
+{
+	return delta || r->set.lights == RD_LIGHTS_NEE ? 1.0f : rd_sample_power_heuristic(pl, pb);
+}
+
 /* --- stage: new camera rays --- */
 
 static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 {
 	struct rd_raybuf *rb = &r->rb;
-	uint32_t px = rb->pixel[i], sample = rb->sample[i]++;
+	uint32_t px = r->slot_pixel[i], sample = r->slot_next[i];
+	r->slot_next[i] += r->slot_stride[i];
+	rb->pixel[i] = px;
+	rb->sample[i] = sample + 1;
 	int w = r->set.width, h = r->set.height;
 	float row = (float)(px / (uint32_t)w), col = (float)(px % (uint32_t)w), uv[2];
+	uint32_t ph = path_hash(r, px, sample), si = path_index(r, sample);
 
-	rd_sampler_2d(r->set.sampler, r->set.seed, px, sample, RD_DIM_FILM, uv);
+	rd_sampler_2d_h(r->set.sampler, ph, si, RD_DIM_FILM, uv);
 	float sx = (2.0f * (col + uv[0]) / (float)w - 1.0f) * r->tan_half * r->aspect;
 	float sy = (1.0f - 2.0f * (row + uv[1]) / (float)h) * r->tan_half;
 	rd_vec3 d = rd_v3_norm(rd_v3_add(r->cam_f, rd_v3_add(rd_v3_scale(r->cam_r, sx),
@@ -249,7 +342,7 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 		/* thin lens: through a point on the lens disc towards the point
 		 * the pinhole ray meets on the plane of focus */
 		float ul[2];
-		rd_sampler_2d(r->set.sampler, r->set.seed, px, sample, RD_DIM_LENS, ul);
+		rd_sampler_2d_h(r->set.sampler, ph, si, RD_DIM_LENS, ul);
 		rd_vec3 disk = rd_sample_concentric_disk(ul[0], ul[1]);
 		rd_vec3 focus = rd_v3_add(o, rd_v3_scale(d, r->focus_distance / rd_v3_dot(d, r->cam_f)));
 		o = rd_v3_add(o, rd_v3_add(rd_v3_scale(r->cam_r, r->lens_radius * disk.x),
@@ -279,11 +372,11 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	struct rd_raybuf *rb = &r->rb;
 	const struct rd_scene *s = r->scene;
 	uint32_t prim = rb->hit_prim[i], depth = rb->depth[i], px = rb->pixel[i];
-	uint32_t sample = rb->sample[i] - 1;
+	uint32_t sample = path_index(r, rb->sample[i] - 1);
 	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
 	rd_vec3 org = rd_raybuf_org(rb, i);
 	enum rd_sampler_kind sk = r->set.sampler;
-	uint32_t ph = rd_sampler_pixel_hash(r->set.seed, px);
+	uint32_t ph = path_hash(r, px, rb->sample[i] - 1);
 	int camera = rb->flags[i] & RD_PATH_CAMERA;
 	float u[2];
 
@@ -302,7 +395,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 		int32_t light = s->tri_shade[prim].light;
 		if (!camera && !(rb->flags[i] & RD_PATH_SPECULAR) && light >= 0) {
 			float pl = rd_light_pdf(s, r->tree, (size_t)light, org, p);
-			w = rd_sample_power_heuristic(rb->pdf_bsdf[i], pl);
+			w = emission_weight(r, rb->pdf_bsdf[i], pl);
 		}
 		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(beta, m->radiance), w));
 	}
@@ -324,13 +417,13 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_sampler_2d_h(sk, ph, sample, RD_DIM_PICK(depth), pick);
 
 	/* Next-event estimation */
-	if (s->nlights) {
+	if (s->nlights && r->set.lights != RD_LIGHTS_BSDF) {
 		struct rd_light_sample ls;
 		rd_sampler_2d_h(sk, ph, sample, RD_DIM_LIGHT(depth), u);
 		if (rd_light_sample(s, r->tree, po, pick[0], u[0], u[1], &ls)) {
 			float cs_ = rd_v3_dot(ls.wi, ns);
 			if (cs_ > 0) {
-				float w = ls.delta ? 1.0f : rd_sample_power_heuristic(ls.pdf, cs_ / 3.14159265358979f);
+				float w = nee_weight(r, ls.delta, ls.pdf, cs_ / 3.14159265358979f);
 				rd_vec3 c = rd_v3_scale(rd_v3_mul(rd_v3_mul(beta, f), ls.radiance),
 							cs_ * w / ls.pdf);
 				if (rd_v3_maxc(c) > 0) {
@@ -409,11 +502,11 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	struct rd_raybuf *rb = &r->rb;
 	const struct rd_scene *s = r->scene;
 	uint32_t prim = rb->hit_prim[i], depth = rb->depth[i] & 0xffffu, tc = rb->depth[i] >> 16;
-	uint32_t px = rb->pixel[i], sample = rb->sample[i] - 1;
+	uint32_t px = rb->pixel[i], sample = path_index(r, rb->sample[i] - 1);
 	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
 	rd_vec3 org = last_vertex(rb, i); /* the last vertex, not the last cut-out */
 	enum rd_sampler_kind sk = r->set.sampler;
-	uint32_t ph = rd_sampler_pixel_hash(r->set.seed, px);
+	uint32_t ph = path_hash(r, px, rb->sample[i] - 1);
 	int camera = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA);
 	int specular = rb->flags[i] & RD_PATH_SPECULAR;
 	struct rd_surface sf;
@@ -447,7 +540,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 		float w = 1.0f;
 		int32_t light = s->tri_shade[prim].light;
 		if (!camera && !specular && light >= 0)
-			w = rd_sample_power_heuristic(rb->pdf_bsdf[i], rd_light_pdf(s, r->tree, (size_t)light, org, p));
+			w = emission_weight(r, rb->pdf_bsdf[i], rd_light_pdf(s, r->tree, (size_t)light, org, p));
 		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(beta, le), w));
 	}
 
@@ -461,7 +554,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 2), pick);
 
 	/* Next-event estimation, for BSDFs with a non-delta lobe */
-	if (s->nlights && !rd_bsdf_is_delta(&bsdf)) {
+	if (s->nlights && r->set.lights != RD_LIGHTS_BSDF && !rd_bsdf_is_delta(&bsdf)) {
 		struct rd_light_sample ls;
 		rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 0), u);
 		if (rd_light_sample(s, r->tree, p, pick[0], u[0], u[1], &ls)) {
@@ -471,7 +564,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 			 * never lets light through a surface */
 			if ((gside > 0) == (wi.z > 0) && gside != 0) {
 				rd_vec3 f = rd_bsdf_eval(&bsdf, wo, wi, &pb);
-				float w = ls.delta ? 1.0f : rd_sample_power_heuristic(ls.pdf, pb);
+				float w = nee_weight(r, ls.delta, ls.pdf, pb);
 				rd_vec3 c = rd_v3_scale(rd_v3_mul(rd_v3_mul(beta, f), ls.radiance),
 							fabsf(wi.z) * w / ls.pdf);
 				if (rd_v3_maxc(c) > 0) {
@@ -554,7 +647,7 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 			rd_vec3 sun = rd_light_sun_radiance(s, r->tree, last_vertex(rb, i),
 							    rd_raybuf_dir(rb, i), &pl);
 			int direct = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA | RD_PATH_SPECULAR);
-			float w = direct ? 1.0f : rd_sample_power_heuristic(rb->pdf_bsdf[i], pl);
+			float w = direct ? 1.0f : emission_weight(r, rb->pdf_bsdf[i], pl);
 			l = rd_v3_add(l, rd_v3_scale(sun, w));
 		}
 		rd_raybuf_add_rad(rb, i, rd_v3_mul(rd_raybuf_beta(rb, i), l));
@@ -571,6 +664,139 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 		shade_general(r, i, cs, m, p);
 }
 
+/* --- adaptive sampling --- */
+
+/* Whether pixel px's tile takes no new paths. */
+static inline int pixel_done(const struct rd_renderer *r, uint32_t px)
+{
+	if (!(r->set.target_error > 0))
+		return 0;
+	uint32_t w = (uint32_t)r->set.width, x = px % w, y = px / w;
+	return r->tile_done[(size_t)(y / ADAPT_TILE) * (size_t)r->tiles_x + x / ADAPT_TILE];
+}
+
+/* Marks the tiles that have met their share of the target. A tile's
+ * error e (mean over its pixels and channels of the two-stream relative
+ * error) falls as v / n with v its per-sample relative variance, v = e n.
+ * Giving tile i n_i ∝ sqrt(v_i) samples reaches the image target E with
+ * the fewest samples (Lagrange; equal errors everywhere would cost as
+ * many as uniform sampling), which is the threshold e_i <= E sqrt(v_i) /
+ * S with S the pixel-weighted mean of sqrt(v). A done tile stays done
+ * (its error does not change any more) until a reset or a new target. */
+static void adapt_update(struct rd_renderer *r)
+{
+	const struct rd_accum *a = &r->accum;
+	int w = r->set.width, h = r->set.height, tx = r->tiles_x, ty = r->tiles_y;
+	uint32_t min_spp = r->set.adaptive_min_spp > 0 ? (uint32_t)r->set.adaptive_min_spp : 16;
+	double ssum = 0, npix = (double)w * h, active = 0;
+	int all = 1;
+
+	/* first pass: the mean of sqrt(v) over all pixels */
+	for (int t = 0; t < tx * ty; t++) {
+		int x0 = (t % tx) * ADAPT_TILE, y0 = (t / tx) * ADAPT_TILE;
+		int x1 = x0 + ADAPT_TILE < w ? x0 + ADAPT_TILE : w;
+		int y1 = y0 + ADAPT_TILE < h ? y0 + ADAPT_TILE : h;
+		double e = 0, n = 0, k = (double)(x1 - x0) * (y1 - y0);
+		for (int y = y0; y < y1; y++)
+			for (int x = x0; x < x1; x++) {
+				size_t px = (size_t)y * (size_t)w + (size_t)x;
+				e += rd_accum_pixel_relerr(a, px);
+				n += a->count[px];
+			}
+		ssum += sqrt(e / (3 * k) * (n / k)) * k;
+	}
+	double S = ssum / npix;
+
+	for (int t = 0; t < tx * ty; t++) {
+		int x0 = (t % tx) * ADAPT_TILE, y0 = (t / tx) * ADAPT_TILE;
+		int x1 = x0 + ADAPT_TILE < w ? x0 + ADAPT_TILE : w;
+		int y1 = y0 + ADAPT_TILE < h ? y0 + ADAPT_TILE : h;
+		double k = (double)(x1 - x0) * (y1 - y0);
+		if (!r->tile_done[t]) {
+			double e = 0, n = 0;
+			uint32_t lo = UINT32_MAX;
+			for (int y = y0; y < y1; y++)
+				for (int x = x0; x < x1; x++) {
+					size_t px = (size_t)y * (size_t)w + (size_t)x;
+					e += rd_accum_pixel_relerr(a, px);
+					n += a->count[px];
+					if (a->count[px] < lo)
+						lo = a->count[px];
+				}
+			e /= 3 * k;
+			double v = e * (n / k);
+			if (lo >= min_spp && e <= r->set.target_error * sqrt(v) / (S > 0 ? S : 1))
+				r->tile_done[t] = 1;
+		}
+		if (!r->tile_done[t]) {
+			active += k;
+			all = 0;
+		}
+	}
+	r->active = active / npix;
+	r->converged = all;
+	/* idle slots are wasted work: once half of the mapped pixels are
+	 * done, hand their slots to the others */
+	if (!all && active <= 0.5 * (double)r->mapped)
+		r->want_remap = 1;
+}
+
+/* Gives every slot to an active pixel, the slots of each chunk to a run of
+ * active pixels of its own (a pixel is deposited into by one chunk only,
+ * so chunks still run in parallel without races), in tile-map order so
+ * camera packets stay coherent. Pixel p's m slots take the sample indices
+ * next + j + k m (slot j of m), so no index is used twice. Only with no
+ * path in flight (a deposit goes to the pixel its path started for). */
+static void adapt_remap(struct rd_renderer *r)
+{
+	size_t na = 0, n = r->nslots;
+	for (size_t i = 0; i < n; i++) {
+		uint32_t p = r->slot_pixel[i];
+		if (p != RD_NO_PIXEL && r->slot_next[i] > r->pix_next[p])
+			r->pix_next[p] = r->slot_next[i];
+	}
+	for (size_t k = 0; k < n; k++)
+		if (!pixel_done(r, r->tile_map[k]))
+			r->act[na++] = r->tile_map[k];
+	for (size_t c = 0; c < r->nchunks; c++) {
+		size_t b = c * CHUNK, e = b + CHUNK < n ? b + CHUNK : n, len = e - b;
+		/* pixels in proportion to the chunk's slots: at most one each */
+		size_t p0 = na * b / n, p1 = na * e / n, np = p1 - p0;
+		for (size_t i = b; i < e; i++) {
+			if (np == 0) {
+				r->slot_pixel[i] = RD_NO_PIXEL;
+				continue;
+			}
+			size_t q = (i - b) % np, j = (i - b) / np;
+			uint32_t p = r->act[p0 + q];
+			r->slot_pixel[i] = p;
+			r->slot_next[i] = r->pix_next[p] + (uint32_t)j;
+			r->slot_stride[i] = (uint32_t)(len / np + (q < len % np));
+		}
+	}
+	for (size_t i = 0; i < n; i++)
+		r->rb.flags[i] = r->set.regen == RD_REGEN_SYNC ? 0 : RD_PATH_NEW;
+	for (size_t k = 0; k < r->nchunks; k++)
+		r->chunks[k].alive = 1;
+	r->mapped = na;
+	r->want_remap = 0;
+}
+
+void rd_renderer_set_target_error(struct rd_renderer *r, double target_error)
+{
+	r->set.target_error = target_error > 0 ? target_error : 0;
+	memset(r->tile_done, 0, (size_t)r->tiles_x * (size_t)r->tiles_y);
+	r->active = 1;
+	r->converged = 0;
+	/* re-opened tiles get their slots back at the next remap (after
+	 * the paths in flight end) */
+	if (r->mapped < r->nslots)
+		r->want_remap = 1;
+}
+
+double rd_renderer_active_fraction(const struct rd_renderer *r) { return r->active; }
+int rd_renderer_converged(const struct rd_renderer *r) { return r->converged; }
+
 /* --- one step of a chunk --- */
 
 static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_state *cs)
@@ -582,7 +808,8 @@ static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_s
 	for (size_t i = b; i < e; i++) {
 		if (!(rb->flags[i] & RD_PATH_NEW))
 			continue;
-		if (sync || r->allow_new)
+		if ((sync || r->allow_new) && r->slot_pixel[i] != RD_NO_PIXEL &&
+		    !pixel_done(r, r->slot_pixel[i]))
 			generate(r, i, cs);
 		else
 			rb->flags[i] = 0;
@@ -643,7 +870,7 @@ static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_s
 			continue;
 		rd_vec3 l = rd_raybuf_rad(rb, i);
 		if (rd_v3_finite(l)) {
-			rd_accum_add(&r->accum, rb->pixel[i], l);
+			rd_accum_add_half(&r->accum, rb->pixel[i], (int)((rb->sample[i] - 1) & 1u), l);
 			cs->c.paths++;
 		} else {
 			cs->c.nan_inf_dropped++;
@@ -677,17 +904,29 @@ uint64_t rd_renderer_tick_part(struct rd_renderer *r, struct rd_pool *pool, int 
 			       int part, int nparts)
 {
 	size_t c0 = 0, c1 = r->nchunks;
+	int adaptive = r->set.target_error > 0;
 	if (r->set.regen == RD_REGEN_SYNC) {
 		if (r->alive == 0) {
 			if (!allow_new)
 				return 0;
+			/* adaptive: the tiles are decided before each pass */
+			if (adaptive && r->passes > 0)
+				adapt_update(r);
+			if (r->want_remap)
+				adapt_remap(r);
 			memset(r->rb.flags, RD_PATH_NEW, r->nslots);
 			r->passes++;
 			r->new_pass = 1;
 		}
 		r->allow_new = 0;
 	} else {
-		r->allow_new = allow_new;
+		if (adaptive && (nparts <= 1 || part == 0) && ++r->rounds % ADAPT_EVERY == 0 &&
+		    !r->want_remap)
+			adapt_update(r);
+		/* a remap waits for the paths in flight to end */
+		if (r->want_remap && r->alive == 0 && allow_new)
+			adapt_remap(r);
+		r->allow_new = allow_new && !r->want_remap;
 		/* continuous slots are independent: a tick may run a part */
 		if (nparts > 1 && part >= 0 && part < nparts) {
 			c0 = r->nchunks * (size_t)part / (size_t)nparts;

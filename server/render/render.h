@@ -25,6 +25,15 @@ enum rd_trace_mode {
 	RD_TRACE_PACKET8 = 1 /* 8-wide packets, incoherent context */
 };
 
+/* Which estimators light a surface. */
+enum rd_light_strategy {
+	RD_LIGHTS_MIS = 0,  /* next-event estimation and BSDF sampling, power heuristic */
+	RD_LIGHTS_NEE = 1,  /* next-event estimation only: emitters a light sampler
+			     * covers count only through shadow rays */
+	RD_LIGHTS_BSDF = 2  /* BSDF sampling only: no shadow rays (delta lights are
+			     * never found, so they go dark) */
+};
+
 struct rd_render_settings {
 	int width, height;
 	int max_bounces;      /* at most N indirect bounces; -1: unbounded (RR ends paths) */
@@ -35,6 +44,21 @@ struct rd_render_settings {
 	enum rd_sampler_kind sampler;
 	enum rd_trace_mode trace_mode;
 	int aovs; /* also accumulate first-hit albedo, normal and depth */
+	/* additions for issue 7 (zero keeps the older behaviour but for
+	 * one_stream, whose zero is the new two-stream sampling) */
+	enum rd_light_strategy lights;
+	/* Adaptive sampling toward an image relMSE estimate of target_error
+	 * (0: off): every 8x8 tile stops taking new paths once its two-stream
+	 * error is below its share of the target, a share proportional to its
+	 * per-sample deviation (the allocation n ∝ σ that reaches the image
+	 * target with the fewest samples); a tile stops no earlier than
+	 * adaptive_min_spp samples a pixel (0: 16). */
+	double target_error;
+	int adaptive_min_spp;
+	/* 1: one scrambled sequence per pixel (the sampling before issue 7)
+	 * instead of two interleaved independent streams; the error estimate
+	 * then overstates QMC error */
+	int one_stream;
 };
 
 /* Fills s with the defaults: 8 bounces, 1 bounce per tick, sync, seed 1,
@@ -70,6 +94,16 @@ void rd_renderer_reset(struct rd_renderer *r);
  * continuous mode — finished slots take new camera rays (0: drain).
  * Returns the number of paths still alive after the tick. */
 uint64_t rd_renderer_tick(struct rd_renderer *r, struct rd_pool *pool, int allow_new);
+
+/* Adaptive sampling (settings.target_error): changes the target between
+ * ticks (0: off) and re-opens every tile. Not while a tick runs. */
+void rd_renderer_set_target_error(struct rd_renderer *r, double target_error);
+/* The fraction of pixels still taking new paths (1 without adaptive
+ * sampling); whether every tile has met its share of the target (0
+ * without adaptive sampling). Both as of the last tile update, which runs
+ * every fourth whole tick (continuous) or at each pass (sync). */
+double rd_renderer_active_fraction(const struct rd_renderer *r);
+int rd_renderer_converged(const struct rd_renderer *r);
 
 /* Paths alive now; passes started (sync); paths started (both modes). */
 uint64_t rd_renderer_alive(const struct rd_renderer *r);

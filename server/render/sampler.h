@@ -85,6 +85,16 @@ static inline void rd_sampler_2d(enum rd_sampler_kind kind, uint32_t seed, uint3
 	rd_sampler_2d_h(kind, rd_sampler_pixel_hash(seed, pixel), index, dim, out);
 }
 
+/* Two interleaved streams: sample s of a pixel is sample s >> 1 of stream
+ * s & 1, each its own independently scrambled sequence (a hash per pixel
+ * and stream). Each half of a pixel's samples is then a well-stratified
+ * sequence by itself and independent of the other, so the difference of
+ * the half means is an unbiased measure of the error (render/accum.h). */
+static inline uint32_t rd_sampler_stream_hash(uint32_t seed, uint32_t pixel, uint32_t sample)
+{
+	return rd_hash_combine(rd_sampler_pixel_hash(seed, pixel), 0x2545f491u + (sample & 1u));
+}
+
 /* Dimension pairs: 0 is the film position; vertex k (0 = first hit) uses
  * five pairs: light point, BSDF direction, (light choice, RR), (material
  * lobe, BSDF lobe) and (alpha, spare). A path that passes through t

@@ -33,6 +33,8 @@ void rd_offline_opts_default(struct rd_offline_opts *o)
 	o->rr_depth = 3;
 	o->sampler = RD_SAMPLER_SOBOL;
 	o->trace_mode = RD_TRACE_PACKET8;
+	o->adaptive = 1;
+	o->lights = RD_LIGHTS_MIS;
 }
 
 static const char *extension(const char *path)
@@ -228,11 +230,16 @@ static enum rd_status write_outputs(const struct rd_offline_opts *o, const struc
 	return st;
 }
 
+static const char *lights_name(enum rd_light_strategy l)
+{
+	return l == RD_LIGHTS_NEE ? "nee" : l == RD_LIGHTS_BSDF ? "bsdf" : "mis";
+}
+
 static enum rd_status write_stats(const struct rd_offline_opts *o, const struct rd_scene *scene,
 				  const struct rd_renderer *r,
 				  const struct rd_tick_stats *ts, double seconds,
 				  double load_seconds, double bvh_seconds, int threads,
-				  struct rd_error *err)
+				  float display_scale, struct rd_error *err)
 {
 	struct rd_render_counters c;
 	uint32_t spp_min;
@@ -241,6 +248,16 @@ static enum rd_status write_stats(const struct rd_offline_opts *o, const struct 
 
 	rd_renderer_counters(r, &c);
 	rd_accum_spp(rd_renderer_accum(r), &spp_min, &spp_mean);
+	/* the error the viewer sees: through the PNG's display transform
+	 * (sdr-srgb for scrgb, which has no code values to compare) */
+	double err_display = 0;
+	enum rd_status st = rd_session_relmse_display(
+		rd_renderer_accum(r), display_scale, scene->space,
+		o->display == RD_DISPLAY_SCRGB ? RD_DISPLAY_SDR_SRGB : (enum rd_display)o->display,
+		&err_display, err);
+	if (st)
+		return st;
+	double est = rd_accum_relmse_estimate(rd_renderer_accum(r));
 	f = fopen(o->stats_path, "w");
 	if (!f)
 		return rd_error_set(err, RD_ERR_IO, "%s: cannot write", o->stats_path);
@@ -259,7 +276,23 @@ static enum rd_status write_stats(const struct rd_offline_opts *o, const struct 
 	fprintf(f, "  \"rays_per_second\": %.1f,\n", seconds > 0 ? (double)rays / seconds : 0.0);
 	fprintf(f, "  \"samples_per_second\": %.1f,\n", seconds > 0 ? (double)c.paths / seconds : 0.0);
 	fprintf(f, "  \"nan_inf_dropped\": %llu,\n", (unsigned long long)c.nan_inf_dropped);
-	fprintf(f, "  \"relmse_estimate\": %.6g,\n", rd_accum_relmse_estimate(rd_renderer_accum(r)));
+	fprintf(f, "  \"relmse_estimate\": %.6g,\n", est);
+	fprintf(f, "  \"relmse_estimate_display\": %.6g,\n", err_display);
+	fprintf(f, "  \"relmse_estimate_iid\": %.6g,\n",
+		rd_accum_relmse_estimate_iid(rd_renderer_accum(r)));
+	/* relMSE falls as 1 / samples, so as 1 / time: the seconds to a
+	 * target error from here are seconds * (est / target - 1), as the
+	 * service's status predicts them */
+	fprintf(f, "  \"target_error\": %g,\n", o->target_error);
+	fprintf(f, "  \"predicted_seconds_to_target\": %g,\n",
+		o->target_error > 0 && est > 0 ? (est <= o->target_error ? 0
+						  : seconds * (est / o->target_error - 1)) : -1.0);
+	fprintf(f, "  \"adaptive\": %s,\n", s->target_error > 0 ? "true" : "false");
+	fprintf(f, "  \"adaptive_active_fraction\": %.6f,\n", rd_renderer_active_fraction(r));
+	fprintf(f, "  \"samples\": %llu,\n", (unsigned long long)c.paths);
+	fprintf(f, "  \"lights\": \"%s\",\n", lights_name(s->lights));
+	fprintf(f, "  \"rr_depth\": %d,\n", s->rr_depth);
+	fprintf(f, "  \"streams\": %d,\n", s->one_stream ? 1 : 2);
 	fprintf(f, "  \"ticks\": %zu,\n", ts->n);
 	fprintf(f, "  \"tick_ms\": {\"min\": %.4f, \"median\": %.4f, \"p95\": %.4f, \"max\": %.4f},\n",
 		rd_tick_stats_percentile(ts, 0, 0), rd_tick_stats_percentile(ts, 0, 50),
@@ -362,7 +395,11 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	set.sampler = o->sampler;
 	set.trace_mode = o->trace_mode;
 	set.aovs = o->aovs;
-	if (spp <= 0 && o->time_limit <= 0)
+	set.lights = (enum rd_light_strategy)o->lights;
+	set.one_stream = o->one_stream;
+	if (o->target_error > 0 && o->adaptive)
+		set.target_error = o->target_error;
+	if (spp <= 0 && o->time_limit <= 0 && !(o->target_error > 0))
 		spp = scene->spp > 0 ? scene->spp : 64;
 	if ((st = rd_renderer_create(&r, scene, accel, &set, err)))
 		goto out;
@@ -372,14 +409,30 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	pg.tty = isatty(2);
 	uint64_t npix = (uint64_t)set.width * (uint64_t)set.height;
 	t0 = rd_time_now();
+	double est = 0;
+	int reached = 0;
+	uint64_t nticks = 0;
 	for (;;) {
 		double elapsed = rd_time_now() - t0, frac;
 		int allow;
+		/* a target error: the estimate every 4th tick (a pass over the
+		 * accumulation), as the service checks it */
+		if (o->target_error > 0 && !reached && nticks % 4 == 0) {
+			uint32_t lo;
+			double mean;
+			rd_accum_spp(rd_renderer_accum(r), &lo, &mean);
+			est = rd_accum_relmse_estimate(rd_renderer_accum(r));
+			reached = (mean >= 4 && est > 0 && est <= o->target_error) ||
+				  (set.target_error > 0 && rd_renderer_converged(r));
+		}
+		nticks++;
 		if (set.regen == RD_REGEN_SYNC)
 			allow = spp > 0 ? rd_renderer_passes(r) < (uint64_t)spp : 1;
 		else
 			allow = spp > 0 ? rd_renderer_started(r) < (uint64_t)spp * npix : 1;
 		if (o->time_limit > 0 && elapsed >= o->time_limit)
+			allow = 0;
+		if (reached)
 			allow = 0;
 		if (!allow && rd_renderer_alive(r) == 0)
 			break;
@@ -397,8 +450,12 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 		elapsed = rd_time_now() - t0;
 		if (spp > 0)
 			frac = (double)c.paths / ((double)spp * (double)npix);
-		else
+		else if (o->time_limit > 0)
 			frac = elapsed / o->time_limit;
+		else
+			frac = est > 0 ? o->target_error / est : 0; /* error ∝ 1 / time */
+		if (o->target_error > 0 && est > 0 && o->target_error / est > frac)
+			frac = o->target_error / est;
 		if (o->time_limit > 0 && elapsed / o->time_limit > frac)
 			frac = elapsed / o->time_limit;
 		progress_show(&pg, frac, (double)c.paths / (double)npix,
@@ -424,7 +481,7 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	if (!(st = write_outputs(o, rd_renderer_accum(r), display_scale, scene->space, receipt,
 				 out_w, out_h, err)) && o->stats_path)
 		st = write_stats(o, scene, r, &ts, seconds, load_seconds, rd_accel_build_seconds(accel),
-				 rd_pool_threads(pool), err);
+				 rd_pool_threads(pool), display_scale, err);
 	if (st == RD_ERR_IO)
 		st = err ? (err->code = RD_ERR_RUNTIME) : RD_ERR_RUNTIME;
 out:

@@ -40,6 +40,12 @@ struct rd_offline_opts {
 	double overlay_nits;  /* its white, 80..300 cd/m^2 (default 200) */
 	const char *stats_path;
 	int progress;       /* 0: quiet, 1: progress on stderr */
+	/* issue 7: stop at a relMSE estimate (0: none), adaptively unless
+	 * adaptive is 0; the light strategy (enum rd_light_strategy) */
+	double target_error;
+	int adaptive;       /* with target_error: 1 (default) adaptive sampling */
+	int lights;
+	int one_stream;     /* 1: one sample sequence per pixel (see render.h) */
 };
 
 void rd_offline_opts_default(struct rd_offline_opts *o);
@@ -106,5 +112,15 @@ int rd_tick_stats_push(struct rd_tick_stats *t, double wall_ms, double cpu_ms);
 /* Percentile p in [0, 100] of wall (which = 0) or cpu (which = 1) times. */
 double rd_tick_stats_percentile(const struct rd_tick_stats *t, int which, double p);
 void rd_tick_stats_release(struct rd_tick_stats *t);
+
+/* The relMSE estimate after display transform dsp (session/stats.c): the
+ * two half means of the accumulation (render/accum.h) and the full mean
+ * through the ACES display transform at display_scale, then the mean over
+ * pixels and channels of w (D(A) - D(B))^2 / (D(mean)^2 + 0.01), w = nA nB
+ * / n^2 — the error the viewer sees, in display code values. *out is the
+ * estimate. RD_ERR_NOMEM, or an error of the transform. */
+enum rd_status rd_session_relmse_display(const struct rd_accum *a, float display_scale,
+					 enum rd_color_space space, enum rd_display dsp,
+					 double *out, struct rd_error *err);
 
 #endif

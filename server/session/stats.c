@@ -1,8 +1,12 @@
-/* Tick timing statistics: min / median / p95 / max. session/ */
+/* Tick timing statistics: min / median / p95 / max; the error estimate
+ * after the display transform. session/ */
 #include <stdlib.h>
 #include <string.h>
 
+#include "color/aces.h"
+#include "core/image.h"
 #include "core/mem.h"
+#include "render/accum.h"
 #include "session.h"
 
 int rd_tick_stats_push(struct rd_tick_stats *t, double wall_ms, double cpu_ms)
@@ -59,4 +63,49 @@ void rd_tick_stats_release(struct rd_tick_stats *t)
 	rd_free(t->wall_ms);
 	rd_free(t->cpu_ms);
 	memset(t, 0, sizeof(*t));
+}
+
+enum rd_status rd_session_relmse_display(const struct rd_accum *a, float display_scale,
+					 enum rd_color_space space, enum rd_display dsp,
+					 double *out, struct rd_error *err)
+{
+	size_t n = (size_t)a->width * (size_t)a->height;
+	struct rd_display_params dp;
+	struct rd_aces aces;
+	enum rd_status st;
+	float *buf;
+
+	*out = 0;
+	rd_display_params_default(dsp, &dp);
+	dp.exposure = display_scale;
+	if ((st = rd_aces_init(&aces, space, &dp, err)))
+		return st;
+	buf = rd_malloc(9 * n * sizeof(float));
+	if (!buf)
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for the display error");
+	float *ma = buf, *mb = buf + 3 * n, *m = buf + 6 * n;
+	rd_accum_half_means(a, ma, mb);
+	rd_accum_mean(a, m);
+	/* the transform in place, one image at a time */
+	for (int k = 0; k < 3 && !st; k++) {
+		struct rd_image_view v = {a->width, a->height, 3 * sizeof(float) * (size_t)a->width,
+					  RD_PIXEL_RGB32F, buf + 3 * n * (size_t)k};
+		st = rd_aces_image(&aces, &v, &v, err);
+	}
+	if (!st) {
+		double sum = 0;
+		for (size_t i = 0; i < n; i++) {
+			double w = rd_accum_half_weight(a, i);
+			if (w <= 0)
+				continue;
+			for (int c = 0; c < 3; c++) {
+				size_t j = 3 * i + (size_t)c;
+				double d = (double)ma[j] - mb[j];
+				sum += w * d * d / ((double)m[j] * m[j] + 0.01);
+			}
+		}
+		*out = n ? sum / (3.0 * (double)n) : 0;
+	}
+	rd_free(buf);
+	return st;
 }

@@ -1,76 +1,198 @@
-/* The relMSE estimate against the true error: builtin:cornell at 32x32,
- * renders of 16 and 64 spp against a reference of 16x the larger count
- * (the issue's rule), both samplers. relMSE = mean over pixels and
- * channels of (x - ref)^2 / (ref^2 + 0.01); the estimate puts the
- * per-pixel variance of the mean in place of the squared error.
- * Independent random samples: within a factor 1.5 of the truth (issue 7's
- * criterion; measured 0.71 at 16 spp, 1.07 at 64). Owen-scrambled Sobol
- * (the default) converges faster than 1/N, so the sample variance
- * overstates its error (measured 1.73x and 2.35x): there the estimate is
- * checked as an upper bound only, until a two-stream estimator (halves
- * with independent scrambles) replaces it. */
+/* The relMSE estimate against the true error, adaptive sampling and the
+ * light strategies — the small, fast version of `make accuracy`
+ * (tests/accuracy/accuracy_report.c runs the full-size one).
+ * relMSE = mean over pixels and channels of (x - ref)^2 / (ref^2 + 0.01).
+ * The estimate (rd_accum_relmse_estimate) compares the means of the two
+ * sample halves, drawn from independently scrambled streams, so it sees
+ * the real convergence of Owen-scrambled Sobol; the older estimate from
+ * the per-pixel sample variance overstated it 1.7-2.4x. Issue 7's
+ * criterion: within a factor 1.5 of the truth, against references of at
+ * least 16x the samples. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
 #include "../unit/test.h"
+#include "accuracy/lib_acc.h"
 #include "lib_render.h"
 
-static double true_relmse(const struct rt_image *a, const struct rt_image *ref)
+#define SHARED_SCENE "../shared/scenes/cornell-box/CornellBox-Glossy.obj"
+
+static void settings(struct rd_render_settings *set, int size, enum rd_sampler_kind sk)
 {
-	double s = 0;
-	size_t n = 3 * (size_t)a->width * (size_t)a->height;
-	for (size_t i = 0; i < n; i++) {
-		double d = a->mean[i] - ref->mean[i];
-		s += d * d / (ref->mean[i] * ref->mean[i] + 0.01);
-	}
-	return s / (double)n;
+	rd_render_settings_default(set);
+	set->width = set->height = size;
+	set->sampler = sk;
 }
 
-static double estimate(const struct rt_image *a)
+/* Renders the reference (seed 99) and the images (seeds 7, 8, ...) and
+ * checks estimate / truth, the reference's own error taken out. */
+static void estimate_tracks_truth(const char *spec, enum rd_sampler_kind sk, int size,
+				  const int *spps, int nspp)
 {
-	double s = 0;
-	size_t n = 3 * (size_t)a->width * (size_t)a->height;
-	for (size_t i = 0; i < n; i++)
-		s += a->var[i] / (a->mean[i] * a->mean[i] + 0.01);
-	return s / (double)n;
-}
-
-static void estimate_tracks_truth(enum rd_sampler_kind sk, const char *name, int bound_only)
-{
+	struct ra_scene sc;
 	struct rd_render_settings set;
-	struct rt_image ref;
-	rd_render_settings_default(&set);
-	set.width = set.height = 32;
-	set.sampler = sk;
-	set.seed = 99;
-	if (rt_render("builtin:cornell", &set, 2, 16 * 64, &ref) != 0) {
+	if (ra_open(&sc, spec, 2)) {
 		CHECK(0);
 		return;
 	}
-	static const int spps[] = {16, 64};
-	for (size_t k = 0; k < 2; k++) {
-		struct rt_image img;
+	settings(&set, size, sk);
+	set.seed = 99;
+	int refspp = 16 * spps[nspp - 1];
+	struct rd_renderer *rr = ra_render(&sc, &set, refspp, NULL, NULL, NULL);
+	float *ref = rr ? ra_mean(rr) : NULL;
+	if (!ref) {
+		CHECK(0);
+		rd_renderer_destroy(rr);
+		ra_close(&sc);
+		return;
+	}
+	double ref_err = rd_accum_relmse_estimate(rd_renderer_accum(rr));
+	size_t n = 3 * (size_t)size * (size_t)size;
+	for (int k = 0; k < nspp; k++) {
 		set.seed = (uint32_t)(7 + k);
-		if (rt_render("builtin:cornell", &set, 2, spps[k], &img) != 0) {
+		struct rd_renderer *r = ra_render(&sc, &set, spps[k], NULL, NULL, NULL);
+		float *m = r ? ra_mean(r) : NULL;
+		if (!m) {
+			CHECK(0);
+			rd_renderer_destroy(r);
+			continue;
+		}
+		double t = ra_relmse(m, ref, n) - ref_err;
+		double e = rd_accum_relmse_estimate(rd_renderer_accum(r));
+		double iid = rd_accum_relmse_estimate_iid(rd_renderer_accum(r));
+		printf("  %s %s %dx%d, %d spp (ref %d): estimate %.4g, true %.4g, ratio %.2f "
+		       "(variance-based %.2f)\n", spec, sk == RD_SAMPLER_SOBOL ? "sobol" : "random",
+		       size, size, spps[k], refspp, e, t, e / t, iid / t);
+		CHECK(t > 0 && e / t <= 1.5 && t / e <= 1.5);
+		free(m);
+		rd_renderer_destroy(r);
+	}
+	free(ref);
+	rd_renderer_destroy(rr);
+	ra_close(&sc);
+}
+
+static void cornell_sobol(void)
+{
+	static const int spps[] = {16, 64, 256};
+	estimate_tracks_truth("builtin:cornell", RD_SAMPLER_SOBOL, 32, spps, 3);
+}
+
+static void cornell_random(void)
+{
+	static const int spps[] = {16, 64};
+	estimate_tracks_truth("builtin:cornell", RD_SAMPLER_RANDOM, 32, spps, 2);
+}
+
+static void shared_scene_sobol(void)
+{
+	static const int spps[] = {16, 64};
+	estimate_tracks_truth(SHARED_SCENE, RD_SAMPLER_SOBOL, 32, spps, 2);
+}
+
+/* Adaptive sampling toward a target: on a scene whose noise is uneven (a
+ * glossy box lit by a small light) fewer samples reach the target than
+ * uniform sampling needs, the result is within 1.5x of the target in true
+ * error, and its mean agrees with the reference's (no bias beyond
+ * noise). Same seed: bit-identical on 1 and 2 threads. */
+static void adaptive(void)
+{
+	struct ra_scene sc;
+	struct rd_render_settings set;
+	const double target = 2e-3;
+	if (ra_open(&sc, SHARED_SCENE, 2)) {
+		CHECK(0);
+		return;
+	}
+	settings(&set, 32, RD_SAMPLER_SOBOL);
+	set.regen = RD_REGEN_CONTINUOUS;
+	set.seed = 99;
+	struct rd_renderer *rr = ra_render(&sc, &set, 4096, NULL, NULL, NULL);
+	float *ref = rr ? ra_mean(rr) : NULL;
+	size_t n = 3 * 32 * 32;
+	double ref_err = rr ? rd_accum_relmse_estimate(rd_renderer_accum(rr)) : 0;
+
+	/* uniform: the samples a pixel at which the estimate reaches the
+	 * target, found by doubling then a last step by the 1/N law */
+	set.seed = 5;
+	struct rd_renderer *ru = ra_render(&sc, &set, 64, NULL, NULL, NULL);
+	double eu = ru ? rd_accum_relmse_estimate(rd_renderer_accum(ru)) : 0;
+	double uniform_spp = 64 * eu / target;
+
+	set.target_error = target;
+	struct rd_renderer *ra = ra_render(&sc, &set, 100000, NULL, NULL, NULL);
+	float *ma = ra ? ra_mean(ra) : NULL;
+	if (!ref || !ma || !ru) {
+		CHECK(0);
+	} else {
+		struct rd_render_counters c;
+		rd_renderer_counters(ra, &c);
+		double adaptive_spp = (double)c.paths / (32.0 * 32.0);
+		double est = rd_accum_relmse_estimate(rd_renderer_accum(ra));
+		double t = ra_relmse(ma, ref, n) - ref_err;
+		double bias = ra_mean_ratio(ma, ref, n);
+		printf("  adaptive to %.g: %.0f spp (uniform %.0f, %.2fx fewer), estimate %.3g, "
+		       "true %.3g, mean %+.3f %%\n", target, adaptive_spp, uniform_spp,
+		       uniform_spp / adaptive_spp, est, t, 100 * bias);
+		CHECK(adaptive_spp < uniform_spp / 1.5);
+		CHECK(t < 1.5 * target);
+		CHECK(fabs(bias) < 0.01);
+	}
+
+	/* the same seed on one thread */
+	struct ra_scene sc1;
+	if (ra && !ra_open(&sc1, SHARED_SCENE, 1)) {
+		struct rd_renderer *r1 = ra_render(&sc1, &set, 100000, NULL, NULL, NULL);
+		const struct rd_accum *a = rd_renderer_accum(ra), *b = r1 ? rd_renderer_accum(r1) : NULL;
+		CHECK(b && !memcmp(a->sum, b->sum, n * sizeof(double)) &&
+		      !memcmp(a->count, b->count, 32 * 32 * sizeof(uint32_t)));
+		rd_renderer_destroy(r1);
+		ra_close(&sc1);
+	} else {
+		CHECK(0);
+	}
+	free(ref);
+	free(ma);
+	rd_renderer_destroy(rr);
+	rd_renderer_destroy(ru);
+	rd_renderer_destroy(ra);
+	ra_close(&sc);
+}
+
+/* NEE only and BSDF sampling only converge to the MIS image (block
+ * z-test; the Cornell box's one area light is found by both). */
+static void light_strategies_agree(void)
+{
+	struct rd_render_settings set;
+	struct rt_image mis, other;
+	settings(&set, 32, RD_SAMPLER_SOBOL);
+	if (rt_render("builtin:cornell", &set, 2, 256, &mis)) {
+		CHECK(0);
+		return;
+	}
+	for (int l = RD_LIGHTS_NEE; l <= RD_LIGHTS_BSDF; l++) {
+		set.lights = (enum rd_light_strategy)l;
+		set.seed = (uint32_t)(3 + l);
+		if (rt_render("builtin:cornell", &set, 2, 256, &other)) {
 			CHECK(0);
 			continue;
 		}
-		/* the reference's own variance (1/16 of the image's at 64 spp)
-		 * is in the measured error: take it out */
-		double t = true_relmse(&img, &ref) - estimate(&ref), e = estimate(&img);
-		printf("  %s, %d spp: estimate %.4g, true %.4g, ratio %.2f\n", name, spps[k], e, t, e / t);
-		if (bound_only)
-			CHECK(e >= t && e / t <= 4);
-		else
-			CHECK(e / t <= 1.5 && t / e <= 1.5);
-		rt_image_release(&img);
+		double worst;
+		int bad = rt_compare_blocks(&mis, &other, 8, 8, rt_bonferroni_z(0.001, 48), &worst);
+		printf("  %s vs mis: worst block |z| %.2f\n", l == RD_LIGHTS_NEE ? "nee" : "bsdf", worst);
+		CHECK(bad == 0);
+		rt_image_release(&other);
 	}
-	rt_image_release(&ref);
+	rt_image_release(&mis);
 }
-
-static void random_sampler(void) { estimate_tracks_truth(RD_SAMPLER_RANDOM, "random", 0); }
-static void sobol_sampler_bound(void) { estimate_tracks_truth(RD_SAMPLER_SOBOL, "sobol", 1); }
 
 int main(void)
 {
-	RUN(random_sampler);
-	RUN(sobol_sampler_bound);
+	RUN(cornell_sobol);
+	RUN(cornell_random);
+	RUN(shared_scene_sobol);
+	RUN(adaptive);
+	RUN(light_strategies_agree);
 	TEST_MAIN_END();
 }
