@@ -162,8 +162,10 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 		goto fail;
 	/* A light tree pays once there are several lights to choose from: with
 	 * 100 lights it cut next-event variance 6.7x at equal samples
-	 * (tests/bench/RESULTS.md, "Many lights"). */
-	if (scene->nlights >= RD_RENDER_TREE_MIN_LIGHTS && (st = rd_lighttree_build(&r->tree, scene, err)))
+	 * (tests/bench/RESULTS.md, "Many lights"); and with lights so uneven
+	 * that picking by power would starve one (light.h). */
+	if ((scene->nlights >= RD_RENDER_TREE_MIN_LIGHTS || rd_light_powers_uneven(scene)) &&
+	    (st = rd_lighttree_build(&r->tree, scene, err)))
 		goto fail;
 	for (size_t i = 0; i < r->nslots; i++) {
 		r->rb.pixel[i] = r->slot_pixel[i];

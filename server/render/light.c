@@ -248,3 +248,14 @@ float rd_light_pdf(const struct rd_scene *s, const struct rd_lighttree *tree, si
 	}
 	return pick * area_pdf(l, p, q);
 }
+
+int rd_light_powers_uneven(const struct rd_scene *s)
+{
+	double total = 0;
+	for (size_t i = 0; i < s->nlights; i++)
+		total += s->lights[i].power;
+	for (size_t i = 0; i < s->nlights; i++)
+		if (!(s->lights[i].power >= RD_LIGHT_TREE_SHARE * total))
+			return 1;
+	return 0;
+}

@@ -37,4 +37,13 @@ rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, const struct rd_lighttre
 float rd_light_pdf(const struct rd_scene *s, const struct rd_lighttree *tree, size_t light,
 		   rd_vec3 p, rd_vec3 q);
 
+/* Whether light selection by power alone would starve a light: some light
+ * has under RD_LIGHT_TREE_SHARE of the total power. Such a light may be
+ * the only one where it shines (a 0.001 cd spot beside a 100000 cd one
+ * gets 1e-8 of the picks, 0 in a float CDF), so the renderer then picks by
+ * the light tree, which weighs each light's importance at the shading
+ * point, however few lights there are. */
+#define RD_LIGHT_TREE_SHARE 1e-3
+int rd_light_powers_uneven(const struct rd_scene *s);
+
 #endif

@@ -27,18 +27,21 @@ void rd_trace_shadow(void *rtscene, const struct rd_scene *scene, struct rd_rayb
 		     size_t begin, size_t end, int mode);
 
 /* A ray origin just off a surface: the hit point p moved along the unit
- * normal n (towards the side the new ray leaves from) by 1e-5 of the larger
- * of |p| (its largest coordinate) and the scene's scale (the largest
- * coordinate magnitude of its bounds, with the camera at the origin after
- * rebasing). The error of a hit point grows with both, about 1e-7 of each
- * (float rounding of o + t d and of Embree's hit distance against the
- * triangle's coordinates), so 1e-5 keeps a 100x margin at any scale; a fixed
- * floor, as Waechter and Binder's 1/65536 near the origin (Ray Tracing Gems,
- * ch. 6), would be the whole scene in one of 1e-4 m. */
+ * normal n (towards the side the new ray leaves from) by 1e-5 of |p| (its
+ * largest coordinate) plus 1e-5 of the scene's scale, at most 1 m (the
+ * largest coordinate magnitude of its bounds, with the camera at the origin
+ * after rebasing). The error of a hit point is about 1e-7 of |p| (the
+ * rounding of o + t d) and of the hit triangle's coordinates, so 1e-5 keeps
+ * a 100x margin. The floor is 1e-5 m in a scene of a metre or more, as it
+ * always was (a larger one would lift shadow rays over small objects on a
+ * large ground plane, and bias lights sampled from the offset point), and
+ * shrinks with a smaller scene: a fixed one, like Waechter and Binder's
+ * 1/65536 near the origin (Ray Tracing Gems, ch. 6), is the whole of a
+ * Cornell box scaled by 1e-4. */
 static inline rd_vec3 rd_trace_offset(rd_vec3 p, rd_vec3 n, float scale)
 {
 	float m = fmaxf(fabsf(p.x), fmaxf(fabsf(p.y), fabsf(p.z)));
-	return rd_v3_add(p, rd_v3_scale(n, 1e-5f * fmaxf(m, scale)));
+	return rd_v3_add(p, rd_v3_scale(n, 1e-5f * (fminf(scale, 1.0f) + m)));
 }
 
 /* The scale rd_trace_offset takes for a scene: its bounds' largest

@@ -737,7 +737,8 @@ static enum rd_status parse_light(struct parse *p, const cJSON *light, int index
 	float area = 0.5f * rd_v3_len(c);
 	if (nv == 4)
 		area += 0.5f * rd_v3_len(rd_v3_cross(rd_v3_sub(v[2], v[0]), rd_v3_sub(v[3], v[0])));
-	if (!(area > 1e-12f))
+	/* any positive area: a light 1e-9 m across (1e-18 m^2) is a light */
+	if (!(area > 0) || !isfinite(area))
 		return fail(p, sub, "", "zero-area light");
 	if (nv == 4)
 		return rd_scene_builder_add_quad(&p->b, v, material, p->err);
