@@ -34,6 +34,7 @@
 #include "scene/accel.h"
 #include "scene/features.h"
 #include "scene/scene.h"
+#include "scene/xform.h"
 #include "session.h"
 
 #define MAX_SESSIONS 64
@@ -161,7 +162,7 @@ struct geo_swap {
 	struct rd_accel *accel;   /* their BVH */
 	int nmoves;               /* the moves it holds (an untaken swap's too) */
 	size_t object[GEO_MOVES];
-	rd_vec3 t[GEO_MOVES];
+	struct rd_xform x[GEO_MOVES];
 };
 
 struct rd_service {
@@ -435,6 +436,33 @@ static int resize(struct session *se, int w, int h)
 	se->last_error = 0;
 	se->resets++;
 	return 0;
+}
+
+/* The transform of an object edit: "translate", "rotate" {"axis",
+ * "degrees"}, "scale" (uniform) about "pivot" (default: dflt_pivot, the
+ * object's bounds centre). 0, or -1 when malformed or empty. */
+static int object_xform(const cJSON *j, rd_vec3 dflt_pivot, struct rd_xform *x)
+{
+	rd_vec3 t = rd_v3(0, 0, 0), axis = rd_v3(0, 0, 1), pivot = dflt_pivot;
+	float deg = 0, k = 1;
+	const cJSON *ro = cJSON_GetObjectItemCaseSensitive(j, "rotate");
+	const cJSON *sc = cJSON_GetObjectItemCaseSensitive(j, "scale");
+	int ht = get_vec3(j, "translate", &t), hp = get_vec3(j, "pivot", &pivot);
+	if (ht < 0 || hp < 0 || (!ht && !ro && !sc))
+		return -1;
+	if (ro) {
+		const cJSON *dg = cJSON_GetObjectItemCaseSensitive(ro, "degrees");
+		if (!cJSON_IsObject(ro) || get_vec3(ro, "axis", &axis) != 1 || !cJSON_IsNumber(dg) ||
+		    !(fabs(dg->valuedouble) <= 1e6))
+			return -1;
+		deg = (float)dg->valuedouble;
+	}
+	if (sc) {
+		if (!cJSON_IsNumber(sc))
+			return -1;
+		k = (float)sc->valuedouble;
+	}
+	return rd_xform_make(x, t, axis, deg, k, pivot);
 }
 
 /* Primaries and white from {"primaries":[[x,y] x3],"white":[x,y]}: 1, or
@@ -829,15 +857,17 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 	} else if (strcmp(type->valuestring, "object") == 0) {
 		/* checked here, built by geometry_edit, swapped in as "_swap" */
 		const cJSON *id = cJSON_GetObjectItemCaseSensitive(j, "id");
-		rd_vec3 t;
 		const struct rd_scene *scn = dry ? se->scene_ro : se->scene;
+		struct rd_xform x;
 		long oi = -1;
 		for (size_t k = 0; cJSON_IsString(id) && k < scn->nobjects; k++)
 			if (!strcmp(scn->objects[k].name, id->valuestring))
 				oi = (long)k;
-		if (oi < 0 || get_vec3(j, "translate", &t) != 1) {
+		if (oi < 0 || object_xform(j, rd_v3(0, 0, 0), &x) != 0) {
 			snprintf(se->error, sizeof(se->error), "bad_edit: id: an object of the scene "
-				 "listing; translate: 3 finite numbers");
+				 "listing; translate: 3 numbers, rotate: {axis: 3 numbers, degrees}, "
+				 "scale: a number in (1e-6, 1e6), pivot: 3 numbers; at least one of "
+				 "translate, rotate, scale");
 			goto out;
 		}
 		if (dry)
@@ -861,7 +891,7 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		rd_free(se->scene->positions);
 		se->scene->positions = g->positions;
 		for (int k = 0; k < g->nmoves; k++)
-			rd_scene_object_moved(se->scene, g->object[k], g->t[k]);
+			rd_scene_object_transformed(se->scene, g->object[k], &g->x[k]);
 		rd_accel_release(se->accel);
 		se->accel = g->accel;
 		struct rd_error err;
@@ -1886,11 +1916,10 @@ static uint64_t geometry_edit(struct rd_service *s, struct session *se, const ch
 {
 	cJSON *j = cJSON_Parse(text);
 	const cJSON *id = j ? cJSON_GetObjectItemCaseSensitive(j, "id") : NULL;
-	rd_vec3 t;
+	struct rd_xform x;
 	uint64_t seq = 0;
 	struct rd_error err;
 	*why = "internal";
-	get_vec3(j, "translate", &t);
 	pthread_mutex_lock(&se->geo_mu);
 	const struct rd_scene *scn = se->scene; /* geometry fields: only swaps change them */
 	size_t n3 = 3 * scn->nvertices;
@@ -1909,12 +1938,24 @@ static uint64_t geometry_edit(struct rd_service *s, struct session *se, const ch
 		if (!se->geo_pos)
 			goto out;
 	}
-	rd_scene_object_translate(scn, (size_t)oi, t, se->geo_pos);
+	/* about the object's bounds centre unless a pivot is given */
+	rd_vec3 lo, hi;
+	rd_scene_object_bounds(scn, (size_t)oi, se->geo_pos, &lo, &hi);
+	if (object_xform(j, rd_v3_scale(rd_v3_add(lo, hi), 0.5f), &x) != 0)
+		goto out;
+	/* the builder's copy moves now; a refused build puts it back */
+	float *undo = rd_malloc(n3 * sizeof(float));
+	if (!undo)
+		goto out;
+	memcpy(undo, se->geo_pos, n3 * sizeof(float));
+	rd_scene_object_transform(scn, (size_t)oi, &x, se->geo_pos);
 	struct geo_swap *g = rd_calloc(1, sizeof(*g));
 	float *pos = rd_malloc(n3 * sizeof(float));
 	if (!g || !pos) {
 		rd_free(g);
 		rd_free(pos);
+		memcpy(se->geo_pos, undo, n3 * sizeof(float));
+		rd_free(undo);
 		goto out;
 	}
 	memcpy(pos, se->geo_pos, n3 * sizeof(float));
@@ -1925,6 +1966,8 @@ static uint64_t geometry_edit(struct rd_service *s, struct session *se, const ch
 	if (rd_accel_build(s->dev, &view, &g->accel, &err) != RD_OK) {
 		rd_free(g);
 		rd_free(pos);
+		memcpy(se->geo_pos, undo, n3 * sizeof(float));
+		rd_free(undo);
 		goto out;
 	}
 	g->positions = pos;
@@ -1936,19 +1979,21 @@ static uint64_t geometry_edit(struct rd_service *s, struct session *se, const ch
 			rd_free(pos);
 			rd_free(g);
 			/* undo this move in the builder's geometry */
-			rd_scene_object_translate(scn, (size_t)oi, rd_v3(-t.x, -t.y, -t.z), se->geo_pos);
+			memcpy(se->geo_pos, undo, n3 * sizeof(float));
+			rd_free(undo);
 			*why = "too_many_edits";
 			goto out;
 		}
 		g->nmoves = se->ready->nmoves;
 		memcpy(g->object, se->ready->object, sizeof(g->object));
-		memcpy(g->t, se->ready->t, sizeof(g->t));
+		memcpy(g->x, se->ready->x, sizeof(g->x));
 		rd_free(se->ready->positions);
 		rd_accel_release(se->ready->accel);
 		rd_free(se->ready);
 	}
+	rd_free(undo);
 	g->object[g->nmoves] = (size_t)oi;
-	g->t[g->nmoves] = t;
+	g->x[g->nmoves] = x;
 	g->nmoves++;
 	se->ready = g;
 	pthread_mutex_unlock(&se->emu);

@@ -213,6 +213,42 @@ check("frame_exr", st == 200 and exr[:4] == b"\x76\x2f\x31\x01" and b"albedo.R" 
 st, png, hdr = http("GET", "/api/v1/sessions/%s/frame.png?display=hdr10-1000" % sid, token=tok, raw=True)
 check("frame_png_hdr_mdcv", st == 200 and b"mDCv" in png and b"cLLi" in png, st)
 
+# --- geometry edits beyond translation: the ceiling light (an emitting
+# object) turned over about its centre faces the ceiling, so the floor under
+# it darkens; scaled by 0.5 its area and power are a quarter, and the floor
+# follows (a wrong light area would bias next-event estimation)
+st, g, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 32, "height": 32, "spp": 64})
+gid, gtok = g["id"], g["token"]
+
+
+def floor_lum():
+    wait_seq(gid, gtok, 0, done=True)
+    return sum(http("GET", "/api/v1/sessions/%s/probe?x=%d&y=%d" % (gid, x, 29), token=gtok)[1]["luminance_nits"]
+               for x in range(12, 20)) / 8
+
+
+def light0():
+    return http("GET", "/api/v1/sessions/%s/scene" % gid, token=gtok)[1]["lights"][0]
+
+
+f0, l0 = floor_lum(), light0()
+st, e, _ = edit(gid, gtok, {"type": "object", "id": "ceiling_light", "scale": 0.5})
+wait_seq(gid, gtok, e["edit_seq"], done=True)
+f1, l1 = floor_lum(), light0()
+# the light's corner moves toward its centre by half the half-diagonal;
+# the floor gets about a quarter (0.15..0.4: near-field geometry and noise)
+check("object_scale_quarter", st == 202 and 0.15 < f1 / f0 < 0.4, (st, e, f0, f1))
+st, e, _ = edit(gid, gtok, {"type": "object", "id": "ceiling_light", "rotate": {"axis": [1, 0, 0], "degrees": 180}})
+wait_seq(gid, gtok, e["edit_seq"], done=True)
+f2, l2 = floor_lum(), light0()
+check("object_rotate_turns_light", st == 202 and f2 < 0.5 * f1 and abs(l2["position"][1] - l1["position"][1]) < 1e-3,
+      (f1, f2, l1["position"], l2["position"]))
+st, e, _ = edit(gid, gtok, {"type": "object", "id": "ceiling_light", "rotate": {"axis": [0, 0, 0], "degrees": 30}})
+check("object_rotate_zero_axis", st == 400 and e["code"] == "bad_edit", e)
+st, e, _ = edit(gid, gtok, {"type": "object", "id": "ceiling_light", "scale": -1})
+check("object_scale_negative", st == 400 and e["code"] == "bad_edit", e)
+http("DELETE", "/api/v1/sessions/" + gid, token=gtok)
+
 http("DELETE", "/api/v1/sessions/" + sid, token=tok)
 st, body, _ = http("GET", "/healthz")
 check("still_serving", st == 200)
