@@ -723,7 +723,8 @@ static inline rd_vec3 offset_point(rd_vec3 p, rd_vec3 n)
 }
 
 /* A new camera path: wavelengths (the hero uniform in 360-830 nm, the
- * others rotated by a quarter of the range: Wilkie et al. 2014, sec. 4),
+ * others rotated by a quarter of the range: Wilkie et al. 2014, sec. 4;
+ * stratified over a pixel's samples),
  * then the ray through a jittered point of pixel px. */
 static void generate(struct rd_spectral *sp, struct worker *w, size_t i, uint32_t px,
 		     uint32_t sample)
@@ -736,7 +737,17 @@ static void generate(struct rd_spectral *sp, struct worker *w, size_t i, uint32_
 	uint32_t h1 = rd_hash_combine(rd_hash_combine(sp->set.seed, px), sample);
 	uint32_t h2 = rd_hash32(h1 ^ 0x68bc21ebu);
 	rd_pcg32_seed(&s->g, ((uint64_t)h1 << 32) | h2, px);
-	float hero = rnd(s) * (float)LRANGE;
+	/* the hero's unit value: the golden-ratio (Kronecker) sequence over
+	 * the pixel's samples, rotated by a random offset per pixel
+	 * (Cranley-Patterson), so each pixel's wavelengths are stratified and
+	 * each sample is still uniform; this cuts the colour noise */
+	double uh = rd_u32_to_unit(rd_hash_combine(sp->set.seed ^ 0x2545f491u, px)) +
+		    0.6180339887498949 * (double)sample;
+	uh -= floor(uh);
+	float hero = (float)uh * (float)LRANGE;
+	if (hero >= (float)LRANGE)
+		hero = 0;
+	(void)rnd(s); /* keep the stream's use as before */
 	for (int j = 0; j < NL; j++) {
 		float l = hero + (float)j * (float)(LRANGE / NL);
 		if (l >= (float)LRANGE)

@@ -300,9 +300,9 @@ static void white_wall_direct(void)
 }
 
 /* A coloured emitter filling the view: its spectral radiance, seen through
- * the observer, is its RGB colour (only wavelength noise: 64 spp x 256
- * pixels x 4 wavelengths; within 1.5 % a channel), in rec709 and for a
- * saturated ACEScg blue in acescg. */
+ * the observer, is its RGB colour (only wavelength noise, stratified over
+ * 64 spp x 256 pixels x 4 wavelengths: within 1 % a channel plus 0.2 % of
+ * the mean channel), in rec709 and for a saturated ACEScg blue in acescg. */
 static void emitter_colour(const char *space, const char *rgb, const char *picker,
 			   const double expect[3])
 {
@@ -330,7 +330,7 @@ static void emitter_colour(const char *space, const char *rgb, const char *picke
 			double m, se;
 			rt_image_channel_mean(&b, c, &m, &se);
 			printf("  %s channel %d: %.4f +- %.4f (expect %.4f)\n", space, c, m, se, expect[c]);
-			CHECK_NEAR(m, expect[c], 0.015 * (expect[0] + expect[1] + expect[2]) / 3 + 4 * se);
+			CHECK_NEAR(m, expect[c], 0.01 * expect[c] + 0.002 * (expect[0] + expect[1] + expect[2]) / 3);
 		}
 	}
 	rt_image_release(&b);
