@@ -83,8 +83,10 @@ float rd_frame_half_to_float(uint16_t h)
  * Post Processing in Call of Duty: Advanced Warfare", SIGGRAPH 2014),
  * fract(52.9829189 fract(0.06711056 x + 0.00583715 y)), a cheap, blue-ish
  * pattern; two of them at offsets drawn from the seed make triangular noise
- * in (-1, 1). Per channel and frame the offsets differ. frame_avx2.c
- * computes the same. */
+ * in (-1, 1). Per channel and frame the offsets differ. The pattern
+ * repeats every 64 columns (x & 63; rows do not repeat), as tiled blue
+ * noise does, so the AVX2 path computes a row's noise once and reads it
+ * from a table; frame_avx2.c computes the same. */
 static inline float ign(float x, float y)
 {
 	float t = 0.06711056f * x + 0.00583715f * y;
@@ -143,7 +145,7 @@ void rd_frame_quantise_rows(const float *signal, int width, int y0, int y1, uint
 			unsigned char *o = row + 4 * (size_t)x;
 			for (int c = 0; c < 3; c++)
 				o[c] = (unsigned char)quantise(src[3 * x + c], 255.0f,
-							       tri_noise(off, c, (float)x, (float)y), 255);
+							       tri_noise(off, c, (float)(x & 63), (float)y), 255);
 			o[3] = 255;
 		}
 	}
@@ -202,7 +204,7 @@ void rd_frame_encode_rows(const struct rd_lut3d *lut, float exposure, const floa
 			for (int c = 0; c < 3; c++) {
 				/* one noise per channel: independent, as colour
 				 * banding needs */
-				float nz = tri_noise(off, c, (float)x, (float)y);
+				float nz = tri_noise(off, c, (float)(x & 63), (float)y);
 				q[c] = quantise(s[c], (float)(ncodes - 1), nz, ncodes - 1);
 				qmax = q[c] > qmax ? q[c] : qmax;
 			}

@@ -36,7 +36,7 @@ struct rd_frame_levels {
 /* Encodes rows [y0, y1) of `rgb` (3 floats a pixel, row 0 at the top,
  * `width` pixels a row, linear in the LUT's rendering space) times
  * `exposure` into `out` (row y at out + y * out_stride). Dither: triangular
- * noise of one quantisation step (RGBA8, RGB10A2) from a hash of (x, y,
+ * noise of one quantisation step (RGBA8, RGB10A2) from (x mod 64, y,
  * dither_seed), so a still image does not shimmer between frames that share
  * a seed. levels (may be NULL) is added to. NaN and negative inputs count as
  * 0. */

@@ -28,9 +28,10 @@ int rd_frame__have_avx2(void)
  * the tetrahedral weights are exact 14-bit integers that sum to 2^14. */
 #define FRAC_BITS 14
 #define ONE (1 << FRAC_BITS)
-/* A sort key: the fraction above bit 15, the axis's node stride below
- * (n^2 <= 16641 < 2^15), so sorting the keys sorts the strides along. */
-#define KEY_SHIFT 15
+/* A sort key: the fraction in the top 14 bits, the axis's node stride
+ * below (n^2 <= 16641 < 2^18), so sorting the keys sorts the strides
+ * along. */
+#define KEY_SHIFT (32 - FRAC_BITS)
 
 /* What the row loops need of the LUT and the call. The noise and quantiser
  * constants follow frame.c (tri_noise, quantise). */
@@ -62,26 +63,19 @@ INL void k8_init(struct k8 *k, const struct rd_lut3d *l, float exposure, const f
 	memcpy(k->off, off, sizeof(k->off));
 }
 
-/* Eight RGB pixels (24 floats) into three vectors of R, G and B. */
+/* Eight RGB pixels (24 floats) into three vectors of R, G and B: pixels
+ * 0-3 in the low lanes, 4-7 in the high, then SSE's 4-pixel shuffles. */
 INL void deinterleave3(const float *p, __m256 out[3])
 {
-	__m256 a = _mm256_loadu_ps(p), b = _mm256_loadu_ps(p + 8), c = _mm256_loadu_ps(p + 16);
-	/* a = r0 g0 b0 r1 g1 b1 r2 g2, b = b2 r3 g3 b3 r4 g4 b4 r5,
-	 * c = g5 b5 r6 g6 b6 r7 g7 b7 */
-	__m256 ra = _mm256_permutevar8x32_ps(a, _mm256_setr_epi32(0, 3, 6, 0, 0, 0, 0, 0));
-	__m256 rb = _mm256_permutevar8x32_ps(b, _mm256_setr_epi32(0, 0, 0, 1, 4, 7, 0, 0));
-	__m256 rc = _mm256_permutevar8x32_ps(c, _mm256_setr_epi32(0, 0, 0, 0, 0, 0, 2, 5));
-	out[0] = _mm256_blend_ps(_mm256_blend_ps(ra, rb, 0x38), rc, 0xc0);
-	__m256 ga = _mm256_permutevar8x32_ps(a, _mm256_setr_epi32(1, 4, 7, 0, 0, 0, 0, 0));
-	__m256 gb = _mm256_permutevar8x32_ps(b, _mm256_setr_epi32(0, 0, 0, 2, 5, 0, 0, 0));
-	__m256 gc = _mm256_permutevar8x32_ps(c, _mm256_setr_epi32(0, 0, 0, 0, 0, 0, 3, 6));
-	gc = _mm256_blend_ps(gc, _mm256_permutevar8x32_ps(c, _mm256_setr_epi32(0, 0, 0, 0, 0, 0, 0, 0)), 0x20);
-	out[1] = _mm256_blend_ps(_mm256_blend_ps(ga, gb, 0x18), gc, 0xe0);
-	__m256 ba = _mm256_permutevar8x32_ps(a, _mm256_setr_epi32(2, 5, 0, 0, 0, 0, 0, 0));
-	__m256 bb = _mm256_permutevar8x32_ps(b, _mm256_setr_epi32(0, 0, 0, 3, 6, 0, 0, 0));
-	bb = _mm256_blend_ps(bb, _mm256_permutevar8x32_ps(b, _mm256_setr_epi32(0, 0, 0, 0, 0, 0, 0, 0)), 0x04);
-	__m256 bc = _mm256_permutevar8x32_ps(c, _mm256_setr_epi32(0, 0, 0, 0, 0, 1, 4, 7));
-	out[2] = _mm256_blend_ps(_mm256_blend_ps(ba, bb, 0x1c), bc, 0xe0);
+	__m256 m03 = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p)), _mm_loadu_ps(p + 12), 1);
+	__m256 m14 = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p + 4)), _mm_loadu_ps(p + 16), 1);
+	__m256 m25 = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p + 8)), _mm_loadu_ps(p + 20), 1);
+	/* m03 = r0 g0 b0 r1, m14 = g1 b1 r2 g2, m25 = b2 r3 g3 b3 (a lane) */
+	__m256 xy = _mm256_shuffle_ps(m14, m25, _MM_SHUFFLE(2, 1, 3, 2)); /* r2 g2 r3 g3 */
+	__m256 yz = _mm256_shuffle_ps(m03, m14, _MM_SHUFFLE(1, 0, 2, 1)); /* g0 b0 g1 b1 */
+	out[0] = _mm256_shuffle_ps(m03, xy, _MM_SHUFFLE(2, 0, 3, 0));
+	out[1] = _mm256_shuffle_ps(yz, xy, _MM_SHUFFLE(3, 1, 2, 0));
+	out[2] = _mm256_shuffle_ps(yz, m25, _MM_SHUFFLE(3, 0, 3, 1));
 }
 
 /* The shaper (lut3d.h's rd_lut3d__coord) in 14-bit fixed point, clamped to
@@ -121,19 +115,18 @@ INL void lut8(const struct k8 *k, const float *src, __m256i sum[3])
 {
 	__m256 in[3];
 	__m256i ci[3], key[3];
-	const __m256i fmask = _mm256_set1_epi32(ONE - 1);
 	deinterleave3(src, in);
 #pragma GCC unroll 8
 	for (int c = 0; c < 3; c++)
 		ci[c] = coord8(k, in[c]);
-	/* the tetrahedron: sort the fractions, carrying each axis's stride */
-	key[0] = _mm256_or_si256(_mm256_slli_epi32(_mm256_and_si256(ci[0], fmask), KEY_SHIFT),
-				 _mm256_set1_epi32(1));
-	key[1] = _mm256_or_si256(_mm256_slli_epi32(_mm256_and_si256(ci[1], fmask), KEY_SHIFT), k->n1);
-	key[2] = _mm256_or_si256(_mm256_slli_epi32(_mm256_and_si256(ci[2], fmask), KEY_SHIFT), k->n2);
-	__m256i hi = _mm256_max_epi32(key[0], key[1]), lo = _mm256_min_epi32(key[0], key[1]);
-	__m256i kmax = _mm256_max_epi32(hi, key[2]), t = _mm256_min_epi32(hi, key[2]);
-	__m256i kmid = _mm256_max_epi32(lo, t), kmin = _mm256_min_epi32(lo, t);
+	/* the tetrahedron: sort the fractions (shifted to the top, the index
+	 * bits out), carrying each axis's stride in the low bits */
+	key[0] = _mm256_or_si256(_mm256_slli_epi32(ci[0], KEY_SHIFT), _mm256_set1_epi32(1));
+	key[1] = _mm256_or_si256(_mm256_slli_epi32(ci[1], KEY_SHIFT), k->n1);
+	key[2] = _mm256_or_si256(_mm256_slli_epi32(ci[2], KEY_SHIFT), k->n2);
+	__m256i hi = _mm256_max_epu32(key[0], key[1]), lo = _mm256_min_epu32(key[0], key[1]);
+	__m256i kmax = _mm256_max_epu32(hi, key[2]), t = _mm256_min_epu32(hi, key[2]);
+	__m256i kmid = _mm256_max_epu32(lo, t), kmin = _mm256_min_epu32(lo, t);
 	__m256i dmax = _mm256_srli_epi32(kmax, KEY_SHIFT), dmid = _mm256_srli_epi32(kmid, KEY_SHIFT);
 	__m256i dmin = _mm256_srli_epi32(kmin, KEY_SHIFT);
 	const __m256i smask = _mm256_set1_epi32((1 << KEY_SHIFT) - 1);
@@ -155,6 +148,9 @@ INL void lut8(const struct k8 *k, const float *src, __m256i sum[3])
 	_mm256_store_si256((__m256i *)(void *)b8, base);
 	_mm256_store_si256((__m256i *)(void *)a8, ia);
 	_mm256_store_si256((__m256i *)(void *)c8, ib);
+	/* read back as scalars (cheaper than 24 vpextrd, which the compiler
+	 * would otherwise make of it) */
+	__asm__("" : "+m"(b8), "+m"(a8), "+m"(c8));
 
 	/* the corners' nodes, paired per channel, then per channel a sum */
 	__m256i Y01[4], Yab[4], p01[3], pab[3];
@@ -172,8 +168,8 @@ INL void lut8(const struct k8 *k, const float *src, __m256i sum[3])
 		sum[c] = _mm256_add_epi32(_mm256_madd_epi16(p01[c], w01), _mm256_madd_epi16(pab[c], wab));
 }
 
-/* The dither of pixels x .. x + 7 of a row (frame.c's tri_noise), plus
- * bias: noise[c] = tri_noise(c) + bias. by[i] = 0.00583715 (y + off[i][1]). */
+/* The dither of pixels x .. x + 7 of a row (xv: their x), frame.c's
+ * tri_noise plus bias; by[i] = 0.00583715 (y + off[i][1]). */
 INL __m256 ign8(__m256 xo, float by)
 {
 	__m256 t = _mm256_fmadd_ps(_mm256_set1_ps(0.06711056f), xo, _mm256_set1_ps(by));
@@ -219,17 +215,25 @@ INL int rows(const struct k8 *k, const float *rgb, int width, int y0, int y1,
 		unsigned char *row = out + (size_t)y * stride;
 		float by[2] = {0.00583715f * ((float)y + k->off[0][1]),
 			       0.00583715f * ((float)y + k->off[1][1])};
+		/* the row's dither, plus the bias, once for the 64 columns it
+		 * repeats over */
+		float nzt[3][64] __attribute__((aligned(32)));
 		__m256 xv = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
-		__m256 rsum = _mm256_setzero_ps();
-		for (int x = 0; x < done; x += 8, xv = _mm256_add_ps(xv, _mm256_set1_ps(8.0f))) {
-			__m256i sum[3], q[3];
+		for (int x = 0; x < 64; x += 8, xv = _mm256_add_ps(xv, _mm256_set1_ps(8.0f))) {
 			__m256 nz[3];
-			lut8(k, src + 3 * (size_t)x, sum);
 			noise8(k, xv, by, bias, nz);
 #pragma GCC unroll 8
+			for (int c = 0; c < 3; c++)
+				_mm256_store_ps(nzt[c] + x, nz[c]);
+		}
+		__m256 rsum = _mm256_setzero_ps();
+		for (int x = 0; x < done; x += 8) {
+			__m256i sum[3], q[3];
+			lut8(k, src + 3 * (size_t)x, sum);
+#pragma GCC unroll 8
 			for (int c = 0; c < 3; c++) /* truncation: the sum is >= 0 */
-				q[c] = _mm256_cvttps_epi32(
-					_mm256_fmadd_ps(_mm256_cvtepi32_ps(sum[c]), ks, nz[c]));
+				q[c] = _mm256_cvttps_epi32(_mm256_fmadd_ps(
+					_mm256_cvtepi32_ps(sum[c]), ks, _mm256_load_ps(nzt[c] + (x & 63))));
 			__m256i w, qm = _mm256_setzero_si256();
 			if (fmt == RD_FRAME_RGBA8) {
 				/* saturating packs clamp to 0..255; per lane R0-3
