@@ -41,6 +41,8 @@ void rd_scene_features(const struct rd_scene *s, struct rd_scene_features *f)
 	f->triangles = s->ntriangles;
 	f->lights_count = s->nlights;
 	f->flat_lambert = 1;
+	f->albedo_clamped = s->albedo_clamped;
+	f->texels_repaired = s->texels_repaired;
 	for (size_t t = 0; t < s->ntriangles; t++) {
 		if (used)
 			used[s->tri_material[t]] = 1;
@@ -142,6 +144,8 @@ size_t rd_scene_features_json(const struct rd_scene_features *f, char *buf, size
 	    f->alpha ? "true" : "false", f->vertex_normals ? "true" : "false",
 	    f->emission ? "true" : "false", f->materials_used, f->triangles, f->lights_count,
 	    (double)f->max_radiance, (double)f->max_intensity);
+	put(&o, "\"albedo_clamped\": %zu, \"texels_repaired\": %zu, ", f->albedo_clamped,
+	    f->texels_repaired);
 	put(&o, "\"kernel\": \"%s\", \"kernel_why\": \"%s\", ", f->flat_lambert ? "flat_lambert" : "general",
 	    f->flat_lambert ? "every material is untextured, opaque Lambert on flat triangles"
 			    : "the scene has textures, vertex normals, alpha or non-Lambert BSDFs");

@@ -34,6 +34,7 @@ struct rd_scene_features {
 	float max_radiance;  /* largest emitted radiance luminance, nits */
 	float max_intensity; /* largest point/spot intensity, cd */
 	int flat_lambert;    /* every hit can take the flat Lambert kernel */
+	size_t albedo_clamped, texels_repaired; /* the loaders' repairs (scene.h) */
 };
 
 /* Analyses s: only materials some triangle uses count. Pure. */

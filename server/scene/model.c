@@ -890,6 +890,8 @@ static rd_vec3 clamp01(struct conv *c, const char *mname, rd_vec3 v)
 	if (o.x != v.x || o.y != v.y || o.z != v.z)
 		rd_scene__warn_once(c->b, "%s: material %s: colour (%g, %g, %g) clamped to [0, 1]",
 				    c->who, mname, v.x, v.y, v.z);
+	if (v.x > 1 || v.y > 1 || v.z > 1)
+		c->b->scene->albedo_clamped++;
 	return o;
 }
 

@@ -208,6 +208,27 @@ enum rd_status rd_scene_builder_add_texture(struct rd_scene_builder *b, struct r
 					    uint32_t *index, struct rd_error *err)
 {
 	struct rd_scene *s = b->scene;
+	/* Float texels that are not finite would make NaN radiance wherever
+	 * a bilinear lookup touches them (weight 0 times NaN is NaN): colour
+	 * set to 0, alpha to 1 (opaque), counted and reported */
+	if (t->rgbaf) {
+		size_t n = (size_t)t->width * (size_t)t->height, bad = 0;
+		for (size_t i = 0; i < n; i++) {
+			float *q = t->rgbaf + 4 * i;
+			int fixed = 0;
+			for (int c = 0; c < 4; c++)
+				if (!isfinite(q[c])) {
+					q[c] = c == 3 ? 1.0f : 0.0f;
+					fixed = 1;
+				}
+			bad += (size_t)fixed;
+		}
+		if (bad) {
+			s->texels_repaired += bad;
+			rd_scene_builder_warn(b, "texture %.200s: %zu texels not finite (NaN or "
+					      "infinite), set to 0", t->name, bad);
+		}
+	}
 	if (rd_scene__texture_mips(t, err) ||
 	    grow((void **)&s->textures, &b->cap_textures, s->ntextures + 1, sizeof(*t), err)) {
 		rd_free(t->rgba8);

@@ -235,6 +235,13 @@ struct rd_scene {
 	 * precision where the image is made; otherwise 0. Camera edits and
 	 * reported positions are in stored coordinates. */
 	double world_offset[3];
+
+	/* Repairs the loaders made, reported with the features (and each
+	 * with a warning): materials whose albedo had a channel above 1
+	 * (clamped to 1: a surface reflecting more than it receives makes
+	 * light), and float texels that were NaN or infinite (set to 0) */
+	size_t albedo_clamped;
+	size_t texels_repaired;
 };
 
 #define RD_SCENE_REBASE_DISTANCE 1024.0 /* m: float steps reach 0.12 mm there */

@@ -246,9 +246,9 @@ static enum rd_status parse_material(struct parse *p, const cJSON *m)
 		snprintf(sub, sizeof(sub), "%s.albedo", path);
 		if (get_vec3(p, it, sub, &mat.albedo))
 			return RD_ERR_INPUT;
-		if (mat.albedo.x < 0 || mat.albedo.y < 0 || mat.albedo.z < 0 ||
-		    mat.albedo.x > 1 || mat.albedo.y > 1 || mat.albedo.z > 1)
-			return fail(p, sub, "", "each channel must be in [0, 1]");
+		/* above 1 is clamped when the scene is finished (and counted) */
+		if (mat.albedo.x < 0 || mat.albedo.y < 0 || mat.albedo.z < 0)
+			return fail(p, sub, "", "a channel is negative");
 	}
 	if ((it = cJSON_GetObjectItemCaseSensitive(m, "radiance"))) {
 		snprintf(sub, sizeof(sub), "%s.radiance", path);
@@ -1177,6 +1177,14 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 	for (size_t k = 0; k < sc->nmaterials; k++) {
 		struct rd_material *mt = &sc->materials[k];
 		rd_vec3 a = to_space(&p, mt->space, mt->albedo);
+		/* an albedo above 1 (given, or out of the rendering space's
+		 * gamut) is clamped; beyond rounding it is a repair to report */
+		if (a.x > 1.0001f || a.y > 1.0001f || a.z > 1.0001f) {
+			sc->albedo_clamped++;
+			rd_scene_builder_warn(&p.b, "materials.%.64s: albedo (%g, %g, %g) in the rendering "
+					      "space has a channel above 1: clamped to 1", mt->name,
+					      (double)a.x, (double)a.y, (double)a.z);
+		}
 		mt->albedo = rd_v3(fminf(a.x, 1), fminf(a.y, 1), fminf(a.z, 1));
 		mt->radiance = to_space(&p, mt->space, mt->radiance);
 		mt->space = p.space;

@@ -135,8 +135,8 @@ static void wrong_types_and_ranges(void)
 		     "shapes[0].quads[0]: not an array of 4 points");
 	expect_error(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"positions\":[0,0,0,1,0,0,0,1,0],\"indices\":[0,1,3]}]}",
 		     "shapes[0].indices[2]: 3 is outside [0, 2]");
-	expect_error("{\"materials\":{\"w\":{\"type\":\"lambert\",\"albedo\":[2,0,0]}}}",
-		     "materials.w.albedo: each channel must be in [0, 1]");
+	expect_error("{\"materials\":{\"w\":{\"type\":\"lambert\",\"albedo\":[-0.5,0,0]}}}",
+		     "materials.w.albedo: a channel is negative");
 	expect_error(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"triangles\":[[[0,0,0],[1,0,0],[0,1,0]]]}],"
 			       "\"render\":{\"width\":100000}}",
 		     "render.width: 100000 is outside [1, 16384]");
