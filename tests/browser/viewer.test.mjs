@@ -246,7 +246,8 @@ test('the display, bloom and bounces controls round-trip', async () => {
 test('an spp target makes the session done and the progress bar full', async () => {
   const s0 = await until(async () => { const s = await status(); return s.spp.mean >= 1 && s; }, 'some samples');
   assert.equal(s0.done, false);
-  const target = Math.ceil(s0.spp.mean) + 4;
+  // stop targets compare the fewest samples of any pixel (spp.min), which lags the mean
+  const target = s0.spp.min + 1;
   await page.selectOption('#target-kind', 'spp');
   await page.fill('#target-value', String(target));
   await page.click('#target-set');
@@ -401,5 +402,195 @@ test('a window resize resizes the session (debounced) and frames follow', async 
   assert.equal(n, 1, 'two quick size changes give one resize edit');
   await page.setViewportSize({ width: 480, height: 320 });
   await until(async () => (await rayd()).lastFrame.width === 480, 'back at 480x320', 10000);
+  assert.deepEqual(consoleErrors, []);
+});
+
+// ---------- HDR math: PQ decode and Rec.2020 -> Rec.709, JS and GLSL ----------
+// independent of clients/web: the normalised primary matrix from xy (SMPTE RP 177)
+function npm(pr, w) {
+  const X = ([x, y]) => [x / y, 1, (1 - x - y) / y];
+  const P = [0, 1, 2].map((r) => [0, 1, 2].map((c) => X(pr[c])[r]));
+  const S = solve3(P, X(w));
+  return P.map((row) => row.map((v, j) => v * S[j]));
+}
+function inv3(m) {
+  const [[a, b, c], [d, e, f], [g, h, i]] = m;
+  const A = e * i - f * h, B = -(d * i - f * g), Cc = d * h - e * g, det = a * A + b * B + c * Cc;
+  return [[A / det, -(b * i - c * h) / det, (b * f - c * e) / det],
+    [B / det, (a * i - c * g) / det, -(a * f - c * d) / det],
+    [Cc / det, -(a * h - b * g) / det, (a * e - b * d) / det]];
+}
+const solve3 = (m, v) => inv3(m).map((r) => r[0] * v[0] + r[1] * v[1] + r[2] * v[2]);
+const mul3 = (a, b) => a.map((r) => [0, 1, 2].map((j) => r[0] * b[0][j] + r[1] * b[1][j] + r[2] * b[2][j]));
+const D65 = [0.3127, 0.3290];
+const REC709 = [[0.64, 0.33], [0.30, 0.60], [0.15, 0.06]], REC2020 = [[0.708, 0.292], [0.170, 0.797], [0.131, 0.046]];
+
+test('PQ decode matches ST 2084 and Rec.2020 -> Rec.709 matches the matrix (JS reference)', async () => {
+  const r = await page.evaluate(async () => {
+    const m = await import('/colormath.js');
+    return { pq100: m.pqToNits(0.508078421517399), pq0: m.pqToNits(0), pq1: m.pqToNits(1),
+      inv100: m.nitsToPq(100), inv203: m.nitsToPq(203), inv1000: m.nitsToPq(1000),
+      M: m.REC2020_TO_REC709, red: m.rec2020ToRec709([1, 0, 0]), white: m.SDR_WHITE_NITS,
+      lin: m.pq2020ToLinear709([m.nitsToPq(203), m.nitsToPq(203), m.nitsToPq(203)]) };
+  });
+  // ST 2084 values (colour-science test_st_2084.py; color.md section d)
+  assert.ok(Math.abs(r.pq100 - 100) < 1e-9, `PQ 0.508078421517399 -> ${r.pq100} nit`);
+  assert.equal(r.pq0, 0);
+  assert.ok(Math.abs(r.pq1 - 10000) < 1e-9, `PQ 1 -> ${r.pq1}`);
+  assert.ok(Math.abs(r.inv100 - 0.508078421517399) < 1e-12);
+  assert.ok(Math.abs(r.inv203 - 0.58068888) < 1e-8 && Math.abs(r.inv1000 - 0.75182710) < 1e-8);
+  // the matrix against one derived here from the BT.709 and BT.2020 primaries
+  const M = mul3(inv3(npm(REC709, D65)), npm(REC2020, D65));
+  for (let i = 0; i < 3; i++) for (let j = 0; j < 3; j++)
+    assert.ok(Math.abs(r.M[i][j] - M[i][j]) < 2e-6, `M[${i}][${j}] ${r.M[i][j]} vs ${M[i][j]}`);
+  // the Rec.2020 red primary in Rec.709: the matrix's first column (BT.2087: 1.6605, -0.1246, -0.0182)
+  assert.deepEqual(r.red.map((v) => +v.toFixed(4)), [1.6605, -0.1246, -0.0182]);
+  // 203 nit grey is SDR white
+  assert.equal(r.white, 203);
+  r.lin.forEach((v) => assert.ok(Math.abs(v - 1) < 1e-6, `203 nit grey -> ${v}`));
+});
+
+// draws a texture of known values through the viewer's WebGL2 shader into a float target
+const glRender = (frame, outLinear) => page.evaluate(async ([f, lin]) => {
+  const m = await import('/colormath.js');
+  let px;
+  if (f.format === 2) px = new Uint32Array(f.codes.map(([r, g, b]) => (r | (g << 10) | (b << 20) | (3 << 30)) >>> 0));
+  else px = new Uint16Array(new Float16Array(f.values.flat()).buffer);
+  const h = { width: px.length / (f.format === 2 ? 1 : 4), height: 1, format: f.format, transfer: f.transfer, primaries: f.primaries };
+  const out = Array.from(window.rayd.gl.renderToFloat(h, new Uint8Array(px.buffer), lin));
+  // the JS reference on the same inputs
+  const ref = [];
+  const ins = f.format === 2 ? f.codes.map((c) => c.map((v) => v / 1023)) : f.values.map((v) => v.slice(0, 3));
+  for (const s of ins) {
+    const l = f.format === 2 ? m.pq2020ToLinear709(s) : m.scrgbToLinear(s.map((v) => Math.fround(v)));
+    ref.push(lin ? l : m.tonemapSDR(l).map(m.srgbEncode));
+  }
+  return { out, ref };
+}, [frame, outLinear]);
+function closeTo(out, ref, rel, abs) {
+  ref.forEach((px, i) => px.forEach((v, c) => {
+    const o = out[4 * i + c];
+    assert.ok(Math.abs(o - v) <= abs + rel * Math.abs(v), `pixel ${i} channel ${c}: shader ${o}, JS ${v}`);
+  }));
+}
+
+test('the WebGL2 shader decodes RGB10A2 PQ and RGBA16F scRGB textures as the JS reference does', async () => {
+  // 10-bit PQ codes: black, 100 nit (520), peak (1023), Rec.2020 red at 203 nit (594), a colour
+  const pq = { format: 2, transfer: 16, primaries: 9,
+    codes: [[0, 0, 0], [520, 520, 520], [1023, 1023, 1023], [594, 0, 0], [700, 400, 100]] };
+  const a = await glRender(pq, true);
+  closeTo(a.out, a.ref, 2e-3, 1e-6);
+  assert.equal(a.out[0], 0, 'code 0 is black');
+  assert.ok(Math.abs(a.out[4] * 203 - 100.23) < 0.05, `code 520 (PQ 0.50831) -> ${a.out[4] * 203} nit`);
+  assert.ok(Math.abs(a.out[8] * 203 - 10000) < 10, `code 1023 -> ${a.out[8] * 203} nit`);
+  assert.ok(a.out[13] < -0.1 && a.out[14] < 0, 'Rec.2020 red is outside Rec.709 (negative G, B kept)');
+  const b = await glRender(pq, false); // tonemapped sRGB signal
+  closeTo(b.out, b.ref, 2e-3, 2e-3);
+  assert.ok(b.out[8] <= 1 && b.out[8] > 0.99, 'peak white tonemaps to just under 1');
+  const sc = { format: 3, transfer: 8, primaries: 1,
+    values: [[0, 0, 0, 1], [1, 1, 1, 1], [2.5375, 2.5375, 2.5375, 1], [3, 0.5, -0.125, 1]] };
+  const c = await glRender(sc, true);
+  closeTo(c.out, c.ref, 1e-3, 1e-6);
+  assert.ok(Math.abs(c.out[8] - 1) < 2e-3, 'scRGB 2.5375 (203 nit) is SDR white');
+  const d = await glRender(sc, false);
+  closeTo(d.out, d.ref, 2e-3, 2e-3);
+  assert.deepEqual(consoleErrors, []);
+});
+
+// ---------- HDR frames on the SDR surface, HDR10 metadata ----------
+test('HDR10 and scRGB frames are shown on the SDR canvas and the HDR10 panel shows MaxCLL', async () => {
+  await openBox('controls-box'); await openBox('hdr10');
+  const sdr = await canvasPixels();
+  await page.selectOption('#display', 'hdr10-1000');
+  await until(async () => (await status()).display === 'hdr10-1000', 'the status display hdr10-1000');
+  const f = await until(async () => { const f = (await rayd()).lastFrame; return f.format === 2 && f; }, 'an RGB10A2 frame');
+  assert.equal(f.transfer, 16); assert.equal(f.primaries, 9);
+  assert.ok(f.flags & 2, 'MaxCLL/MaxFALL are set');
+  assert.ok(f.max_cll > 0 && f.max_cll <= 1100 && f.max_fall <= f.max_cll, `MaxCLL ${f.max_cll}, MaxFALL ${f.max_fall}`);
+  await page.screenshot({ path: `${ART}/viewer-hdr10-on-sdr.png` });
+  const a = await canvasPixels();
+  // PQ through the viewer's simple tonemap vs ACES SDR: not the same curve, the same scene
+  const ratio = a.sum / Math.max(1, sdr.sum);
+  assert.ok(a.sum > 0 && ratio > 0.25 && ratio < 4, `the PQ frame is visible (${ratio} of the SDR frame's sum)`);
+  await until(async () => (await page.textContent('#hdr-cll')) === `${(await rayd()).lastFrame.max_cll} cd/m²`, 'the panel MaxCLL');
+  if (f.flags & 1) {
+    assert.match(await page.textContent('#hdr-lum'), /1000/);
+    assert.match(await page.textContent('#hdr-pri'), /0\.7080, 0\.2920/);
+  }
+  await page.selectOption('#display', 'scrgb');
+  const g = await until(async () => { const f = (await rayd()).lastFrame; return f.format === 3 && f; }, 'an RGBA16F frame');
+  assert.equal(g.transfer, 8);
+  const sc = await canvasPixels();
+  assert.ok(sc.sum > 0.25 * sdr.sum && sc.sum < 4 * sdr.sum, 'the scRGB frame is visible');
+  await page.selectOption('#display', 'sdr-srgb');
+  await until(async () => (await rayd()).lastFrame.format === 1, 'back to RGBA8');
+  assert.match(await page.textContent('#hdr-cll'), /not computed/);
+  assert.deepEqual(consoleErrors, []);
+});
+
+// ---------- encodings ----------
+// canvas pixels compared with the last capture in the page: mean and max |difference|
+const capture = (keep) => page.evaluate((k) => {
+  const c = document.getElementById('view'), gl = c.getContext('webgl2');
+  const px = new Uint8Array(c.width * c.height * 4);
+  gl.readPixels(0, 0, c.width, c.height, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  const ref = window.__cap;
+  let sum = 0, max = 0, se = 0;
+  if (ref) for (let i = 0; i < px.length; i++) {
+    if ((i & 3) === 3) continue;
+    const d = Math.abs(px[i] - ref[i]); sum += d; se += d * d; if (d > max) max = d;
+  }
+  if (k) window.__cap = px;
+  const n = px.length * 0.75;
+  return { mean: sum / n, max, psnr: 10 * Math.log10(255 * 255 / Math.max(1e-9, se / n)) };
+}, keep);
+async function frameWith(pred, what) {
+  const f0 = (await rayd()).frames;
+  return until(async () => { const r = await rayd(); return r.frames >= f0 + 2 && pred(r.lastFrame) && r.lastFrame; }, what);
+}
+
+test('zstd, delta-zstd and JPEG frames show the same image (paused session)', async () => {
+  await openBox('controls-box');
+  // JPEG's error against the frame grows with the noise: a few samples first (frame.md: 36.5 dB at 8 spp, q90)
+  await until(async () => (await status()).spp.mean >= 6, '6 spp', 30000);
+  await page.evaluate(() => window.rayd.sendEdit({ type: 'pause' }));
+  await until(async () => (await status()).paused, 'the session paused');
+  const sizes = {};
+  for (const display of ['sdr-srgb', 'hdr10-1000', 'scrgb']) {
+    await page.selectOption('#display', display);
+    await page.selectOption('#bandwidth', 'zstd');
+    const fz = await frameWith((f) => f.encoding === 1 && (display === 'sdr-srgb' ? f.format === 1 : f.format !== 1), `${display} zstd`);
+    await capture(true);
+    await frameWith((f) => f.encoding === 1, 'another zstd frame');
+    // the encoder dithers each frame anew, so two zstd frames of a paused session differ a
+    // little (by a code or so; more after the PQ decode to 8-bit sRGB): that is the tolerance
+    const same = await capture(false);
+    assert.ok(same.mean < 1, `${display}: two frames of a paused session agree (mean ${same.mean}, max ${same.max})`);
+    await page.selectOption('#bandwidth', 'delta-zstd');
+    const fd = await frameWith((f) => f.encoding === 2, `${display} delta-zstd`);
+    const d = await capture(false);
+    assert.ok(d.mean <= same.mean * 1.5 + 0.05 && d.max <= same.max + 2,
+      `${display}: delta-zstd shows the zstd image (mean ${d.mean}, max ${d.max}; zstd-zstd ${same.mean}, ${same.max})`);
+    sizes[display] = [fz.payload_bytes, fd.payload_bytes];
+    if (display !== 'sdr-srgb') {
+      assert.equal(await page.$eval('#bandwidth option[value=jpeg]', (o) => o.disabled), true, 'no JPEG for HDR');
+      continue;
+    }
+    await page.selectOption('#bandwidth', 'jpeg');
+    const fj = await frameWith((f) => f.encoding === 3, 'a JPEG frame');
+    const j = await capture(false);
+    // measured 29-33 dB at ~5 spp, 480x320 (4:2:0 chroma on Monte Carlo noise caps it, even at
+    // q100); a decode one pixel off measures 22 dB, a wrong channel order far less
+    assert.ok(j.psnr > 27 && j.mean < 6, `JPEG is close to the lossless frame (PSNR ${j.psnr.toFixed(1)} dB, mean ${j.mean})`);
+    assert.ok(fj.payload_bytes * 3 < fz.payload_bytes, `JPEG is much smaller (${fj.payload_bytes} vs ${fz.payload_bytes})`);
+    sizes.jpeg = fj.payload_bytes;
+    await page.screenshot({ path: `${ART}/viewer-jpeg.png` });
+    assert.match(await page.textContent('#frameinfo'), /JPEG .* \(lossy\)/);
+  }
+  writeFileSync(`${ART}/viewer-encoding-sizes.json`, JSON.stringify(sizes));
+  await page.selectOption('#display', 'sdr-srgb');
+  await page.selectOption('#bandwidth', 'zstd');
+  await page.evaluate(() => window.rayd.sendEdit({ type: 'resume' }));
+  await until(async () => !(await status()).paused, 'the session resumed');
   assert.deepEqual(consoleErrors, []);
 });
