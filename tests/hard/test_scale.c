@@ -9,6 +9,8 @@
 #include "../unit/test.h"
 #include "lib_hard.h"
 
+#include <unistd.h>
+
 static double ref_mean, ref_se;
 
 static double offset[3]; /* the last scene's world_offset */
@@ -99,6 +101,68 @@ static void scaled_1e_4_far(void)
 	check_like_origin(1e-4, t, "scaled by 1e-4, 10 m from the origin");
 }
 
+/* Models placed 1e5 m out by a transform (object and matrix forms, and
+ * an untransformed one) are rebased like shapes: their stored vertices are the exact differences (to float
+ * rounding of numbers near 1, 1e-7), not 8 mm steps; an untransformed
+ * model near the world origin lands 1e5 m from the camera. */
+static void model_rebased(void)
+{
+	char dir[] = "/tmp/rayd_hard_XXXXXX", path[256];
+	struct rd_scene *s = NULL;
+	struct rd_error err = {0};
+	FILE *f;
+	if (!mkdtemp(dir)) {
+		CHECK(0);
+		return;
+	}
+	snprintf(path, sizeof(path), "%s/q.obj", dir);
+	CHECK((f = fopen(path, "w")) != NULL);
+	if (!f)
+		return;
+	fputs("v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nf 1 3 2\nf 1 4 3\n", f);
+	fclose(f);
+	snprintf(path, sizeof(path), "%s/scene.json", dir);
+	CHECK((f = fopen(path, "w")) != NULL);
+	if (!f)
+		return;
+	fputs("{\"camera\":{\"origin\":[100000.25,100001,100000.125],\"target\":[100000.25,100000,"
+	      "100000.125],\"up\":[0,0,1],\"vfov_deg\":40},\"materials\":{\"w\":{\"type\":\"lambert\"}},"
+	      "\"models\":[{\"file\":\"q.obj\",\"material\":\"w\",\"transform\":{\"translate\":[100000.3,"
+	      "100000,100000.1]}},{\"file\":\"q.obj\",\"material\":\"w\",\"transform\":[1,0,0,100000.3,"
+	      "0,1,0,100000,0,0,1,100000.1,0,0,0,1]},{\"file\":\"q.obj\",\"material\":\"w\"}]}", f);
+	fclose(f);
+	CHECK(rd_scene_load(path, &s, &err) == RD_OK);
+	if (!s) {
+		printf("  %s\n", err.msg);
+		return;
+	}
+	/* x of the first two models' vertices: +-1 + 100000.3 - 100000.25;
+	 * z: +-1 + 100000.1 - 100000.125; the third's: +-1 - 100000.25 */
+	double worst = 0;
+	CHECK(s->nvertices >= 12);
+	for (size_t v = 0; v < s->nvertices; v++) {
+		const float *p = s->positions + 3 * v;
+		int third = v >= 2 * s->nvertices / 3;
+		double x0 = third ? -100000.25 : 0.05, z0 = third ? -100000.125 : -0.025;
+		double dx = fmin(fabs(p[0] - (x0 - 1)), fabs(p[0] - (x0 + 1)));
+		double dz = fmin(fabs(p[2] - (z0 - 1)), fabs(p[2] - (z0 + 1)));
+		double dy = fabs(p[1] - (third ? -100001.0 : -1.0));
+		if (!third)
+			worst = fmax(worst, fmax(dx, fmax(dy, dz)));
+		else /* stored 1e5 m from the camera: to float's 8 mm */
+			CHECK(fmax(dx, fmax(dy, dz)) <= 8e-3);
+	}
+	printf("  models 1e5 m out: worst stored-vertex error %.2g m (float steps there: 8e-3)\n",
+	       worst);
+	CHECK(worst < 1e-6);
+	rd_scene_destroy(s);
+	snprintf(path, sizeof(path), "%s/q.obj", dir);
+	remove(path);
+	snprintf(path, sizeof(path), "%s/scene.json", dir);
+	remove(path);
+	rmdir(dir);
+}
+
 int main(void)
 {
 	RUN(at_origin);
@@ -107,5 +171,6 @@ int main(void)
 	RUN(scaled_1e_4);
 	RUN(scaled_1e4);
 	RUN(scaled_1e_4_far);
+	RUN(model_rebased);
 	TEST_MAIN_END();
 }
