@@ -174,7 +174,7 @@ void rd_frame_encode_rows(const struct rd_lut3d *lut, float exposure, const floa
 	rd_frame__dither_offsets(dither_seed, off);
 	if (!rd_frame__scalar_only && rd_frame__have_avx2())
 		done = rd_frame__encode_avx2(lut, exposure, rgb, width, y0, y1, off, fmt, out, out_stride,
-					     nits, &max_cll, &fall);
+					     levels != NULL, nits, &max_cll, &fall);
 	for (int y = y0; y < y1; y++) {
 		const float *src = rgb + 3 * (size_t)y * (size_t)width;
 		unsigned char *row = (unsigned char *)out + (size_t)y * out_stride;

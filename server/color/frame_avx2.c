@@ -15,13 +15,14 @@ int rd_frame__have_avx2(void)
 	int h = __atomic_load_n(&have, __ATOMIC_RELAXED);
 	if (h < 0) {
 		__builtin_cpu_init();
-		h = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+		h = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+		    __builtin_cpu_supports("f16c");
 		__atomic_store_n(&have, h, __ATOMIC_RELAXED);
 	}
 	return h;
 }
 
-#define TGT __attribute__((target("avx2,fma")))
+#define TGT __attribute__((target("avx2,fma,f16c")))
 #define INL TGT static inline __attribute__((always_inline))
 
 /* Grid coordinates in fixed point: index above bit 14, fraction below, so
@@ -37,6 +38,7 @@ int rd_frame__have_avx2(void)
  * constants follow frame.c (tri_noise, quantise). */
 struct k8 {
 	const int16_t *q0, *q1; /* node16, and node16 at the (1, 1, 1) corner */
+	const float *f0, *f1;   /* the same of the float nodes */
 	__m256 expo, cs, co, ctop;
 	__m256i n1, n2, nall; /* node strides: n, n^2, 1 + n + n^2 */
 	int levels;            /* codes - 1 */
@@ -51,7 +53,9 @@ INL void k8_init(struct k8 *k, const struct rd_lut3d *l, float exposure, const f
 	 * the float of the bits (exact to 2^-6 of a 14-bit step here) */
 	float s = l->scale * (float)ONE;
 	k->q0 = l->node16;
-	k->q1 = l->node16 + 4 * (size_t)(1 + n + n * n);
+	k->q1 = l->node16 ? l->node16 + 4 * (size_t)(1 + n + n * n) : NULL;
+	k->f0 = l->node;
+	k->f1 = l->node + 4 * (size_t)(1 + n + n * n);
 	k->expo = _mm256_set1_ps(exposure);
 	k->cs = _mm256_set1_ps(s);
 	k->co = _mm256_set1_ps(-(float)((double)l->lo_bits * s));
@@ -108,10 +112,16 @@ INL void pairs_soa(const __m256i Y[4], __m256i out[3])
 	out[2] = _mm256_unpacklo_epi64(t2, t3);
 }
 
-/* Tetrahedral interpolation of pixels src[0..7]: sum[c] = sum over the
- * four corners of weight (14 bits) * (node16 value), so that the signal is
- * (sum + 2^15 * 2^14) / (65535 * 2^14). */
-INL void lut8(const struct k8 *k, const float *src, __m256i sum[3])
+/* The tetrahedra of pixels src[0..7]: the node indices of their corners
+ * c000 (t->i0), c000 + e_max (t->ia), c111 - e_min (t->ib) and c111 (i0 +
+ * 1 + n + n^2), and the weights 1 - dmax, dmax - dmid, dmid - dmin, dmin
+ * in 14 bits (they sum to 2^14). */
+struct tet8 {
+	uint32_t i0[8], ia[8], ib[8];
+	__m256i w0, wa, wb, w1;
+};
+
+INL void tet8(const struct k8 *k, const float *src, struct tet8 *t)
 {
 	__m256 in[3];
 	__m256i ci[3], key[3];
@@ -119,47 +129,52 @@ INL void lut8(const struct k8 *k, const float *src, __m256i sum[3])
 #pragma GCC unroll 8
 	for (int c = 0; c < 3; c++)
 		ci[c] = coord8(k, in[c]);
-	/* the tetrahedron: sort the fractions (shifted to the top, the index
-	 * bits out), carrying each axis's stride in the low bits */
+	/* sort the fractions (shifted to the top, the index bits out),
+	 * carrying each axis's stride in the low bits */
 	key[0] = _mm256_or_si256(_mm256_slli_epi32(ci[0], KEY_SHIFT), _mm256_set1_epi32(1));
 	key[1] = _mm256_or_si256(_mm256_slli_epi32(ci[1], KEY_SHIFT), k->n1);
 	key[2] = _mm256_or_si256(_mm256_slli_epi32(ci[2], KEY_SHIFT), k->n2);
 	__m256i hi = _mm256_max_epu32(key[0], key[1]), lo = _mm256_min_epu32(key[0], key[1]);
-	__m256i kmax = _mm256_max_epu32(hi, key[2]), t = _mm256_min_epu32(hi, key[2]);
-	__m256i kmid = _mm256_max_epu32(lo, t), kmin = _mm256_min_epu32(lo, t);
+	__m256i kmax = _mm256_max_epu32(hi, key[2]), m = _mm256_min_epu32(hi, key[2]);
+	__m256i kmid = _mm256_max_epu32(lo, m), kmin = _mm256_min_epu32(lo, m);
 	__m256i dmax = _mm256_srli_epi32(kmax, KEY_SHIFT), dmid = _mm256_srli_epi32(kmid, KEY_SHIFT);
 	__m256i dmin = _mm256_srli_epi32(kmin, KEY_SHIFT);
 	const __m256i smask = _mm256_set1_epi32((1 << KEY_SHIFT) - 1);
-	/* corners: c000, c000 + e_max, c111 - e_min, c111; weights
-	 * 1 - dmax, dmax - dmid, dmid - dmin, dmin, paired for pmaddwd as
-	 * (c000, c111) and (c000 + e_max, c111 - e_min) */
-	__m256i w01 = _mm256_or_si256(_mm256_sub_epi32(_mm256_set1_epi32(ONE), dmax),
-				      _mm256_slli_epi32(dmin, 16));
-	__m256i wab = _mm256_or_si256(_mm256_sub_epi32(dmax, dmid),
-				      _mm256_slli_epi32(_mm256_sub_epi32(dmid, dmin), 16));
+	t->w0 = _mm256_sub_epi32(_mm256_set1_epi32(ONE), dmax);
+	t->wa = _mm256_sub_epi32(dmax, dmid);
+	t->wb = _mm256_sub_epi32(dmid, dmin);
+	t->w1 = dmin;
 	__m256i base = _mm256_add_epi32(
 		_mm256_add_epi32(_mm256_srli_epi32(ci[0], FRAC_BITS),
 				 _mm256_mullo_epi32(_mm256_srli_epi32(ci[1], FRAC_BITS), k->n1)),
 		_mm256_mullo_epi32(_mm256_srli_epi32(ci[2], FRAC_BITS), k->n2));
-	__m256i ia = _mm256_add_epi32(base, _mm256_and_si256(kmax, smask));
-	__m256i ib = _mm256_sub_epi32(_mm256_add_epi32(base, k->nall), _mm256_and_si256(kmin, smask));
-	uint32_t b8[8] __attribute__((aligned(32))), a8[8] __attribute__((aligned(32)));
-	uint32_t c8[8] __attribute__((aligned(32)));
-	_mm256_store_si256((__m256i *)(void *)b8, base);
-	_mm256_store_si256((__m256i *)(void *)a8, ia);
-	_mm256_store_si256((__m256i *)(void *)c8, ib);
-	/* read back as scalars (cheaper than 24 vpextrd, which the compiler
+	_mm256_store_si256((__m256i *)(void *)t->i0, base);
+	_mm256_store_si256((__m256i *)(void *)t->ia, _mm256_add_epi32(base, _mm256_and_si256(kmax, smask)));
+	_mm256_store_si256((__m256i *)(void *)t->ib, _mm256_sub_epi32(_mm256_add_epi32(base, k->nall),
+								     _mm256_and_si256(kmin, smask)));
+	/* read back as scalars (cheaper than the 24 vpextrd the compiler
 	 * would otherwise make of it) */
-	__asm__("" : "+m"(b8), "+m"(a8), "+m"(c8));
+	__asm__("" : "+m"(t->i0), "+m"(t->ia), "+m"(t->ib));
+}
 
+/* Tetrahedral interpolation of pixels src[0..7] in the 16-bit nodes:
+ * sum[c] = the sum over the four corners of weight * node16 value, so
+ * that the signal is (sum + 2^15 * 2^14) / (65535 * 2^14). */
+INL void lut8(const struct k8 *k, const float *src, __m256i sum[3])
+{
+	struct tet8 t;
+	tet8(k, src, &t);
+	/* weights paired for pmaddwd as (c000, c111), (c000 + e_max, c111 - e_min) */
+	__m256i w01 = _mm256_or_si256(t.w0, _mm256_slli_epi32(t.w1, 16));
+	__m256i wab = _mm256_or_si256(t.wa, _mm256_slli_epi32(t.wb, 16));
 	/* the corners' nodes, paired per channel, then per channel a sum */
 	__m256i Y01[4], Yab[4], p01[3], pab[3];
 #pragma GCC unroll 8
 	for (int j = 0; j < 4; j++) {
-		Y01[j] = _mm256_unpacklo_epi16(node2(k->q0, b8[j], b8[j + 4]),
-					       node2(k->q1, b8[j], b8[j + 4]));
-		Yab[j] = _mm256_unpacklo_epi16(node2(k->q0, a8[j], a8[j + 4]),
-					       node2(k->q0, c8[j], c8[j + 4]));
+		Y01[j] = _mm256_unpacklo_epi16(node2(k->q0, t.i0[j], t.i0[j + 4]),
+					       node2(k->q1, t.i0[j], t.i0[j + 4]));
+		Yab[j] = _mm256_unpacklo_epi16(node2(k->q0, t.ia[j], t.ia[j + 4]),
+					       node2(k->q0, t.ib[j], t.ib[j + 4]));
 	}
 	pairs_soa(Y01, p01);
 	pairs_soa(Yab, pab);
@@ -289,22 +304,99 @@ INL int rows(const struct k8 *k, const float *rgb, int width, int y0, int y1,
 	return done;
 }
 
+/* Two float nodes (indices i, j) as [node i | node j]. */
+INL __m256 fnode2(const float *f, uint32_t i, uint32_t j)
+{
+	return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(f + 4 * (size_t)i)),
+				    _mm_load_ps(f + 4 * (size_t)j), 1);
+}
+
+/* Rows [y0, y1) into RGBA16F from the float nodes (scRGB), two pixels a
+ * vector: [R G B 1] as half floats is a pixel's 8 bytes. Light levels:
+ * 80 cd/m^2 times the pixel's largest channel (at least 0), as frame.c. */
+INL int rows16f(const struct k8 *k, const float *rgb, int width, int y0, int y1, unsigned char *out,
+		size_t stride, double *max_cll, double *fall, const int with_levels)
+{
+	int done = width & ~7;
+	const __m256 inv = _mm256_set1_ps(1.0f / ONE);
+	__m256 cmax = _mm256_setzero_ps();
+	double fsum = 0;
+	for (int y = y0; y < y1; y++) {
+		const float *src = rgb + 3 * (size_t)y * (size_t)width;
+		unsigned char *row = out + (size_t)y * stride;
+		__m256 rsum = _mm256_setzero_ps();
+		for (int x = 0; x < done; x += 8) {
+			struct tet8 t;
+			tet8(k, src + 3 * (size_t)x, &t);
+			__m256 w0 = _mm256_mul_ps(_mm256_cvtepi32_ps(t.w0), inv);
+			__m256 wa = _mm256_mul_ps(_mm256_cvtepi32_ps(t.wa), inv);
+			__m256 wb = _mm256_mul_ps(_mm256_cvtepi32_ps(t.wb), inv);
+			__m256 w1 = _mm256_mul_ps(_mm256_cvtepi32_ps(t.w1), inv);
+#pragma GCC unroll 8
+			for (int j = 0; j < 8; j += 2) {
+				/* pixels j, j + 1: each one's weights across its lane */
+				__m256i pj = _mm256_setr_epi32(j, j, j, j, j + 1, j + 1, j + 1, j + 1);
+				__m256 v = _mm256_mul_ps(_mm256_permutevar8x32_ps(w0, pj),
+							 fnode2(k->f0, t.i0[j], t.i0[j + 1]));
+				v = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(wa, pj),
+						    fnode2(k->f0, t.ia[j], t.ia[j + 1]), v);
+				v = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(wb, pj),
+						    fnode2(k->f0, t.ib[j], t.ib[j + 1]), v);
+				v = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(w1, pj),
+						    fnode2(k->f1, t.i0[j], t.i0[j + 1]), v);
+				__m256 px = _mm256_blend_ps(v, _mm256_set1_ps(1.0f), 0x88);
+				_mm_storeu_si128((__m128i *)(void *)(row + 8 * (size_t)(x + j)),
+						 _mm256_cvtps_ph(px, _MM_FROUND_TO_NEAREST_INT));
+				if (with_levels) {
+					/* the largest of R, G, B (and 0) in every lane */
+					__m256 m = _mm256_blend_ps(v, _mm256_setzero_ps(), 0x88);
+					m = _mm256_max_ps(m, _mm256_permute_ps(m, _MM_SHUFFLE(2, 3, 0, 1)));
+					m = _mm256_max_ps(m, _mm256_permute_ps(m, _MM_SHUFFLE(1, 0, 3, 2)));
+					cmax = _mm256_max_ps(cmax, m);
+					rsum = _mm256_add_ps(rsum, m);
+				}
+			}
+		}
+		if (with_levels) {
+			float s8[8];
+			_mm256_storeu_ps(s8, rsum);
+			fsum += ((double)s8[0] + s8[4]) * 80.0; /* the lanes of a pixel are equal */
+		}
+	}
+	if (with_levels && done) {
+		float c8[8];
+		_mm256_storeu_ps(c8, cmax);
+		for (int j = 0; j < 8; j++)
+			*max_cll = 80.0 * c8[j] > *max_cll ? 80.0 * c8[j] : *max_cll;
+		*fall += fsum;
+	}
+	return done;
+}
+
 TGT int rd_frame__encode_avx2(const struct rd_lut3d *l, float exposure, const float *rgb, int width,
 			      int y0, int y1, const float off[6][2], enum rd_frame_format fmt,
-			      void *out, size_t stride, const float *nits, double *max_cll,
-			      double *fall)
+			      void *out, size_t stride, int levels, const float *nits,
+			      double *max_cll, double *fall)
 {
 	struct k8 k;
 	unsigned char *o = out;
+	if (fmt == RD_FRAME_RGBA16F) {
+		/* scRGB only: the levels of other displays need their curve */
+		if (l->aces.display != RD_DISPLAY_SCRGB)
+			return 0;
+		k8_init(&k, l, exposure, off, 1);
+		return levels ? rows16f(&k, rgb, width, y0, y1, o, stride, max_cll, fall, 1)
+			      : rows16f(&k, rgb, width, y0, y1, o, stride, NULL, NULL, 0);
+	}
 	if (!l->node16 || (fmt != RD_FRAME_RGBA8 && fmt != RD_FRAME_RGB10A2))
 		return 0;
 	k8_init(&k, l, exposure, off, fmt == RD_FRAME_RGBA8 ? 255 : 1023);
 	if (fmt == RD_FRAME_RGBA8)
-		return nits ? rows(&k, rgb, width, y0, y1, RD_FRAME_RGBA8, o, stride, nits, max_cll,
-				   fall, 1)
-			    : rows(&k, rgb, width, y0, y1, RD_FRAME_RGBA8, o, stride, NULL, NULL, NULL, 0);
-	return nits ? rows(&k, rgb, width, y0, y1, RD_FRAME_RGB10A2, o, stride, nits, max_cll, fall, 1)
-		    : rows(&k, rgb, width, y0, y1, RD_FRAME_RGB10A2, o, stride, NULL, NULL, NULL, 0);
+		return levels ? rows(&k, rgb, width, y0, y1, RD_FRAME_RGBA8, o, stride, nits, max_cll,
+				     fall, 1)
+			      : rows(&k, rgb, width, y0, y1, RD_FRAME_RGBA8, o, stride, NULL, NULL, NULL, 0);
+	return levels ? rows(&k, rgb, width, y0, y1, RD_FRAME_RGB10A2, o, stride, nits, max_cll, fall, 1)
+		      : rows(&k, rgb, width, y0, y1, RD_FRAME_RGB10A2, o, stride, NULL, NULL, NULL, 0);
 }
 
 TGT int rd_frame__signal_avx2(const struct rd_lut3d *l, float exposure, const float *rgb, int width,
