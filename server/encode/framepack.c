@@ -736,6 +736,7 @@ enum rd_status rd_framepack_encode(struct rd_framepack_enc *enc,
 				    "framepack: output buffer of %zu bytes under the bound %zu", cap,
 				    bound);
 
+	rd_framepack__zenc_workers(enc->zstd, p->workers);
 	switch (p->encoding) {
 	case RD_FRAMEPACK_ZSTD:
 		if (stride == row)

@@ -171,6 +171,9 @@ struct rd_framepack_params {
 	enum rd_framepack_filter filter; /* delta-zstd */
 	int quality;                     /* JPEG, 1..100 */
 	enum rd_framepack_subsamp subsamp;
+	int workers; /* zstd: 0 compresses on the caller's thread; N > 0 splits
+		      * big frames into jobs for N zstd worker threads
+		      * (ZSTD_c_nbWorkers; the output is still one zstd frame) */
 };
 /* zstd level 1, the delta filter that measured best (AVG; tests/bench),
  * JPEG quality 90 at 4:2:0 — encoding RD_FRAMEPACK_ZSTD. */
@@ -254,6 +257,8 @@ enum rd_status rd_framepack__zenc_create(struct rd_framepack__zenc **out,
 					 struct rd_error *err);
 void rd_framepack__zenc_destroy(struct rd_framepack__zenc *z);
 /* One-shot: n bytes of src as one zstd frame into dst (cap bytes). */
+/* The worker threads of the next frames (0: none). */
+void rd_framepack__zenc_workers(struct rd_framepack__zenc *z, int workers);
 enum rd_status rd_framepack__zenc_once(struct rd_framepack__zenc *z, int level,
 				       int literals, const void *src, size_t n,
 				       void *dst, size_t cap, size_t *len,

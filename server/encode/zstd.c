@@ -16,6 +16,7 @@
 
 struct rd_framepack__zenc {
 	ZSTD_CCtx *cctx;
+	int workers;
 };
 
 struct rd_framepack__zdec {
@@ -46,6 +47,11 @@ static enum rd_status zfail(struct rd_error *err, const char *what, size_t code)
 }
 
 size_t rd_framepack__zstd_bound(size_t n) { return ZSTD_compressBound(n); }
+
+void rd_framepack__zenc_workers(struct rd_framepack__zenc *z, int workers)
+{
+	z->workers = workers > 0 ? (workers < 16 ? workers : 16) : 0;
+}
 
 enum rd_status rd_framepack__zenc_create(struct rd_framepack__zenc **out, struct rd_error *err)
 {
@@ -87,6 +93,10 @@ static enum rd_status zenc_setup(struct rd_framepack__zenc *z, int level, int li
 	 * the header); no checksum, as by default: TCP already has one */
 	if (!ZSTD_isError(r))
 		r = ZSTD_CCtx_setParameter(z->cctx, ZSTD_c_contentSizeFlag, 1);
+	/* Debian's libzstd is built with ZSTD_MULTITHREAD: a frame over a
+	 * job's size (a few window sizes) is compressed by the workers */
+	if (!ZSTD_isError(r) && z->workers > 0)
+		r = ZSTD_CCtx_setParameter(z->cctx, ZSTD_c_nbWorkers, z->workers);
 	return ZSTD_isError(r) ? zfail(err, "parameters", r) : RD_OK;
 }
 

@@ -86,11 +86,14 @@ struct bcase {
 	enum rd_framepack_filter filter;
 	int quality;
 	enum rd_framepack_subsamp subsamp;
+	int workers;
 };
 
-#define Z(f, lv, lit, label) {f, label, RD_FRAMEPACK_ZSTD, lv, lit, 0, 0, 0}
-#define D(f, flt, lv, lit, label) {f, label, RD_FRAMEPACK_DELTA_ZSTD, lv, lit, flt, 0, 0}
-#define J(q, ss, label) {1, label, RD_FRAMEPACK_JPEG, 0, 0, 0, q, ss}
+#define ZW(f, lv, w, label) {f, label, RD_FRAMEPACK_ZSTD, lv, 0, 0, 0, 0, w}
+#define DW(f, flt, lv, w, label) {f, label, RD_FRAMEPACK_DELTA_ZSTD, lv, 0, flt, 0, 0, w}
+#define Z(f, lv, lit, label) {f, label, RD_FRAMEPACK_ZSTD, lv, lit, 0, 0, 0, 0}
+#define D(f, flt, lv, lit, label) {f, label, RD_FRAMEPACK_DELTA_ZSTD, lv, lit, flt, 0, 0, 0}
+#define J(q, ss, label) {1, label, RD_FRAMEPACK_JPEG, 0, 0, 0, q, ss, 0}
 
 static const struct bcase cases[] = {
 	Z(1, -3, 0, "zstd -3"),
@@ -98,6 +101,7 @@ static const struct bcase cases[] = {
 	Z(1, -1, 1, "zstd -1, literals coded"),
 	Z(1, 1, 0, "zstd 1 (default)"),
 	Z(1, 3, 0, "zstd 3"),
+	ZW(1, 1, 2, "zstd 1, 2 workers"),
 	D(1, RD_FRAMEPACK_FILTER_NONE, 1, 0, "planes + zstd 1"),
 	D(1, RD_FRAMEPACK_FILTER_SUB, 1, 0, "sub + planes + zstd 1"),
 	D(1, RD_FRAMEPACK_FILTER_UP, 1, 0, "up + planes + zstd 1"),
@@ -105,6 +109,7 @@ static const struct bcase cases[] = {
 	D(1, RD_FRAMEPACK_FILTER_PAETH, 1, 0, "paeth + planes + zstd 1"),
 	D(1, RD_FRAMEPACK_FILTER_AVG, -1, 1, "avg + planes + zstd -1, literals coded"),
 	D(1, RD_FRAMEPACK_FILTER_AVG, 3, 0, "avg + planes + zstd 3"),
+	DW(1, RD_FRAMEPACK_FILTER_AVG, 1, 2, "avg + planes + zstd 1, 2 workers"),
 	J(75, RD_FRAMEPACK_SUBSAMP_420, "JPEG q75 4:2:0"),
 	J(75, RD_FRAMEPACK_SUBSAMP_444, "JPEG q75 4:4:4"),
 	J(90, RD_FRAMEPACK_SUBSAMP_420, "JPEG q90 4:2:0"),
@@ -139,7 +144,7 @@ static size_t find_case(int fmt, enum rd_framepack_encoding enc, int level, int 
 	for (size_t c = 0; c < NCASES; c++)
 		if (cases[c].fmt == fmt && cases[c].enc == enc &&
 		    (enc == RD_FRAMEPACK_JPEG ? cases[c].quality == k && cases[c].subsamp == 0
-					      : cases[c].level == level && !cases[c].literals &&
+					      : cases[c].level == level && !cases[c].literals && !cases[c].workers &&
 							(enc == RD_FRAMEPACK_ZSTD || (int)cases[c].filter == k)))
 			return c;
 	return 0;
@@ -237,6 +242,7 @@ int main(int argc, char **argv)
 				p.filter = bc->filter;
 				p.quality = bc->quality;
 				p.subsamp = bc->subsamp;
+				p.workers = bc->workers;
 				memset(&h, 0, sizeof(h));
 				h.width = (uint32_t)f->w;
 				h.height = (uint32_t)f->h;
@@ -277,12 +283,12 @@ int main(int argc, char **argv)
 						bc->label);
 					return 1;
 				}
-				int is_default =
-					(bc->enc == RD_FRAMEPACK_ZSTD && bc->level == 1) ||
+				int is_default = !bc->workers &&
+					((bc->enc == RD_FRAMEPACK_ZSTD && bc->level == 1) ||
 					(bc->enc == RD_FRAMEPACK_DELTA_ZSTD && bc->level == 1 &&
 					 bc->filter == RD_FRAMEPACK_FILTER_AVG) ||
 					(bc->enc == RD_FRAMEPACK_JPEG && bc->quality == 90 &&
-					 bc->subsamp == RD_FRAMEPACK_SUBSAMP_420);
+					 bc->subsamp == RD_FRAMEPACK_SUBSAMP_420));
 				struct result *res = &results[si][pi][c];
 				res->bytes = h.payload_bytes;
 				res->enc_ms = enc_best * 1e3;

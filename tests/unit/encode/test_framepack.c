@@ -535,6 +535,40 @@ static void zstd_and_delta_round_trips(void)
 	rd_framepack_dec_destroy(dec);
 }
 
+/* zstd with worker threads: a frame bigger than a few jobs (8 MB) is
+ * still one zstd frame that decodes exactly, for zstd and delta-zstd (a
+ * libzstd without threads refuses the parameter, and the pack fails), and
+ * the encoder goes back to one thread after. */
+static void zstd_workers_round_trip(void)
+{
+	enum { W = 1920, H = 1080 };
+	struct rd_framepack_enc *enc = NULL;
+	struct rd_framepack_dec *dec = NULL;
+	struct rd_error err = {0};
+	struct rd_framepack_params p;
+	unsigned char *px = malloc((size_t)W * H * 4), *back = malloc((size_t)W * H * 4);
+	size_t one, two;
+
+	CHECK(rd_framepack_enc_create(&enc, &err) == RD_OK);
+	CHECK(rd_framepack_dec_create(&dec, &err) == RD_OK);
+	synth(RD_FRAMEPACK_RGBA8, W, H, 5, px, 4 * W);
+	rd_framepack_params_default(&p);
+	CHECK((one = round_trip(enc, dec, &p, RD_FRAMEPACK_RGBA8, W, H, px, 4 * W, back)) > 0);
+	p.workers = 2;
+	CHECK((two = round_trip(enc, dec, &p, RD_FRAMEPACK_RGBA8, W, H, px, 4 * W, back)) > 0);
+	printf("  1080p rgba8 zstd 1: %zu bytes on one thread, %zu with 2 workers\n", one, two);
+	p.encoding = RD_FRAMEPACK_DELTA_ZSTD;
+	CHECK(round_trip(enc, dec, &p, RD_FRAMEPACK_RGBA8, W, H, px, 4 * W, back) > 0);
+	/* back to one thread on the same encoder */
+	p.workers = 0;
+	p.encoding = RD_FRAMEPACK_ZSTD;
+	CHECK(round_trip(enc, dec, &p, RD_FRAMEPACK_RGBA8, W, H, px, 4 * W, back) == one);
+	rd_framepack_enc_destroy(enc);
+	rd_framepack_dec_destroy(dec);
+	free(px);
+	free(back);
+}
+
 /* Incompressible input: random bytes in every sample, alpha included, and
  * a frame wider than the filter's row block. The payload stays under the
  * bound. */
@@ -1070,6 +1104,7 @@ int main(int argc, char **argv)
 	RUN(header_field_offsets);
 	RUN(header_rejected);
 	RUN(zstd_and_delta_round_trips);
+	RUN(zstd_workers_round_trip);
 	RUN(noise_stays_within_bounds);
 	RUN(filters_pay_off);
 	RUN(rendered_frames);
