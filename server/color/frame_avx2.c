@@ -4,6 +4,7 @@
  * FMA contraction (a code may move by one where a value sits on a rounding
  * boundary). Compiled for AVX2 + FMA by target attributes and chosen at
  * run time. color/ */
+#include <cpuid.h>
 #include <immintrin.h>
 #include <math.h>
 
@@ -15,8 +16,9 @@ int rd_frame__have_avx2(void)
 	int h = __atomic_load_n(&have, __ATOMIC_RELAXED);
 	if (h < 0) {
 		__builtin_cpu_init();
+		unsigned a, b, c, d;
 		h = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
-		    __builtin_cpu_supports("f16c");
+		    __get_cpuid(1, &a, &b, &c, &d) && (c & bit_F16C);
 		__atomic_store_n(&have, h, __ATOMIC_RELAXED);
 	}
 	return h;
