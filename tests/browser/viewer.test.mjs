@@ -500,6 +500,8 @@ test('the WebGL2 shader decodes RGB10A2 PQ and RGBA16F scRGB textures as the JS 
 // ---------- HDR frames on the SDR surface, HDR10 metadata ----------
 test('HDR10 and scRGB frames are shown on the SDR canvas and the HDR10 panel shows MaxCLL', async () => {
   await openBox('controls-box'); await openBox('hdr10');
+  // every pixel sampled: below 1 spp the image brightens as its black pixels fill in
+  await until(async () => (await status()).spp.min >= 1, 'one sample in every pixel', 30000);
   const sdr = await canvasPixels();
   await page.selectOption('#display', 'hdr10-1000');
   await until(async () => (await status()).display === 'hdr10-1000', 'the status display hdr10-1000');
@@ -521,7 +523,9 @@ test('HDR10 and scRGB frames are shown on the SDR canvas and the HDR10 panel sho
   const g = await until(async () => { const f = (await rayd()).lastFrame; return f.format === 3 && f; }, 'an RGBA16F frame');
   assert.equal(g.transfer, 8);
   const sc = await canvasPixels();
-  assert.ok(sc.sum > 0.25 * sdr.sum && sc.sum < 4 * sdr.sum, 'the scRGB frame is visible');
+  // the same nits through the same white level (203 nit): hdr10 and scRGB look alike
+  const r2 = sc.sum / Math.max(1, a.sum);
+  assert.ok(r2 > 0.5 && r2 < 2, `the scRGB frame looks like the PQ one (${r2} of its sum)`);
   await page.selectOption('#display', 'sdr-srgb');
   await until(async () => (await rayd()).lastFrame.format === 1, 'back to RGBA8');
   assert.match(await page.textContent('#hdr-cll'), /not computed/);
