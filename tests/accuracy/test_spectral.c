@@ -386,6 +386,57 @@ static void refuses_what_it_cannot(void)
 	rd_scene_destroy(scene);
 }
 
+/* The image depends on neither the thread count nor how the samples are
+ * split between calls: 1 thread x 16 spp, 2 threads x (8 + 8) spp and,
+ * after a reset, 2 threads x 16 spp give the same bits. */
+static void deterministic(void)
+{
+	struct rd_scene *scene = grey_cornell("rec709", "0.6", "8.0");
+	struct rd_error err = {0};
+	struct rd_rtdevice *dev = NULL;
+	struct rd_accel *accel = NULL;
+	struct rd_pool *p1 = NULL, *p2 = NULL;
+	struct rd_spectral *a = NULL, *b = NULL;
+	struct rd_spectral_settings ss;
+	float ma[3 * 100], mb[3 * 100];
+	CHECK(scene != NULL);
+	if (!scene)
+		return;
+	rd_spectral_settings_default(&ss);
+	ss.width = ss.height = 10; /* not a multiple of the 16-pixel tile */
+	if (rd_rtdevice_create(&dev, 1, &err) || rd_accel_build(dev, scene, &accel, &err) ||
+	    rd_pool_create(&p1, 1, &err) || rd_pool_create(&p2, 2, &err) ||
+	    rd_spectral_create(&a, scene, accel, &ss, &err) ||
+	    rd_spectral_create(&b, scene, accel, &ss, &err)) {
+		printf("  setup: %s\n", err.msg);
+		CHECK(0);
+	} else {
+		rd_spectral_render(a, p1, 16);
+		rd_spectral_render(b, p2, 8);
+		rd_spectral_render(b, p2, 8);
+		rd_accum_mean(rd_spectral_accum(a), ma);
+		rd_accum_mean(rd_spectral_accum(b), mb);
+		CHECK(memcmp(ma, mb, sizeof(ma)) == 0);
+		CHECK(rd_spectral_spp(b) == 16);
+		rd_spectral_reset(b);
+		CHECK(rd_spectral_spp(b) == 0);
+		rd_spectral_render(b, p2, 16);
+		rd_accum_mean(rd_spectral_accum(b), mb);
+		CHECK(memcmp(ma, mb, sizeof(ma)) == 0);
+		double s = 0;
+		for (int i = 0; i < 300; i++)
+			s += ma[i];
+		CHECK(s > 0);
+	}
+	rd_spectral_destroy(a);
+	rd_spectral_destroy(b);
+	rd_pool_destroy(p1);
+	rd_pool_destroy(p2);
+	rd_accel_release(accel);
+	rd_rtdevice_destroy(dev);
+	rd_scene_destroy(scene);
+}
+
 int main(void)
 {
 	RUN(cmf_and_white);
@@ -397,5 +448,6 @@ int main(void)
 	RUN(emitter_colour_rec709);
 	RUN(emitter_colour_acescg_blue);
 	RUN(refuses_what_it_cannot);
+	RUN(deterministic);
 	TEST_MAIN_END();
 }
