@@ -29,6 +29,7 @@ static const char serve_usage[] =
 	"  --web-root DIR       the browser viewer's files, served at / (default clients/web)\n"
 	"  --threads N          render threads (default: one per core)\n"
 	"  --max-sessions N     sessions at once (default 8, at most 64)\n"
+	"  --max-triangles N    the largest scene a session may load (default 50000000)\n"
 	"  --server-token T     required (Authorization: Bearer T) to create sessions\n"
 	"  --state-dir DIR      reserved for checkpoints (a later release)\n"
 	"prints \"listening on http://ADDR:PORT/\" once ready; SIGINT/SIGTERM stop it\n";
@@ -86,6 +87,10 @@ int rd_serve_main(int argc, char **argv)
 			cfg.max_sessions = (int)strtol(v, &end, 10);
 			if (*end || cfg.max_sessions < 1 || cfg.max_sessions > 64)
 				return bad("--max-sessions: 1..64, not %s", v);
+		} else if (!strcmp(a, "--max-triangles")) {
+			cfg.max_triangles = (int)strtol(v, &end, 10);
+			if (*end || cfg.max_triangles < 1)
+				return bad("--max-triangles: a positive count, not %s", v);
 		} else if (!strcmp(a, "--server-token")) {
 			cfg.server_token = v;
 		} else if (!strcmp(a, "--state-dir")) {

@@ -47,6 +47,8 @@
 #define RD_INTERACT_SCALE (1.0 / 3) /* the interaction renderer's share of each side */
 #define RD_TICK_PARTS 8             /* a full-size tick's slices */
 #define ENCODE_TASKS 8              /* a frame's row slices on the pool */
+#define TICK_RING 256               /* tick times the status summarises */
+#define LOG_MAX 4096                /* edits a session record keeps */
 
 struct sub {
 	struct rd_ws_conn *conn;
@@ -149,6 +151,17 @@ struct session {
 	struct geo_swap *ready;
 	const struct rd_scene *scene_ro; /* for checks: names, kinds and counts never change */
 	uint64_t resets;
+	/* tick times (wall ms) of the last TICK_RING ticks, for the status */
+	float tick_ms[TICK_RING];
+	uint64_t nticks_timed;
+	/* what the session is, to make it again (GET .../record; the
+	 * checkpoint issue serialises this with the accumulation): the create
+	 * request as given and every edit applied since, in order, a run of
+	 * camera edits kept as one full camera edit */
+	char *spec;
+	char **log;
+	size_t nlog, caplog;
+	int log_truncated;
 	float *mean;
 	struct sub subs[MAX_SUBS];
 	int nsubs;
@@ -227,6 +240,10 @@ static void session_free(struct session *se)
 	rd_renderer_destroy(se->preview);
 	rd_free(se->pmean);
 	rd_free(se->smean);
+	rd_free(se->spec);
+	for (size_t i = 0; i < se->nlog; i++)
+		rd_free(se->log[i]);
+	rd_free(se->log);
 	rd_free(se->overlay);
 	if (se->ov_ready) {
 		rd_free(se->ov_ready->rgba);
@@ -1363,6 +1380,65 @@ static void record_history(struct session *se)
 	se->nhist++;
 }
 
+/* Appends an applied edit to the session record (se->mu). Internal
+ * edits are not client edits: a swap is logged as its object edit when it
+ * arrives (geometry_edit), an overlay upload as a note. */
+static void log_edit(struct session *se, const char *text)
+{
+	cJSON *j = cJSON_Parse(text);
+	const cJSON *ty = j ? cJSON_GetObjectItemCaseSensitive(j, "type") : NULL;
+	char *entry = NULL;
+	if (!cJSON_IsString(ty) || ty->valuestring[0] == '_') {
+		cJSON_Delete(j);
+		return;
+	}
+	if (!strcmp(ty->valuestring, "camera")) {
+		/* the whole camera after it, so a run of drags is one entry */
+		const struct rd_camera *c = &se->scene->camera;
+		char buf[512];
+		snprintf(buf, sizeof(buf),
+			 "{\"type\":\"camera\",\"origin\":[%.9g,%.9g,%.9g],\"target\":[%.9g,%.9g,%.9g],"
+			 "\"up\":[%.9g,%.9g,%.9g],\"vfov_deg\":%.9g}",
+			 c->origin.x, c->origin.y, c->origin.z, c->target.x, c->target.y, c->target.z,
+			 c->up.x, c->up.y, c->up.z, c->vfov_deg);
+		if (se->nlog && !strncmp(se->log[se->nlog - 1], "{\"type\":\"camera\"", 17)) {
+			rd_free(se->log[--se->nlog]);
+		}
+		entry = rd_malloc(strlen(buf) + 1);
+		if (entry)
+			strcpy(entry, buf);
+	} else {
+		cJSON_DeleteItemFromObjectCaseSensitive(j, "id"); /* the client's ref */
+		char *t = cJSON_PrintUnformatted(j);
+		if (t) {
+			entry = rd_malloc(strlen(t) + 1);
+			if (entry)
+				strcpy(entry, t);
+			free(t);
+		}
+	}
+	cJSON_Delete(j);
+	if (!entry)
+		return;
+	if (se->nlog >= LOG_MAX) {
+		se->log_truncated = 1;
+		rd_free(entry);
+		return;
+	}
+	if (se->nlog == se->caplog) {
+		size_t nc = se->caplog ? 2 * se->caplog : 16;
+		char **nl = rd_realloc(se->log, nc * sizeof(*nl));
+		if (!nl) {
+			rd_free(entry);
+			se->log_truncated = 1;
+			return;
+		}
+		se->log = nl;
+		se->caplog = nc;
+	}
+	se->log[se->nlog++] = entry;
+}
+
 static void tick_session(struct rd_service *s, struct session *se)
 {
 	char *edits[MAX_EDITS];
@@ -1378,7 +1454,8 @@ static void tick_session(struct rd_service *s, struct session *se)
 	 * once whatever the subscriber's rate (edit-to-frame latency) */
 	int edited = nedits > 0;
 	for (int i = 0; i < nedits; i++) {
-		apply_edit(s, se, edits[i], 0);
+		if (apply_edit(s, se, edits[i], 0) == 0)
+			log_edit(se, edits[i]);
 		se->edit_seq++;
 		rd_free(edits[i]);
 	}
@@ -1403,7 +1480,9 @@ static void tick_session(struct rd_service *s, struct session *se)
 			rd_renderer_tick(se->preview, s->pool, allow);
 		else
 			rd_renderer_tick_part(se->r, s->pool, allow, (int)(se->ticks % RD_TICK_PARTS), RD_TICK_PARTS);
-		se->render_s += rd_time_now() - t0;
+		double dt = rd_time_now() - t0;
+		se->render_s += dt;
+		se->tick_ms[se->nticks_timed++ % TICK_RING] = (float)(dt * 1e3);
 		se->ticks++;
 		s->ticks_total++;
 		/* the error estimate, for stop targets and the history: a pass
@@ -1487,6 +1566,12 @@ static void *sched_main(void *arg)
 
 /* --- HTTP handlers (net workers) --- */
 
+static int cmp_float(const void *a, const void *b)
+{
+	float x = *(const float *)a, y = *(const float *)b;
+	return (x > y) - (x < y);
+}
+
 static void status_json(struct rd_service *s, struct session *se, char *buf, size_t cap)
 {
 	/* the error may quote what a client sent: keep it a plain JSON string */
@@ -1547,11 +1632,26 @@ static void status_json(struct rd_service *s, struct session *se, char *buf, siz
 			"\"hdr10\":{\"primaries\":[[%g,%g],[%g,%g],[%g,%g]],\"white\":[%g,%g],"
 			"\"max_nits\":%g,\"min_nits\":%g,\"max_cll\":%.1f,\"max_fall\":%.1f},"
 			"\"overlay\":%s,\"overlay_nits\":%g,\"resolution_scale\":%g,"
-			"\"render_width\":%d,\"render_height\":%d,\"subscribers\":[",
+			"\"render_width\":%d,\"render_height\":%d,",
 			m.mastering.rx, m.mastering.ry, m.mastering.gx, m.mastering.gy, m.mastering.bx,
 			m.mastering.by, m.mastering.wx, m.mastering.wy, m.max_lum, m.min_lum, se->last_cll,
 			se->last_fall, se->overlay ? "true" : "false", se->overlay_nits, se->res_scale,
 			ra->width, ra->height);
+	/* tick times of the last TICK_RING ticks and what the kernels simulate */
+	float tk[TICK_RING];
+	size_t nt = se->nticks_timed < TICK_RING ? (size_t)se->nticks_timed : TICK_RING;
+	memcpy(tk, se->tick_ms, nt * sizeof(float));
+	qsort(tk, nt, sizeof(float), cmp_float);
+	struct rd_scene_features f;
+	char feat[1024];
+	rd_scene_features(se->scene, &f);
+	rd_scene_features_json(&f, feat, sizeof(feat));
+	if (k < cap)
+		k += (size_t)snprintf(buf + k, cap - k,
+				      "\"tick_ms\":{\"n\":%zu,\"p50\":%.3f,\"p95\":%.3f,\"max\":%.3f},"
+				      "\"features\":%s,\"subscribers\":[",
+				      nt, nt ? tk[nt / 2] : 0.0, nt ? tk[(nt * 95) / 100 < nt ? (nt * 95) / 100 : nt - 1] : 0.0,
+				      nt ? tk[nt - 1] : 0.0, feat);
 	for (int i = 0; i < se->nsubs && k < cap; i++) {
 		struct rd_ws_conn_stats st;
 		rd_ws_conn_stats(se->subs[i].conn, &st);
@@ -1612,6 +1712,11 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 				      err.msg);
 		goto fail;
 	}
+	if (se->scene->ntriangles > (size_t)s->cfg.max_triangles) {
+		rd_http_respond_error(res, 400, "too_large", "the scene has %zu triangles, over the cap "
+				      "of %d (--max-triangles)", se->scene->ntriangles, s->cfg.max_triangles);
+		goto fail;
+	}
 	rd_render_settings_default(&se->set);
 	se->set.width = se->scene->width ? se->scene->width : 640;
 	se->set.height = se->scene->height ? se->scene->height : 360;
@@ -1642,6 +1747,11 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 	    remake_renderers(se, &se->set, 1.0, &err)) {
 		rd_http_respond_error(res, 503, "internal", "%s", se->mean ? err.msg : "out of memory");
 		goto fail;
+	}
+	se->spec = rd_malloc(req->body_len + 3);
+	if (se->spec) {
+		memcpy(se->spec, req->body_len ? req->body : "{}", req->body_len ? req->body_len : 2);
+		se->spec[req->body_len ? req->body_len : 2] = '\0';
 	}
 	se->cam_snap = se->scene->camera;
 	se->cam_w = se->set.width;
@@ -1694,6 +1804,31 @@ static void delete_session(struct rd_service *s, struct session *se, struct rd_h
 		se->refs--; /* the table's */
 	pthread_mutex_unlock(&s->mu);
 	rd_http_respond_json(res, 200, "{\"deleted\":true}");
+}
+
+/* GET .../record: {"create": the create request as given, "edits": [the
+ * edits applied, in order], "truncated": bool, "seed", "edit_seq"} —
+ * enough to make the session again (POST the create, then the edits). */
+static void session_record(struct session *se, struct rd_http_response *res)
+{
+	lock_for_handler(se);
+	size_t cap = 256 + (se->spec ? strlen(se->spec) : 2);
+	for (size_t i = 0; i < se->nlog; i++)
+		cap += strlen(se->log[i]) + 1;
+	char *out = rd_malloc(cap);
+	if (!out) {
+		pthread_mutex_unlock(&se->mu);
+		rd_http_respond_error(res, 503, "out_of_memory", "out of memory");
+		return;
+	}
+	size_t k = (size_t)snprintf(out, cap, "{\"create\":%s,\"edits\":[", se->spec ? se->spec : "{}");
+	for (size_t i = 0; i < se->nlog; i++)
+		k += (size_t)snprintf(out + k, cap - k, "%s%s", i ? "," : "", se->log[i]);
+	snprintf(out + k, cap - k, "],\"truncated\":%s,\"seed\":%u,\"edit_seq\":%llu}",
+		 se->log_truncated ? "true" : "false", se->set.seed, (unsigned long long)se->edit_seq);
+	pthread_mutex_unlock(&se->mu);
+	rd_http_respond_json(res, 200, out);
+	rd_free(out);
 }
 
 /* Answers with the file at path (then removed), or the error of the
@@ -1998,8 +2133,13 @@ static uint64_t geometry_edit(struct rd_service *s, struct session *se, const ch
 	se->ready = g;
 	pthread_mutex_unlock(&se->emu);
 	seq = queue_edit(se, "{\"type\":\"_swap\"}");
-	if (!seq)
+	if (!seq) {
 		*why = "too_many_edits";
+	} else {
+		lock_for_handler(se);
+		log_edit(se, text);
+		pthread_mutex_unlock(&se->mu);
+	}
 out:
 	pthread_mutex_unlock(&se->geo_mu);
 	cJSON_Delete(j);
@@ -2119,7 +2259,7 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 	if (!se)
 		return;
 	if (!rest[0] && !strcmp(req->method, "GET")) {
-		char out[8192];
+		char out[12288];
 		lock_for_handler(se);
 		status_json(s, se, out, sizeof(out));
 		pthread_mutex_unlock(&se->mu);
@@ -2158,6 +2298,8 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 	} else if (!strcmp(rest, "overlay") &&
 		   (!strcmp(req->method, "PUT") || !strcmp(req->method, "DELETE"))) {
 		overlay_upload(se, req, res);
+	} else if (!strcmp(rest, "record") && !strcmp(req->method, "GET")) {
+		session_record(se, res);
 	} else if (!strcmp(rest, "frame.exr") && !strcmp(req->method, "GET")) {
 		frame_exr(se, res);
 	} else if (!strcmp(rest, "frame.png") && !strcmp(req->method, "GET")) {
@@ -2310,6 +2452,15 @@ static int ws_open(void *ctx, const struct rd_http_request *req, struct rd_http_
 	struct session *se = session_get(s, id, req->token, res);
 	if (!se)
 		return -1;
+	lock_for_handler(se);
+	int full = se->nsubs >= s->cfg.max_subscribers;
+	pthread_mutex_unlock(&se->mu);
+	if (full) {
+		session_put(s, se);
+		rd_http_respond_error(res, 503, "too_many_subscribers", "%d subscribers at most a session",
+				      s->cfg.max_subscribers);
+		return -1;
+	}
 	struct stream_user *u = rd_calloc(1, sizeof(*u));
 	if (!u) {
 		session_put(s, se);
@@ -2427,8 +2578,8 @@ static void ws_ready(void *ctx, void *conn_user, struct rd_ws_conn *c)
 	struct rd_framepack_enc *enc = NULL;
 	struct rd_error err;
 	(void)s;
-	unsigned char *pix = rd_malloc((size_t)se->set.width * (size_t)se->set.height * 8);
 	lock_for_handler(se);
+	unsigned char *pix = rd_malloc((size_t)se->set.width * (size_t)se->set.height * 8);
 	if (!pix || se->nsubs >= s->cfg.max_subscribers || rd_framepack_enc_create(&enc, &err)) {
 		pthread_mutex_unlock(&se->mu);
 		rd_free(pix);
@@ -2471,6 +2622,8 @@ enum rd_status rd_service_create(struct rd_service **out, const struct rd_servic
 		s->cfg.max_sessions = cfg->max_sessions > MAX_SESSIONS ? MAX_SESSIONS : 8;
 	if (s->cfg.max_subscribers <= 0 || s->cfg.max_subscribers > MAX_SUBS)
 		s->cfg.max_subscribers = 8;
+	if (s->cfg.max_triangles <= 0)
+		s->cfg.max_triangles = 50000000;
 	if (s->cfg.max_pixels <= 0)
 		s->cfg.max_pixels = 3840 * 2160;
 	if (cfg->web_root && !realpath(cfg->web_root, s->web_root))

@@ -19,6 +19,7 @@ struct rd_service_config {
 	int max_sessions;         /* default 8 */
 	int max_subscribers;      /* per session, default 8 */
 	int max_pixels;           /* per session, default 3840 x 2160 */
+	int max_triangles;        /* per scene, default 50 million */
 };
 
 struct rd_service;

@@ -249,6 +249,55 @@ st, e, _ = edit(gid, gtok, {"type": "object", "id": "ceiling_light", "scale": -1
 check("object_scale_negative", st == 400 and e["code"] == "bad_edit", e)
 http("DELETE", "/api/v1/sessions/" + gid, token=gtok)
 
+# --- the status summarises tick times and the features simulated
+d = status(sid, tok)
+check("status_tick_stats", d["tick_ms"]["n"] > 0 and 0 < d["tick_ms"]["p50"] <= d["tick_ms"]["p95"] <= d["tick_ms"]["max"],
+      d.get("tick_ms"))
+check("status_features", isinstance(d.get("features"), dict) and len(d["features"]) > 3, d.get("features"))
+
+# --- the session record: the create request and the edits applied; made
+# again from it, a session has the same camera, lights and settings
+st, rec, _ = http("GET", "/api/v1/sessions/%s/record" % sid, token=tok)
+types = [e["type"] for e in rec.get("edits", [])]
+check("record_lists_edits", st == 200 and rec["create"]["scene"] == "builtin:cornell" and "light" in types
+      and "resolution_scale" in types and rec["truncated"] is False, (st, types))
+st, s2, _ = http("POST", "/api/v1/sessions", rec["create"])
+for e in rec["edits"]:
+    st, a2, _ = edit(s2["id"], s2["token"], e)
+wait_seq(s2["id"], s2["token"], a2["edit_seq"])
+d1, d2 = status(sid, tok), status(s2["id"], s2["token"])
+l1 = http("GET", "/api/v1/sessions/%s/scene" % sid, token=tok)[1]
+l2 = http("GET", "/api/v1/sessions/%s/scene" % s2["id"], token=s2["token"])[1]
+same = [k for k in ("exposure_stops", "regen", "display", "y_max", "blue_fix", "resolution_scale", "max_bounces")
+        if d1[k] != d2[k]]
+check("record_replays", not same and l1["lights"][0]["intensity"] == l2["lights"][0]["intensity"]
+      and l1["lights"][0]["color"] == l2["lights"][0]["color"] and l1["cameras"] == l2["cameras"], same)
+http("DELETE", "/api/v1/sessions/" + s2["id"], token=s2["token"])
+
+
+# --- subscriber cap: the ninth stream of a session is refused at the
+# upgrade with 503 too_many_subscribers (the default cap is 8)
+async def sub_cap():
+    conns, refused = [], None
+    try:
+        for _ in range(8):
+            conns.append(await websockets.connect(wsurl + "&fps=1", max_size=None))
+        for _ in range(50):
+            if status(sid, tok)["subscribers"].__len__() >= 8:
+                break
+            await asyncio.sleep(0.05)
+        try:
+            c = await websockets.connect(wsurl + "&fps=1", max_size=None)
+            await c.close()
+        except Exception as ex:  # InvalidStatus / InvalidStatusCode by version
+            refused = str(ex)
+    finally:
+        for c in conns:
+            await c.close()
+    return refused
+refused = asyncio.run(sub_cap())
+check("too_many_subscribers", refused is not None and "503" in refused, refused)
+
 http("DELETE", "/api/v1/sessions/" + sid, token=tok)
 st, body, _ = http("GET", "/healthz")
 check("still_serving", st == 200)

@@ -22,9 +22,24 @@ timeout 200 /usr/bin/python3 tests/service/display_test.py "$url" | tee "$T/py2"
 if command -v node >/dev/null && [ -f /usr/share/nodejs/ws/index.js ]; then
 	timeout 60 node tests/service/node_client.js "$url" | tee "$T/node" || rc=1
 fi
+# the scene-size cap: a daemon of --max-triangles 100 refuses the
+# 1280-triangle furnace with too_large and keeps serving the Cornell box
+"$BUILD/rayd" serve --port 0 --bind 127.0.0.1 --threads 1 --max-triangles 100 >"$T/out2" 2>"$T/err2" &
+pid2=$!
+i=0
+while ! grep -q "listening on" "$T/out2" && [ $i -lt 100 ]; do sleep 0.1; i=$((i + 1)); done
+url2=$(sed -n 's/^listening on \(http:[^ ]*\)\/$/\1/p' "$T/out2")
+big=$(curl -s -X POST -d '{"scene":"builtin:furnace","width":8,"height":8}' "$url2/api/v1/sessions")
+small=$(curl -s -o /dev/null -w '%{http_code}' -X POST -d '{"scene":"builtin:cornell","width":8,"height":8}' "$url2/api/v1/sessions")
+kill $pid2 2>/dev/null; wait $pid2 2>/dev/null
+if echo "$big" | grep -q '"code":"too_large"' && [ "$small" = 201 ]; then
+	echo "ok scene_triangle_cap"; echo "1 passed, 0 failed" >"$T/cap"
+else
+	echo "FAIL scene_triangle_cap: $big / $small"; echo "0 passed, 1 failed" >"$T/cap"
+fi
 # one summary line for tests/run.sh: the sum of both clients' checks
 p=0; f=0
-for l in $(cat "$T/py" "$T/py2" "$T/node" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
+for l in $(cat "$T/py" "$T/py2" "$T/node" "$T/cap" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
 	p=$((p + ${l%%:*})); f=$((f + ${l##*:}))
 done
 grep -q ' passed, ' "$T/py" || f=$((f + 1)) # the Python client died before its summary
