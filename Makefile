@@ -102,6 +102,14 @@ bench: deps
 	@$(MAKE) --no-print-directory all $(BENCH_BIN)
 	@BUILD=$(BUILD) sh tests/bench/run.sh
 
+# make accuracy: error against time for each setting, the error estimate
+# against the truth, adaptive sampling -> tests/bench/ACCURACY.md and
+# tests/bench/accuracy/*.png (about 10 minutes on 2 cores)
+.PHONY: accuracy
+accuracy: deps
+	@$(MAKE) --no-print-directory all $(BUILD)/tests/accuracy/accuracy_report
+	$(BUILD)/tests/accuracy/accuracy_report --out tests/bench/ACCURACY.md --plots tests/bench/accuracy
+
 asan:
 	@$(MAKE) --no-print-directory test BUILD=build/asan SAN=address OPT="-O1 -g"
 

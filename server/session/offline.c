@@ -422,7 +422,7 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 			double mean;
 			rd_accum_spp(rd_renderer_accum(r), &lo, &mean);
 			est = rd_accum_relmse_estimate(rd_renderer_accum(r));
-			reached = (mean >= 4 && est > 0 && est <= o->target_error) ||
+			reached = (mean >= 16 && est > 0 && est <= o->target_error) ||
 				  (set.target_error > 0 && rd_renderer_converged(r));
 		}
 		nticks++;

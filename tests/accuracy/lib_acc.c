@@ -6,6 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "color/upscale.h"
+#include "core/image.h"
 #include "core/pool.h"
 #include "core/time.h"
 
@@ -61,36 +63,57 @@ double ra_mean_ratio(const float *x, const float *ref, size_t n)
 	return b > 0 ? a / b - 1 : 0;
 }
 
-static void add_point(const struct rd_renderer *r, double cpu, const float *ref,
-		      struct ra_point *pts, int *np, int cap)
+double ra_truth(const struct rd_renderer *r, const struct ra_opts *o)
+{
+	const struct rd_accum *a = rd_renderer_accum(r);
+	float *m = ra_mean(r), *big = NULL;
+	double t = 0;
+	if (!m || !o->ref)
+		goto out;
+	if (a->width != o->ref_w || a->height != o->ref_h) {
+		struct rd_error err;
+		big = malloc(3 * (size_t)o->ref_w * (size_t)o->ref_h * sizeof(float));
+		struct rd_image_view vi = {a->width, a->height, 3 * sizeof(float) * (size_t)a->width,
+					   RD_PIXEL_RGB32F, m};
+		struct rd_image_view vo = {o->ref_w, o->ref_h, 3 * sizeof(float) * (size_t)o->ref_w,
+					   RD_PIXEL_RGB32F, big};
+		if (!big || rd_upscale_rows(&vi, &vo, 0, o->ref_h, &err))
+			goto out;
+		free(m);
+		m = big;
+		big = NULL;
+	}
+	t = ra_relmse(m, o->ref, 3 * (size_t)o->ref_w * (size_t)o->ref_h);
+out:
+	free(m);
+	free(big);
+	return t;
+}
+
+static void add_point(const struct rd_renderer *r, double cpu, struct ra_opts *o)
 {
 	const struct rd_accum *a = rd_renderer_accum(r);
 	uint32_t lo;
 	double mean;
-	if (!pts || *np >= cap)
+	if (!o->pts || o->npts >= o->cap)
 		return;
 	rd_accum_spp(a, &lo, &mean);
-	struct ra_point *p = &pts[(*np)++];
+	struct ra_point *p = &o->pts[o->npts++];
 	p->cpu_s = cpu;
 	p->spp = mean;
 	p->estimate = rd_accum_relmse_estimate(a);
-	p->truth = 0;
-	if (ref) {
-		float *m = ra_mean(r);
-		if (m)
-			p->truth = ra_relmse(m, ref, 3 * (size_t)a->width * (size_t)a->height);
-		free(m);
-	}
+	p->truth = o->ref ? ra_truth(r, o) : 0;
 }
 
-struct rd_renderer *ra_render(struct ra_scene *s, const struct rd_render_settings *set, int spp,
-			      const float *ref, struct ra_point *pts, int *npts)
+struct rd_renderer *ra_render(struct ra_scene *s, const struct rd_render_settings *set,
+			      struct ra_opts *o)
 {
 	struct rd_error err = {0};
 	struct rd_renderer *r = NULL;
-	int cap = npts ? *npts : 0, np = 0;
 	double next = 1, cpu = 0;
+	int reached = 0;
 
+	o->npts = 0;
 	if (rd_renderer_create(&r, s->scene, s->accel, set, &err)) {
 		printf("  renderer: %s\n", err.msg);
 		return NULL;
@@ -98,28 +121,40 @@ struct rd_renderer *ra_render(struct ra_scene *s, const struct rd_render_setting
 	uint64_t npix = (uint64_t)set->width * (uint64_t)set->height;
 	for (;;) {
 		int allow = set->regen == RD_REGEN_SYNC
-				    ? rd_renderer_passes(r) < (uint64_t)spp
-				    : rd_renderer_started(r) < (uint64_t)spp * npix;
+				    ? rd_renderer_passes(r) < (uint64_t)o->spp
+				    : rd_renderer_started(r) < (uint64_t)o->spp * npix;
 		if (set->target_error > 0 && rd_renderer_converged(r))
+			reached = 1;
+		/* the stop rule of rayd render and the service, an estimate at
+		 * or below the target, from 16 samples a pixel on (at 4, rare
+		 * bright paths that neither half has found yet can leave the
+		 * estimate 100x low) */
+		if (o->stop_error > 0 && !reached) {
+			const struct rd_accum *a = rd_renderer_accum(r);
+			uint32_t lo;
+			double mean, e = rd_accum_relmse_estimate(a);
+			rd_accum_spp(a, &lo, &mean);
+			reached = mean >= 16 && e > 0 && e <= o->stop_error;
+		}
+		if (reached)
 			allow = 0;
 		if (!allow && rd_renderer_alive(r) == 0)
 			break;
 		double c0 = rd_time_process_cpu();
 		rd_renderer_tick(r, s->pool, allow);
 		cpu += rd_time_process_cpu() - c0;
-		if (pts) {
+		if (o->pts) {
 			struct rd_render_counters c;
 			rd_renderer_counters(r, &c);
 			if ((double)c.paths >= next * (double)npix) {
-				add_point(r, cpu, ref, pts, &np, cap);
+				add_point(r, cpu, o);
 				while ((double)c.paths >= next * (double)npix)
 					next *= 2;
 			}
 		}
 	}
-	if (pts && (np == 0 || pts[np - 1].cpu_s < cpu))
-		add_point(r, cpu, ref, pts, &np, cap);
-	if (npts)
-		*npts = np;
+	if (o->pts && (o->npts == 0 || o->pts[o->npts - 1].cpu_s < cpu))
+		add_point(r, cpu, o);
+	o->cpu_s = cpu;
 	return r;
 }

@@ -31,14 +31,28 @@ struct ra_point {
 	double truth;     /* relMSE against the reference (0 without one) */
 };
 
-/* Renders with settings set until `spp` samples a pixel (sync: passes;
- * continuous: paths started; with adaptive sampling also until the
- * renderer says every tile is done). When pts is given, records a point
- * (against ref, a mean image of the same size, when given) each time the
- * mean spp reaches 1, 2, 4, ... and at the end; *npts (capacity on entry)
- * returns how many. Returns the renderer (the caller destroys it) or NULL. */
-struct rd_renderer *ra_render(struct ra_scene *s, const struct rd_render_settings *set, int spp,
-			      const float *ref, struct ra_point *pts, int *npts);
+/* What ra_render stops at and records. */
+struct ra_opts {
+	int spp;            /* samples a pixel (sync: passes; continuous: paths started) */
+	double stop_error;  /* also stop once the estimate is at most this (0: no) */
+	/* the reference mean image, ref_w x ref_h (3 floats a pixel; NULL: no
+	 * truth); a render of another size is upscaled bilinearly to it */
+	const float *ref;
+	int ref_w, ref_h;
+	struct ra_point *pts; /* a point each time the mean spp reaches 1, 2, 4, ... and at the end */
+	int cap;              /* of pts */
+	int npts;             /* out: points recorded */
+	double cpu_s;         /* out: CPU seconds of the ticks */
+};
+
+/* Renders with settings set until o->spp samples a pixel, or o->stop_error,
+ * or with adaptive sampling until every tile is done. Returns the renderer
+ * (the caller destroys it) or NULL. o may be NULL-free: spp only. */
+struct rd_renderer *ra_render(struct ra_scene *s, const struct rd_render_settings *set,
+			      struct ra_opts *o);
+
+/* The true relMSE of r's mean against o->ref (upscaled to its size). */
+double ra_truth(const struct rd_renderer *r, const struct ra_opts *o);
 
 /* The mean image of r (3 floats a pixel), malloc'd. */
 float *ra_mean(const struct rd_renderer *r);

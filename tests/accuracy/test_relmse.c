@@ -39,7 +39,7 @@ static void estimate_tracks_truth(const char *spec, enum rd_sampler_kind sk, int
 	settings(&set, size, sk);
 	set.seed = 99;
 	int refspp = 16 * spps[nspp - 1];
-	struct rd_renderer *rr = ra_render(&sc, &set, refspp, NULL, NULL, NULL);
+	struct rd_renderer *rr = ra_render(&sc, &set, &(struct ra_opts){.spp = refspp});
 	float *ref = rr ? ra_mean(rr) : NULL;
 	if (!ref) {
 		CHECK(0);
@@ -51,7 +51,7 @@ static void estimate_tracks_truth(const char *spec, enum rd_sampler_kind sk, int
 	size_t n = 3 * (size_t)size * (size_t)size;
 	for (int k = 0; k < nspp; k++) {
 		set.seed = (uint32_t)(7 + k);
-		struct rd_renderer *r = ra_render(&sc, &set, spps[k], NULL, NULL, NULL);
+		struct rd_renderer *r = ra_render(&sc, &set, &(struct ra_opts){.spp = spps[k]});
 		float *m = r ? ra_mean(r) : NULL;
 		if (!m) {
 			CHECK(0);
@@ -108,20 +108,24 @@ static void adaptive(void)
 	settings(&set, 32, RD_SAMPLER_SOBOL);
 	set.regen = RD_REGEN_CONTINUOUS;
 	set.seed = 99;
-	struct rd_renderer *rr = ra_render(&sc, &set, 4096, NULL, NULL, NULL);
+	struct rd_renderer *rr = ra_render(&sc, &set, &(struct ra_opts){.spp = 4096});
 	float *ref = rr ? ra_mean(rr) : NULL;
 	size_t n = 3 * 32 * 32;
 	double ref_err = rr ? rd_accum_relmse_estimate(rd_renderer_accum(rr)) : 0;
 
-	/* uniform: the samples a pixel at which the estimate reaches the
-	 * target, found by doubling then a last step by the 1/N law */
+	/* both stop once the estimate reaches the target (the rule of rayd
+	 * render and the service) */
 	set.seed = 5;
-	struct rd_renderer *ru = ra_render(&sc, &set, 64, NULL, NULL, NULL);
-	double eu = ru ? rd_accum_relmse_estimate(rd_renderer_accum(ru)) : 0;
-	double uniform_spp = 64 * eu / target;
+	struct rd_renderer *ru = ra_render(&sc, &set, &(struct ra_opts){.spp = 100000, .stop_error = target});
+	double uniform_spp = 0;
+	if (ru) {
+		struct rd_render_counters c;
+		rd_renderer_counters(ru, &c);
+		uniform_spp = (double)c.paths / (32.0 * 32.0);
+	}
 
 	set.target_error = target;
-	struct rd_renderer *ra = ra_render(&sc, &set, 100000, NULL, NULL, NULL);
+	struct rd_renderer *ra = ra_render(&sc, &set, &(struct ra_opts){.spp = 100000, .stop_error = target});
 	float *ma = ra ? ra_mean(ra) : NULL;
 	if (!ref || !ma || !ru) {
 		CHECK(0);
@@ -143,7 +147,7 @@ static void adaptive(void)
 	/* the same seed on one thread */
 	struct ra_scene sc1;
 	if (ra && !ra_open(&sc1, SHARED_SCENE, 1)) {
-		struct rd_renderer *r1 = ra_render(&sc1, &set, 100000, NULL, NULL, NULL);
+		struct rd_renderer *r1 = ra_render(&sc1, &set, &(struct ra_opts){.spp = 100000, .stop_error = target});
 		const struct rd_accum *a = rd_renderer_accum(ra), *b = r1 ? rd_renderer_accum(r1) : NULL;
 		CHECK(b && !memcmp(a->sum, b->sum, n * sizeof(double)) &&
 		      !memcmp(a->count, b->count, 32 * 32 * sizeof(uint32_t)));
