@@ -128,6 +128,7 @@ struct session {
 	int paused, target_spp;
 	int weight; /* ticks a scheduler visit (1..16): weighted round-robin */
 	double target_error;   /* relMSE estimate to stop at (0: none) */
+	int adaptive;          /* with target_error: adaptive sampling (set.target_error) */
 	double target_seconds; /* render seconds to stop at (0: none) */
 	double last_error;     /* the estimate after the last tick */
 	/* error-vs-time history for the viewer's plot: (render seconds, relMSE)
@@ -929,11 +930,13 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		const cJSON *sp = cJSON_GetObjectItemCaseSensitive(j, "spp");
 		const cJSON *er = cJSON_GetObjectItemCaseSensitive(j, "error");
 		const cJSON *se_ = cJSON_GetObjectItemCaseSensitive(j, "seconds");
-		if ((sp && (!cJSON_IsNumber(sp) || sp->valuedouble < 0 || sp->valuedouble > 1e7)) ||
+		const cJSON *ad = cJSON_GetObjectItemCaseSensitive(j, "adaptive");
+		if ((ad && !cJSON_IsBool(ad)) ||
+		    (sp && (!cJSON_IsNumber(sp) || sp->valuedouble < 0 || sp->valuedouble > 1e7)) ||
 		    (er && (!cJSON_IsNumber(er) || !(er->valuedouble >= 0 && er->valuedouble < 1e6))) ||
 		    (se_ && (!cJSON_IsNumber(se_) || !(se_->valuedouble >= 0 && se_->valuedouble < 1e7)))) {
 			snprintf(se->error, sizeof(se->error), "bad_edit: spp 0..1e7, error >= 0, seconds "
-				 ">= 0 (0: no target)");
+				 ">= 0 (0: no target), adaptive true or false");
 			goto out;
 		}
 		if (dry)
@@ -944,6 +947,16 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 			se->target_error = er->valuedouble;
 		if (se_)
 			se->target_seconds = se_->valuedouble;
+		if (ad)
+			se->adaptive = cJSON_IsTrue(ad);
+		/* adaptive sampling: tiles below their share of the error target
+		 * take no new paths (the renderer's setting, kept by remade
+		 * renderers) */
+		double te = se->adaptive ? se->target_error : 0;
+		if (te != se->set.target_error) {
+			se->set.target_error = te;
+			rd_renderer_set_target_error(se->r, te);
+		}
 	} else if (strcmp(type->valuestring, "resize") == 0) {
 		const cJSON *wv = cJSON_GetObjectItemCaseSensitive(j, "width");
 		const cJSON *hv = cJSON_GetObjectItemCaseSensitive(j, "height");
@@ -1359,6 +1372,8 @@ static int session_done(struct session *se)
 		return 1;
 	if (se->target_seconds > 0 && se->render_s >= se->target_seconds)
 		return 1;
+	if (se->set.target_error > 0 && rd_renderer_converged(se->r))
+		return 1; /* every adaptive tile met its share */
 	return se->target_error > 0 && spp_min >= 4 && se->last_error > 0 &&
 	       se->last_error <= se->target_error;
 }
@@ -1632,11 +1647,13 @@ static void status_json(struct rd_service *s, struct session *se, char *buf, siz
 			"\"hdr10\":{\"primaries\":[[%g,%g],[%g,%g],[%g,%g]],\"white\":[%g,%g],"
 			"\"max_nits\":%g,\"min_nits\":%g,\"max_cll\":%.1f,\"max_fall\":%.1f},"
 			"\"overlay\":%s,\"overlay_nits\":%g,\"resolution_scale\":%g,"
-			"\"render_width\":%d,\"render_height\":%d,",
+			"\"render_width\":%d,\"render_height\":%d,\"adaptive\":%s,"
+			"\"active_fraction\":%.4f,",
 			m.mastering.rx, m.mastering.ry, m.mastering.gx, m.mastering.gy, m.mastering.bx,
 			m.mastering.by, m.mastering.wx, m.mastering.wy, m.max_lum, m.min_lum, se->last_cll,
 			se->last_fall, se->overlay ? "true" : "false", se->overlay_nits, se->res_scale,
-			ra->width, ra->height);
+			ra->width, ra->height, se->adaptive ? "true" : "false",
+			rd_renderer_active_fraction(se->r));
 	/* tick times of the last TICK_RING ticks and what the kernels simulate */
 	float tk[TICK_RING];
 	size_t nt = se->nticks_timed < TICK_RING ? (size_t)se->nticks_timed : TICK_RING;
@@ -1759,6 +1776,7 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 	se->weight = 1;
 	se->overlay_nits = 200;
 	se->mdcv_min = -1;
+	se->adaptive = 1;
 	const cJSON *wt = cJSON_GetObjectItemCaseSensitive(j, "weight");
 	if (wt && (!cJSON_IsNumber(wt) || wt->valuedouble < 1 || wt->valuedouble > 16 ||
 		   wt->valuedouble != floor(wt->valuedouble))) {

@@ -249,6 +249,30 @@ st, e, _ = edit(gid, gtok, {"type": "object", "id": "ceiling_light", "scale": -1
 check("object_scale_negative", st == 400 and e["code"] == "bad_edit", e)
 http("DELETE", "/api/v1/sessions/" + gid, token=gtok)
 
+# --- adaptive sampling toward an error target: the same relMSE target
+# with and without it; the adaptive session stops tiles at their share of
+# the target, so it reaches it with fewer samples a pixel on average
+def to_target(adaptive):
+    st, a, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 48, "height": 32})
+    st, e, _ = edit(a["id"], a["token"], {"type": "target", "error": 0.004, "adaptive": adaptive})
+    d = wait_seq(a["id"], a["token"], e["edit_seq"])
+    fr = 1.0
+    for _ in range(600):
+        d = status(a["id"], a["token"])
+        fr = min(fr, d["active_fraction"])
+        if d["done"]:
+            break
+        time.sleep(0.05)
+    http("DELETE", "/api/v1/sessions/" + a["id"], token=a["token"])
+    return d, fr
+da, fa = to_target(True)
+dn, fn = to_target(False)
+check("adaptive_fewer_samples", da["done"] and dn["done"] and da["adaptive"] is True and dn["adaptive"] is False
+      and fa < 1 and fn == 1 and da["spp"]["mean"] < 0.8 * dn["spp"]["mean"],
+      (da["spp"], dn["spp"], fa, fn, da["relmse_estimate"], dn["relmse_estimate"]))
+st, e, _ = edit(sid, tok, {"type": "target", "adaptive": "yes"})
+check("adaptive_bool", st == 400 and e["code"] == "bad_edit", e)
+
 # --- the status summarises tick times and the features simulated
 d = status(sid, tok)
 check("status_tick_stats", d["tick_ms"]["n"] > 0 and 0 < d["tick_ms"]["p50"] <= d["tick_ms"]["p95"] <= d["tick_ms"]["max"],
