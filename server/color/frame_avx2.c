@@ -162,10 +162,9 @@ INL void tet8(const struct k8 *k, const float *src, struct tet8 *t)
 /* Tetrahedral interpolation of pixels src[0..7] in the 16-bit nodes:
  * sum[c] = the sum over the four corners of weight * node16 value, so
  * that the signal is (sum + 2^15 * 2^14) / (65535 * 2^14). */
-INL void lut8(const struct k8 *k, const float *src, __m256i sum[3])
+INL void interp16(const struct k8 *k, const struct tet8 *tp, __m256i sum[3])
 {
-	struct tet8 t;
-	tet8(k, src, &t);
+	const struct tet8 t = *tp;
 	/* weights paired for pmaddwd as (c000, c111), (c000 + e_max, c111 - e_min) */
 	__m256i w01 = _mm256_or_si256(t.w0, _mm256_slli_epi32(t.w1, 16));
 	__m256i wab = _mm256_or_si256(t.wa, _mm256_slli_epi32(t.wb, 16));
@@ -183,6 +182,13 @@ INL void lut8(const struct k8 *k, const float *src, __m256i sum[3])
 #pragma GCC unroll 8
 	for (int c = 0; c < 3; c++)
 		sum[c] = _mm256_add_epi32(_mm256_madd_epi16(p01[c], w01), _mm256_madd_epi16(pab[c], wab));
+}
+
+INL void lut8(const struct k8 *k, const float *src, __m256i sum[3])
+{
+	struct tet8 t;
+	tet8(k, src, &t);
+	interp16(k, &t, sum);
 }
 
 /* The dither of pixels x .. x + 7 of a row (xv: their x), frame.c's
@@ -243,10 +249,17 @@ INL int rows(const struct k8 *k, const float *rgb, int width, int y0, int y1,
 			for (int c = 0; c < 3; c++)
 				_mm256_store_ps(nzt[c] + x, nz[c]);
 		}
-		__m256 rsum = _mm256_setzero_ps();
-		for (int x = 0; x < done; x += 8) {
+		float f4[4] = {0, 0, 0, 0};
+		/* the tetrahedra one group ahead of the lookups, so that the
+		 * next group's indices are ready when its loads issue */
+		struct tet8 t[2];
+		if (done)
+			tet8(k, src, &t[0]);
+		for (int x = 0, i = 0; x < done; x += 8, i ^= 1) {
 			__m256i sum[3], q[3];
-			lut8(k, src + 3 * (size_t)x, sum);
+			if (x + 8 < done)
+				tet8(k, src + 3 * (size_t)(x + 8), &t[i ^ 1]);
+			interp16(k, &t[i], sum);
 #pragma GCC unroll 8
 			for (int c = 0; c < 3; c++) /* truncation: the sum is >= 0 */
 				q[c] = _mm256_cvttps_epi32(_mm256_fmadd_ps(
@@ -278,22 +291,20 @@ INL int rows(const struct k8 *k, const float *rgb, int width, int y0, int y1,
 			_mm256_storeu_si256((__m256i *)(void *)(row + 4 * (size_t)x), w);
 			if (with_levels) {
 				/* MaxCLL from the largest code (nits rise with the
-				 * code); FALL from eight loads, cheaper than a gather */
+				 * code); FALL from scalar loads and adds (a gather,
+				 * or inserting the loads, costs more) */
 				uint32_t m8[8] __attribute__((aligned(32)));
 				cmax = _mm256_max_epi32(cmax, qm);
 				_mm256_store_si256((__m256i *)(void *)m8, qm);
-				rsum = _mm256_add_ps(rsum, _mm256_setr_ps(nits[m8[0]], nits[m8[1]], nits[m8[2]],
-									  nits[m8[3]], nits[m8[4]], nits[m8[5]],
-									  nits[m8[6]], nits[m8[7]]));
+				__asm__("" : "+m"(m8));
+				f4[0] += nits[m8[0]] + nits[m8[4]];
+				f4[1] += nits[m8[1]] + nits[m8[5]];
+				f4[2] += nits[m8[2]] + nits[m8[6]];
+				f4[3] += nits[m8[3]] + nits[m8[7]];
 			}
 		}
-		if (with_levels) {
-			float s8[8];
-			_mm256_storeu_ps(s8, rsum);
-#pragma GCC unroll 8
-			for (int j = 0; j < 8; j++)
-				fsum += s8[j];
-		}
+		if (with_levels)
+			fsum += (double)f4[0] + f4[1] + f4[2] + f4[3];
 	}
 	if (with_levels && done) {
 		int32_t c8[8];
@@ -327,9 +338,13 @@ INL int rows16f(const struct k8 *k, const float *rgb, int width, int y0, int y1,
 		const float *src = rgb + 3 * (size_t)y * (size_t)width;
 		unsigned char *row = out + (size_t)y * stride;
 		__m256 rsum = _mm256_setzero_ps();
-		for (int x = 0; x < done; x += 8) {
-			struct tet8 t;
-			tet8(k, src + 3 * (size_t)x, &t);
+		struct tet8 tt[2]; /* one group ahead, as rows() */
+		if (done)
+			tet8(k, src, &tt[0]);
+		for (int x = 0, i = 0; x < done; x += 8, i ^= 1) {
+			if (x + 8 < done)
+				tet8(k, src + 3 * (size_t)(x + 8), &tt[i ^ 1]);
+			const struct tet8 t = tt[i];
 			__m256 w0 = _mm256_mul_ps(_mm256_cvtepi32_ps(t.w0), inv);
 			__m256 wa = _mm256_mul_ps(_mm256_cvtepi32_ps(t.wa), inv);
 			__m256 wb = _mm256_mul_ps(_mm256_cvtepi32_ps(t.wb), inv);
