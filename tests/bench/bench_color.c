@@ -275,7 +275,12 @@ int main(int argc, char **argv)
 	     "random colours, saturated ones at the gamut's edge included, is measured by "
 	     "`tests/unit/color/test_lut3d.c`: means 3.5e-4 .. 5.4e-4, 99th percentile under "
 	     "1/255, the worst 0.004 (PQ) to 0.046 (BT.1886) where the display clips a "
-	     "saturated colour's darkest channel.\n\n");
+	     "saturated colour's darkest channel. The AVX2 path (`color/frame_avx2.c`: 16-bit "
+	     "nodes, 14-bit tetrahedral weights, integer multiply-adds, node loads instead of "
+	     "gathers, the next 8 pixels' tetrahedra set up while this group's nodes load) adds "
+	     "at most 1e-5 to that (`tests/unit/color/test_frame_avx2.c`), so its error above is "
+	     "the float LUT's. The dither is computed once a row and repeats every 64 "
+	     "columns.\n\n");
 	free(rgb);
 	free(signal);
 	free(lut_sig);
