@@ -579,6 +579,11 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		snprintf(se->error, sizeof(se->error), "bad_edit: an object with a type");
 		goto out;
 	}
+	if (dry && type->valuestring[0] == '_') { /* internal edits: never from a client */
+		snprintf(se->error, sizeof(se->error), "bad_edit: unknown edit type '%.60s'",
+			 type->valuestring);
+		goto out;
+	}
 	if (strcmp(type->valuestring, "camera") == 0) {
 		struct rd_camera c = dry ? se->cam_snap : se->scene->camera;
 		const cJSON *fov = cJSON_GetObjectItemCaseSensitive(j, "vfov_deg");
@@ -722,10 +727,6 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 			goto ok;
 		se->overlay_nits = nt->valuedouble;
 	} else if (strcmp(type->valuestring, "_overlay") == 0) {
-		if (dry) { /* internal: never from a client */
-			snprintf(se->error, sizeof(se->error), "bad_edit: unknown edit type '_overlay'");
-			goto out;
-		}
 		pthread_mutex_lock(&se->emu);
 		struct overlay_up *u = se->ov_ready;
 		se->ov_ready = NULL;
@@ -893,10 +894,6 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		snprintf(se->error, sizeof(se->error), "bad_edit: object edits go through POST /edits");
 		goto out;
 	} else if (strcmp(type->valuestring, "_swap") == 0) {
-		if (dry) { /* internal: never from a client */
-			snprintf(se->error, sizeof(se->error), "bad_edit: unknown edit type '_swap'");
-			goto out;
-		}
 		pthread_mutex_lock(&se->emu);
 		struct geo_swap *g = se->ready;
 		se->ready = NULL;
