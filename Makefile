@@ -103,12 +103,20 @@ bench: deps
 	@BUILD=$(BUILD) sh tests/bench/run.sh
 
 # make accuracy: error against time for each setting, the error estimate
-# against the truth, adaptive sampling -> tests/bench/ACCURACY.md and
-# tests/bench/accuracy/*.png (about 10 minutes on 2 cores)
-.PHONY: accuracy
-accuracy: deps
+# against the truth, adaptive sampling and Blender Cycles side by side ->
+# tests/bench/ACCURACY.md and tests/bench/accuracy/*.png. accuracy-deps
+# installs Debian's blender (3.4.1, large) for the Cycles comparison; make
+# test never needs it.
+.PHONY: accuracy accuracy-deps
+accuracy: deps accuracy-deps
 	@$(MAKE) --no-print-directory all $(BUILD)/tests/accuracy/accuracy_report
 	$(BUILD)/tests/accuracy/accuracy_report --out tests/bench/ACCURACY.md --plots tests/bench/accuracy
+
+accuracy-deps:
+	@dpkg-query -W -f='$${Status}\n' blender 2>/dev/null | grep -q 'install ok installed' || { \
+	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
+	  echo "make accuracy-deps: installing blender"; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends blender >/dev/null; }
 
 asan:
 	@$(MAKE) --no-print-directory test BUILD=build/asan SAN=address OPT="-O1 -g"

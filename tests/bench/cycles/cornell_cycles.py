@@ -357,9 +357,13 @@ def render(args):
              scene.render.threads, scene.cycles.pixel_filter_type, scene.cycles.filter_width,
              scene.camera.data.lens))
     t0 = time.time()
+    c0 = time.process_time()  # CPU time of every Blender thread
     bpy.ops.render.render(write_still=True)
     dt = time.time() - t0
     print("cycles_render_seconds=%.3f" % dt)
+    # the render's CPU seconds (the EXR write included), steadier than wall
+    # time on shared cores; compared with rayd's tick CPU seconds
+    print("cycles_render_cpu_seconds=%.3f" % (time.process_time() - c0))
     sys.stdout.flush()
 
 
