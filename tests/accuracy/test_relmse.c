@@ -5,7 +5,8 @@
  * The estimate (rd_accum_relmse_estimate) compares the means of the two
  * sample halves, drawn from independently scrambled streams, so it sees
  * the real convergence of Owen-scrambled Sobol; the older estimate from
- * the per-pixel sample variance overstated it 1.7-2.4x. Issue 7's
+ * the per-pixel sample variance overstated it 1.7-2.4x. The same holds
+ * after the display transform (relmse_estimate_display). Issue 7's
  * criterion: within a factor 1.5 of the truth, against references of at
  * least 16x the samples. */
 #include <math.h>
@@ -14,9 +15,47 @@
 
 #include "../unit/test.h"
 #include "accuracy/lib_acc.h"
+#include "color/aces.h"
+#include "core/image.h"
 #include "lib_render.h"
+#include "session/session.h"
 
 #define SHARED_SCENE "../shared/scenes/cornell-box/CornellBox-Glossy.obj"
+
+/* relMSE after the SDR sRGB display transform at the scene's exposure. */
+static double display_relmse(const float *x, const float *ref, int w, int h,
+			     const struct rd_scene *sc)
+{
+	struct rd_display_params dp;
+	struct rd_aces aces;
+	struct rd_error err;
+	size_t n = 3 * (size_t)w * (size_t)h;
+	float *a = malloc(n * sizeof(float)), *b = malloc(n * sizeof(float));
+	double r = -1;
+	rd_display_params_default(RD_DISPLAY_SDR_SRGB, &dp);
+	dp.exposure = rd_camera_exposure_scale(&sc->camera);
+	if (a && b && !rd_aces_init(&aces, sc->space, &dp, &err)) {
+		struct rd_image_view vx = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, (void *)x};
+		struct rd_image_view vr = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, (void *)ref};
+		struct rd_image_view va = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, a};
+		struct rd_image_view vb = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, b};
+		if (!rd_aces_image(&aces, &vx, &va, &err) && !rd_aces_image(&aces, &vr, &vb, &err))
+			r = ra_relmse(a, b, n);
+	}
+	free(a);
+	free(b);
+	return r;
+}
+
+static double display_estimate(const struct rd_renderer *r, const struct rd_scene *sc)
+{
+	struct rd_error err;
+	double e = -1;
+	if (rd_session_relmse_display(rd_renderer_accum(r), rd_camera_exposure_scale(&sc->camera),
+				      sc->space, RD_DISPLAY_SDR_SRGB, &e, &err))
+		return -1;
+	return e;
+}
 
 static void settings(struct rd_render_settings *set, int size, enum rd_sampler_kind sk)
 {
@@ -48,6 +87,7 @@ static void estimate_tracks_truth(const char *spec, enum rd_sampler_kind sk, int
 		return;
 	}
 	double ref_err = rd_accum_relmse_estimate(rd_renderer_accum(rr));
+	double ref_derr = display_estimate(rr, sc.scene);
 	size_t n = 3 * (size_t)size * (size_t)size;
 	for (int k = 0; k < nspp; k++) {
 		set.seed = (uint32_t)(7 + k);
@@ -61,10 +101,14 @@ static void estimate_tracks_truth(const char *spec, enum rd_sampler_kind sk, int
 		double t = ra_relmse(m, ref, n) - ref_err;
 		double e = rd_accum_relmse_estimate(rd_renderer_accum(r));
 		double iid = rd_accum_relmse_estimate_iid(rd_renderer_accum(r));
+		double dt = display_relmse(m, ref, size, size, sc.scene) - ref_derr;
+		double de = display_estimate(r, sc.scene);
 		printf("  %s %s %dx%d, %d spp (ref %d): estimate %.4g, true %.4g, ratio %.2f "
-		       "(variance-based %.2f)\n", spec, sk == RD_SAMPLER_SOBOL ? "sobol" : "random",
-		       size, size, spps[k], refspp, e, t, e / t, iid / t);
+		       "(variance-based %.2f); after the display transform %.2f\n", spec,
+		       sk == RD_SAMPLER_SOBOL ? "sobol" : "random", size, size, spps[k], refspp, e, t,
+		       e / t, iid / t, de / dt);
 		CHECK(t > 0 && e / t <= 1.5 && t / e <= 1.5);
+		CHECK(dt > 0 && de / dt <= 1.5 && dt / de <= 1.5);
 		free(m);
 		rd_renderer_destroy(r);
 	}
