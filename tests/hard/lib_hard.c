@@ -142,11 +142,10 @@ void rt_hard_luminance_mean(const struct rt_image *img, double *mean, double *se
 	size_t n = (size_t)img->width * (size_t)img->height;
 	double m = 0, v = 0;
 	for (size_t i = 0; i < n; i++)
-		for (int c = 0; c < 3; c++) {
+		for (int c = 0; c < 3; c++)
 			m += k[c] * img->mean[3 * i + (size_t)c];
-			/* channels of one pixel are correlated: bound the variance
-			 * of their weighted sum by (sum of k sd)^2 */
-		}
+	/* the channels of a pixel are correlated: the variance of their
+	 * weighted sum is bounded by (sum of k sd)^2 */
 	for (size_t i = 0; i < n; i++) {
 		double sd = 0;
 		for (int c = 0; c < 3; c++)

@@ -20,7 +20,8 @@ char *rt_hard_cornell_json(double scale, const double shift[3]);
 void rt_hard_settings(struct rd_render_settings *s, int w, int h);
 
 /* Mean over the image of the Rec.709 luminance of the pixel means, and its
- * standard error from the per-pixel variances of the mean. */
+ * standard error from the per-pixel variances of the mean (an upper bound:
+ * the channels of a pixel are taken as fully correlated). */
 void rt_hard_luminance_mean(const struct rt_image *img, double *mean, double *se);
 
 #endif
