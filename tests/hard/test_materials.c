@@ -14,17 +14,18 @@
 #include "render/bsdf.h"
 
 #define PI 3.14159265358979
-#define THETA (60.0 * PI / 180.0)
+static double THETA = 60.0 * PI / 180.0; /* the view's angle from the normal */
+static double VFOV = 0.5;
 
 static struct rd_scene *plane_of(const char *material)
 {
 	char json[2048];
 	snprintf(json, sizeof(json),
-		 "{\"camera\":{\"origin\":[0,1,%.17g],\"target\":[0,0,0],\"vfov_deg\":0.5},"
+		 "{\"camera\":{\"origin\":[0,1,%.17g],\"target\":[0,0,0],\"vfov_deg\":%.17g},"
 		 "\"materials\":{\"m\":%s},"
-		 "\"shapes\":[{\"material\":\"m\",\"quads\":[[[-100,0,-100],[-100,0,100],"
-		 "[100,0,100],[100,0,-100]]]}],\"background\":[1,1,1]}",
-		 -tan(THETA), material);
+		 "\"shapes\":[{\"material\":\"m\",\"quads\":[[[-1000,0,-1000],[-1000,0,1000],"
+		 "[1000,0,1000],[1000,0,-1000]]]}],\"background\":[1,1,1]}",
+		 -tan(THETA), VFOV, material);
 	return rt_hard_parse(json);
 }
 
@@ -96,7 +97,7 @@ static void conductor(double rough, double tol)
 	double want[3];
 	snprintf(m, sizeof(m), "{\"type\":\"conductor\",\"albedo\":[%g,%g,%g],\"roughness\":%.9g}",
 		 f0[0], f0[1], f0[2], rough);
-	snprintf(what, sizeof(what), "conductor, roughness %g", rough);
+	snprintf(what, sizeof(what), "conductor, roughness %g, %.1f deg", rough, THETA * 180 / PI);
 	if (rough * rough < RD_BSDF_ALPHA_DELTA * 1.1) {
 		for (int c = 0; c < 3; c++)
 			want[c] = f0[c] + (1 - f0[c]) * pow(1 - cos(THETA), 5);
@@ -115,7 +116,7 @@ static void dielectric(double rough, double tol)
 	char m[256], what[64];
 	double want[3];
 	snprintf(m, sizeof(m), "{\"type\":\"dielectric\",\"ior\":1.5,\"roughness\":%.9g}", rough);
-	snprintf(what, sizeof(what), "dielectric, roughness %g", rough);
+	snprintf(what, sizeof(what), "dielectric, roughness %g, %.1f deg", rough, THETA * 180 / PI);
 	if (rough * rough < RD_BSDF_ALPHA_DELTA * 1.1) {
 		double r = fresnel(cos(THETA), 1.5);
 		want[0] = want[1] = want[2] = r + (1 - r) / (1.5 * 1.5);
@@ -137,6 +138,26 @@ static void dielectric_1e_4(void) { dielectric(1e-4, 1e-3); }
 static void dielectric_near_delta(void) { dielectric(0.0317, 5e-3); }
 static void dielectric_1(void) { dielectric(1, 2e-3); }
 
+/* Grazing views: 89.5 degrees from the normal through a 0.02-degree view
+ * (the plane is met 115 m out), where wo.z is 0.0087 and Fresnel and
+ * GGX shadowing change fastest; the same answers, no NaN. The view spans
+ * +-0.01 degrees, over which the smooth answers change by 2e-4 of
+ * themselves at most (Schlick's slope 5 (1 - cos)^4 sin is 4.8 per rad
+ * there, times 1.7e-4 rad, against F ~ 0.96), evenly to first order. */
+static void grazing(void (*fn)(double, double), double rough, double tol)
+{
+	THETA = 89.5 * PI / 180;
+	VFOV = 0.02;
+	fn(rough, tol);
+	THETA = 60.0 * PI / 180;
+	VFOV = 0.5;
+}
+
+static void grazing_conductor_0(void) { grazing(conductor, 0, 2e-4); }
+static void grazing_conductor_1(void) { grazing(conductor, 1, 2e-3); }
+static void grazing_dielectric_0(void) { grazing(dielectric, 0, 1e-3); }
+static void grazing_dielectric_1(void) { grazing(dielectric, 1, 2e-3); }
+
 int main(void)
 {
 	RUN(conductor_0);
@@ -147,5 +168,9 @@ int main(void)
 	RUN(dielectric_1e_4);
 	RUN(dielectric_near_delta);
 	RUN(dielectric_1);
+	RUN(grazing_conductor_0);
+	RUN(grazing_conductor_1);
+	RUN(grazing_dielectric_0);
+	RUN(grazing_dielectric_1);
 	TEST_MAIN_END();
 }
