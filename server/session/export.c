@@ -164,15 +164,32 @@ enum rd_status rd_session_write_debug_png(const char *path, const float *mean, i
 					  float display_scale, enum rd_color_space space,
 					  enum rd_display dsp, int view, struct rd_error *err)
 {
+	unsigned char *rgba = rd_malloc(4 * (size_t)w * (size_t)h);
+	enum rd_status st;
+	if (!rgba)
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for the debug view");
+	st = rd_session_debug_rgba(mean, w, h, display_scale, space, dsp, view, rgba, err);
+	if (!st) {
+		struct rd_png_hdr hdr = {0};
+		struct rd_image_view out = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, rgba};
+		hdr.cicp = RD_PNG_CICP_SRGB;
+		st = rd_png_write_rgba8_cicp(path, &out, &hdr, err);
+	}
+	rd_free(rgba);
+	return st;
+}
+
+enum rd_status rd_session_debug_rgba(const float *mean, int w, int h, float display_scale,
+				     enum rd_color_space space, enum rd_display dsp, int view,
+				     unsigned char *rgba, struct rd_error *err)
+{
 	size_t n = (size_t)w * (size_t)h;
-	unsigned char *rgba = rd_malloc(4 * n), *rgba2 = NULL;
+	unsigned char *rgba2 = NULL;
 	float *sig = NULL;
 	enum rd_status st = RD_OK;
 	struct rd_image_view in = {w, h, 3 * sizeof(float) * (size_t)w, RD_PIXEL_RGB32F, (void *)mean};
 	struct rd_image_view out = {w, h, 4 * (size_t)w, RD_PIXEL_RGBA8, rgba};
 
-	if (!rgba)
-		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for the debug view");
 	if (view == RD_DEBUG_LUMINANCE || view == RD_DEBUG_GAMUT) {
 		if (view == RD_DEBUG_LUMINANCE) {
 			/* scene luminance in cd/m^2, before exposure and tone mapping */
@@ -231,13 +248,7 @@ enum rd_status rd_session_write_debug_png(const char *path, const float *mean, i
 			st = rd_debugview_split(&out, &hv, w / 2, &out, err);
 		}
 	}
-	if (!st) {
-		struct rd_png_hdr hdr = {0};
-		hdr.cicp = RD_PNG_CICP_SRGB;
-		st = rd_png_write_rgba8_cicp(path, &out, &hdr, err);
-	}
 out:
-	rd_free(rgba);
 	rd_free(rgba2);
 	rd_free(sig);
 	return st;

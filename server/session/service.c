@@ -988,8 +988,9 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		const cJSON *v = cJSON_GetObjectItemCaseSensitive(j, "view");
 		int view = cJSON_IsString(v) && !strcmp(v->valuestring, "none") ? 0
 			   : cJSON_IsString(v) ? rd_session_debug_view_parse(v->valuestring) : -1;
-		if (view != RD_DEBUG_NONE && view != RD_DEBUG_LUMINANCE && view != RD_DEBUG_GAMUT) {
-			snprintf(se->error, sizeof(se->error), "bad_edit: view none, luminance or gamut");
+		if (view < 0) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: view none, luminance, "
+				 "luminance-display, gamut or split");
 			goto out;
 		}
 		if (dry)
@@ -1266,9 +1267,14 @@ static void send_frame(struct rd_service *s, struct session *se, struct sub *sb,
 		if (se->debug_view == RD_DEBUG_LUMINANCE) {
 			struct rd_debugview_luminance_params p = {se->scene->space, 1.0f, 1};
 			rd_debugview_luminance(&p, &in, &out, NULL);
-		} else {
+		} else if (se->debug_view == RD_DEBUG_GAMUT) {
 			struct rd_debugview_gamut_params p = {se->scene->space, scale, 0.0f};
 			rd_debugview_gamut(&p, &in, &out, NULL);
+		} else {
+			/* after tone mapping (the subscriber's display) or the SDR /
+			 * HDR split: the analytic transform, as rayd render does */
+			rd_session_debug_rgba(se->mean, w, h, scale, se->scene->space, sb->display,
+					      se->debug_view, sb->pix, NULL);
 		}
 	} else {
 		/* rows split over the pool (the scheduler would wait anyway) */
@@ -1578,6 +1584,9 @@ static void *sched_main(void *arg)
 
 /* --- HTTP handlers (net workers) --- */
 
+static const char *const debug_names[5] = {"none", "luminance", "luminance-display", "gamut",
+					    "split"};
+
 static int cmp_float(const void *a, const void *b)
 {
 	float x = *(const float *)a, y = *(const float *)b;
@@ -1616,8 +1625,7 @@ static void status_json(struct rd_service *s, struct session *se, char *buf, siz
 		se->paused ? "true" : "false", se->render_s, se->render_s > 0 ? rays / se->render_s : 0.0,
 		err, predicted, (unsigned long long)c.nan_inf_dropped, (unsigned long long)se->ticks,
 		(unsigned long long)se->edit_seq, (unsigned long long)se->resets, se->weight,
-		se->bloom, se->debug_view == RD_DEBUG_LUMINANCE ? "luminance"
-			   : se->debug_view == RD_DEBUG_GAMUT ? "gamut" : "none",
+		se->bloom, debug_names[se->debug_view >= 0 && se->debug_view < 5 ? se->debug_view : 0],
 		se->set.max_bounces, se->set.bounces_per_tick, rd_display_name(se->display), se->exposure_stops, se->error);
 	/* the display settings, HDR10 metadata, overlay and resolution scale */
 	struct rd_display_params dp;

@@ -102,6 +102,11 @@ int rd_session_debug_view_parse(const char *s);
 enum rd_status rd_session_write_debug_png(const char *path, const float *mean, int w, int h,
 					  float display_scale, enum rd_color_space space,
 					  enum rd_display dsp, int view, struct rd_error *err);
+/* The same debug view as an RGBA8 image (w x h, 4 bytes a pixel, sRGB) in
+ * rgba: for the service's frames. */
+enum rd_status rd_session_debug_rgba(const float *mean, int w, int h, float display_scale,
+				     enum rd_color_space space, enum rd_display dsp, int view,
+				     unsigned char *rgba, struct rd_error *err);
 
 /* Tick timing statistics (session/stats.c). */
 struct rd_tick_stats {

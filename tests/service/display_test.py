@@ -273,6 +273,27 @@ check("adaptive_fewer_samples", da["done"] and dn["done"] and da["adaptive"] is 
 st, e, _ = edit(sid, tok, {"type": "target", "adaptive": "yes"})
 check("adaptive_bool", st == 400 and e["code"] == "bad_edit", e)
 
+# --- debug views after tone mapping and the SDR/HDR split: frames are
+# RGBA8 sRGB; the split's two halves differ (SDR codes left, PQ codes right)
+async def debug_views():
+    async with websockets.connect(wsurl + "&display=hdr10-1000&fps=30", max_size=None) as ws:
+        st, e, _ = edit(sid, tok, {"type": "debug_view", "view": "split"})
+        f = await frame_after(ws, e["edit_seq"])
+        px = pixels(f)
+        left = sum(px[4 * (y * W + x)] for y in range(H) for x in range(W // 2 - 8, W // 2 - 2))
+        right = sum(px[4 * (y * W + x)] for y in range(H) for x in range(W // 2 + 2, W // 2 + 8))
+        d = status(sid, tok)
+        check("debug_split", f["fmt"] == 1 and f["transfer"] == 13 and d["debug_view"] == "split"
+              and left != right, (f["fmt"], f["transfer"], d["debug_view"], left, right))
+        st, e, _ = edit(sid, tok, {"type": "debug_view", "view": "luminance-display"})
+        f = await frame_after(ws, e["edit_seq"])
+        d = status(sid, tok)
+        check("debug_luminance_display", f["fmt"] == 1 and d["debug_view"] == "luminance-display", d["debug_view"])
+        st, e, _ = edit(sid, tok, {"type": "debug_view", "view": "none"})
+        f = await frame_after(ws, e["edit_seq"])
+        check("debug_none_back_to_pq", f["transfer"] == 16, f["transfer"])
+asyncio.run(debug_views())
+
 # --- the status summarises tick times and the features simulated
 d = status(sid, tok)
 check("status_tick_stats", d["tick_ms"]["n"] > 0 and 0 < d["tick_ms"]["p50"] <= d["tick_ms"]["p95"] <= d["tick_ms"]["max"],
