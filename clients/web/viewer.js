@@ -4,6 +4,7 @@
 // no build step.
 import { GLDisplay } from './display-gl.js';
 import * as C from './camera.js';
+import { initControls } from './controls.js';
 
 const $ = (id) => document.getElementById(id);
 const canvas = $('view');
@@ -184,7 +185,9 @@ function updateHdrPanel(h) {
   const xy = (i) => `${h.mdcv_xy[i].toFixed(4)}, ${h.mdcv_xy[i + 1].toFixed(4)}`;
   $('hdr-cll').textContent = h.flags & 2 ? `${h.max_cll} cd/m²` : 'not computed (SDR frame)';
   $('hdr-fall').textContent = h.flags & 2 ? `${h.max_fall} cd/m²` : '–';
-  if (h.flags & 1) {
+  // bit 0 says the mastering fields are meaningful; the service fills them
+  // without setting it (see the report), so a non-zero maximum counts too
+  if (h.flags & 1 || h.mdcv_max_nits > 0) {
     $('hdr-lum').textContent = `${+h.mdcv_min_nits.toFixed(4)} – ${+h.mdcv_max_nits.toFixed(1)} cd/m²`;
     $('hdr-pri').textContent = `R ${xy(0)}  G ${xy(2)}  B ${xy(4)}`;
     $('hdr-white').textContent = xy(6);
@@ -196,12 +199,12 @@ function updateHdrPanel(h) {
 // ---------- stream + reconnect ----------
 let ws = null, retries = 0, retryTimer = null, closing = false, editId = 1;
 const MAX_RETRIES = 12;
-const stream = { display: 'sdr-srgb', encoding: 'zstd', quality: 85 };
+const stream = { display: 'sdr-srgb', encoding: 'zstd', quality: 85, fps: 30 };
 rayd.stream = stream;
 function streamURL() {
   const { id, token } = rayd.session;
   const proto = location.protocol === 'https:' ? 'wss:' : 'ws:';
-  let q = `?token=${encodeURIComponent(token)}&display=${encodeURIComponent(stream.display)}&fps=30` +
+  let q = `?token=${encodeURIComponent(token)}&display=${encodeURIComponent(stream.display)}&fps=${stream.fps}` +
     `&encoding=${stream.encoding}`;
   if (stream.encoding === 'jpeg') q += `&quality=${stream.quality}`;
   return `${proto}//${location.host}/api/v1/sessions/${encodeURIComponent(id)}/stream${q}`;
@@ -529,6 +532,7 @@ async function pollStatus() {
     $('nan').textContent = String(s.nan_inf_dropped ?? '–');
     $('editseq').textContent = String(s.edit_seq ?? '–');
     updateProgress(s);
+    if (controls.fromStatus) controls.fromStatus(s);
     if (s.last_edit_error) showError(`An edit could not be applied: ${s.last_edit_error}`);
   } catch (e) {
     if (e.status) rayd.statusError = e.message;
@@ -755,10 +759,18 @@ $('render-set').addEventListener('click', () => {
   sendEdit({ type: 'render', bounces_per_tick: b, max_bounces: m });
 });
 
+// ---------- lights, display transform, resolution, HDR10, overlay ----------
+const controls = { $, sendEdit, api, sessionPath: () => sessionPath(), showError, rayd };
+initControls(controls);
+controls.reloadLights = async () => {
+  try { const sc = await api('GET', `${sessionPath()}/scene`); rayd.scene = sc; controls.setLights(sc.lights); } catch { /* the status poll reports loss */ }
+};
+
 // ---------- start ----------
 async function loadScene() {
   const scene = await api('GET', `${sessionPath()}/scene`);
   rayd.scene = scene;
+  controls.setLights(scene.lights);
   const c0 = scene.cameras && scene.cameras[0];
   if (c0) {
     cam0 = { origin: c0.origin, target: c0.target, up: c0.up || [0, 1, 0], vfov_deg: c0.vfov_deg || 40 };
@@ -772,6 +784,7 @@ async function start() {
   const q = new URLSearchParams(location.search);
   stream.display = q.get('display') || (surface && surface.kind === 'webgpu' ? 'hdr10-1000' : 'sdr-srgb');
   if (q.get('encoding')) stream.encoding = q.get('encoding');
+  if (Number(q.get('fps')) > 0) stream.fps = Math.min(240, Number(q.get('fps')));
   try {
     if (q.get('session') && q.get('token')) {
       rayd.session = { id: q.get('session'), token: q.get('token') };

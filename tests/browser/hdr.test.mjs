@@ -35,7 +35,7 @@ before(async () => {
   page.setDefaultTimeout(20000);
   page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
   page.on('pageerror', (e) => consoleErrors.push(`pageerror: ${e.message}`));
-  await page.goto(URL0, { waitUntil: 'load' });
+  await page.goto(`${URL0}?fps=15`, { waitUntil: 'load' });
   gpuOk = await page.evaluate(async () => !!(navigator.gpu && await navigator.gpu.requestAdapter()));
 });
 after(async () => { if (browser) await browser.close(); });
@@ -108,7 +108,7 @@ test('an HDR display without WebGPU shows SDR frames on WebGL2', async () => {
   const p2 = await browser.newPage({ viewport: { width: 320, height: 200 } });
   const errs = [];
   p2.on('console', (m) => { if (m.type() === 'error') errs.push(m.text()); });
-  await p2.goto(`${URL0}?surface=webgl2`, { waitUntil: 'load' });
+  await p2.goto(`${URL0}?surface=webgl2&fps=15`, { waitUntil: 'load' });
   await until(() => p2.evaluate(() => window.rayd.frames > 0), 'a frame');
   const r = await p2.evaluate(() => ({ surface: window.rayd.surface, display: window.rayd.stream.display,
     format: window.rayd.lastFrame.format }));

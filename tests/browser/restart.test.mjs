@@ -67,7 +67,7 @@ before(async () => {
 after(async () => { if (browser) await browser.close(); await stopDaemon(); });
 
 test('after a daemon restart the viewer offers a new session with the same camera and settings', async () => {
-  await page.goto(url, { waitUntil: 'load' });
+  await page.goto(`${url}?fps=15`, { waitUntil: 'load' });
   await until(() => page.evaluate(() => window.rayd.frames > 0), 'the first frame');
   const old = await page.evaluate(() => window.rayd.session);
   // change the camera (a drag), the exposure and the bloom

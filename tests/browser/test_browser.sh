@@ -36,8 +36,9 @@ done
 
 OUT="$ART/node-test.tap"
 RAYD_URL="$URL" CHROMIUM="$CHROMIUM" ARTIFACTS="$ART" RAYD_BIN="$RAYD" \
-  timeout 180 node --test --test-concurrency=1 --test-reporter=tap \
-    tests/browser/viewer.test.mjs tests/browser/hdr.test.mjs tests/browser/restart.test.mjs >"$OUT" 2>&1
+  timeout 300 node --test --test-concurrency=1 --test-reporter=tap \
+    tests/browser/viewer.test.mjs tests/browser/controls.test.mjs tests/browser/hdr.test.mjs \
+    tests/browser/restart.test.mjs >"$OUT" 2>&1
 RC=$?
 cat "$OUT"
 PASS=$(sed -n 's/^# pass \([0-9]*\)$/\1/p' "$OUT" | tail -n1)

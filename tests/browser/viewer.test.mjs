@@ -62,7 +62,7 @@ before(async () => {
 after(async () => { if (browser) await browser.close(); });
 
 test('page loads with no console errors', async () => {
-  await page.goto(URL0, { waitUntil: 'load', timeout: 20000 });
+  await page.goto(`${URL0}?fps=15`, { waitUntil: 'load', timeout: 20000 });
   await until(async () => (await rayd()).frames > 0, 'the first frame');
   await page.screenshot({ path: `${ART}/viewer-first.png` });
   const r = await rayd();
@@ -388,23 +388,6 @@ test('a two-finger pinch dollies and a two-finger drag pans (touch)', async () =
   assert.deepEqual(consoleErrors, []);
 });
 
-test('a window resize resizes the session (debounced) and frames follow', async () => {
-  const r0 = await page.evaluate(() => window.rayd.resizes || 0);
-  await page.setViewportSize({ width: 400, height: 300 });
-  await page.waitForTimeout(100);
-  await page.setViewportSize({ width: 420, height: 280 });
-  const s = await until(async () => { const s = await status(); return s.width === 420 && s.height === 280 && s; },
-    'the session at 420x280', 10000);
-  assert.equal(s.width, 420);
-  await until(async () => { const f = (await rayd()).lastFrame; return f.width === 420 && f.height === 280; },
-    'a 420x280 frame');
-  const n = await page.evaluate(() => window.rayd.resizes) - r0;
-  assert.equal(n, 1, 'two quick size changes give one resize edit');
-  await page.setViewportSize({ width: 480, height: 320 });
-  await until(async () => (await rayd()).lastFrame.width === 480, 'back at 480x320', 10000);
-  assert.deepEqual(consoleErrors, []);
-});
-
 // ---------- HDR math: PQ decode and Rec.2020 -> Rec.709, JS and GLSL ----------
 // independent of clients/web: the normalised primary matrix from xy (SMPTE RP 177)
 function npm(pr, w) {
@@ -596,5 +579,22 @@ test('zstd, delta-zstd and JPEG frames show the same image (paused session)', as
   await page.selectOption('#bandwidth', 'zstd');
   await page.evaluate(() => window.rayd.sendEdit({ type: 'resume' }));
   await until(async () => !(await status()).paused, 'the session resumed');
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('a window resize resizes the session (debounced) and frames follow', async () => {
+  const r0 = await page.evaluate(() => window.rayd.resizes || 0);
+  await page.setViewportSize({ width: 400, height: 300 });
+  await page.waitForTimeout(100);
+  await page.setViewportSize({ width: 420, height: 280 });
+  const s = await until(async () => { const s = await status(); return s.width === 420 && s.height === 280 && s; },
+    'the session at 420x280', 10000);
+  assert.equal(s.width, 420);
+  await until(async () => { const f = (await rayd()).lastFrame; return f.width === 420 && f.height === 280; },
+    'a 420x280 frame');
+  const n = await page.evaluate(() => window.rayd.resizes) - r0;
+  assert.equal(n, 1, 'two quick size changes give one resize edit');
+  await page.setViewportSize({ width: 480, height: 320 });
+  await until(async () => (await rayd()).lastFrame.width === 480, 'back at 480x320', 10000);
   assert.deepEqual(consoleErrors, []);
 });

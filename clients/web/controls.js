@@ -1,0 +1,208 @@
+// Scene and colour controls of the viewer: the light editor (intensity in
+// the light's unit, colour in a picker space), the display transform's
+// Y_MIN/Y_MAX, blue-fix strength and gamut remap, resolution scale,
+// regeneration mode, HDR10 mastering overrides and the SDR overlay.
+// Each sends an edit (PROTOCOL.md); the status poll shows what applied.
+
+// Linear Rec.709 -> a picker space (column vectors). acescg and ap0 with
+// the Bradford D65->D60 adaptation, rec2020 exact (/work/shared/notes/color.md
+// section c: "lin sRGB->AP1 (BFD)", "lin sRGB->AP0 (BFD)", "Rec709->Rec2020");
+// p3d65 the inverse of colormath.js's P3D65_TO_REC709.
+export const FROM_709 = {
+  rec709: [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+  acescg: [[0.6130974024, 0.3395231462, 0.0473794514], [0.0701937225, 0.9163538791, 0.0134523985],
+    [0.0206155929, 0.1095697729, 0.8698146342]],
+  ap0: [[0.4396329819, 0.3829886982, 0.1773783199], [0.0897764430, 0.8134394287, 0.0967841283],
+    [0.0175411704, 0.1115465533, 0.8709122763]],
+  rec2020: [[0.6274038959, 0.3292830384, 0.0433130657], [0.0690972894, 0.9195403951, 0.0113623156],
+    [0.0163914389, 0.0880133079, 0.8955952532]],
+  p3d65: [[0.8224619688, 0.1775380313, 0], [0.0331941988, 0.9668058012, 0], [0.0170826307, 0.0723974407, 0.9105199286]],
+};
+const apply = (m, v) => m.map((r) => r[0] * v[0] + r[1] * v[1] + r[2] * v[2]);
+function inv3(m) {
+  const [[a, b, c], [d, e, f], [g, h, i]] = m;
+  const A = e * i - f * h, B = -(d * i - f * g), C = d * h - e * g, det = a * A + b * B + c * C;
+  return [[A / det, -(b * i - c * h) / det, (b * f - c * e) / det],
+    [B / det, (a * i - c * g) / det, -(a * f - c * d) / det],
+    [C / det, -(a * h - b * g) / det, (a * e - b * d) / det]];
+}
+export const to709 = (space, v) => apply(inv3(FROM_709[space]), v);
+export const from709 = (space, v) => apply(FROM_709[space], v);
+const srgbDecode = (c) => (c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4);
+const srgbEncode = (c) => (c <= 0.0031308 ? 12.92 * c : 1.055 * c ** (1 / 2.4) - 0.055);
+export function hexToLinear(hex) {
+  const n = parseInt(hex.slice(1), 16);
+  return [(n >> 16) & 255, (n >> 8) & 255, n & 255].map((v) => srgbDecode(v / 255));
+}
+export function linearToHex(rgb) {
+  const m = Math.max(...rgb, 1e-9);
+  const k = m > 1 ? 1 / m : 1; // the swatch shows the hue; the numbers keep the scale
+  return '#' + rgb.map((v) => Math.round(255 * srgbEncode(Math.min(1, Math.max(0, v * k))))
+    .toString(16).padStart(2, '0')).join('');
+}
+
+// Display-primaries presets for the gamut remap (color.md section c)
+export const REMAP = {
+  none: null,
+  p3: { primaries: [[0.680, 0.320], [0.265, 0.690], [0.150, 0.060]], white: [0.3127, 0.3290] },
+  adobergb: { primaries: [[0.64, 0.33], [0.21, 0.71], [0.15, 0.06]], white: [0.3127, 0.3290] },
+};
+export const MASTERING = {
+  rec2020: { primaries: [[0.708, 0.292], [0.170, 0.797], [0.131, 0.046]], white: [0.3127, 0.3290] },
+  p3d65: { primaries: [[0.680, 0.320], [0.265, 0.690], [0.150, 0.060]], white: [0.3127, 0.3290] },
+};
+
+const r4 = (v) => +Number(v).toPrecision(6);
+
+// Wires the controls; ctx: {$, sendEdit, api, sessionPath, showError, rayd}
+export function initControls(ctx) {
+  const { $, sendEdit, showError, rayd } = ctx;
+  // fields the user is editing are not overwritten from the status until applied
+  const dirty = new Set();
+  for (const id of ['y-min', 'y-max', 'mdcv-max', 'mdcv-min', 'overlay-nits'])
+    $(id).addEventListener('input', () => dirty.add(id));
+  const clean = (...ids) => ids.forEach((id) => dirty.delete(id));
+
+  // ---------- light editor ----------
+  let lights = [];
+  let space = 'rec709';
+  const lightSel = $('light-index');
+  function showLight() {
+    const l = lights[Number(lightSel.value)];
+    if (!l) return;
+    $('light-kind').textContent = `${l.kind}${l.textured ? ' (textured)' : ''}`;
+    $('light-unit').textContent = l.unit || '';
+    $('light-intensity').value = l.intensity !== undefined ? r4(l.intensity) : '';
+    const c709 = l.color ? l.color : [1, 1, 1]; // the listing's colour is in the rendering space (Rec.709 here)
+    const c = from709(space, c709);
+    ['r', 'g', 'b'].forEach((k, i) => { $(`light-${k}`).value = r4(c[i]); });
+    $('light-swatch').value = linearToHex(c709);
+    const editable = l.intensity !== undefined && !l.textured && l.kind !== 'env';
+    for (const id of ['light-intensity', 'light-r', 'light-g', 'light-b', 'light-swatch', 'light-apply'])
+      $(id).disabled = !editable;
+  }
+  ctx.setLights = (ls) => {
+    lights = ls || [];
+    const cur = lightSel.value;
+    lightSel.replaceChildren(...lights.map((l) => {
+      const o = document.createElement('option');
+      o.value = String(l.index); o.textContent = `${l.index}: ${l.kind}`;
+      return o;
+    }));
+    if (cur && lights.some((l) => String(l.index) === cur)) lightSel.value = cur;
+    $('lights-box').hidden = !lights.length;
+    showLight();
+  };
+  lightSel.addEventListener('change', showLight);
+  $('light-space').addEventListener('change', () => {
+    // the same colour in the new space's numbers
+    const v = ['r', 'g', 'b'].map((k) => Number($(`light-${k}`).value) || 0);
+    const c = from709($('light-space').value, to709(space, v));
+    space = $('light-space').value;
+    ['r', 'g', 'b'].forEach((k, i) => { $(`light-${k}`).value = r4(c[i]); });
+  });
+  $('light-swatch').addEventListener('input', () => {
+    const c = from709(space, hexToLinear($('light-swatch').value));
+    ['r', 'g', 'b'].forEach((k, i) => { $(`light-${k}`).value = r4(c[i]); });
+  });
+  for (const k of ['r', 'g', 'b']) $(`light-${k}`).addEventListener('change', () => {
+    const v = ['r', 'g', 'b'].map((q) => Number($(`light-${q}`).value) || 0);
+    $('light-swatch').value = linearToHex(to709(space, v));
+  });
+  $('light-apply').addEventListener('click', async () => {
+    const l = lights[Number(lightSel.value)];
+    if (!l) return;
+    const I = Number($('light-intensity').value);
+    const col = ['r', 'g', 'b'].map((k) => Number($(`light-${k}`).value));
+    if (!(I > 0)) { showError(`The intensity must be above 0 ${l.unit || ''}.`); return; }
+    if (col.some((v) => !(v >= 0)) || !col.some((v) => v > 0)) { showError('The colour needs numbers of at least 0, not all 0.'); return; }
+    sendEdit({ type: 'light', index: l.index, intensity: I, color: col, color_space: space });
+    setTimeout(() => ctx.reloadLights(), 400);
+  });
+
+  // ---------- display transform: Y_MIN/Y_MAX, blue fix, gamut remap ----------
+  $('tone-apply').addEventListener('click', () => {
+    const y0 = Number($('y-min').value), y1 = Number($('y-max').value);
+    if (!(y0 > 0 && y0 <= 0.02)) { showError('Y_MIN must be above 0 and at most 0.02 cd/m².'); return; }
+    if (!(y1 >= 48 && y1 <= 10000)) { showError('Y_MAX must be 48 to 10000 cd/m².'); return; }
+    clean('y-min', 'y-max');
+    sendEdit({ type: 'display', y_min: y0, y_max: y1 });
+  });
+  const bf = $('blue-fix');
+  let bfTimer = null;
+  bf.addEventListener('input', () => {
+    $('blue-fix-out').textContent = bf.value;
+    if (bfTimer) return;
+    bfTimer = setTimeout(() => { bfTimer = null; sendEdit({ type: 'display', blue_fix: Number(bf.value) }); }, 80);
+  });
+  $('remap').addEventListener('change', () => sendEdit({ type: 'display', remap: REMAP[$('remap').value] }));
+
+  // ---------- resolution scale, regeneration ----------
+  const rs = $('res-scale');
+  let rsTimer = null;
+  rs.addEventListener('input', () => {
+    $('res-scale-out').textContent = rs.value;
+    if (rsTimer) clearTimeout(rsTimer);
+    rsTimer = setTimeout(() => { rsTimer = null; sendEdit({ type: 'resolution_scale', scale: Number(rs.value) }); }, 150);
+  });
+  $('regen').addEventListener('change', () => sendEdit({ type: 'render', regen: $('regen').value }));
+
+  // ---------- HDR10 mastering metadata ----------
+  $('mdcv-apply').addEventListener('click', () => {
+    const mx = Number($('mdcv-max').value), mn = Number($('mdcv-min').value);
+    if (!(mx >= 1 && mx <= 10000)) { showError('The mastering maximum must be 1 to 10000 cd/m².'); return; }
+    if (!(mn >= 0 && mn <= 100 && mn < mx)) { showError('The mastering minimum must be 0 to 100 cd/m² and below the maximum.'); return; }
+    clean('mdcv-max', 'mdcv-min');
+    sendEdit({ type: 'hdr10', max_nits: mx, min_nits: mn, ...MASTERING[$('mdcv-pri').value] });
+  });
+  $('mdcv-reset').addEventListener('click', () => { clean('mdcv-max', 'mdcv-min'); sendEdit({ type: 'hdr10', reset: true }); });
+
+  // ---------- SDR overlay ----------
+  const on = $('overlay-nits');
+  on.addEventListener('change', () => {
+    const n = Number(on.value);
+    if (!(n >= 80 && n <= 300)) { showError('The overlay white must be 80 to 300 cd/m².'); return; }
+    clean('overlay-nits');
+    sendEdit({ type: 'overlay', nits: n });
+  });
+  ctx.uploadOverlay = async (blob) => {
+    try { await ctx.api('PUT', `${ctx.sessionPath()}/overlay`, blob, 'image/png'); } catch (e) {
+      showError(`The overlay was refused: ${e.message}`);
+    }
+  };
+  rayd.uploadOverlay = ctx.uploadOverlay;
+  $('overlay-file').addEventListener('change', () => {
+    const f = $('overlay-file').files[0];
+    if (f) ctx.uploadOverlay(f);
+  });
+  $('overlay-remove').addEventListener('click', async () => {
+    try { await ctx.api('DELETE', `${ctx.sessionPath()}/overlay`); } catch (e) { showError(`Could not remove the overlay: ${e.message}`); }
+  });
+
+  // ---------- the status, reflected in the controls not being edited ----------
+  ctx.fromStatus = (s) => {
+    const idle = (el) => document.activeElement !== el && !dirty.has(el.id);
+    if (typeof s.y_min === 'number' && idle($('y-min'))) $('y-min').value = s.y_min;
+    if (typeof s.y_max === 'number' && idle($('y-max'))) $('y-max').value = s.y_max;
+    if (typeof s.blue_fix === 'number' && idle(bf) && !bfTimer) { bf.value = s.blue_fix; $('blue-fix-out').textContent = String(s.blue_fix); }
+    if ('remap' in s && idle($('remap'))) {
+      const k = !s.remap ? 'none' : Object.keys(REMAP).find((n) => REMAP[n] &&
+        Math.abs(REMAP[n].primaries[1][0] - s.remap.primaries[1][0]) < 1e-3) || 'none';
+      $('remap').value = k;
+    }
+    if (typeof s.resolution_scale === 'number' && idle(rs) && !rsTimer) {
+      rs.value = s.resolution_scale; $('res-scale-out').textContent = String(s.resolution_scale);
+      $('res-px').textContent = s.render_width ? `${s.render_width}×${s.render_height} rendered` : '';
+    }
+    if (s.regen && idle($('regen'))) $('regen').value = s.regen;
+    if (s.hdr10) {
+      const m = s.hdr10;
+      $('mdcv-status').textContent = `${m.min_nits} – ${m.max_nits} cd/m², R ${m.primaries[0].join(', ')} ` +
+        `G ${m.primaries[1].join(', ')} B ${m.primaries[2].join(', ')}, white ${m.white.join(', ')}`;
+      if (idle($('mdcv-max'))) $('mdcv-max').value = m.max_nits;
+      if (idle($('mdcv-min'))) $('mdcv-min').value = m.min_nits;
+    }
+    if ('overlay' in s) $('overlay-state').textContent = s.overlay ? `on, white ${s.overlay_nits} cd/m²` : 'none';
+    if (typeof s.overlay_nits === 'number' && idle(on)) on.value = s.overlay_nits;
+  };
+}
