@@ -539,10 +539,8 @@ static enum rd_status add_emitter(struct rd_spectral *sp, rd_vec3 c, struct rd_e
 	mat3_apply(sp->to_xyz, rgb, xyz);
 	rgb_key(c, e->key);
 	fit_emitter(xyz, e);
-	if (e->de > 1.0) {
-		sp->poor++;
-		sp->worst_de = fmax(sp->worst_de, e->de);
-	}
+	sp->worst_de = fmax(sp->worst_de, e->de);
+	sp->poor += e->de > 1.0;
 	return RD_OK;
 }
 
@@ -670,10 +668,8 @@ enum rd_status rd_spectral_create(struct rd_spectral **out, const struct rd_scen
 		double xyz[3];
 		mat3_apply(sp->to_xyz, rgb, xyz);
 		double de = rd_spectral_fit(xyz, sp->mat_coef[m]);
-		if (de > 1.0) {
-			sp->poor++;
-			sp->worst_de = fmax(sp->worst_de, de);
-		}
+		sp->worst_de = fmax(sp->worst_de, de);
+		sp->poor += de > 1.0;
 		if ((st = add_emitter(sp, mt->radiance, err)))
 			goto fail;
 	}

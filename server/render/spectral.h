@@ -59,8 +59,9 @@ void rd_spectral_xyz_to_lab(const double xyz[3], double lab[3]);
 /* CIEDE2000 (Sharma, Wu & Dalal 2005) between two CIELAB colours. */
 double rd_spectral_ciede2000(const double lab1[3], const double lab2[3]);
 
-/* RGB in rendering space s -> D65-referred XYZ (Bradford from s's white
- * to D65, then... as core/colorspace.h), in double. */
+/* The matrix from linear RGB in rendering space s to D65-referred XYZ:
+ * s's normalised primary matrix, then Bradford from s's white to D65
+ * (core/colorspace.h), in double. */
 void rd_spectral_space_to_xyz(enum rd_color_space s, double m[3][3]);
 
 /* --- the renderer --- */
@@ -94,8 +95,10 @@ enum rd_status rd_spectral_create(struct rd_spectral **out, const struct rd_scen
 void rd_spectral_render(struct rd_spectral *sp, struct rd_pool *pool, int spp);
 
 /* The accumulation (mean, variance: render/accum.h); samples per pixel
- * so far; samples dropped as NaN/Inf; colours whose uplift left more than
- * 1 CIEDE2000 (they render with the nearest reflectance the model has). */
+ * so far; samples dropped as NaN/Inf; the number of colours whose uplift
+ * left more than 1 CIEDE2000 (they render with the nearest spectrum the
+ * model has), and in *worst_de (may be NULL) the largest residual of all
+ * the scene's fits (for an emitter: of its chromaticity). */
 const struct rd_accum *rd_spectral_accum(const struct rd_spectral *sp);
 uint64_t rd_spectral_spp(const struct rd_spectral *sp);
 uint64_t rd_spectral_dropped(const struct rd_spectral *sp);

@@ -67,7 +67,7 @@ static const struct bench_scene scenes[] = {
 	{"cornell", "builtin:cornell (RGB albedos and light picked in rec709)", NULL},
 	{"blue-light",
 	 "builtin:cornell lit by a saturated ACEScg blue, radiance (1.8, 4.8, 60) picked in acescg "
-	 "(outside the Rec.709 gamut, inside Rec.2020's)",
+	 "(outside the Rec.709 gamut, so rec709 clamps it; inside Rec.2020's)",
 	 "\"radiance\":[1.8,4.8,60.0],\"color_space\":\"acescg\""},
 };
 
@@ -272,13 +272,13 @@ static const enum rd_display displays[] = {RD_DISPLAY_SDR_SRGB, RD_DISPLAY_HDR10
 #define NDISPLAYS 2
 
 struct scene_result {
-	struct metrics m[NSPACES][NDISPLAYS], floor[NDISPLAYS];
+	struct metrics m[NSPACES][NDISPLAYS], floor[NDISPLAYS], rgb_floor[NDISPLAYS];
 	double poor_de;
 };
 
 static int run_scene(const struct bench_scene *b, int side, int spp, struct scene_result *res)
 {
-	struct image ref, ref2, rgb[NSPACES];
+	struct image ref, ref2, rgb[NSPACES], rgb2;
 	size_t n = (size_t)side * (size_t)side;
 	/* the spectral renders read the colours in acescg, which holds every
 	 * colour of both scenes unclamped (Rec.709 lies inside AP1) */
@@ -293,12 +293,19 @@ static int run_scene(const struct bench_scene *b, int side, int spp, struct scen
 		if (!s || render_rgb(s, side, spp, 1, &rgb[k]))
 			return -1;
 		printf("  %s: rgb %s: %.1f s CPU\n", b->name, rd_color_space_name(spaces[k]), rgb[k].cpu);
+		/* the RGB noise floor: acescg with a second seed */
+		if (spaces[k] == RD_SPACE_ACESCG && render_rgb(s, side, spp, 2, &rgb2))
+			return -1;
 		rd_scene_destroy(s);
 	}
 	for (int d = 0; d < NDISPLAYS; d++) {
 		int hdr = displays[d] != RD_DISPLAY_SDR_SRGB;
 		double *sr = display(&ref, displays[d]), *sr2 = display(&ref2, displays[d]);
 		res->floor[d] = compare(sr2, sr, n, hdr);
+		double *g2 = display(&rgb2, displays[d]), *g1 = display(&rgb[1], displays[d]);
+		res->rgb_floor[d] = compare(g2, g1, n, hdr);
+		free(g1);
+		free(g2);
 		for (int k = 0; k < NSPACES; k++) {
 			double *sg = display(&rgb[k], displays[d]);
 			res->m[k][d] = compare(sg, sr, n, hdr);
@@ -309,6 +316,7 @@ static int run_scene(const struct bench_scene *b, int side, int spp, struct scen
 	}
 	free(ref.rgb);
 	free(ref2.rgb);
+	free(rgb2.rgb);
 	for (int k = 0; k < NSPACES; k++)
 		free(rgb[k].rgb);
 	return 0;
@@ -357,6 +365,7 @@ int main(int argc, char **argv)
 	struct scene_result res[2];
 	double t_rgb[2], t_spec[2];
 
+	setvbuf(stdout, NULL, _IOLBF, 0);
 	printf("bench_spectral: %dx%d, %d spp, %d threads\n", side, side, spp, THREADS);
 	for (int i = 0; i < nsc; i++)
 		if (run_scene(&scenes[i], side, spp, &res[i]))
@@ -401,7 +410,7 @@ int main(int argc, char **argv)
 
 	for (int i = 0; i < nsc; i++) {
 		struct scene_result *r = &res[i];
-		emit("## %s\n\n%s. Uplift: worst residual %.2g CIEDE2000.\n\n", scenes[i].name,
+		emit("## %s\n\n%s. Uplift: worst residual of the scene's colours %.2g CIEDE2000.\n\n", scenes[i].name,
 		     scenes[i].what, r->poor_de);
 		emit("| rendering space | sdr-srgb ΔE00 mean | p95 | relMSE | hdr10-1000 ΔE ITP mean | "
 		     "p95 | relMSE |\n|---|---|---|---|---|---|---|\n");
@@ -414,9 +423,13 @@ int main(int argc, char **argv)
 				best = k;
 		}
 		emit("| *noise floor* (spectral vs spectral) | %.3f | %.3f | %.2e | %.3f | %.3f | %.2e "
-		     "|\n\n",
+		     "|\n",
 		     r->floor[0].de_mean, r->floor[0].de_p95, r->floor[0].relmse, r->floor[1].de_mean,
 		     r->floor[1].de_p95, r->floor[1].relmse);
+		emit("| *RGB noise floor* (acescg vs acescg) | %.3f | %.3f | %.2e | %.3f | %.3f | %.2e "
+		     "|\n\n",
+		     r->rgb_floor[0].de_mean, r->rgb_floor[0].de_p95, r->rgb_floor[0].relmse,
+		     r->rgb_floor[1].de_mean, r->rgb_floor[1].de_p95, r->rgb_floor[1].relmse);
 		int hbest = 0;
 		for (int k = 0; k < NSPACES; k++)
 			if (r->m[k][1].de_mean < r->m[hbest][1].de_mean)
@@ -430,10 +443,16 @@ int main(int argc, char **argv)
 	     "of 3 renders of 64x64 at %d spp each, acescg, ticks only (no BVH build), on a "
 	     "shared 2-core machine):\n\n",
 	     THREADS, quick ? 16 : 256);
-	emit("| scene | RGB integrator | spectral | ratio |\n|---|---|---|---|\n");
+	emit("| scene | RGB integrator | spectral | ratio | time to equal noise (sdr-srgb relMSE) |\n"
+	     "|---|---|---|---|---|\n");
 	for (int i = 0; i < nsc; i++)
-		emit("| %s | %.2f µs | %.2f µs | %.2fx |\n", scenes[i].name, 1e6 * t_rgb[i],
-		     1e6 * t_spec[i], t_spec[i] / t_rgb[i]);
+		emit("| %s | %.2f µs | %.2f µs | %.2fx | %.1fx |\n", scenes[i].name, 1e6 * t_rgb[i],
+		     1e6 * t_spec[i], t_spec[i] / t_rgb[i],
+		     t_spec[i] * res[i].floor[0].relmse / (t_rgb[i] * res[i].rgb_floor[0].relmse));
+	emit("\nTime to equal noise: the cost ratio times the ratio of the two noise floors (each "
+	     "is twice its renderer's error variance at equal samples; the RGB side uses Sobol "
+	     "samples, the spectral one independent PCG32 streams with stratified wavelengths, so "
+	     "this includes the sampler's advantage).\n");
 	emit("\nThe spectral renderer traces the same rays (8-wide packets, the same Embree "
 	     "scene) but shades one path at a time per tile slot with 4 wavelengths, evaluates "
 	     "the BSDF twice per wavelength set and the observer per path, and has no Lambert fast "
