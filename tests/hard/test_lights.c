@@ -142,6 +142,24 @@ static void light_1e_9_wide(void)
 		    16, 0.5, 1e-3, "light 1e-9 m wide");
 }
 
+/* A strip light 1 m long and 1e-9 m wide, 1 m above the plane, facing
+ * down, of L = 1e9 nits: below its middle E = L w * integral over
+ * x in [-0.5, 0.5] of 1 / (1 + x^2)^2 = L w (0.4 + atan(0.5)) = 0.86365 L w
+ * lux (both cosines h / d), so the plane is 0.5 E / pi. Sampled by area
+ * along its length: noisy per sample, so the mean is checked to 4.4
+ * standard errors (at least 0.1 %). */
+static void strip_light_1e_9_wide(void)
+{
+	char light[512];
+	double e = 1e9 * 1e-9 * (0.4 + atan(0.5));
+	snprintf(light, sizeof(light),
+		 "{\"type\":\"quad\",\"radiance\":[1e9,1e9,1e9],"
+		 "\"quad\":[[-0.5,1,0],[0.5,1,0],[0.5,1,1e-9],[-0.5,1,1e-9]]}");
+	check_plane(plane("{\"origin\":[0,0.5,0],\"target\":[0,0,0],\"up\":[0,0,1],"
+			  "\"vfov_deg\":2}", light),
+		    64, 0.5 * e / PI, 1e-3, "strip light 1 m x 1e-9 m");
+}
+
 int main(void)
 {
 	RUN(grazing_camera_rays);
@@ -150,5 +168,6 @@ int main(void)
 	RUN(lux_100000);
 	RUN(lux_0_001);
 	RUN(light_1e_9_wide);
+	RUN(strip_light_1e_9_wide);
 	TEST_MAIN_END();
 }
