@@ -7,16 +7,22 @@
 
 #define PI 3.14159265358979
 
+/* The plane's material: Lambert (the flat kernel), or a plastic whose
+ * coat has index 1 (reflects nothing: the same Lambert base, through the
+ * general kernel, whose shadow rays leave from their own offset point). */
+static const char *lambert = "{\"type\":\"lambert\",\"albedo\":[0.5,0.5,0.5]}";
+static const char *material = "{\"type\":\"lambert\",\"albedo\":[0.5,0.5,0.5]}";
+
 /* A 2000 m white plane (albedo 0.5) at y = 0, camera and lights given. */
 static struct rd_scene *plane(const char *camera, const char *lights)
 {
 	char json[4096];
 	snprintf(json, sizeof(json),
 		 "{\"camera\":%s,"
-		 "\"materials\":{\"w\":{\"type\":\"lambert\",\"albedo\":[0.5,0.5,0.5]}},"
+		 "\"materials\":{\"w\":%s},"
 		 "\"shapes\":[{\"material\":\"w\",\"quads\":[[[-1000,0,-1000],[-1000,0,1000],"
 		 "[1000,0,1000],[1000,0,-1000]]]}],\"lights\":[%s]}",
-		 camera, lights);
+		 camera, material, lights);
 	return rt_hard_parse(json);
 }
 
@@ -91,7 +97,8 @@ static void grazing_light(double elev_deg)
 	snprintf(sun, sizeof(sun),
 		 "{\"type\":\"sun\",\"direction\":[%.17g,%.17g,0],\"illuminance_lux\":1000}", cos(e),
 		 sin(e));
-	snprintf(what, sizeof(what), "sun at %.0f degrees", elev_deg);
+	snprintf(what, sizeof(what), "sun at %.0f degrees%s", elev_deg,
+		 material == lambert ? "" : ", general kernel");
 	struct rd_scene *s = plane("{\"origin\":[0,10,0],\"target\":[0,0,0],\"up\":[0,0,1],"
 				   "\"vfov_deg\":60}", sun);
 	check_plane(s, 16, 0.5 * 1000 * sin(e) / PI, 1e-3, what);
@@ -99,6 +106,13 @@ static void grazing_light(double elev_deg)
 
 static void grazing_light_1deg(void) { grazing_light(1); }
 static void grazing_light_5deg(void) { grazing_light(5); }
+
+static void grazing_light_general_kernel(void)
+{
+	material = "{\"type\":\"plastic\",\"albedo\":[0.5,0.5,0.5],\"ior\":1,\"roughness\":0.5}";
+	grazing_light(1);
+	material = lambert;
+}
 
 /* A 100000 cd and a 0.001 cd spot 10 m apart, 1 m above the plane, each
  * aimed straight down (a 30-degree cone: neither reaches the other's
@@ -165,6 +179,7 @@ int main(void)
 	RUN(grazing_camera_rays);
 	RUN(grazing_light_1deg);
 	RUN(grazing_light_5deg);
+	RUN(grazing_light_general_kernel);
 	RUN(lux_100000);
 	RUN(lux_0_001);
 	RUN(light_1e_9_wide);
