@@ -49,6 +49,9 @@ static const char usage_text[] =
 	"                       paths (--adaptive off: uniform until E)\n"
 	"  --streams 2|1        2 (default): odd and even samples from two independent\n"
 	"                       sequences, so the error estimate sees QMC convergence\n"
+	"  --spectral           the spectral reference path tracer (hero wavelengths,\n"
+	"                       uplifted colours, CIE 1931 observer; untextured scenes,\n"
+	"                       --spp or --time only)\n"
 	"  --trace single|packet8\n"
 	"                       how bounce and shadow rays are traced (default packet8)\n"
 	"  --out FILE.exr|FILE.png\n"
@@ -295,6 +298,8 @@ static int cmd_render(int argc, char **argv)
 			o.resolution_scale = d;
 		} else if (strcmp(a, "--aovs") == 0) {
 			o.aovs = 1;
+		} else if (strcmp(a, "--spectral") == 0) {
+			o.spectral = 1;
 		} else if (strcmp(a, "--quiet") == 0) {
 			o.progress = 0;
 		} else if (a[0] == '-' && a[1] == '-') {

@@ -16,6 +16,7 @@
 #include "core/pool.h"
 #include "core/time.h"
 #include "encode/encode.h"
+#include "render/spectral.h"
 #include "scene/accel.h"
 #include "scene/features.h"
 #include "scene/scene.h"
@@ -82,6 +83,71 @@ static void progress_show(struct progress *pg, double frac, double spp_mean, dou
 
 /* The render receipt an EXR header carries (JSON in "rayd.receipt"):
  * enough to say what produced the pixels and how accurate they are. */
+static enum rd_status write_outputs(const struct rd_offline_opts *o, const struct rd_accum *acc,
+				    float display_scale, enum rd_color_space space,
+				    const char *receipt, int out_w, int out_h, struct rd_error *err);
+
+/* --spectral: the reference tracer to spp samples a pixel (or the time
+ * limit), a pass at a time, then the same outputs; --stats gets what the
+ * spectral renderer counts. */
+static enum rd_status run_spectral(const struct rd_offline_opts *o, const struct rd_scene *scene,
+				   struct rd_accel *accel, struct rd_pool *pool,
+				   const struct rd_render_settings *set, int spp, int out_w,
+				   int out_h, struct rd_error *err)
+{
+	struct rd_spectral_settings ss;
+	struct rd_spectral *sp = NULL;
+	enum rd_status st;
+	char receipt[1024];
+	if (o->target_error > 0 || o->aovs)
+		return rd_error_set(err, RD_ERR_USAGE, "--spectral takes --spp or --time, without "
+				    "--target-error or --aovs");
+	rd_spectral_settings_default(&ss);
+	ss.width = set->width;
+	ss.height = set->height;
+	ss.max_bounces = set->max_bounces;
+	ss.rr_depth = set->rr_depth;
+	ss.seed = set->seed;
+	if ((st = rd_spectral_create(&sp, scene, accel, &ss, err)))
+		return st;
+	double t0 = rd_time_now(), seconds;
+	for (int k = 0; spp > 0 ? k < spp : rd_time_now() - t0 < o->time_limit; k++) {
+		if (o->time_limit > 0 && rd_time_now() - t0 >= o->time_limit)
+			break;
+		rd_spectral_render(sp, pool, 1);
+	}
+	seconds = rd_time_now() - t0;
+	double worst = 0;
+	int poor = rd_spectral_poor_fits(sp, &worst);
+	snprintf(receipt, sizeof(receipt),
+		 "{\"software\": \"rayd " RD_VERSION "\", \"mode\": \"spectral\", "
+		 "\"scene_hash\": \"%016llx\", \"spp\": %llu, \"seed\": %u, \"seconds\": %.3f, "
+		 "\"rendering_space\": \"%s\", \"poor_fits\": %d, \"worst_fit_de2000\": %.4g}",
+		 (unsigned long long)rd_scene_hash(scene), (unsigned long long)rd_spectral_spp(sp),
+		 ss.seed, seconds, rd_color_space_name(scene->space), poor, worst);
+	float display_scale = rd_camera_exposure_scale(&scene->camera) * (float)exp2(o->exposure);
+	st = write_outputs(o, rd_spectral_accum(sp), display_scale, scene->space, receipt, out_w,
+			   out_h, err);
+	if (!st && o->stats_path) {
+		FILE *f = fopen(o->stats_path, "w");
+		if (!f || fprintf(f, "{\"mode\": \"spectral\", \"spp\": %llu, \"seconds\": %.4f, "
+				  "\"samples_per_second\": %.1f, \"nan_inf_dropped\": %llu, "
+				  "\"poor_fits\": %d, \"worst_fit_de2000\": %.4g, "
+				  "\"relmse_estimate\": %.6g}\n",
+				  (unsigned long long)rd_spectral_spp(sp), seconds,
+				  seconds > 0 ? (double)rd_spectral_spp(sp) * ss.width * ss.height / seconds : 0.0,
+				  (unsigned long long)rd_spectral_dropped(sp), poor, worst,
+				  rd_accum_relmse_estimate(rd_spectral_accum(sp))) < 0)
+			st = rd_error_set(err, RD_ERR_IO, "%s: cannot write", o->stats_path);
+		if (f && fclose(f) != 0 && !st)
+			st = rd_error_set(err, RD_ERR_IO, "%s: cannot write", o->stats_path);
+	}
+	if (st == RD_ERR_IO)
+		st = err ? (err->code = RD_ERR_RUNTIME) : RD_ERR_RUNTIME;
+	rd_spectral_destroy(sp);
+	return st;
+}
+
 static void receipt_json(char *buf, size_t cap, const struct rd_scene *scene,
 			 const struct rd_renderer *r, double seconds)
 {
@@ -401,6 +467,10 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 		set.target_error = o->target_error;
 	if (spp <= 0 && o->time_limit <= 0 && !(o->target_error > 0))
 		spp = scene->spp > 0 ? scene->spp : 64;
+	if (o->spectral) {
+		st = run_spectral(o, scene, accel, pool, &set, spp, out_w, out_h, err);
+		goto out;
+	}
 	if ((st = rd_renderer_create(&r, scene, accel, &set, err)))
 		goto out;
 

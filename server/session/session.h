@@ -46,6 +46,7 @@ struct rd_offline_opts {
 	int adaptive;       /* with target_error: 1 (default) adaptive sampling */
 	int lights;
 	int one_stream;     /* 1: one sample sequence per pixel (see render.h) */
+	int spectral;       /* 1: the spectral reference (render/spectral.h) */
 };
 
 void rd_offline_opts_default(struct rd_offline_opts *o);

@@ -116,5 +116,13 @@ fi
 	[ "$(grep -ao 'scene_hash": "[0-9a-f]*' "$T/f.exr")" = "$(grep -ao 'scene_hash": "[0-9a-f]*' "$T/b.exr")" ] &&
 	ok shared_file_equals_builtin || bad shared_file_equals_builtin "images differ"
 
+# --spectral: the reference tracer writes the same outputs, its receipt
+# and statistics say so; flags it does not take are refused
+"$RAYD" render builtin:cornell --spectral --width 16 --height 16 --spp 4 --quiet --out "$T/s.exr" \
+	--out "$T/s.png" --stats "$T/s.json" &&
+	grep -aq '"mode": "spectral"' "$T/s.exr" && grep -q '"spp": 4,' "$T/s.json" && [ -s "$T/s.png" ] &&
+	ok spectral_render || bad spectral_render "$(cat "$T/s.json" 2>/dev/null)"
+expect_exit spectral_target_error 2 "--spectral takes" -- render builtin:cornell --spectral --target-error 0.1 --quiet --out "$T/x.exr"
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
