@@ -14,7 +14,8 @@
 #include "color/aces.h"
 #include "core/err.h"
 
-/* Grid points per axis by default: 65 (4.4 MB of float RGBA). */
+/* Grid points per axis by default: 65 (4.4 MB of float RGBA, 2.2 MB of
+ * 16-bit nodes). */
 #define RD_LUT3D_SIZE 65
 /* The input domain, in linear rendering-space units after exposure (0.18 is
  * mid grey): 2^-17 .. 2^13, 30 stops; the RRT's own curve spans 0.18 *
