@@ -44,15 +44,25 @@ struct job {
 	enum rd_frame_format fmt;
 	int tasks;
 	struct rd_frame_levels *lv; /* one a task, as the service keeps; NULL: none */
+	double *cpu;                /* CPU seconds of each task */
 };
+
+static double thread_cpu_now(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 static void encode_task(void *ctx, int task, int worker)
 {
 	struct job *j = ctx;
 	int y0 = H * task / j->tasks, y1 = H * (task + 1) / j->tasks;
 	(void)worker;
+	double t0 = thread_cpu_now();
 	rd_frame_encode_rows(j->lut, 1.0f, j->rgb, W, y0, y1, 7, j->fmt, j->out,
 			     W * rd_frame_format_bytes(j->fmt), j->lv ? &j->lv[task] : NULL);
+	j->cpu[task] = thread_cpu_now() - t0;
 }
 
 static void analytic_task(void *ctx, int task, int worker)
@@ -98,14 +108,20 @@ static int cmp_double(const void *a, const void *b)
 	return x < y ? -1 : x > y;
 }
 
-/* Best and median of REPS runs of job j. */
-static void time_job(struct rd_pool *pool, struct job *j, double *best, double *median)
+/* Best and median wall time of REPS runs of job j, and the least CPU
+ * time (all tasks) a run took. */
+static void time_job(struct rd_pool *pool, struct job *j, double *best, double *median,
+		     double *cpu)
 {
 	double t[REPS];
+	*cpu = 1e30;
 	for (int r = 0; r < REPS; r++) {
-		double t0 = rd_time_now();
+		double t0 = rd_time_now(), c = 0;
 		rd_pool_run(pool, j->tasks, encode_task, j);
 		t[r] = rd_time_now() - t0;
+		for (int k = 0; k < j->tasks; k++)
+			c += j->cpu[k];
+		*cpu = c < *cpu ? c : *cpu;
 	}
 	qsort(t, REPS, sizeof(t[0]), cmp_double);
 	*best = t[0];
@@ -184,7 +200,8 @@ int main(int argc, char **argv)
 	float *lut_sig = malloc(3 * sizeof(float) * W * H), *errs = malloc(3 * sizeof(float) * W * H);
 	void *out = malloc(8 * (size_t)W * H);
 	struct rd_frame_levels *lv = calloc((size_t)(4 * threads), sizeof(*lv));
-	if (!rgb || !signal || !lut_sig || !errs || !out || !lv) {
+	double *cpu = calloc((size_t)(4 * threads), sizeof(*cpu));
+	if (!rgb || !signal || !lut_sig || !errs || !out || !lv || !cpu) {
 		fprintf(stderr, "bench_color: setup failed\n");
 		return 1;
 	}
@@ -197,7 +214,9 @@ int main(int argc, char **argv)
 	     "%d^3 LUT (tetrahedral), dither, quantisation and the frame's light levels (MaxCLL, "
 	     "FALL), as the service encodes a frame (`rd_frame_encode_rows`, rows split into %d "
 	     "tasks on the pool); best and median of %d runs (the best is the figure: other work on "
-	     "the machine only adds time); \"no levels\": the same without light levels, best. "
+	     "the machine only adds time); \"CPU ms\": the least CPU time of a run's tasks "
+	     "together (what a busy machine cannot inflate much; on an idle one the wall time is "
+	     "about CPU / threads); \"no levels\": the same without light levels, best. "
 	     "\"analytic\": `rd_aces_image` in double precision on the same rows (signal only, no "
 	     "quantisation), one run. LUT error: |signal the encoder quantises - analytic signal| "
 	     "over all pixels and channels, in display signal units (1/255 is one 8-bit step, 1/1023 "
@@ -207,9 +226,9 @@ int main(int argc, char **argv)
 	     "(dither of one step included). Goal: <= 8 ms for SDR and for PQ.\n\n",
 	     date, rd_frame__have_avx2() ? "AVX2 path" : "no AVX2: scalar path", RD_LUT3D_SIZE,
 	     4 * threads, REPS);
-	emit("| display | format | LUT bake ms | LUT pipeline ms best (median) | Mpixels/s | no levels "
-	     "ms | analytic ms | LUT error mean | p99 | max | code error max |\n"
-	     "|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|\n");
+	emit("| display | format | LUT bake ms | LUT pipeline ms best (median) | Mpixels/s | CPU ms | "
+	     "no levels ms (CPU) | analytic ms | LUT error mean | p99 | max | code error max |\n"
+	     "|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|\n");
 	for (size_t k = 0; k < sizeof(cases) / sizeof(cases[0]); k++) {
 		struct rd_display_params p;
 		struct rd_aces a;
@@ -226,11 +245,11 @@ int main(int argc, char **argv)
 		double bake_ms = (rd_time_now() - t0) * 1e3;
 
 		/* the encoder, with levels (as the service) and without */
-		struct job j = {&lut, &a, rgb, signal, out, cases[k].f, 4 * threads, NULL};
-		double best, median, best_nolv, median_nolv;
-		time_job(pool, &j, &best_nolv, &median_nolv);
+		struct job j = {&lut, &a, rgb, signal, out, cases[k].f, 4 * threads, NULL, cpu};
+		double best, median, cpu_ms, best_nolv, median_nolv, cpu_nolv;
+		time_job(pool, &j, &best_nolv, &median_nolv, &cpu_nolv);
 		j.lv = lv;
-		time_job(pool, &j, &best, &median);
+		time_job(pool, &j, &best, &median, &cpu_ms);
 
 		t0 = rd_time_now();
 		rd_pool_run(pool, j.tasks, analytic_task, &j);
@@ -264,10 +283,11 @@ int main(int argc, char **argv)
 			}
 			snprintf(code_err, sizeof(code_err), "%.2f", cmax);
 		}
-		emit("| %s | %s | %.1f | **%.2f** (%.2f) | %.0f | %.2f | %.0f | %.2e | %.2e | %.2e | %s |\n",
+		emit("| %s | %s | %.1f | **%.2f** (%.2f) | %.0f | %.2f | %.2f (%.2f) | %.0f | %.2e | %.2e | "
+		     "%.2e | %s |\n",
 		     rd_display_name(cases[k].d), rd_frame_format_name(cases[k].f), bake_ms,
-		     best * 1e3, median * 1e3, W * H / best * 1e-6, best_nolv * 1e3, analytic_ms,
-		     esum / (3.0 * W * H), p99, emax, code_err);
+		     best * 1e3, median * 1e3, W * H / best * 1e-6, cpu_ms * 1e3, best_nolv * 1e3,
+		     cpu_nolv * 1e3, analytic_ms, esum / (3.0 * W * H), p99, emax, code_err);
 		rd_lut3d_release(&lut);
 	}
 	emit("\nThe LUT is baked once per display setting (display, blue fix, remap, Y range); "
@@ -287,6 +307,7 @@ int main(int argc, char **argv)
 	free(errs);
 	free(out);
 	free(lv);
+	free(cpu);
 	rd_pool_destroy(pool);
 	if (path && rt_bench_write_section(path, "## Colour pipeline", section, section_len)) {
 		fprintf(stderr, "bench_color: cannot write %s\n", path);
