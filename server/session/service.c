@@ -367,6 +367,28 @@ static int get_vec3(const cJSON *o, const char *k, rd_vec3 *v)
 	return 1;
 }
 
+/* A point in the scene file's coordinates: a rebased scene (far from the
+ * origin) stores world - world_offset, subtracted here in double. 1 given,
+ * 0 absent, -1 malformed. */
+static int get_point(const cJSON *o, const char *k, const double off[3], rd_vec3 *v)
+{
+	const cJSON *a = cJSON_GetObjectItemCaseSensitive(o, k);
+	if (!a)
+		return 0;
+	if (!cJSON_IsArray(a) || cJSON_GetArraySize(a) != 3)
+		return -1;
+	double f[3];
+	for (int i = 0; i < 3; i++) {
+		const cJSON *e = cJSON_GetArrayItem(a, i);
+		if (!cJSON_IsNumber(e) || !isfinite(e->valuedouble) ||
+		    fabs(e->valuedouble - off[i]) > 1e7)
+			return -1;
+		f[i] = e->valuedouble - off[i];
+	}
+	*v = rd_v3((float)f[0], (float)f[1], (float)f[2]);
+	return 1;
+}
+
 /* New renderers for `set` (the session's output size): the main one at
  * the resolution scale, the interaction one at a third of that when the
  * render is big enough to need it, and their buffers. The old ones stay on
@@ -459,13 +481,14 @@ static int resize(struct session *se, int w, int h)
 /* The transform of an object edit: "translate", "rotate" {"axis",
  * "degrees"}, "scale" (uniform) about "pivot" (default: dflt_pivot, the
  * object's bounds centre). 0, or -1 when malformed or empty. */
-static int object_xform(const cJSON *j, rd_vec3 dflt_pivot, struct rd_xform *x)
+static int object_xform(const cJSON *j, const double off[3], rd_vec3 dflt_pivot,
+			struct rd_xform *x)
 {
 	rd_vec3 t = rd_v3(0, 0, 0), axis = rd_v3(0, 0, 1), pivot = dflt_pivot;
 	float deg = 0, k = 1;
 	const cJSON *ro = cJSON_GetObjectItemCaseSensitive(j, "rotate");
 	const cJSON *sc = cJSON_GetObjectItemCaseSensitive(j, "scale");
-	int ht = get_vec3(j, "translate", &t), hp = get_vec3(j, "pivot", &pivot);
+	int ht = get_vec3(j, "translate", &t), hp = get_point(j, "pivot", off, &pivot);
 	if (ht < 0 || hp < 0 || (!ht && !ro && !sc))
 		return -1;
 	if (ro) {
@@ -587,7 +610,8 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 	if (strcmp(type->valuestring, "camera") == 0) {
 		struct rd_camera c = dry ? se->cam_snap : se->scene->camera;
 		const cJSON *fov = cJSON_GetObjectItemCaseSensitive(j, "vfov_deg");
-		if (get_vec3(j, "origin", &c.origin) < 0 || get_vec3(j, "target", &c.target) < 0 ||
+		const double *off = (dry ? se->scene_ro : se->scene)->world_offset;
+		if (get_point(j, "origin", off, &c.origin) < 0 || get_point(j, "target", off, &c.target) < 0 ||
 		    get_vec3(j, "up", &c.up) < 0) {
 			snprintf(se->error, sizeof(se->error), "bad_edit: camera vectors are 3 finite numbers");
 			goto out;
@@ -758,7 +782,8 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		if (is_light) {
 			const cJSON *ix = cJSON_GetObjectItemCaseSensitive(j, "index");
 			rd_vec3 pos, dir;
-			int hp = get_vec3(j, "position", &pos), hd = get_vec3(j, "direction", &dir);
+			int hp = get_point(j, "position", scn->world_offset, &pos),
+			    hd = get_vec3(j, "direction", &dir);
 			if (!cJSON_IsNumber(ix) || ix->valuedouble < 0 || ix->valuedouble >= (double)scn->nlights ||
 			    ix->valuedouble != floor(ix->valuedouble)) {
 				snprintf(se->error, sizeof(se->error), "bad_edit: index: a light of the scene "
@@ -882,7 +907,7 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		for (size_t k = 0; cJSON_IsString(id) && k < scn->nobjects; k++)
 			if (!strcmp(scn->objects[k].name, id->valuestring))
 				oi = (long)k;
-		if (oi < 0 || object_xform(j, rd_v3(0, 0, 0), &x) != 0) {
+		if (oi < 0 || object_xform(j, scn->world_offset, rd_v3(0, 0, 0), &x) != 0) {
 			snprintf(se->error, sizeof(se->error), "bad_edit: id: an object of the scene "
 				 "listing; translate: 3 numbers, rotate: {axis: 3 numbers, degrees}, "
 				 "scale: a number in (1e-6, 1e6), pivot: 3 numbers; at least one of "
@@ -1413,12 +1438,14 @@ static void log_edit(struct session *se, const char *text)
 	if (!strcmp(ty->valuestring, "camera")) {
 		/* the whole camera after it, so a run of drags is one entry */
 		const struct rd_camera *c = &se->scene->camera;
+		const double *off = se->scene->world_offset;
 		char buf[512];
 		snprintf(buf, sizeof(buf),
 			 "{\"type\":\"camera\",\"origin\":[%.9g,%.9g,%.9g],\"target\":[%.9g,%.9g,%.9g],"
 			 "\"up\":[%.9g,%.9g,%.9g],\"vfov_deg\":%.9g}",
-			 c->origin.x, c->origin.y, c->origin.z, c->target.x, c->target.y, c->target.z,
-			 c->up.x, c->up.y, c->up.z, c->vfov_deg);
+			 c->origin.x + off[0], c->origin.y + off[1], c->origin.z + off[2],
+			 c->target.x + off[0], c->target.y + off[1], c->target.z + off[2], c->up.x, c->up.y,
+			 c->up.z, c->vfov_deg);
 		if (se->nlog && !strncmp(se->log[se->nlog - 1], "{\"type\":\"camera\"", 17)) {
 			rd_free(se->log[--se->nlog]);
 		}
@@ -2099,7 +2126,7 @@ static uint64_t geometry_edit(struct rd_service *s, struct session *se, const ch
 	/* about the object's bounds centre unless a pivot is given */
 	rd_vec3 lo, hi;
 	rd_scene_object_bounds(scn, (size_t)oi, se->geo_pos, &lo, &hi);
-	if (object_xform(j, rd_v3_scale(rd_v3_add(lo, hi), 0.5f), &x) != 0)
+	if (object_xform(j, scn->world_offset, rd_v3_scale(rd_v3_add(lo, hi), 0.5f), &x) != 0)
 		goto out;
 	/* the builder's copy moves now; a refused build puts it back */
 	float *undo = rd_malloc(n3 * sizeof(float));
@@ -2393,14 +2420,16 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 		}
 		lock_for_handler(se);
 		const struct rd_camera *c = &se->scene->camera;
+		const double *off = se->scene->world_offset;
 		rd_scene_features(se->scene, &f);
 		rd_scene_features_json(&f, feat, sizeof(feat));
 		size_t k = (size_t)snprintf(
 			out, cap,
-			"{\"cameras\":[{\"id\":\"camera\",\"origin\":[%g,%g,%g],\"target\":[%g,%g,%g],"
-			"\"up\":[%g,%g,%g],\"vfov_deg\":%g}],\"lights\":[",
-			c->origin.x, c->origin.y, c->origin.z, c->target.x, c->target.y, c->target.z, c->up.x,
-			c->up.y, c->up.z, c->vfov_deg);
+			"{\"cameras\":[{\"id\":\"camera\",\"origin\":[%.9g,%.9g,%.9g],\"target\":[%.9g,%.9g,%.9g],"
+			"\"up\":[%g,%g,%g],\"vfov_deg\":%g}],\"world_offset\":[%.17g,%.17g,%.17g],\"lights\":[",
+			c->origin.x + off[0], c->origin.y + off[1], c->origin.z + off[2],
+			c->target.x + off[0], c->target.y + off[1], c->target.z + off[2], c->up.x,
+			c->up.y, c->up.z, c->vfov_deg, off[0], off[1], off[2]);
 		/* the first 256 of each: ids are indices and names edits address */
 		for (size_t i = 0; i < se->scene->nlights && i < 256 && k < cap; i++) {
 			const struct rd_light *l = &se->scene->lights[i];
@@ -2410,10 +2439,10 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 			double yl = rd_color_luminance(se->scene->space, l->radiance);
 			rd_vec3 lc = yl > 0 ? rd_v3_scale(l->radiance, (float)(1 / yl)) : l->radiance;
 			k += (size_t)snprintf(out + k, cap - k,
-					      "%s{\"index\":%zu,\"kind\":\"%s\",\"position\":[%g,%g,%g],"
+					      "%s{\"index\":%zu,\"kind\":\"%s\",\"position\":[%.9g,%.9g,%.9g],"
 					      "\"radiance\":[%g,%g,%g],\"intensity\":%g,\"unit\":\"%s\","
 					      "\"color\":[%g,%g,%g],\"textured\":%s}", i ? "," : "", i,
-					      kinds[kind], l->p.x, l->p.y, l->p.z, l->radiance.x, l->radiance.y,
+					      kinds[kind], l->p.x + off[0], l->p.y + off[1], l->p.z + off[2], l->radiance.x, l->radiance.y,
 					      l->radiance.z, in, unit, lc.x, lc.y, lc.z,
 					      l->textured ? "true" : "false");
 		}

@@ -294,6 +294,28 @@ async def debug_views():
         check("debug_none_back_to_pq", f["transfer"] == 16, f["transfer"])
 asyncio.run(debug_views())
 
+# --- a scene far from the origin is rebased at load (stored = world -
+# world_offset); clients keep the file's coordinates: the listing shows
+# them, camera and light edits take them
+far = {"camera": {"origin": [100000.5, 100001, 100003], "target": [100000.5, 100000, 100000], "vfov_deg": 40},
+       "materials": {"w": {"type": "lambert", "albedo": [0.5, 0.5, 0.5]}},
+       "shapes": [{"material": "w", "quads": [[[99998, 100000, 99998], [99998, 100000, 100002],
+                                                [100002, 100000, 100002], [100002, 100000, 99998]]]}],
+       "lights": [{"type": "point", "position": [100000.5, 100002, 100000], "intensity_cd": 10}]}
+st, fs, _ = http("POST", "/api/v1/sessions", {"scene": far, "width": 16, "height": 16})
+sc = http("GET", "/api/v1/sessions/%s/scene" % fs["id"], token=fs["token"])[1] if st == 201 else {}
+cam = sc.get("cameras", [{}])[0]
+check("far_scene_listing_world", st == 201 and sc["world_offset"][1] != 0 and abs(cam["origin"][0] - 100000.5) < 1e-6
+      and abs(sc["lights"][0]["position"][1] - 100002) < 1e-6, (st, sc.get("world_offset"), cam, sc.get("lights")))
+st, e, _ = edit(fs["id"], fs["token"], {"type": "camera", "origin": [100000.25, 100001.5, 100003]})
+st2, e2, _ = edit(fs["id"], fs["token"], {"type": "light", "index": 0, "position": [100000.75, 100002.5, 100000]})
+wait_seq(fs["id"], fs["token"], e2["edit_seq"])
+sc = http("GET", "/api/v1/sessions/%s/scene" % fs["id"], token=fs["token"])[1]
+check("far_scene_edits_world", abs(sc["cameras"][0]["origin"][0] - 100000.25) < 1e-6
+      and abs(sc["cameras"][0]["origin"][1] - 100001.5) < 1e-6
+      and abs(sc["lights"][0]["position"][0] - 100000.75) < 1e-6, (sc["cameras"], sc["lights"][0]["position"]))
+http("DELETE", "/api/v1/sessions/" + fs["id"], token=fs["token"])
+
 # --- the status summarises tick times and the features simulated
 d = status(sid, tok)
 check("status_tick_stats", d["tick_ms"]["n"] > 0 and 0 < d["tick_ms"]["p50"] <= d["tick_ms"]["p95"] <= d["tick_ms"]["max"],
