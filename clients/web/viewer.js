@@ -311,6 +311,33 @@ function loadMemory(id) {
   } catch { /* ignore */ }
 }
 
+// The service's record of the session (GET .../record), refreshed now and
+// then while it lives: after a restart it is what a new session replays.
+let record = null, recordAt = 0;
+async function refreshRecord() {
+  if (!rayd.session || sessionIsLost || performance.now() - recordAt < 5000) return;
+  recordAt = performance.now();
+  try {
+    const r = await api('GET', `${sessionPath()}/record`);
+    record = { id: rayd.session.id, create: r.create, edits: r.edits };
+    rayd.record = record;
+  } catch { /* an older daemon has no record: the viewer's own memory serves */ }
+}
+
+// A record's edits as few edits with the same end state: one per kind (and
+// light, material, object), fields merged in order; the last kind last.
+function collapseEdits(list) {
+  const m = new Map();
+  for (const e of list) {
+    // object moves may be relative: each is kept
+    const k = e.type === 'pause' || e.type === 'resume' ? 'run' : e.type === 'object' ? Symbol('object') : editKey(e);
+    const merged = e.type === 'hdr10' && e.reset ? { ...e } : { ...(m.get(k) || {}), ...e };
+    m.delete(k);
+    m.set(k, merged);
+  }
+  return [...m.values()];
+}
+
 // ---------- the session was lost (daemon restart) ----------
 let sessionIsLost = false;
 function sessionLost() {
@@ -330,7 +357,8 @@ async function startReplacement() {
   const oldId = rayd.session && rayd.session.id;
   try {
     rayd.session = null;
-    const c = await api('POST', '/api/v1/sessions', memory.create);
+    const create = record && record.id === oldId && record.create ? { ...record.create, ...memory.create } : memory.create;
+    const c = await api('POST', '/api/v1/sessions', create);
     rayd.session = { id: c.id, token: c.token };
     rayd.sessionsCreated++;
     const u = new URL(location.href);
@@ -338,12 +366,20 @@ async function startReplacement() {
     history.replaceState(null, '', u);
     // the remembered camera and settings, by REST before the stream opens
     const edits = [];
+    // the service's record of the lost session (every edit applied, also
+    // other clients'), then this viewer's own latest settings on top
+    if (record && record.id === oldId) edits.push(...collapseEdits(record.edits || []));
     if (cam.origin) edits.push({ type: 'camera', origin: cam.origin, target: cam.target, up: cam.up,
       ...(cam.vfov_deg ? { vfov_deg: cam.vfov_deg } : {}) });
     for (const e of Object.values(memory.edits)) edits.push(e);
     const failed = [];
     for (const e of edits) {
-      try { await api('POST', `${sessionPath()}/edits`, e); } catch (err) { failed.push(`${e.type}: ${err.message}`); }
+      for (let tries = 0; ; tries++) {
+        try { await api('POST', `${sessionPath()}/edits`, e); break; } catch (err) {
+          if (err.status === 429 && tries < 50) { await new Promise((r) => setTimeout(r, 50)); continue; }
+          failed.push(`${e.type}: ${err.message}`); break;
+        }
+      }
     }
     saveMemory();
     sessionIsLost = false; rayd.lost = false; framesStopped = false; retries = 0;
@@ -665,6 +701,7 @@ async function pollPlots() {
     const [hist, hg] = await Promise.all([api('GET', `${sessionPath()}/history`),
       api('GET', `${sessionPath()}/histogram`)]);
     rayd.history = hist;
+    refreshRecord();
     drawErrorPlot(hist);
     drawHistogram(hg);
   } catch (e) {

@@ -188,3 +188,22 @@ test('an SDR overlay PNG is composited (opaque black half) and removed', async (
   await until(async () => { const m = await canvasMean('left'); return m[0] + m[1] + m[2] > 30; }, 'the left half lit again');
   assert.deepEqual(consoleErrors, []);
 });
+
+test('the SDR/HDR split debug view shows two different halves', async () => {
+  await open('controls-box');
+  const ack = await acked(() => page.selectOption('#debugview', 'split'));
+  await until(async () => (await status()).debug_view === 'split', 'debug_view split');
+  const f = await frameAfter(ack);
+  assert.equal(f.format, 1, 'split frames are RGBA8 sRGB');
+  // the right half is the HDR display's PQ codes shown as they are: unlike the ACES SDR half
+  await page.waitForTimeout(200);
+  const l = await canvasMean('left'), r = await canvasMean('right');
+  const d = Math.abs(l[0] - r[0]) + Math.abs(l[1] - r[1]) + Math.abs(l[2] - r[2]);
+  assert.ok(d > 10, `the halves differ (${l} vs ${r})`);
+  await page.screenshot({ path: `${ART}/viewer-split.png` });
+  await page.selectOption('#debugview', 'luminance-display');
+  await until(async () => (await status()).debug_view === 'luminance-display', 'luminance-display');
+  await page.selectOption('#debugview', 'none');
+  await until(async () => (await status()).debug_view === 'none', 'none');
+  assert.deepEqual(consoleErrors, []);
+});

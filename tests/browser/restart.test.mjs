@@ -30,13 +30,14 @@ function startDaemon(port) {
       { cwd: ROOT, stdio: ['ignore', 'pipe', 'pipe'] });
     daemon = p;
     let out = '';
-    const timer = setTimeout(() => { p.kill('SIGKILL'); reject(new Error(`rayd did not start: ${out}`)); }, 10000);
+    const timer = setTimeout(() => { p.kill('SIGKILL'); reject(new Error(`rayd serve --port ${port} did not start in 10 s: ${out}`)); }, 10000);
     p.stdout.on('data', (d) => {
       out += d;
       const m = /listening on (http:\S+)/.exec(out);
       if (m) { clearTimeout(timer); resolve(m[1]); }
     });
     p.stderr.on('data', (d) => { out += d; });
+    p.on('error', (e) => { clearTimeout(timer); reject(new Error(`cannot run ${BIN}: ${e.message}`)); });
     p.on('exit', (code) => { clearTimeout(timer); if (!/listening/.test(out)) reject(new Error(`rayd exited ${code}: ${out}`)); });
   });
 }
@@ -81,6 +82,13 @@ test('after a daemon restart the viewer offers a new session with the same camer
   await page.$eval('#bloom', (el) => { el.value = '3'; el.dispatchEvent(new Event('input', { bubbles: true })); });
   await until(async () => { const s = await api(`/api/v1/sessions/${old.id}`, old); return s.exposure_stops === 1.5 && s.bloom === 3; },
     'the exposure and bloom edits');
+  // an edit from another client: the viewer knows it from the service's record
+  const w = await fetch(`${url}api/v1/sessions/${old.id}/edits`, { method: 'POST',
+    headers: { Authorization: `Bearer ${old.token}`, 'Content-Type': 'application/json' },
+    body: JSON.stringify({ type: 'weight', weight: 3 }) });
+  assert.equal(w.status, 202);
+  await until(() => page.evaluate(() => window.rayd.record && window.rayd.record.edits.some((e) => e.type === 'weight')),
+    'the record with the other client\'s edit', 15000);
   await page.waitForTimeout(300); // the last throttled camera edit
   const cam0 = (await api(`/api/v1/sessions/${old.id}/scene`, old)).cameras[0];
   assert.notDeepEqual(cam0.origin, [0.278, 0.273, -0.8], 'the drag moved the camera');
@@ -105,6 +113,7 @@ test('after a daemon restart the viewer offers a new session with the same camer
     'the remembered edits applied');
   assert.equal(s1.exposure_stops, 1.5);
   assert.equal(s1.bloom, 3);
+  assert.equal(s1.weight, 3, 'the other client\'s edit, from the record');
   const cam1 = (await api(`/api/v1/sessions/${neu.id}/scene`, neu)).cameras[0];
   for (let i = 0; i < 3; i++) {
     assert.ok(Math.abs(cam1.origin[i] - cam0.origin[i]) < 1e-4, `origin ${cam1.origin} = ${cam0.origin}`);
