@@ -19,6 +19,11 @@
 #define ADAPT_TILE 8   /* adaptive sampling decides per 8x8 pixels: 192 terms
 			* keep the two-stream estimate within about 10 % */
 #define ADAPT_EVERY 4  /* continuous: tiles updated every 4 whole ticks */
+/* A tile stops at this fraction of its share: a tile whose estimate dips
+ * low by chance stops early and keeps that low estimate, so stopping at
+ * the full share leaves the image's true error above the target
+ * (CornellBox-Sphere at 0.1 %: truth 1.39x the target, uniform 1.20x) */
+#define ADAPT_MARGIN 0.8
 #define RD_NO_PIXEL 0xffffffffu
 #define RD_RENDER_TREE_MIN_LIGHTS 8 /* slots per task: a multiple of 16 (camera packets) */
 
@@ -727,7 +732,8 @@ static void adapt_update(struct rd_renderer *r)
 				}
 			e /= 3 * k;
 			double v = e * (n / k);
-			if (lo >= min_spp && e <= r->set.target_error * sqrt(v) / (S > 0 ? S : 1))
+			if (lo >= min_spp &&
+			    e <= ADAPT_MARGIN * r->set.target_error * sqrt(v) / (S > 0 ? S : 1))
 				r->tile_done[t] = 1;
 		}
 		if (!r->tile_done[t]) {

@@ -27,6 +27,12 @@
 static int threads = 2, quick = 0, failures = 0;
 static const char *md_path = "tests/bench/ACCURACY.md", *plot_dir = "tests/bench/accuracy";
 
+static int cmp_d(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+	return (x > y) - (x < y);
+}
+
 /* --- the estimate against the truth --- */
 
 /* The display-space relMSE of mean image x against ref (both through the
@@ -272,52 +278,65 @@ static void settings_table(char *sec, size_t *len)
 	printf("  reference: %d spp in %.1f CPU-s, its estimated relMSE %.3g\n", refspp,
 	       rd_time_process_cpu() - t0, ref_err);
 
+	int reps = quick ? 1 : 3;
 	for (size_t k = 0; k < NCFG; k++) {
 		const struct cfg *c = &cfgs[k];
-		rd_render_settings_default(&set);
-		set.width = rd_upscale_size(size, c->res);
-		set.height = rd_upscale_size(size, c->res);
-		set.max_bounces = c->max_bounces;
-		set.rr_depth = c->rr_depth;
-		set.lights = (enum rd_light_strategy)c->lights;
-		set.bounces_per_tick = c->bpt;
-		set.regen = (enum rd_regen)c->regen;
-		set.target_error = c->target;
-		set.one_stream = c->one_stream;
-		set.sampler = (enum rd_sampler_kind)c->sampler;
-		set.seed = (uint32_t)(7 + k);
-		struct ra_opts o = {.spp = c->target > 0 ? 1 << 20 : spp, .stop_error = c->target,
-				    .ref = ref, .ref_w = size, .ref_h = size,
-				    .pts = res[k].pts, .cap = MAXPTS};
-		struct rd_renderer *r = ra_render(&sc, &set, &o);
-		if (!r) {
-			failures++;
-			continue;
-		}
-		res[k].npts = o.npts;
-		res[k].cpu = o.cpu_s;
-		const struct ra_point *last = &res[k].pts[o.npts - 1];
-		res[k].final_spp = last->spp;
-		res[k].final_truth = last->truth - ref_err;
-		/* the mean at full size: a low resolution keeps its mean */
-		float *m = ra_mean(r);
-		res[k].mean_diff = m ? ra_mean_ratio(m, ref, 3 * (size_t)set.width * (size_t)set.height) : 0;
-		if (m && (set.width != size)) {
-			/* compare means per pixel count */
+		double Cs[5], bs[5], cpus[5];
+		for (int rep = 0; rep < reps; rep++) {
+			static struct result tmp;
+			struct result *rs = rep ? &tmp : &res[k];
+			rd_render_settings_default(&set);
+			set.width = rd_upscale_size(size, c->res);
+			set.height = rd_upscale_size(size, c->res);
+			set.max_bounces = c->max_bounces;
+			set.rr_depth = c->rr_depth;
+			set.lights = (enum rd_light_strategy)c->lights;
+			set.bounces_per_tick = c->bpt;
+			set.regen = (enum rd_regen)c->regen;
+			set.target_error = c->target;
+			set.one_stream = c->one_stream;
+			set.sampler = (enum rd_sampler_kind)c->sampler;
+			set.seed = (uint32_t)(7 + k + 100 * (size_t)rep);
+			struct ra_opts o = {.spp = c->target > 0 ? 1 << 20 : spp, .stop_error = c->target,
+					    .ref = ref, .ref_w = size, .ref_h = size,
+					    .pts = rs->pts, .cap = MAXPTS};
+			struct rd_renderer *r = ra_render(&sc, &set, &o);
+			if (!r) {
+				failures++;
+				break;
+			}
+			rs->npts = o.npts;
+			rs->cpu = o.cpu_s;
+			const struct ra_point *last = &rs->pts[o.npts - 1];
+			rs->final_spp = last->spp;
+			rs->final_truth = last->truth - ref_err;
+			/* the mean per pixel: a low resolution keeps its mean */
+			float *m = ra_mean(r);
 			double a = 0, b = 0;
-			for (size_t i = 0; i < 3 * (size_t)set.width * (size_t)set.height; i++)
+			for (size_t i = 0; m && i < 3 * (size_t)set.width * (size_t)set.height; i++)
 				a += m[i];
 			for (size_t i = 0; i < 3 * (size_t)size * (size_t)size; i++)
 				b += ref[i];
-			res[k].mean_diff = (a / ((double)set.width * set.height)) /
-						   (b / ((double)size * size)) - 1;
+			rs->mean_diff = m && b > 0 ? (a / ((double)set.width * set.height)) /
+							     (b / ((double)size * size)) - 1 : 0;
+			free(m);
+			fit(rs, ref_err);
+			Cs[rep] = rs->C;
+			bs[rep] = rs->b;
+			cpus[rep] = rs->cpu;
+			printf("  %-32s %6.0f spp  %7.2f CPU-s  relMSE %.3g  C %.3g  floor %.2g  mean %+.2f %%\n",
+			       c->label, rs->final_spp, rs->cpu, rs->final_truth, rs->C, rs->b,
+			       100 * rs->mean_diff);
+			rd_renderer_destroy(r);
 		}
-		free(m);
-		fit(&res[k], ref_err);
-		printf("  %-32s %6.0f spp  %7.2f CPU-s  relMSE %.3g  C %.3g  floor %.2g  mean %+.2f %%\n",
-		       c->label, res[k].final_spp, res[k].cpu, res[k].final_truth, res[k].C, res[k].b,
-		       100 * res[k].mean_diff);
-		rd_renderer_destroy(r);
+		/* medians over the seeds; the curve and the end values are the first seed's */
+		qsort(Cs, (size_t)reps, sizeof(double), cmp_d);
+		qsort(bs, (size_t)reps, sizeof(double), cmp_d);
+		qsort(cpus, (size_t)reps, sizeof(double), cmp_d);
+		res[k].C = Cs[reps / 2];
+		res[k].b = bs[reps / 2];
+		if (c->target > 0)
+			res[k].cpu = cpus[reps / 2];
 	}
 
 	rt_bench_emit(sec, SEC_CAP, len,
@@ -331,9 +350,12 @@ static void settings_table(char *sec, size_t *len)
 		"*efficiency* is 1 / C = 1 / (relMSE x seconds), and the floor is the squared bias "
 		"that more samples never remove (*mean* is the image mean against the reference's). "
 		"Adaptive rows give the measured time at which the estimate reached their target, "
-		"and the true error then.\n\n"
+		"and the true error then. C, the floor and the adaptive times are medians of %d "
+		"seeds (identical settings in different groups differ by about 10 %%: that is the "
+		"timing noise); the curves and end values are the first seed's.\n\n"
 		"| group | setting | spp | CPU-s | relMSE at end | efficiency 1/(relMSE s) | time to 1 %% | time to 0.1 %% | bias floor (relMSE) | mean vs reference |\n"
-		"|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n", size, size, refspp, spp, threads);
+		"|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n", size, size, refspp, spp, threads,
+		reps);
 	for (size_t k = 0; k < NCFG; k++) {
 		const struct result *r = &res[k];
 		char t1[32], t01[32];
@@ -542,12 +564,6 @@ static double cycles_render(const char *scene, int w, int h, int spp, int seed, 
 	if (pclose(p) != 0)
 		return -1;
 	return t;
-}
-
-static int cmp_d(const void *a, const void *b)
-{
-	double x = *(const double *)a, y = *(const double *)b;
-	return (x > y) - (x < y);
 }
 
 static void cycles_section(char *sec, size_t *len)
