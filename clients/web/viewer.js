@@ -315,7 +315,7 @@ function loadMemory(id) {
 // then while it lives: after a restart it is what a new session replays.
 let record = null, recordAt = 0;
 async function refreshRecord() {
-  if (!rayd.session || sessionIsLost || performance.now() - recordAt < 5000) return;
+  if (!rayd.session || sessionIsLost || performance.now() - recordAt < 2000) return;
   recordAt = performance.now();
   try {
     const r = await api('GET', `${sessionPath()}/record`);

@@ -68,8 +68,10 @@ before(async () => {
 after(async () => { if (browser) await browser.close(); await stopDaemon(); });
 
 test('after a daemon restart the viewer offers a new session with the same camera and settings', async () => {
+  const t0 = Date.now(), mark = (what) => console.log(`# ${what} at ${((Date.now() - t0) / 1000).toFixed(1)} s`);
   await page.goto(`${url}?fps=15`, { waitUntil: 'load' });
   await until(() => page.evaluate(() => window.rayd.frames > 0), 'the first frame');
+  mark('first frame');
   const old = await page.evaluate(() => window.rayd.session);
   // change the camera (a drag), the exposure and the bloom
   const box = await page.locator('#view').boundingBox();
@@ -89,6 +91,7 @@ test('after a daemon restart the viewer offers a new session with the same camer
   assert.equal(w.status, 202);
   await until(() => page.evaluate(() => window.rayd.record && window.rayd.record.edits.some((e) => e.type === 'weight')),
     'the record with the other client\'s edit', 15000);
+  mark('record has the edit');
   await page.waitForTimeout(300); // the last throttled camera edit
   const cam0 = (await api(`/api/v1/sessions/${old.id}/scene`, old)).cameras[0];
   assert.notDeepEqual(cam0.origin, [0.278, 0.273, -0.8], 'the drag moved the camera');
@@ -97,11 +100,13 @@ test('after a daemon restart the viewer offers a new session with the same camer
   const port = new URL(url).port;
   await stopDaemon();
   await until(() => page.evaluate(() => !/streaming/.test(window.rayd.state)), 'the viewer to notice');
+  mark('daemon stopped');
   const url2 = await startDaemon(port);
   assert.equal(url2, url);
   await until(() => page.isVisible('#lost'), 'the session-lost dialog', 30000);
   assert.match(await page.textContent('#lost'), /no longer has this session/);
   await page.screenshot({ path: `${ART}/viewer-session-lost.png` });
+  mark('dialog shown');
   await page.click('#lost-new');
   const neu = await until(async () => {
     const s = await page.evaluate(() => window.rayd.session);
@@ -119,6 +124,7 @@ test('after a daemon restart the viewer offers a new session with the same camer
     assert.ok(Math.abs(cam1.origin[i] - cam0.origin[i]) < 1e-4, `origin ${cam1.origin} = ${cam0.origin}`);
     assert.ok(Math.abs(cam1.target[i] - cam0.target[i]) < 1e-4, `target ${cam1.target} = ${cam0.target}`);
   }
+  mark('new session set up');
   const f0 = await page.evaluate(() => window.rayd.frames);
   await until(() => page.evaluate((n) => window.rayd.frames > n + 1 && window.rayd.lastFrame.edit_seq >= 3, f0),
     'frames of the new session');
