@@ -23,9 +23,13 @@ static inline rd_vec3 rd_v3_norm(rd_vec3 a)
 	float l = rd_v3_len(a);
 	return l > 0.0f ? rd_v3_scale(a, 1.0f / l) : a;
 }
+/* min and max that inline: fminf and fmaxf are libm calls (their NaN
+ * rules keep GCC from inlining them). A NaN a gives b. */
+static inline float rd_minf(float a, float b) { return a < b ? a : b; }
+static inline float rd_maxf(float a, float b) { return a > b ? a : b; }
 static inline float rd_v3_maxc(rd_vec3 a)
 {
-	return fmaxf(a.x, fmaxf(a.y, a.z));
+	return rd_maxf(a.x, rd_maxf(a.y, a.z));
 }
 static inline int rd_v3_finite(rd_vec3 a)
 {

@@ -15,7 +15,7 @@
 #include "render/surface.h"
 #include "render/trace.h"
 
-#define CHUNK 1024
+#define CHUNK 512
 #define ADAPT_TILE 8   /* adaptive sampling decides per 8x8 pixels: 192 terms
 			* keep the two-stream estimate within about 10 % */
 #define ADAPT_EVERY 4  /* continuous: tiles updated every 4 whole ticks */
@@ -418,15 +418,17 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_vec3 ns = front ? n : rd_v3_neg(n);
 	rd_vec3 po = offset_point(r, p, ns);
 	rd_vec3 f = rd_v3_scale(m->albedo, 1.0f / 3.14159265358979f);
-	float pick[2];
+	float pick[2], ub[2];
 	uint8_t flags = RD_PATH_ALIVE;
 
+	/* the vertex's sample values together, so their chains overlap */
 	rd_sampler_2d_h(sk, ph, sample, RD_DIM_PICK(depth), pick);
+	rd_sampler_2d_h(sk, ph, sample, RD_DIM_LIGHT(depth), u);
+	rd_sampler_2d_h(sk, ph, sample, RD_DIM_BSDF(depth), ub);
 
 	/* Next-event estimation */
 	if (s->nlights && r->set.lights != RD_LIGHTS_BSDF) {
 		struct rd_light_sample ls;
-		rd_sampler_2d_h(sk, ph, sample, RD_DIM_LIGHT(depth), u);
 		if (rd_light_sample(s, r->tree, po, pick[0], u[0], u[1], &ls)) {
 			float cs_ = rd_v3_dot(ls.wi, ns);
 			if (cs_ > 0) {
@@ -445,8 +447,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	}
 
 	/* BSDF sampling: Lambert, cosine-weighted, so f cos / pdf = albedo */
-	rd_sampler_2d_h(sk, ph, sample, RD_DIM_BSDF(depth), u);
-	rd_vec3 loc = rd_sample_cosine_hemisphere(u[0], u[1]), t, b;
+	rd_vec3 loc = rd_sample_cosine_hemisphere(ub[0], ub[1]), t, b;
 	rd_v3_basis(ns, &t, &b);
 	rd_vec3 wo = rd_v3_add(rd_v3_add(rd_v3_scale(t, loc.x), rd_v3_scale(b, loc.y)),
 			       rd_v3_scale(ns, loc.z));
@@ -456,7 +457,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	/* Russian roulette (unbiased: survivors are divided by the survival
 	 * probability), as Cycles does it: sqrt of the largest throughput */
 	if (r->set.rr_depth >= 0 && depth + 1 >= (uint32_t)r->set.rr_depth) {
-		float q = fminf(1.0f, sqrtf(rd_v3_maxc(beta)));
+		float q = rd_minf(sqrtf(rd_v3_maxc(beta)), 1.0f);
 		if (!(pick[1] < q)) {
 			rb->flags[i] = (uint8_t)(RD_PATH_DONE | (flags & RD_PATH_SHADOW));
 			return;
@@ -614,7 +615,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 
 	/* Russian roulette on the flux throughput (radiance times eta^2) */
 	if (r->set.rr_depth >= 0 && depth + 1 >= (uint32_t)r->set.rr_depth) {
-		float q = fminf(1.0f, sqrtf(rd_v3_maxc(beta) * bs.eta * bs.eta));
+		float q = rd_minf(sqrtf(rd_v3_maxc(beta) * bs.eta * bs.eta), 1.0f);
 		if (!(pick[1] < q)) {
 			rb->flags[i] = (uint8_t)(RD_PATH_DONE | (flags & RD_PATH_SHADOW));
 			return;
@@ -630,7 +631,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 		cone_bounce(rb, i, bs.delta ? 0.0f
 			: (bsdf.kind == RD_BSDF_LAMBERT || bsdf.kind == RD_BSDF_PLASTIC)
 				? RD_CONE_DIFFUSE
-				: RD_CONE_DIFFUSE * fminf(1.0f, bsdf.alpha));
+				: RD_CONE_DIFFUSE * rd_minf(bsdf.alpha, 1.0f));
 	rd_raybuf_set_ray(rb, i, offset_point(r, p, gside > 0 ? sf.ng : rd_v3_neg(sf.ng)), wi, 0.0f,
 			  INFINITY);
 	rb->pdf_bsdf[i] = bs.pdf;

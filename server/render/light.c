@@ -47,7 +47,7 @@ static rd_vec3 sample_cone(rd_vec3 axis, float omc, float u1, float u2)
 {
 	float m = u1 * omc; /* 1 - cos of the sampled direction */
 	float c = 1.0f - m;
-	float sn = sqrtf(fmaxf(0.0f, m * (2.0f - m))), phi = 6.28318531f * u2;
+	float sn = sqrtf(rd_maxf(m * (2.0f - m), 0.0f)), phi = 6.28318531f * u2;
 	rd_vec3 t, b;
 	rd_v3_basis(axis, &t, &b);
 	return rd_v3_add(rd_v3_add(rd_v3_scale(t, sn * cosf(phi)), rd_v3_scale(b, sn * sinf(phi))),
@@ -108,7 +108,7 @@ static int sample_analytic(const struct rd_light *l, rd_vec3 p, float u1, float 
 		out->wi = sample_cone(axis, omc, u1, u2);
 		/* distance to the sphere along wi */
 		float b = rd_v3_dot(out->wi, d), disc = b * b - (d2 - r2);
-		out->dist = b - sqrtf(fmaxf(0.0f, disc));
+		out->dist = b - sqrtf(rd_maxf(disc, 0.0f));
 		out->point = rd_v3_add(p, rd_v3_scale(out->wi, out->dist));
 		out->radiance = l->radiance;
 		out->pdf = 1.0f / cone_solid_angle(omc);

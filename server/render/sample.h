@@ -39,7 +39,7 @@ static inline rd_vec3 rd_sample_concentric_disk(float u1, float u2)
 static inline rd_vec3 rd_sample_cosine_hemisphere(float u1, float u2)
 {
 	rd_vec3 d = rd_sample_concentric_disk(u1, u2);
-	float r = fminf(sqrtf(d.x * d.x + d.y * d.y), 1.0f);
+	float r = rd_minf(sqrtf(d.x * d.x + d.y * d.y), 1.0f);
 
 	/* (1 - r)(1 + r) keeps z accurate at grazing angles */
 	d.z = sqrtf((1.0f - r) * (1.0f + r));
@@ -49,7 +49,7 @@ static inline rd_vec3 rd_sample_cosine_hemisphere(float u1, float u2)
 /* The pdf of rd_sample_cosine_hemisphere per steradian; 0 below the horizon. */
 static inline float rd_sample_cosine_pdf(float cos_theta)
 {
-	return fmaxf(cos_theta, 0.0f) * RD_SAMPLE_INV_PI;
+	return rd_maxf(cos_theta, 0.0f) * RD_SAMPLE_INV_PI;
 }
 
 /* A uniformly distributed unit vector, pdf 1 / (4 pi). */
@@ -57,7 +57,7 @@ static inline rd_vec3 rd_sample_uniform_sphere(float u1, float u2)
 {
 	float z = 1.0f - 2.0f * u1;
 	/* sin(theta) = sqrt(1 - z^2) = 2 sqrt(u1 (1 - u1)), no cancellation */
-	float r = 2.0f * sqrtf(fmaxf(u1 * (1.0f - u1), 0.0f));
+	float r = 2.0f * sqrtf(rd_maxf(u1 * (1.0f - u1), 0.0f));
 	float phi = 2.0f * RD_SAMPLE_PI * u2;
 
 	return rd_v3(r * cosf(phi), r * sinf(phi), z);

@@ -60,6 +60,10 @@ static inline uint32_t rd_sampler_pixel_hash(uint32_t seed, uint32_t pixel)
  * point is Owen-scrambled with its own seed. Working on bit-reversed values
  * saves most reversals: Sobol dimension 0 is reverse(i), so its scramble is
  * reverse(lk(i)). */
+/* Always inlined: one call is a chain of dependent multiplies and shifts
+ * (about 80 cycles of latency, little work), so a vertex's several calls
+ * only overlap once they are inlined next to each other. */
+__attribute__((always_inline))
 static inline void rd_sampler_2d_h(enum rd_sampler_kind kind, uint32_t ph, uint32_t index,
 				   uint32_t dim, float out[2])
 {

@@ -81,12 +81,6 @@ void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, floa
 		out[k] = (1 - fy) * ((1 - fx) * a[k] + fx * b[k]) + fy * ((1 - fx) * c[k] + fx * d[k]);
 }
 
-int rd_material_is_plain_lambert(const struct rd_material *m)
-{
-	return (m->type == RD_MAT_LAMBERT || m->type == RD_MAT_EMITTER) && !m->tex_base &&
-	       !m->tex_normal && !m->tex_emissive && m->alpha_mode == RD_ALPHA_OPAQUE;
-}
-
 static rd_vec3 vattr3(const float *a, const uint32_t *idx, float w0, float w1, float w2, int stride)
 {
 	const float *p0 = a + (size_t)stride * idx[0], *p1 = a + (size_t)stride * idx[1];
@@ -113,7 +107,7 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 	if (flags & RD_TRI_UVS) {
 		/* the cone's footprint, stretched on a slanted surface (at most 4x:
 		 * an isotropic filter blurs grazing views along the short axis) */
-		float c = fmaxf(fabsf(rd_v3_dot(dir, n)), 0.25f);
+		float c = rd_maxf(fabsf(rd_v3_dot(dir, n)), 0.25f);
 		s->uv_fw = cone_width / c * ts->uv_scale;
 		const float *a = ts->uv;
 		s->u = w0 * a[0] + bu * a[2] + bv * a[4];
@@ -194,7 +188,7 @@ static rd_vec3 texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, 
 	rd_vec3 t = rd_v3(t4[0], t4[1], t4[2]);
 	if (scene->tex_convert) {
 		t = rd_color_apply(scene->tex_to_space, t);
-		t = rd_v3(fmaxf(t.x, 0), fmaxf(t.y, 0), fmaxf(t.z, 0));
+		t = rd_v3(rd_maxf(t.x, 0), rd_maxf(t.y, 0), rd_maxf(t.z, 0));
 	}
 	if (a)
 		*a = t4[3];
@@ -226,7 +220,7 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 		 * alpha thins foliage at a distance */
 		float fw = m->alpha_mode == RD_ALPHA_MASK ? 0.0f : s->uv_fw;
 		rd_vec3 t = texture_rgb(scene, m->tex_base, s->u, s->v, fw, &base_alpha);
-		albedo = rd_v3_mul(albedo, rd_v3(fminf(t.x, 1), fminf(t.y, 1), fminf(t.z, 1)));
+		albedo = rd_v3_mul(albedo, rd_v3(rd_minf(t.x, 1), rd_minf(t.y, 1), rd_minf(t.z, 1)));
 	}
 	if (m->tex_mr) {
 		float mr[4];

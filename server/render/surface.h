@@ -49,7 +49,11 @@ int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu
 
 /* Whether material m needs the general path (textures, vertex normals or a
  * BSDF other than Lambert) rather than the flat Lambert one. */
-int rd_material_is_plain_lambert(const struct rd_material *m);
+static inline int rd_material_is_plain_lambert(const struct rd_material *m)
+{
+	return (m->type == RD_MAT_LAMBERT || m->type == RD_MAT_EMITTER) && !m->tex_base &&
+	       !m->tex_normal && !m->tex_emissive && m->alpha_mode == RD_ALPHA_OPAQUE;
+}
 
 /* Bilinear lookup with wrapping of texture index+1 `tex` at (u, v), in
  * linear values (sRGB textures decoded); (1,1,1,1) when tex is 0. fw is

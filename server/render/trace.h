@@ -40,8 +40,8 @@ void rd_trace_shadow(void *rtscene, const struct rd_scene *scene, struct rd_rayb
  * Cornell box scaled by 1e-4. */
 static inline rd_vec3 rd_trace_offset(rd_vec3 p, rd_vec3 n, float scale)
 {
-	float m = fmaxf(fabsf(p.x), fmaxf(fabsf(p.y), fabsf(p.z)));
-	return rd_v3_add(p, rd_v3_scale(n, 1e-5f * (fminf(scale, 1.0f) + m)));
+	float m = rd_maxf(fabsf(p.x), rd_maxf(fabsf(p.y), fabsf(p.z)));
+	return rd_v3_add(p, rd_v3_scale(n, 1e-5f * (rd_minf(scale, 1.0f) + m)));
 }
 
 /* The scale rd_trace_offset takes for a scene: its bounds' largest
@@ -49,8 +49,8 @@ static inline rd_vec3 rd_trace_offset(rd_vec3 p, rd_vec3 n, float scale)
 static inline float rd_trace_offset_scale(const struct rd_scene *s)
 {
 	rd_vec3 a = s->bounds_min, b = s->bounds_max;
-	float m = fmaxf(fmaxf(fabsf(a.x), fabsf(b.x)), fmaxf(fmaxf(fabsf(a.y), fabsf(b.y)),
-							     fmaxf(fabsf(a.z), fabsf(b.z))));
+	float m = rd_maxf(rd_maxf(fabsf(a.x), fabsf(b.x)), rd_maxf(rd_maxf(fabsf(a.y), fabsf(b.y)),
+							     rd_maxf(fabsf(a.z), fabsf(b.z))));
 	return m > 0 && isfinite(m) ? m : 1.0f;
 }
 
