@@ -1363,7 +1363,9 @@ static void send_frame(struct rd_service *s, struct session *se, struct sub *sb,
 		m.max_cll = se->last_cll;
 		m.max_fall = se->last_fall;
 		rd_hdrmeta_to_png(&m, &u);
-		hd.flags |= RD_FRAME_FLAG_CLL;
+		/* both groups are filled below: frame.md's readers take the
+		 * ST 2086 fields only with bit 0 set */
+		hd.flags |= RD_FRAME_FLAG_MDCV | RD_FRAME_FLAG_CLL;
 		hd.max_cll = (uint16_t)fmin(65535, lrint(lv.max_cll));
 		hd.max_fall = (uint16_t)fmin(65535, lrint(se->last_fall));
 		memcpy(hd.mdcv_xy, u.xy, sizeof(hd.mdcv_xy));

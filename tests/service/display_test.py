@@ -11,7 +11,7 @@ import zlib
 import websockets
 import zstandard
 
-from svclib import BASE, check, http, parse_frame, summary
+from svclib import BASE, FLAG_CLL, FLAG_MDCV, check, http, parse_frame, summary
 
 W, H = 64, 48
 
@@ -87,6 +87,10 @@ async def stream_checks():
         # mastering defaults follow Y_MAX/Y_MIN: units of 0.0001 cd/m^2
         check("hdr10_mdcv_from_y_max", f0["mdcv_max"] == 1000 * 10000 and f1["mdcv_max"] == 4000 * 10000
               and f1["mdcv_min"] == 10 and f1["mdcv_xy"][0] == 35400, (f0["mdcv_max"], f1["mdcv_max"], f1["mdcv_xy"]))
+        # frame.md: the ST 2086 and MaxCLL/MaxFALL fields count only with
+        # their flag bits (0 and 1) set
+        check("hdr10_frame_flags", all(f["flags"] & (FLAG_MDCV | FLAG_CLL) == FLAG_MDCV | FLAG_CLL
+                                       for f in (f0, f1)), (f0["flags"], f1["flags"]))
         # the brightest pixels are brighter on a 4000-nit tone scale
         def top_code(f):
             words = struct.unpack("<%dI" % (W * H), pixels(f))
@@ -98,7 +102,8 @@ async def stream_checks():
                                    "primaries": [[0.68, 0.32], [0.265, 0.69], [0.15, 0.06]],
                                    "white": [0.3127, 0.329]})
         f2 = await frame_after(ws, e["edit_seq"])
-        check("hdr10_edit_in_header", st == 202 and f2["mdcv_max"] == 6000000 and f2["mdcv_min"] == 50
+        check("hdr10_edit_in_header", st == 202 and f2["flags"] & FLAG_MDCV and f2["mdcv_max"] == 6000000
+              and f2["mdcv_min"] == 50
               and f2["mdcv_xy"][:2] == (34000, 16000) and f2["mdcv_xy"][6:] == (15635, 16450), f2["mdcv_xy"])
         st, e, _ = edit(sid, tok, {"type": "hdr10", "reset": True})
         f3 = await frame_after(ws, e["edit_seq"])
@@ -110,6 +115,9 @@ async def stream_checks():
     # signal and leaves the white wall; blue fix changes only the status
     async with websockets.connect(wsurl + "&display=sdr-srgb&format=rgba8&fps=30", max_size=None) as ws:
         f0 = await frame_after(ws, e_last)
+        # an SDR frame carries no HDR10 metadata, and says so
+        check("sdr_frame_no_hdr_flags", f0["flags"] & (FLAG_MDCV | FLAG_CLL) == 0 and f0["mdcv_max"] == 0,
+              (f0["flags"], f0["mdcv_max"]))
         st, e, _ = edit(sid, tok, {"type": "display", "display": "sdr-srgb",
                                    "remap": {"primaries": [[0.68, 0.32], [0.265, 0.69], [0.15, 0.06]],
                                              "white": [0.3127, 0.329]}})

@@ -42,6 +42,11 @@ def http(method, path, body=None, token=None, raw=False):
             return e.code, out, e.headers
 
 
+# frame.md's flag bits: the ST 2086 fields are meaningful, MaxCLL/MaxFALL
+# are, the stop target was reached, a reduced-resolution preview
+FLAG_MDCV, FLAG_CLL, FLAG_FINAL, FLAG_PREVIEW = 1, 2, 4, 8
+
+
 def parse_frame(msg):
     """The fixed little-endian header of protocol/frame.md and the payload."""
     magic = msg[:4]
@@ -49,13 +54,14 @@ def parse_frame(msg):
     session = msg[8:40].rstrip(b"\0").decode()
     seq, edit_seq, w, h = struct.unpack_from("<QQII", msg, 40)
     fmt, transfer, prim, enc = msg[64], msg[65], msg[66], msg[67]
+    (flags,) = struct.unpack_from("<H", msg, 70)
     spp_min, spp_mean, err = struct.unpack_from("<Iff", msg, 72)
     payload_bytes, raw_bytes = struct.unpack_from("<II", msg, 92)
     max_cll, max_fall = struct.unpack_from("<HH", msg, 124)
     mdcv_xy = struct.unpack_from("<8H", msg, 100)
     mdcv_max, mdcv_min = struct.unpack_from("<II", msg, 116)
     return dict(magic=magic, version=version, hbytes=hbytes, session=session, seq=seq,
-                edit_seq=edit_seq, w=w, h=h, fmt=fmt, transfer=transfer, prim=prim, enc=enc,
+                edit_seq=edit_seq, w=w, h=h, fmt=fmt, transfer=transfer, prim=prim, enc=enc, flags=flags,
                 spp_min=spp_min, spp_mean=spp_mean, err=err, payload=msg[hbytes:hbytes + payload_bytes],
                 payload_bytes=payload_bytes, raw_bytes=raw_bytes, max_cll=max_cll,
                 max_fall=max_fall, mdcv_xy=mdcv_xy, mdcv_max=mdcv_max, mdcv_min=mdcv_min)
