@@ -2330,11 +2330,15 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 			uint64_t seq = geometry_edit(s, se, req->body, &code);
 			char out[96];
 			snprintf(out, sizeof(out), "{\"edit_seq\":%llu}", (unsigned long long)seq);
+			/* codes as literals: tests/service/codes_test.py collects
+			 * them for the schema */
 			if (seq)
 				rd_http_respond_json(res, 202, out);
+			else if (!strcmp(code, "too_many_edits"))
+				rd_http_respond_error(res, 429, "too_many_edits", "the edit queue (%d) or the "
+						      "geometry swap (%d moves) is full", MAX_EDITS, GEO_MOVES);
 			else
-				rd_http_respond_error(res, strcmp(code, "too_many_edits") ? 500 : 429, code,
-						      "the geometry edit could not be built");
+				rd_http_respond_error(res, 500, "internal", "the geometry edit could not be built");
 		} else if (check_edit(s, se, req->body, why, sizeof(why))) {
 			rd_http_respond_error(res, 400, "bad_edit", "%s", why + (strncmp(why, "bad_edit: ", 10) ? 0 : 10));
 		} else {

@@ -11,7 +11,7 @@ import zlib
 import websockets
 import zstandard
 
-from svclib import BASE, FLAG_CLL, FLAG_MDCV, check, http, parse_frame, summary
+from svclib import BASE, FLAG_CLL, FLAG_MDCV, check, http, parse_frame, schema_error, summary
 
 W, H = 64, 48
 
@@ -159,7 +159,8 @@ async def stream_checks():
         d = status(sid, tok)
         check("overlay_status", d["overlay"] is True and d["overlay_nits"] == 200, d.get("overlay"))
         st, e, _ = http("PUT", "/api/v1/sessions/%s/overlay" % sid, png_rgba(8, 8, bytes(256)), token=tok)
-        check("overlay_wrong_size", st == 400 and e["code"] == "bad_overlay", (st, e))
+        check("overlay_wrong_size", st == 400 and e["code"] == "bad_overlay" and not schema_error(e, "error"),
+              (st, e, schema_error(e, "error")))
         st, e, _ = http("PUT", "/api/v1/sessions/%s/overlay" % sid, b"not a png", token=tok)
         check("overlay_not_png", st == 400 and e["code"] == "bad_overlay", (st, e))
         st, e, _ = edit(sid, tok, {"type": "overlay", "nits": 300})

@@ -47,6 +47,18 @@ def http(method, path, body=None, token=None, raw=False):
 FLAG_MDCV, FLAG_CLL, FLAG_FINAL, FLAG_PREVIEW = 1, 2, 4, 8
 
 
+def schema_error(obj, kind):
+    """None when obj is valid against protocol/schemas/KIND.json, else why."""
+    import jsonschema
+    with open("protocol/schemas/%s.json" % kind) as f:
+        schema = json.load(f)
+    try:
+        jsonschema.validate(obj, schema)
+        return None
+    except jsonschema.ValidationError as ex:
+        return ex.message
+
+
 def parse_frame(msg):
     """The fixed little-endian header of protocol/frame.md and the payload."""
     magic = msg[:4]

@@ -18,6 +18,8 @@ timeout 120 /usr/bin/python3 tests/service/service_test.py "$url" | tee "$T/py"
 rc=$?
 # display settings, HDR10 metadata, overlay, resolution scale, lights, EXR
 timeout 200 /usr/bin/python3 tests/service/display_test.py "$url" | tee "$T/py2" || rc=1
+# the error codes: the sources, PROTOCOL.md and error.json agree (static)
+timeout 60 /usr/bin/python3 tests/service/codes_test.py "$url" | tee "$T/codes" || rc=1
 # a second client library: node's ws
 if command -v node >/dev/null && [ -f /usr/share/nodejs/ws/index.js ]; then
 	timeout 60 node tests/service/node_client.js "$url" | tee "$T/node" || rc=1
@@ -39,11 +41,12 @@ else
 fi
 # one summary line for tests/run.sh: the sum of both clients' checks
 p=0; f=0
-for l in $(cat "$T/py" "$T/py2" "$T/node" "$T/cap" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
+for l in $(cat "$T/py" "$T/py2" "$T/codes" "$T/node" "$T/cap" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
 	p=$((p + ${l%%:*})); f=$((f + ${l##*:}))
 done
 grep -q ' passed, ' "$T/py" || f=$((f + 1)) # the Python client died before its summary
 grep -q ' passed, ' "$T/py2" || f=$((f + 1))
+grep -q ' passed, ' "$T/codes" || f=$((f + 1))
 echo "$p passed, $f failed"
 [ "$f" -eq 0 ] || rc=1
 kill -INT $pid
