@@ -338,6 +338,8 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	int w = r->set.width, h = r->set.height;
 	float row = (float)(px / (uint32_t)w), col = (float)(px % (uint32_t)w), uv[2];
 	uint32_t ph = path_hash(r, px, sample), si = path_index(r, sample);
+	rb->phash[i] = ph;
+	rb->rindex[i] = rd_sampler_index_reversed(si);
 
 	rd_sampler_2d_h(r->set.sampler, ph, si, RD_DIM_FILM, uv);
 	float sx = (2.0f * (col + uv[0]) / (float)w - 1.0f) * r->tan_half * r->aspect;
@@ -383,7 +385,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
 	rd_vec3 org = rd_raybuf_org(rb, i);
 	enum rd_sampler_kind sk = r->set.sampler;
-	uint32_t ph = path_hash(r, px, rb->sample[i] - 1);
+	uint32_t ph = rb->phash[i], rs = rb->rindex[i];
 	int camera = rb->flags[i] & RD_PATH_CAMERA;
 	float u[2];
 
@@ -422,9 +424,9 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	uint8_t flags = RD_PATH_ALIVE;
 
 	/* the vertex's sample values together, so their chains overlap */
-	rd_sampler_2d_h(sk, ph, sample, RD_DIM_PICK(depth), pick);
-	rd_sampler_2d_h(sk, ph, sample, RD_DIM_LIGHT(depth), u);
-	rd_sampler_2d_h(sk, ph, sample, RD_DIM_BSDF(depth), ub);
+	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_PICK(depth), pick);
+	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_LIGHT(depth), u);
+	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_BSDF(depth), ub);
 
 	/* Next-event estimation */
 	if (s->nlights && r->set.lights != RD_LIGHTS_BSDF) {
@@ -514,7 +516,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
 	rd_vec3 org = last_vertex(rb, i); /* the last vertex, not the last cut-out */
 	enum rd_sampler_kind sk = r->set.sampler;
-	uint32_t ph = path_hash(r, px, rb->sample[i] - 1);
+	uint32_t ph = rb->phash[i], rs = rb->rindex[i];
 	int camera = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA);
 	int specular = rb->flags[i] & RD_PATH_SPECULAR;
 	struct rd_surface sf;
@@ -524,13 +526,13 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 
 	rd_surface_init(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir,
 			r->cones ? cone_width_at_hit(rb, i) : 0.0f, m);
-	rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 3), lobe);
+	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_VERTEX(depth, tc, 3), lobe);
 	rd_surface_material(&sf, s, m, lobe[0], &bsdf, &le, &alpha);
 
 	/* Alpha: cut out (mask) or stochastically transparent (blend), the
 	 * same test shadow rays make (trace.c) */
 	if (s->tri_shade[prim].flags & RD_TRI_ALPHA) {
-		rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 4), ua);
+		rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_VERTEX(depth, tc, 4), ua);
 		if (rd_surface_transparent(s, prim, rb->hit_u[i], rb->hit_v[i], ua[0])) {
 			if (camera)
 				rb->flags[i] |= RD_PATH_WAS_CAMERA;
@@ -559,12 +561,15 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 
 	rd_vec3 wo = rd_surface_to_local(&sf, rd_v3_neg(dir));
 	uint8_t flags = RD_PATH_ALIVE;
-	rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 2), pick);
+	float ub[2];
+	/* the vertex's sample values together, so their chains overlap */
+	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_VERTEX(depth, tc, 2), pick);
+	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_VERTEX(depth, tc, 0), u);
+	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_VERTEX(depth, tc, 1), ub);
 
 	/* Next-event estimation, for BSDFs with a non-delta lobe */
 	if (s->nlights && r->set.lights != RD_LIGHTS_BSDF && !rd_bsdf_is_delta(&bsdf)) {
 		struct rd_light_sample ls;
-		rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 0), u);
 		if (rd_light_sample(s, r->tree, p, pick[0], u[0], u[1], &ls)) {
 			rd_vec3 wi = rd_surface_to_local(&sf, ls.wi);
 			float gside = rd_v3_dot(ls.wi, sf.ng), pb;
@@ -600,8 +605,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 
 	/* BSDF sampling */
 	struct rd_bsdf_sample bs;
-	rd_sampler_2d_h(sk, ph, sample, RD_DIM_VERTEX(depth, tc, 1), u);
-	if (!rd_bsdf_sample(&bsdf, wo, lobe[1], u[0], u[1], &bs)) {
+	if (!rd_bsdf_sample(&bsdf, wo, lobe[1], ub[0], ub[1], &bs)) {
 		rb->flags[i] = (uint8_t)(RD_PATH_DONE | (flags & RD_PATH_SHADOW));
 		return;
 	}

@@ -15,9 +15,16 @@ enum rd_status rd_raybuf_init(struct rd_raybuf *rb, size_t n, struct rd_error *e
 			 &rb->rad_b, &rb->pdf_bsdf, &rb->cone_w, &rb->cone_s, &rb->vtx_x, &rb->vtx_y, &rb->vtx_z, &rb->sh_org_x, &rb->sh_org_y,
 			 &rb->sh_org_z, &rb->sh_dir_x, &rb->sh_dir_y, &rb->sh_dir_z,
 			 &rb->sh_tfar, &rb->sh_r, &rb->sh_g, &rb->sh_b};
-	uint32_t **u32[] = {&rb->hit_prim, &rb->pixel, &rb->sample, &rb->depth};
+	uint32_t **u32[] = {&rb->hit_prim, &rb->pixel, &rb->sample, &rb->depth,
+			     &rb->phash, &rb->rindex};
 	size_t nf = sizeof(f32) / sizeof(f32[0]), nu = sizeof(u32) / sizeof(u32[0]);
-	size_t stride4 = (n * 4 + 63) & ~(size_t)63, stride1 = (n + 63) & ~(size_t)63;
+	/* Arrays a whole number of pages apart put slot i of every array in
+	 * the same cache set: shading one slot reads some 30 arrays, more than
+	 * a set's 8 ways, and each read evicted the last. So the stride is
+	 * pages plus 65 lines, which puts array j's slot i j lines further
+	 * round the L1's 64 sets (and 65 j lines round the L2's). */
+	size_t stride4 = ((n * 4 + 4095) & ~(size_t)4095) + 65 * 64;
+	size_t stride1 = (n + 63) & ~(size_t)63;
 	unsigned char *p;
 
 	memset(rb, 0, sizeof(*rb));

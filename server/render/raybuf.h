@@ -48,6 +48,9 @@ struct rd_raybuf {
 	 * pass-throughs move the ray origin but are not vertices */
 	float *vtx_x, *vtx_y, *vtx_z;
 	uint32_t *pixel, *sample;
+	/* the sampler's per-path values, set with the camera ray: the
+	 * pixel and stream hash and the bit-reversed sample index */
+	uint32_t *phash, *rindex;
 	uint32_t *depth; /* bounces (low 16 bits), alpha pass-throughs at this depth (high 16) */
 	uint8_t *flags;
 

@@ -54,18 +54,14 @@ static inline uint32_t rd_sampler_pixel_hash(uint32_t seed, uint32_t pixel)
 	return rd_hash_combine(seed, pixel);
 }
 
-/* Two values in [0,1) for sample `index` of the pixel whose hash is ph, in
- * dimension pair `dim`. Sobol: the index is shuffled by a nested uniform
- * scramble seeded per (pixel, pair), then each coordinate of the 2-D Sobol
- * point is Owen-scrambled with its own seed. Working on bit-reversed values
- * saves most reversals: Sobol dimension 0 is reverse(i), so its scramble is
- * reverse(lk(i)). */
-/* Always inlined: one call is a chain of dependent multiplies and shifts
- * (about 80 cycles of latency, little work), so a vertex's several calls
- * only overlap once they are inlined next to each other. */
+/* As rd_sampler_2d_h with rindex = the bit reversal of index
+ * (rd_sampler_index_reversed), which a path computes once for all its
+ * dimensions. Always inlined: one call is a chain of dependent multiplies
+ * and shifts (about 80 cycles of latency, little work), so a vertex's
+ * several calls only overlap once they are inlined next to each other. */
 __attribute__((always_inline))
-static inline void rd_sampler_2d_h(enum rd_sampler_kind kind, uint32_t ph, uint32_t index,
-				   uint32_t dim, float out[2])
+static inline void rd_sampler_2d_hr(enum rd_sampler_kind kind, uint32_t ph, uint32_t index,
+				    uint32_t rindex, uint32_t dim, float out[2])
 {
 	uint32_t h = rd_hash_combine(ph, dim);
 	if (kind == RD_SAMPLER_RANDOM) {
@@ -74,13 +70,30 @@ static inline void rd_sampler_2d_h(enum rd_sampler_kind kind, uint32_t ph, uint3
 		out[1] = rd_u32_to_unit(rd_hash32(a ^ 0x68e31da4u));
 		return;
 	}
-	uint32_t i = rd_sampler__reverse(rd_sampler__lk(rd_sampler__reverse(index),
-							rd_hash32(h ^ 0x5bd1e995u)));
+	uint32_t i = rd_sampler__reverse(rd_sampler__lk(rindex, rd_hash32(h ^ 0x5bd1e995u)));
 	uint32_t x = rd_sampler__reverse(rd_sampler__lk(i, rd_hash32(h ^ 0x1b873593u)));
 	uint32_t y = rd_sampler__reverse(
 		rd_sampler__lk(rd_sampler__sobol1_reversed(i), rd_hash32(h ^ 0xcc9e2d51u)));
 	out[0] = rd_u32_to_unit(x);
 	out[1] = rd_u32_to_unit(y);
+}
+
+static inline uint32_t rd_sampler_index_reversed(uint32_t index)
+{
+	return rd_sampler__reverse(index);
+}
+
+/* Two values in [0,1) for sample `index` of the pixel whose hash is ph, in
+ * dimension pair `dim`. Sobol: the index is shuffled by a nested uniform
+ * scramble seeded per (pixel, pair), then each coordinate of the 2-D Sobol
+ * point is Owen-scrambled with its own seed. Working on bit-reversed values
+ * saves most reversals: Sobol dimension 0 is reverse(i), so its scramble is
+ * reverse(lk(i)). */
+__attribute__((always_inline))
+static inline void rd_sampler_2d_h(enum rd_sampler_kind kind, uint32_t ph, uint32_t index,
+				   uint32_t dim, float out[2])
+{
+	rd_sampler_2d_hr(kind, ph, index, rd_sampler__reverse(index), dim, out);
 }
 
 static inline void rd_sampler_2d(enum rd_sampler_kind kind, uint32_t seed, uint32_t pixel,
