@@ -103,14 +103,16 @@ bench: deps
 	@BUILD=$(BUILD) sh tests/bench/run.sh
 
 # make accuracy: error against time for each setting, the error estimate
-# against the truth, adaptive sampling and Blender Cycles side by side ->
+# against the truth, adaptive sampling, Blender Cycles side by side and the
+# spectral reference against RGB rendering ->
 # tests/bench/ACCURACY.md and tests/bench/accuracy/*.png. accuracy-deps
 # installs Debian's blender (3.4.1, large) for the Cycles comparison; make
 # test never needs it.
 .PHONY: accuracy accuracy-deps
 accuracy: deps accuracy-deps
-	@$(MAKE) --no-print-directory all $(BUILD)/tests/accuracy/accuracy_report
+	@$(MAKE) --no-print-directory all $(BUILD)/tests/accuracy/accuracy_report $(BUILD)/tests/bench/bench_spectral
 	$(BUILD)/tests/accuracy/accuracy_report --out tests/bench/ACCURACY.md --plots tests/bench/accuracy
+	$(BUILD)/tests/bench/bench_spectral tests/bench/ACCURACY.md
 
 accuracy-deps:
 	@dpkg-query -W -f='$${Status}\n' blender 2>/dev/null | grep -q 'install ok installed' || { \

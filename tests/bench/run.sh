@@ -28,8 +28,8 @@ framepack="$BUILD/tests/bench/bench_framepack"
 if [ -x "$framepack" ]; then
 	"$framepack" "$out" || { echo "run.sh: $framepack failed" >&2; exit 1; }
 fi
-# the spectral reference bench (issue 7) writes its own file, tests/bench/accuracy/SPECTRAL.md
-[ ! -x "$BUILD/tests/bench/bench_spectral" ] || "$BUILD/tests/bench/bench_spectral" tests/bench/accuracy/SPECTRAL.md || { echo "run.sh: bench_spectral failed" >&2; exit 1; }
+# the spectral reference bench (issue 7) replaces its section of tests/bench/ACCURACY.md
+[ ! -x "$BUILD/tests/bench/bench_spectral" ] || "$BUILD/tests/bench/bench_spectral" tests/bench/ACCURACY.md || { echo "run.sh: bench_spectral failed" >&2; exit 1; }
 # the service bench starts its own daemon and replaces its own section
 if [ -x /usr/bin/python3 ] && [ -x "$BUILD/rayd" ]; then
 	/usr/bin/python3 tests/bench/bench_service.py "$out" || { echo "run.sh: bench_service failed" >&2; exit 1; }

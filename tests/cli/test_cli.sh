@@ -122,6 +122,28 @@ fi
 	--out "$T/s.png" --stats "$T/s.json" &&
 	grep -aq '"mode": "spectral"' "$T/s.exr" && grep -q '"spp": 4,' "$T/s.json" && [ -s "$T/s.png" ] &&
 	ok spectral_render || bad spectral_render "$(cat "$T/s.json" 2>/dev/null)"
+# --target-error: the render stops once its relMSE estimate is at most the
+# target, adaptive sampling takes tiles out (active fraction below 1), and
+# a run stopped by --spp first predicts the time to the target from its
+# measured rate (relMSE ~ 1/t: seconds x (estimate / target - 1))
+if "$RAYD" render builtin:cornell --width 32 --height 32 --target-error 0.004 --threads 1 \
+	--quiet --out "$T/te.exr" --stats "$T/te.json" 2>"$T/err" &&
+	"$RAYD" render builtin:cornell --width 32 --height 32 --spp 16 --target-error 0.001 \
+	--threads 1 --quiet --out "$T/te2.exr" --stats "$T/te2.json" 2>>"$T/err" &&
+	python3 - "$T/te.json" "$T/te2.json" <<'PY'
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+ok = (a["target_error"] == 0.004 and a["adaptive"] is True and
+      0 < a["relmse_estimate"] <= 0.004 and a["spp"]["min"] >= 16 and
+      a["adaptive_active_fraction"] < 1 and a["predicted_seconds_to_target"] == 0)
+want = b["seconds"] * (b["relmse_estimate"] / 0.001 - 1)
+ok = ok and b["spp"]["min"] == 16 and b["relmse_estimate"] > 0.001 and \
+     abs(b["predicted_seconds_to_target"] - want) <= 1e-3 * want + 1e-6
+if not ok:
+    print(a, b, want)
+sys.exit(0 if ok else 1)
+PY
+then ok target_error; else bad target_error "$(cat "$T/err")"; fi
 expect_exit spectral_target_error 2 "--spectral takes" -- render builtin:cornell --spectral --target-error 0.1 --quiet --out "$T/x.exr"
 
 echo "$pass passed, $fail failed"
