@@ -92,6 +92,8 @@ int rd_serve_main(int argc, char **argv)
 			if (*end || cfg.max_triangles < 1)
 				return bad("--max-triangles: a positive count, not %s", v);
 		} else if (!strcmp(a, "--server-token")) {
+			if (!v[0])
+				return bad("--server-token: an empty token would let anyone in");
 			cfg.server_token = v;
 		} else if (!strcmp(a, "--state-dir")) {
 			/* checkpoints come later; accepted so deployments can set it */

@@ -277,6 +277,17 @@ static void session_put(struct rd_service *s, struct session *se)
 		session_free(se);
 }
 
+/* Whether a token given matches the expected one, in a time that does not
+ * depend on where they first differ. */
+static int token_eq(const char *given, const char *want)
+{
+	size_t n = strlen(want), g = strlen(given);
+	unsigned char d = g != n;
+	for (size_t i = 0; i < n; i++)
+		d |= (unsigned char)(want[i] ^ (i < g ? given[i] : 0));
+	return d == 0;
+}
+
 /* The session with this id whose token matches (a reference), or NULL
  * with the answer filled in. */
 static struct session *session_get(struct rd_service *s, const char *id, const char *token,
@@ -287,14 +298,15 @@ static struct session *session_get(struct rd_service *s, const char *id, const c
 	for (int i = 0; i < s->n; i++)
 		if (strcmp(s->sessions[i]->id, id) == 0)
 			se = s->sessions[i];
-	if (se && strcmp(se->token, token) == 0)
+	int match = se && token_eq(token, se->token);
+	if (match)
 		se->refs++;
 	pthread_mutex_unlock(&s->mu);
 	if (!se) {
 		rd_http_respond_error(res, 404, "session_not_found", "no session %s", id);
 		return NULL;
 	}
-	if (strcmp(se->token, token) != 0) {
+	if (!match) {
 		rd_http_respond_error(res, token[0] ? 403 : 401, token[0] ? "bad_token" : "no_token",
 				      "session %s needs its token (Authorization: Bearer, or ?token=)", id);
 		return NULL;
@@ -1729,8 +1741,13 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 	struct session *se = NULL;
 	enum rd_status st;
 
-	if (s->cfg.server_token && strcmp(req->token, s->cfg.server_token) != 0) {
-		rd_http_respond_error(res, 401, "no_token", "creating sessions needs the server token");
+	if (s->cfg.server_token && !req->token[0]) {
+		rd_http_respond_error(res, 401, "no_token", "creating sessions needs the server token "
+				      "(Authorization: Bearer)");
+		goto out;
+	}
+	if (s->cfg.server_token && !token_eq(req->token, s->cfg.server_token)) {
+		rd_http_respond_error(res, 403, "bad_token", "the server token does not match");
 		goto out;
 	}
 	if (!cJSON_IsObject(j)) {

@@ -39,14 +39,34 @@ if echo "$big" | grep -q '"code":"too_large"' && [ "$small" = 201 ]; then
 else
 	echo "FAIL scene_triangle_cap: $big / $small"; echo "0 passed, 1 failed" >"$T/cap"
 fi
+# access and limits: a daemon with a server token, --max-sessions 2 and a
+# scene root the test fills (files, and symlinks out of it)
+mkdir -p "$T/scenes/root"
+"$BUILD/rayd" serve --port 0 --bind 127.0.0.1 --threads 1 --max-sessions 2 \
+	--server-token s3cret-token --scene-root "$T/scenes/root" >"$T/out3" 2>"$T/err3" &
+pid3=$!
+i=0
+while ! grep -q "listening on" "$T/out3" && [ $i -lt 100 ]; do sleep 0.1; i=$((i + 1)); done
+url3=$(sed -n 's/^listening on \(http:[^ ]*\)\/$/\1/p' "$T/out3")
+timeout 60 /usr/bin/python3 tests/service/access_test.py "$url3" "$T/scenes/root" s3cret-token | tee "$T/access"
+kill $pid3 2>/dev/null; wait $pid3 2>/dev/null
+# an empty server token is a usage error (exit 2) at the start: it would
+# let anyone in (a daemon that starts anyway is stopped after 5 s)
+timeout 5 "$BUILD/rayd" serve --port 0 --bind 127.0.0.1 --server-token "" >/dev/null 2>"$T/err4"
+if [ $? -eq 2 ] && grep -q -- "--server-token" "$T/err4"; then
+	echo "ok empty_server_token_refused"; echo "1 passed, 0 failed" >"$T/empty"
+else
+	echo "FAIL empty_server_token_refused: $(cat "$T/err4")"; echo "0 passed, 1 failed" >"$T/empty"
+fi
 # one summary line for tests/run.sh: the sum of both clients' checks
 p=0; f=0
-for l in $(cat "$T/py" "$T/py2" "$T/codes" "$T/node" "$T/cap" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
+for l in $(cat "$T/py" "$T/py2" "$T/codes" "$T/access" "$T/empty" "$T/node" "$T/cap" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
 	p=$((p + ${l%%:*})); f=$((f + ${l##*:}))
 done
 grep -q ' passed, ' "$T/py" || f=$((f + 1)) # the Python client died before its summary
 grep -q ' passed, ' "$T/py2" || f=$((f + 1))
 grep -q ' passed, ' "$T/codes" || f=$((f + 1))
+grep -q ' passed, ' "$T/access" || f=$((f + 1))
 echo "$p passed, $f failed"
 [ "$f" -eq 0 ] || rc=1
 kill -INT $pid
