@@ -614,9 +614,12 @@ void rd_aces_apply(const struct rd_aces *a, const double in[3], double out[3])
 
 double rd_aces_overlay_y_max(double y_max, double ui_nits, double alpha, double blend_pow)
 {
-	/* Y_MAX moves to the UI's brightness as the UI grows opaque: the
-	 * background keeps (1 - alpha)^BlendPow of its headroom. Below the UI
-	 * level the power is inverted, so a dim display is not brightened. */
+	/* Y_MAX moves to the UI's brightness as the UI grows opaque, by
+	 * 1 - (1 - alpha)^P: above the UI level (P = BlendPow) the background
+	 * keeps (1 - alpha)^BlendPow of its headroom, so past alpha 0.5 a
+	 * bright one cannot bleed through; below it the power is inverted
+	 * (P = 1 / BlendPow), so Y_MAX' stays near the dim Y_MAX until alpha
+	 * nears 1 and the background is not brightened (aces.h). */
 	double p = y_max >= ui_nits ? blend_pow : 1.0 / blend_pow;
 	double w = pow(rd_aces__clamp(1.0 - alpha, 0.0, 1.0), p);
 	return ui_nits + (y_max - ui_nits) * w;
@@ -646,9 +649,12 @@ void rd_aces_apply_overlay(const struct rd_aces *a, const double in[3], const do
 
 	/* HDR: blend in AP1 at the tone scale's normalised step (Y_2_linCV),
 	 * where 1 is the display's white, then map to display light with the
-	 * interpolated Y_MAX. Y_MIN enters only through Y_2_linCV: with
-	 * stretch black (every HDR preset here) black is 0 cd/m^2 whatever the
-	 * UI does. */
+	 * interpolated Y_MAX. Y_MIN enters only through Y_2_linCV (the tone
+	 * scale's black, Y_MIN, is step 0): with stretch black (every HDR
+	 * preset here) light = step * Y_MAX', so black is 0 cd/m^2 whatever
+	 * Y_MIN, and over a black background a pixel is the UI's own light,
+	 * alpha Y_MAX' times its colour. The post's "Y_MIN as a value in XYZ"
+	 * is the term stretch black sets to 0; none is added here. */
 	double v[3], ap1[3];
 	rd_aces__input(a, in[0], in[1], in[2], v);
 	for (int c = 0; c < 3; c++) {

@@ -136,16 +136,28 @@ enum rd_status rd_aces_init(struct rd_aces *a, enum rd_color_space from,
 void rd_aces_apply(const struct rd_aces *a, const double in[3], double out[3]);
 
 /* An SDR overlay (a UI in 8-bit Rec.709 sRGB) composited into the output,
- * as the published HDR post does it: on HDR displays the UI, converted to
- * AP1, is blended with the image at the tone scale's normalised step
- * (Y_2_linCV: 1 = the display's white), then the normalised values become
- * display light with Y_MAX moved toward the UI brightness by alpha:
- * Y_MAX' = UI + (Y_MAX - UI) (1 - alpha)^P, P = BlendPow when Y_MAX >= UI
- * and 1 / BlendPow below (so a dim display is not brightened). The post's
- * formula was an image; this form reproduces its stated behaviour: no
- * bleed-through of a 1000-nit background at alpha > 0.5, no brightening
- * when Y_MAX is below the UI level (tests/unit/color/test_overlay.c). On SDR
- * displays the UI is blended with the display signal. */
+ * as the published HDR post does it. On HDR displays (and scRGB) the UI,
+ * converted to AP1, is blended by alpha with the image at the tone scale's
+ * normalised step (Y_2_linCV: 1 = the display's white), then the normalised
+ * values become display light with Y_MAX replaced by
+ *
+ *   Y_MAX' = UI + (Y_MAX - UI) (1 - alpha)^P,
+ *   P = BlendPow where Y_MAX >= UI, 1 / BlendPow where Y_MAX < UI,
+ *
+ * i.e. Y_MAX moves toward the UI brightness by 1 - (1 - alpha)^P, not by
+ * alpha^P. The post's formula was an image and is lost; its text says that
+ * BlendPow 5 "avoids bleeding through from a bright background with UI
+ * alpha > 0.5", which this form does (the background keeps (1 - alpha)^5
+ * of its headroom above the UI level: at alpha 0.6, 1000 -> 89 cd/m^2)
+ * and an interpolation by alpha^5 does not (1000 -> 928), and that the
+ * power is inverted where Y_MAX is below the UI brightness: with 1/5,
+ * Y_MAX' stays near the dim Y_MAX until the UI is nearly opaque, so the
+ * background is not brightened (tests/unit/color/test_overlay.c).
+ * Y_MIN: the post adds Y_MIN back "as a value in XYZ"; with stretch black
+ * (every HDR preset here) display black is 0 cd/m^2 whatever Y_MIN, so
+ * Y_MIN enters only through Y_2_linCV and over a black background a pixel
+ * is the UI's own light, alpha Y_MAX' times its colour, with no Y_MIN
+ * added. On SDR displays the UI is blended with the display signal. */
 struct rd_aces_overlay {
 	double ui_nits;   /* the UI's white, 80..300 cd/m^2 */
 	double blend_pow; /* BlendPow, 1..16 (the post's default: 5) */

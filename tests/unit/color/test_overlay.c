@@ -2,10 +2,12 @@
  * bleed-through of a bright background once the UI is more than half
  * opaque; no brightening when Y_MAX is below the UI level), the limits
  * (alpha 0 is the plain transform, alpha 1 is the UI at its brightness),
- * and the SDR blend. */
+ * black (the UI's own light over a black background, nothing of Y_MIN at
+ * any HDR preset) and the SDR blend. */
 #include "../test.h"
 
 #include "color/aces.h"
+#include "core/colorspace.h"
 
 static struct rd_aces hdr(double y_max)
 {
@@ -86,6 +88,72 @@ static void no_brightening_below_ui_level(void)
 	CHECK(worst_bad > 2);
 }
 
+/* Over a black background, at every HDR preset and scRGB, with Y_MIN at
+ * its default (0.0001) and at its largest (0.02): a pixel is exactly the
+ * UI's own light, alpha Y_MAX'(alpha) times its linear Rec.709 colour
+ * expressed in the display's primaries, and a black UI is 0 cd/m^2.
+ * Stretch black (every HDR preset) maps the tone scale's black to 0 cd/m^2
+ * whatever Y_MIN is, so no Y_MIN is added; the post's "Y_MIN as a value in
+ * XYZ" (linCV (Y_MAX' - Y_MIN) + Y_MIN) would make the black UI 0.02
+ * cd/m^2 and lift every colour by it. */
+static void black_background_is_the_ui_light(void)
+{
+	static const enum rd_display hdr_displays[] = {RD_DISPLAY_HDR10_1000, RD_DISPLAY_HDR10_2000,
+						       RD_DISPLAY_HDR10_4000, RD_DISPLAY_P3D65_PQ_1000,
+						       RD_DISPLAY_SCRGB};
+	/* linear Rec.709 UI colours and alphas, inside every display's gamut
+	 * and below its white (linCV < 1: no limiting clamp) */
+	static const double uis[][4] = {{0, 0, 0, 1},     {0, 0, 0, 0.5},   {1, 1, 1, 0.5},
+					{0.5, 0.2, 0.1, 1}, {0.5, 0.2, 0.1, 0.3}, {0.05, 0.6, 0.9, 0.8}};
+	const double ui_nits = 200, y_mins[2] = {0.0001, 0.02};
+	struct rd_aces_overlay o;
+	double worst = 0;
+	CHECK(rd_aces_overlay_init(&o, ui_nits, 5, NULL) == RD_OK);
+	for (size_t d = 0; d < sizeof(hdr_displays) / sizeof(hdr_displays[0]); d++) {
+		enum rd_display disp = hdr_displays[d];
+		enum rd_color_space prim = disp == RD_DISPLAY_P3D65_PQ_1000 ? RD_SPACE_P3D65
+					   : disp == RD_DISPLAY_SCRGB      ? RD_SPACE_REC709
+									   : RD_SPACE_REC2020;
+		double m[3][3];
+		CHECK(rd_color_matrix(rd_color_space_primaries(RD_SPACE_REC709),
+				      rd_color_space_primaries(prim), m) == 0);
+		for (int k = 0; k < 2; k++) {
+			struct rd_display_params p;
+			struct rd_aces a;
+			rd_display_params_default(disp, &p);
+			p.y_min = y_mins[k];
+			CHECK(rd_aces_init(&a, RD_SPACE_REC709, &p, NULL) == RD_OK);
+			CHECK(rd_display_is_ssts(disp));
+			for (size_t u = 0; u < sizeof(uis) / sizeof(uis[0]); u++) {
+				double bg[3] = {0, 0, 0}, out[3];
+				const double *ui = uis[u];
+				double y = rd_aces_overlay_y_max(p.y_max, ui_nits, ui[3], 5);
+				rd_aces_apply_overlay(&a, bg, ui, &o, out);
+				for (int c = 0; c < 3; c++) {
+					double want = ui[3] * y *
+						      (m[c][0] * ui[0] + m[c][1] * ui[1] + m[c][2] * ui[2]);
+					double got = disp == RD_DISPLAY_SCRGB ? 80 * out[c]
+									      : rd_pq_decode(out[c]);
+					if (ui[0] == 0 && ui[1] == 0 && ui[2] == 0) {
+						/* black: 0 cd/m^2 (an offset of Y_MIN would be
+						 * 1e-4 or 0.02); where the background shows
+						 * (alpha < 1) its black is 10^log10(Y_MIN) - Y_MIN
+						 * of the normalised step, rounding: < 1e-15 */
+						CHECK(fabs(got) <= 1e-15);
+						if (ui[3] == 1)
+							CHECK(out[c] == (disp == RD_DISPLAY_SCRGB ? 0 : rd_pq_encode(0)));
+						continue;
+					}
+					/* the UI's matrices are rounded to float: 1e-6 */
+					worst = fmax(worst, fabs(got - want) / want);
+					CHECK_NEAR(got, want, 1e-6 * want + 1e-9);
+				}
+			}
+		}
+	}
+	printf("  largest relative difference from alpha Y_MAX' M ui: %.2e\n", worst);
+}
+
 static void sdr_blend_and_limits(void)
 {
 	struct rd_display_params p;
@@ -105,12 +173,16 @@ static void sdr_blend_and_limits(void)
 	CHECK_NEAR(rd_aces_overlay_y_max(1000, 80, 0, 5), 1000, 1e-9);
 	CHECK_NEAR(rd_aces_overlay_y_max(1000, 80, 1, 5), 80, 1e-9);
 	CHECK_NEAR(rd_aces_overlay_y_max(1000, 80, 0.5, 5), 80 + 920 / 32.0, 1e-9);
+	/* below the UI level the power is 1/5: Y_MAX' = 300 - 252 0.5^0.2 */
+	CHECK_NEAR(rd_aces_overlay_y_max(48, 300, 0.5, 5), 300 - 252 * pow(0.5, 0.2), 1e-9);
+	CHECK_NEAR(rd_aces_overlay_y_max(48, 300, 1, 5), 300, 1e-9);
 }
 
 int main(void)
 {
 	RUN(no_bleed_through);
 	RUN(no_brightening_below_ui_level);
+	RUN(black_background_is_the_ui_light);
 	RUN(sdr_blend_and_limits);
 	TEST_MAIN_END();
 }
