@@ -603,6 +603,43 @@ static double light_intensity(enum rd_color_space space, const struct rd_light *
 /* Applies one edit; 0 or -1 with se->error set. Resets the accumulation
  * only where the image changes (camera, render settings); display edits
  * keep every sample. */
+/* Whether v is an integer number in lo..hi. */
+static int int_in(const cJSON *v, double lo, double hi)
+{
+	return cJSON_IsNumber(v) && v->valuedouble >= lo && v->valuedouble <= hi &&
+	       v->valuedouble == floor(v->valuedouble);
+}
+
+/* The render settings of a render edit or, with seeds, of a create
+ * request: max_bounces (-1..1024) and bounces_per_tick (1..64) integers,
+ * regen "sync" or "continuous", seed (create: an integer 0..2^32-1). The
+ * fields given replace set's; 0, or -1 with why filled and set untouched. */
+static int parse_render_settings(const cJSON *j, int seeds, struct rd_render_settings *set,
+				 char *why, size_t cap)
+{
+	const cJSON *mb = cJSON_GetObjectItemCaseSensitive(j, "max_bounces");
+	const cJSON *bpt = cJSON_GetObjectItemCaseSensitive(j, "bounces_per_tick");
+	const cJSON *rg = cJSON_GetObjectItemCaseSensitive(j, "regen");
+	const cJSON *sd = seeds ? cJSON_GetObjectItemCaseSensitive(j, "seed") : NULL;
+	if ((mb && !int_in(mb, -1, 1024)) || (bpt && !int_in(bpt, 1, 64)) ||
+	    (rg && (!cJSON_IsString(rg) || (strcmp(rg->valuestring, "sync") != 0 &&
+					     strcmp(rg->valuestring, "continuous") != 0))) ||
+	    (sd && !int_in(sd, 0, 4294967295.0))) {
+		snprintf(why, cap, "max_bounces an integer -1..1024, bounces_per_tick 1..64, regen "
+			 "sync or continuous%s", seeds ? ", seed an integer 0..4294967295" : "");
+		return -1;
+	}
+	if (mb)
+		set->max_bounces = mb->valueint;
+	if (bpt)
+		set->bounces_per_tick = bpt->valueint;
+	if (rg)
+		set->regen = rg->valuestring[0] == 's' ? RD_REGEN_SYNC : RD_REGEN_CONTINUOUS;
+	if (sd)
+		set->seed = (uint32_t)sd->valuedouble; /* valueint saturates at INT_MAX */
+	return 0;
+}
+
 static int apply_edit(struct rd_service *s, struct session *se, const char *text, int dry)
 {
 	cJSON *j = cJSON_Parse(text);
@@ -1035,25 +1072,13 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		se->debug_view = view;
 	} else if (strcmp(type->valuestring, "render") == 0) {
 		struct rd_render_settings set = se->set;
-		const cJSON *mb = cJSON_GetObjectItemCaseSensitive(j, "max_bounces");
-		const cJSON *bpt = cJSON_GetObjectItemCaseSensitive(j, "bounces_per_tick");
-		const cJSON *rg = cJSON_GetObjectItemCaseSensitive(j, "regen");
-		if ((mb && (!cJSON_IsNumber(mb) || mb->valuedouble < -1 || mb->valuedouble > 1024)) ||
-		    (bpt && (!cJSON_IsNumber(bpt) || bpt->valuedouble < 1 || bpt->valuedouble > 64)) ||
-		    (rg && (!cJSON_IsString(rg) || (strcmp(rg->valuestring, "sync") != 0 &&
-						     strcmp(rg->valuestring, "continuous") != 0)))) {
-			snprintf(se->error, sizeof(se->error), "bad_edit: max_bounces -1..1024, "
-				 "bounces_per_tick 1..64, regen sync or continuous");
+		char why[160];
+		if (parse_render_settings(j, 0, &set, why, sizeof(why))) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: %s", why);
 			goto out;
 		}
 		if (dry)
 			goto ok;
-		if (mb)
-			set.max_bounces = mb->valueint;
-		if (bpt)
-			set.bounces_per_tick = bpt->valueint;
-		if (rg)
-			set.regen = rg->valuestring[0] == 's' ? RD_REGEN_SYNC : RD_REGEN_CONTINUOUS;
 		struct rd_error err;
 		if (remake_renderers(se, &set, se->res_scale, &err)) {
 			snprintf(se->error, sizeof(se->error), "internal: %.200s", err.msg);
@@ -1793,11 +1818,10 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 	const cJSON *wv = cJSON_GetObjectItemCaseSensitive(j, "width");
 	const cJSON *hv = cJSON_GetObjectItemCaseSensitive(j, "height");
 	const cJSON *spp = cJSON_GetObjectItemCaseSensitive(j, "spp");
-	if ((wv && (!cJSON_IsNumber(wv) || wv->valuedouble < 1 || wv->valuedouble > 16384)) ||
-	    (hv && (!cJSON_IsNumber(hv) || hv->valuedouble < 1 || hv->valuedouble > 16384)) ||
-	    (spp && (!cJSON_IsNumber(spp) || spp->valuedouble < 0 || spp->valuedouble > 1e7))) {
+	if ((wv && !int_in(wv, 1, 16384)) || (hv && !int_in(hv, 1, 16384)) ||
+	    (spp && !int_in(spp, 0, 1e7))) {
 		rd_http_respond_error(res, 400, "bad_request",
-				      "width and height 1..16384, spp 0..1e7 (0: no target)");
+				      "width and height integers 1..16384, spp 0..1e7 (0: no target)");
 		goto fail;
 	}
 	if (wv)
@@ -1810,6 +1834,12 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 		goto fail;
 	}
 	se->target_spp = spp ? spp->valueint : 0;
+	/* optional render settings, as a render edit takes them, and the seed */
+	char why[160];
+	if (parse_render_settings(j, 1, &se->set, why, sizeof(why))) {
+		rd_http_respond_error(res, 400, "bad_request", "%s", why);
+		goto fail;
+	}
 	se->mean = rd_malloc(3 * sizeof(float) * (size_t)se->set.width * (size_t)se->set.height);
 	if (!se->mean || (st = rd_accel_build(s->dev, se->scene, &se->accel, &err)) ||
 	    remake_renderers(se, &se->set, 1.0, &err)) {

@@ -45,6 +45,63 @@ for name, b, want_st, want_code in bad_cases:
     check("create_" + name, st == want_st and isinstance(body, dict) and body.get("code") == want_code
           and body.get("type") == "error", (st, body))
 
+# optional render settings at creation: max_bounces, bounces_per_tick,
+# regen and seed, as the render edit takes them (seed at creation only)
+def wait_done_of(a):
+    d = None
+    for _ in range(200):
+        d = http("GET", "/api/v1/sessions/" + a["id"], token=a["token"])[1]
+        if d["done"]:
+            break
+        time.sleep(0.05)
+    return d
+
+
+def rendered(body):
+    """status, record, 16 probes of a row and the histogram of a session
+    made with body and rendered to its spp target, deleted again"""
+    st, a, _ = http("POST", "/api/v1/sessions", body)
+    if st != 201:
+        return st, a, None, None, None
+    d = wait_done_of(a)
+    rec = http("GET", "/api/v1/sessions/%s/record" % a["id"], token=a["token"])[1]
+    row = [http("GET", "/api/v1/sessions/%s/probe?x=%d&y=20" % (a["id"], x), token=a["token"])[1]["radiance"]
+           for x in range(8, 24)]
+    hg = http("GET", "/api/v1/sessions/%s/histogram" % a["id"], token=a["token"])[1]
+    http("DELETE", "/api/v1/sessions/" + a["id"], token=a["token"])
+    return st, d, rec, row, hg
+
+
+base = {"scene": "builtin:cornell", "width": 32, "height": 32, "spp": 4, "regen": "sync"}
+st, d, rec, row_a, _ = rendered(dict(base, max_bounces=3, bounces_per_tick=2, seed=4000000000))
+check("create_render_settings", st == 201 and d["done"] and d["max_bounces"] == 3 and d["bounces_per_tick"] == 2
+      and d["regen"] == "sync" and rec["seed"] == 4000000000 and d["resets"] == 0, (st, d, rec))
+# sync passes with one seed repeat the image; another seed changes it
+_, _, rec5, row5, _ = rendered(dict(base, seed=5))
+_, _, _, row5b, _ = rendered(dict(base, seed=5))
+_, _, rec6, row6, _ = rendered(dict(base, seed=6))
+check("create_seed_repeats", rec5["seed"] == 5 and row5 == row5b, (rec5["seed"], row5[:2], row5b[:2]))
+check("create_seed_differs", rec6["seed"] == 6 and row6 != row5, (row5[:2], row6[:2]))
+# max_bounces 0: direct light only, so the ceiling (the light faces down)
+# is black; the default 8 bounces light it
+_, d0, _, _, h0 = rendered(dict(base, max_bounces=0, spp=8))
+_, d8, _, _, h8 = rendered(dict(base, spp=8))
+check("create_max_bounces_takes_effect", d0["max_bounces"] == 0 and d8["max_bounces"] == 8
+      and h0["black"] > h8["black"] + 32 * 32 // 20, (h0["black"], h8["black"]))
+for name, extra in (("max_bounces_string", {"max_bounces": "8"}), ("max_bounces_high", {"max_bounces": 1025}),
+                    ("max_bounces_low", {"max_bounces": -2}), ("max_bounces_fraction", {"max_bounces": 2.5}),
+                    ("bounces_per_tick_zero", {"bounces_per_tick": 0}), ("bounces_per_tick_high", {"bounces_per_tick": 65}),
+                    ("regen_unknown", {"regen": "fast"}), ("regen_number", {"regen": 1}),
+                    ("seed_negative", {"seed": -1}), ("seed_fraction", {"seed": 1.5}),
+                    ("seed_too_big", {"seed": 4294967296}), ("seed_string", {"seed": "7"}),
+                    ("width_fraction", {"width": 10.5}), ("spp_fraction", {"spp": 2.5})):
+    st, b, _ = http("POST", "/api/v1/sessions", dict(base, **extra))
+    check("create_bad_" + name, st == 400 and isinstance(b, dict) and b.get("code") == "bad_request", (st, b))
+    if st == 201:  # not to fill the session table
+        http("DELETE", "/api/v1/sessions/" + b["id"], token=b["token"])
+st, b, _ = http("GET", "/api/v1/sessions")
+check("create_bad_settings_made_nothing", st == 200 and b["sessions"] == [sid], b)
+
 # a body over the 8 MiB cap: 413, and the daemon goes on
 st, body, _ = http("POST", "/api/v1/sessions", b"{" + b" " * (9 << 20) + b"}")
 check("body_cap_413", st == 413 and body.get("code") == "too_large", (st, body if isinstance(body, dict) else "..."))
