@@ -2287,7 +2287,7 @@ static void serve_static(struct rd_service *s, const char *path, struct rd_http_
 			snprintf(res->content_type, sizeof(res->content_type), "%s", types[i].type);
 }
 
-static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_response *res)
+static void route(void *ctx, const struct rd_http_request *req, struct rd_http_response *res)
 {
 	struct rd_service *s = ctx;
 	char id[64] = "", rest[64] = "";
@@ -2533,6 +2533,47 @@ static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_
 	session_put(s, se);
 }
 
+/* A request's "id" as JSON for an error's or an ack's "ref": a number,
+ * or a string of at most 64 bytes (escaped by cJSON); "null" otherwise. */
+static void ref_json(const cJSON *id, char *out, size_t cap)
+{
+	snprintf(out, cap, "null");
+	if (!cJSON_IsNumber(id) && !(cJSON_IsString(id) && strlen(id->valuestring) <= 64))
+		return;
+	char *t = cJSON_PrintUnformatted(id);
+	if (t && strlen(t) < cap)
+		snprintf(out, cap, "%s", t);
+	free(t);
+}
+
+/* Every request: the route's answer, and an error answer to a JSON body
+ * with an "id" (an edit's, a create's) carries it as "ref", as the
+ * stream's errors do. */
+static void handle(void *ctx, const struct rd_http_request *req, struct rd_http_response *res)
+{
+	route(ctx, req, res);
+	if (res->status < 400 || !req->body_len || !res->body || res->len < 2 ||
+	    ((const char *)res->body)[res->len - 1] != '}' ||
+	    strncmp(res->content_type, "application/json", 16) != 0)
+		return;
+	cJSON *j = cJSON_ParseWithLength(req->body, req->body_len);
+	const cJSON *id = cJSON_IsObject(j) ? cJSON_GetObjectItemCaseSensitive(j, "id") : NULL;
+	char ref[160];
+	ref_json(id, ref, sizeof(ref));
+	cJSON_Delete(j);
+	if (!strcmp(ref, "null"))
+		return;
+	size_t n = res->len - 1 + strlen(ref) + 9;
+	char *b = rd_malloc(n + 1);
+	if (!b)
+		return; /* the answer without its ref */
+	memcpy(b, res->body, res->len - 1);
+	snprintf(b + res->len - 1, n + 1 - (res->len - 1), ",\"ref\":%s}", ref);
+	rd_free(res->body);
+	res->body = b;
+	res->len = strlen(b);
+}
+
 /* --- WebSocket streams --- */
 
 struct stream_user {
@@ -2628,12 +2669,9 @@ static void on_text(void *user, struct rd_ws_conn *c, const char *text, size_t l
 {
 	struct stream_user *u = user;
 	cJSON *j = cJSON_ParseWithLength(text, len);
-	const cJSON *ref = j ? cJSON_GetObjectItemCaseSensitive(j, "id") : NULL;
-	char refs[80] = "null", out[256];
-	if (cJSON_IsNumber(ref))
-		snprintf(refs, sizeof(refs), "%.0f", ref->valuedouble);
-	else if (cJSON_IsString(ref) && strlen(ref->valuestring) < 60)
-		snprintf(refs, sizeof(refs), "\"%s\"", ref->valuestring);
+	const cJSON *ref = cJSON_IsObject(j) ? cJSON_GetObjectItemCaseSensitive(j, "id") : NULL;
+	char refs[160], out[512]; /* out: room for the longest message and refs */
+	ref_json(ref, refs, sizeof(refs)); /* escaped: an id may hold quotes */
 	if (!cJSON_IsObject(j)) {
 		snprintf(out, sizeof(out), "{\"type\":\"error\",\"code\":\"bad_json\",\"message\":"
 			 "\"messages are JSON objects\",\"ref\":%s}", refs);
@@ -2645,10 +2683,12 @@ static void on_text(void *user, struct rd_ws_conn *c, const char *text, size_t l
 			 "\"object edits go through POST /api/v1/sessions/{id}/edits\",\"ref\":%s}", refs);
 		rd_ws_conn_send_text(c, out);
 	} else if (check_edit(u->s, u->se, text, out, sizeof(out)) != 0) {
-		char msg[400];
-		for (char *p = out; *p; p++)
+		char msg[640];
+		for (char *p = out; *p; p++) /* the reason may quote the edit */
 			if (*p == '"' || *p == '\\')
 				*p = '\'';
+			else if ((unsigned char)*p < 0x20)
+				*p = ' ';
 		snprintf(msg, sizeof(msg), "{\"type\":\"error\",\"code\":\"bad_edit\",\"message\":"
 			 "\"%.200s\",\"ref\":%s}", out + (strncmp(out, "bad_edit: ", 10) ? 0 : 10), refs);
 		rd_ws_conn_send_text(c, msg);

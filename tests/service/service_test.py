@@ -125,6 +125,26 @@ check("unknown_session_404", st == 404 and body.get("code") == "session_not_foun
 st, body, _ = http("GET", "/nothing/here")
 check("unknown_route_404", st == 404 and body.get("code") == "not_found")
 
+# an error answer to a body with an "id" carries it as "ref" (escaped),
+# one without has none; accepted edits are unchanged
+from svclib import schema_error
+edits_path = "/api/v1/sessions/%s/edits" % sid
+ref_cases = [("number", 17), ("string", "r-1"), ("quotes", 'a"b\\c\n'), ("unicode", "\u00e9t\u00e9")]
+for name, rid in ref_cases:
+    st, b, _ = http("POST", edits_path, {"type": "bloom", "intensity": "lots", "id": rid}, token=tok)
+    check("http_error_ref_" + name, st == 400 and isinstance(b, dict) and b.get("code") == "bad_edit"
+          and b.get("ref") == rid and not schema_error(b, "error"), (st, b, isinstance(b, dict) and schema_error(b, "error")))
+st, b, _ = http("POST", edits_path, {"type": "bloom", "intensity": "lots"}, token=tok)
+check("http_error_no_id_no_ref", st == 400 and b.get("code") == "bad_edit" and "ref" not in b, b)
+st, b, _ = http("POST", edits_path, {"type": "nope", "id": 5}, token=tok)
+check("http_error_ref_unknown_type", st == 400 and b.get("ref") == 5, b)
+st, b, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:nope", "id": "mk-1"})
+check("http_error_ref_create", st == 400 and b.get("code") == "bad_scene" and b.get("ref") == "mk-1", b)
+st, b, _ = http("POST", "/api/v1/sessions/nosuch/edits", {"type": "pause", "id": 8}, token=tok)
+check("http_error_ref_404", st == 404 and b.get("code") == "session_not_found" and b.get("ref") == 8, b)
+st, b, _ = http("POST", edits_path, {"type": "exposure", "stops": 0, "id": 9}, token=tok)
+check("http_ok_unchanged", st == 202 and set(b) == {"edit_seq"}, (st, b))
+
 # progress: spp grows
 st, a, _ = http("GET", "/api/v1/sessions/" + sid, token=tok)
 for _ in range(50):
@@ -384,6 +404,20 @@ async def stream_tests():
             if isinstance(m, str) and json.loads(m).get("ref") == 9:
                 be = json.loads(m)
         check("ws_bad_edit_error", be and be["type"] == "error" and be["code"] == "bad_edit", be)
+        # an id with quotes comes back whole, and a reason quoting an edit
+        # type with a control character is still JSON
+        for rid, typ in (('q"t\\', "bloom"), (11, "bad\ntype")):
+            await ws.send(json.dumps({"type": typ, "intensity": "lots", "id": rid}))
+            got = None
+            while got is None and time.time() < deadline:
+                m = await asyncio.wait_for(ws.recv(), 10)
+                if isinstance(m, str):
+                    try:
+                        got = json.loads(m)
+                    except ValueError:
+                        got = {"not_json": m}
+            check("ws_error_ref_" + ("quotes" if typ == "bloom" else "control_char"),
+                  got and got.get("ref") == rid and got.get("code") == "bad_edit", got)
         await ws.send("{not json")
         err = None
         while err is None and time.time() < deadline:
