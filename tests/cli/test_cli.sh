@@ -146,5 +146,149 @@ PY
 then ok target_error; else bad target_error "$(cat "$T/err")"; fi
 expect_exit spectral_target_error 2 "--spectral takes" -- render builtin:cornell --spectral --target-error 0.1 --quiet --out "$T/x.exr"
 
+
+# A small PNG reader (8/16-bit RGB/RGBA, every filter; chunk CRCs checked)
+# for the tests below: prints nothing, defines read_png(path)
+cat >"$T/png.py" <<'PY'
+import struct, zlib
+def read_png(path):
+    d = open(path, "rb").read()
+    assert d[:8] == b"\x89PNG\r\n\x1a\n"
+    pos, idat, chunks = 8, b"", {}
+    while pos < len(d):
+        n, = struct.unpack(">I", d[pos:pos + 4])
+        kind, body = d[pos + 4:pos + 8], d[pos + 8:pos + 8 + n]
+        assert struct.unpack(">I", d[pos + 8 + n:pos + 12 + n])[0] == zlib.crc32(kind + body) & 0xffffffff
+        pos += 12 + n
+        if kind == b"IDAT":
+            idat += body
+        else:
+            chunks[kind] = body
+    w, h, depth, ctype = struct.unpack(">IIBB", chunks[b"IHDR"][:10])
+    ch = {2: 3, 6: 4}[ctype]
+    bpp, stride = ch * depth // 8, w * ch * depth // 8
+    raw, rows, prev, i = zlib.decompress(idat), [], bytearray(stride), 0
+    for _ in range(h):
+        f, line = raw[i], bytearray(raw[i + 1:i + 1 + stride])
+        i += 1 + stride
+        for x in range(stride):
+            a = line[x - bpp] if x >= bpp else 0
+            b, c = prev[x], (prev[x - bpp] if x >= bpp else 0)
+            if f == 1: line[x] = (line[x] + a) & 255
+            elif f == 2: line[x] = (line[x] + b) & 255
+            elif f == 3: line[x] = (line[x] + (a + b) // 2) & 255
+            elif f == 4:
+                q = a + b - c
+                pa, pb, pc = abs(q - a), abs(q - b), abs(q - c)
+                line[x] = (line[x] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        rows.append(bytes(line))
+        prev = line
+    def px(x, y):
+        r = rows[y]
+        if depth == 8:
+            return tuple(r[x * ch:(x + 1) * ch])
+        return tuple(struct.unpack(">H", r[2 * (x * ch + k):2 * (x * ch + k) + 2])[0] for k in range(ch))
+    return w, h, depth, ctype, chunks, px
+PY
+
+# rayd render without --display writes the sdr-srgb PNG: the same bytes as
+# --display sdr-srgb (same seed), not those of sdr-rec709; 8-bit RGB with
+# the sRGB cICP (1, 13, 0, 1)
+if "$RAYD" render builtin:cornell --width 32 --height 24 --spp 2 --seed 3 --quiet --out "$T/dd.png" 2>"$T/err" &&
+	"$RAYD" render builtin:cornell --width 32 --height 24 --spp 2 --seed 3 --quiet --display sdr-srgb --out "$T/ds.png" 2>>"$T/err" &&
+	"$RAYD" render builtin:cornell --width 32 --height 24 --spp 2 --seed 3 --quiet --display sdr-rec709 --out "$T/d7.png" 2>>"$T/err" &&
+	cmp -s "$T/dd.png" "$T/ds.png" && ! cmp -s "$T/dd.png" "$T/d7.png" &&
+	python3 - "$T/png.py" "$T/dd.png" <<'PY'
+import sys
+exec(open(sys.argv[1]).read())
+w, h, depth, ctype, chunks, px = read_png(sys.argv[2])
+sys.exit(0 if (w, h, depth, ctype) == (32, 24, 8, 2) and tuple(chunks[b"cICP"]) == (1, 13, 0, 1) else 1)
+PY
+then ok default_display_is_sdr_srgb; else bad default_display_is_sdr_srgb "PNGs differ or not sRGB $(cat "$T/err")"; fi
+
+# The EXR's chromaticities are the rendering space's: ACES AP1 with the
+# ACES white for an acescg scene, Rec.709 for the same scene in rec709
+sed 's/MAT/w/; s/V/0/; s/L/-1/; s/^{/{"rendering_space": "acescg", /' "$T/base.json" >"$T/cg.json"
+if "$RAYD" render "$T/cg.json" --width 8 --height 8 --spp 1 --quiet --out "$T/cg.exr" 2>"$T/err" &&
+	"$RAYD" render "$T/good.json" --width 8 --height 8 --spp 1 --quiet --out "$T/709.exr" 2>>"$T/err" &&
+	python3 - "$T/cg.exr" "$T/709.exr" <<'PY'
+import struct, sys
+def chroma(path):
+    d = open(path, "rb").read()
+    assert d[:4] == b"\x76\x2f\x31\x01"
+    pos = 8
+    while d[pos] != 0:
+        a = d.index(b"\0", pos); b = d.index(b"\0", a + 1)
+        size, = struct.unpack_from("<i", d, b + 1)
+        if d[pos:a] == b"chromaticities" and d[a + 1:b] == b"chromaticities":
+            return struct.unpack_from("<8f", d, b + 5)
+        pos = b + 5 + size
+    return None
+ap1 = (0.713, 0.293, 0.165, 0.830, 0.128, 0.044, 0.32168, 0.33767)
+rec709 = (0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290)
+got = chroma(sys.argv[1]), chroma(sys.argv[2])
+good = all(g is not None and all(abs(x - y) < 1e-6 for x, y in zip(g, want))
+           for g, want in zip(got, (ap1, rec709)))
+if not good:
+    print(got)
+sys.exit(0 if good else 1)
+PY
+then ok exr_acescg_chromaticities; else bad exr_acescg_chromaticities "$(cat "$T/err")"; fi
+
+# The luminance-display debug view of a flat image: a background of 4
+# cd/m^2 seen at EV100 0 (display scale 1 / 1.2) is, after the display
+# transform, 87.8 cd/m^2 on sdr-srgb (band 10-100, green) and 281 cd/m^2 on
+# hdr10-1000 (band 200-400, yellow), while the scene-luminance view shows 4
+# (band 1-10, teal). The expected light comes from rayd color and the
+# display's EOTF; every pixel above the legend has its band's colour, and
+# the legend's cells are the band table (cell k from k * width / 13)
+cat >"$T/flat.json" <<'JSON'
+{"camera": {"origin": [0, 0, 0], "target": [0, 0, 1], "vfov_deg": 40, "exposure": {"ev100": 0}},
+ "materials": {"k": {"type": "lambert", "albedo": [0, 0, 0]}},
+ "shapes": [{"material": "k", "triangles": [[[0, 0, -10], [1, 0, -10], [0, 1, -10]]]}],
+ "background": {"radiance": [4, 4, 4]}}
+JSON
+ld_ok=1
+for d in sdr-srgb hdr10-1000 scene; do
+	if [ $d = scene ]; then view=luminance; disp=sdr-srgb; else view=luminance-display; disp=$d; fi
+	"$RAYD" render "$T/flat.json" --width 130 --height 60 --spp 1 --quiet --display $disp \
+		--debug-view $view --out "$T/ld.png" 2>"$T/err" || { ld_ok=0; break; }
+	if [ $d = scene ]; then nits=4
+	else
+		sig=$(echo "4 4 4" | "$RAYD" color --from rec709 --display $d --exposure "$(python3 -c 'import math; print(repr(math.log2(1 / 1.2)))')" | cut -d' ' -f1)
+		if [ $d = hdr10-1000 ]; then nits=$(echo "$sig" | "$RAYD" color --pq-decode)
+		else nits=$(python3 -c "s = $sig; print(100 * (s / 12.92 if s <= 0.04045 else ((s + 0.055) / 1.055) ** 2.4))"); fi
+	fi
+	python3 - "$T/png.py" "$T/ld.png" "$nits" "$d" <<'PY' || ld_ok=0
+import sys
+exec(open(sys.argv[1]).read())
+nits, name = float(sys.argv[3]), sys.argv[4]
+edges = [0.001, 0.01, 0.1, 1, 10, 100, 200, 400, 1000, 2000, 4000, 10000]
+rgb = [(0, 0, 0), (64, 0, 96), (0, 0, 200), (0, 110, 255), (0, 170, 170), (0, 190, 0), (160, 230, 0),
+       (255, 255, 0), (255, 160, 0), (255, 70, 0), (200, 0, 0), (255, 0, 200), (255, 255, 255)]
+band = sum(nits >= e for e in edges)
+want_band = {"sdr-srgb": 5, "hdr10-1000": 7, "scene": 4}[name]
+# far from the band's edges, so rounding cannot move it
+lo, hi = ([0] + edges)[band], (edges + [1e9])[band]
+w, h, depth, ctype, chunks, px = read_png(sys.argv[2])
+legend = 9  # rd_debugview_legend_height(130, 60): one font row scale
+body = {px(x, y)[:3] for y in range(h - legend) for x in range(w)}
+cells = []
+for k in range(13):
+    x0, x1 = k * w // 13, (k + 1) * w // 13
+    counts = {}
+    for y in range(h - legend, h):
+        for x in range(x0, x1):
+            counts[px(x, y)[:3]] = counts.get(px(x, y)[:3], 0) + 1
+    cells.append(max(counts, key=counts.get))
+good = (band == want_band and 1.1 * lo < nits < hi / 1.1 and body == {rgb[band]} and
+        cells == rgb and cells[band] == rgb[band] and (w, h, depth) == (130, 60, 8))
+if not good:
+    print(name, nits, band, body, cells)
+sys.exit(0 if good else 1)
+PY
+done
+[ $ld_ok = 1 ] && ok luminance_display_pixels || bad luminance_display_pixels "$(cat "$T/err")"
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -26,6 +26,34 @@ def png_rgba(w, h, rgba):
             chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b""))
 
 
+def png_chunks(data):
+    """{type: data} of a PNG's chunks (the last of a type), CRCs checked."""
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", data[:8]
+    out, pos = {}, 8
+    while pos + 12 <= len(data):
+        (n,) = struct.unpack_from(">I", data, pos)
+        kind, body = data[pos + 4:pos + 8], data[pos + 8:pos + 8 + n]
+        (crc,) = struct.unpack_from(">I", data, pos + 8 + n)
+        assert crc == zlib.crc32(kind + body) & 0xffffffff, kind
+        out[kind] = body
+        pos += 12 + n
+    return out
+
+
+def exr_attrs(data):
+    """{name: (type, bytes)} of a single-part EXR's header."""
+    assert data[:4] == b"\x76\x2f\x31\x01", data[:4]
+    out, pos = {}, 8
+    while data[pos] != 0:
+        name_end = data.index(b"\0", pos)
+        type_end = data.index(b"\0", name_end + 1)
+        (size,) = struct.unpack_from("<i", data, type_end + 1)
+        out[data[pos:name_end].decode()] = (data[name_end + 1:type_end].decode(),
+                                            data[type_end + 5:type_end + 5 + size])
+        pos = type_end + 5 + size
+    return out
+
+
 def status(sid, tok):
     return http("GET", "/api/v1/sessions/" + sid, token=tok)[1]
 
@@ -105,6 +133,19 @@ async def stream_checks():
         check("hdr10_edit_in_header", st == 202 and f2["flags"] & FLAG_MDCV and f2["mdcv_max"] == 6000000
               and f2["mdcv_min"] == 50
               and f2["mdcv_xy"][:2] == (34000, 16000) and f2["mdcv_xy"][6:] == (15635, 16450), f2["mdcv_xy"])
+        # the same overridden metadata in an HDR frame.png's mDCv chunk
+        # (big-endian: R, G, B, white xy in 0.00002, then max and min
+        # luminance in 0.0001 cd/m^2), with cICP 9/16/0/1 beside it
+        st, png, _ = http("GET", "/api/v1/sessions/%s/frame.png?display=hdr10-1000" % sid, token=tok, raw=True)
+        try:
+            ch = png_chunks(png)
+            mdcv = struct.unpack(">8HII", ch[b"mDCv"])
+            cicp = tuple(ch[b"cICP"])
+            depth = ch[b"IHDR"][8]
+        except (AssertionError, KeyError, struct.error) as ex:
+            mdcv, cicp, depth = repr(ex), None, None
+        check("frame_png_mdcv_override", st == 200 and depth == 16 and cicp == (9, 16, 0, 1) and
+              mdcv == (34000, 16000, 13250, 34500, 7500, 3000, 15635, 16450, 6000000, 50), (st, depth, cicp, mdcv))
         st, e, _ = edit(sid, tok, {"type": "hdr10", "reset": True})
         f3 = await frame_after(ws, e["edit_seq"])
         check("hdr10_reset", f3["mdcv_max"] == 40000000 and f3["mdcv_xy"][0] == 35400, f3["mdcv_max"])
@@ -221,6 +262,38 @@ check("frame_exr", st == 200 and exr[:4] == b"\x76\x2f\x31\x01" and b"albedo.R" 
       and b"depth.Z" in exr and b"rayd.receipt" in exr and hdr.get("Content-Type") == "image/x-exr", (st, exr[:8]))
 st, png, hdr = http("GET", "/api/v1/sessions/%s/frame.png?display=hdr10-1000" % sid, token=tok, raw=True)
 check("frame_png_hdr_mdcv", st == 200 and b"mDCv" in png and b"cLLi" in png, st)
+# the defaults again after the reset: the display's Rec.2020 primaries,
+# D65, Y_MAX 1000 and Y_MIN 0.0001 cd/m^2
+try:
+    mdcv = struct.unpack(">8HII", png_chunks(png)[b"mDCv"])
+except (AssertionError, KeyError, struct.error) as ex:
+    mdcv = repr(ex)
+check("frame_png_mdcv_defaults", st == 200 and
+      mdcv == (35400, 14600, 8500, 39850, 6550, 2300, 15635, 16450, 10000000, 1), mdcv)
+
+# --- frame.exr of a scene rendered in Rec.2020 carries Rec.2020's
+# chromaticities (float32: R, G, B, white xy), not Rec.709's
+wide = {"rendering_space": "rec2020",
+        "materials": {"w": {"type": "lambert", "albedo": [0.5, 0.5, 0.5]}},
+        "camera": {"origin": [0, 0, -2], "target": [0, 0, 0], "vfov_deg": 40},
+        "shapes": [{"material": "w", "triangles": [[[-1, -1, 0], [1, -1, 0], [0, 1, 0]]]}],
+        "lights": [{"type": "quad", "radiance": [1, 1, 1],
+                    "quad": [[-1, 1, -1], [1, 1, -1], [1, 1, 0], [-1, 1, 0]]}]}
+st, c, _ = http("POST", "/api/v1/sessions", {"scene": wide, "width": 16, "height": 16, "spp": 2})
+if st == 201:
+    wait_seq(c["id"], c["token"], 0, done=True)
+    st, exr, _ = http("GET", "/api/v1/sessions/%s/frame.exr" % c["id"], token=c["token"], raw=True)
+    try:
+        kind, raw = exr_attrs(exr)["chromaticities"]
+        chroma = struct.unpack("<8f", raw) if kind == "chromaticities" else kind
+    except (AssertionError, KeyError, ValueError, struct.error) as ex:
+        chroma = repr(ex)
+    want = (0.708, 0.292, 0.170, 0.797, 0.131, 0.046, 0.3127, 0.3290)
+    check("frame_exr_rec2020_chromaticities", st == 200 and not isinstance(chroma, str) and
+          all(abs(a - b) < 1e-6 for a, b in zip(chroma, want)), (st, chroma))
+    http("DELETE", "/api/v1/sessions/" + c["id"], token=c["token"])
+else:
+    check("frame_exr_rec2020_chromaticities", False, (st, c))
 
 # --- geometry edits beyond translation: the ceiling light (an emitting
 # object) turned over about its centre faces the ceiling, so the floor under
