@@ -228,6 +228,90 @@ async def stream_checks():
 
 asyncio.run(stream_checks())
 
+
+# --- display edits keep every sample: a session at its spp target does
+# not tick again after HDR10, bloom, debug-view and overlay edits (a reset
+# would start it over: resets, ticks and spp would move), and frames that
+# reflect them have all the samples. Bloom changes the frame, and bloom
+# off gives the frame back (it runs on a copy of the mean).
+async def keep_checks():
+    st, k, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 48, "height": 32, "spp": 32})
+    kid, ktok = k["id"], k["token"]
+    st, e, _ = edit(kid, ktok, {"type": "exposure", "stops": 2})
+    d0 = wait_seq(kid, ktok, e["edit_seq"], done=True)
+    url = BASE.replace("http", "ws") + "/api/v1/sessions/%s/stream?token=%s&fps=30" % (kid, ktok)
+    ov = bytearray(48 * 32 * 4)
+    for i in range(0, len(ov), 4):
+        ov[i:i + 4] = b"\xff\xff\xff\x40"  # a faint white veil everywhere
+    steps = [("hdr10", {"type": "hdr10", "max_nits": 600, "min_nits": 0.01}),
+             ("bloom", {"type": "bloom", "intensity": 4}),
+             ("bloom_off", {"type": "bloom", "intensity": 0}),
+             ("debug_view", {"type": "debug_view", "view": "luminance"}),
+             ("debug_view_none", {"type": "debug_view", "view": "none"}),
+             ("overlay_nits", {"type": "overlay", "nits": 300}),
+             ("overlay_upload", "PUT"), ("overlay_delete", "DELETE"),
+             ("hdr10_reset", {"type": "hdr10", "reset": True})]
+    frames = {}
+    async with websockets.connect(url, max_size=None) as ws:
+        frames["before"] = await frame_after(ws, e["edit_seq"], spp=32)
+        for name, body in steps:
+            if body == "PUT":
+                st, a, _ = http("PUT", "/api/v1/sessions/%s/overlay" % kid, png_rgba(48, 32, ov), token=ktok)
+            elif body == "DELETE":
+                st, a, _ = http("DELETE", "/api/v1/sessions/%s/overlay" % kid, token=ktok)
+            else:
+                st, a, _ = edit(kid, ktok, body)
+            f = await frame_after(ws, a["edit_seq"]) if st == 202 else None
+            d = wait_seq(kid, ktok, a["edit_seq"]) if st == 202 else {}
+            frames[name] = f
+            check("keeps_samples_" + name, f is not None and d.get("resets") == d0["resets"]
+                  and d.get("ticks") == d0["ticks"] and d.get("spp") == d0["spp"]
+                  and f["spp_min"] == d0["spp"]["min"] and abs(f["spp_mean"] - d0["spp"]["mean"]) < 1e-3,
+                  (st, a, f and (f["spp_min"], f["spp_mean"]), d0["spp"], d.get("spp"),
+                   (d0["resets"], d.get("resets")), (d0["ticks"], d.get("ticks"))))
+    http("DELETE", "/api/v1/sessions/" + kid, token=ktok)
+
+    def diff(fa, fb):
+        pa, pb = pixels(fa), pixels(fb)
+        changed = sum(1 for i in range(0, len(pa), 4) if max(abs(pa[i + c] - pb[i + c]) for c in range(3)) > 2)
+        return changed, sum(pb) - sum(pa)
+    ok = all(frames.get(n) for n in ("before", "bloom", "bloom_off"))
+    changed, brighter = diff(frames["before"], frames["bloom"]) if ok else (0, 0)
+    back, _ = diff(frames["before"], frames["bloom_off"]) if ok else (1, 0)
+    # the light spreads: many pixels (beyond the dither's 2 codes) and more
+    # light in all; off again, only dither is left
+    check("bloom_changes_frame", ok and changed > 48 * 32 // 20 and brighter > 0, (changed, brighter))
+    check("bloom_off_restores_frame", ok and back == 0, back)
+
+
+asyncio.run(keep_checks())
+
+
+# --- pause stops the ticks (they stay put over a bounded wait, and the
+# samples are kept); resume starts them again
+st, pz, _ = http("POST", "/api/v1/sessions", {"scene": "builtin:cornell", "width": 32, "height": 32})
+pid_, ptok = pz["id"], pz["token"]
+for _ in range(100):
+    if status(pid_, ptok)["ticks"] > 3:
+        break
+    time.sleep(0.05)
+st, e, _ = edit(pid_, ptok, {"type": "pause"})
+p0 = wait_seq(pid_, ptok, e["edit_seq"])
+time.sleep(0.6)
+p1 = status(pid_, ptok)
+check("pause_stops_ticks", st == 202 and p0["paused"] is True and p0["ticks"] > 3 and p1["ticks"] == p0["ticks"]
+      and p1["spp"] == p0["spp"] and p1["resets"] == p0["resets"], (p0["ticks"], p1["ticks"], p0["spp"], p1["spp"]))
+st, e, _ = edit(pid_, ptok, {"type": "resume"})
+p2 = wait_seq(pid_, ptok, e["edit_seq"])
+for _ in range(100):
+    p3 = status(pid_, ptok)
+    if p3["ticks"] > p2["ticks"] + 2:
+        break
+    time.sleep(0.05)
+check("resume_restarts_ticks", st == 202 and p2["paused"] is False and p3["ticks"] > p2["ticks"] + 2
+      and p3["spp"]["mean"] > p1["spp"]["mean"] and p3["resets"] == p1["resets"], (p1, p2["ticks"], p3["ticks"]))
+http("DELETE", "/api/v1/sessions/" + pid_, token=ptok)
+
 # --- regeneration mode
 st, e, _ = edit(sid, tok, {"type": "render", "regen": "sync"})
 check("regen_sync", st == 202 and wait_seq(sid, tok, e["edit_seq"])["regen"] == "sync", e)
