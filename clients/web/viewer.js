@@ -185,9 +185,9 @@ function updateHdrPanel(h) {
   const xy = (i) => `${h.mdcv_xy[i].toFixed(4)}, ${h.mdcv_xy[i + 1].toFixed(4)}`;
   $('hdr-cll').textContent = h.flags & 2 ? `${h.max_cll} cd/m²` : 'not computed (SDR frame)';
   $('hdr-fall').textContent = h.flags & 2 ? `${h.max_fall} cd/m²` : '–';
-  // bit 0 says the mastering fields are meaningful; the service fills them
-  // without setting it (see the report), so a non-zero maximum counts too
-  if (h.flags & 1 || h.mdcv_max_nits > 0) {
+  // bit 0: the mastering-display fields are meaningful (frame.md); without
+  // it they are not shown, whatever they hold
+  if (h.flags & 1) {
     $('hdr-lum').textContent = `${+h.mdcv_min_nits.toFixed(4)} – ${+h.mdcv_max_nits.toFixed(1)} cd/m²`;
     $('hdr-pri').textContent = `R ${xy(0)}  G ${xy(2)}  B ${xy(4)}`;
     $('hdr-white').textContent = xy(6);

@@ -151,9 +151,9 @@ test('HDR10 mastering overrides reach the status and the frame header, and reset
   const s = await until(async () => { const s = await status(); return s.hdr10.max_nits === 2000 && s; }, 'max_nits 2000');
   assert.equal(s.hdr10.min_nits, 0.001);
   assert.deepEqual(s.hdr10.primaries[1], [0.265, 0.69]);
-  // (frame.md's flag bit 0, "mastering fields meaningful", is not set by the service yet: not checked)
   const f = await until(async () => { const f = await frameAfter(ack); return Math.abs(f.mdcv_max_nits - 2000) < 1e-6 && f; },
     'a frame with the new mastering display');
+  assert.ok(f.flags & 1, `frame.md flag bit 0: the mastering fields are meaningful (flags ${f.flags})`);
   assert.ok(Math.abs(f.mdcv_min_nits - 0.001) < 1e-7, `min ${f.mdcv_min_nits}`);
   assert.ok(Math.abs(f.mdcv_xy[2] - 0.265) < 1e-4, `G x ${f.mdcv_xy[2]}`);
   await until(async () => /2000/.test(await page.textContent('#hdr-lum')), 'the panel shows it');
@@ -161,7 +161,11 @@ test('HDR10 mastering overrides reach the status and the frame header, and reset
   await page.click('#mdcv-reset');
   await until(async () => (await status()).hdr10.max_nits === 1000, 'reset to the display');
   await page.selectOption('#display', 'sdr-srgb');
-  await until(async () => (await lastFrame()).format === 1, 'SDR frames');
+  const sdr = await until(async () => { const f = await lastFrame(); return f.format === 1 && f; }, 'SDR frames');
+  // SDR frames carry no mastering display: the panel shows none
+  assert.equal(sdr.flags & 1, 0);
+  await until(async () => (await page.textContent('#hdr-lum')) === '–', 'no mastering shown for an SDR frame');
+  assert.equal(await page.textContent('#hdr-pri'), '–');
   assert.deepEqual(consoleErrors, []);
 });
 

@@ -498,10 +498,9 @@ test('HDR10 and scRGB frames are shown on the SDR canvas and the HDR10 panel sho
   const ratio = a.sum / Math.max(1, sdr.sum);
   assert.ok(a.sum > 0 && ratio > 0.25 && ratio < 4, `the PQ frame is visible (${ratio} of the SDR frame's sum)`);
   await until(async () => (await page.textContent('#hdr-cll')) === `${(await rayd()).lastFrame.max_cll} cd/m²`, 'the panel MaxCLL');
-  if (f.flags & 1) {
-    assert.match(await page.textContent('#hdr-lum'), /1000/);
-    assert.match(await page.textContent('#hdr-pri'), /0\.7080, 0\.2920/);
-  }
+  assert.ok(f.flags & 1, 'the mastering fields are meaningful (frame.md bit 0)');
+  await until(async () => /1000/.test(await page.textContent('#hdr-lum')), 'the panel mastering 1000 cd/m²');
+  assert.match(await page.textContent('#hdr-pri'), /0\.7080, 0\.2920/);
   await page.selectOption('#display', 'scrgb');
   const g = await until(async () => { const f = (await rayd()).lastFrame; return f.format === 3 && f; }, 'an RGBA16F frame');
   assert.equal(g.transfer, 8);
