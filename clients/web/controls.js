@@ -1,5 +1,5 @@
-// Scene and colour controls of the viewer: the light editor (intensity in
-// the light's unit, colour in a picker space), the display transform's
+// Scene and colour controls of the viewer: exposure as EV100, the light
+// editor (intensity in the light's unit, colour in a picker space), the display transform's
 // Y_MIN/Y_MAX, blue-fix strength and gamut remap, resolution scale,
 // regeneration mode, HDR10 mastering overrides and the SDR overlay.
 // Each sends an edit (PROTOCOL.md); the status poll shows what applied.
@@ -27,6 +27,76 @@ function inv3(m) {
     [C / det, -(a * h - b * g) / det, (a * e - b * d) / det]];
 }
 export const to709 = (space, v) => apply(inv3(FROM_709[space]), v);
+
+// ---------- what the viewer knows of the scene: rendering space, EV100 ----------
+// The luminance rows (Y of the normalised primary matrix) of the three
+// rendering spaces (scene-format.md `rendering_space`).
+export const LUMA = {
+  rec709: [0.2126390059, 0.7151686788, 0.0721923154],
+  rec2020: [0.2627002120, 0.6779980715, 0.0593017165],
+  acescg: [0.2722287168, 0.6740817658, 0.0536895174],
+};
+export const SPACE_NAMES = { rec709: 'Rec.709', rec2020: 'Rec.2020', acescg: 'ACEScg' };
+// A camera without an exposure has display scale 1: the EV100 of
+// 1 / (1.2 * 2^EV100) = 1.
+export const EV100_SCALE_ONE = Math.log2(1 / 1.2);
+// The built-in scenes (server/scene/builtin.c): Rec.709, no camera exposure.
+const BUILTIN = { 'builtin:cornell': true, 'builtin:furnace': true };
+
+// A scene file's camera `exposure` as EV100: {ev100} or {aperture,
+// shutter_s, iso} (scene-format.md); undefined without one.
+export function ev100OfExposure(x) {
+  if (!x || typeof x !== 'object') return undefined;
+  if (typeof x.ev100 === 'number') return x.ev100;
+  const { aperture: n, shutter_s: t, iso } = x;
+  if (n > 0 && t > 0 && iso > 0) return Math.log2((n * n) / t) - Math.log2(iso / 100);
+  return undefined;
+}
+
+// The rendering space from the scene listing's light colours, which are
+// normalised to unit luminance in that space: the space whose luminance
+// row gives 1 for every chromatic light. null when no light tells (grey
+// lights give 1 in every space, and their numbers are the same in all).
+export function inferSpace(lights) {
+  let cands = Object.keys(LUMA), told = false;
+  for (const l of lights || []) {
+    const c = l.color;
+    if (!Array.isArray(c) || l.textured || !(Math.max(...c) > 0)) continue;
+    const fit = cands.filter((s) => Math.abs(LUMA[s][0] * c[0] + LUMA[s][1] * c[1] + LUMA[s][2] * c[2] - 1) < 1e-4);
+    if (fit.length && fit.length < cands.length) told = true;
+    if (fit.length) cands = fit;
+  }
+  return told && cands.length === 1 ? cands[0] : null;
+}
+
+// The session's rendering space and its scene's EV100, from (in order)
+// the service's scene listing, where it has them (`rendering_space`,
+// `cameras[0].ev100`: it does not list either yet), the scene in the
+// create request (an inline scene, or a built-in one by name), and for the
+// space the lights' colours. space / ev100 are null where unknown.
+export function sceneFacts(create, listing) {
+  const f = { space: null, spaceFrom: '', ev100: null, evFrom: '' };
+  if (listing && LUMA[listing.rendering_space]) { f.space = listing.rendering_space; f.spaceFrom = 'the service'; }
+  const c0 = listing && listing.cameras && listing.cameras[0];
+  if (c0 && typeof c0.ev100 === 'number') { f.ev100 = c0.ev100; f.evFrom = 'the service'; }
+  const sc = create && create.scene;
+  if (sc && typeof sc === 'object') {
+    if (!f.space && LUMA[sc.rendering_space || 'rec709']) { f.space = sc.rendering_space || 'rec709'; f.spaceFrom = 'the scene'; }
+    if (f.ev100 === null) {
+      const e = ev100OfExposure(sc.camera && sc.camera.exposure);
+      f.ev100 = e === undefined ? EV100_SCALE_ONE : e;
+      f.evFrom = e === undefined ? 'no camera exposure: scale 1' : "the scene's camera";
+    }
+  } else if (typeof sc === 'string' && BUILTIN[sc]) {
+    if (!f.space) { f.space = 'rec709'; f.spaceFrom = sc; }
+    if (f.ev100 === null) { f.ev100 = EV100_SCALE_ONE; f.evFrom = `${sc}, no camera exposure: scale 1`; }
+  }
+  if (!f.space && listing) {
+    const s = inferSpace(listing.lights);
+    if (s) { f.space = s; f.spaceFrom = "the lights' colours"; }
+  }
+  return f;
+}
 export const from709 = (space, v) => apply(FROM_709[space], v);
 const srgbDecode = (c) => (c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4);
 const srgbEncode = (c) => (c <= 0.0031308 ? 12.92 * c : 1.055 * c ** (1 / 2.4) - 0.055);
@@ -54,14 +124,82 @@ export const MASTERING = {
 
 const r4 = (v) => +Number(v).toPrecision(6);
 
-// Wires the controls; ctx: {$, sendEdit, api, sessionPath, showError, rayd}
+// Wires the controls; ctx: {$, sendEdit, api, sessionPath, showError, rayd}.
+// It adds ctx.setLights(listing lights), ctx.setSceneFacts(sceneFacts(...)),
+// ctx.fromStatus(status) and ctx.uploadOverlay(blob).
 export function initControls(ctx) {
   const { $, sendEdit, showError, rayd } = ctx;
   // fields the user is editing are not overwritten from the status until applied
   const dirty = new Set();
-  for (const id of ['y-min', 'y-max', 'mdcv-max', 'mdcv-min', 'overlay-nits'])
+  for (const id of ['y-min', 'y-max', 'mdcv-max', 'mdcv-min', 'overlay-nits', 'bpt', 'maxb'])
     $(id).addEventListener('input', () => dirty.add(id));
   const clean = (...ids) => ids.forEach((id) => dirty.delete(id));
+  $('render-set').addEventListener('click', () => clean('bpt', 'maxb'));
+
+  // ---------- the scene: rendering space and EV100 (sceneFacts) ----------
+  let facts = { space: null, ev100: null };
+  const renderSpace = () => facts.space || 'rec709';
+  ctx.setSceneFacts = (f) => {
+    facts = f;
+    rayd.sceneFacts = f;
+    $('light-render-space').textContent = f.space
+      ? `listed colours are in the rendering space, ${SPACE_NAMES[f.space]} (from ${f.spaceFrom})`
+      : 'the service does not report the rendering space: listed colours are shown as Rec.709';
+    showEv();
+    showLight();
+  };
+
+  // ---------- exposure: EV100 (the scene's, less the offset in stops) ----------
+  // The service takes an offset in stops on top of the scene's EV100
+  // (PROTOCOL.md `exposure`): EV100 = scene EV100 - stops, and the display
+  // scale is 1 / (1.2 * 2^EV100).
+  const ev = $('ev100'), expo = $('exposure');
+  let stops = 0, expoTimer = null, hold = null;
+  // (the box is rewritten unless the user is typing in it: 'input' marks it, 'change' commits)
+  function showEv() {
+    const known = typeof facts.ev100 === 'number';
+    ev.disabled = !known;
+    $('ev100-scene').textContent = known
+      ? `scene EV100 ${(+facts.ev100.toFixed(2))} (${facts.evFrom})`
+      : "the service does not report this scene's EV100: the offset below is on top of it";
+    if (known && !dirty.has('ev100')) ev.value = String(+(facts.ev100 - stops).toFixed(2));
+    if (!known) ev.value = '';
+    const k = known ? 1 / (1.2 * 2 ** (facts.ev100 - stops)) : null;
+    $('ev100-scale').textContent = known ? `display scale ${k.toPrecision(3)}` : `scale ×2^${stops} of the scene's`;
+    expo.value = String(stops);
+    $('exposure-out').textContent = String(+stops.toFixed(2));
+  }
+  function sendStops(v) {
+    stops = v;
+    hold = { stops: v, until: performance.now() + 3000 }; // the status may still show the old value
+    sendEdit({ type: 'exposure', stops: v });
+  }
+  ev.addEventListener('input', () => dirty.add('ev100'));
+  ev.addEventListener('change', () => {
+    const e = Number(ev.value);
+    clean('ev100');
+    if (typeof facts.ev100 !== 'number') return;
+    const st = +(facts.ev100 - e).toFixed(6);
+    if (ev.value === '' || !isFinite(e) || !(Math.abs(st) <= 64)) {
+      showError(`EV100 must be within 64 stops of the scene's (${+facts.ev100.toFixed(2)}).`); showEv(); return;
+    }
+    sendStops(st);
+    showEv();
+  });
+  expo.addEventListener('input', () => {
+    stops = Number(expo.value);
+    $('exposure-out').textContent = expo.value;
+    showEv();
+    if (expoTimer) return;
+    expoTimer = setTimeout(() => { expoTimer = null; sendStops(Number(expo.value)); }, 50);
+  });
+  // the status's exposure_stops, unless the user is moving the control
+  function exposureFromStatus(s) {
+    if (typeof s.exposure_stops !== 'number' || expoTimer || document.activeElement === expo) return;
+    if (hold && s.exposure_stops !== hold.stops && performance.now() < hold.until) return;
+    hold = null;
+    if (s.exposure_stops !== stops) { stops = s.exposure_stops; showEv(); }
+  }
 
   // ---------- light editor ----------
   let lights = [];
@@ -70,10 +208,12 @@ export function initControls(ctx) {
   function showLight() {
     const l = lights[Number(lightSel.value)];
     if (!l) return;
+    // the type is the scene's: the light edit has no field that changes it (PROTOCOL.md)
     $('light-kind').textContent = `${l.kind}${l.textured ? ' (textured)' : ''}`;
     $('light-unit').textContent = l.unit || '';
     $('light-intensity').value = l.intensity !== undefined ? r4(l.intensity) : '';
-    const c709 = l.color ? l.color : [1, 1, 1]; // the listing's colour is in the rendering space (Rec.709 here)
+    // the listing's colour is in the rendering space, at unit luminance
+    const c709 = to709(renderSpace(), l.color ? l.color : [1, 1, 1]);
     const c = from709(space, c709);
     ['r', 'g', 'b'].forEach((k, i) => { $(`light-${k}`).value = r4(c[i]); });
     $('light-swatch').value = linearToHex(c709);
@@ -182,6 +322,9 @@ export function initControls(ctx) {
   // ---------- the status, reflected in the controls not being edited ----------
   ctx.fromStatus = (s) => {
     const idle = (el) => document.activeElement !== el && !dirty.has(el.id);
+    exposureFromStatus(s);
+    if (typeof s.bounces_per_tick === 'number' && idle($('bpt'))) $('bpt').value = s.bounces_per_tick;
+    if (typeof s.max_bounces === 'number' && idle($('maxb'))) $('maxb').value = s.max_bounces;
     if (typeof s.y_min === 'number' && idle($('y-min'))) $('y-min').value = s.y_min;
     if (typeof s.y_max === 'number' && idle($('y-max'))) $('y-max').value = s.y_max;
     if (typeof s.blue_fix === 'number' && idle(bf) && !bfTimer) { bf.value = s.blue_fix; $('blue-fix-out').textContent = String(s.blue_fix); }

@@ -4,7 +4,7 @@
 // no build step.
 import { GLDisplay } from './display-gl.js';
 import * as C from './camera.js';
-import { initControls } from './controls.js';
+import { initControls, sceneFacts } from './controls.js';
 
 const $ = (id) => document.getElementById(id);
 const canvas = $('view');
@@ -485,7 +485,9 @@ canvas.addEventListener('pointerup', (e) => {
 canvas.addEventListener('pointercancel', endPointer);
 canvas.addEventListener('wheel', (e) => {
   e.preventDefault();
-  if (cam.origin) setCam(C.dolly(cam, Math.exp(e.deltaY * 0.001)));
+  // pixels; lines (Firefox) and pages scaled to about as many pixels
+  const dy = e.deltaY * (e.deltaMode === 1 ? 16 : e.deltaMode === 2 ? 400 : 1);
+  if (cam.origin) setCam(C.dolly(cam, Math.exp(dy * 0.001)));
 }, { passive: false });
 
 // Keyboard: WASD / arrows move (fly), Q/E down/up, +/- dolly, F toggles
@@ -771,14 +773,7 @@ $('bandwidth').addEventListener('change', () => {
   resubscribe();
 });
 
-// ---------- exposure ----------
-const expo = $('exposure');
-let expoTimer = null;
-expo.addEventListener('input', () => {
-  $('exposure-out').textContent = expo.value;
-  if (expoTimer) return;
-  expoTimer = setTimeout(() => { expoTimer = null; sendEdit({ type: 'exposure', stops: Number(expo.value) }); }, 50);
-});
+// ---------- exposure: controls.js (EV100 and the offset in stops) ----------
 
 // ---------- bloom, debug view, bounces ----------
 $('debugview').addEventListener('change', () => sendEdit({ type: 'debug_view', view: $('debugview').value }));
@@ -808,6 +803,12 @@ async function loadScene() {
   const scene = await api('GET', `${sessionPath()}/scene`);
   rayd.scene = scene;
   controls.setLights(scene.lights);
+  // the create request (an inline or built-in scene tells its rendering
+  // space and EV100, which the listing does not): the service's record,
+  // else what this viewer sent
+  let create = memory.create;
+  try { create = (await api('GET', `${sessionPath()}/record`)).create || create; } catch { /* an older daemon */ }
+  controls.setSceneFacts(sceneFacts(create, scene));
   const c0 = scene.cameras && scene.cameras[0];
   if (c0) {
     cam0 = { origin: c0.origin, target: c0.target, up: c0.up || [0, 1, 0], vfov_deg: c0.vfov_deg || 40 };

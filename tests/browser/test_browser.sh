@@ -36,8 +36,9 @@ done
 
 OUT="$ART/node-test.tap"
 RAYD_URL="$URL" CHROMIUM="$CHROMIUM" ARTIFACTS="$ART" RAYD_BIN="$RAYD" \
-  timeout 300 node --test --test-concurrency=1 --test-reporter=tap \
-    tests/browser/viewer.test.mjs tests/browser/controls.test.mjs tests/browser/hdr.test.mjs \
+  timeout 480 node --test --test-concurrency=1 --test-reporter=tap \
+    tests/browser/viewer.test.mjs tests/browser/controls.test.mjs tests/browser/scene.test.mjs \
+    tests/browser/hdr.test.mjs \
     tests/browser/restart.test.mjs >"$OUT" 2>&1
 RC=$?
 cat "$OUT"
