@@ -33,6 +33,13 @@ async function status() {
   assert.equal(r.status, 200);
   return r.json();
 }
+async function post(path, body) {
+  const { session } = await rayd();
+  const r = await fetch(`${URL0}api/v1/sessions/${session.id}${path}`, { method: 'POST',
+    headers: { Authorization: `Bearer ${session.token}`, 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
+  assert.equal(r.status, 202);
+  return r.json();
+}
 async function canvasPixels() {
   return page.evaluate(() => {
     const c = document.getElementById('view');
@@ -105,13 +112,23 @@ test('a mouse drag sends a camera edit that frames reflect', async () => {
   assert.deepEqual(consoleErrors, []);
 });
 
-test('the exposure slider round-trips', async () => {
+test('the exposure slider round-trips (the default scene: its EV100 is not reported)', async () => {
   const s0 = await status();
   assert.equal(s0.exposure_stops, 0);
+  // a session of the daemon's default scene: neither the listing nor the create request
+  // tells its EV100, so the EV100 box is off and the offset in stops is the control
+  assert.equal(await page.$eval('#ev100', (e) => e.disabled), true);
+  assert.match(await page.textContent('#ev100-scene'), /does not report this scene's EV100/);
   await page.$eval('#exposure', (el) => { el.value = '1.5'; el.dispatchEvent(new Event('input', { bubbles: true })); });
   const s1 = await until(async () => { const s = await status(); return s.exposure_stops === 1.5 && s; },
     'the status exposure_stops to become 1.5');
   assert.equal(s1.exposure_stops, 1.5);
+  // another client's exposure edit comes back through the status to the slider
+  await post('/edits', { type: 'exposure', stops: -0.75 });
+  await until(async () => (await page.inputValue('#exposure')) === '-0.75' &&
+    (await page.textContent('#exposure-out')) === '-0.75', 'the slider at -0.75 from the status');
+  await page.$eval('#exposure', (el) => { el.value = '1.5'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+  await until(async () => (await status()).exposure_stops === 1.5, 'exposure_stops 1.5 again');
   await page.screenshot({ path: `${ART}/viewer-exposure.png` });
   writeFileSync(`${ART}/viewer-status.json`, JSON.stringify(s1, null, 2));
   assert.deepEqual(consoleErrors, []);
@@ -186,6 +203,13 @@ test('a click on the image probes a pixel', async () => {
   assert.ok(Math.abs(px[0] - 0.75 * lf.width) <= 2 && Math.abs(px[1] - 0.5 * lf.height) <= 2);
   assert.equal(await page.$eval('#probe-n', (e) => e.textContent), String(pr.samples));
   assert.match(await page.$eval('#probe-rad', (e) => e.textContent), /nits/);
+  // the standard error: three numbers, those of the answer to 4 significant digits
+  assert.equal(pr.standard_error.length, 3);
+  assert.ok(pr.standard_error.every((v) => v >= 0) && pr.standard_error.some((v) => v > 0), `SE ${pr.standard_error}`);
+  const se = (await page.$eval('#probe-se', (e) => e.textContent)).trim().split(/\s+/).map(Number);
+  assert.equal(se.length, 3);
+  se.forEach((v, i) => assert.ok(Math.abs(v - pr.standard_error[i]) <= 5e-4 * Math.abs(pr.standard_error[i]) + 1e-12,
+    `#probe-se ${se} shows ${pr.standard_error}`));
   const s1 = await status();
   assert.equal(s1.edit_seq, s0.edit_seq, 'a click is not a camera drag');
   await page.screenshot({ path: `${ART}/viewer-probe.png` });
@@ -239,6 +263,16 @@ test('the display, bloom and bounces controls round-trip', async () => {
   const s1 = await until(async () => { const s = await status(); return s.resets > s0.resets && s; },
     'the render edit to reset the accumulation');
   assert.equal(s1.last_edit_error, '');
+  assert.equal(s1.bounces_per_tick, 2, 'bounces per tick read back from the status');
+  assert.equal(s1.max_bounces, 6, 'max bounces read back from the status');
+  // another client's render edit shows in the inputs (the status poll)
+  await post('/edits', { type: 'render', bounces_per_tick: 3, max_bounces: 5 });
+  await until(async () => (await page.inputValue('#bpt')) === '3' && (await page.inputValue('#maxb')) === '5',
+    'the inputs at 3 and 5 from the status');
+  await page.fill('#bpt', '1'); await page.fill('#maxb', '8');
+  await page.click('#render-set');
+  await until(async () => { const s = await status(); return s.bounces_per_tick === 1 && s.max_bounces === 8; },
+    'the bounces back at 1 and 8');
   await page.$eval('#bloom', (el) => { el.value = '0'; el.dispatchEvent(new Event('input', { bubbles: true })); });
   assert.deepEqual(consoleErrors, []);
 });
@@ -259,6 +293,62 @@ test('an spp target makes the session done and the progress bar full', async () 
   await page.screenshot({ path: `${ART}/viewer-target-done.png` });
   await page.click('#target-clear');
   await until(async () => !(await status()).done, 'the target cleared');
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('an error target: the bar shows target / estimate, the time to it is predicted, then reached', async () => {
+  const s0 = await until(async () => { const s = await status(); return s.relmse_estimate > 0 && !s.done && s; },
+    'a relMSE estimate');
+  // relMSE falls as 1/time, so 0.7 of the estimate is about 40 % more render time away
+  const target = +(s0.relmse_estimate * 0.7).toPrecision(4);
+  await page.selectOption('#target-kind', 'error');
+  await page.fill('#target-value', String(target));
+  await page.click('#target-set');
+  // the bar and the texts against the one status they were made from
+  const v = await until(() => page.evaluate((tg) => {
+    const s = window.rayd.status, t = (id) => document.getElementById(id).textContent;
+    return s && s.target_error === tg && !s.done && s.relmse_estimate > 0 && s.predicted_seconds_to_target >= 0 &&
+      { s, pct: window.rayd.progress, width: document.getElementById('progress-fill').style.width,
+        text: t('progress-text'), predicted: t('predicted') };
+  }, target), 'progress toward the error target');
+  const want = Math.round(100 * Math.min(1, v.s.target_error / v.s.relmse_estimate));
+  assert.equal(v.pct, want, `progress ${v.pct} % = target / estimate (${v.s.target_error} / ${v.s.relmse_estimate})`);
+  assert.ok(v.pct > 0 && v.pct < 100);
+  assert.equal(v.width, `${want}%`);
+  assert.equal(v.text, `${want} % (target relMSE ${v.s.target_error.toExponential(1)})`);
+  const p = v.s.predicted_seconds_to_target;
+  const words = p < 60 ? `${p.toFixed(1)} s` : p < 3600 ? `${Math.floor(p / 60)} min ${Math.round(p % 60)} s`
+    : `${(p / 3600).toFixed(1)} h`;
+  assert.equal(v.predicted, words, `the predicted time is the status's (${p} s)`);
+  await until(async () => page.evaluate(() => window.rayd.status && window.rayd.status.done &&
+    window.rayd.progress === 100 && document.getElementById('predicted').textContent === 'reached'),
+  'the error target reached', 60000);
+  await page.click('#target-clear');
+  await until(async () => !(await status()).done, 'the target cleared');
+  await page.selectOption('#target-kind', 'spp');
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('rays/s, elapsed time and the NaN/Inf counter show the polled status', async () => {
+  const read = () => page.evaluate(() => {
+    const s = window.rayd.status, t = (id) => document.getElementById(id).textContent;
+    return s && s.rays_per_second > 0 && s.seconds > 0 &&
+      { s, rays: t('rays'), elapsed: t('elapsed'), nan: t('nan') };
+  });
+  const v = await until(read, 'a status with rays');
+  const m = /^(\d+(?:\.\d+)?)(?: ([kMG]))?$/.exec(v.rays);
+  assert.ok(m, `rays/s text ${v.rays}`);
+  const k = { k: 1e3, M: 1e6, G: 1e9 }[m[2]] || 1;
+  const half = m[2] === 'k' ? 0.05 : m[2] ? 0.005 : 0.5; // half the last digit shown
+  assert.ok(Math.abs(Number(m[1]) * k - v.s.rays_per_second) <= half * k * 1.001,
+    `${v.rays} shows ${v.s.rays_per_second} rays/s`);
+  assert.equal(v.elapsed, `${v.s.seconds.toFixed(1)} s`);
+  // the service counts the NaN/Inf samples it drops; none here (no client can make one: the
+  // unit and hard tests inject them), so this checks the element shows the status's count
+  assert.equal(v.nan, String(v.s.nan_inf_dropped));
+  const v2 = await until(async () => { const r = await read(); return r && r.s.seconds >= v.s.seconds + 1 && r; },
+    'a second more of rendering');
+  assert.equal(v2.elapsed, `${v2.s.seconds.toFixed(1)} s`);
   assert.deepEqual(consoleErrors, []);
 });
 
@@ -382,6 +472,62 @@ test('a two-finger pinch dollies and a two-finger drag pans (touch)', async () =
   assert.ok(Math.abs(l2 - l1) < 1e-4 * l1, 'a two-finger drag keeps the distance');
   assert.ok(vlen(vsub(c2.target, c1.target)) > 1e-3, 'and moves the target');
   await cdp.detach();
+  await page.locator('#view').focus();
+  await page.keyboard.press('Home');
+  await settledCam();
+  assert.deepEqual(consoleErrors, []);
+});
+
+const dist = (c) => vlen(vsub(c.origin, c.target));
+const unit = (a) => a.map((v) => v / vlen(a));
+test('the wheel and the = and - keys dolly along the view', async () => {
+  const c0 = await settledCam();
+  const box = await page.locator('#view').boundingBox();
+  await page.mouse.move(box.x + box.width * 0.8, box.y + box.height * 0.7);
+  await page.mouse.wheel(0, 300); // wheel down: out, the distance times e^(300 * 0.001)
+  const c1 = await settledCam();
+  assert.ok(Math.abs(dist(c1) / dist(c0) - Math.exp(0.3)) < 1e-4, `wheel 300: ${dist(c0)} -> ${dist(c1)}`);
+  assert.ok(vlen(vsub(c1.target, c0.target)) < 1e-6, 'the target stays');
+  assert.ok(vdot(unit(vsub(c1.origin, c1.target)), unit(vsub(c0.origin, c0.target))) > 1 - 1e-9, 'along the view');
+  await page.mouse.wheel(0, -600);
+  const c2 = await settledCam();
+  assert.ok(Math.abs(dist(c2) / dist(c0) - Math.exp(-0.3)) < 1e-4, `wheel -600: ${dist(c0)} -> ${dist(c2)}`);
+  await page.locator('#view').focus();
+  await page.keyboard.press('=');
+  const c3 = await settledCam();
+  assert.ok(Math.abs(dist(c3) / dist(c2) - 0.9) < 1e-4, `= dollies in by 0.9: ${dist(c2)} -> ${dist(c3)}`);
+  await page.keyboard.press('-');
+  await page.keyboard.press('-');
+  const c4 = await settledCam();
+  assert.ok(Math.abs(dist(c4) / dist(c3) - 1 / 0.81) < 1e-4, `- - dollies out by 1/0.9 each: ${dist(c3)} -> ${dist(c4)}`);
+  assert.ok(vlen(vsub(c4.target, c0.target)) < 1e-6, 'the target still stays');
+  await page.keyboard.press('Home');
+  await settledCam();
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('a one-finger drag orbits about the target (touch)', async () => {
+  const c0 = await settledCam(), s0 = await status();
+  const cdp = await page.context().newCDPSession(page);
+  const box = await page.locator('#view').boundingBox();
+  const cx = box.x + box.width * 0.8, cy = box.y + box.height * 0.6;
+  const touch = (type, pts) => cdp.send('Input.dispatchTouchEvent', { type,
+    touchPoints: pts.map(([x, y], id) => ({ x, y, id, radiusX: 1, radiusY: 1, force: 1 })) });
+  await touch('touchStart', [[cx, cy]]);
+  for (let i = 1; i <= 8; i++) { await touch('touchMove', [[cx - i * 5, cy]]); await page.waitForTimeout(20); }
+  await touch('touchEnd', []);
+  await cdp.detach();
+  const c1 = await settledCam();
+  assert.ok(vlen(vsub(c1.target, c0.target)) < 1e-6, 'the target stays');
+  assert.ok(Math.abs(dist(c1) - dist(c0)) < 1e-5 * dist(c0), 'the distance stays');
+  // 40 px left at 0.008 rad a pixel: a turn of 0.32 rad about the up vector (+y), no pitch
+  const a = vsub(c0.origin, c0.target), b = vsub(c1.origin, c1.target);
+  assert.ok(Math.abs(a[1] - b[1]) < 1e-5, `no pitch (${a[1]} -> ${b[1]})`);
+  const yaw = Math.atan2(a[2] * b[0] - a[0] * b[2], a[0] * b[0] + a[2] * b[2]);
+  assert.ok(Math.abs(yaw - 0.32) < 0.01, `yaw ${yaw} rad`);
+  const s1 = await status();
+  assert.ok(s1.resets > s0.resets, 'the camera edit reset the accumulation');
+  assert.notEqual(await page.textContent('#probe-hint'), 'probing…', 'a drag is not a probe');
   await page.locator('#view').focus();
   await page.keyboard.press('Home');
   await settledCam();
@@ -555,7 +701,10 @@ test('zstd, delta-zstd and JPEG frames show the same image (paused session)', as
     await page.selectOption('#bandwidth', 'delta-zstd');
     const fd = await frameWith((f) => f.encoding === 2, `${display} delta-zstd`);
     const d = await capture(false);
-    assert.ok(d.mean <= same.mean * 1.5 + 0.05 && d.max <= same.max + 2,
+    // (two zstd frames are sometimes more alike than two dithers — scRGB's undithered halves
+    // even identical —, so the bound is never under 0.6: two independent one-code dithers of
+    // an 8-bit frame measured 0.35-0.42 apart; a decoding fault is far more)
+    assert.ok(d.mean <= Math.max(same.mean * 1.5 + 0.05, 0.6) && d.max <= same.max + 2,
       `${display}: delta-zstd shows the zstd image (mean ${d.mean}, max ${d.max}; zstd-zstd ${same.mean}, ${same.max})`);
     sizes[display] = [fz.payload_bytes, fd.payload_bytes];
     if (display !== 'sdr-srgb') {
