@@ -217,6 +217,20 @@ INL void noise8(const struct k8 *k, __m256 xv, const float by[2], float bias, __
 	}
 }
 
+/* The light of n pixels' largest codes, summed (four chains). */
+#define QBUF 256
+INL double fall_sum(const float *nits, const uint16_t *q, int n)
+{
+	float f[4] = {0, 0, 0, 0};
+	for (int i = 0; i < n; i += 4) { /* n is a multiple of 8 */
+		f[0] += nits[q[i]];
+		f[1] += nits[q[i + 1]];
+		f[2] += nits[q[i + 2]];
+		f[3] += nits[q[i + 3]];
+	}
+	return (double)f[0] + f[1] + f[2] + f[3];
+}
+
 /* Rows [y0, y1) into RGBA8 (levels 255) or RGB10A2 (levels 1023), with or
  * without light levels; fmt and with_levels are constants where this is
  * inlined. */
@@ -232,6 +246,7 @@ INL int rows(const struct k8 *k, const float *rgb, int width, int y0, int y1,
 	int done = width & ~7;
 	__m256i cmax = _mm256_setzero_si256();
 	double fsum = 0;
+	uint16_t qb[QBUF] __attribute__((aligned(32)));
 
 	for (int y = y0; y < y1; y++) {
 		const float *src = rgb + 3 * (size_t)y * (size_t)width;
@@ -249,7 +264,6 @@ INL int rows(const struct k8 *k, const float *rgb, int width, int y0, int y1,
 			for (int c = 0; c < 3; c++)
 				_mm256_store_ps(nzt[c] + x, nz[c]);
 		}
-		float f4[4] = {0, 0, 0, 0};
 		/* the tetrahedra one group ahead of the lookups, so that the
 		 * next group's indices are ready when its loads issue */
 		struct tet8 t[2];
@@ -291,20 +305,17 @@ INL int rows(const struct k8 *k, const float *rgb, int width, int y0, int y1,
 			_mm256_storeu_si256((__m256i *)(void *)(row + 4 * (size_t)x), w);
 			if (with_levels) {
 				/* MaxCLL from the largest code (nits rise with the
-				 * code); FALL from scalar loads and adds (a gather,
-				 * or inserting the loads, costs more) */
-				uint32_t m8[8] __attribute__((aligned(32)));
+				 * code); FALL: the pixels' largest codes kept as 16
+				 * bits, their light summed once QBUF of them are in
+				 * (a loop of its own: lookups here slow this one) */
 				cmax = _mm256_max_epi32(cmax, qm);
-				_mm256_store_si256((__m256i *)(void *)m8, qm);
-				__asm__("" : "+m"(m8));
-				f4[0] += nits[m8[0]] + nits[m8[4]];
-				f4[1] += nits[m8[1]] + nits[m8[5]];
-				f4[2] += nits[m8[2]] + nits[m8[6]];
-				f4[3] += nits[m8[3]] + nits[m8[7]];
+				__m256i q16 = _mm256_packus_epi32(qm, qm);
+				_mm_store_si128((__m128i *)(void *)(qb + (x & (QBUF - 1))),
+						_mm256_castsi256_si128(_mm256_permute4x64_epi64(q16, 0x08)));
+				if (((x + 8) & (QBUF - 1)) == 0 || x + 8 >= done)
+					fsum += fall_sum(nits, qb, ((x + 8 - 1) & (QBUF - 1)) + 1);
 			}
 		}
-		if (with_levels)
-			fsum += (double)f4[0] + f4[1] + f4[2] + f4[3];
 	}
 	if (with_levels && done) {
 		int32_t c8[8];

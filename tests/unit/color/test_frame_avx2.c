@@ -1,6 +1,7 @@
 /* The frame encoder's AVX2 path against the scalar loop and the LUT's
  * float lookup: its fixed-point signal, the scRGB halves, light levels,
- * NaN / infinite / negative inputs, row ranges and strides. */
+ * NaN / infinite / negative inputs, row ranges and strides, light levels of
+ * wide rows. */
 #include "../test.h"
 
 #include "color/frame.h"
@@ -204,11 +205,56 @@ static void rows_and_strides(void)
 	rd_lut3d_release(&l);
 }
 
+/* Light levels of rows wider than the vector path's buffer of largest
+ * codes (256 pixels, summed when full and at a row's end): FALL is the sum
+ * over the encoded frame of the light of each pixel's largest code (the
+ * LUT's table), whatever the width, so a group left out or counted twice
+ * shows; MaxCLL is the light of the largest code. */
+static void levels_of_wide_rows(void)
+{
+	enum { ROWS = 3, MAXW = 2056 };
+	static const int widths[] = {8, 256, 264, 520, 1920, 2053};
+	static float rgb[3 * MAXW * ROWS];
+	static uint32_t out[MAXW * ROWS];
+	static const struct {
+		enum rd_display d;
+		enum rd_frame_format f;
+	} cases[] = {{RD_DISPLAY_SDR_SRGB, RD_FRAME_RGBA8}, {RD_DISPLAY_HDR10_1000, RD_FRAME_RGB10A2}};
+	if (!avx2_here())
+		return;
+	fill(rgb, 3 * MAXW * ROWS);
+	for (size_t k = 0; k < sizeof(cases) / sizeof(cases[0]); k++) {
+		struct rd_lut3d l = lut_for(cases[k].d, 65); /* node16: the vector path */
+		int bits = cases[k].f == RD_FRAME_RGBA8 ? 8 : 10;
+		const float *nits = l.nits + (bits == 8 ? 0 : 256);
+		for (size_t wi = 0; wi < sizeof(widths) / sizeof(widths[0]); wi++) {
+			int w = widths[wi];
+			struct rd_frame_levels lv = {0};
+			rd_frame_encode_rows(&l, 1.0f, rgb, w, 0, ROWS, 3, cases[k].f, out, 4 * (size_t)w, &lv);
+			double want = 0, cll = 0;
+			for (int i = 0; i < w * ROWS; i++) {
+				uint32_t m = 0;
+				for (int c = 0; c < 3; c++) {
+					uint32_t q = (out[i] >> (bits * c)) & ((1u << bits) - 1);
+					m = q > m ? q : m;
+				}
+				want += nits[m];
+				cll = nits[m] > cll ? nits[m] : cll;
+			}
+			CHECK(lv.pixels == (uint64_t)w * ROWS);
+			CHECK_NEAR(lv.fall_sum, want, 1e-5 * want);
+			CHECK(lv.max_cll == cll);
+		}
+		rd_lut3d_release(&l);
+	}
+}
+
 int main(void)
 {
 	RUN(signal_matches_float_lut);
 	RUN(codes_and_levels_match_scalar);
 	RUN(scrgb_matches_scalar);
 	RUN(rows_and_strides);
+	RUN(levels_of_wide_rows);
 	TEST_MAIN_END();
 }
