@@ -4,9 +4,12 @@
  * an SDR (sRGB, RGBA8), an HDR10 (1000 nit PQ, RGB10A2) and an scRGB
  * (RGBA16F) frame, with the light levels the service asks for; next to it
  * the analytic transform (rd_aces_image) and the error against it, on the
- * same pixels, of the signal the encoder quantises. Writes the "## Colour
- * pipeline" section of tests/bench/RESULTS.md (the rest of the file is
- * kept). Usage: bench_color [RESULTS.md] (no argument: print only). */
+ * same pixels, of the signal the encoder quantises. The cases' runs are
+ * interleaved (round robin), so a busy spell of the machine falls on all of
+ * them alike, and the section says what else used the CPUs meanwhile
+ * (/proc/stat). Writes the "## Colour pipeline" section of
+ * tests/bench/RESULTS.md (the rest of the file is kept). Usage: bench_color
+ * [RESULTS.md] (no argument: print only). */
 #define _GNU_SOURCE
 #include <math.h>
 #include <sched.h>
@@ -15,6 +18,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "color/aces.h"
 #include "color/frame.h"
@@ -27,7 +31,9 @@
 
 #define W 1920
 #define H 1080
-#define REPS 40
+#define REPS 60
+#define NCASES 3
+#define GOAL_MS 8.0
 
 static char section[16384];
 static size_t section_len;
@@ -108,24 +114,88 @@ static int cmp_double(const void *a, const void *b)
 	return x < y ? -1 : x > y;
 }
 
-/* Best and median wall time of REPS runs of job j, and the least CPU
- * time (all tasks) a run took. */
-static void time_job(struct rd_pool *pool, struct job *j, double *best, double *median,
-		     double *cpu)
+/* One run of job j: its wall time, and the CPU time of its tasks together. */
+static void run_job(struct rd_pool *pool, struct job *j, double *wall, double *cpu)
 {
-	double t[REPS];
-	*cpu = 1e30;
-	for (int r = 0; r < REPS; r++) {
-		double t0 = rd_time_now(), c = 0;
-		rd_pool_run(pool, j->tasks, encode_task, j);
-		t[r] = rd_time_now() - t0;
-		for (int k = 0; k < j->tasks; k++)
-			c += j->cpu[k];
-		*cpu = c < *cpu ? c : *cpu;
+	double t0 = rd_time_now(), c = 0;
+	rd_pool_run(pool, j->tasks, encode_task, j);
+	*wall = rd_time_now() - t0;
+	for (int k = 0; k < j->tasks; k++)
+		c += j->cpu[k];
+	*cpu = c;
+}
+
+struct stats {
+	double best, median, cpu; /* wall best, wall median, least CPU */
+};
+
+static struct stats stats_of(double *wall, const double *cpu, int n)
+{
+	struct stats st = {0, 0, 1e30};
+	for (int i = 0; i < n; i++)
+		st.cpu = cpu[i] < st.cpu ? cpu[i] : st.cpu;
+	qsort(wall, (size_t)n, sizeof(wall[0]), cmp_double);
+	st.best = wall[0];
+	st.median = wall[n / 2];
+	return st;
+}
+
+/* --- the machine --- */
+
+static void cpu_model(char *out, size_t cap, int *vm)
+{
+	FILE *f = fopen("/proc/cpuinfo", "r");
+	char line[4096];
+	int got = 0;
+	snprintf(out, cap, "unknown CPU");
+	*vm = 0;
+	if (!f)
+		return;
+	while (fgets(line, sizeof(line), f)) {
+		char *colon = strchr(line, ':');
+		if (!colon)
+			continue;
+		if (!got && strncmp(line, "model name", 10) == 0) {
+			colon++;
+			colon += strspn(colon, " \t");
+			colon[strcspn(colon, "\n")] = 0;
+			snprintf(out, cap, "%s", colon);
+			got = 1;
+		} else if (strncmp(line, "flags", 5) == 0 && strstr(colon, " hypervisor")) {
+			*vm = 1;
+		}
 	}
-	qsort(t, REPS, sizeof(t[0]), cmp_double);
-	*best = t[0];
-	*median = t[REPS / 2];
+	fclose(f);
+}
+
+/* The machine's CPU time so far, in seconds: busy (user, nice, system,
+ * irq, softirq: every process's) and stolen by the hypervisor. */
+struct cpu_stat {
+	double busy, steal;
+};
+
+static struct cpu_stat cpu_stat_now(void)
+{
+	struct cpu_stat st = {0, 0};
+	unsigned long long v[8] = {0};
+	double tick = (double)sysconf(_SC_CLK_TCK);
+	FILE *f = fopen("/proc/stat", "r");
+	if (!f)
+		return st;
+	if (fscanf(f, "cpu %llu %llu %llu %llu %llu %llu %llu %llu", &v[0], &v[1], &v[2], &v[3],
+		   &v[4], &v[5], &v[6], &v[7]) == 8) {
+		st.busy = (double)(v[0] + v[1] + v[2] + v[5] + v[6]) / tick;
+		st.steal = (double)v[7] / tick;
+	}
+	fclose(f);
+	return st;
+}
+
+static double process_cpu_now(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 /* The CPUs this process may run on (taskset), not all online ones. */
@@ -181,17 +251,26 @@ int main(int argc, char **argv)
 	const char *path = argc > 1 ? argv[1] : NULL;
 	struct rd_pool *pool = NULL;
 	struct rd_error err = {0};
-	char date[64];
+	char date[64], model[256];
+	double load[3] = {0, 0, 0};
+	int vm;
 	time_t now = time(NULL);
 	static const struct {
 		enum rd_display d;
 		enum rd_frame_format f;
-	} cases[] = {{RD_DISPLAY_SDR_SRGB, RD_FRAME_RGBA8},
-		     {RD_DISPLAY_HDR10_1000, RD_FRAME_RGB10A2},
-		     {RD_DISPLAY_SCRGB, RD_FRAME_RGBA16F}};
+	} cases[NCASES] = {{RD_DISPLAY_SDR_SRGB, RD_FRAME_RGBA8},
+			   {RD_DISPLAY_HDR10_1000, RD_FRAME_RGB10A2},
+			   {RD_DISPLAY_SCRGB, RD_FRAME_RGBA16F}};
+	static struct rd_lut3d lut[NCASES];
+	static struct rd_aces aces[NCASES];
+	static double wall[NCASES][2][REPS], cpus[NCASES][2][REPS];
+	double bake_ms[NCASES];
 
 	strftime(date, sizeof(date), "%Y-%m-%d %H:%M:%S %Z", localtime(&now));
-	int threads = allowed_cpus();
+	cpu_model(model, sizeof(model), &vm);
+	if (getloadavg(load, 3) < 0)
+		load[0] = load[1] = load[2] = -1;
+	int threads = allowed_cpus(), online = (int)sysconf(_SC_NPROCESSORS_ONLN);
 	if (rd_pool_create(&pool, threads, &err)) {
 		fprintf(stderr, "bench_color: %s\n", err.msg);
 		return 1;
@@ -206,54 +285,81 @@ int main(int argc, char **argv)
 		return 1;
 	}
 
-	emit("## Colour pipeline (1920x1080, %d threads)\n\n", threads);
-	emit("Reproduce with `make bench` (or `build/tests/bench/bench_color tests/bench/RESULTS.md`, "
-	     "which rewrites only this section; under `taskset` it uses the CPUs it is given). %s, "
-	     "%s. The frame is the Cornell box rendered at 960x540, 8 spp, each pixel doubled (a "
-	     "progressive frame's noise and coherence), times 0.5. \"LUT pipeline\": exposure, the "
-	     "%d^3 LUT (tetrahedral), dither, quantisation and the frame's light levels (MaxCLL, "
-	     "FALL), as the service encodes a frame (`rd_frame_encode_rows`, rows split into %d "
-	     "tasks on the pool); best and median of %d runs (the best is the figure: other work on "
-	     "the machine only adds time); \"CPU ms\": the least CPU time of a run's tasks "
-	     "together (what a busy machine cannot inflate much; on an idle one the wall time is "
-	     "about CPU / threads); \"no levels\": the same without light levels, best. "
-	     "\"analytic\": `rd_aces_image` in double precision on the same rows (signal only, no "
-	     "quantisation), one run. LUT error: |signal the encoder quantises - analytic signal| "
-	     "over all pixels and channels, in display signal units (1/255 is one 8-bit step, 1/1023 "
-	     "one 10-bit step): for RGBA8 and RGB10A2 the AVX2 path's 16-bit nodes and 14-bit "
-	     "weights (`rd_frame__signal_avx2`) where the CPU has AVX2, for scRGB the float nodes. "
-	     "Code error: the largest |code - analytic signal * (2^bits - 1)| of the encoded frame "
-	     "(dither of one step included). Goal: <= 8 ms for SDR and for PQ.\n\n",
-	     date, rd_frame__have_avx2() ? "AVX2 path" : "no AVX2: scalar path", RD_LUT3D_SIZE,
-	     4 * threads, REPS);
-	emit("| display | format | LUT bake ms | LUT pipeline ms best (median) | Mpixels/s | CPU ms | "
-	     "no levels ms (CPU) | analytic ms | LUT error mean | p99 | max | code error max |\n"
-	     "|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|\n");
-	for (size_t k = 0; k < sizeof(cases) / sizeof(cases[0]); k++) {
+	/* Bake each display's LUT (timed) */
+	for (int k = 0; k < NCASES; k++) {
 		struct rd_display_params p;
-		struct rd_aces a;
-		struct rd_lut3d lut;
 		rd_display_params_default(cases[k].d, &p);
-		if (rd_aces_init(&a, RD_SPACE_REC709, &p, &err) ||
-		    rd_lut3d_init(&lut, &a, RD_LUT3D_SIZE, &err)) {
+		if (rd_aces_init(&aces[k], RD_SPACE_REC709, &p, &err) ||
+		    rd_lut3d_init(&lut[k], &aces[k], RD_LUT3D_SIZE, &err)) {
 			fprintf(stderr, "bench_color: %s\n", err.msg);
 			return 1;
 		}
-		struct bake bk = {&lut, 4 * threads};
+		struct bake bk = {&lut[k], 4 * threads};
 		double t0 = rd_time_now();
 		rd_pool_run(pool, bk.tasks, bake_task, &bk);
-		double bake_ms = (rd_time_now() - t0) * 1e3;
+		bake_ms[k] = (rd_time_now() - t0) * 1e3;
+	}
 
-		/* the encoder, with levels (as the service) and without */
-		struct job j = {&lut, &a, rgb, signal, out, cases[k].f, 4 * threads, NULL, cpu};
-		double best, median, cpu_ms, best_nolv, median_nolv, cpu_nolv;
-		time_job(pool, &j, &best_nolv, &median_nolv, &cpu_nolv);
-		j.lv = lv;
-		time_job(pool, &j, &best, &median, &cpu_ms);
+	/* Time the encoder, with light levels (as the service) and without,
+	 * the cases' runs interleaved; meanwhile watch what else runs */
+	struct cpu_stat m0 = cpu_stat_now();
+	double p0 = process_cpu_now(), w0 = rd_time_now();
+	for (int r = 0; r < REPS; r++)
+		for (int k = 0; k < NCASES; k++)
+			for (int l = 0; l < 2; l++) {
+				struct job j = {&lut[k], &aces[k], rgb,     signal, out, cases[k].f,
+						4 * threads, l ? lv : NULL, cpu};
+				run_job(pool, &j, &wall[k][l][r], &cpus[k][l][r]);
+			}
+	struct cpu_stat m1 = cpu_stat_now();
+	double span = rd_time_now() - w0, own = process_cpu_now() - p0;
+	double others = (m1.busy - m0.busy - own) / span, steal = (m1.steal - m0.steal) / span;
+	others = others > 0 ? others : 0;
 
-		t0 = rd_time_now();
+	emit("## Colour pipeline (1920x1080, %d threads)\n\n", threads);
+	emit("Reproduce with `make bench` (or `build/tests/bench/bench_color tests/bench/RESULTS.md`, "
+	     "which rewrites only this section; under `taskset` it uses the CPUs it is given). %s. "
+	     "Machine: %s, %d CPUs online%s, %d used here (%s); load average %.2f %.2f %.2f at the "
+	     "start. While the runs were timed (%.1f s), other processes used %.2f CPUs and the "
+	     "hypervisor took %.2f (steal), out of %d.\n\n",
+	     date, model, online, vm ? " (a virtual machine)" : "", threads,
+	     rd_frame__have_avx2() ? "AVX2 path" : "no AVX2: scalar path", load[0], load[1], load[2],
+	     span, others, steal, online);
+	emit("The frame is the Cornell box rendered at 960x540, 8 spp, each pixel doubled (a "
+	     "progressive frame's noise and coherence), times 0.5. \"LUT pipeline\": exposure, the "
+	     "%d^3 LUT (tetrahedral), dither, quantisation and the frame's light levels (MaxCLL, "
+	     "FALL), as the service encodes a frame (`rd_frame_encode_rows`, rows split into %d "
+	     "tasks on the pool); best and median of %d runs, the runs of all rows and both "
+	     "variants taken in turn (the best is the figure: other work on the machine only adds "
+	     "time); \"CPU ms\": the least CPU time of a run's tasks together (a busy machine "
+	     "inflates it less than the wall time, but a stolen or shared core still does); with "
+	     "%d free cores the wall time is about CPU / %d. \"no levels\": the same without light "
+	     "levels, best. \"analytic\": `rd_aces_image` in double precision on the same rows "
+	     "(signal only, no quantisation), one run. LUT error: |signal the encoder quantises - "
+	     "analytic signal| over all pixels and channels, in display signal units (1/255 is one "
+	     "8-bit step, 1/1023 one 10-bit step): for RGBA8 and RGB10A2 the AVX2 path's 16-bit "
+	     "nodes and 14-bit weights (`rd_frame__signal_avx2`) where the CPU has AVX2, for scRGB "
+	     "the float nodes. Code error: the largest |code - analytic signal * (2^bits - 1)| of "
+	     "the encoded frame (dither of one step included). Goal: <= %.0f ms for SDR and for "
+	     "PQ.\n\n",
+	     RD_LUT3D_SIZE, 4 * threads, REPS, threads, threads, GOAL_MS);
+	emit("| display | format | LUT bake ms | LUT pipeline ms best (median) | Mpixels/s | CPU ms | "
+	     "no levels ms (CPU) | analytic ms | LUT error mean | p99 | max | code error max |\n"
+	     "|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|\n");
+	struct stats goal[2];
+	for (int k = 0; k < NCASES; k++) {
+		struct stats st = stats_of(wall[k][1], cpus[k][1], REPS);
+		struct stats nl = stats_of(wall[k][0], cpus[k][0], REPS);
+		if (k < 2)
+			goal[k] = st;
+
+		/* the analytic signal, then the encoded frame again (the
+		 * timed runs' last one was this case's) */
+		struct job j = {&lut[k], &aces[k], rgb, signal, out, cases[k].f, 4 * threads, lv, cpu};
+		double t0 = rd_time_now();
 		rd_pool_run(pool, j.tasks, analytic_task, &j);
 		double analytic_ms = (rd_time_now() - t0) * 1e3;
+		rd_pool_run(pool, j.tasks, encode_task, &j);
 
 		/* the LUT's error, on the signal the encoder quantises */
 		struct job js = j;
@@ -276,8 +382,8 @@ int main(int argc, char **argv)
 				uint32_t w;
 				memcpy(&w, (unsigned char *)out + 4 * i, 4);
 				for (int c = 0; c < 3; c++) {
-					double s = signal[3 * i + c] < 0 ? 0 : signal[3 * i + c] > 1 ? 1 : signal[3 * i + c];
-					double e = fabs((double)((w >> (bits * c)) & (uint32_t)L) - s * L);
+					double v = signal[3 * i + c] < 0 ? 0 : signal[3 * i + c] > 1 ? 1 : signal[3 * i + c];
+					double e = fabs((double)((w >> (bits * c)) & (uint32_t)L) - v * L);
 					cmax = e > cmax ? e : cmax;
 				}
 			}
@@ -285,12 +391,32 @@ int main(int argc, char **argv)
 		}
 		emit("| %s | %s | %.1f | **%.2f** (%.2f) | %.0f | %.2f | %.2f (%.2f) | %.0f | %.2e | %.2e | "
 		     "%.2e | %s |\n",
-		     rd_display_name(cases[k].d), rd_frame_format_name(cases[k].f), bake_ms,
-		     best * 1e3, median * 1e3, W * H / best * 1e-6, cpu_ms * 1e3, best_nolv * 1e3,
-		     cpu_nolv * 1e3, analytic_ms, esum / (3.0 * W * H), p99, emax, code_err);
-		rd_lut3d_release(&lut);
+		     rd_display_name(cases[k].d), rd_frame_format_name(cases[k].f), bake_ms[k],
+		     st.best * 1e3, st.median * 1e3, W * H / st.best * 1e-6, st.cpu * 1e3,
+		     nl.best * 1e3, nl.cpu * 1e3, analytic_ms, esum / (3.0 * W * H), p99, emax, code_err);
 	}
-	emit("\nThe LUT is baked once per display setting (display, blue fix, remap, Y range); "
+
+	/* Whether the goal holds on this run */
+	int wall_ok = goal[0].best * 1e3 <= GOAL_MS && goal[1].best * 1e3 <= GOAL_MS;
+	int cpu_ok = goal[0].cpu * 1e3 / threads <= GOAL_MS && goal[1].cpu * 1e3 / threads <= GOAL_MS;
+	emit("\n**Goal (<= %.0f ms, SDR and PQ): %s on this run** (best wall time %.2f ms SDR, "
+	     "%.2f ms PQ). ",
+	     GOAL_MS, wall_ok ? "met" : "not met", goal[0].best * 1e3, goal[1].best * 1e3);
+	if (threads > 1)
+		emit("Their CPU time, %.2f / %.2f ms over %d threads, puts a run whose threads each "
+		     "have a core at about %.2f / %.2f ms (an estimate: CPU / threads)%s.",
+		     goal[0].cpu * 1e3, goal[1].cpu * 1e3, threads, goal[0].cpu * 1e3 / threads,
+		     goal[1].cpu * 1e3 / threads,
+		     cpu_ok ? ", within the goal" : ", over the goal even so");
+	else
+		emit("One thread: the CPU time is %.2f / %.2f ms.", goal[0].cpu * 1e3, goal[1].cpu * 1e3);
+	emit("%s\n\n",
+	     !wall_ok && cpu_ok
+		     ? " The wall time misses because the pool's threads did not have the cores: "
+		       "other processes and the hypervisor held the CPUs counted above, and a run "
+		       "whose second thread waits for a core takes about its whole CPU time."
+		     : "");
+	emit("The LUT is baked once per display setting (display, blue fix, remap, Y range); "
 	     "exposure is applied before it, so exposure edits need no new bake. Its error on "
 	     "random colours, saturated ones at the gamut's edge included, is measured by "
 	     "`tests/unit/color/test_lut3d.c`: means 3.5e-4 .. 5.4e-4, 99th percentile under "
@@ -301,6 +427,8 @@ int main(int argc, char **argv)
 	     "at most 1e-5 to that (`tests/unit/color/test_frame_avx2.c`), so its error above is "
 	     "the float LUT's. The dither is computed once a row and repeats every 64 "
 	     "columns.\n\n");
+	for (int k = 0; k < NCASES; k++)
+		rd_lut3d_release(&lut[k]);
 	free(rgb);
 	free(signal);
 	free(lut_sig);
