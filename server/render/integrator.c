@@ -22,8 +22,9 @@
 /* A tile stops at this fraction of its share: a tile whose estimate dips
  * low by chance stops early and keeps that low estimate, so stopping at
  * the full share leaves the image's true error above the target
- * (CornellBox-Sphere at 0.1 %: truth 1.39x the target, uniform 1.20x) */
-#define ADAPT_MARGIN 0.8
+ * (CornellBox-Sphere at 0.1 %: truth 1.39x the target, uniform 1.20x; at
+ * 0.8 one seed of three reached 1.53x; at 0.7 1.25-1.32x, ACCURACY.md) */
+#define ADAPT_MARGIN 0.7
 #define RD_NO_PIXEL 0xffffffffu
 #define RD_RENDER_TREE_MIN_LIGHTS 8 /* slots per task: a multiple of 16 (camera packets) */
 
