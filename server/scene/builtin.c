@@ -111,15 +111,23 @@ enum rd_status rd_scene__builtin(const char *name, struct rd_scene **out, struct
 /* By name: builtin:NAME, .json, or a model file (rd_scene__model_format). */
 enum rd_status rd_scene_load(const char *spec, struct rd_scene **out, struct rd_error *err)
 {
+	return rd_scene_load_confined(spec, NULL, out, err);
+}
+
+enum rd_status rd_scene_load_confined(const char *spec, const char *root, struct rd_scene **out,
+				      struct rd_error *err)
+{
 	size_t n = strlen(spec);
 
 	*out = NULL;
 	if (strncmp(spec, "builtin:", 8) == 0)
 		return rd_scene__builtin(spec + 8, out, err);
+	if (root && rd_scene__inside(root, spec) < 0)
+		return rd_error_set(err, RD_ERR_INPUT, "%s: leaves the scene root", spec);
 	if (n > 5 && strcasecmp(spec + n - 5, ".json") == 0)
-		return rd_scene_load_json_file(spec, out, err);
+		return rd_scene_load_json_file(spec, root, out, err);
 	if (rd_scene__model_format(spec))
-		return rd_scene_load_model(spec, out, err);
+		return rd_scene_load_model(spec, root, out, err);
 	return rd_error_set(err, RD_ERR_INPUT,
 			    "%s: unknown scene format (.json, .obj, .ply, .gltf, .glb, a model as .gz, "
 			    "or builtin:NAME)", spec);

@@ -271,7 +271,21 @@ struct io {
 	int nomem; /* an open failed for want of memory */
 	struct io_file *open; /* files assimp has not closed yet */
 	int leaked;           /* ... and never closed (assimp bug) */
+	const char *root;     /* b->root: side files must be inside it */
+	char escaped[PATH_MAX + 8]; /* the first side file refused for leaving it */
 };
+
+/* A side file outside io->root: refused (not opened) and remembered, so
+ * the import fails naming it even where assimp carries on without the
+ * file (an OBJ without its .mtl). */
+static int io_refuse(struct io *io, const char *path)
+{
+	if (rd_scene__inside(io->root, path) >= 0)
+		return 0;
+	if (!io->escaped[0])
+		snprintf(io->escaped, sizeof(io->escaped), "%s", path);
+	return 1;
+}
 
 struct io_file {
 	struct aiFile ai;
@@ -374,7 +388,14 @@ static struct aiFile *io_open(struct aiFileIO *fio, const char *path, const char
 		h->size = io->main_size;
 		return &h->ai;
 	}
+	/* Confined: the name assimp asks for (refused before any lookup when
+	 * it is absolute elsewhere or climbs out with ..), then each file
+	 * found for it */
+	if (io->root && (path[0] != '/' || io_refuse(io, path)))
+		goto fail;
 	if (resolve_ci(path, real, PATH_MAX)) {
+		if (io_refuse(io, real))
+			goto fail;
 		if (!(h->f = fopen(real, "rb")) || fstat(fileno(h->f), &sb) != 0 ||
 		    (unsigned long long)sb.st_size > RD_SCENE_MAX_FILE_BYTES)
 			goto fail;
@@ -382,7 +403,7 @@ static struct aiFile *io_open(struct aiFileIO *fio, const char *path, const char
 		return &h->ai;
 	}
 	snprintf(real, sizeof(real), "%s.gz", path);
-	if (strlen(path) < PATH_MAX && is_regular(real)) {
+	if (strlen(path) < PATH_MAX && is_regular(real) && !io_refuse(io, real)) {
 		if ((h->data = gunzip(real, &h->size, &code, why, sizeof(why)))) {
 			h->owned = 1;
 			return &h->ai;
@@ -843,18 +864,31 @@ static enum rd_status material_texture(struct conv *c, const struct aiMaterial *
 		return st;
 	}
 
-	/* A file beside the model, found whatever its letter case */
+	/* A file beside the model, found whatever its letter case; confined
+	 * to the root (the name as written, then the file found) */
 	if (name[0] == '/')
 		snprintf(path, sizeof(path), "%s", name);
 	else
 		snprintf(path, sizeof(path), "%s/%s", c->dir, name);
-	if (!resolve_ci(path, real, sizeof(real)) &&
-	    !(percent_decode(path) && resolve_ci(path, real, sizeof(real)))) {
+	if (rd_scene__inside(c->b->root, path) < 0)
+		goto escapes;
+	int found = resolve_ci(path, real, sizeof(real));
+	if (!found && percent_decode(path)) {
+		if (rd_scene__inside(c->b->root, path) < 0)
+			goto escapes;
+		found = resolve_ci(path, real, sizeof(real));
+	}
+	if (!found) {
 		rd_scene__warn_once(c->b, "%s: material %s: texture %s not found (the material keeps its factor)",
 				    c->who, mname, name);
 		return RD_OK;
 	}
+	if (rd_scene__inside(c->b->root, real) < 0)
+		goto escapes;
 	return rd_scene__load_texture(c->b, real, flags, bump, out, err);
+escapes:
+	return rd_error_set(err, RD_ERR_INPUT, "%s: material %s: texture %s: leaves the scene root",
+			    c->who, mname, name);
 }
 
 static float get_float(const struct aiMaterial *mat, const char *key, unsigned type,
@@ -1515,9 +1549,13 @@ enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 	if ((st = set_xform(&c, xform, err)))
 		return st;
 
-	/* The file itself: a readable regular file (RD_ERR_IO; never opened
-	 * otherwise, as a FIFO would block), inflated when .gz */
+	/* The file itself: inside the root, a readable regular file
+	 * (RD_ERR_IO; never opened otherwise, as a FIFO would block),
+	 * inflated when .gz */
 	struct stat sb;
+	if (rd_scene__inside(b->root, path) < 0)
+		return rd_error_set(err, RD_ERR_INPUT, "%s: leaves the scene root", who);
+	io.root = b->root;
 	if (stat(path, &sb) != 0)
 		return rd_error_set(err, RD_ERR_IO, "%s: cannot open: %s", who, strerror(errno));
 	if (!S_ISREG(sb.st_mode))
@@ -1568,6 +1606,11 @@ enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 		rd_scene_builder_warn(b, "%s: assimp: %s", who, io.logs[i]);
 	if (io.more_logs)
 		rd_scene_builder_warn(b, "%s: assimp: %d more messages", who, io.more_logs);
+	if (io.escaped[0]) {
+		st = rd_error_set(err, RD_ERR_INPUT, "%s: side file %s: leaves the scene root", who,
+				  io.escaped);
+		goto out;
+	}
 	if (!sc) {
 		st = err ? err->code : RD_ERR_INPUT;
 		if (io.nomem && st == RD_ERR_INPUT)
@@ -1707,7 +1750,8 @@ static enum rd_status add_default_rig(struct rd_scene_builder *b, rd_vec3 c, flo
 	return rd_scene_builder_add_quad(b, v, index, err);
 }
 
-enum rd_status rd_scene_load_model(const char *path, struct rd_scene **out, struct rd_error *err)
+enum rd_status rd_scene_load_model(const char *path, const char *root, struct rd_scene **out,
+				   struct rd_error *err)
 {
 	struct rd_scene_builder b;
 	enum rd_status st;
@@ -1720,6 +1764,7 @@ enum rd_status rd_scene_load_model(const char *path, struct rd_scene **out, stru
 	if ((st = rd_scene_builder_init(&b, err)))
 		return st;
 	snprintf(b.scene->name, sizeof(b.scene->name), "%s", base ? base + 1 : path);
+	b.root = root;
 	if ((st = rd_scene__model_add(&b, path, NULL, -1, NULL, &lit, err)))
 		goto out;
 

@@ -2,9 +2,11 @@
  * power-proportional light selection. scene/ */
 #include "scene.h"
 
+#include <limits.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "core/mem.h"
@@ -28,6 +30,57 @@ static enum rd_status grow(void **p, size_t *cap, size_t need, size_t elem,
 	*p = np;
 	*cap = ncap;
 	return RD_OK;
+}
+
+/* --- Confining file reads to a root --- */
+
+static int under(const char *root, const char *path)
+{
+	size_t rl = strlen(root);
+	if (rl == 1 && root[0] == '/')
+		return path[0] == '/';
+	return strncmp(path, root, rl) == 0 && (path[rl] == '/' || path[rl] == '\0');
+}
+
+int rd_scene__inside(const char *root, const char *path)
+{
+	char norm[PATH_MAX], real[PATH_MAX];
+	size_t n = 0;
+
+	if (!root)
+		return 1;
+	if (path[0] != '/' || strlen(path) >= sizeof(norm))
+		return -1;
+	/* Lexically: collapse //, . and .. (a .. above / stays at /) */
+	for (const char *p = path; *p;) {
+		while (*p == '/')
+			p++;
+		const char *e = strchr(p, '/');
+		size_t len = e ? (size_t)(e - p) : strlen(p);
+		if (len == 0)
+			break;
+		if (len == 1 && p[0] == '.') {
+		} else if (len == 2 && p[0] == '.' && p[1] == '.') {
+			while (n > 0 && norm[n - 1] != '/')
+				n--;
+			if (n > 0)
+				n--;
+		} else {
+			norm[n++] = '/';
+			memcpy(norm + n, p, len);
+			n += len;
+		}
+		p += len;
+	}
+	if (n == 0)
+		norm[n++] = '/';
+	norm[n] = '\0';
+	if (!under(root, norm))
+		return -1;
+	/* Then where the file system takes it (symlinks, a .. after one) */
+	if (!realpath(path, real))
+		return 0;
+	return under(root, real) ? 1 : -1;
 }
 
 enum rd_status rd_scene_builder_init(struct rd_scene_builder *b, struct rd_error *err)

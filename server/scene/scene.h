@@ -256,6 +256,16 @@ struct rd_scene {
  * RD_ERR_IO). The caller owns *out (rd_scene_destroy). */
 enum rd_status rd_scene_load(const char *spec, struct rd_scene **out, struct rd_error *err);
 
+/* rd_scene_load confined to a directory: root (a realpath, e.g. the
+ * service's --scene-root) or NULL for none. With a root, spec and every
+ * file it names (models, their .mtl/.bin side files and textures, the
+ * environment map) must resolve (symlinks followed) inside root, else
+ * RD_ERR_INPUT naming the reference and saying it leaves the scene root
+ * (an absolute path or .. out is refused before anything is looked up,
+ * so whether a file outside exists is not told). */
+enum rd_status rd_scene_load_confined(const char *spec, const char *root, struct rd_scene **out,
+				      struct rd_error *err);
+
 /* Parses a JSON scene held in memory; name is used in messages. */
 enum rd_status rd_scene_parse_json(const char *text, size_t len, const char *name,
 				   struct rd_scene **out, struct rd_error *err);
@@ -298,6 +308,11 @@ struct rd_scene_builder {
 	struct rd_light *extra_lights; /* analytic lights, appended at finish */
 	size_t nextra, cap_extra;
 	uint8_t *tri_quad; /* 1, 2: first, second triangle of a quad; 0: lone */
+	/* NULL: files load from any path. Else a directory (a realpath,
+	 * borrowed) every file the loaders open must resolve inside: a model,
+	 * its side files (assimp opens them through the loader's IO system),
+	 * its textures, an environment map (rd_scene__confine) */
+	const char *root;
 };
 
 enum rd_status rd_scene_builder_init(struct rd_scene_builder *b, struct rd_error *err);

@@ -4,9 +4,17 @@
 
 #include "scene.h"
 
-/* Reads and parses a JSON scene file (scene_json.c). */
-enum rd_status rd_scene_load_json_file(const char *path, struct rd_scene **out,
-				       struct rd_error *err);
+/* Reads and parses a JSON scene file (scene_json.c); root as
+ * rd_scene_load_confined's. */
+enum rd_status rd_scene_load_json_file(const char *path, const char *root,
+				       struct rd_scene **out, struct rd_error *err);
+
+/* Whether path stays inside root (a realpath; scene.c): 1 when it does
+ * and the file exists (its realpath is inside), 0 when it does lexically
+ * (. and .. collapsed) but does not exist, -1 when it leaves root: not
+ * absolute, out lexically, or resolving (symlinks followed) outside.
+ * root NULL: always 1. */
+int rd_scene__inside(const char *root, const char *path);
 
 /* Builds builtin:NAME (builtin.c); RD_ERR_INPUT for an unknown name. */
 enum rd_status rd_scene__builtin(const char *name, struct rd_scene **out,
@@ -24,8 +32,8 @@ enum rd_model_format rd_scene__model_format(const char *path);
  * no emitter (protocol/scene-format.md). RD_ERR_IO when the file cannot be
  * read, RD_ERR_INPUT when assimp cannot load it (with assimp's message and
  * the file name). The caller owns *out. Thread-safe (imports serialise). */
-enum rd_status rd_scene_load_model(const char *path, struct rd_scene **out,
-				   struct rd_error *err);
+enum rd_status rd_scene_load_model(const char *path, const char *root,
+				   struct rd_scene **out, struct rd_error *err);
 
 /* Adds a model file's triangles to b. xform: 4x4 row-major affine matrix
  * applied to positions (normals by its inverse transpose), or NULL for
@@ -33,17 +41,20 @@ enum rd_status rd_scene_load_model(const char *path, struct rd_scene **out,
  * instead of the model's own, or -1. field prefixes messages with what
  * named the file ("scene.json: models[2].file"; NULL: nothing). *has_emitter (may be
  * NULL) is set when a material the model's triangles use emits without an
- * emissive texture. Errors as rd_scene_load_model. */
+ * emissive texture. With b->root, the file, every side file assimp opens
+ * and every texture must be inside it (RD_ERR_INPUT naming the file and
+ * what named it). Errors as rd_scene_load_model. */
 enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 				   const float *xform, long material, const char *field,
 				   int *has_emitter, struct rd_error *err);
 
 /* Parses a JSON scene; dir is the directory "models" paths are relative
  * to, or NULL when the text did not come from a file (then "models" is an
- * error: text sent by a client must not name files on this machine). */
+ * error: text sent by a client must not name files on this machine);
+ * root (or NULL) confines the files it names, as rd_scene_load_confined. */
 enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char *name,
-				       const char *dir, struct rd_scene **out,
-				       struct rd_error *err);
+				       const char *dir, const char *root,
+				       struct rd_scene **out, struct rd_error *err);
 
 /* --- textures (texture.c) --- */
 

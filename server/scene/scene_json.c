@@ -803,6 +803,9 @@ static enum rd_status parse_environment(struct parse *p, const cJSON *env)
 		return fail(p, "environment.file", "", "path too long");
 	if (strlen(full) >= sizeof(full) - 1)
 		return fail(p, "environment.file", "", "path too long");
+	if (rd_scene__inside(p->b.root, full) < 0)
+		return rd_error_set(p->err, RD_ERR_INPUT, "%s: environment.file: %s: leaves the scene root",
+				    p->name, file->valuestring);
 
 	/* The texture loader only warns about a file it cannot use; here that
 	 * is an error, with its reason */
@@ -1025,12 +1028,12 @@ static int line_of(const char *text, size_t len, size_t pos)
 enum rd_status rd_scene_parse_json(const char *text, size_t len, const char *name,
 				   struct rd_scene **out, struct rd_error *err)
 {
-	return rd_scene__parse_json_at(text, len, name, NULL, out, err);
+	return rd_scene__parse_json_at(text, len, name, NULL, NULL, out, err);
 }
 
 enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char *name,
-				       const char *dir, struct rd_scene **out,
-				       struct rd_error *err)
+				       const char *dir, const char *file_root,
+				       struct rd_scene **out, struct rd_error *err)
 {
 	struct parse p = {.name = name, .dir = dir, .err = err};
 	const char *end = NULL;
@@ -1047,6 +1050,7 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 	}
 	if ((st = rd_scene_builder_init(&p.b, err)))
 		goto out;
+	p.b.root = file_root;
 	st = RD_ERR_INPUT;
 	if (!cJSON_IsObject(root)) {
 		fail(&p, "(top level)", "", "not a JSON object");
@@ -1241,8 +1245,8 @@ static enum rd_status read_file(const char *path, char **text, size_t *len, stru
 	return RD_OK;
 }
 
-enum rd_status rd_scene_load_json_file(const char *path, struct rd_scene **out,
-				       struct rd_error *err)
+enum rd_status rd_scene_load_json_file(const char *path, const char *root,
+				       struct rd_scene **out, struct rd_error *err)
 {
 	char *text = NULL;
 	size_t len = 0;
@@ -1262,7 +1266,7 @@ enum rd_status rd_scene_load_json_file(const char *path, struct rd_scene **out,
 		return rd_error_set(err, RD_ERR_INPUT, "%s: path too long", path);
 	if ((st = read_file(path, &text, &len, err)))
 		return st;
-	st = rd_scene__parse_json_at(text, len, path, dir, out, err);
+	st = rd_scene__parse_json_at(text, len, path, dir, root, out, err);
 	rd_free(text);
 	return st;
 }

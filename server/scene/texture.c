@@ -279,6 +279,10 @@ enum rd_status rd_scene__load_texture(struct rd_scene_builder *b, const char *pa
 		*index_plus_1 = (uint32_t)hit + 1;
 		return RD_OK;
 	}
+	/* Confined loads open nothing outside the root (the callers check
+	 * the names they were given; this is the last line) */
+	if (rd_scene__inside(b->root, path) < 0)
+		return rd_error_set(err, RD_ERR_INPUT, "texture %s: leaves the scene root", path);
 	/* stat first: opening a FIFO would block */
 	errno = 0;
 	if (stat(path, &sb) != 0 || !S_ISREG(sb.st_mode) || !(f = fopen(path, "rb"))) {

@@ -346,7 +346,7 @@ static enum rd_status load_scene(struct rd_service *s, const cJSON *spec, struct
 	size_t rl = strlen(s->scene_root);
 	if (strncmp(real, s->scene_root, rl) != 0 || (real[rl] != '/' && real[rl] != '\0'))
 		return rd_error_set(err, RD_ERR_INPUT, "scene: %.200s: leaves the scene root", name);
-	return rd_scene_load(real, out, err);
+	return rd_scene_load_confined(real, s->scene_root, out, err);
 }
 
 static const char *status_code_name(enum rd_status st)

@@ -49,6 +49,9 @@ i=0
 while ! grep -q "listening on" "$T/out3" && [ $i -lt 100 ]; do sleep 0.1; i=$((i + 1)); done
 url3=$(sed -n 's/^listening on \(http:[^ ]*\)\/$/\1/p' "$T/out3")
 timeout 60 /usr/bin/python3 tests/service/access_test.py "$url3" "$T/scenes/root" s3cret-token | tee "$T/access"
+# the files scene files name (models, side files, textures, environment
+# maps) stay under the same root
+timeout 120 /usr/bin/python3 tests/service/confine_test.py "$url3" "$T/scenes/root" s3cret-token | tee "$T/confine"
 kill $pid3 2>/dev/null; wait $pid3 2>/dev/null
 # an empty server token is a usage error (exit 2) at the start: it would
 # let anyone in (a daemon that starts anyway is stopped after 5 s)
@@ -60,13 +63,14 @@ else
 fi
 # one summary line for tests/run.sh: the sum of both clients' checks
 p=0; f=0
-for l in $(cat "$T/py" "$T/py2" "$T/codes" "$T/access" "$T/empty" "$T/node" "$T/cap" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
+for l in $(cat "$T/py" "$T/py2" "$T/codes" "$T/access" "$T/confine" "$T/empty" "$T/node" "$T/cap" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
 	p=$((p + ${l%%:*})); f=$((f + ${l##*:}))
 done
 grep -q ' passed, ' "$T/py" || f=$((f + 1)) # the Python client died before its summary
 grep -q ' passed, ' "$T/py2" || f=$((f + 1))
 grep -q ' passed, ' "$T/codes" || f=$((f + 1))
 grep -q ' passed, ' "$T/access" || f=$((f + 1))
+grep -q ' passed, ' "$T/confine" || f=$((f + 1))
 echo "$p passed, $f failed"
 [ "$f" -eq 0 ] || rc=1
 kill -INT $pid

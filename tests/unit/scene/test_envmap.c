@@ -831,7 +831,7 @@ static enum rd_status parse_env(const char *env, const char *dir, struct rd_scen
 	char text[1024];
 	snprintf(text, sizeof(text), "%s%s}", json_head, env);
 	rd_error_clear(err);
-	return rd_scene__parse_json_at(text, strlen(text), "s.json", dir, s, err);
+	return rd_scene__parse_json_at(text, strlen(text), "s.json", dir, NULL, s, err);
 }
 
 static void json_environment(void)
