@@ -1288,6 +1288,8 @@ static void composite_overlay(struct session *se, enum rd_display d, const float
 	}
 }
 
+static int session_target_reached(struct session *se);
+
 static void send_frame(struct rd_service *s, struct session *se, struct sub *sb, double now,
 		       int preview)
 {
@@ -1390,6 +1392,8 @@ static void send_frame(struct rd_service *s, struct session *se, struct sub *sb,
 	hd.error = (float)rd_accum_relmse_estimate(acc);
 	if (preview)
 		hd.flags |= RD_FRAME_FLAG_PREVIEW;
+	else if (session_target_reached(se))
+		hd.flags |= RD_FRAME_FLAG_FINAL; /* the last frame's samples: no more come */
 	hd.render_ms = (float)((enc0 - t0) * 1e3);
 	if (hdr && lv.pixels) {
 		struct rd_hdrmeta m;
@@ -1427,13 +1431,14 @@ static void send_frame(struct rd_service *s, struct session *se, struct sub *sb,
 
 /* --- the scheduler --- */
 
-/* Whether the session has reached a stop target or is paused (se->mu). */
-static int session_done(struct session *se)
+/* Whether the session has reached a stop target (se->mu): the status's
+ * "done" and frame.md's final flag. A pause is not a target: a paused
+ * session without one is not done (it said so once, when "done" was
+ * "not ticking"). */
+static int session_target_reached(struct session *se)
 {
 	uint32_t spp_min;
 	double spp_mean;
-	if (se->paused)
-		return 1;
 	rd_accum_spp(rd_renderer_accum(se->r), &spp_min, &spp_mean);
 	if (se->target_spp > 0 && spp_min >= (uint32_t)se->target_spp)
 		return 1;
@@ -1443,6 +1448,13 @@ static int session_done(struct session *se)
 		return 1; /* every adaptive tile met its share */
 	return se->target_error > 0 && spp_min >= 4 && se->last_error > 0 &&
 	       se->last_error <= se->target_error;
+}
+
+/* Whether the scheduler has nothing to do for it: a target reached, or
+ * paused (se->mu). */
+static int session_done(struct session *se)
+{
+	return se->paused || session_target_reached(se);
 }
 
 static void record_history(struct session *se)
@@ -1687,7 +1699,7 @@ static void status_json(struct rd_service *s, struct session *se, char *buf, siz
 		"\"resets\":%llu,\"weight\":%d,\"bloom\":%g,\"debug_view\":\"%s\","
 		"\"max_bounces\":%d,\"bounces_per_tick\":%d,\"display\":\"%s\",\"exposure_stops\":%g,\"last_edit_error\":\"%s\",",
 		se->id, se->set.width, se->set.height, spp_min, spp_mean, se->target_spp,
-		se->target_error, se->target_seconds, session_done(se) ? "true" : "false",
+		se->target_error, se->target_seconds, session_target_reached(se) ? "true" : "false",
 		se->paused ? "true" : "false", se->render_s, se->render_s > 0 ? rays / se->render_s : 0.0,
 		err, predicted, (unsigned long long)c.nan_inf_dropped, (unsigned long long)se->ticks,
 		(unsigned long long)se->edit_seq, (unsigned long long)se->resets, se->weight,
@@ -1815,6 +1827,11 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 	se->set.height = se->scene->height ? se->scene->height : 360;
 	se->set.regen = RD_REGEN_CONTINUOUS; /* even progress, no pass tails */
 	se->set.aovs = 1; /* first-hit AOVs for frame.exr */
+	/* the scene's render section (max_bounces, spp), as rayd render
+	 * takes it; the create's fields override it. Capped at the create's
+	 * ranges (the scene format allows more) */
+	if (se->scene->max_bounces != RD_SCENE_UNSET)
+		se->set.max_bounces = se->scene->max_bounces > 1024 ? 1024 : se->scene->max_bounces;
 	const cJSON *wv = cJSON_GetObjectItemCaseSensitive(j, "width");
 	const cJSON *hv = cJSON_GetObjectItemCaseSensitive(j, "height");
 	const cJSON *spp = cJSON_GetObjectItemCaseSensitive(j, "spp");
@@ -1833,7 +1850,7 @@ static void create_session(struct rd_service *s, const struct rd_http_request *r
 				      se->set.width, se->set.height, s->cfg.max_pixels);
 		goto fail;
 	}
-	se->target_spp = spp ? spp->valueint : 0;
+	se->target_spp = spp ? spp->valueint : se->scene->spp > 10000000 ? 10000000 : se->scene->spp;
 	/* optional render settings, as a render edit takes them, and the seed */
 	char why[160];
 	if (parse_render_settings(j, 1, &se->set, why, sizeof(why))) {
@@ -2476,13 +2493,20 @@ static void route(void *ctx, const struct rd_http_request *req, struct rd_http_r
 		const double *off = se->scene->world_offset;
 		rd_scene_features(se->scene, &f);
 		rd_scene_features_json(&f, feat, sizeof(feat));
+		/* a camera without an exposure has display scale 1: the EV100
+		 * of 1 / (1.2 * 2^EV100) = 1 */
+		double ev100 = c->has_ev100 ? (double)c->ev100 : log2(1 / 1.2);
 		size_t k = (size_t)snprintf(
 			out, cap,
-			"{\"cameras\":[{\"id\":\"camera\",\"origin\":[%.9g,%.9g,%.9g],\"target\":[%.9g,%.9g,%.9g],"
-			"\"up\":[%g,%g,%g],\"vfov_deg\":%g}],\"world_offset\":[%.17g,%.17g,%.17g],\"lights\":[",
+			"{\"rendering_space\":\"%s\",\"cameras\":[{\"id\":\"camera\",\"origin\":[%.9g,%.9g,%.9g],"
+			"\"target\":[%.9g,%.9g,%.9g],\"up\":[%g,%g,%g],\"vfov_deg\":%g,\"ev100\":%.9g,"
+			"\"exposure_given\":%s,\"exposure_scale\":%.9g}],\"world_offset\":[%.17g,%.17g,%.17g],"
+			"\"lights\":[",
+			rd_color_space_name(se->scene->space) ? rd_color_space_name(se->scene->space) : "rec709",
 			c->origin.x + off[0], c->origin.y + off[1], c->origin.z + off[2],
 			c->target.x + off[0], c->target.y + off[1], c->target.z + off[2], c->up.x,
-			c->up.y, c->up.z, c->vfov_deg, off[0], off[1], off[2]);
+			c->up.y, c->up.z, c->vfov_deg, ev100, c->has_ev100 ? "true" : "false",
+			rd_camera_exposure_scale(c), off[0], off[1], off[2]);
 		/* the first 256 of each: ids are indices and names edits address */
 		for (size_t i = 0; i < se->scene->nlights && i < 256 && k < cap; i++) {
 			const struct rd_light *l = &se->scene->lights[i];

@@ -18,6 +18,9 @@ timeout 120 /usr/bin/python3 tests/service/service_test.py "$url" | tee "$T/py"
 rc=$?
 # display settings, HDR10 metadata, overlay, resolution scale, lights, EXR
 timeout 200 /usr/bin/python3 tests/service/display_test.py "$url" | tee "$T/py2" || rc=1
+# the scene listing's space and EV100, the scene's render section, the
+# final flag, done and pause
+timeout 120 /usr/bin/python3 tests/service/session_test.py "$url" | tee "$T/session" || rc=1
 # the error codes: the sources, PROTOCOL.md and error.json agree (static)
 timeout 60 /usr/bin/python3 tests/service/codes_test.py "$url" | tee "$T/codes" || rc=1
 # a second client library: node's ws
@@ -63,11 +66,12 @@ else
 fi
 # one summary line for tests/run.sh: the sum of both clients' checks
 p=0; f=0
-for l in $(cat "$T/py" "$T/py2" "$T/codes" "$T/access" "$T/confine" "$T/empty" "$T/node" "$T/cap" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
+for l in $(cat "$T/py" "$T/py2" "$T/session" "$T/codes" "$T/access" "$T/confine" "$T/empty" "$T/node" "$T/cap" 2>/dev/null | grep -E '^[0-9]+ passed, [0-9]+ failed' | sed -E 's/^([0-9]+) passed, ([0-9]+) failed.*/\1:\2/'); do
 	p=$((p + ${l%%:*})); f=$((f + ${l##*:}))
 done
 grep -q ' passed, ' "$T/py" || f=$((f + 1)) # the Python client died before its summary
 grep -q ' passed, ' "$T/py2" || f=$((f + 1))
+grep -q ' passed, ' "$T/session" || f=$((f + 1))
 grep -q ' passed, ' "$T/codes" || f=$((f + 1))
 grep -q ' passed, ' "$T/access" || f=$((f + 1))
 grep -q ' passed, ' "$T/confine" || f=$((f + 1))
