@@ -354,6 +354,7 @@ static const char *status_code_name(enum rd_status st)
 	switch (st) {
 	case RD_ERR_NOMEM: return "out_of_memory";
 	case RD_ERR_INPUT: return "bad_scene";
+	case RD_ERR_IO: return "bad_scene"; /* a file the scene names is missing or unreadable */
 	case RD_ERR_USAGE: return "bad_request";
 	default: return "internal";
 	}

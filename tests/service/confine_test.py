@@ -185,6 +185,14 @@ refused("model_scene_mtl", "m/mtl_dotdot.obj", "side file")
 st, b, sc = create("m/tri.gltf")
 check("confine_model_scene_inside_loads", st == 201 and sc["features"].get("textures") is True, (st, b))
 
+# --- a file named inside the root that is not there: bad_scene naming it
+# (it was a 400 with code "internal", which the table keeps for 500/503)
+for name, scene in {"model": scene_file("missing_model.json", ["m/nosuch.obj"]),
+                    "env": scene_file("missing_env.json", env="m/nosuch.hdr")}.items():
+    st, b, _ = create(scene)
+    check("confine_missing_%s_bad_scene" % name, st == 400 and b.get("code") == "bad_scene" and
+          "nosuch" in b.get("message", ""), (st, b))
+
 # --- the daemon is still serving, the inside scene still loads
 st, b, _ = create("inside.json")
 check("confine_inside_after_refusals", st == 201, (st, b))
