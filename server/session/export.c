@@ -218,9 +218,16 @@ enum rd_status rd_session_debug_rgba(const float *mean, int w, int h, float disp
 		if ((st = rd_aces_init(&aces, space, &dp, err)) || (st = rd_aces_image(&aces, &in, &sv, err)))
 			goto out;
 		if (view == RD_DEBUG_LUMINANCE_DISPLAY) {
-			/* signal -> display light, in the display's primaries */
+			/* signal -> display light, in the display's primaries;
+			 * scRGB's signal is that light already, in linear Rec.709
+			 * with 1.0 = 80 cd/m^2 (negatives: outside Rec.709) */
+			int scrgb = shown == RD_DISPLAY_SCRGB;
 			for (size_t i = 0; i < 3 * n; i++) {
 				double s = sig[i] < 0 ? 0 : sig[i] > 1 ? 1 : sig[i];
+				if (scrgb) {
+					sig[i] = sig[i] > 0 ? 80.0f * sig[i] : 0.0f;
+					continue;
+				}
 				sig[i] = (float)(rd_display_is_ssts(shown)
 							 ? rd_pq_decode(s)
 							 : 100.0 * (shown == RD_DISPLAY_SDR_SRGB
@@ -229,8 +236,8 @@ enum rd_status rd_session_debug_rgba(const float *mean, int w, int h, float disp
 									    : pow(s, 2.4)));
 			}
 			enum rd_color_space ps = shown == RD_DISPLAY_P3D65_PQ_1000 ? RD_SPACE_P3D65
-						 : rd_display_is_ssts(shown) ? RD_SPACE_REC2020
-									     : RD_SPACE_REC709;
+						 : rd_display_is_ssts(shown) && !scrgb ? RD_SPACE_REC2020
+										       : RD_SPACE_REC709;
 			struct rd_debugview_luminance_params p = {ps, 1.0f, 1};
 			st = rd_debugview_luminance(&p, &sv, &out, err);
 		} else {
