@@ -61,7 +61,7 @@ struct rd_renderer {
 
 	/* camera frame */
 	rd_vec3 cam_o, cam_f, cam_r, cam_u;
-	float tan_half, aspect, lens_radius, focus_distance;
+	float tan_half, aspect, lens_radius, focus_distance, near_clip;
 	float pixel_spread; /* a camera ray cone's spread angle: one pixel's */
 	int cones;          /* the scene has textures: track ray cones */
 
@@ -203,6 +203,7 @@ static void camera_frame(struct rd_renderer *r)
 	r->pixel_spread = 2.0f * r->tan_half / (float)s->height;
 	r->cones = r->scene->ntextures > 0;
 	r->lens_radius = c->lens_radius;
+	r->near_clip = c->near_clip;
 	r->focus_distance = c->focus_distance > 0 ? c->focus_distance
 						  : rd_v3_len(rd_v3_sub(c->target, c->origin));
 }
@@ -359,7 +360,10 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 					   rd_v3_scale(r->cam_u, r->lens_radius * disk.y)));
 		d = rd_v3_norm(rd_v3_sub(focus, o));
 	}
-	rd_raybuf_set_ray(rb, i, o, d, 0.0f, INFINITY);
+	/* the near clip is a plane across the view: the lens disc lies in the
+	 * camera's plane, so every ray reaches it at near / cos to the axis */
+	float tnear = r->near_clip > 0 ? r->near_clip / rd_v3_dot(d, r->cam_f) : 0.0f;
+	rd_raybuf_set_ray(rb, i, o, d, tnear, INFINITY);
 	rd_raybuf_set_beta(rb, i, rd_v3(1, 1, 1));
 	rb->rad_r[i] = rb->rad_g[i] = rb->rad_b[i] = 0;
 	rb->depth[i] = 0;

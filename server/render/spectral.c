@@ -766,7 +766,10 @@ static void generate(struct rd_spectral *sp, struct worker *w, size_t i, uint32_
 					   rd_v3_scale(sp->cam_u, sp->lens_radius * disk.y)));
 		d = rd_v3_norm(rd_v3_sub(focus, o));
 	}
-	rd_raybuf_set_ray(&w->rb, i, o, d, 0.0f, INFINITY);
+	/* the camera's near clip, as the RGB integrator does it */
+	float near = sp->scene->camera.near_clip;
+	rd_raybuf_set_ray(&w->rb, i, o, d, near > 0 ? near / rd_v3_dot(d, sp->cam_f) : 0.0f,
+			  INFINITY);
 	s->vtx = o;
 	s->pdf = 0;
 	s->depth = 0;

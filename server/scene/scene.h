@@ -147,6 +147,7 @@ struct rd_camera {
 	float vfov_deg;
 	float lens_radius;    /* metres; 0: pinhole */
 	float focus_distance; /* metres along the view direction */
+	float near_clip;      /* metres along the view direction: nothing nearer is seen; 0: none */
 	int has_ev100;
 	float ev100;
 };

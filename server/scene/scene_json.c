@@ -915,6 +915,16 @@ static enum rd_status parse_camera(struct parse *p, const cJSON *cam)
 	if (!(rd_v3_len(rd_v3_cross(rd_v3_norm(f), rd_v3_norm(c->up))) > 1e-6f))
 		return fail(p, "camera.up", "", "is parallel to the view direction");
 
+	/* Near clip: a plane at this distance along the view direction */
+	c->near_clip = 0;
+	if (cJSON_GetObjectItemCaseSensitive(cam, "near_clip")) {
+		if (get_number(p, cJSON_GetObjectItemCaseSensitive(cam, "near_clip"), "camera.near_clip",
+			       &c->near_clip))
+			return RD_ERR_INPUT;
+		if (!(c->near_clip >= 0 && c->near_clip < 1e30f))
+			return fail(p, "camera.near_clip", "", "must be in [0, 1e30)");
+	}
+
 	/* Thin lens: lens_radius in metres, or fstop with focal_length_mm */
 	c->lens_radius = 0;
 	c->focus_distance = rd_v3_len(f);

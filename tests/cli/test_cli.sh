@@ -70,6 +70,8 @@ sed 's/MAT/gold/; s/V/0/; s/L/-1/' "$T/base.json" >"$T/mat.json"
 sed 's/MAT/w/; s/V/1e999/; s/L/-1/' "$T/base.json" >"$T/nan.json"
 expect_exit unknown_material 2 "shapes[0].material: unknown material \"gold\"" -- render "$T/mat.json"
 expect_exit nan_vertex 2 "shapes[0].triangles[0][2][0]: not a finite number" -- render "$T/nan.json"
+sed 's/MAT/w/; s/V/0/; s/L/-1/; s/"vfov_deg": 40/"vfov_deg": 40, "near_clip": -1/' "$T/base.json" >"$T/clip.json"
+expect_exit negative_near_clip 2 "camera.near_clip: must be in [0, 1e30)" -- render "$T/clip.json"
 printf '%s\n' '{"materials": {"w": {"type": "lambert"}}, "camera": {"origin": [0,0,-2], "target": [0,0,0], "vfov_deg": 40},' \
 	'"shapes": [{"material": "w", "triangles": [[[-1,-1,0],[1,-1,0],[0,1,0]]]}],' \
 	'"lights": [{"type": "quad", "radiance": [1,1,1], "quad": [[0,1,0],[1,1,0],[2,1,0],[3,1,0]]}]}' >"$T/zero.json"

@@ -61,6 +61,11 @@ static void point(struct buf *b, const float *p, double scale, const double shif
 
 char *rt_hard_cornell_json(double scale, const double shift[3])
 {
+	return rt_hard_cornell_json_clip(scale, shift, 0);
+}
+
+char *rt_hard_cornell_json_clip(double scale, const double shift[3], double near_clip)
+{
 	struct rd_scene *s = NULL;
 	struct rd_error err = {0};
 	struct buf b = {malloc(4096), 0, 4096, 0};
@@ -76,8 +81,11 @@ char *rt_hard_cornell_json(double scale, const double shift[3])
 	point(&b, o, scale, shift);
 	put(&b, ",\"target\":");
 	point(&b, t, scale, shift);
-	put(&b, ",\"up\":[%.9g,%.9g,%.9g],\"vfov_deg\":%.9g},\"materials\":{", (double)c->up.x,
+	put(&b, ",\"up\":[%.9g,%.9g,%.9g],\"vfov_deg\":%.9g", (double)c->up.x,
 	    (double)c->up.y, (double)c->up.z, (double)c->vfov_deg);
+	if (near_clip > 0)
+		put(&b, ",\"near_clip\":%.9g", near_clip * scale);
+	put(&b, "},\"materials\":{");
 	for (size_t m = 0; m < s->nmaterials; m++) {
 		const struct rd_material *mt = &s->materials[m];
 		if (mt->type == RD_MAT_EMITTER)

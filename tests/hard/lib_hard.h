@@ -15,6 +15,9 @@ struct rd_scene *rt_hard_parse(const char *json);
  * light, camera) written as p * scale + shift, in %.17g, so the loader sees
  * the exact double. Returns a malloc'd string (NULL on failure). */
 char *rt_hard_cornell_json(double scale, const double shift[3]);
+/* The same with the camera's near clip at near_clip (unit-scale metres,
+ * scaled with the box; 0: none). */
+char *rt_hard_cornell_json_clip(double scale, const double shift[3], double near_clip);
 
 /* Settings for small hard-case renders: w x h, sync, 2 bounces a tick. */
 void rt_hard_settings(struct rd_render_settings *s, int w, int h);

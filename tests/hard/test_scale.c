@@ -14,13 +14,14 @@
 static double ref_mean, ref_se;
 
 static double offset[3]; /* the last scene's world_offset */
+static double clip;      /* the camera's near clip at unit scale (0: none) */
 
 static int render_box(double scale, const double shift[3], double *mean, double *se,
 		      struct rd_render_counters *c)
 {
 	struct rd_render_settings s;
 	struct rt_image img;
-	char *json = rt_hard_cornell_json(scale, shift);
+	char *json = rt_hard_cornell_json_clip(scale, shift, clip);
 	struct rd_scene *sc = json ? rt_hard_parse(json) : NULL;
 	free(json);
 	if (!sc)
@@ -101,6 +102,41 @@ static void scaled_1e_4_far(void)
 	check_like_origin(1e-4, t, "scaled by 1e-4, 10 m from the origin");
 }
 
+/* The camera's near clip scaled with the scene: at 1.2 m (the box's
+ * front edge is 0.8 m away, its back wall 1.36 m) the clip takes the near
+ * parts of the walls, floor and ceiling out and the image darkens; the
+ * same clip scaled by 1e-4 and 1e4 (and with the box 1e5 m out) gives the
+ * same image mean within 1 %; at 2 m nothing is left but the black
+ * background. Without a near clip the means would be the unclipped ones;
+ * an unscaled clip would cut all (1e-4) or nothing (1e4). */
+static void near_clip_scaled(void)
+{
+	double z[3] = {0, 0, 0}, t[3] = {1e5, -1e5, 1e5}, m1, se1, m, se;
+	struct rd_render_counters c;
+	if (!(ref_mean > 0)) {
+		CHECK(0);
+		return;
+	}
+	clip = 1.2;
+	CHECK(render_box(1, z, &m1, &se1, &c) == 0);
+	printf("  near clip 1.2 m: mean luminance %.5f +- %.5f (unclipped %.5f)\n", m1, se1,
+	       ref_mean);
+	CHECK(m1 < 0.9 * ref_mean && m1 > 0.05 * ref_mean);
+	const double scales[] = {1e-4, 1e4, 1};
+	const double *shifts[] = {z, z, t};
+	for (int k = 0; k < 3; k++) {
+		CHECK(render_box(scales[k], shifts[k], &m, &se, &c) == 0);
+		printf("  near clip scaled by %g%s: mean %.5f, %+.3f %% (limit 1 %%)\n", scales[k],
+		       k == 2 ? ", 1e5 m out" : "", m, 100 * (m / m1 - 1));
+		CHECK(fabs(m / m1 - 1) < 0.01);
+	}
+	clip = 2.0;
+	CHECK(render_box(1e4, z, &m, &se, &c) == 0);
+	printf("  near clip 2 m (scaled by 1e4): mean %.3g\n", m);
+	CHECK(m == 0);
+	clip = 0;
+}
+
 /* Models placed 1e5 m out by a transform (object and matrix forms, and
  * an untransformed one) are rebased like shapes: their stored vertices are the exact differences (to float
  * rounding of numbers near 1, 1e-7), not 8 mm steps; an untransformed
@@ -171,6 +207,7 @@ int main(void)
 	RUN(scaled_1e_4);
 	RUN(scaled_1e4);
 	RUN(scaled_1e_4_far);
+	RUN(near_clip_scaled);
 	RUN(model_rebased);
 	TEST_MAIN_END();
 }
