@@ -70,10 +70,10 @@ export function inferSpace(lights) {
 }
 
 // The session's rendering space and its scene's EV100, from (in order)
-// the service's scene listing, where it has them (`rendering_space`,
-// `cameras[0].ev100`: it does not list either yet), the scene in the
-// create request (an inline scene, or a built-in one by name), and for the
-// space the lights' colours. space / ev100 are null where unknown.
+// the service's scene listing (`rendering_space`, `cameras[0].ev100`), the
+// scene in the create request (an inline scene, or a built-in one by name:
+// for an older service without them), and for the space the lights'
+// colours. space / ev100 are null where unknown.
 export function sceneFacts(create, listing) {
   const f = { space: null, spaceFrom: '', ev100: null, evFrom: '' };
   if (listing && LUMA[listing.rendering_space]) { f.space = listing.rendering_space; f.spaceFrom = 'the service'; }

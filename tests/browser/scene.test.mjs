@@ -119,7 +119,7 @@ test('EV100: the scene\'s is shown, setting one sends the offset, and the status
   assert.equal(f.ev100, 2); assert.equal(f.space, 'rec2020');
   assert.equal(await page.$eval('#ev100', (e) => e.disabled), false);
   assert.equal(await value('#ev100'), '2');
-  assert.match(await page.textContent('#ev100-scene'), /^scene EV100 2 \(the scene's camera\)$/);
+  assert.match(await page.textContent('#ev100-scene'), /^scene EV100 2 \(the service\)$/);
   // 1 / (1.2 * 2^2)
   assert.equal(await page.textContent('#ev100-scale'), 'display scale 0.208');
   await settledFrame();
@@ -159,7 +159,7 @@ test('the light editor shows listed colours from the rendering space (Rec.2020) 
   const l0 = (await call('GET', '/scene')).lights[0];
   assert.equal(await page.textContent('#light-kind'), l0.kind);
   assert.match(await page.textContent('#lights-box'), /the service's light edit cannot change it/);
-  assert.match(await page.textContent('#light-render-space'), /Rec\.2020 \(from the scene\)/);
+  assert.match(await page.textContent('#light-render-space'), /Rec\.2020 \(from the service\)/);
   const nums = async () => Promise.all(['r', 'g', 'b'].map(async (k) => Number(await value(`#light-${k}`))));
   // the listing's numbers are Rec.2020; as Rec.709 they are the scene's [8, 1.6, 0.8] at unit luminance
   await page.selectOption('#light-space', 'rec2020');
@@ -297,9 +297,9 @@ test('at devicePixelRatio 2 the canvas backing store, the session and the probe 
   const L = await until(() => p.evaluate(() => { const f = window.rayd.lastFrame, L = window.rayd.layout;
     return f && f.width === 600 && L && { ...L, fw: f.width }; }), 'a 600x400 frame');
   assert.deepEqual([L.vw, L.vh, L.ox, L.oy], [600, 400, 0, 0], 'drawn one frame pixel a device pixel');
-  // a named built-in scene: its EV100 is known (no camera exposure: display scale 1)
+  // a built-in scene: the service lists its EV100 (no camera exposure: display scale 1)
   assert.equal(await p.inputValue('#ev100'), '-0.26');
-  assert.match(await p.textContent('#ev100-scene'), /builtin:cornell, no camera exposure: scale 1/);
+  assert.match(await p.textContent('#ev100-scene'), /^scene EV100 -0\.26 \(the service\)$/);
   // a click 3/4 across and half down is device pixel (450, 200)
   await p.mouse.click(225, 100);
   const pr = await until(() => p.evaluate(() => window.rayd.probe), 'a probe');

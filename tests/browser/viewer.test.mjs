@@ -112,13 +112,21 @@ test('a mouse drag sends a camera edit that frames reflect', async () => {
   assert.deepEqual(consoleErrors, []);
 });
 
-test('the exposure slider round-trips (the default scene: its EV100 is not reported)', async () => {
+test('the exposure slider round-trips (the default scene: its EV100 from the service\'s listing)', async () => {
   const s0 = await status();
   assert.equal(s0.exposure_stops, 0);
-  // a session of the daemon's default scene: neither the listing nor the create request
-  // tells its EV100, so the EV100 box is off and the offset in stops is the control
-  assert.equal(await page.$eval('#ev100', (e) => e.disabled), true);
-  assert.match(await page.textContent('#ev100-scene'), /does not report this scene's EV100/);
+  // a session of the daemon's default scene: the create request does not tell its EV100,
+  // the service's scene listing does (cameras[0].ev100), and the EV100 box shows it
+  const { session } = await rayd();
+  const lr = await fetch(`${URL0}api/v1/sessions/${session.id}/scene`,
+    { headers: { Authorization: `Bearer ${session.token}` } });
+  assert.equal(lr.status, 200);
+  const ev = (await lr.json()).cameras[0].ev100;
+  assert.equal(typeof ev, 'number');
+  await until(async () => !(await page.$eval('#ev100', (e) => e.disabled)), 'the EV100 box on');
+  const shown = (await page.textContent('#ev100-scene')).match(/^scene EV100 (-?[0-9.]+) \(the service\)$/);
+  assert.ok(shown, await page.textContent('#ev100-scene'));
+  assert.ok(Math.abs(Number(shown[1]) - ev) <= 0.006, `shown ${shown[1]}, listed ${ev}`);
   await page.$eval('#exposure', (el) => { el.value = '1.5'; el.dispatchEvent(new Event('input', { bubbles: true })); });
   const s1 = await until(async () => { const s = await status(); return s.exposure_stops === 1.5 && s; },
     'the status exposure_stops to become 1.5');
