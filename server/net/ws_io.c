@@ -113,6 +113,14 @@ void rd_ws_conn_release(struct rd_ws_conn *c)
 	rd_free(c);
 }
 
+int rd_ws_conn_text_room(struct rd_ws_conn *c)
+{
+	pthread_mutex_lock(&c->mu);
+	int room = c->state == C_OPEN ? RD_WS_MAX_TEXT_QUEUE - c->ntext : 0;
+	pthread_mutex_unlock(&c->mu);
+	return room;
+}
+
 /* Appends a whole frame to the text queue (locked). */
 static int push_frame(struct rd_ws_conn *c, const unsigned char *f, size_t n)
 {

@@ -72,6 +72,8 @@ int rd_ws_conn_send_latest(struct rd_ws_conn *c, struct rd_ws_buf *b);
 /* Queues a text message (copied). -1 when closed or the queue is full
  * (the connection is then closed with 1008). */
 int rd_ws_conn_send_text(struct rd_ws_conn *c, const char *text);
+/* How many more text messages the queue takes now (0 when closed). */
+int rd_ws_conn_text_room(struct rd_ws_conn *c);
 /* Starts a close with code and reason. */
 void rd_ws_conn_close(struct rd_ws_conn *c, unsigned code, const char *reason);
 /* Whether a binary message is still waiting or being written. */

@@ -49,6 +49,7 @@
 #define ENCODE_TASKS 8              /* a frame's row slices on the pool */
 #define TICK_RING 256               /* tick times the status summarises */
 #define LOG_MAX 4096                /* edits a session record keeps */
+#define STATUS_DT 1.0               /* seconds between status messages on a stream */
 
 struct sub {
 	struct rd_ws_conn *conn;
@@ -57,6 +58,7 @@ struct sub {
 	struct rd_framepack_params fp;
 	struct rd_framepack_enc *enc;
 	double interval, next_t;
+	double next_status; /* when the stream's next status message is due */
 	uint64_t seq, skipped;
 	unsigned char *pix; /* encoded pixels, w * h * 8 */
 };
@@ -152,6 +154,9 @@ struct session {
 	struct geo_swap *ready;
 	const struct rd_scene *scene_ro; /* for checks: names, kinds and counts never change */
 	uint64_t resets;
+	/* what the stream's events last said: resets, paused, target reached */
+	uint64_t ev_resets;
+	int ev_paused, ev_done;
 	/* tick times (wall ms) of the last TICK_RING ticks, for the status */
 	float tick_ms[TICK_RING];
 	uint64_t nticks_timed;
@@ -1536,6 +1541,50 @@ static void log_edit(struct session *se, const char *text)
 	se->log[se->nlog++] = entry;
 }
 
+static void status_json(struct rd_service *s, struct session *se, char *buf, size_t cap);
+
+/* Events and the status on every stream of the session (scheduler, se->mu
+ * held): an event when the accumulation was reset, the session paused or
+ * resumed, or a stop target reached; the status every STATUS_DT seconds.
+ * A status waits while a subscriber's text queue is half full (a client
+ * that does not read must not be closed for it); events need a little room
+ * only. */
+static void stream_text(struct rd_service *s, struct session *se)
+{
+	const char *ev[3];
+	int nev = 0, done = session_target_reached(se);
+	if (se->resets != se->ev_resets)
+		ev[nev++] = "reset";
+	if (se->paused != se->ev_paused)
+		ev[nev++] = se->paused ? "paused" : "resumed";
+	if (done && !se->ev_done)
+		ev[nev++] = "done";
+	se->ev_resets = se->resets;
+	se->ev_paused = se->paused;
+	se->ev_done = done;
+	double now = rd_time_now();
+	static char status[12288], msg[12352];
+	int have_status = 0;
+	for (int i = 0; i < se->nsubs; i++) {
+		struct sub *sb = &se->subs[i];
+		int room = rd_ws_conn_text_room(sb->conn);
+		for (int k = 0; k < nev && room > 4; k++, room--) {
+			snprintf(msg, sizeof(msg), "{\"type\":\"event\",\"event\":\"%s\",\"edit_seq\":%llu}",
+				 ev[k], (unsigned long long)se->edit_seq);
+			rd_ws_conn_send_text(sb->conn, msg);
+		}
+		if (now < sb->next_status || room <= RD_WS_MAX_TEXT_QUEUE / 2)
+			continue;
+		if (!have_status) {
+			status_json(s, se, status, sizeof(status));
+			snprintf(msg, sizeof(msg), "{\"type\":\"status\",\"status\":%s}", status);
+			have_status = 1;
+		}
+		rd_ws_conn_send_text(sb->conn, msg);
+		sb->next_status = now + STATUS_DT;
+	}
+}
+
 static void tick_session(struct rd_service *s, struct session *se)
 {
 	char *edits[MAX_EDITS];
@@ -1589,6 +1638,7 @@ static void tick_session(struct rd_service *s, struct session *se)
 			record_history(se);
 		}
 	}
+	stream_text(s, se);
 	/* frames for the subscribers that are due and not still sending */
 	double now = rd_time_now();
 	int mean_ready = 0;

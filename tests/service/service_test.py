@@ -16,6 +16,11 @@ import zstandard
 from svclib import BASE, check, http, parse_frame, summary
 
 
+def pushed(m):
+    """A status or event message the stream sends by itself (not an answer)."""
+    return json.loads(m).get("type") in ("status", "event")
+
+
 # --- HTTP ---
 st, page, hdr = http("GET", "/", raw=True)
 check("root_page", st == 200 and hdr.get("Content-Type", "").startswith("text/html"), st)
@@ -373,7 +378,7 @@ async def stream_tests():
         ack = None
         while ack is None and time.time() < deadline:
             m = await asyncio.wait_for(ws.recv(), 10)
-            if isinstance(m, str):
+            if isinstance(m, str) and not pushed(m):
                 ack = json.loads(m)
         check("ws_ack", ack and ack["type"] == "ack" and ack["ref"] == 7, ack)
         seen = 0
@@ -411,7 +416,7 @@ async def stream_tests():
             got = None
             while got is None and time.time() < deadline:
                 m = await asyncio.wait_for(ws.recv(), 10)
-                if isinstance(m, str):
+                if isinstance(m, str) and not pushed(m):
                     try:
                         got = json.loads(m)
                     except ValueError:
@@ -422,7 +427,7 @@ async def stream_tests():
         err = None
         while err is None and time.time() < deadline:
             m = await asyncio.wait_for(ws.recv(), 10)
-            if isinstance(m, str):
+            if isinstance(m, str) and not pushed(m):
                 err = json.loads(m)
         check("ws_bad_json_error", err and err["type"] == "error" and err["code"] == "bad_json", err)
     # the low-bandwidth path: JPEG frames (SOI marker), and delta-zstd

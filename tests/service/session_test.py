@@ -6,12 +6,13 @@ session's defaults (the create overrides them), frame.md's final flag
 and "done" meaning a target reached, not a pause. Every wait bounded;
 nothing asserts speed."""
 import asyncio
+import json
 import math
 import time
 
 import websockets
 
-from svclib import BASE, FLAG_FINAL, check, http, parse_frame, summary
+from svclib import BASE, FLAG_FINAL, check, http, parse_frame, schema_error, summary
 
 SCALE_ONE_EV100 = math.log2(1 / 1.2)  # a camera without exposure: scale 1
 
@@ -177,6 +178,69 @@ async def final_flag():
 
 asyncio.run(final_flag())
 
+# --- the stream's own text messages: the status every second and events
+# (reset, paused, resumed, done), each with the edit_seq it reflects
+async def stream_text():
+    st, a = create({"scene": "builtin:cornell", "width": 24, "height": 24})
+    url = BASE.replace("http", "ws") + "/api/v1/sessions/%s/stream?token=%s&fps=10" % (a["id"], a["token"])
+    got, seen_all = [], []
+    async with websockets.connect(url, max_size=None) as ws:
+        async def collect(secs, until=None):
+            t_end = time.time() + secs
+            while time.time() < t_end:
+                try:
+                    m = await asyncio.wait_for(ws.recv(), max(0.05, t_end - time.time()))
+                except asyncio.TimeoutError:
+                    break
+                if isinstance(m, str):
+                    j = json.loads(m)
+                    got.append(j)
+                    seen_all.append(j)
+                    if until and until(j):
+                        return j
+            return None
+
+        def event(name, seq):
+            return lambda j: j["type"] == "event" and j["event"] == name and j["edit_seq"] >= seq
+
+        await collect(2.6)
+        sts = [j["status"] for j in got if j["type"] == "status"]
+        check("stream_status_every_second", 2 <= len(sts) <= 4 and all(x["id"] == a["id"] for x in sts)
+              and sts[-1]["spp"]["mean"] > sts[0]["spp"]["mean"] and sts[-1]["ticks"] > sts[0]["ticks"],
+              [(x["spp"]["mean"], x["ticks"]) for x in sts])
+        check("stream_no_event_unprompted", not [j for j in got if j["type"] == "event"], got)
+        e = edit(a, {"type": "pause"})
+        j = await collect(5, event("paused", e["edit_seq"]))
+        check("stream_event_paused", j is not None, got[-3:])
+        e = edit(a, {"type": "resume"})
+        j = await collect(5, event("resumed", e["edit_seq"]))
+        check("stream_event_resumed", j is not None, got[-3:])
+        # a display edit keeps the samples: its status comes, no reset event
+        got.clear()
+        e = edit(a, {"type": "exposure", "stops": 1})
+        j = await collect(5, lambda j: j["type"] == "status" and j["status"]["edit_seq"] >= e["edit_seq"])
+        check("stream_display_edit_no_reset", j is not None and
+              not [x for x in got if x["type"] == "event" and x["event"] == "reset"], got)
+        # a camera edit resets: one reset event
+        e = edit(a, {"type": "camera", "origin": [0.3, 0.27, -0.7]})
+        j = await collect(5, event("reset", e["edit_seq"]))
+        check("stream_event_reset", j is not None, got[-3:])
+        # a stop target reached: done, once
+        got.clear()
+        e = edit(a, {"type": "target", "spp": 8})
+        j = await collect(20, event("done", e["edit_seq"]))
+        await collect(1.2)
+        dones = [x for x in got if x["type"] == "event" and x["event"] == "done"]
+        sts = [x["status"] for x in got if x["type"] == "status"]
+        check("stream_event_done", j is not None and len(dones) == 1 and sts and sts[-1]["done"] is True,
+              (dones, sts and sts[-1]["done"]))
+    bad = [(j, schema_error(j, "stream_" + j["type"])) for j in seen_all
+           if j["type"] in ("status", "event") and schema_error(j, "stream_" + j["type"])]
+    check("stream_messages_valid", len(seen_all) > 5 and not bad, bad[:2])
+    delete(a)
+
+asyncio.run(stream_text())
+
 # --- "done" is a target reached, not a pause (a report: a session paused
 # after its target was cleared said done: true)
 st, a = create({"scene": "builtin:cornell", "width": 16, "height": 16, "spp": 1000000})
@@ -187,13 +251,16 @@ check("paused_without_target_not_done", d["paused"] is True and d["done"] is Fal
 time.sleep(0.2)
 d = status(a)
 check("paused_stays_not_done", d["paused"] is True and d["done"] is False, (d["paused"], d["done"]))
-# a target reached while paused is not reached (no ticks); resumed, it is
-e = edit(a, {"type": "target", "spp": 4})
+# a target not yet reached while paused stays unreached (no ticks);
+# resumed, it is reached (the target is 4 above the samples the session
+# had when it paused: a 16x16 session makes many passes before the pause)
+goal = d["spp"]["min"] + 4
+e = edit(a, {"type": "target", "spp": goal})
 d = wait(a, lambda d: d["edit_seq"] >= e["edit_seq"])
-check("paused_with_unreached_target_not_done", d["done"] is False and d["spp"]["min"] < 4, (d["done"], d["spp"]))
+check("paused_with_unreached_target_not_done", d["done"] is False and d["spp"]["min"] < goal, (d["done"], d["spp"], goal))
 e = edit(a, {"type": "resume"})
 d = wait(a, lambda d: d["done"])
-check("resumed_reaches_target_done", d["done"] is True and d["paused"] is False and d["spp"]["min"] >= 4, d["spp"])
+check("resumed_reaches_target_done", d["done"] is True and d["paused"] is False and d["spp"]["min"] >= goal, d["spp"])
 e = edit(a, {"type": "pause"})
 d = wait(a, lambda d: d["edit_seq"] >= e["edit_seq"])
 check("paused_after_target_still_done", d["done"] is True and d["paused"] is True, (d["done"], d["paused"]))
