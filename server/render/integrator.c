@@ -674,7 +674,7 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	const struct rd_tri_shade *ts = &s->tri_shade[prim];
 	const struct rd_material *m = &s->materials[ts->material];
 	rd_vec3 p = rd_v3_add(rd_raybuf_org(rb, i), rd_v3_scale(rd_raybuf_dir(rb, i), rb->tfar[i]));
-	if (rd_material_is_plain_lambert(m) && !(ts->flags & RD_TRI_NORMALS) &&
+	if (!r->set.force_general && rd_material_is_plain_lambert(m) && !(ts->flags & RD_TRI_NORMALS) &&
 	    !(rb->flags[i] & RD_PATH_WAS_CAMERA) && (rb->depth[i] >> 16) == 0)
 		shade_lambert(r, i, cs, m, p);
 	else

@@ -59,6 +59,9 @@ struct rd_render_settings {
 	 * instead of two interleaved independent streams; the error estimate
 	 * then overstates QMC error */
 	int one_stream;
+	/* 1: every hit through the general kernel, even where the features
+	 * record allows the flat Lambert one (to measure what it buys) */
+	int force_general;
 };
 
 /* Fills s with the defaults: 8 bounces, 1 bounce per tick, sync, seed 1,

@@ -22,6 +22,7 @@
 #include "render/sampler.h"
 #include "render/trace.h"
 #include "scene/accel.h"
+#include "scene/features.h"
 #include "scene/scene.h"
 
 #define ALIGN64 __attribute__((aligned(64)))
@@ -144,6 +145,8 @@ static uint64_t run_rays(const struct run *r)
 	return r->c.camera_rays + r->c.extension_rays + r->c.shadow_rays;
 }
 
+static int force_general; /* the kernel section: 1 sends every hit to the general kernel */
+
 static void settings(struct rd_render_settings *s, int w, int h, enum rd_regen regen,
 		     enum rd_trace_mode mode)
 {
@@ -152,6 +155,7 @@ static void settings(struct rd_render_settings *s, int w, int h, enum rd_regen r
 	s->height = h;
 	s->regen = regen;
 	s->trace_mode = mode;
+	s->force_general = force_general;
 }
 
 /* Renders spp sync passes and times the whole tick loop. */
@@ -909,6 +913,83 @@ static void emit_real(struct bench *b)
 	fflush(stdout);
 }
 
+/* What the flat Lambert kernel buys: each scene rendered with the kernel
+ * the features record picks and with every hit forced through the general
+ * kernel, alternating, on all threads; best of KERNEL_ALT each. */
+#define KERNEL_ALT 3
+static const struct {
+	const char *name, *path;
+} kernel_scenes[] = {
+	{"builtin:cornell", "builtin:cornell"},
+	{"CornellBox-Original (OBJ/MTL)", "../shared/scenes/cornell-box/CornellBox-Original.obj"},
+	{"glTF Duck (textured PBR)", "../shared/scenes/gltf-duck/Duck.gltf"},
+};
+
+static void emit_kernels(struct bench *b)
+{
+	size_t n = sizeof(kernel_scenes) / sizeof(kernel_scenes[0]);
+	struct rd_scene *scene0 = b->scene;
+	struct rd_accel *accel0 = b->accel;
+	RTCScene rt0 = b->rtscene;
+	emit(b, "## Specialised kernels (256x256, %d spp, sync, %d threads)\n\n", REAL_SPP,
+	     b->nthreads);
+	emit(b, "Each scene rendered with the kernel its features record picks (`auto`: the flat "
+		 "Lambert kernel for untextured opaque Lambert triangles without vertex normals, "
+		 "else the general one; `--stats` names it and why) and with every hit forced "
+		 "through the general kernel (`force_general`), runs alternated, best of %d each. "
+		 "Both estimate the same image (the general kernel's BSDF is Lambert there too). "
+		 "Besides the kernel, every scene skips what its record says it lacks: next-event "
+		 "estimation without lights, environment lookups without an environment, alpha "
+		 "tests and the shadow-ray filter without cut-outs, ray cones without textures.\n\n",
+	     KERNEL_ALT);
+	emit(b, "| scene | kernel picked | auto Msamples/s | general Msamples/s | auto CPU s | "
+		 "general CPU s | speed-up |\n|---|---|--:|--:|--:|--:|--:|\n");
+	for (size_t i = 0; i < n; i++) {
+		struct rd_scene *scene = NULL;
+		struct rd_accel *accel = NULL;
+		struct rd_error err = {0};
+		printf("bench_render: kernels: %s\n", kernel_scenes[i].path);
+		fflush(stdout);
+		if (rd_scene_load(kernel_scenes[i].path, &scene, &err) ||
+		    rd_accel_build(b->dev, scene, &accel, &err)) {
+			emit(b, "| %s | skipped: %s | | | | | |\n", kernel_scenes[i].name, err.msg);
+			rd_scene_destroy(scene);
+			continue;
+		}
+		b->scene = scene;
+		b->accel = accel;
+		b->rtscene = (RTCScene)rd_accel_handle(accel);
+		struct run best[2];
+		int ok = 1;
+		memset(best, 0, sizeof(best));
+		for (int k = 0; k < KERNEL_ALT && ok; k++)
+			for (int g = 0; g < 2 && ok; g++) {
+				struct run r;
+				force_general = g;
+				ok = render_sync(b, 256, 256, b->mode, REAL_SPP, b->pool_all, &r) == 0;
+				if (ok && (k == 0 || r.wall < best[g].wall))
+					best[g] = r;
+			}
+		force_general = 0;
+		struct rd_scene_features f;
+		rd_scene_features(scene, &f);
+		if (ok)
+			emit(b, "| %s | %s | %.3f | %.3f | %.3f | %.3f | **%.2fx** |\n",
+			     kernel_scenes[i].name,
+			     f.flat_lambert ? "flat Lambert, every hit" : "general (flat for plain Lambert hits)",
+			     (double)best[0].c.paths / best[0].wall * 1e-6,
+			     (double)best[1].c.paths / best[1].wall * 1e-6, best[0].cpu, best[1].cpu,
+			     best[1].wall / best[0].wall);
+		b->scene = scene0;
+		b->accel = accel0;
+		b->rtscene = rt0;
+		rd_accel_release(accel);
+		rd_scene_destroy(scene);
+	}
+	emit(b, "\nSpeed-up: the general kernel's wall time over auto's, best runs.\n\n");
+	fflush(stdout);
+}
+
 int main(int argc, char **argv)
 {
 	/* --real: only the real-geometry section, printed (for quick runs) */
@@ -1213,6 +1294,7 @@ int main(int argc, char **argv)
 	     b.short_runs ? ": the machine was busy, compare those rows with care" : "");
 	emit(&b, "\n");
 	emit_real(&b);
+	emit_kernels(&b);
 	rays_release(&rays);
 	ticks_release(&ts);
 	ticks_release(&tc);
