@@ -132,4 +132,5 @@ format:
 clean:
 	rm -rf build
 
--include $(LIB_OBJ:.o=.d) $(MAIN_OBJ:.o=.d) $(TEST_SRC:%.c=$(BUILD)/obj/%.d) $(TESTLIB_OBJ:.o=.d)
+-include $(LIB_OBJ:.o=.d) $(MAIN_OBJ:.o=.d) $(TEST_SRC:%.c=$(BUILD)/obj/%.d) $(TESTLIB_OBJ:.o=.d) \
+         $(BENCH_SRC:%.c=$(BUILD)/obj/%.d) $(BUILD)/obj/tests/accuracy/accuracy_report.d
