@@ -114,6 +114,15 @@ accuracy: deps accuracy-deps
 	$(BUILD)/tests/accuracy/accuracy_report --out tests/bench/ACCURACY.md --plots tests/bench/accuracy
 	$(BUILD)/tests/bench/bench_spectral tests/bench/ACCURACY.md
 
+# make vendor: the web viewer's zstd decoder from npm (zstddec at the
+# version tests/browser/package-lock.json pins) into clients/web/vendor/,
+# committed so make run needs no npm; the browser tests check the copy.
+.PHONY: vendor
+vendor:
+	PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --prefix tests/browser --no-audit --no-fund
+	cp tests/browser/node_modules/zstddec/dist/zstddec.mjs clients/web/vendor/zstddec.mjs
+	cp tests/browser/node_modules/zstddec/LICENSE clients/web/vendor/zstddec.LICENSE
+
 accuracy-deps:
 	@dpkg-query -W -f='$${Status}\n' blender 2>/dev/null | grep -q 'install ok installed' || { \
 	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \

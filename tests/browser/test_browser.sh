@@ -13,11 +13,22 @@ BUILD="${BUILD:-build}"
 case "$BUILD" in /*) ;; *) BUILD="$ROOT/$BUILD" ;; esac
 RAYD="$BUILD/rayd"
 [ -x "$RAYD" ] || fail "$RAYD is missing (run make all, or set BUILD)"
-if [ ! -d tests/browser/node_modules/playwright-core ]; then
+if [ ! -d tests/browser/node_modules/playwright-core ] || [ ! -d tests/browser/node_modules/zstddec ]; then
   command -v npm >/dev/null 2>&1 || fail "npm is not installed"
   PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --prefix tests/browser --no-audit --no-fund >&2 \
     || fail "npm ci --prefix tests/browser failed"
 fi
+
+# the viewer's zstd decoder is zstddec's own file, at the lockfile's version
+# (make vendor copies it): a hand edit or a stale copy fails here
+VEND=tests/browser/node_modules/zstddec
+if ! cmp -s "$VEND/dist/zstddec.mjs" clients/web/vendor/zstddec.mjs ||
+   ! cmp -s "$VEND/LICENSE" clients/web/vendor/zstddec.LICENSE; then
+  echo "FAIL vendored_zstddec: clients/web/vendor/ differs from zstddec $(sed -n 's/.*"version": "\(.*\)".*/\1/p' "$VEND/package.json" 2>/dev/null) (make vendor)"
+  echo "0 passed, 1 failed"
+  exit 1
+fi
+echo "ok vendored_zstddec"
 
 ART="$BUILD/browser"
 mkdir -p "$ART"
@@ -44,7 +55,7 @@ RC=$?
 cat "$OUT"
 PASS=$(sed -n 's/^# pass \([0-9]*\)$/\1/p' "$OUT" | tail -n1)
 FAILN=$(sed -n 's/^# fail \([0-9]*\)$/\1/p' "$OUT" | tail -n1)
-PASS=${PASS:-0}; FAILN=${FAILN:-0}
+PASS=$((${PASS:-0} + 1)); FAILN=${FAILN:-0} # + the vendored_zstddec check
 if [ "$RC" -ne 0 ] && [ "$FAILN" -eq 0 ]; then FAILN=1; fi
 echo "$PASS passed, $FAILN failed"
 [ "$RC" -eq 0 ] && [ "$FAILN" -eq 0 ]
