@@ -677,6 +677,13 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 		}
 		if (fov)
 			c.vfov_deg = (float)fov->valuedouble;
+		const cJSON *nc = cJSON_GetObjectItemCaseSensitive(j, "near_clip");
+		if (nc && (!cJSON_IsNumber(nc) || !(nc->valuedouble >= 0 && nc->valuedouble < 1e30))) {
+			snprintf(se->error, sizeof(se->error), "bad_edit: near_clip in [0, 1e30) m");
+			goto out;
+		}
+		if (nc)
+			c.near_clip = (float)nc->valuedouble;
 		rd_vec3 f = rd_v3_sub(c.target, c.origin);
 		if (!(rd_v3_len(f) > 0) || !(rd_v3_len(rd_v3_cross(f, c.up)) > 0)) {
 			snprintf(se->error, sizeof(se->error), "bad_edit: target equals origin or up is "
@@ -1499,10 +1506,10 @@ static void log_edit(struct session *se, const char *text)
 		char buf[512];
 		snprintf(buf, sizeof(buf),
 			 "{\"type\":\"camera\",\"origin\":[%.9g,%.9g,%.9g],\"target\":[%.9g,%.9g,%.9g],"
-			 "\"up\":[%.9g,%.9g,%.9g],\"vfov_deg\":%.9g}",
+			 "\"up\":[%.9g,%.9g,%.9g],\"vfov_deg\":%.9g,\"near_clip\":%.9g}",
 			 c->origin.x + off[0], c->origin.y + off[1], c->origin.z + off[2],
 			 c->target.x + off[0], c->target.y + off[1], c->target.z + off[2], c->up.x, c->up.y,
-			 c->up.z, c->vfov_deg);
+			 c->up.z, c->vfov_deg, c->near_clip);
 		if (se->nlog && !strncmp(se->log[se->nlog - 1], "{\"type\":\"camera\"", 17)) {
 			rd_free(se->log[--se->nlog]);
 		}
@@ -2550,13 +2557,14 @@ static void route(void *ctx, const struct rd_http_request *req, struct rd_http_r
 		size_t k = (size_t)snprintf(
 			out, cap,
 			"{\"rendering_space\":\"%s\",\"cameras\":[{\"id\":\"camera\",\"origin\":[%.9g,%.9g,%.9g],"
-			"\"target\":[%.9g,%.9g,%.9g],\"up\":[%g,%g,%g],\"vfov_deg\":%g,\"ev100\":%.9g,"
+			"\"target\":[%.9g,%.9g,%.9g],\"up\":[%g,%g,%g],\"vfov_deg\":%g,\"near_clip\":%.9g,"
+			"\"ev100\":%.9g,"
 			"\"exposure_given\":%s,\"exposure_scale\":%.9g}],\"world_offset\":[%.17g,%.17g,%.17g],"
 			"\"lights\":[",
 			rd_color_space_name(se->scene->space) ? rd_color_space_name(se->scene->space) : "rec709",
 			c->origin.x + off[0], c->origin.y + off[1], c->origin.z + off[2],
 			c->target.x + off[0], c->target.y + off[1], c->target.z + off[2], c->up.x,
-			c->up.y, c->up.z, c->vfov_deg, ev100, c->has_ev100 ? "true" : "false",
+			c->up.y, c->up.z, c->vfov_deg, c->near_clip, ev100, c->has_ev100 ? "true" : "false",
 			rd_camera_exposure_scale(c), off[0], off[1], off[2]);
 		/* the first 256 of each: ids are indices and names edits address */
 		for (size_t i = 0; i < se->scene->nlights && i < 256 && k < cap; i++) {

@@ -241,6 +241,26 @@ async def stream_text():
 
 asyncio.run(stream_text())
 
+# --- the camera's near clip through the service: the listing and the
+# record carry it, and a clip beyond the box's back wall (1.36 m from the
+# camera) leaves only the black background
+st, a = create({"scene": "builtin:cornell", "width": 16, "height": 16})
+check("near_clip_listed_default", listing(a)["cameras"][0]["near_clip"] == 0, listing(a)["cameras"][0])
+e = edit(a, {"type": "camera", "near_clip": 10})
+d = wait(a, lambda d: d["edit_seq"] >= e["edit_seq"] and d["spp"]["min"] >= 2)
+pr = http("GET", "/api/v1/sessions/%s/probe?x=8&y=8" % a["id"], token=a["token"])[1]
+rec = http("GET", "/api/v1/sessions/%s/record" % a["id"], token=a["token"])[1]
+cams = [x for x in rec["edits"] if x["type"] == "camera"]
+check("near_clip_edit", listing(a)["cameras"][0]["near_clip"] == 10 and cams and cams[-1]["near_clip"] == 10
+      and max(pr["radiance"]) == 0, (listing(a)["cameras"][0].get("near_clip"), cams[-1:], pr))
+e = edit(a, {"type": "camera", "near_clip": 0})
+d = wait(a, lambda d: d["edit_seq"] >= e["edit_seq"] and d["spp"]["min"] >= 2)
+pr = http("GET", "/api/v1/sessions/%s/probe?x=8&y=8" % a["id"], token=a["token"])[1]
+check("near_clip_off", max(pr["radiance"]) > 0, pr)
+st, b, _ = http("POST", "/api/v1/sessions/%s/edits" % a["id"], {"type": "camera", "near_clip": -1}, token=a["token"])
+check("near_clip_negative_refused", st == 400 and b["code"] == "bad_edit", (st, b))
+delete(a)
+
 # --- "done" is a target reached, not a pause (a report: a session paused
 # after its target was cleared said done: true)
 st, a = create({"scene": "builtin:cornell", "width": 16, "height": 16, "spp": 1000000})
