@@ -21,6 +21,14 @@ static inline uint32_t rd_sampler__reverse(uint32_t x)
 	return __builtin_bswap32(x);
 }
 
+static inline uint64_t rd_sampler__reverse64(uint64_t x)
+{
+	x = ((x >> 1) & 0x5555555555555555u) | ((x & 0x5555555555555555u) << 1);
+	x = ((x >> 2) & 0x3333333333333333u) | ((x & 0x3333333333333333u) << 2);
+	x = ((x >> 4) & 0x0f0f0f0f0f0f0f0fu) | ((x & 0x0f0f0f0f0f0f0f0fu) << 4);
+	return __builtin_bswap64(x);
+}
+
 /* The Laine-Karras style permutation of Burley (2020), listing 3: applied
  * to bit-reversed values it is a nested uniform (Owen) scramble. */
 static inline uint32_t rd_sampler__lk(uint32_t x, uint32_t seed)
@@ -71,11 +79,13 @@ static inline void rd_sampler_2d_hr(enum rd_sampler_kind kind, uint32_t ph, uint
 		return;
 	}
 	uint32_t i = rd_sampler__reverse(rd_sampler__lk(rindex, rd_hash32(h ^ 0x5bd1e995u)));
-	uint32_t x = rd_sampler__reverse(rd_sampler__lk(i, rd_hash32(h ^ 0x1b873593u)));
-	uint32_t y = rd_sampler__reverse(
-		rd_sampler__lk(rd_sampler__sobol1_reversed(i), rd_hash32(h ^ 0xcc9e2d51u)));
-	out[0] = rd_u32_to_unit(x);
-	out[1] = rd_u32_to_unit(y);
+	uint32_t xs = rd_sampler__lk(i, rd_hash32(h ^ 0x1b873593u));
+	uint32_t ys = rd_sampler__lk(rd_sampler__sobol1_reversed(i), rd_hash32(h ^ 0xcc9e2d51u));
+	/* both coordinates reversed in one 64-bit reversal: it swaps the
+	 * halves, so (ys:xs) comes out as (rev xs : rev ys) */
+	uint64_t v = rd_sampler__reverse64(((uint64_t)ys << 32) | xs);
+	out[0] = rd_u32_to_unit((uint32_t)(v >> 32));
+	out[1] = rd_u32_to_unit((uint32_t)v);
 }
 
 static inline uint32_t rd_sampler_index_reversed(uint32_t index)

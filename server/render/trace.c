@@ -20,8 +20,15 @@ void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, si
 
 	rtcInitIntersectContext(&ctx);
 	ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+	/* the fields Embree only reads, set once for every packet */
+	ALIGN64 struct RTCRayHit16 rh;
+	for (size_t k = 0; k < 16; k++) {
+		rh.ray.time[k] = 0;
+		rh.ray.mask[k] = 0xffffffffu;
+		rh.ray.id[k] = (unsigned)k;
+		rh.ray.flags[k] = 0;
+	}
 	for (size_t g = begin; g < end; g += 16) {
-		ALIGN64 struct RTCRayHit16 rh;
 		ALIGN64 int valid[16];
 		int any = 0;
 		size_t n = end - g < 16 ? end - g : 16;
@@ -55,10 +62,6 @@ void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, si
 				rh.ray.tnear[k] = rb->tnear[i];
 				rh.ray.tfar[k] = rb->tfar[i];
 			}
-			rh.ray.time[k] = 0;
-			rh.ray.mask[k] = 0xffffffffu;
-			rh.ray.id[k] = (unsigned)k;
-			rh.ray.flags[k] = 0;
 			rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
 			rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
 		}
@@ -121,8 +124,15 @@ static void closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, 
 
 	rtcInitIntersectContext(&ctx);
 	ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+	/* the fields Embree only reads, set once for every packet */
+	ALIGN64 struct RTCRayHit8 rh;
+	for (int k = 0; k < 8; k++) {
+		rh.ray.time[k] = 0;
+		rh.ray.mask[k] = 0xffffffffu;
+		rh.ray.id[k] = (unsigned)k;
+		rh.ray.flags[k] = 0;
+	}
 	while (i < end) {
-		ALIGN64 struct RTCRayHit8 rh;
 		ALIGN64 int valid[8];
 		size_t slot[8];
 		int n = 0;
@@ -153,10 +163,6 @@ static void closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, 
 				rh.ray.tnear[k] = 0;
 				rh.ray.tfar[k] = -1;
 			}
-			rh.ray.time[k] = 0;
-			rh.ray.mask[k] = 0xffffffffu;
-			rh.ray.id[k] = (unsigned)k;
-			rh.ray.flags[k] = 0;
 			rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
 			rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
 		}
@@ -280,8 +286,16 @@ static void shadow_packet8(RTCScene scene, const struct rd_scene *s, struct rd_r
 	size_t i = begin;
 
 	shadow_ctx_init(&sc, s, 0);
+	/* the fields Embree only reads, set once for every packet */
+	ALIGN64 struct RTCRay8 r;
+	for (int k = 0; k < 8; k++) {
+		r.tnear[k] = 0;
+		r.time[k] = 0;
+		r.mask[k] = 0xffffffffu;
+		r.id[k] = (unsigned)k;
+		r.flags[k] = 0;
+	}
 	while (i < end) {
-		ALIGN64 struct RTCRay8 r;
 		ALIGN64 int valid[8];
 		size_t slot[8];
 		int n = 0;
@@ -309,11 +323,6 @@ static void shadow_packet8(RTCScene scene, const struct rd_scene *s, struct rd_r
 				r.dir_z[k] = 1;
 				r.tfar[k] = -1;
 			}
-			r.tnear[k] = 0;
-			r.time[k] = 0;
-			r.mask[k] = 0xffffffffu;
-			r.id[k] = (unsigned)k;
-			r.flags[k] = 0;
 		}
 		rtcOccluded8(valid, scene, &sc.ctx, &r);
 		for (int k = 0; k < n; k++)
