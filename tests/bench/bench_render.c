@@ -916,7 +916,7 @@ static void emit_real(struct bench *b)
 /* What the flat Lambert kernel buys: each scene rendered with the kernel
  * the features record picks and with every hit forced through the general
  * kernel, alternating, on all threads; best of KERNEL_ALT each. */
-#define KERNEL_ALT 3
+#define KERNEL_ALT 7
 static const struct {
 	const char *name, *path;
 } kernel_scenes[] = {
@@ -936,14 +936,14 @@ static void emit_kernels(struct bench *b)
 	emit(b, "Each scene rendered with the kernel its features record picks (`auto`: the flat "
 		 "Lambert kernel for untextured opaque Lambert triangles without vertex normals, "
 		 "else the general one; `--stats` names it and why) and with every hit forced "
-		 "through the general kernel (`force_general`), runs alternated, best of %d each. "
+		 "through the general kernel (`force_general`), runs alternated, best of %d each; CPU s is the least CPU time of those runs. "
 		 "Both estimate the same image (the general kernel's BSDF is Lambert there too). "
 		 "Besides the kernel, every scene skips what its record says it lacks: next-event "
 		 "estimation without lights, environment lookups without an environment, alpha "
 		 "tests and the shadow-ray filter without cut-outs, ray cones without textures.\n\n",
 	     KERNEL_ALT);
 	emit(b, "| scene | kernel picked | auto Msamples/s | general Msamples/s | auto CPU s | "
-		 "general CPU s | speed-up |\n|---|---|--:|--:|--:|--:|--:|\n");
+		 "general CPU s | speed-up (wall) | speed-up (CPU) |\n|---|---|--:|--:|--:|--:|--:|--:|\n");
 	for (size_t i = 0; i < n; i++) {
 		struct rd_scene *scene = NULL;
 		struct rd_accel *accel = NULL;
@@ -960,6 +960,7 @@ static void emit_kernels(struct bench *b)
 		b->accel = accel;
 		b->rtscene = (RTCScene)rd_accel_handle(accel);
 		struct run best[2];
+		double cpu_min[2] = {0, 0};
 		int ok = 1;
 		memset(best, 0, sizeof(best));
 		for (int k = 0; k < KERNEL_ALT && ok; k++)
@@ -969,24 +970,29 @@ static void emit_kernels(struct bench *b)
 				ok = render_sync(b, 256, 256, b->mode, REAL_SPP, b->pool_all, &r) == 0;
 				if (ok && (k == 0 || r.wall < best[g].wall))
 					best[g] = r;
+				if (ok && (k == 0 || r.cpu < cpu_min[g]))
+					cpu_min[g] = r.cpu;
 			}
 		force_general = 0;
 		struct rd_scene_features f;
 		rd_scene_features(scene, &f);
 		if (ok)
-			emit(b, "| %s | %s | %.3f | %.3f | %.3f | %.3f | **%.2fx** |\n",
+			emit(b, "| %s | %s | %.3f | %.3f | %.3f | %.3f | **%.2fx** | %.2fx |\n",
 			     kernel_scenes[i].name,
 			     f.flat_lambert ? "flat Lambert, every hit" : "general (flat for plain Lambert hits)",
 			     (double)best[0].c.paths / best[0].wall * 1e-6,
-			     (double)best[1].c.paths / best[1].wall * 1e-6, best[0].cpu, best[1].cpu,
-			     best[1].wall / best[0].wall);
+			     (double)best[1].c.paths / best[1].wall * 1e-6, cpu_min[0], cpu_min[1],
+			     best[1].wall / best[0].wall, cpu_min[1] / cpu_min[0]);
 		b->scene = scene0;
 		b->accel = accel0;
 		b->rtscene = rt0;
 		rd_accel_release(accel);
 		rd_scene_destroy(scene);
 	}
-	emit(b, "\nSpeed-up: the general kernel's wall time over auto's, best runs.\n\n");
+	emit(b, "\nSpeed-up: the general kernel's time over auto's, best wall and least CPU "
+		 "time of the runs. Runs of the same kernel here differ by up to 15 %% between "
+		 "bench runs on this shared VM, so only the Cornell box's difference is above the "
+		 "noise.\n\n");
 	fflush(stdout);
 }
 
