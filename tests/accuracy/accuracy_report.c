@@ -570,7 +570,7 @@ static void cycles_section(char *sec, size_t *len)
 {
 	const char *scene = "../shared/scenes/cornell-pcg/scene.json";
 	const char *ref_exr = "tests/data/cornell_cycles_256.exr";
-	int w = 256, h = 256, reps = quick ? 1 : 3;
+	int w = 256, h = 256, reps = quick ? 1 : 5;
 	static const int spps[] = {16, 64};
 	double ratio_last = 0;
 	size_t n = 3 * (size_t)w * (size_t)h;
@@ -608,11 +608,15 @@ static void cycles_section(char *sec, size_t *len)
 		"with Cycles' scene sync, BVH build and EXR write, small for 38 triangles at 256x256; "
 		"rayd: its ticks, without scene load and BVH); runs alternated, medians of %d. The cores are "
 		"shared with other work, so CPU seconds are the steadier measure. Efficiency = 1 / "
-		"(relMSE x CPU seconds).\n\n"
-		"| spp | rayd CPU-s (wall) | rayd relMSE | rayd efficiency | Cycles CPU-s (wall) | Cycles relMSE | Cycles efficiency | rayd / Cycles |\n"
-		"|---:|---:|---:|---:|---:|---:|---:|---:|\n", scene, w, h, threads, ver, ref_exr, reps);
+		"(relMSE x CPU seconds). *rayd / Cycles* is the median (and range) of the ratio of each "
+		"rayd run to the Cycles run right after it: the VM's speed drifts by 15-50 %% between "
+		"minutes (the same Cycles render took 10 to 16 CPU-s in one afternoon), which a "
+		"back-to-back pair shares and separate medians do not; *wall* compares wall seconds "
+		"(medians).\n\n"
+		"| spp | rayd CPU-s (wall) | rayd relMSE | rayd efficiency | Cycles CPU-s (wall) | Cycles relMSE | Cycles efficiency | rayd / Cycles, paired | wall |\n"
+		"|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n", scene, w, h, threads, ver, ref_exr, reps);
 	for (int k = 0; k < 2; k++) {
-		double rs[5], re[5], cs[5], ce[5], ef[5], cf[5], rw[5], cw[5];
+		double rs[5], re[5], cs[5], ce[5], ef[5], cf[5], rw[5], cw[5], pr[5];
 		for (int i = 0; i < reps; i++) {
 			struct rd_render_settings set;
 			rd_render_settings_default(&set);
@@ -636,21 +640,22 @@ static void cycles_section(char *sec, size_t *len)
 			remove(out);
 			ef[i] = re[i] > 0 && rs[i] > 0 ? 1 / (re[i] * rs[i]) : 0;
 			cf[i] = ce[i] > 0 && cs[i] > 0 ? 1 / (ce[i] * cs[i]) : 0;
+			pr[i] = cf[i] > 0 ? ef[i] / cf[i] : 0; /* the pair run back to back */
 			printf("  %d spp: rayd %.2f CPU-s (%.2f s wall) relMSE %.4g, Cycles %.2f CPU-s "
 			       "(%.2f s wall) relMSE %.4g\n", spps[k], rs[i], rw[i], re[i], cs[i], cw[i], ce[i]);
 			if (!(cs[i] > 0))
 				failures++;
 		}
-		double *arr[8] = {rs, re, cs, ce, ef, cf, rw, cw};
-		for (int a = 0; a < 8; a++)
+		double *arr[9] = {rs, re, cs, ce, ef, cf, rw, cw, pr};
+		for (int a = 0; a < 9; a++)
 			qsort(arr[a], (size_t)reps, sizeof(double), cmp_d);
 		int hm = reps / 2;
 		rt_bench_emit(sec, SEC_CAP, len,
-			      "| %d | %.2f (%.2f) | %.4g | %.3g | %.2f (%.2f) | %.4g | %.3g | %.2fx (wall: %.2fx) |\n",
+			      "| %d | %.2f (%.2f) | %.4g | %.3g | %.2f (%.2f) | %.4g | %.3g | **%.2fx** (%.2f-%.2f) | %.2fx |\n",
 			      spps[k], rs[hm], rw[hm], re[hm], ef[hm], cs[hm], cw[hm], ce[hm], cf[hm],
-			      cf[hm] > 0 ? ef[hm] / cf[hm] : 0,
+			      pr[hm], pr[0], pr[reps - 1],
 			      re[hm] > 0 && ce[hm] > 0 ? (ce[hm] * cw[hm]) / (re[hm] * rw[hm]) : 0);
-		ratio_last = cf[hm] > 0 ? ef[hm] / cf[hm] : 0;
+		ratio_last = pr[hm];
 	}
 	rt_bench_emit(sec, SEC_CAP, len, "\nAt %d spp rayd is %.2fx as efficient as Cycles (goal: 2x).\n",
 		      spps[1], ratio_last);
