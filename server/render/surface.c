@@ -51,7 +51,9 @@ void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, floa
 	 * sharper of the two around it: a converging image stays sharp) */
 	if (t->nlevels > 1 && fw > 0) {
 		float texels = fw * (float)(t->width > t->height ? t->width : t->height);
-		if (texels >= 2.0f) {
+		if (!(texels < 3e38f)) {
+			level = t->nlevels - 1; /* overflowed (or fw was +inf): frexpf has no exponent for it */
+		} else if (texels >= 2.0f) {
 			int e;
 			frexpf(texels, &e); /* texels in [2^(e-1), 2^e) */
 			level = e - 1 < t->nlevels - 1 ? e - 1 : t->nlevels - 1;

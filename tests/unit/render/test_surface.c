@@ -102,6 +102,14 @@ static void footprint_picks_the_level(void)
 	/* far larger than the texture: the 1x1 level */
 	rd_texture_sample(s, 1, 0.3f, 0.7f, 1e6f, out);
 	CHECK_NEAR(out[0], srgb_decode(188), 1e-6);
+	/* a footprint whose texel count overflows a float (frexpf of +inf
+	 * gave level -1: the row and column counts read before the arrays,
+	 * and a read before the texels, found by ASan in the service) */
+	const float huge[] = {1e38f, INFINITY};
+	for (int k = 0; k < 2; k++) {
+		rd_texture_sample(s, 1, 0.3f, 0.7f, huge[k], out);
+		CHECK_NEAR(out[0], srgb_decode(188), 1e-6);
+	}
 	rd_scene_destroy(s);
 }
 
