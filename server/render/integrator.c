@@ -9,6 +9,7 @@
 #include "core/mem.h"
 #include "render.h"
 #include "render/light.h"
+#include "render/camera.h"
 #include "render/lighttree.h"
 #include "render/raybuf.h"
 #include "render/sample.h"
@@ -59,9 +60,7 @@ struct rd_renderer {
 	int new_pass;  /* this tick, sync mode: every slot starts a path */
 	size_t chunk0; /* this tick runs chunks [chunk0, chunk0 + its task count) */
 
-	/* camera frame */
-	rd_vec3 cam_o, cam_f, cam_r, cam_u;
-	float tan_half, aspect, lens_radius, focus_distance, near_clip;
+	struct rd_camera_frame cam;
 	float pixel_spread; /* a camera ray cone's spread angle: one pixel's */
 	int cones;          /* the scene has textures: track ray cones */
 
@@ -188,24 +187,13 @@ fail:
 	return st;
 }
 
-/* The camera frame of the shared scene description: right =
- * normalize(forward x up), up2 = right x forward. */
+/* The camera frame (render/camera.h) and the ray-cone spread of a pixel. */
 static void camera_frame(struct rd_renderer *r)
 {
 	const struct rd_render_settings *s = &r->set;
-	const struct rd_camera *c = &r->scene->camera;
-	r->cam_o = c->origin;
-	r->cam_f = rd_v3_norm(rd_v3_sub(c->target, c->origin));
-	r->cam_r = rd_v3_norm(rd_v3_cross(r->cam_f, c->up));
-	r->cam_u = rd_v3_cross(r->cam_r, r->cam_f);
-	r->tan_half = tanf(0.5f * c->vfov_deg * 3.14159265358979f / 180.0f);
-	r->aspect = (float)s->width / (float)s->height;
-	r->pixel_spread = 2.0f * r->tan_half / (float)s->height;
+	rd_camera_frame_init(&r->cam, &r->scene->camera, s->width, s->height);
+	r->pixel_spread = 2.0f * r->cam.tan_half / (float)s->height;
 	r->cones = r->scene->ntextures > 0;
-	r->lens_radius = c->lens_radius;
-	r->near_clip = c->near_clip;
-	r->focus_distance = c->focus_distance > 0 ? c->focus_distance
-						  : rd_v3_len(rd_v3_sub(c->target, c->origin));
 }
 
 void rd_renderer_reset(struct rd_renderer *r)
@@ -337,32 +325,20 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	r->slot_next[i] += r->slot_stride[i];
 	rb->pixel[i] = px;
 	rb->sample[i] = sample + 1;
-	int w = r->set.width, h = r->set.height;
+	int w = r->set.width;
 	float row = (float)(px / (uint32_t)w), col = (float)(px % (uint32_t)w), uv[2];
 	uint32_t ph = path_hash(r, px, sample), si = path_index(r, sample);
 	rb->phash[i] = ph;
 	rb->rindex[i] = rd_sampler_index_reversed(si);
 
 	rd_sampler_2d_h(r->set.sampler, ph, si, RD_DIM_FILM, uv);
-	float sx = (2.0f * (col + uv[0]) / (float)w - 1.0f) * r->tan_half * r->aspect;
-	float sy = (1.0f - 2.0f * (row + uv[1]) / (float)h) * r->tan_half;
-	rd_vec3 d = rd_v3_norm(rd_v3_add(r->cam_f, rd_v3_add(rd_v3_scale(r->cam_r, sx),
-							     rd_v3_scale(r->cam_u, sy))));
-	rd_vec3 o = r->cam_o;
-	if (r->lens_radius > 0) {
-		/* thin lens: through a point on the lens disc towards the point
-		 * the pinhole ray meets on the plane of focus */
+	rd_vec3 d = rd_camera_dir(&r->cam, col, row, uv[0], uv[1]), o = r->cam.o;
+	if (r->cam.lens_radius > 0) {
 		float ul[2];
 		rd_sampler_2d_h(r->set.sampler, ph, si, RD_DIM_LENS, ul);
-		rd_vec3 disk = rd_sample_concentric_disk(ul[0], ul[1]);
-		rd_vec3 focus = rd_v3_add(o, rd_v3_scale(d, r->focus_distance / rd_v3_dot(d, r->cam_f)));
-		o = rd_v3_add(o, rd_v3_add(rd_v3_scale(r->cam_r, r->lens_radius * disk.x),
-					   rd_v3_scale(r->cam_u, r->lens_radius * disk.y)));
-		d = rd_v3_norm(rd_v3_sub(focus, o));
+		rd_camera_lens(&r->cam, ul[0], ul[1], &o, &d);
 	}
-	/* the near clip is a plane across the view: the lens disc lies in the
-	 * camera's plane, so every ray reaches it at near / cos to the axis */
-	float tnear = r->near_clip > 0 ? r->near_clip / rd_v3_dot(d, r->cam_f) : 0.0f;
+	float tnear = rd_camera_tnear(&r->cam, d);
 	rd_raybuf_set_ray(rb, i, o, d, tnear, INFINITY);
 	rd_raybuf_set_beta(rb, i, rd_v3(1, 1, 1));
 	rb->rad_r[i] = rb->rad_g[i] = rb->rad_b[i] = 0;

@@ -16,6 +16,7 @@
 #include "render/light.h"
 #include "render/raybuf.h"
 #include "render/render.h"
+#include "render/camera.h"
 #include "render/sample.h"
 #include "render/surface.h"
 #include "render/trace.h"
@@ -443,9 +444,7 @@ struct rd_spectral {
 	int spp_job; /* this job's samples per pixel */
 	atomic_uint_fast64_t dropped;
 
-	/* camera frame */
-	rd_vec3 cam_o, cam_f, cam_r, cam_u;
-	float tan_half, aspect, lens_radius, focus_distance;
+	struct rd_camera_frame cam;
 };
 
 void rd_spectral_settings_default(struct rd_spectral_settings *s)
@@ -587,16 +586,7 @@ static float channel_at(rd_vec3 v, float l)
 
 static void camera_frame(struct rd_spectral *sp)
 {
-	const struct rd_camera *c = &sp->scene->camera;
-	sp->cam_o = c->origin;
-	sp->cam_f = rd_v3_norm(rd_v3_sub(c->target, c->origin));
-	sp->cam_r = rd_v3_norm(rd_v3_cross(sp->cam_f, c->up));
-	sp->cam_u = rd_v3_cross(sp->cam_r, sp->cam_f);
-	sp->tan_half = tanf(0.5f * c->vfov_deg * PI_F / 180.0f);
-	sp->aspect = (float)sp->set.width / (float)sp->set.height;
-	sp->lens_radius = c->lens_radius;
-	sp->focus_distance = c->focus_distance > 0 ? c->focus_distance
-						   : rd_v3_len(rd_v3_sub(c->target, c->origin));
+	rd_camera_frame_init(&sp->cam, &sp->scene->camera, sp->set.width, sp->set.height);
 }
 
 enum rd_status rd_spectral_create(struct rd_spectral **out, const struct rd_scene *scene,
@@ -726,7 +716,7 @@ static void generate(struct rd_spectral *sp, struct worker *w, size_t i, uint32_
 		     uint32_t sample)
 {
 	struct slot *s = &w->slots[i];
-	int W = sp->set.width, H = sp->set.height;
+	int W = sp->set.width;
 	/* a hashed starting state per (pixel, sample): PCG streams that share
 	 * a state and differ only in nearby increments are correlated, which
 	 * showed as excess variance of image means */
@@ -754,22 +744,14 @@ static void generate(struct rd_spectral *sp, struct worker *w, size_t i, uint32_
 	}
 	float row = (float)(px / (uint32_t)W), col = (float)(px % (uint32_t)W);
 	float u0 = rnd(s), u1 = rnd(s);
-	float sx = (2.0f * (col + u0) / (float)W - 1.0f) * sp->tan_half * sp->aspect;
-	float sy = (1.0f - 2.0f * (row + u1) / (float)H) * sp->tan_half;
-	rd_vec3 d = rd_v3_norm(rd_v3_add(sp->cam_f, rd_v3_add(rd_v3_scale(sp->cam_r, sx),
-							       rd_v3_scale(sp->cam_u, sy))));
-	rd_vec3 o = sp->cam_o;
-	if (sp->lens_radius > 0) {
-		rd_vec3 disk = rd_sample_concentric_disk(rnd(s), rnd(s));
-		rd_vec3 focus = rd_v3_add(o, rd_v3_scale(d, sp->focus_distance / rd_v3_dot(d, sp->cam_f)));
-		o = rd_v3_add(o, rd_v3_add(rd_v3_scale(sp->cam_r, sp->lens_radius * disk.x),
-					   rd_v3_scale(sp->cam_u, sp->lens_radius * disk.y)));
-		d = rd_v3_norm(rd_v3_sub(focus, o));
+	rd_vec3 d = rd_camera_dir(&sp->cam, col, row, u0, u1), o = sp->cam.o;
+	if (sp->cam.lens_radius > 0) {
+		/* the second draw is the disc's first coordinate, as GCC
+		 * evaluated the arguments of the call this replaced */
+		float l1 = rnd(s), l0 = rnd(s);
+		rd_camera_lens(&sp->cam, l0, l1, &o, &d);
 	}
-	/* the camera's near clip, as the RGB integrator does it */
-	float near = sp->scene->camera.near_clip;
-	rd_raybuf_set_ray(&w->rb, i, o, d, near > 0 ? near / rd_v3_dot(d, sp->cam_f) : 0.0f,
-			  INFINITY);
+	rd_raybuf_set_ray(&w->rb, i, o, d, rd_camera_tnear(&sp->cam, d), INFINITY);
 	s->vtx = o;
 	s->pdf = 0;
 	s->depth = 0;
