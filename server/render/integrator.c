@@ -318,26 +318,32 @@ static inline float nee_weight(const struct rd_renderer *r, int delta, float pl,
 
 /* --- stage: new camera rays --- */
 
-static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
+/* A new path's pixel, sample index and sampler hashes (its film and lens
+ * values are drawn for all the chunk's new paths together). */
+static void generate_begin(struct rd_renderer *r, size_t i)
 {
 	struct rd_raybuf *rb = &r->rb;
 	uint32_t px = r->slot_pixel[i], sample = r->slot_next[i];
 	r->slot_next[i] += r->slot_stride[i];
 	rb->pixel[i] = px;
 	rb->sample[i] = sample + 1;
-	int w = r->set.width;
-	float row = (float)(px / (uint32_t)w), col = (float)(px % (uint32_t)w), uv[2];
-	uint32_t ph = path_hash(r, px, sample), si = path_index(r, sample);
-	rb->phash[i] = ph;
-	rb->rindex[i] = rd_sampler_index_reversed(si);
+	rb->phash[i] = path_hash(r, px, sample);
+	rb->rindex[i] = rd_sampler_index_reversed(path_index(r, sample));
+}
 
-	rd_sampler_2d_h(r->set.sampler, ph, si, RD_DIM_FILM, uv);
+/* The camera ray of a new path, from its film values uv and lens values
+ * ul (unused for a pinhole). */
+static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs, const float uv[2],
+		     const float ul[2])
+{
+	struct rd_raybuf *rb = &r->rb;
+	uint32_t px = rb->pixel[i];
+	int w = r->set.width;
+	float row = (float)(px / (uint32_t)w), col = (float)(px % (uint32_t)w);
+
 	rd_vec3 d = rd_camera_dir(&r->cam, col, row, uv[0], uv[1]), o = r->cam.o;
-	if (r->cam.lens_radius > 0) {
-		float ul[2];
-		rd_sampler_2d_h(r->set.sampler, ph, si, RD_DIM_LENS, ul);
+	if (r->cam.lens_radius > 0)
 		rd_camera_lens(&r->cam, ul[0], ul[1], &o, &d);
-	}
 	float tnear = rd_camera_tnear(&r->cam, d);
 	rd_raybuf_set_ray(rb, i, o, d, tnear, INFINITY);
 	rd_raybuf_set_beta(rb, i, rd_v3(1, 1, 1));
@@ -351,24 +357,56 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	cs->c.camera_rays++;
 }
 
+/* --- stage: the sample values of a chunk's vertices --- */
+
+/* Pairs 0-3 of every vertex a step shades (light point, BSDF direction,
+ * (light choice, RR), (material lobe, BSDF lobe)): u[(2 j + c) * CHUNK + k]
+ * is value c of pair j for the chunk's k-th hit, in slot order. Drawn
+ * together, eight vertices at a time (rd_sampler_pairs_n): one vertex's
+ * draws are chains of dependent multiplies that overlap poorly. */
+#define VERTEX_PAIRS 4
+#define VS(vs, j, c) ((vs)[(size_t)(2 * (j) + (c)) * CHUNK])
+
+struct vertex_samples {
+	uint32_t ph[CHUNK], index[CHUNK], rindex[CHUNK], dim0[CHUNK];
+	float u[2 * VERTEX_PAIRS * CHUNK];
+};
+
+static void vertex_samples(const struct rd_renderer *r, struct vertex_samples *v, size_t b,
+			   size_t e)
+{
+	const struct rd_raybuf *rb = &r->rb;
+	size_t n = 0;
+	for (size_t i = b; i < e; i++) {
+		if (!(rb->flags[i] & RD_PATH_ALIVE) || rb->hit_prim[i] == RD_RAYBUF_NO_HIT)
+			continue;
+		uint32_t d = rb->depth[i];
+		v->ph[n] = rb->phash[i];
+		v->index[n] = path_index(r, rb->sample[i] - 1);
+		v->rindex[n] = rb->rindex[i];
+		v->dim0[n] = RD_DIM_VERTEX(d & 0xffffu, d >> 16, 0);
+		n++;
+	}
+	for (size_t k = n; k & 7u; k++) /* the vector tail reads them */
+		v->ph[k] = v->index[k] = v->rindex[k] = v->dim0[k] = 0;
+	rd_sampler_pairs_n(r->set.sampler, n, v->ph, v->index, v->rindex, v->dim0, VERTEX_PAIRS,
+			   v->u, CHUNK);
+}
+
 /* --- stage: shade one hit --- */
 
 /* The flat Lambert kernel: no textures, no vertex normals, no BSDF
  * dispatch (the Cornell box and every matte scene). */
 
 static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *cs,
-			  const struct rd_material *m, rd_vec3 p)
+			  const struct rd_material *m, rd_vec3 p, const float *vs)
 {
 	struct rd_raybuf *rb = &r->rb;
 	const struct rd_scene *s = r->scene;
 	uint32_t prim = rb->hit_prim[i], depth = rb->depth[i], px = rb->pixel[i];
-	uint32_t sample = path_index(r, rb->sample[i] - 1);
 	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
 	rd_vec3 org = rd_raybuf_org(rb, i);
-	enum rd_sampler_kind sk = r->set.sampler;
-	uint32_t ph = rb->phash[i], rs = rb->rindex[i];
 	int camera = rb->flags[i] & RD_PATH_CAMERA;
-	float u[2];
 
 	rd_vec3 n = s->tri_shade[prim].n;
 	int front = rd_v3_dot(dir, n) < 0;
@@ -401,13 +439,10 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rd_vec3 ns = front ? n : rd_v3_neg(n);
 	rd_vec3 po = offset_point(r, p, ns);
 	rd_vec3 f = rd_v3_scale(m->albedo, 1.0f / 3.14159265358979f);
-	float pick[2], ub[2];
 	uint8_t flags = RD_PATH_ALIVE;
-
-	/* the vertex's sample values together, so their chains overlap */
-	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_PICK(depth), pick);
-	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_LIGHT(depth), u);
-	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_BSDF(depth), ub);
+	/* the vertex's sample values, drawn for the whole chunk (step_chunk) */
+	float pick[2] = {VS(vs, 2, 0), VS(vs, 2, 1)}, u[2] = {VS(vs, 0, 0), VS(vs, 0, 1)};
+	float ub[2] = {VS(vs, 1, 0), VS(vs, 1, 1)};
 
 	/* Next-event estimation */
 	if (s->nlights && r->set.lights != RD_LIGHTS_BSDF) {
@@ -488,7 +523,7 @@ static void pass_through(struct rd_renderer *r, size_t i, rd_vec3 p, rd_vec3 dir
 /* The general kernel: interpolated and mapped normals, textures, every
  * BSDF, alpha cut-outs. */
 static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *cs,
-			  const struct rd_material *m, rd_vec3 p)
+			  const struct rd_material *m, rd_vec3 p, const float *vs)
 {
 	struct rd_raybuf *rb = &r->rb;
 	const struct rd_scene *s = r->scene;
@@ -503,11 +538,11 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	struct rd_surface sf;
 	struct rd_bsdf bsdf;
 	rd_vec3 le;
-	float alpha, lobe[2], pick[2], ua[2], u[2];
+	float alpha, ua[2];
+	float lobe[2] = {VS(vs, 3, 0), VS(vs, 3, 1)};
 
 	rd_surface_init(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir,
 			r->cones ? cone_width_at_hit(rb, i) : 0.0f, m);
-	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_VERTEX(depth, tc, 3), lobe);
 	rd_surface_material(&sf, s, m, lobe[0], &bsdf, &le, &alpha);
 
 	/* Alpha: cut out (mask) or stochastically transparent (blend), the
@@ -542,11 +577,8 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 
 	rd_vec3 wo = rd_surface_to_local(&sf, rd_v3_neg(dir));
 	uint8_t flags = RD_PATH_ALIVE;
-	float ub[2];
-	/* the vertex's sample values together, so their chains overlap */
-	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_VERTEX(depth, tc, 2), pick);
-	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_VERTEX(depth, tc, 0), u);
-	rd_sampler_2d_hr(sk, ph, sample, rs, RD_DIM_VERTEX(depth, tc, 1), ub);
+	float pick[2] = {VS(vs, 2, 0), VS(vs, 2, 1)}, u[2] = {VS(vs, 0, 0), VS(vs, 0, 1)};
+	float ub[2] = {VS(vs, 1, 0), VS(vs, 1, 1)};
 
 	/* Next-event estimation, for BSDFs with a non-delta lobe */
 	if (s->nlights && r->set.lights != RD_LIGHTS_BSDF && !rd_bsdf_is_delta(&bsdf)) {
@@ -624,7 +656,7 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rb->flags[i] = flags;
 }
 
-static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
+static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs, const float *vs)
 {
 	struct rd_raybuf *rb = &r->rb;
 	const struct rd_scene *s = r->scene;
@@ -652,9 +684,9 @@ static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs)
 	rd_vec3 p = rd_v3_add(rd_raybuf_org(rb, i), rd_v3_scale(rd_raybuf_dir(rb, i), rb->tfar[i]));
 	if (!r->set.force_general && rd_material_is_plain_lambert(m) && !(ts->flags & RD_TRI_NORMALS) &&
 	    !(rb->flags[i] & RD_PATH_WAS_CAMERA) && (rb->depth[i] >> 16) == 0)
-		shade_lambert(r, i, cs, m, p);
+		shade_lambert(r, i, cs, m, p, vs);
 	else
-		shade_general(r, i, cs, m, p);
+		shade_general(r, i, cs, m, p, vs);
 }
 
 /* --- adaptive sampling --- */
@@ -797,16 +829,50 @@ static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_s
 {
 	struct rd_raybuf *rb = &r->rb;
 	int sync = r->set.regen == RD_REGEN_SYNC;
+	struct vertex_samples vsb, *vsm = &vsb;
 
-	/* New paths */
-	for (size_t i = b; i < e; i++) {
-		if (!(rb->flags[i] & RD_PATH_NEW))
-			continue;
-		if ((sync || r->allow_new) && r->slot_pixel[i] != RD_NO_PIXEL &&
-		    !pixel_done(r, r->slot_pixel[i]))
-			generate(r, i, cs);
-		else
-			rb->flags[i] = 0;
+	/* New paths: their film (and lens) values drawn together, then the
+	 * camera rays */
+	{
+		struct vertex_samples *v = vsm;
+		size_t n = 0;
+		for (size_t i = b; i < e; i++) {
+			if (!(rb->flags[i] & RD_PATH_NEW))
+				continue;
+			if ((sync || r->allow_new) && r->slot_pixel[i] != RD_NO_PIXEL &&
+			    !pixel_done(r, r->slot_pixel[i])) {
+				generate_begin(r, i);
+				v->ph[n] = rb->phash[i];
+				v->index[n] = path_index(r, rb->sample[i] - 1);
+				v->rindex[n] = rb->rindex[i];
+				v->dim0[n] = RD_DIM_FILM;
+				n++;
+			} else {
+				rb->flags[i] = 0;
+			}
+		}
+		if (n) {
+			int lens = r->cam.lens_radius > 0;
+			for (size_t k = n; k & 7u; k++)
+				v->ph[k] = v->index[k] = v->rindex[k] = v->dim0[k] = 0;
+			rd_sampler_pairs_n(r->set.sampler, n, v->ph, v->index, v->rindex, v->dim0, 1,
+					   v->u, CHUNK);
+			if (lens) {
+				for (size_t k = 0; k < n; k++)
+					v->dim0[k] = RD_DIM_LENS;
+				rd_sampler_pairs_n(r->set.sampler, n, v->ph, v->index, v->rindex,
+						   v->dim0, 1, v->u + 2 * CHUNK, CHUNK);
+			}
+			size_t k = 0;
+			for (size_t i = b; i < e; i++) {
+				if (!(rb->flags[i] & RD_PATH_NEW))
+					continue;
+				float uv[2] = {VS(v->u + k, 0, 0), VS(v->u + k, 0, 1)};
+				float ul[2] = {lens ? VS(v->u + k, 1, 0) : 0, lens ? VS(v->u + k, 1, 1) : 0};
+				generate(r, i, cs, uv, ul);
+				k++;
+			}
+		}
 	}
 
 	/* Trace closest hits */
@@ -829,12 +895,17 @@ static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_s
 	 * slots ahead and, once that is in, its vertex normals 8 ahead, so
 	 * the misses overlap instead of stalling one by one. */
 	const struct rd_scene *sc = r->scene;
+	size_t kv = 0;
+	vertex_samples(r, vsm, b, e);
 	/* a small scene stays in cache: prefetching would only cost */
 	int prefetch = sc->ntriangles > 8192;
 	for (size_t i = b; i < e; i++) {
 		if (!prefetch) {
-			if (rb->flags[i] & RD_PATH_ALIVE)
-				shade(r, i, cs);
+			if (rb->flags[i] & RD_PATH_ALIVE) {
+				int hit = rb->hit_prim[i] != RD_RAYBUF_NO_HIT;
+				shade(r, i, cs, vsm->u + kv);
+				kv += (size_t)hit;
+			}
 			continue;
 		}
 		if (i + 16 < e && rb->hit_prim[i + 16] != RD_RAYBUF_NO_HIT)
@@ -845,8 +916,11 @@ static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_s
 				for (int k = 0; k < 3; k++)
 					__builtin_prefetch(sc->normals + 3 * (size_t)ts->idx[k]);
 		}
-		if (rb->flags[i] & RD_PATH_ALIVE)
-			shade(r, i, cs);
+		if (rb->flags[i] & RD_PATH_ALIVE) {
+			int hit = rb->hit_prim[i] != RD_RAYBUF_NO_HIT;
+			shade(r, i, cs, vsm->u + kv);
+			kv += (size_t)hit;
+		}
 	}
 
 	/* Shadow rays; unoccluded ones add their light */

@@ -7,6 +7,7 @@
 #ifndef RD_RENDER_SAMPLER_H
 #define RD_RENDER_SAMPLER_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #include "core/rng.h"
@@ -87,6 +88,16 @@ static inline void rd_sampler_2d_hr(enum rd_sampler_kind kind, uint32_t ph, uint
 	out[0] = rd_u32_to_unit((uint32_t)(v >> 32));
 	out[1] = rd_u32_to_unit((uint32_t)v);
 }
+
+/* The pairs dim0[k] + j (j < npairs) of n paths at once, path k's sample
+ * index[k] (bit-reversed: rindex[k]) of the pixel hash ph[k]: value c of
+ * pair j goes to out[(2 j + c) stride + k]. Bit-identical to
+ * rd_sampler_2d_hr; eight paths at a time in AVX2 where the CPU has it, so
+ * the arrays are read and written up to n rounded up to a multiple of 8
+ * (stride too must be a multiple of 8). Pure; any thread. */
+void rd_sampler_pairs_n(enum rd_sampler_kind kind, size_t n, const uint32_t *ph,
+			const uint32_t *index, const uint32_t *rindex, const uint32_t *dim0,
+			int npairs, float *out, size_t stride);
 
 static inline uint32_t rd_sampler_index_reversed(uint32_t index)
 {

@@ -84,11 +84,50 @@ static void pixels_and_dims_decorrelated(void)
 	CHECK(a[0] == e[0] && a[1] == e[1]);
 }
 
+/* rd_sampler_pairs_n (eight paths at a time in AVX2 where the CPU has it)
+ * gives exactly rd_sampler_2d_hr's values, for both kinds, every pair, odd
+ * counts (the vector tail) and indices with high bits set. A single
+ * differing bit fails: the renderer's images must not depend on the path. */
+static void batch_matches_scalar(void)
+{
+	enum { N = 203, STRIDE = 208, PAIRS = 4 };
+	static uint32_t ph[STRIDE], index[STRIDE], rindex[STRIDE], dim0[STRIDE];
+	static float out[2 * PAIRS * STRIDE];
+	uint32_t x = 12345;
+	for (int kind = 0; kind < 2; kind++) {
+		int bad = 0;
+		for (int round = 0; round < 20; round++) {
+			for (size_t k = 0; k < STRIDE; k++) {
+				x = rd_hash32(x + 1);
+				ph[k] = x;
+				index[k] = round < 10 ? (uint32_t)(k + 64 * round) : rd_hash32(x ^ 7u);
+				rindex[k] = rd_sampler_index_reversed(index[k]);
+				dim0[k] = 1u + 5u * (uint32_t)(k % 9) + ((uint32_t)(round & 3) << 20);
+			}
+			size_t n = N - (size_t)round;
+			rd_sampler_pairs_n((enum rd_sampler_kind)kind, n, ph, index, rindex, dim0, PAIRS,
+					   out, STRIDE);
+			for (size_t k = 0; k < n; k++)
+				for (int j = 0; j < PAIRS; j++) {
+					float u[2];
+					rd_sampler_2d_hr((enum rd_sampler_kind)kind, ph[k], index[k],
+							 rindex[k], dim0[k] + (uint32_t)j, u);
+					bad += memcmp(&u[0], &out[(size_t)(2 * j) * STRIDE + k], 4) != 0 ||
+					       memcmp(&u[1], &out[(size_t)(2 * j + 1) * STRIDE + k], 4) != 0;
+				}
+		}
+		if (bad)
+			printf("  kind %d: %d values differ\n", kind, bad);
+		CHECK(bad == 0);
+	}
+}
+
 int main(void)
 {
 	RUN(sobol_prefixes_are_stratified);
 	RUN(random_is_not_stratified);
 	RUN(values_uniform_in_unit_interval);
 	RUN(pixels_and_dims_decorrelated);
+	RUN(batch_matches_scalar);
 	TEST_MAIN_END();
 }
