@@ -7,15 +7,21 @@
 #include "render/sphrect.h"
 #include "render/surface.h"
 
-/* Solid-angle pdf of area sampling: d^2 / (|cos at the light| * area). */
+/* Solid-angle pdf of area sampling, d^2 / (|cos at the light| * area), for
+ * d = q - p with d2 = |d|^2 and dist = sqrtf(d2). */
+static float area_pdf_d(const struct rd_light *l, rd_vec3 d, float d2, float dist)
+{
+	float c = fabsf(rd_v3_dot(l->n, d)) / dist;
+	if (!(c > 1e-7f) || !(d2 > 0))
+		return 0;
+	return d2 / (c * l->area);
+}
+
 static float area_pdf(const struct rd_light *l, rd_vec3 p, rd_vec3 q)
 {
 	rd_vec3 d = rd_v3_sub(q, p);
 	float d2 = rd_v3_dot(d, d);
-	float c = fabsf(rd_v3_dot(l->n, d)) / sqrtf(d2);
-	if (!(c > 1e-7f) || !(d2 > 0))
-		return 0;
-	return d2 / (c * l->area);
+	return area_pdf_d(l, d, d2, sqrtf(d2));
 }
 
 /* Rectangles are sampled by solid angle where that pays: when the light
@@ -202,26 +208,29 @@ int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, r
 	if (!faces(l, p))
 		return 0;
 	radiance = l->radiance;
+	int area = 1;
 	if (l->kind == RD_LIGHT_RECT) {
 		struct rd_sphrect sr;
 		if (by_solid_angle(l, p) && rd_sphrect_init(&sr, p, l->p, l->e1, l->e2)) {
 			q = rd_sphrect_sample(&sr, u1, u2);
 			pdf = 1.0f / sr.solid_angle;
+			area = 0;
 		} else {
 			q = rd_v3_add(l->p, rd_v3_add(rd_v3_scale(l->e1, u1), rd_v3_scale(l->e2, u2)));
-			pdf = area_pdf(l, p, q);
 		}
 	} else {
 		float b0, b1;
 		rd_sample_uniform_triangle(u1, u2, &b0, &b1);
 		q = rd_v3_add(l->p, rd_v3_add(rd_v3_scale(l->e1, b0), rd_v3_scale(l->e2, b1)));
-		pdf = area_pdf(l, p, q);
 		/* p = v0, e1 = v1 - v0, e2 = v2 - v0: b0, b1 are Embree's u, v */
 		if (l->textured)
 			radiance = rd_surface_emission(s, l->tri, b0, b1);
 	}
 	d = rd_v3_sub(q, p);
-	out->dist = rd_v3_len(d);
+	float d2 = rd_v3_dot(d, d);
+	out->dist = sqrtf(d2);
+	if (area)
+		pdf = area_pdf_d(l, d, d2, out->dist);
 	if (!(pdf > 0) || !isfinite(pdf) || !(out->dist > 0))
 		return 0;
 	out->point = q;

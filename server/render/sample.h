@@ -12,6 +12,17 @@
 #define RD_SAMPLE_INV_PI 0.31830988618379067154f
 #define RD_SAMPLE_INV_4PI 0.07957747154594766788f
 
+/* sin and cos of t for |t| <= pi/4 by their Taylor polynomials to t^9 and
+ * t^8: the first terms left out are below 3.2e-9 and 2.5e-8 there, under
+ * half a float ulp of the results (which lie in [0.7, 1] or below 0.71),
+ * so the values are libm's to rounding at a fraction of sincosf's cost. */
+static inline void rd_sample__sincos_quarter(float t, float *s, float *c)
+{
+	float t2 = t * t;
+	*s = t * (1.0f + t2 * (-1.0f / 6 + t2 * (1.0f / 120 + t2 * (-1.0f / 5040 + t2 * (1.0f / 362880)))));
+	*c = 1.0f + t2 * (-0.5f + t2 * (1.0f / 24 + t2 * (-1.0f / 720 + t2 * (1.0f / 40320))));
+}
+
 /* The concentric map of the square onto the unit disk (Shirley and Chiu,
  * "A Low Distortion Map Between Disk and Square", 1997): rings of the square
  * go to rings of the disk, so stratification survives. Returns (x, y, 0). */
@@ -22,14 +33,19 @@ static inline rd_vec3 rd_sample_concentric_disk(float u1, float u2)
 
 	if (a == 0.0f && b == 0.0f)
 		return rd_v3(0.0f, 0.0f, 0.0f);
+	/* phi = t (|a| > |b|) or pi/2 - t, |t| <= pi/4, so (cos phi, sin phi)
+	 * is (cos t, sin t) or (sin t, cos t): no range reduction, no libm */
+	float s, c;
 	if (fabsf(a) > fabsf(b)) {
 		r = a;
 		phi = (0.25f * RD_SAMPLE_PI) * (b / a);
-	} else {
-		r = b;
-		phi = 0.5f * RD_SAMPLE_PI - (0.25f * RD_SAMPLE_PI) * (a / b);
+		rd_sample__sincos_quarter(phi, &s, &c);
+		return rd_v3(r * c, r * s, 0.0f);
 	}
-	return rd_v3(r * cosf(phi), r * sinf(phi), 0.0f);
+	r = b;
+	phi = (0.25f * RD_SAMPLE_PI) * (a / b);
+	rd_sample__sincos_quarter(phi, &s, &c);
+	return rd_v3(r * s, r * c, 0.0f);
 }
 
 /* A cosine-distributed direction about +z in the local frame (Malley's
