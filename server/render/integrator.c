@@ -825,7 +825,9 @@ int rd_renderer_converged(const struct rd_renderer *r) { return r->converged; }
 
 /* --- one step of a chunk --- */
 
-static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_state *cs)
+/* One bounce of the chunk's paths; returns how many slots still hold a
+ * path (alive, or to start one next step). */
+static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_state *cs)
 {
 	struct rd_raybuf *rb = &r->rb;
 	int sync = r->set.regen == RD_REGEN_SYNC;
@@ -933,18 +935,22 @@ static void step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_s
 	}
 
 	/* Deposit finished paths; NaN and Inf never reach the accumulation */
+	size_t alive = 0;
 	for (size_t i = b; i < e; i++) {
-		if (!(rb->flags[i] & RD_PATH_DONE))
-			continue;
-		rd_vec3 l = rd_raybuf_rad(rb, i);
-		if (rd_v3_finite(l)) {
-			rd_accum_add_half(&r->accum, rb->pixel[i], (int)((rb->sample[i] - 1) & 1u), l);
-			cs->c.paths++;
-		} else {
-			cs->c.nan_inf_dropped++;
+		if (rb->flags[i] & RD_PATH_DONE) {
+			rd_vec3 l = rd_raybuf_rad(rb, i);
+			if (rd_v3_finite(l)) {
+				rd_accum_add_half(&r->accum, rb->pixel[i],
+						  (int)((rb->sample[i] - 1) & 1u), l);
+				cs->c.paths++;
+			} else {
+				cs->c.nan_inf_dropped++;
+			}
+			rb->flags[i] = (!sync && r->allow_new) ? RD_PATH_NEW : 0;
 		}
-		rb->flags[i] = (!sync && r->allow_new) ? RD_PATH_NEW : 0;
+		alive += (rb->flags[i] & (RD_PATH_ALIVE | RD_PATH_NEW)) != 0;
 	}
+	return alive;
 }
 
 static void chunk_task(void *ctx, int task, int worker)
@@ -961,11 +967,14 @@ static void chunk_task(void *ctx, int task, int worker)
 	 * nothing to scan until the next pass */
 	if (r->set.regen == RD_REGEN_SYNC && !r->new_pass && cs->alive == 0)
 		return;
-	for (int k = 0; k < r->set.bounces_per_tick; k++)
-		step_chunk(r, b, e, cs);
-	cs->alive = 0;
-	for (size_t i = b; i < e; i++)
-		cs->alive += (r->rb.flags[i] & (RD_PATH_ALIVE | RD_PATH_NEW)) != 0;
+	size_t alive = 0;
+	for (int k = 0; k < r->set.bounces_per_tick; k++) {
+		alive = step_chunk(r, b, e, cs);
+		/* sync: the chunk's pass has ended, its other steps would only scan */
+		if (alive == 0 && r->set.regen == RD_REGEN_SYNC)
+			break;
+	}
+	cs->alive = alive;
 }
 
 uint64_t rd_renderer_tick_part(struct rd_renderer *r, struct rd_pool *pool, int allow_new,
