@@ -26,7 +26,7 @@ void rd_offline_opts_default(struct rd_offline_opts *o)
 {
 	memset(o, 0, sizeof(*o));
 	o->max_bounces = RD_SCENE_UNSET;
-	o->bounces_per_tick = 1;
+	o->bounces_per_tick = 0; /* auto: a whole pass a tick in sync mode */
 	o->regen = RD_REGEN_SYNC;
 	o->seed = 1;
 	o->resolution_scale = 1.0;
@@ -454,7 +454,13 @@ enum rd_status rd_session_offline_run(const struct rd_offline_opts *o, struct rd
 	set.height = rd_upscale_size(out_h, o->resolution_scale);
 	set.max_bounces = o->have_max_bounces ? o->max_bounces
 			  : scene->max_bounces != RD_SCENE_UNSET ? scene->max_bounces : 8;
-	set.bounces_per_tick = o->bounces_per_tick;
+	/* auto: in sync mode a chunk takes its paths to their end in one tick
+	 * (it stops once they have all ended), so its part of the ray buffer
+	 * stays in cache from bounce to bounce instead of the whole buffer
+	 * streaming through at every bounce (tests/bench/RESULTS.md); ticks are
+	 * then whole passes, which an offline render does not mind */
+	set.bounces_per_tick = o->bounces_per_tick > 0 ? o->bounces_per_tick
+			       : o->regen == RD_REGEN_SYNC ? RD_OFFLINE_SYNC_BOUNCES_PER_TICK : 1;
 	set.regen = o->regen;
 	set.seed = o->seed;
 	set.rr_depth = o->rr_depth;

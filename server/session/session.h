@@ -11,6 +11,10 @@
 #include "render/render.h"
 
 #define RD_OFFLINE_MAX_OUTS 8
+/* rayd render's bounces a tick in sync mode when none is given: enough for
+ * a tick to take every path of a pass to its end (a chunk stops stepping
+ * once its paths have ended) */
+#define RD_OFFLINE_SYNC_BOUNCES_PER_TICK 64
 
 struct rd_offline_opts {
 	const char *scene;  /* "builtin:NAME" or a JSON scene file */
@@ -19,7 +23,7 @@ struct rd_offline_opts {
 	int width, height;  /* 0: the scene's, else 512 */
 	int max_bounces;    /* RD_SCENE_UNSET: the scene's, else 8 */
 	int have_max_bounces;
-	int bounces_per_tick;
+	int bounces_per_tick; /* 0: RD_OFFLINE_SYNC_BOUNCES_PER_TICK in sync mode, else 1 */
 	enum rd_regen regen;
 	uint32_t seed;
 	int threads;        /* 0: all cores */

@@ -599,8 +599,10 @@ static void cycles_section(char *sec, size_t *len)
 		"## Accuracy per second: rayd and Cycles\n\n"
 		"The Cornell box of `%s` at %dx%d, both renderers on the CPU with %d threads, equal "
 		"spp, no denoising, adaptive sampling off, max_bounces 8 (the scene's), run side by "
-		"side in one `make accuracy` (%s; rayd at its defaults: Owen-scrambled Sobol in two "
-		"streams, MIS, solid-angle sampling of the area light, RR from 3). The error is the "
+		"side in one `make accuracy` (%s; rayd at the defaults of `rayd render`: Owen-scrambled "
+		"Sobol in two streams, MIS, solid-angle sampling of the area light, RR from 3, sync "
+		"passes of up to %d bounces a tick, so each chunk of paths runs to its end while its "
+		"part of the ray buffer is in cache). The error is the "
 		"relMSE against `%s` (Cycles, 12288 spp; tests/bench/cycles/README.md). Seconds are "
 		"the render's CPU seconds, wall seconds in brackets (Cycles: the script's "
 		"`cycles_render_cpu_seconds` and `cycles_render_seconds` around "
@@ -614,7 +616,8 @@ static void cycles_section(char *sec, size_t *len)
 		"back-to-back pair shares and separate medians do not; *wall* compares wall seconds "
 		"(medians).\n\n"
 		"| spp | rayd CPU-s (wall) | rayd relMSE | rayd efficiency | Cycles CPU-s (wall) | Cycles relMSE | Cycles efficiency | rayd / Cycles, paired | wall |\n"
-		"|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n", scene, w, h, threads, ver, ref_exr, reps);
+		"|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n", scene, w, h, threads, ver,
+		RD_OFFLINE_SYNC_BOUNCES_PER_TICK, ref_exr, reps);
 	for (int k = 0; k < 2; k++) {
 		double rs[5], re[5], cs[5], ce[5], ef[5], cf[5], rw[5], cw[5], pr[5];
 		for (int i = 0; i < reps; i++) {
@@ -624,6 +627,8 @@ static void cycles_section(char *sec, size_t *len)
 			set.height = h;
 			set.max_bounces = sc.scene->max_bounces != RD_SCENE_UNSET ? sc.scene->max_bounces : 8;
 			set.seed = (uint32_t)(20 + 10 * k + i);
+			/* rayd render's default: a sync pass a tick */
+			set.bounces_per_tick = RD_OFFLINE_SYNC_BOUNCES_PER_TICK;
 			struct ra_opts o = {.spp = spps[k]};
 			double t0 = rd_time_now();
 			struct rd_renderer *r = ra_render(&sc, &set, &o);

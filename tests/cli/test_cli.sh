@@ -109,6 +109,26 @@ else
 	bad render_outputs "render failed: $(cat "$T/progress")"
 fi
 
+# Bounces a tick: sync renders take every path of a pass to its end in one
+# tick by default (64 bounces a tick; a chunk stops once its paths end, so
+# 4 spp is 4 ticks), continuous ones advance 1; the flag overrides both, and
+# the image does not depend on it
+if "$RAYD" render builtin:cornell --width 16 --height 16 --spp 4 --quiet --out "$T/b64.png" \
+	--stats "$T/b64.json" &&
+	"$RAYD" render builtin:cornell --width 16 --height 16 --spp 4 --quiet --out "$T/b1.png" \
+	--stats "$T/b1.json" --bounces-per-tick 1 &&
+	"$RAYD" render builtin:cornell --width 16 --height 16 --spp 4 --quiet --out "$T/bc.png" \
+	--stats "$T/bc.json" --regen continuous &&
+	cmp -s "$T/b64.png" "$T/b1.png" &&
+	python3 - "$T/b64.json" "$T/b1.json" "$T/bc.json" <<'PY'
+import json, sys
+a, b, c = (json.load(open(p)) for p in sys.argv[1:4])
+assert a["bounces_per_tick"] == 64 and a["ticks"] == 4, (a["bounces_per_tick"], a["ticks"])
+assert b["bounces_per_tick"] == 1 and b["ticks"] > 8, (b["bounces_per_tick"], b["ticks"])
+assert c["bounces_per_tick"] == 1 and c["regen"] == "continuous"
+PY
+then ok bounces_per_tick_default; else bad bounces_per_tick_default "see $T/b64.json, $T/b1.json"; fi
+
 # The shared description renders like builtin:cornell (same seed: the same
 # PNG; EXR headers carry a receipt with the render time, so compare PNGs
 # and the receipts' scene hashes)
