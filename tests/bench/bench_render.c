@@ -24,6 +24,7 @@
 #include "scene/accel.h"
 #include "scene/features.h"
 #include "scene/scene.h"
+#include "session/session.h"
 
 #define ALIGN64 __attribute__((aligned(64)))
 
@@ -167,6 +168,7 @@ static int render_sync(struct bench *b, int w, int h, enum rd_trace_mode mode, i
 	struct rd_error err = {0};
 
 	settings(&s, w, h, RD_REGEN_SYNC, mode);
+	s.bounces_per_tick = RD_OFFLINE_SYNC_BOUNCES_PER_TICK; /* as rayd render */
 	memset(out, 0, sizeof(*out));
 	if (rd_renderer_create(&r, b->scene, b->accel, &s, &err)) {
 		fprintf(stderr, "bench_render: %s\n", err.msg);
@@ -1040,10 +1042,12 @@ int main(int argc, char **argv)
 	emit(&b, "- Embree %s; scene %s, %zu triangles, BVH build %.1f ms\n", RTC_VERSION_STRING,
 	     SCENE, b.scene->ntriangles, rd_accel_build_seconds(b.accel) * 1e3);
 	emit(&b, "- renderer defaults (`rd_render_settings_default`): max %d bounces, RR from %d, "
-		 "%s sampler, %d bounce a tick, %s tracing; sync unless stated\n",
+		 "%s sampler, %d bounce a tick, %s tracing; sync unless stated, and sync runs "
+		 "take `rayd render`'s %d bounces a tick (each tick a whole pass: a chunk runs its "
+		 "paths to their end) except the tick times of section 4\n",
 	     defaults.max_bounces, defaults.rr_depth,
 	     defaults.sampler == RD_SAMPLER_SOBOL ? "Sobol" : "random", defaults.bounces_per_tick,
-	     mode_name(defaults.trace_mode));
+	     mode_name(defaults.trace_mode), RD_OFFLINE_SYNC_BOUNCES_PER_TICK);
 	emit(&b, "- load average at start: %s\n\n", load0);
 	emit(&b, "The machine is shared: every number is wall-clock on this VM at this time. "
 		 "\"Mrays per CPU-s\" divides by the process CPU time and is less sensitive to "

@@ -13,6 +13,9 @@ if awk -v l="$load" 'BEGIN { exit !(l > 1.5) }'; then
 	echo "bench: the machine is busy; the numbers will be noisy (see uptime)"
 fi
 "$bin" "$out" || { echo "run.sh: $bin failed" >&2; exit 1; }
+# this build against the previous version (tests/bench/prev_rev), side by
+# side; replaces only its own section
+BUILD="$BUILD" OUT="$out" bash tests/bench/vs_prev.sh || { echo "run.sh: vs_prev.sh failed" >&2; exit 1; }
 # the colour-pipeline bench replaces only its own section
 color="$BUILD/tests/bench/bench_color"
 if [ -x "$color" ]; then
