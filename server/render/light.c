@@ -250,10 +250,11 @@ float rd_light_pdf(const struct rd_scene *s, const struct rd_lighttree *tree, si
 	if (!faces(l, p))
 		return 0;
 	float pick = pick_pdf_of(s, tree, p, light);
-	if (l->kind == RD_LIGHT_RECT) {
-		struct rd_sphrect sr;
-		if (by_solid_angle(l, p) && rd_sphrect_init(&sr, p, l->p, l->e1, l->e2))
-			return pick / sr.solid_angle;
+	if (l->kind == RD_LIGHT_RECT && by_solid_angle(l, p)) {
+		/* bit-identical to the solid angle rd_light_sample's init stored */
+		float sa = rd_sphrect_solid_angle(p, l->p, l->e1, l->e2);
+		if (sa > 0)
+			return pick / sa;
 	}
 	return pick * area_pdf(l, p, q);
 }

@@ -1,5 +1,6 @@
 /* Solid-angle sampling of rectangular lights (Urena et al. 2013), worked in
- * double so the angle sum keeps its digits down to 1e-6 sr. render/ */
+ * double so the sampler keeps its digits down to 1e-6 sr; the solid angle
+ * in one atan2, without trig in the setup. render/ */
 #include "sphrect.h"
 
 #include <math.h>
@@ -36,22 +37,14 @@ static struct dv dv_scale(struct dv a, double s)
 	return (struct dv){a.x * s, a.y * s, a.z * s};
 }
 
-static struct dv dv_nrm(double x, double y, double z)
-{
-	struct dv a = {x, y, z};
-	return dv_scale(a, 1.0 / dv_len(a));
-}
-
-/* The angle between two unit vectors; atan2 stays accurate near 0 and pi,
- * where acos of the dot product would lose half the digits. */
-static double dv_angle(struct dv a, struct dv b)
-{
-	return atan2(dv_len(dv_cross(a, b)), dv_dot(a, b));
-}
+/* max and min that inline (fmax and fmin are libm calls, kept so by their
+ * NaN rules); a NaN a gives b */
+static double maxd(double a, double b) { return a > b ? a : b; }
+static double mind(double a, double b) { return a < b ? a : b; }
 
 static double clampd(double x, double lo, double hi)
 {
-	return fmin(fmax(x, lo), hi); /* NaN goes to lo */
+	return mind(maxd(x, lo), hi); /* NaN goes to lo */
 }
 
 static int finite3(rd_vec3 a)
@@ -59,34 +52,122 @@ static int finite3(rd_vec3 a)
 	return isfinite(a.x) && isfinite(a.y) && isfinite(a.z);
 }
 
-int rd_sphrect_init(struct rd_sphrect *sr, rd_vec3 o, rd_vec3 corner,
-		    rd_vec3 ex, rd_vec3 ey)
-{
-	struct dv dex, dey, x, y, z, d, n0, n1, n2, n3;
-	double exl, eyl, zl, x0, y0, z0, x1, y1, g0, g1, g2, g3, s;
+/* The rectangle in the paper's frame at o: what the solid angle, the
+ * sampler's setup and the sampler itself share */
+struct rect_local {
+	double x0, x1, y0, y1, z0; /* z0 < 0: mirrored when seen from behind */
+	double exl, eyl;
+	double r00, r01; /* |(x0, y0, z0)| and |(x0, y1, z0)| */
+};
 
-	sr->solid_angle = 0.0f;
-	sr->ok = 0;
-	sr->corner = corner;
-	sr->ex = ex;
-	sr->ey = ey;
+/* |u||v| + u.v for the corners u, v of an edge, given |u||v| and |u x v|^2:
+ * it cancels when u and v point apart (o near the edge), and is then
+ * |u x v|^2 / (|u||v| - u.v), whose terms share a sign */
+static double edge_sigma(double uv_len, double dot, double cross2)
+{
+	return dot >= 0.0 ? uv_len + dot : cross2 / (uv_len - dot);
+}
+
+/* The solid angle of the corners cij = (xi, yj, z0), z0 < 0, seen from the
+ * origin; r00..r01 are their lengths.
+ *
+ * Each edge u -> v is the rotation taking u to v, the quaternion
+ * (|u||v| + u.v, u x v) (unnormalised); the product of the four, c00 ->
+ * c10 -> c11 -> c01 -> c00, turns about c00 by the solid angle (the
+ * holonomy of the loop: Gauss-Bonnet). For a triangle a, b, c the product
+ * of its first two edges has the scalar part |b| (|a||b||c| + (a.b)|c| +
+ * (a.c)|b| + (b.c)|a|) and the part along b -|b|^2 a.(b x c): van
+ * Oosterom and Strackee's tan(w/2) ("The Solid Angle of a Plane Triangle",
+ * IEEE Trans. Biomed. Eng. 30(2), 1983). Splitting the rectangle into two
+ * such triangles leaves a denominator that cancels, by eps r^3 against
+ * z0 |ex||ey|, when o is just above the diagonal (6e-8 relative for a
+ * light of aspect 1000 at the height guard); around the four edges there
+ * is no diagonal. The edges' axes are the edge-plane normals times the
+ * edge length (no cancellation), each scalar part is edge_sigma's, and the
+ * products keep norms, so every rounding is eps of the result's norm: the
+ * half-angle, in (0, pi), comes out within ~1e-14 relative from 1e-6 sr
+ * to 2 pi - 1e-6, aspect 1000 included. One atan2. */
+static double rect_holonomy(double x0, double x1, double y0, double y1,
+			    double z0, double r00, double r10, double r11,
+			    double r01)
+{
+	/* The widths of the corners as they are, and a scale: the products
+	 * are of degree 8, which for float-sized inputs could overflow */
+	double inv = 1.0 / maxd(maxd(r00, r10), maxd(r11, r01));
+	double dx, dy, zz, s0, s1, s2, s3, n, p1, p2, v1[3], v2[3], c[3], qs,
+	    qt;
+
+	x0 *= inv, x1 *= inv, y0 *= inv, y1 *= inv, z0 *= inv;
+	r00 *= inv, r10 *= inv, r11 *= inv, r01 *= inv;
+	dx = x1 - x0;
+	dy = y1 - y0;
+	zz = z0 * z0;
+
+	/* The edges' scalar parts; their axes are dx (0, z0, -y0),
+	 * dy (-z0, 0, x1), dx (0, -z0, y1), dy (z0, 0, -x0) */
+	s0 = edge_sigma(r00 * r10, x0 * x1 + y0 * y0 + zz,
+			dx * dx * (y0 * y0 + zz));
+	s1 = edge_sigma(r10 * r11, x1 * x1 + y0 * y1 + zz,
+			dy * dy * (x1 * x1 + zz));
+	s2 = edge_sigma(r11 * r01, x0 * x1 + y1 * y1 + zz,
+			dx * dx * (y1 * y1 + zz));
+	s3 = edge_sigma(r01 * r00, x0 * x0 + y0 * y1 + zz,
+			dy * dy * (x0 * x0 + zz));
+
+	/* p1 + v1: edges 1 after 0 (c00 -> c11 by way of c10); p2 + v2:
+	 * edges 3 after 2. The cross product of each pair is n = -z0 dx dy
+	 * (the triple product) times their shared corner. */
+	n = -z0 * dx * dy;
+	p1 = s0 * s1 + dx * dy * x1 * y0;
+	v1[0] = -s0 * dy * z0 + n * x1;
+	v1[1] = s1 * dx * z0 + n * y0;
+	v1[2] = -s1 * dx * y0 + s0 * dy * x1 + n * z0;
+	p2 = s2 * s3 + dx * dy * x0 * y1;
+	v2[0] = s2 * dy * z0 + n * x0;
+	v2[1] = -s3 * dx * z0 + n * y1;
+	v2[2] = s3 * dx * y1 - s2 * dy * x0 + n * z0;
+
+	/* The loop (p2 + v2)(p1 + v1): its scalar part and minus its part
+	 * along c00 / r00, using v1.c00 = -n r00 r10, v2.c00 = -n r00 r01 */
+	qs = p2 * p1 - (v2[0] * v1[0] + v2[1] * v1[1] + v2[2] * v1[2]);
+	c[0] = v2[1] * v1[2] - v2[2] * v1[1];
+	c[1] = v2[2] * v1[0] - v2[0] * v1[2];
+	c[2] = v2[0] * v1[1] - v2[1] * v1[0];
+	qt = n * (p2 * r10 + p1 * r01) -
+	     (x0 * c[0] + y0 * c[1] + z0 * c[2]) / r00;
+	/* qt >= 0 but for rounding (w < 2 pi): atan2(+0, qs < 0) is pi */
+	return 2.0 * atan2(maxd(qt, 0.0), qs);
+}
+
+/* The solid angle of the rectangle at o, in double, filling *rl; 0 when
+ * init would decline. init and rd_sphrect_solid_angle both take it from
+ * here, and noinline makes them run the very same instructions: inlined
+ * into each, the compiler would be free to contract a*b + c into an fma in
+ * one and not the other, and the light sampler's and MIS's pdfs of one
+ * direction must agree bit for bit. */
+static __attribute__((noinline)) double
+rect_local_solid_angle(struct rect_local *rl, rd_vec3 o, rd_vec3 corner,
+		       rd_vec3 ex, rd_vec3 ey)
+{
+	struct dv dex, dey, x, y, z, d;
+	double exl, eyl, zl, x0, y0, z0, x1, y1, zz, r00, r10, r11, r01, s;
 
 	/* Local frame: x along ex, y along ey, z the normal */
 	if (!finite3(o) || !finite3(corner) || !finite3(ex) || !finite3(ey))
-		return 0;
+		return 0.0;
 	dex = dv_of(ex);
 	dey = dv_of(ey);
 	exl = dv_len(dex);
 	eyl = dv_len(dey);
 	if (!(exl > 0.0) || !(eyl > 0.0) || !isfinite(exl * eyl))
-		return 0;
+		return 0.0;
 	x = dv_scale(dex, 1.0 / exl);
 	if (fabs(dv_dot(x, dey)) > 1e-3 * eyl)
-		return 0; /* a parallelogram: area sampling handles it */
+		return 0.0; /* a parallelogram: area sampling handles it */
 	z = dv_cross(dex, dey);
 	zl = dv_len(z);
 	if (!(zl > 0.0))
-		return 0;
+		return 0.0;
 	z = dv_scale(z, 1.0 / zl);
 	y = dv_cross(z, x);
 
@@ -94,8 +175,8 @@ int rd_sphrect_init(struct rd_sphrect *sr, rd_vec3 o, rd_vec3 corner,
 	x0 = dv_dot(d, x);
 	y0 = dv_dot(d, y);
 	z0 = dv_dot(d, z);
-	if (!(fabs(z0) > RD_SPHRECT_MIN_HEIGHT * fmax(exl, eyl)))
-		return 0;
+	if (!(fabs(z0) > RD_SPHRECT_MIN_HEIGHT * maxd(exl, eyl)))
+		return 0.0;
 	/* Seen from behind: mirror z (an isometry, so the solid angle and the
 	 * uniformity of the map are unchanged); the paper wants z0 < 0. */
 	if (z0 > 0.0)
@@ -103,31 +184,84 @@ int rd_sphrect_init(struct rd_sphrect *sr, rd_vec3 o, rd_vec3 corner,
 	x1 = x0 + exl;
 	y1 = y0 + eyl;
 
-	/* Normals of the planes through o and each edge, interior angles */
-	n0 = dv_nrm(0.0, z0, -y0);
-	n1 = dv_nrm(-z0, 0.0, x1);
-	n2 = dv_nrm(0.0, -z0, y1);
-	n3 = dv_nrm(z0, 0.0, -x0);
-	g0 = dv_angle(dv_scale(n0, -1.0), n1);
-	g1 = dv_angle(dv_scale(n1, -1.0), n2);
-	g2 = dv_angle(dv_scale(n2, -1.0), n3);
-	g3 = dv_angle(dv_scale(n3, -1.0), n0);
-	s = g0 + g1 + g2 + g3 - 2.0 * PI_D;
+	zz = z0 * z0;
+	r00 = sqrt(x0 * x0 + y0 * y0 + zz);
+	r10 = sqrt(x1 * x1 + y0 * y0 + zz);
+	r11 = sqrt(x1 * x1 + y1 * y1 + zz);
+	r01 = sqrt(x0 * x0 + y1 * y1 + zz);
+	s = rect_holonomy(x0, x1, y0, y1, z0, r00, r10, r11, r01);
 	if (!(s >= RD_SPHRECT_MIN_SOLID_ANGLE))
+		return 0.0;
+	s = mind(s, 2.0 * PI_D);
+
+	rl->x0 = x0;
+	rl->x1 = x1;
+	rl->y0 = y0;
+	rl->y1 = y1;
+	rl->z0 = z0;
+	rl->exl = exl;
+	rl->eyl = eyl;
+	rl->r00 = r00;
+	rl->r01 = r01;
+	return s;
+}
+
+int rd_sphrect_init(struct rd_sphrect *sr, rd_vec3 o, rd_vec3 corner,
+		    rd_vec3 ex, rd_vec3 ey)
+{
+	struct rect_local rl;
+	double x0, y0, y1, z0, zz, l0, l2, l3s, s;
+
+	sr->solid_angle = 0.0f;
+	sr->ok = 0;
+	sr->corner = corner;
+	sr->ex = ex;
+	sr->ey = ey;
+	s = rect_local_solid_angle(&rl, o, corner, ex, ey);
+	if (!(s > 0.0))
 		return 0;
-	s = fmin(s, 2.0 * PI_D);
+	x0 = rl.x0;
+	y0 = rl.y0;
+	y1 = rl.y1;
+	z0 = rl.z0;
+	zz = z0 * z0;
+
+	/* The planes through o and the edges y = y0, y = y1 have the normals
+	 * n0 = (0, z0, -y0) / l0 and n2 = (0, -z0, y1) / l2; the sampler
+	 * needs their z and n0's y. */
+	l0 = sqrt(y0 * y0 + zz);
+	l2 = sqrt(y1 * y1 + zz);
+	sr->b0 = -y0 / l0;
+	sr->b1 = y1 / l2;
+	sr->n0y = -z0 / l0; /* sqrt(1 - b0^2), without the cancellation */
+	sr->e0 = zz / (l0 * (l0 + fabs(y0))); /* 1 - |b0|, likewise */
+	sr->e1 = zz / (l2 * (l2 + fabs(y1)));
+
+	/* The paper's k = 2 pi - g2 - g3 enters the sampler only through
+	 * sin and cos of u S + k, so keep cos k and sin k. With the edge
+	 * normal n3 = (z0, 0, -x0) / l3 the interior angles have cos g2 =
+	 * -n2.n3 = x0 y1 / (l2 l3), sin g2 = |n2 x n3| = |z0| r01 / (l2 l3),
+	 * cos g3 = -n3.n0 = -x0 y0 / (l3 l0), sin g3 = |z0| r00 / (l3 l0),
+	 * and the angle sum gives these without trig. cos k cancels only
+	 * when y0 < 0 < y1, and then by eps absolute, as k itself did. */
+	l3s = x0 * x0 + zz;
+	sr->ck = -(x0 * x0 * y0 * y1 + zz * rl.r00 * rl.r01) / (l0 * l2 * l3s);
+	if (y0 * y1 > 0.0)
+		/* y1 r00 - y0 r01 cancels here; times y1 r00 + y0 r01 it is
+		 * (y1^2 - y0^2) l3^2 */
+		sr->sk = z0 * x0 * (y1 - y0) * (y0 + y1) /
+			 (l0 * l2 * (y1 * rl.r00 + y0 * rl.r01));
+	else
+		sr->sk = z0 * x0 * (y1 * rl.r00 - y0 * rl.r01) /
+			 (l0 * l2 * l3s);
 
 	sr->x0 = x0;
-	sr->x1 = x1;
+	sr->x1 = rl.x1;
 	sr->y0 = y0;
 	sr->y1 = y1;
 	sr->z0 = z0;
-	sr->exl = exl;
-	sr->eyl = eyl;
-	sr->b0 = n0.z;
-	sr->b1 = n2.z;
-	sr->n0y = fabs(n0.y); /* sqrt(1 - b0^2), without the cancellation */
-	sr->k = 2.0 * PI_D - g2 - g3;
+	sr->exl = rl.exl;
+	sr->eyl = rl.eyl;
 	sr->s = s;
 	sr->solid_angle = (float)s;
 	sr->ok = 1;
@@ -155,21 +289,39 @@ rd_vec3 rd_sphrect_sample_st(const struct rd_sphrect *sr, float u, float v,
 	double su = u, tv = v;
 
 	if (sr->ok) {
-		double au, sa, fu, q, xu, dd, r0, r1, h0, h1, hv, m0, p0, m1,
-		    p1, mv, pv, mp, yv;
+		double us, cs, sn, sa, ca, cb, fu, q, xu, dd, r0, r1, h0, h1,
+		    hv, m0, p0, m1, p1, mv, pv, mp, yv;
 
 		/* u: the plane through o and the line x = xu cuts off the
 		 * fraction u of the solid angle. No step divides by zero or
-		 * makes inf or NaN for an sr that init accepted. */
-		au = u * sr->s + sr->k;
-		sa = sin(au);
+		 * makes inf or NaN for an sr that init accepted. The paper's
+		 * au = u S + k, by the angle sum: one sincos. */
+		us = u * sr->s;
+		sn = sin(us);
+		cs = cos(us);
+		sa = sn * sr->ck + cs * sr->sk;
+		ca = cs * sr->ck - sn * sr->sk;
 		if (sa == 0.0) {
 			xu = 0.0; /* fu = +-inf, so cu = 0 */
 		} else {
 			/* xu = -cu z0 / sqrt(1 - cu^2) with cu = sign(fu) /
 			 * sqrt(fu^2 + b0^2), rewritten on fu^2 - (1 - b0^2)
 			 * to spare the cancellation in 1 - cu^2 */
-			fu = (cos(au) * sr->b0 - sr->b1) / sa;
+			cb = ca * sr->b0;
+			if (cb * sr->b1 > 0.0 && fabs(cb) > 0.5 &&
+			    fabs(sr->b1) > 0.5) {
+				/* ca b0 - b1 of like signs near +-1, each
+				 * +-(1 - e): near the plane all three are
+				 * within 1e-11 of +-1, and the difference of
+				 * the e's (each < 0.5) keeps the digits that
+				 * the direct one loses */
+				double ec = sa * sa / (1.0 + fabs(ca));
+				double d = sr->e1 - ec - sr->e0 + ec * sr->e0;
+
+				fu = (sr->b1 > 0.0 ? d : -d) / sa;
+			} else {
+				fu = (cb - sr->b1) / sa;
+			}
 			q = (fabs(fu) - sr->n0y) * (fabs(fu) + sr->n0y);
 			if (q > 0.0)
 				xu = copysign(1.0, fu) * -sr->z0 / sqrt(q);
@@ -214,8 +366,8 @@ rd_vec3 rd_sphrect_sample(const struct rd_sphrect *sr, float u, float v)
 
 float rd_sphrect_solid_angle(rd_vec3 o, rd_vec3 corner, rd_vec3 ex, rd_vec3 ey)
 {
-	struct rd_sphrect sr;
+	struct rect_local rl;
 
-	rd_sphrect_init(&sr, o, corner, ex, ey);
-	return sr.solid_angle;
+	/* init's own code for it, less init's setup of the sampler */
+	return (float)rect_local_solid_angle(&rl, o, corner, ex, ey);
 }

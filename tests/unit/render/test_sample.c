@@ -1,6 +1,7 @@
 /* Unit tests for render/sample.h and render/sphrect.c: every sampler against
  * its pdf by chi-square, solid angles against closed forms and brute force,
- * and the edge cases (u = 0 and 1 - ulp, inf and 0 pdfs, degenerate lights). */
+ * sphrect against its old four-atan2 code in long double, and the edge cases
+ * (u = 0 and 1 - ulp, inf and 0 pdfs, degenerate lights). */
 #include <float.h>
 #include <stdint.h>
 
@@ -716,10 +717,13 @@ static void test_sphrect_closed_form(void)
 		worst = fmax(worst, fabs(got - ref) / ref);
 		CHECK_NEAR(got / ref, 1.0, 2e-6);
 	}
-	/* Scale invariance: 1e-3 and 1e4 times the "off axis" scene */
-	for (i = 0; i < 2; i++) {
+	/* Scale invariance: 1e-3 and 1e4 times the "off axis" scene, and
+	 * 1e38 and 1e-38 (the solid angle's products are of degree 8 in the
+	 * lengths: without its scaling, 1e38 overflows) */
+	for (i = 0; i < 4; i++) {
 		const struct rect_case *c = &rect_cases[4];
-		float k = i ? 1e4f : 1e-3f;
+		const float scale[] = {1e-3f, 1e4f, 1e38f, 1e-38f};
+		float k = scale[i];
 		double ref = rect_case_closed_form(c);
 		double got = rd_sphrect_solid_angle(
 		    rd_v3_scale(c->o, k), rd_v3_scale(c->corner, k),
@@ -942,6 +946,367 @@ static void test_sphrect_symmetry(void)
 	}
 }
 
+/* The code as it was before the one-atan2 rewrite, kept as the reference:
+ * the frame, the four interior angles of the edge planes by atan2, their
+ * sum less 2 pi for the solid angle (Urena et al.), k = 2 pi - g2 - g3 and
+ * the sampler on sin and cos of u S + k. OLD_SPHRECT(T, F) writes it for
+ * the type T with the maths functions F(sqrt) etc.; the references are
+ * the long double ones. In double the sum loses digits as 1 / w (1e-9 at
+ * 1e-6 sr), and the sampler's cos(au) b0 - b1 keeps only ~5 digits for a
+ * point 1e-6 of the light's size from its plane (errors up to 4e-4 in s);
+ * long double keeps 11 bits more of both. */
+typedef long double ldbl;
+#define PI_L 3.141592653589793238462643383279502884L /* PI_D is a double */
+#define FN_L(f) f##l
+#define FN_D(f) f
+
+#define OLD_SPHRECT(T, F)                                                      \
+	struct old_rect_##T {                                                  \
+		T x0, x1, y0, y1, z0, exl, eyl, b0, b1, n0y, k, s;             \
+	};                                                                     \
+                                                                               \
+	static void old_nrm_##T(T n[3], T x, T y, T z)                         \
+	{                                                                      \
+		T l = F(sqrt)(x * x + y * y + z * z);                          \
+                                                                               \
+		n[0] = x / l, n[1] = y / l, n[2] = z / l;                      \
+	}                                                                      \
+                                                                               \
+	/* the angle between -a and b */                                       \
+	static T old_angle_##T(const T a[3], const T b[3])                     \
+	{                                                                      \
+		T c[3] = {a[1] * b[2] - a[2] * b[1],                           \
+			  a[2] * b[0] - a[0] * b[2],                           \
+			  a[0] * b[1] - a[1] * b[0]};                          \
+                                                                               \
+		return F(atan2)(F(sqrt)(c[0] * c[0] + c[1] * c[1] +            \
+					c[2] * c[2]),                          \
+				-(a[0] * b[0] + a[1] * b[1] + a[2] * b[2]));   \
+	}                                                                      \
+                                                                               \
+	/* No guards: the caller runs it on lights rd_sphrect_init took */     \
+	static T old_init_##T(struct old_rect_##T *r,                          \
+			      const struct rect_case *c)                       \
+	{                                                                      \
+		T ex[3] = {c->ex.x, c->ex.y, c->ex.z};                         \
+		T ey[3] = {c->ey.x, c->ey.y, c->ey.z};                         \
+		T d[3] = {(T)c->corner.x - c->o.x, (T)c->corner.y - c->o.y,    \
+			  (T)c->corner.z - c->o.z};                            \
+		T x[3], y[3], z[3], zl, n[4][3], g[4];                         \
+		int i;                                                         \
+                                                                               \
+		r->exl =                                                       \
+		    F(sqrt)(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2]);    \
+		r->eyl =                                                       \
+		    F(sqrt)(ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2]);    \
+		for (i = 0; i < 3; i++)                                        \
+			x[i] = ex[i] / r->exl;                                 \
+		z[0] = ex[1] * ey[2] - ex[2] * ey[1];                          \
+		z[1] = ex[2] * ey[0] - ex[0] * ey[2];                          \
+		z[2] = ex[0] * ey[1] - ex[1] * ey[0];                          \
+		zl = F(sqrt)(z[0] * z[0] + z[1] * z[1] + z[2] * z[2]);         \
+		for (i = 0; i < 3; i++)                                        \
+			z[i] /= zl;                                            \
+		y[0] = z[1] * x[2] - z[2] * x[1];                              \
+		y[1] = z[2] * x[0] - z[0] * x[2];                              \
+		y[2] = z[0] * x[1] - z[1] * x[0];                              \
+		r->x0 = d[0] * x[0] + d[1] * x[1] + d[2] * x[2];               \
+		r->y0 = d[0] * y[0] + d[1] * y[1] + d[2] * y[2];               \
+		r->z0 = -F(fabs)(d[0] * z[0] + d[1] * z[1] + d[2] * z[2]);     \
+		r->x1 = r->x0 + r->exl;                                        \
+		r->y1 = r->y0 + r->eyl;                                        \
+		old_nrm_##T(n[0], 0, r->z0, -r->y0);                           \
+		old_nrm_##T(n[1], -r->z0, 0, r->x1);                           \
+		old_nrm_##T(n[2], 0, -r->z0, r->y1);                           \
+		old_nrm_##T(n[3], r->z0, 0, -r->x0);                           \
+		for (i = 0; i < 4; i++)                                        \
+			g[i] = old_angle_##T(n[i], n[(i + 1) & 3]);            \
+		r->s = g[0] + g[1] + g[2] + g[3] - 2 * (T)PI_L;                \
+		r->k = 2 * (T)PI_L - g[2] - g[3];                              \
+		r->b0 = n[0][2];                                               \
+		r->b1 = n[2][2];                                               \
+		r->n0y = F(fabs)(n[0][1]);                                     \
+		return r->s;                                                   \
+	}                                                                      \
+                                                                               \
+	static T old_clamp_##T(T x, T lo, T hi)                                \
+	{                                                                      \
+		return F(fmin)(F(fmax)(x, lo), hi);                            \
+	}                                                                      \
+                                                                               \
+	static void old_one_pm_h_##T(T y, T r, T dd, T *m, T *p)               \
+	{                                                                      \
+		T small = dd / (r * (r + F(fabs)(y)));                         \
+                                                                               \
+		if (y >= 0) {                                                  \
+			*m = small;                                            \
+			*p = 1 + y / r;                                        \
+		} else {                                                       \
+			*m = 1 - y / r;                                        \
+			*p = small;                                            \
+		}                                                              \
+	}                                                                      \
+                                                                               \
+	/* The old rd_sphrect_sample_st for an accepted light, as it was */    \
+	static void old_sample_##T(const struct old_rect_##T *sr, float u,     \
+				   float v, T *s_out, T *t_out)                \
+	{                                                                      \
+		T au, sa, fu, q, xu, dd, r0, r1, h0, h1, hv, m0, p0, m1, p1,   \
+		    mv, pv, mp, yv, one = 1;                                   \
+                                                                               \
+		au = u * sr->s + sr->k;                                        \
+		sa = F(sin)(au);                                               \
+		if (sa == 0) {                                                 \
+			xu = 0;                                                \
+		} else {                                                       \
+			fu = (F(cos)(au) * sr->b0 - sr->b1) / sa;              \
+			q = (F(fabs)(fu) - sr->n0y) * (F(fabs)(fu) + sr->n0y); \
+			if (q > 0)                                             \
+				xu = F(copysign)(one, fu) * -sr->z0 /          \
+				     F(sqrt)(q);                               \
+			else                                                   \
+				xu = fu > 0 ? sr->x1 : sr->x0;                 \
+		}                                                              \
+		xu = old_clamp_##T(xu, sr->x0, sr->x1);                        \
+		dd = xu * xu + sr->z0 * sr->z0;                                \
+		r0 = F(sqrt)(dd + sr->y0 * sr->y0);                            \
+		r1 = F(sqrt)(dd + sr->y1 * sr->y1);                            \
+		h0 = sr->y0 / r0;                                              \
+		h1 = sr->y1 / r1;                                              \
+		old_one_pm_h_##T(sr->y0, r0, dd, &m0, &p0);                    \
+		old_one_pm_h_##T(sr->y1, r1, dd, &m1, &p1);                    \
+		hv = h0 + v * (h1 - h0);                                       \
+		mv = (one - v) * m0 + v * m1;                                  \
+		pv = (one - v) * p0 + v * p1;                                  \
+		mp = mv * pv;                                                  \
+		if (mp > 0)                                                    \
+			yv = hv * F(sqrt)(dd) / F(sqrt)(mp);                   \
+		else                                                           \
+			yv = hv > 0 ? sr->y1 : sr->y0;                         \
+		yv = old_clamp_##T(yv, sr->y0, sr->y1);                        \
+		*s_out = old_clamp_##T((xu - sr->x0) / sr->exl, 0, one);       \
+		*t_out = old_clamp_##T((yv - sr->y0) / sr->eyl, 0, one);       \
+	}
+
+OLD_SPHRECT(ldbl, FN_L)
+OLD_SPHRECT(double, FN_D)
+
+/* Lights of random size and orientation, seen from either side (the sign
+ * of h), from four kinds of point: kind 0 random_rect's (1e-3 to 1e3 times
+ * the size); 1 far, 30 to 3000 times the size in any direction, grazing
+ * included (1e-4 sr down to below 1e-6: the guard); 2 just above the
+ * inside, 1e-6 to 1e-2 times the size (near 2 pi); 3 just above the
+ * diagonal or an edge's line, where a half's denominator cancels. */
+static void random_rect_kind(struct rd_pcg32 *rng, struct rect_case *c,
+			     int kind)
+{
+	rd_vec3 n, dir, centre;
+	float a, b, size, h, s, t;
+
+	random_rect(rng, c);
+	if (kind == 0)
+		return;
+	n = rd_v3_norm(rd_v3_cross(c->ex, c->ey));
+	a = rd_v3_len(c->ex);
+	b = rd_v3_len(c->ey);
+	size = fmaxf(a, b);
+	if (kind == 1) {
+		dir = rd_sample_uniform_sphere(rd_pcg32_unit(rng),
+					       rd_pcg32_unit(rng));
+		centre = rd_v3_add(c->corner,
+				   rd_v3_scale(rd_v3_add(c->ex, c->ey), 0.5f));
+		h = powf(10.0f, 1.5f + 2.0f * rd_pcg32_unit(rng)) * size;
+		c->o = rd_v3_add(centre, rd_v3_scale(dir, h));
+		return;
+	}
+	h = powf(10.0f, -5.9f + 3.9f * rd_pcg32_unit(rng)) * size;
+	if (rd_pcg32_unit(rng) < 0.5f)
+		h = -h;
+	s = rd_pcg32_unit(rng);
+	t = rd_pcg32_unit(rng);
+	if (kind == 3) {
+		float w = rd_pcg32_unit(rng);
+
+		/* the diagonal s = t, or an edge's line extended */
+		if (w < 0.4f)
+			t = s;
+		else if (w < 0.7f)
+			t = w < 0.55f ? 0.0f : 1.0f, s = 3.0f * s - 1.0f;
+		else
+			s = w < 0.85f ? 0.0f : 1.0f, t = 3.0f * t - 1.0f;
+	}
+	/* the corner at the origin, so that the float o keeps h's digits */
+	c->corner = rd_v3(0, 0, 0);
+	c->o = rd_v3_add(
+	    rd_v3_add(rd_v3_scale(c->ex, s), rd_v3_scale(c->ey, t)),
+	    rd_v3_scale(n, h));
+}
+
+/* The solid angle against the old formula in long double, 4 x 25000
+ * lights: within 1e-9 relative, from 1e-4 sr up as below it. The new
+ * formula has no term that cancels as w shrinks (it measures ~1e-12 at
+ * 1e-6 sr, which is the long double reference's own ~1e-18 / w), so the
+ * small ones need no looser bound; the old sum in double, printed beside,
+ * would fail it there. The largest differences, ~2e-10, are the problem's
+ * own: a point 1e-6 of the size above an edge sees w change by 2 / z0 per
+ * unit of sideways offset, and the double frame's offset carries eps |o -
+ * corner|. Also init and rd_sphrect_solid_angle agree bit for bit on
+ * every light, those init declines included. */
+static void test_sphrect_solid_angle_reference(void)
+{
+	const char *kinds[] = {"random", "far", "above the inside",
+			       "above a diagonal or edge"};
+	struct rd_pcg32 rng;
+	long bad_bits = 0, bad_rel = 0;
+	int kind, i;
+
+	rd_pcg32_seed(&rng, 41, 5);
+	for (kind = 0; kind < 4; kind++) {
+		double worst_big = 0.0, worst_small = 0.0, old_small = 0.0;
+		double wmin = 1e9, wmax = 0.0;
+		int ran = 0;
+
+		for (i = 0; i < 25000; i++) {
+			struct rect_case c;
+			struct rd_sphrect sr;
+			struct old_rect_ldbl ol;
+			struct old_rect_double od;
+			double w, ref, rel;
+
+			random_rect_kind(&rng, &c, kind);
+			rd_sphrect_init(&sr, c.o, c.corner, c.ex, c.ey);
+			if (sr.solid_angle != rd_sphrect_solid_angle(
+						  c.o, c.corner, c.ex, c.ey))
+				bad_bits++;
+			if (!sr.ok)
+				continue; /* below 1e-6 sr or in the plane */
+			ran++;
+			w = sr.s;
+			ref = (double)old_init_ldbl(&ol, &c);
+			rel = fabs(w - ref) / ref;
+			if (!(rel <= 1e-9)) {
+				if (bad_rel++ < 5)
+					printf("  %s %d: w %.17g, reference "
+					       "%.17g, rel %.3g\n",
+					       kinds[kind], i, w, ref, rel);
+			}
+			wmin = fmin(wmin, w);
+			wmax = fmax(wmax, w);
+			if (ref >= 1e-4) {
+				worst_big = fmax(worst_big, rel);
+			} else {
+				double old = old_init_double(&od, &c);
+
+				worst_small = fmax(worst_small, rel);
+				old_small = fmax(old_small,
+						 fabs(old - ref) / ref);
+			}
+		}
+		printf("  %s: %d lights, %.3g to %.10g sr; worst relative "
+		       "error %.3g from 1e-4 sr, %.3g below (the old sum in "
+		       "double: %.3g)\n",
+		       kinds[kind], ran, wmin, wmax, worst_big, worst_small,
+		       old_small);
+		CHECK(ran >= 10000);
+	}
+	CHECK(bad_bits == 0);
+	CHECK(bad_rel == 0);
+}
+
+/* The sampler against the old one in long double: for 4 x 2500 lights
+ * and 100 (u, v) each, (s, t) agree within 1e-6. The new sampler is
+ * within half a float ulp (3e-8) of the exact map (checked against
+ * __float128 outside this test) but in one case below; the reference,
+ * keeping 11 bits more than the old double code, is off by up to ~3e-7 at
+ * the height guard and by ~1e-16 far from it. So 1e-6 is the reference's
+ * error with a margin of 3, while a change of the map itself (k's sign or
+ * quadrant, S, the edge planes) moves (s, t) by 1e-3 and more.
+ *
+ * The case: a point within 1e-4 of the size from an edge's line outside
+ * the light. There q = fu^2 - n0y^2 is a difference of two numbers within
+ * 1e-8 of 1, and the old code and the new lose the same digits to it, up
+ * to ~1e-3 in s at the height guard: for those lights the bound is 3e-3,
+ * and the old code in double is printed beside. The old code in double
+ * also strays up to 4e-4 for a point near the plane above the light, where
+ * cos(au) b0 - b1 cancels; the new code takes that difference from
+ * 1 - |cos au|, 1 - |b0|, 1 - |b1| and keeps to 1e-6 there. */
+static void test_sphrect_sample_reference(void)
+{
+	struct rd_pcg32 rng;
+	long bad = 0, total = 0, near_total = 0;
+	double worst = 0.0, worst_old = 0.0, near_worst = 0.0,
+	       near_old = 0.0;
+	int kind, i, j;
+
+	rd_pcg32_seed(&rng, 43, 11);
+	for (kind = 0; kind < 4; kind++) {
+		for (i = 0; i < 2500; i++) {
+			struct rect_case c;
+			struct rd_sphrect sr;
+			struct old_rect_ldbl ol;
+			struct old_rect_double od;
+			double line, tol, *w, *wo;
+
+			random_rect_kind(&rng, &c, kind);
+			if (!rd_sphrect_init(&sr, c.o, c.corner, c.ex, c.ey))
+				continue;
+			old_init_ldbl(&ol, &c);
+			old_init_double(&od, &c);
+			od.s = fmin(od.s, 2.0 * PI_D);
+			/* the distance from o to the nearest edge's line */
+			line = fmin(
+			    fmin(hypot(sr.x0, sr.z0), hypot(sr.x1, sr.z0)),
+			    fmin(hypot(sr.y0, sr.z0), hypot(sr.y1, sr.z0)));
+			if (line < 1e-4 * fmax(sr.exl, sr.eyl)) {
+				tol = 3e-3;
+				w = &near_worst;
+				wo = &near_old;
+				near_total += 100;
+			} else {
+				tol = 1e-6;
+				w = &worst;
+				wo = &worst_old;
+			}
+			for (j = 0; j < 100; j++) {
+				float u = rd_pcg32_unit(&rng);
+				float v = rd_pcg32_unit(&rng);
+				float s1, t1;
+				ldbl s0, t0;
+				double sd, td, e;
+
+				if (j < 4) {
+					u = j & 1 ? ONE_MINUS_ULP : 0.0f;
+					v = j & 2 ? ONE_MINUS_ULP : 0.0f;
+				}
+				rd_sphrect_sample_st(&sr, u, v, &s1, &t1);
+				old_sample_ldbl(&ol, u, v, &s0, &t0);
+				old_sample_double(&od, u, v, &sd, &td);
+				e = fmax(fabs(s1 - (double)s0),
+					 fabs(t1 - (double)t0));
+				total++;
+				*w = fmax(*w, e);
+				*wo = fmax(*wo, fmax(fabs(sd - (double)s0),
+						     fabs(td - (double)t0)));
+				if (!(e <= tol) && bad++ < 5)
+					printf("  kind %d light %d (w %.4g) u "
+					       "%.9g v %.9g: (%.9g, %.9g), "
+					       "reference (%.9Lg, %.9Lg)\n",
+					       kind, i, sr.s, u, v, s1, t1, s0,
+					       t0);
+			}
+		}
+	}
+	printf("  %ld samples: (s, t) within %.3g of the old code's in long "
+	       "double (tolerance 1e-6; the old code in double: %.3g)\n",
+	       total - near_total, worst, worst_old);
+	printf("  %ld of them from points within 1e-4 of an edge's line: "
+	       "within %.3g (tolerance 3e-3; the old code in double: %.3g)\n",
+	       near_total, near_worst, near_old);
+	CHECK(total >= 500000);
+	CHECK(near_total < total / 4); /* kind 3 makes them, a quarter of all */
+	CHECK(bad == 0);
+}
+
 int main(void)
 {
 	rect_cases_setup();
@@ -960,5 +1325,7 @@ int main(void)
 	RUN(test_sphrect_points_on_rect);
 	RUN(test_sphrect_guards);
 	RUN(test_sphrect_symmetry);
+	RUN(test_sphrect_solid_angle_reference);
+	RUN(test_sphrect_sample_reference);
 	TEST_MAIN_END();
 }
