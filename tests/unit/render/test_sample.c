@@ -1307,11 +1307,33 @@ static void test_sphrect_sample_reference(void)
 	CHECK(bad == 0);
 }
 
+/* The concentric disk's quarter-angle sin/cos polynomials against double
+ * sin/cos over all of [-pi/4, pi/4]: within 2 float ulps of 1 (1.2e-7; the
+ * polynomial's own truncation is below 3e-8 there, the rest is float
+ * rounding of the Horner steps), so the disk is libm's to rounding. A
+ * polynomial one term shorter is off by 3e-7 at the ends and fails. */
+static void test_sincos_quarter(void)
+{
+	double ws = 0, wc = 0;
+	for (int i = -200000; i <= 200000; i++) {
+		float t = (float)(i * (0.25 * 3.14159265358979323846) / 200000), sv, cv;
+		if (fabsf(t) > 0.25f * RD_SAMPLE_PI)
+			continue;
+		rd_sample__sincos_quarter(t, &sv, &cv);
+		double es = fabs(sv - sin((double)t)), ec = fabs(cv - cos((double)t));
+		ws = es > ws ? es : ws;
+		wc = ec > wc ? ec : wc;
+	}
+	printf("  worst |sin error| %.3g, |cos error| %.3g (tolerance 1.2e-7)\n", ws, wc);
+	CHECK(ws <= 1.2e-7 && wc <= 1.2e-7);
+}
+
 int main(void)
 {
 	rect_cases_setup();
 	RUN(test_power_heuristic);
 	RUN(test_cosine_hemisphere_basic);
+	RUN(test_sincos_quarter);
 	RUN(test_chisq_gamma_q);
 	RUN(test_chisq_pooled);
 	RUN(test_cosine_hemisphere_chisq);
