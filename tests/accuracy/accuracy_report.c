@@ -566,6 +566,31 @@ static double cycles_render(const char *scene, int w, int h, int spp, int seed, 
 	return t;
 }
 
+/* One rayd render of the Cycles comparison: CPU and wall seconds and the
+ * relMSE against ref. Returns 0, or -1 when it failed. */
+static int cycles_rayd(struct ra_scene *sc, int w, int h, int spp, uint32_t seed, int bpt,
+		       const float *ref, size_t n, double *cpu, double *wall, double *relmse)
+{
+	struct rd_render_settings set;
+	rd_render_settings_default(&set);
+	set.width = w;
+	set.height = h;
+	set.max_bounces = sc->scene->max_bounces != RD_SCENE_UNSET ? sc->scene->max_bounces : 8;
+	set.seed = seed;
+	set.bounces_per_tick = bpt;
+	struct ra_opts o = {.spp = spp};
+	double t0 = rd_time_now();
+	struct rd_renderer *r = ra_render(sc, &set, &o);
+	*wall = rd_time_now() - t0;
+	*cpu = o.cpu_s;
+	float *m = r ? ra_mean(r) : NULL;
+	int ok = m != NULL;
+	*relmse = ok ? ra_relmse(m, ref, n) : 0;
+	free(m);
+	rd_renderer_destroy(r);
+	return ok ? 0 : -1;
+}
+
 static void cycles_section(char *sec, size_t *len)
 {
 	const char *scene = "../shared/scenes/cornell-pcg/scene.json";
@@ -618,26 +643,18 @@ static void cycles_section(char *sec, size_t *len)
 		"| spp | rayd CPU-s (wall) | rayd relMSE | rayd efficiency | Cycles CPU-s (wall) | Cycles relMSE | Cycles efficiency | rayd / Cycles, paired | wall |\n"
 		"|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n", scene, w, h, threads, ver,
 		RD_OFFLINE_SYNC_BOUNCES_PER_TICK, ref_exr, reps);
+	double tick1[2][4] = {{0}};
 	for (int k = 0; k < 2; k++) {
 		double rs[5], re[5], cs[5], ce[5], ef[5], cf[5], rw[5], cw[5], pr[5];
+		double rs1[5], re1[5], pr1[5]; /* 1 bounce a tick */
 		for (int i = 0; i < reps; i++) {
-			struct rd_render_settings set;
-			rd_render_settings_default(&set);
-			set.width = w;
-			set.height = h;
-			set.max_bounces = sc.scene->max_bounces != RD_SCENE_UNSET ? sc.scene->max_bounces : 8;
-			set.seed = (uint32_t)(20 + 10 * k + i);
+			double w1;
 			/* rayd render's default: a sync pass a tick */
-			set.bounces_per_tick = RD_OFFLINE_SYNC_BOUNCES_PER_TICK;
-			struct ra_opts o = {.spp = spps[k]};
-			double t0 = rd_time_now();
-			struct rd_renderer *r = ra_render(&sc, &set, &o);
-			rw[i] = rd_time_now() - t0;
-			rs[i] = o.cpu_s;
-			float *m = r ? ra_mean(r) : NULL;
-			re[i] = m ? ra_relmse(m, ref, n) : 0;
-			free(m);
-			rd_renderer_destroy(r);
+			if (cycles_rayd(&sc, w, h, spps[k], (uint32_t)(20 + 10 * k + i),
+					RD_OFFLINE_SYNC_BOUNCES_PER_TICK, ref, n, &rs[i], &rw[i], &re[i]) ||
+			    cycles_rayd(&sc, w, h, spps[k], (uint32_t)(20 + 10 * k + i), 1, ref, n,
+					&rs1[i], &w1, &re1[i]))
+				failures++;
 			char out[256];
 			snprintf(out, sizeof(out), "/tmp/rayd_accuracy_cycles_%d.exr", (int)getpid());
 			cs[i] = cycles_render(scene, w, h, spps[k], 20 + 10 * k + i, out, &cw[i]);
@@ -646,11 +663,20 @@ static void cycles_section(char *sec, size_t *len)
 			ef[i] = re[i] > 0 && rs[i] > 0 ? 1 / (re[i] * rs[i]) : 0;
 			cf[i] = ce[i] > 0 && cs[i] > 0 ? 1 / (ce[i] * cs[i]) : 0;
 			pr[i] = cf[i] > 0 ? ef[i] / cf[i] : 0; /* the pair run back to back */
-			printf("  %d spp: rayd %.2f CPU-s (%.2f s wall) relMSE %.4g, Cycles %.2f CPU-s "
-			       "(%.2f s wall) relMSE %.4g\n", spps[k], rs[i], rw[i], re[i], cs[i], cw[i], ce[i]);
+			pr1[i] = cf[i] > 0 && re1[i] > 0 && rs1[i] > 0 ? 1 / (re1[i] * rs1[i]) / cf[i] : 0;
+			printf("  %d spp: rayd %.2f CPU-s (%.2f s wall) relMSE %.4g (1 bounce a tick: "
+			       "%.2f CPU-s), Cycles %.2f CPU-s (%.2f s wall) relMSE %.4g\n", spps[k],
+			       rs[i], rw[i], re[i], rs1[i], cs[i], cw[i], ce[i]);
 			if (!(cs[i] > 0))
 				failures++;
 		}
+		qsort(rs1, (size_t)reps, sizeof(double), cmp_d);
+		qsort(re1, (size_t)reps, sizeof(double), cmp_d);
+		qsort(pr1, (size_t)reps, sizeof(double), cmp_d);
+		tick1[k][0] = rs1[reps / 2];
+		tick1[k][1] = pr1[reps / 2];
+		tick1[k][2] = pr1[0];
+		tick1[k][3] = pr1[reps - 1];
 		double *arr[9] = {rs, re, cs, ce, ef, cf, rw, cw, pr};
 		for (int a = 0; a < 9; a++)
 			qsort(arr[a], (size_t)reps, sizeof(double), cmp_d);
@@ -664,6 +690,13 @@ static void cycles_section(char *sec, size_t *len)
 	}
 	rt_bench_emit(sec, SEC_CAP, len, "\nAt %d spp rayd is %.2fx as efficient as Cycles (goal: 2x).\n",
 		      spps[1], ratio_last);
+	rt_bench_emit(sec, SEC_CAP, len,
+		      "\nWith 1 bounce a tick (the library's and the service's default, where a tick "
+		      "advances every path by one bounce; rendered right after each run above, the same "
+		      "seed, so the same image and error): %.2f CPU-s at %d spp and %.2fx Cycles' "
+		      "efficiency (%.2f-%.2f), %.2f CPU-s and %.2fx (%.2f-%.2f) at %d spp.\n",
+		      tick1[0][0], spps[0], tick1[0][1], tick1[0][2], tick1[0][3], tick1[1][0],
+		      tick1[1][1], tick1[1][2], tick1[1][3], spps[1]);
 	rt_bench_emit(sec, SEC_CAP, len,
 		"\nReproduce: `make accuracy-deps` (installs Debian's `blender` 3.4.1), then "
 		"`make accuracy`, or this section alone: "
