@@ -13,6 +13,8 @@ const errorEl = $('error');
 const rayd = (window.rayd = {
   frames: 0, lastFrame: null, status: null, session: null,
   errors: [], acks: 0, connects: 0, state: 'starting', sessionsCreated: 0,
+  // status messages and events from the stream; HTTP status requests made
+  streamStatuses: 0, lastStreamStatus: 0, events: [], lastEvent: null, statusPolls: 0,
 });
 
 // ---------- errors in plain words ----------
@@ -223,6 +225,10 @@ function connect() {
     let m; try { m = JSON.parse(ev.data); } catch { return; }
     if (m.type === 'error') showError(`The renderer refused a request (${m.code}): ${m.message}`);
     else if (m.type === 'ack') { rayd.acks++; rayd.lastAck = m; }
+    else if (m.type === 'status' && m.status) {
+      // the stream's own status, once a second: the panel needs no polling
+      rayd.streamStatuses++; rayd.lastStreamStatus = Date.now(); applyStatus(m.status);
+    } else if (m.type === 'event') { rayd.events.push(m.event); rayd.lastEvent = m; }
   };
   s.onclose = (ev) => {
     if (ws !== s) return;
@@ -558,20 +564,27 @@ function fmtRate(v) {
   return v.toFixed(0);
 }
 function sessionPath() { return `/api/v1/sessions/${encodeURIComponent(rayd.session.id)}`; }
+// The status panel. The stream sends the status once a second; the viewer
+// asks for it over HTTP only while no stream status has come for 2.5 s (no
+// stream yet, a reconnect, or a daemon that does not send them).
+function applyStatus(s) {
+  rayd.status = s;
+  $('spp').textContent = `${fmt(s.spp && s.spp.mean, 1)} (min ${s.spp ? s.spp.min : '–'})`;
+  $('rays').textContent = fmtRate(s.rays_per_second);
+  $('elapsed').textContent = `${fmt(s.seconds, 1)} s`;
+  $('relmse').textContent = s.relmse_estimate >= 0 ? s.relmse_estimate.toExponential(2) : 'not yet';
+  $('nan').textContent = String(s.nan_inf_dropped ?? '–');
+  $('editseq').textContent = String(s.edit_seq ?? '–');
+  updateProgress(s);
+  if (controls.fromStatus) controls.fromStatus(s);
+  if (s.last_edit_error) showError(`An edit could not be applied: ${s.last_edit_error}`);
+}
 async function pollStatus() {
   if (!rayd.session || sessionIsLost) return;
+  if (Date.now() - rayd.lastStreamStatus < 2500) return;
   try {
-    const s = await api('GET', sessionPath());
-    rayd.status = s;
-    $('spp').textContent = `${fmt(s.spp && s.spp.mean, 1)} (min ${s.spp ? s.spp.min : '–'})`;
-    $('rays').textContent = fmtRate(s.rays_per_second);
-    $('elapsed').textContent = `${fmt(s.seconds, 1)} s`;
-    $('relmse').textContent = s.relmse_estimate >= 0 ? s.relmse_estimate.toExponential(2) : 'not yet';
-    $('nan').textContent = String(s.nan_inf_dropped ?? '–');
-    $('editseq').textContent = String(s.edit_seq ?? '–');
-    updateProgress(s);
-    if (controls.fromStatus) controls.fromStatus(s);
-    if (s.last_edit_error) showError(`An edit could not be applied: ${s.last_edit_error}`);
+    rayd.statusPolls++;
+    applyStatus(await api('GET', sessionPath()));
   } catch (e) {
     if (e.status) rayd.statusError = e.message;
     if (e.status === 404) sessionLost();

@@ -95,6 +95,28 @@ test('frames arrive and the canvas changes as spp grows', async () => {
   assert.ok(lf.width > 0 && lf.height > 0 && lf.sequence > 1);
 });
 
+test('the status panel follows the stream\'s status messages, without polling', async () => {
+  // the service sends the status once a second on the stream; the viewer
+  // asks over HTTP only when none has come for 2.5 s
+  await until(async () => page.evaluate(() => window.rayd.streamStatuses >= 2), 'two stream statuses');
+  const gets = [];
+  const onReq = (r) => {
+    if (r.method() === 'GET' && /^\/api\/v1\/sessions\/[^/]+$/.test(new URL(r.url()).pathname)) gets.push(r.url());
+  };
+  const snap = () => page.evaluate(() => ({ n: window.rayd.streamStatuses, polls: window.rayd.statusPolls,
+    s: window.rayd.status, spp: document.getElementById('spp').textContent }));
+  page.on('request', onReq);
+  const a = await snap();
+  await new Promise((r) => setTimeout(r, 3200));
+  const b = await snap();
+  page.off('request', onReq);
+  assert.ok(b.n >= a.n + 2, `stream statuses ${a.n} -> ${b.n} in 3.2 s`);
+  assert.equal(b.polls, a.polls, 'no status polls while the stream sends statuses');
+  assert.deepEqual(gets, [], 'no HTTP status requests');
+  assert.ok(b.s.spp.mean > a.s.spp.mean, `spp grows through stream statuses (${a.s.spp.mean} -> ${b.s.spp.mean})`);
+  assert.equal(b.spp, `${b.s.spp.mean.toFixed(1)} (min ${b.s.spp.min})`, 'the panel shows the last stream status');
+});
+
 test('a mouse drag sends a camera edit that frames reflect', async () => {
   const s0 = await status();
   const box = await page.locator('#view').boundingBox();
