@@ -4,22 +4,13 @@
 // checks the status (and where it shows, a frame or the canvas).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { chromium } from 'playwright-core';
+import { until, launchChromium } from './lib.mjs';
 
 const URL0 = process.env.RAYD_URL;
 const ART = process.env.ARTIFACTS || 'build/browser';
 let browser, page;
 const consoleErrors = [];
 
-async function until(fn, what, timeout = 20000) {
-  const t0 = Date.now();
-  while (Date.now() - t0 < timeout) {
-    const v = await fn();
-    if (v) return v;
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`timed out after ${timeout} ms waiting for ${what}`);
-}
 const session = () => page.evaluate(() => window.rayd.session);
 async function get(path) {
   const s = await session();
@@ -48,9 +39,7 @@ const canvasMean = (part) => page.evaluate((pt) => {
 const open = (id) => page.evaluate((b) => { document.getElementById(b).open = true; }, id);
 
 before(async () => {
-  browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium', headless: true,
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--no-first-run'], timeout: 20000 });
+  browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 360, height: 240 } });
   page.setDefaultTimeout(20000);
   page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });

@@ -6,21 +6,13 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { chromium } from 'playwright-core';
+import { until } from './lib.mjs';
 
 const URL0 = process.env.RAYD_URL;
 const ART = process.env.ARTIFACTS || 'build/browser';
 let browser, page, gpuOk = false;
 const consoleErrors = [];
 
-async function until(fn, what, timeout = 20000) {
-  const t0 = Date.now();
-  while (Date.now() - t0 < timeout) {
-    const v = await fn();
-    if (v) return v;
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`timed out after ${timeout} ms waiting for ${what}`);
-}
 
 before(async () => {
   browser = await chromium.launch({

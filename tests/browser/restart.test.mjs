@@ -6,7 +6,7 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
 import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { until, launchChromium } from './lib.mjs';
 
 const ROOT = fileURLToPath(new URL('../..', import.meta.url));
 const BIN = process.env.RAYD_BIN;
@@ -14,15 +14,6 @@ const ART = process.env.ARTIFACTS || 'build/browser';
 let browser, page, daemon = null, url = null;
 const consoleErrors = [];
 
-async function until(fn, what, timeout = 20000) {
-  const t0 = Date.now();
-  while (Date.now() - t0 < timeout) {
-    const v = await fn();
-    if (v) return v;
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`timed out after ${timeout} ms waiting for ${what}`);
-}
 // starts `rayd serve` on port (0: a free one); resolves to its URL
 function startDaemon(port) {
   return new Promise((resolve, reject) => {
@@ -57,9 +48,7 @@ const api = async (path, session) => (await fetch(`${url}${path.slice(1)}`,
 before(async () => {
   assert.ok(BIN, 'RAYD_BIN is set');
   url = await startDaemon(0);
-  browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-    headless: true, args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--no-first-run'], timeout: 20000 });
+  browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 400, height: 260 } });
   page.setDefaultTimeout(20000);
   page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });

@@ -6,7 +6,7 @@
 // builtin:cornell at devicePixelRatio 2.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { chromium } from 'playwright-core';
+import { until, launchChromium } from './lib.mjs';
 
 const URL0 = process.env.RAYD_URL;
 const ART = process.env.ARTIFACTS || 'build/browser';
@@ -27,15 +27,6 @@ const SCENE = {
   ],
 };
 
-async function until(fn, what, timeout = 20000) {
-  const t0 = Date.now();
-  while (Date.now() - t0 < timeout) {
-    const v = await fn();
-    if (v) return v;
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`timed out after ${timeout} ms waiting for ${what}`);
-}
 async function call(method, path, body, s = sess) {
   const r = await fetch(`${URL0}api/v1/sessions/${s.id}${path}`, { method,
     headers: { Authorization: `Bearer ${s.token}`, 'Content-Type': 'application/json' },
@@ -82,9 +73,7 @@ const grab = (name) => page.evaluate((nm) => {
 }, name);
 
 before(async () => {
-  browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium', headless: true,
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--no-first-run'], timeout: 20000 });
+  browser = await launchChromium();
   const r = await fetch(`${URL0}api/v1/sessions`, { method: 'POST', headers: { 'Content-Type': 'application/json' },
     body: JSON.stringify({ scene: SCENE, width: W, height: H }) });
   assert.equal(r.status, 201);

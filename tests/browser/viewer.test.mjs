@@ -3,7 +3,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdirSync, writeFileSync } from 'node:fs';
-import { chromium } from 'playwright-core';
+import { until, launchChromium } from './lib.mjs';
 
 const URL0 = process.env.RAYD_URL;
 const ART = process.env.ARTIFACTS || 'build/browser';
@@ -12,16 +12,6 @@ mkdirSync(ART, { recursive: true });
 let browser, page;
 const consoleErrors = [];
 
-async function until(fn, what, timeout = 20000) {
-  const t0 = Date.now();
-  let last;
-  while (Date.now() - t0 < timeout) {
-    last = await fn();
-    if (last) return last;
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`timed out after ${timeout} ms waiting for ${what}`);
-}
 const rayd = () => page.evaluate(() => ({
   frames: window.rayd.frames, lastFrame: window.rayd.lastFrame,
   status: window.rayd.status, session: window.rayd.session, errors: window.rayd.errors,
@@ -54,13 +44,7 @@ async function canvasPixels() {
 
 before(async () => {
   assert.ok(URL0, 'RAYD_URL is set');
-  browser = await chromium.launch({
-    executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-    headless: true,
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--no-first-run'],
-    timeout: 20000,
-  });
+  browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 480, height: 320 } });
   page.setDefaultTimeout(20000);
   page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
