@@ -7,13 +7,20 @@
 
 /* A strong 32-bit integer hash (the "lowbias32" constants of C. Wellons'
  * hash-prospector, a bijection on uint32). */
+/* The steps on an lvalue x of uint32_t or of a GCC vector of them (the
+ * sampler's eight-lane copy, render/sampler.c, uses the same steps). */
+#define RD_HASH32_STEPS(x)                                                    \
+	do {                                                                  \
+		(x) ^= (x) >> 16;                                             \
+		(x) *= 0x7feb352dU;                                           \
+		(x) ^= (x) >> 15;                                             \
+		(x) *= 0x846ca68bU;                                           \
+		(x) ^= (x) >> 16;                                             \
+	} while (0)
+
 static inline uint32_t rd_hash32(uint32_t x)
 {
-	x ^= x >> 16;
-	x *= 0x7feb352dU;
-	x ^= x >> 15;
-	x *= 0x846ca68bU;
-	x ^= x >> 16;
+	RD_HASH32_STEPS(x);
 	return x;
 }
 

@@ -15,11 +15,7 @@ typedef float v8f __attribute__((vector_size(32)));
 
 INL v8u v_hash32(v8u x)
 {
-	x ^= x >> 16;
-	x *= 0x7feb352dU;
-	x ^= x >> 15;
-	x *= 0x846ca68bU;
-	x ^= x >> 16;
+	RD_HASH32_STEPS(x);
 	return x;
 }
 
@@ -39,21 +35,13 @@ INL v8u v_reverse(v8u x)
 
 INL v8u v_lk(v8u x, v8u seed)
 {
-	x += seed;
-	x ^= x * 0x6c50b47cu;
-	x ^= x * 0xb82f1e52u;
-	x ^= x * 0xc7afe638u;
-	x ^= x * 0x8d22f6e6u;
+	RD_SAMPLER__LK_STEPS(x, seed);
 	return x;
 }
 
 INL v8u v_sobol1_reversed(v8u x)
 {
-	x ^= (x >> 1) & 0x55555555u;
-	x ^= (x >> 2) & 0x33333333u;
-	x ^= (x >> 4) & 0x0f0f0f0fu;
-	x ^= (x >> 8) & 0x00ff00ffu;
-	x ^= (x >> 16) & 0x0000ffffu;
+	RD_SAMPLER__SOBOL1_STEPS(x);
 	return x;
 }
 

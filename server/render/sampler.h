@@ -31,14 +31,21 @@ static inline uint64_t rd_sampler__reverse64(uint64_t x)
 }
 
 /* The Laine-Karras style permutation of Burley (2020), listing 3: applied
- * to bit-reversed values it is a nested uniform (Owen) scramble. */
+ * to bit-reversed values it is a nested uniform (Owen) scramble. The
+ * steps macros work on uint32_t and on GCC vectors of it alike (the
+ * eight-lane sampler in sampler.c). */
+#define RD_SAMPLER__LK_STEPS(x, seed)                                         \
+	do {                                                                  \
+		(x) += (seed);                                                \
+		(x) ^= (x) * 0x6c50b47cu;                                     \
+		(x) ^= (x) * 0xb82f1e52u;                                     \
+		(x) ^= (x) * 0xc7afe638u;                                     \
+		(x) ^= (x) * 0x8d22f6e6u;                                     \
+	} while (0)
+
 static inline uint32_t rd_sampler__lk(uint32_t x, uint32_t seed)
 {
-	x += seed;
-	x ^= x * 0x6c50b47cu;
-	x ^= x * 0xb82f1e52u;
-	x ^= x * 0xc7afe638u;
-	x ^= x * 0x8d22f6e6u;
+	RD_SAMPLER__LK_STEPS(x, seed);
 	return x;
 }
 
@@ -47,13 +54,18 @@ static inline uint32_t rd_sampler__lk(uint32_t x, uint32_t seed)
  * direction number k has bit j set iff j is a bit-subset of k, so the
  * product is a superset-parity transform over the 5 bits of a bit position,
  * done in five shift-and-mask steps instead of a loop over 32 bits. */
+#define RD_SAMPLER__SOBOL1_STEPS(x)                                           \
+	do {                                                                  \
+		(x) ^= ((x) >> 1) & 0x55555555u;                              \
+		(x) ^= ((x) >> 2) & 0x33333333u;                              \
+		(x) ^= ((x) >> 4) & 0x0f0f0f0fu;                              \
+		(x) ^= ((x) >> 8) & 0x00ff00ffu;                              \
+		(x) ^= ((x) >> 16) & 0x0000ffffu;                             \
+	} while (0)
+
 static inline uint32_t rd_sampler__sobol1_reversed(uint32_t x)
 {
-	x ^= (x >> 1) & 0x55555555u;
-	x ^= (x >> 2) & 0x33333333u;
-	x ^= (x >> 4) & 0x0f0f0f0fu;
-	x ^= (x >> 8) & 0x00ff00ffu;
-	x ^= (x >> 16) & 0x0000ffffu;
+	RD_SAMPLER__SOBOL1_STEPS(x);
 	return x;
 }
 
