@@ -313,15 +313,20 @@ test('an spp target makes the session done and the progress bar full', async () 
 test('an error target: the bar shows target / estimate, the time to it is predicted, then reached', async () => {
   const s0 = await until(async () => { const s = await status(); return s.relmse_estimate > 0 && !s.done && s; },
     'a relMSE estimate');
-  // relMSE falls as 1/time, so 0.7 of the estimate is about 40 % more render time away
-  const target = +(s0.relmse_estimate * 0.7).toPrecision(4);
+  // relMSE falls as 1/time: a target of T / (T + 3) of the estimate, T the seconds rendered
+  // since the last reset, is about 3 s of rendering away, so the viewer (one status a second
+  // from the stream) sees statuses on the way; at most 0.7 of the estimate
+  const T = s0.seconds > 0 ? s0.seconds : 1;
+  const target = +(s0.relmse_estimate * Math.min(0.7, T / (T + 3))).toPrecision(4);
   await page.selectOption('#target-kind', 'error');
   await page.fill('#target-value', String(target));
   await page.click('#target-set');
-  // the bar and the texts against the one status they were made from
+  try {
+  // the bar and the texts against the one status they were made from (one on the way: its
+  // estimate still above the target)
   const v = await until(() => page.evaluate((tg) => {
     const s = window.rayd.status, t = (id) => document.getElementById(id).textContent;
-    return s && s.target_error === tg && !s.done && s.relmse_estimate > 0 && s.predicted_seconds_to_target >= 0 &&
+    return s && s.target_error === tg && !s.done && s.relmse_estimate > tg && s.predicted_seconds_to_target >= 0 &&
       { s, pct: window.rayd.progress, width: document.getElementById('progress-fill').style.width,
         text: t('progress-text'), predicted: t('predicted') };
   }, target), 'progress toward the error target');
@@ -337,9 +342,12 @@ test('an error target: the bar shows target / estimate, the time to it is predic
   await until(async () => page.evaluate(() => window.rayd.status && window.rayd.status.done &&
     window.rayd.progress === 100 && document.getElementById('predicted').textContent === 'reached'),
   'the error target reached', 60000);
-  await page.click('#target-clear');
-  await until(async () => !(await status()).done, 'the target cleared');
-  await page.selectOption('#target-kind', 'spp');
+  } finally {
+    // a failure above must not leave the session stopped for the tests after it
+    await page.click('#target-clear');
+    await until(async () => !(await status()).done, 'the target cleared');
+    await page.selectOption('#target-kind', 'spp');
+  }
   assert.deepEqual(consoleErrors, []);
 });
 
