@@ -487,9 +487,10 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 		return;
 	}
 	rd_raybuf_set_beta(rb, i, beta);
-	rd_raybuf_set_ray(rb, i, po, wo, 0.0f, INFINITY);
+	/* the cone's width at this hit, before set_ray resets tfar to inf */
 	if (r->cones)
 		cone_bounce(rb, i, RD_CONE_DIFFUSE);
+	rd_raybuf_set_ray(rb, i, po, wo, 0.0f, INFINITY);
 	rb->pdf_bsdf[i] = pdf;
 	rb->depth[i] = depth + 1;
 	rb->flags[i] = flags;
