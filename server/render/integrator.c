@@ -372,6 +372,27 @@ struct vertex_samples {
 	float u[2 * VERTEX_PAIRS * CHUNK];
 };
 
+/* Entry n of v: slot i's path, its pairs from dim0 on. */
+static inline void vs_push(const struct rd_renderer *r, struct vertex_samples *v, size_t n,
+			   size_t i, uint32_t dim0)
+{
+	const struct rd_raybuf *rb = &r->rb;
+	v->ph[n] = rb->phash[i];
+	v->index[n] = path_index(r, rb->sample[i] - 1);
+	v->rindex[n] = rb->rindex[i];
+	v->dim0[n] = dim0;
+}
+
+/* Draws npairs pairs for v's n entries into out (rows of CHUNK). */
+static void vs_draw(const struct rd_renderer *r, struct vertex_samples *v, size_t n, int npairs,
+		    float *out)
+{
+	for (size_t k = n; k & 7u; k++) /* the vector tail reads them */
+		v->ph[k] = v->index[k] = v->rindex[k] = v->dim0[k] = 0;
+	rd_sampler_pairs_n(r->set.sampler, n, v->ph, v->index, v->rindex, v->dim0, npairs, out,
+			   CHUNK);
+}
+
 static void vertex_samples(const struct rd_renderer *r, struct vertex_samples *v, size_t b,
 			   size_t e)
 {
@@ -381,16 +402,9 @@ static void vertex_samples(const struct rd_renderer *r, struct vertex_samples *v
 		if (!(rb->flags[i] & RD_PATH_ALIVE) || rb->hit_prim[i] == RD_RAYBUF_NO_HIT)
 			continue;
 		uint32_t d = rb->depth[i];
-		v->ph[n] = rb->phash[i];
-		v->index[n] = path_index(r, rb->sample[i] - 1);
-		v->rindex[n] = rb->rindex[i];
-		v->dim0[n] = RD_DIM_VERTEX(d & 0xffffu, d >> 16, 0);
-		n++;
+		vs_push(r, v, n++, i, RD_DIM_VERTEX(d & 0xffffu, d >> 16, 0));
 	}
-	for (size_t k = n; k & 7u; k++) /* the vector tail reads them */
-		v->ph[k] = v->index[k] = v->rindex[k] = v->dim0[k] = 0;
-	rd_sampler_pairs_n(r->set.sampler, n, v->ph, v->index, v->rindex, v->dim0, VERTEX_PAIRS,
-			   v->u, CHUNK);
+	vs_draw(r, v, n, VERTEX_PAIRS, v->u);
 }
 
 /* --- stage: shade one hit --- */
@@ -824,6 +838,46 @@ void rd_renderer_set_target_error(struct rd_renderer *r, double target_error)
 double rd_renderer_active_fraction(const struct rd_renderer *r) { return r->active; }
 int rd_renderer_converged(const struct rd_renderer *r) { return r->converged; }
 
+/* --- stage: new camera rays for a chunk --- */
+
+/* Starts a path in every slot marked new that may take one (its film and
+ * lens values drawn together), and clears the others. */
+static void new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t e,
+		      struct chunk_state *cs)
+{
+	struct rd_raybuf *rb = &r->rb;
+	int sync = r->set.regen == RD_REGEN_SYNC, lens = r->cam.lens_radius > 0;
+	size_t n = 0;
+	for (size_t i = b; i < e; i++) {
+		if (!(rb->flags[i] & RD_PATH_NEW))
+			continue;
+		if ((sync || r->allow_new) && r->slot_pixel[i] != RD_NO_PIXEL &&
+		    !pixel_done(r, r->slot_pixel[i])) {
+			generate_begin(r, i);
+			vs_push(r, v, n++, i, RD_DIM_FILM);
+		} else {
+			rb->flags[i] = 0;
+		}
+	}
+	if (!n)
+		return;
+	vs_draw(r, v, n, 1, v->u);
+	if (lens) {
+		for (size_t k = 0; k < n; k++)
+			v->dim0[k] = RD_DIM_LENS;
+		vs_draw(r, v, n, 1, v->u + 2 * CHUNK);
+	}
+	size_t k = 0;
+	for (size_t i = b; i < e; i++) {
+		if (!(rb->flags[i] & RD_PATH_NEW))
+			continue;
+		const float *u = v->u + k++;
+		float uv[2] = {VS(u, 0, 0), VS(u, 0, 1)};
+		float ul[2] = {lens ? VS(u, 1, 0) : 0, lens ? VS(u, 1, 1) : 0};
+		generate(r, i, cs, uv, ul);
+	}
+}
+
 /* --- one step of a chunk --- */
 
 /* One bounce of the chunk's paths; returns how many slots still hold a
@@ -832,51 +886,11 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 {
 	struct rd_raybuf *rb = &r->rb;
 	int sync = r->set.regen == RD_REGEN_SYNC;
-	struct vertex_samples vsb, *vsm = &vsb;
+	/* on the stack: 24 KB, this step's sample values */
+	struct vertex_samples vs;
 
-	/* New paths: their film (and lens) values drawn together, then the
-	 * camera rays */
-	{
-		struct vertex_samples *v = vsm;
-		size_t n = 0;
-		for (size_t i = b; i < e; i++) {
-			if (!(rb->flags[i] & RD_PATH_NEW))
-				continue;
-			if ((sync || r->allow_new) && r->slot_pixel[i] != RD_NO_PIXEL &&
-			    !pixel_done(r, r->slot_pixel[i])) {
-				generate_begin(r, i);
-				v->ph[n] = rb->phash[i];
-				v->index[n] = path_index(r, rb->sample[i] - 1);
-				v->rindex[n] = rb->rindex[i];
-				v->dim0[n] = RD_DIM_FILM;
-				n++;
-			} else {
-				rb->flags[i] = 0;
-			}
-		}
-		if (n) {
-			int lens = r->cam.lens_radius > 0;
-			for (size_t k = n; k & 7u; k++)
-				v->ph[k] = v->index[k] = v->rindex[k] = v->dim0[k] = 0;
-			rd_sampler_pairs_n(r->set.sampler, n, v->ph, v->index, v->rindex, v->dim0, 1,
-					   v->u, CHUNK);
-			if (lens) {
-				for (size_t k = 0; k < n; k++)
-					v->dim0[k] = RD_DIM_LENS;
-				rd_sampler_pairs_n(r->set.sampler, n, v->ph, v->index, v->rindex,
-						   v->dim0, 1, v->u + 2 * CHUNK, CHUNK);
-			}
-			size_t k = 0;
-			for (size_t i = b; i < e; i++) {
-				if (!(rb->flags[i] & RD_PATH_NEW))
-					continue;
-				float uv[2] = {VS(v->u + k, 0, 0), VS(v->u + k, 0, 1)};
-				float ul[2] = {lens ? VS(v->u + k, 1, 0) : 0, lens ? VS(v->u + k, 1, 1) : 0};
-				generate(r, i, cs, uv, ul);
-				k++;
-			}
-		}
-	}
+	/* New paths */
+	new_paths(r, &vs, b, e, cs);
 
 	/* Trace closest hits */
 	for (size_t i = b; i < e; i++) {
@@ -899,14 +913,14 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 	 * the misses overlap instead of stalling one by one. */
 	const struct rd_scene *sc = r->scene;
 	size_t kv = 0;
-	vertex_samples(r, vsm, b, e);
+	vertex_samples(r, &vs, b, e);
 	/* a small scene stays in cache: prefetching would only cost */
 	int prefetch = sc->ntriangles > 8192;
 	for (size_t i = b; i < e; i++) {
 		if (!prefetch) {
 			if (rb->flags[i] & RD_PATH_ALIVE) {
 				int hit = rb->hit_prim[i] != RD_RAYBUF_NO_HIT;
-				shade(r, i, cs, vsm->u + kv);
+				shade(r, i, cs, vs.u + kv);
 				kv += (size_t)hit;
 			}
 			continue;
@@ -921,7 +935,7 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 		}
 		if (rb->flags[i] & RD_PATH_ALIVE) {
 			int hit = rb->hit_prim[i] != RD_RAYBUF_NO_HIT;
-			shade(r, i, cs, vsm->u + kv);
+			shade(r, i, cs, vs.u + kv);
 			kv += (size_t)hit;
 		}
 	}
