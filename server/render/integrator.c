@@ -3,6 +3,7 @@
  * MIS, next-event estimation, BSDF sampling, Russian roulette) → trace
  * shadow → deposit. Paths never interact, so chunks run in parallel and the
  * image does not depend on the thread count. render/ */
+#include <immintrin.h>
 #include <stdatomic.h>
 #include <string.h>
 
@@ -50,6 +51,10 @@ struct rd_renderer {
 	 * tiles to the pixels still active (adapt_remap). */
 	uint32_t *slot_pixel, *slot_next, *slot_stride;
 	uint32_t *pix_next;   /* per pixel: the next unused sample index, as of the last remap */
+	/* per pixel: the sampler's hashes of its two streams (sampler.h;
+	 * equal with one stream), fixed by the seed */
+	uint32_t *px_hash;
+	double inv_width;     /* 1 / width, for a pixel's row without a division */
 	uint32_t *act;        /* scratch: the active pixels of a remap */
 	size_t nslots, nchunks;
 	struct chunk_state *chunks;
@@ -147,6 +152,7 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 	r->slot_next = rd_calloc(r->nslots, sizeof(uint32_t));
 	r->slot_stride = rd_malloc(r->nslots * sizeof(uint32_t));
 	r->pix_next = rd_calloc(r->nslots, sizeof(uint32_t));
+	r->px_hash = rd_malloc(2 * r->nslots * sizeof(uint32_t));
 	r->act = rd_malloc(r->nslots * sizeof(uint32_t));
 	r->chunks = rd_calloc(r->nchunks, sizeof(*r->chunks));
 	r->tiles_x = (s->width + ADAPT_TILE - 1) / ADAPT_TILE;
@@ -154,6 +160,7 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 	r->tile_done = rd_calloc((size_t)r->tiles_x * (size_t)r->tiles_y, 1);
 	r->active = 1;
 	if (!r->tile_map || !r->slot_pixel || !r->slot_next || !r->slot_stride || !r->pix_next ||
+	    !r->px_hash ||
 	    !r->act || !r->chunks || !r->tile_done) {
 		st = rd_error_set(err, RD_ERR_NOMEM, "out of memory creating a renderer");
 		goto fail;
@@ -162,6 +169,11 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 	memcpy(r->slot_pixel, r->tile_map, r->nslots * sizeof(uint32_t));
 	for (size_t i = 0; i < r->nslots; i++)
 		r->slot_stride[i] = 1;
+	for (uint32_t px = 0; px < (uint32_t)r->nslots; px++)
+		for (uint32_t h = 0; h < 2; h++)
+			r->px_hash[2 * px + h] = s->one_stream ? rd_sampler_pixel_hash(s->seed, px)
+							       : rd_sampler_stream_hash(s->seed, px, h);
+	r->inv_width = 1.0 / (double)s->width;
 	r->mapped = r->nslots;
 	if (s->aovs && (st = rd_accum_enable_aovs(&r->accum, err)))
 		goto fail;
@@ -236,6 +248,7 @@ void rd_renderer_destroy(struct rd_renderer *r)
 	rd_free(r->slot_next);
 	rd_free(r->slot_stride);
 	rd_free(r->pix_next);
+	rd_free(r->px_hash);
 	rd_free(r->act);
 	rd_free(r->chunks);
 	rd_free(r->tile_done);
@@ -288,8 +301,7 @@ static inline void cone_bounce(struct rd_raybuf *rb, size_t i, float spread)
  * interleaved independent streams (sampler.h), or one sequence. */
 static inline uint32_t path_hash(const struct rd_renderer *r, uint32_t px, uint32_t sample)
 {
-	return r->set.one_stream ? rd_sampler_pixel_hash(r->set.seed, px)
-				 : rd_sampler_stream_hash(r->set.seed, px, sample);
+	return r->px_hash[2 * (size_t)px + (sample & 1u)];
 }
 static inline uint32_t path_index(const struct rd_renderer *r, uint32_t sample)
 {
@@ -331,32 +343,6 @@ static void generate_begin(struct rd_renderer *r, size_t i)
 	rb->rindex[i] = rd_sampler_index_reversed(path_index(r, sample));
 }
 
-/* The camera ray of a new path, from its film values uv and lens values
- * ul (unused for a pinhole). */
-static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs, const float uv[2],
-		     const float ul[2])
-{
-	struct rd_raybuf *rb = &r->rb;
-	uint32_t px = rb->pixel[i];
-	int w = r->set.width;
-	float row = (float)(px / (uint32_t)w), col = (float)(px % (uint32_t)w);
-
-	rd_vec3 d = rd_camera_dir(&r->cam, col, row, uv[0], uv[1]), o = r->cam.o;
-	if (r->cam.lens_radius > 0)
-		rd_camera_lens(&r->cam, ul[0], ul[1], &o, &d);
-	float tnear = rd_camera_tnear(&r->cam, d);
-	rd_raybuf_set_ray(rb, i, o, d, tnear, INFINITY);
-	rd_raybuf_set_beta(rb, i, rd_v3(1, 1, 1));
-	rb->rad_r[i] = rb->rad_g[i] = rb->rad_b[i] = 0;
-	rb->depth[i] = 0;
-	rb->pdf_bsdf[i] = 0;
-	rb->cone_w[i] = 0;
-	rb->cone_s[i] = r->pixel_spread;
-	rb->flags[i] = RD_PATH_ALIVE | RD_PATH_CAMERA;
-	cs->started++;
-	cs->c.camera_rays++;
-}
-
 /* --- stage: the sample values of a chunk's vertices --- */
 
 /* Pairs 0-3 of every vertex a step shades (light point, BSDF direction,
@@ -370,6 +356,10 @@ static void generate(struct rd_renderer *r, size_t i, struct chunk_state *cs, co
 struct vertex_samples {
 	uint32_t ph[CHUNK], index[CHUNK], rindex[CHUNK], dim0[CHUNK];
 	float u[2 * VERTEX_PAIRS * CHUNK];
+	/* the batch's slots, in slot order: new paths (new_paths), then the
+	 * step's hits (vertex_samples) */
+	uint32_t slot[CHUNK];
+	size_t nslot;
 };
 
 /* Entry n of v: slot i's path, its pairs from dim0 on. */
@@ -402,8 +392,10 @@ static void vertex_samples(const struct rd_renderer *r, struct vertex_samples *v
 		if (!(rb->flags[i] & RD_PATH_ALIVE) || rb->hit_prim[i] == RD_RAYBUF_NO_HIT)
 			continue;
 		uint32_t d = rb->depth[i];
+		v->slot[n] = (uint32_t)i;
 		vs_push(r, v, n++, i, RD_DIM_VERTEX(d & 0xffffu, d >> 16, 0));
 	}
+	v->nslot = n;
 	vs_draw(r, v, n, VERTEX_PAIRS, v->u);
 }
 
@@ -671,29 +663,33 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rb->flags[i] = flags;
 }
 
-static void shade(struct rd_renderer *r, size_t i, struct chunk_state *cs, const float *vs)
+/* A ray that left the scene: the background, which no light sampler
+ * covers, and the suns, MIS-weighted against next-event estimation of
+ * them. */
+static void shade_miss(struct rd_renderer *r, size_t i)
+{
+	struct rd_raybuf *rb = &r->rb;
+	const struct rd_scene *s = r->scene;
+	/* an environment map replaces the background */
+	rd_vec3 l = s->env ? rd_v3(0, 0, 0) : s->background;
+	if (s->nsuns || s->env) {
+		float pl;
+		rd_vec3 sun = rd_light_sun_radiance(s, r->tree, last_vertex(rb, i),
+						    rd_raybuf_dir(rb, i), &pl);
+		int direct = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA | RD_PATH_SPECULAR);
+		float w = direct ? 1.0f : emission_weight(r, rb->pdf_bsdf[i], pl);
+		l = rd_v3_add(l, rd_v3_scale(sun, w));
+	}
+	rd_raybuf_add_rad(rb, i, rd_v3_mul(rd_raybuf_beta(rb, i), l));
+	rb->flags[i] = RD_PATH_DONE;
+}
+
+/* A ray that hit a surface: the kernel the scene and the hit call for. */
+static void shade_hit(struct rd_renderer *r, size_t i, struct chunk_state *cs, const float *vs)
 {
 	struct rd_raybuf *rb = &r->rb;
 	const struct rd_scene *s = r->scene;
 	uint32_t prim = rb->hit_prim[i];
-
-	/* Miss: the background, which no light sampler covers, and the suns,
-	 * MIS-weighted against next-event estimation of them */
-	if (prim == RD_RAYBUF_NO_HIT) {
-		/* an environment map replaces the background */
-		rd_vec3 l = s->env ? rd_v3(0, 0, 0) : s->background;
-		if (s->nsuns || s->env) {
-			float pl;
-			rd_vec3 sun = rd_light_sun_radiance(s, r->tree, last_vertex(rb, i),
-							    rd_raybuf_dir(rb, i), &pl);
-			int direct = rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_WAS_CAMERA | RD_PATH_SPECULAR);
-			float w = direct ? 1.0f : emission_weight(r, rb->pdf_bsdf[i], pl);
-			l = rd_v3_add(l, rd_v3_scale(sun, w));
-		}
-		rd_raybuf_add_rad(rb, i, rd_v3_mul(rd_raybuf_beta(rb, i), l));
-		rb->flags[i] = RD_PATH_DONE;
-		return;
-	}
 	const struct rd_tri_shade *ts = &s->tri_shade[prim];
 	const struct rd_material *m = &s->materials[ts->material];
 	rd_vec3 p = rd_v3_add(rd_raybuf_org(rb, i), rd_v3_scale(rd_raybuf_dir(rb, i), rb->tfar[i]));
@@ -840,6 +836,83 @@ int rd_renderer_converged(const struct rd_renderer *r) { return r->converged; }
 
 /* --- stage: new camera rays for a chunk --- */
 
+/* Pixel px's column and row: the quotient by a reciprocal, corrected
+ * (px / w rounds to within one of the truth). */
+static inline void pixel_col_row(const struct rd_renderer *r, uint32_t px, float *col, float *row)
+{
+	uint32_t w = (uint32_t)r->set.width, y = (uint32_t)((double)px * r->inv_width);
+	if (y * w > px)
+		y--;
+	else if ((y + 1) * w <= px)
+		y++;
+	*col = (float)(px - y * w);
+	*row = (float)y;
+}
+
+/* The camera rays of a chunk's n new paths, in slots v->slot: the pinhole
+ * directions through their film values (rows 0-1 of v->u; rows 2-3 the
+ * lens values), four at a time in SSE in rd_camera_dir's order of
+ * operations (so the same floats), then the thin lens and the path
+ * state per slot. v->u rows 4-6 take the pixels' columns and rows, then
+ * the directions. */
+static void camera_rays(struct rd_renderer *r, struct vertex_samples *v, size_t n,
+			struct chunk_state *cs)
+{
+	struct rd_raybuf *rb = &r->rb;
+	const struct rd_camera_frame *cf = &r->cam;
+	float *fu = v->u, *fv = v->u + CHUNK, *ul0 = v->u + 2 * CHUNK, *ul1 = v->u + 3 * CHUNK;
+	float *dx = v->u + 4 * CHUNK, *dy = v->u + 5 * CHUNK, *dz = v->u + 6 * CHUNK;
+	/* each block of four reads its columns and rows before it stores
+	 * its directions over them */
+	float *col = dx, *row = dy;
+	int lens = cf->lens_radius > 0;
+
+	for (size_t k = 0; k < n; k++)
+		pixel_col_row(r, rb->pixel[v->slot[k]], &col[k], &row[k]);
+	for (size_t k = n; k & 3u; k++)
+		col[k] = row[k] = fu[k] = fv[k] = 0;
+	const __m128 two = _mm_set1_ps(2.0f), one = _mm_set1_ps(1.0f), zero = _mm_setzero_ps();
+	const __m128 wf = _mm_set1_ps((float)cf->width), hf = _mm_set1_ps((float)cf->height);
+	const __m128 th = _mm_set1_ps(cf->tan_half), asp = _mm_set1_ps(cf->aspect);
+	const __m128 fx = _mm_set1_ps(cf->f.x), fy = _mm_set1_ps(cf->f.y), fz = _mm_set1_ps(cf->f.z);
+	const __m128 rx = _mm_set1_ps(cf->r.x), ry = _mm_set1_ps(cf->r.y), rz = _mm_set1_ps(cf->r.z);
+	const __m128 ux = _mm_set1_ps(cf->u.x), uy = _mm_set1_ps(cf->u.y), uz = _mm_set1_ps(cf->u.z);
+	for (size_t k = 0; k < n; k += 4) {
+		__m128 c = _mm_add_ps(_mm_loadu_ps(col + k), _mm_loadu_ps(fu + k));
+		__m128 w = _mm_add_ps(_mm_loadu_ps(row + k), _mm_loadu_ps(fv + k));
+		__m128 sx = _mm_mul_ps(_mm_mul_ps(_mm_sub_ps(_mm_div_ps(_mm_mul_ps(two, c), wf), one),
+						  th), asp);
+		__m128 sy = _mm_mul_ps(_mm_sub_ps(one, _mm_div_ps(_mm_mul_ps(two, w), hf)), th);
+		__m128 x = _mm_add_ps(fx, _mm_add_ps(_mm_mul_ps(rx, sx), _mm_mul_ps(ux, sy)));
+		__m128 y = _mm_add_ps(fy, _mm_add_ps(_mm_mul_ps(ry, sx), _mm_mul_ps(uy, sy)));
+		__m128 z = _mm_add_ps(fz, _mm_add_ps(_mm_mul_ps(rz, sx), _mm_mul_ps(uz, sy)));
+		/* rd_v3_norm: scaled by 1 / |d| where |d| > 0 */
+		__m128 l = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(x, x), _mm_mul_ps(y, y)),
+						  _mm_mul_ps(z, z)));
+		__m128 pos = _mm_cmpgt_ps(l, zero);
+		__m128 inv = _mm_or_ps(_mm_and_ps(pos, _mm_div_ps(one, l)), _mm_andnot_ps(pos, one));
+		_mm_storeu_ps(dx + k, _mm_mul_ps(x, inv));
+		_mm_storeu_ps(dy + k, _mm_mul_ps(y, inv));
+		_mm_storeu_ps(dz + k, _mm_mul_ps(z, inv));
+	}
+	for (size_t k = 0; k < n; k++) {
+		size_t i = v->slot[k];
+		rd_vec3 d = rd_v3(dx[k], dy[k], dz[k]), o = cf->o;
+		if (lens)
+			rd_camera_lens(cf, ul0[k], ul1[k], &o, &d);
+		rd_raybuf_set_ray(rb, i, o, d, rd_camera_tnear(cf, d), INFINITY);
+		rd_raybuf_set_beta(rb, i, rd_v3(1, 1, 1));
+		rb->rad_r[i] = rb->rad_g[i] = rb->rad_b[i] = 0;
+		rb->depth[i] = 0;
+		rb->pdf_bsdf[i] = 0;
+		rb->cone_w[i] = 0;
+		rb->cone_s[i] = r->pixel_spread;
+		rb->flags[i] = RD_PATH_ALIVE | RD_PATH_CAMERA;
+	}
+	cs->started += n;
+	cs->c.camera_rays += n;
+}
+
 /* Starts a path in every slot marked new that may take one (its film and
  * lens values drawn together), and clears the others. */
 static void new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t e,
@@ -854,6 +927,7 @@ static void new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t b,
 		if ((sync || r->allow_new) && r->slot_pixel[i] != RD_NO_PIXEL &&
 		    !pixel_done(r, r->slot_pixel[i])) {
 			generate_begin(r, i);
+			v->slot[n] = (uint32_t)i;
 			vs_push(r, v, n++, i, RD_DIM_FILM);
 		} else {
 			rb->flags[i] = 0;
@@ -867,15 +941,7 @@ static void new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t b,
 			v->dim0[k] = RD_DIM_LENS;
 		vs_draw(r, v, n, 1, v->u + 2 * CHUNK);
 	}
-	size_t k = 0;
-	for (size_t i = b; i < e; i++) {
-		if (!(rb->flags[i] & RD_PATH_NEW))
-			continue;
-		const float *u = v->u + k++;
-		float uv[2] = {VS(u, 0, 0), VS(u, 0, 1)};
-		float ul[2] = {lens ? VS(u, 1, 0) : 0, lens ? VS(u, 1, 1) : 0};
-		generate(r, i, cs, uv, ul);
-	}
+	camera_rays(r, v, n, cs);
 }
 
 /* --- one step of a chunk --- */
@@ -908,35 +974,32 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 	rd_trace_closest_camera(r->rtscene, rb, b, e);
 	rd_trace_closest_bounce(r->rtscene, rb, b, e, (int)r->set.trace_mode);
 
-	/* Shade. Hits land on random triangles: fetch each one's record 16
-	 * slots ahead and, once that is in, its vertex normals 8 ahead, so
-	 * the misses overlap instead of stalling one by one. */
-	const struct rd_scene *sc = r->scene;
-	size_t kv = 0;
+	/* Shade: misses, then the hits vertex_samples listed. Hits land on
+	 * random triangles: fetch each one's record 16 hits ahead and, once
+	 * that is in, its vertex normals 8 ahead, so the misses overlap
+	 * instead of stalling one by one. */
 	vertex_samples(r, &vs, b, e);
+	for (size_t i = b; i < e; i++)
+		if ((rb->flags[i] & RD_PATH_ALIVE) && rb->hit_prim[i] == RD_RAYBUF_NO_HIT)
+			shade_miss(r, i);
+	const struct rd_scene *sc = r->scene;
+	const uint32_t *hit = vs.slot;
+	size_t nh = vs.nslot;
 	/* a small scene stays in cache: prefetching would only cost */
-	int prefetch = sc->ntriangles > 8192;
-	for (size_t i = b; i < e; i++) {
-		if (!prefetch) {
-			if (rb->flags[i] & RD_PATH_ALIVE) {
-				int hit = rb->hit_prim[i] != RD_RAYBUF_NO_HIT;
-				shade(r, i, cs, vs.u + kv);
-				kv += (size_t)hit;
+	if (sc->ntriangles <= 8192) {
+		for (size_t k = 0; k < nh; k++)
+			shade_hit(r, hit[k], cs, vs.u + k);
+	} else {
+		for (size_t k = 0; k < nh; k++) {
+			if (k + 16 < nh)
+				__builtin_prefetch(&sc->tri_shade[rb->hit_prim[hit[k + 16]]]);
+			if (k + 8 < nh && sc->normals) {
+				const struct rd_tri_shade *ts = &sc->tri_shade[rb->hit_prim[hit[k + 8]]];
+				if (ts->flags & RD_TRI_NORMALS)
+					for (int c = 0; c < 3; c++)
+						__builtin_prefetch(sc->normals + 3 * (size_t)ts->idx[c]);
 			}
-			continue;
-		}
-		if (i + 16 < e && rb->hit_prim[i + 16] != RD_RAYBUF_NO_HIT)
-			__builtin_prefetch(&sc->tri_shade[rb->hit_prim[i + 16]]);
-		if (i + 8 < e && rb->hit_prim[i + 8] != RD_RAYBUF_NO_HIT && sc->normals) {
-			const struct rd_tri_shade *ts = &sc->tri_shade[rb->hit_prim[i + 8]];
-			if (ts->flags & RD_TRI_NORMALS)
-				for (int k = 0; k < 3; k++)
-					__builtin_prefetch(sc->normals + 3 * (size_t)ts->idx[k]);
-		}
-		if (rb->flags[i] & RD_PATH_ALIVE) {
-			int hit = rb->hit_prim[i] != RD_RAYBUF_NO_HIT;
-			shade(r, i, cs, vs.u + kv);
-			kv += (size_t)hit;
+			shade_hit(r, hit[k], cs, vs.u + k);
 		}
 	}
 

@@ -14,23 +14,31 @@
 
 #define ALIGN64 __attribute__((aligned(64)))
 
+/* Copies the 16 lanes of a packet member from or to a run of slots. */
+static inline void copy16(float *restrict dst, const float *restrict src)
+{
+	memcpy(dst, src, 16 * sizeof(float));
+}
+
 void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, size_t end)
 {
 	struct RTCIntersectContext ctx;
 
 	rtcInitIntersectContext(&ctx);
 	ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-	/* the fields Embree only reads, set once for every packet */
+	/* the fields Embree only reads, set once for every packet; u and v
+	 * too, which a full packet copies out for misses as well */
 	ALIGN64 struct RTCRayHit16 rh;
 	for (size_t k = 0; k < 16; k++) {
 		rh.ray.time[k] = 0;
 		rh.ray.mask[k] = 0xffffffffu;
 		rh.ray.id[k] = (unsigned)k;
 		rh.ray.flags[k] = 0;
+		rh.hit.u[k] = rh.hit.v[k] = 0;
 	}
 	for (size_t g = begin; g < end; g += 16) {
 		ALIGN64 int valid[16];
-		int any = 0;
+		int any = 0, all = -1;
 		size_t n = end - g < 16 ? end - g : 16;
 
 		/* most steps have no camera ray at all: look before packing */
@@ -39,9 +47,34 @@ void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, si
 			valid[k] = (fl & (RD_PATH_ALIVE | RD_PATH_CAMERA)) ==
 					   (RD_PATH_ALIVE | RD_PATH_CAMERA) ? -1 : 0;
 			any |= valid[k];
+			all &= valid[k];
 		}
 		if (!any)
 			continue;
+		/* A full packet (every slot of a new pass): its rays are 16
+		 * consecutive slots, so each member is one copy each way */
+		if (all && n == 16) {
+			copy16(rh.ray.org_x, rb->org_x + g);
+			copy16(rh.ray.org_y, rb->org_y + g);
+			copy16(rh.ray.org_z, rb->org_z + g);
+			copy16(rh.ray.dir_x, rb->dir_x + g);
+			copy16(rh.ray.dir_y, rb->dir_y + g);
+			copy16(rh.ray.dir_z, rb->dir_z + g);
+			copy16(rh.ray.tnear, rb->tnear + g);
+			copy16(rh.ray.tfar, rb->tfar + g);
+			for (size_t k = 0; k < 16; k++)
+				rh.hit.geomID[k] = rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+			rtcIntersect16(valid, (RTCScene)scene, &ctx, &rh);
+			/* a miss leaves tfar as it was (+inf) and its u, v unused */
+			for (size_t k = 0; k < 16; k++)
+				rb->hit_prim[g + k] = rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID
+							      ? RD_RAYBUF_NO_HIT
+							      : rh.hit.primID[k];
+			copy16(rb->tfar + g, rh.ray.tfar);
+			copy16(rb->hit_u + g, rh.hit.u);
+			copy16(rb->hit_v + g, rh.hit.v);
+			continue;
+		}
 		for (size_t k = 0; k < 16; k++) {
 			size_t i = g + k;
 			if (k >= n)
