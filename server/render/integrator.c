@@ -357,7 +357,7 @@ struct vertex_samples {
 	uint32_t ph[CHUNK], index[CHUNK], rindex[CHUNK], dim0[CHUNK];
 	float u[2 * VERTEX_PAIRS * CHUNK];
 	/* the batch's slots, in slot order: new paths (new_paths), then the
-	 * step's hits (vertex_samples) */
+	 * step's hits (split_hits) */
 	uint32_t slot[CHUNK];
 	size_t nslot;
 };
@@ -381,22 +381,6 @@ static void vs_draw(const struct rd_renderer *r, struct vertex_samples *v, size_
 		v->ph[k] = v->index[k] = v->rindex[k] = v->dim0[k] = 0;
 	rd_sampler_pairs_n(r->set.sampler, n, v->ph, v->index, v->rindex, v->dim0, npairs, out,
 			   CHUNK);
-}
-
-static void vertex_samples(const struct rd_renderer *r, struct vertex_samples *v, size_t b,
-			   size_t e)
-{
-	const struct rd_raybuf *rb = &r->rb;
-	size_t n = 0;
-	for (size_t i = b; i < e; i++) {
-		if (!(rb->flags[i] & RD_PATH_ALIVE) || rb->hit_prim[i] == RD_RAYBUF_NO_HIT)
-			continue;
-		uint32_t d = rb->depth[i];
-		v->slot[n] = (uint32_t)i;
-		vs_push(r, v, n++, i, RD_DIM_VERTEX(d & 0xffffu, d >> 16, 0));
-	}
-	v->nslot = n;
-	vs_draw(r, v, n, VERTEX_PAIRS, v->u);
 }
 
 /* --- stage: shade one hit --- */
@@ -700,6 +684,27 @@ static void shade_hit(struct rd_renderer *r, size_t i, struct chunk_state *cs, c
 		shade_general(r, i, cs, m, p, vs);
 }
 
+/* Shades the step's misses (their paths end there) and lists its hits in
+ * v->slot with their pairs 0-3, which shading reads. */
+static void split_hits(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t e)
+{
+	struct rd_raybuf *rb = &r->rb;
+	size_t n = 0;
+	for (size_t i = b; i < e; i++) {
+		if (!(rb->flags[i] & RD_PATH_ALIVE))
+			continue;
+		if (rb->hit_prim[i] == RD_RAYBUF_NO_HIT) {
+			shade_miss(r, i);
+			continue;
+		}
+		uint32_t d = rb->depth[i];
+		v->slot[n] = (uint32_t)i;
+		vs_push(r, v, n++, i, RD_DIM_VERTEX(d & 0xffffu, d >> 16, 0));
+	}
+	v->nslot = n;
+	vs_draw(r, v, n, VERTEX_PAIRS, v->u);
+}
+
 /* --- adaptive sampling --- */
 
 /* Whether pixel px's tile takes no new paths. */
@@ -914,9 +919,10 @@ static void camera_rays(struct rd_renderer *r, struct vertex_samples *v, size_t 
 }
 
 /* Starts a path in every slot marked new that may take one (its film and
- * lens values drawn together), and clears the others. */
-static void new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t e,
-		      struct chunk_state *cs)
+ * lens values drawn together), and clears the others; returns how many
+ * started. */
+static size_t new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t e,
+			struct chunk_state *cs)
 {
 	struct rd_raybuf *rb = &r->rb;
 	int sync = r->set.regen == RD_REGEN_SYNC, lens = r->cam.lens_radius > 0;
@@ -934,7 +940,7 @@ static void new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t b,
 		}
 	}
 	if (!n)
-		return;
+		return 0;
 	vs_draw(r, v, n, 1, v->u);
 	if (lens) {
 		for (size_t k = 0; k < n; k++)
@@ -942,6 +948,7 @@ static void new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t b,
 		vs_draw(r, v, n, 1, v->u + 2 * CHUNK);
 	}
 	camera_rays(r, v, n, cs);
+	return n;
 }
 
 /* --- one step of a chunk --- */
@@ -955,33 +962,27 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 	/* on the stack: 24 KB, this step's sample values */
 	struct vertex_samples vs;
 
-	/* New paths */
-	new_paths(r, &vs, b, e, cs);
+	/* New paths: the only camera rays of the step (shading clears the
+	 * flag) */
+	size_t ncam = new_paths(r, &vs, b, e, cs);
 
 	/* Trace closest hits */
-	for (size_t i = b; i < e; i++) {
-		uint8_t fl = rb->flags[i];
-		if ((fl & (RD_PATH_ALIVE | RD_PATH_CAMERA)) == RD_PATH_ALIVE) {
-			cs->c.extension_rays++;
-			if (r->rec)
+	if (r->rec)
+		for (size_t i = b; i < e; i++) {
+			uint8_t fl = rb->flags[i];
+			if (fl & RD_PATH_ALIVE)
 				record(r, rd_raybuf_org(rb, i), rd_raybuf_dir(rb, i), rb->tnear[i],
-				       rb->tfar[i], 1);
-		} else if (r->rec && (fl & RD_PATH_CAMERA)) {
-			record(r, rd_raybuf_org(rb, i), rd_raybuf_dir(rb, i), rb->tnear[i],
-			       rb->tfar[i], 0);
+				       rb->tfar[i], (fl & RD_PATH_CAMERA) ? 0 : 1);
 		}
-	}
-	rd_trace_closest_camera(r->rtscene, rb, b, e);
-	rd_trace_closest_bounce(r->rtscene, rb, b, e, (int)r->set.trace_mode);
+	if (ncam)
+		rd_trace_closest_camera(r->rtscene, rb, b, e);
+	cs->c.extension_rays += rd_trace_closest_bounce(r->rtscene, rb, b, e, (int)r->set.trace_mode);
 
-	/* Shade: misses, then the hits vertex_samples listed. Hits land on
+	/* Shade: misses, then the hits split_hits listed. Hits land on
 	 * random triangles: fetch each one's record 16 hits ahead and, once
 	 * that is in, its vertex normals 8 ahead, so the misses overlap
 	 * instead of stalling one by one. */
-	vertex_samples(r, &vs, b, e);
-	for (size_t i = b; i < e; i++)
-		if ((rb->flags[i] & RD_PATH_ALIVE) && rb->hit_prim[i] == RD_RAYBUF_NO_HIT)
-			shade_miss(r, i);
+	split_hits(r, &vs, b, e);
 	const struct rd_scene *sc = r->scene;
 	const uint32_t *hit = vs.slot;
 	size_t nh = vs.nslot;
@@ -1003,18 +1004,17 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 		}
 	}
 
-	/* Shadow rays; unoccluded ones add their light */
+	/* Shadow rays */
 	rd_trace_shadow(r->rtscene, r->scene, rb, b, e, (int)r->set.trace_mode);
-	for (size_t i = b; i < e; i++) {
-		if (!(rb->flags[i] & RD_PATH_SHADOW))
-			continue;
-		rd_raybuf_add_rad(rb, i, rd_raybuf_shadow_contrib(rb, i));
-		rb->flags[i] &= (uint8_t)~RD_PATH_SHADOW;
-	}
 
-	/* Deposit finished paths; NaN and Inf never reach the accumulation */
+	/* Unoccluded shadow rays add their light; finished paths are
+	 * deposited, and NaN and Inf never reach the accumulation */
 	size_t alive = 0;
 	for (size_t i = b; i < e; i++) {
+		if (rb->flags[i] & RD_PATH_SHADOW) {
+			rd_raybuf_add_rad(rb, i, rd_raybuf_shadow_contrib(rb, i));
+			rb->flags[i] &= (uint8_t)~RD_PATH_SHADOW;
+		}
 		if (rb->flags[i] & RD_PATH_DONE) {
 			rd_vec3 l = rd_raybuf_rad(rb, i);
 			if (rd_v3_finite(l)) {

@@ -115,9 +115,10 @@ void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, si
 	}
 }
 
-static void closest_single(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
+static size_t closest_single(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
 {
 	struct RTCIntersectContext ctx;
+	size_t traced = 0;
 
 	rtcInitIntersectContext(&ctx);
 	for (size_t i = begin; i < end; i++) {
@@ -139,6 +140,7 @@ static void closest_single(RTCScene scene, struct rd_raybuf *rb, size_t begin, s
 		rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
 		rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
 		rtcIntersect1(scene, &ctx, &rh);
+		traced++;
 		if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
 			rb->hit_prim[i] = RD_RAYBUF_NO_HIT;
 		} else {
@@ -148,12 +150,13 @@ static void closest_single(RTCScene scene, struct rd_raybuf *rb, size_t begin, s
 			rb->hit_v[i] = rh.hit.v;
 		}
 	}
+	return traced;
 }
 
-static void closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
+static size_t closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
 {
 	struct RTCIntersectContext ctx;
-	size_t i = begin;
+	size_t i = begin, traced = 0;
 
 	rtcInitIntersectContext(&ctx);
 	ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
@@ -200,6 +203,7 @@ static void closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, 
 			rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
 		}
 		rtcIntersect8(valid, scene, &ctx, &rh);
+		traced += (size_t)n;
 		for (int k = 0; k < n; k++) {
 			size_t s = slot[k];
 			if (rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
@@ -212,15 +216,15 @@ static void closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, 
 			}
 		}
 	}
+	return traced;
 }
 
-void rd_trace_closest_bounce(void *scene, struct rd_raybuf *rb, size_t begin, size_t end,
-			     int mode)
+size_t rd_trace_closest_bounce(void *scene, struct rd_raybuf *rb, size_t begin, size_t end,
+			       int mode)
 {
 	if (mode == 1)
-		closest_packet8((RTCScene)scene, rb, begin, end);
-	else
-		closest_single((RTCScene)scene, rb, begin, end);
+		return closest_packet8((RTCScene)scene, rb, begin, end);
+	return closest_single((RTCScene)scene, rb, begin, end);
 }
 
 /* --- shadow rays through alpha materials --- */

@@ -13,10 +13,11 @@
  * `want` and none of `skip`. Camera rays go as 16-wide packets with the
  * coherent context (begin must be a multiple of 16); others as single rays
  * (mode 0) or incoherent 8-wide packets (mode 1). On return tfar holds the
- * hit distance and hit_prim the triangle (RD_RAYBUF_NO_HIT on a miss). */
+ * hit distance and hit_prim the triangle (RD_RAYBUF_NO_HIT on a miss).
+ * rd_trace_closest_bounce returns how many rays it traced. */
 void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, size_t end);
-void rd_trace_closest_bounce(void *scene, struct rd_raybuf *rb, size_t begin, size_t end,
-			     int mode);
+size_t rd_trace_closest_bounce(void *scene, struct rd_raybuf *rb, size_t begin, size_t end,
+			       int mode);
 
 /* Occlusion of the pending shadow rays (RD_PATH_SHADOW) in [begin, end):
  * clears RD_PATH_SHADOW on slots whose shadow ray is blocked. When scene
