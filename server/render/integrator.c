@@ -67,6 +67,7 @@ struct rd_renderer {
 
 	struct rd_camera_frame cam;
 	float pixel_spread; /* a camera ray cone's spread angle: one pixel's */
+	float offset_scale; /* rd_trace_offset's scale for the scene */
 	int cones;          /* the scene has textures: track ray cones */
 
 	struct rd_lighttree *tree; /* many-light selection; NULL: by power */
@@ -111,7 +112,7 @@ static void build_slot_map(uint32_t *map, int w, int h)
 					map[k++] = (uint32_t)(y * w + x);
 }
 
-static void camera_frame(struct rd_renderer *r);
+static void scene_constants(struct rd_renderer *r);
 
 enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scene *scene,
 				  struct rd_accel *accel, const struct rd_render_settings *s,
@@ -191,7 +192,7 @@ enum rd_status rd_renderer_create(struct rd_renderer **out, const struct rd_scen
 	if (s->regen == RD_REGEN_SYNC)
 		memset(r->rb.flags, 0, r->nslots);
 
-	camera_frame(r);
+	scene_constants(r);
 	*out = r;
 	return RD_OK;
 fail:
@@ -199,18 +200,21 @@ fail:
 	return st;
 }
 
-/* The camera frame (render/camera.h) and the ray-cone spread of a pixel. */
-static void camera_frame(struct rd_renderer *r)
+/* What a render reads from the scene once, at creation and at every reset
+ * (edits reset): the camera frame (render/camera.h), the ray-cone spread
+ * of a pixel, whether cones are tracked, the ray-offset scale. */
+static void scene_constants(struct rd_renderer *r)
 {
 	const struct rd_render_settings *s = &r->set;
 	rd_camera_frame_init(&r->cam, &r->scene->camera, s->width, s->height);
 	r->pixel_spread = 2.0f * r->cam.tan_half / (float)s->height;
 	r->cones = r->scene->ntextures > 0;
+	r->offset_scale = rd_trace_offset_scale(r->scene);
 }
 
 void rd_renderer_reset(struct rd_renderer *r)
 {
-	camera_frame(r);
+	scene_constants(r);
 	rd_accum_clear(&r->accum);
 	memset(&r->totals, 0, sizeof(r->totals));
 	for (size_t k = 0; k < r->nchunks; k++)
@@ -269,7 +273,7 @@ static void record(struct rd_renderer *r, rd_vec3 o, rd_vec3 d, float tnear, flo
 /* Offset a surface point along the normal on the side a ray leaves from. */
 static inline rd_vec3 offset_point(const struct rd_renderer *r, rd_vec3 p, rd_vec3 n)
 {
-	return rd_trace_offset(p, n, rd_trace_offset_scale(r->scene));
+	return rd_trace_offset(p, n, r->offset_scale);
 }
 
 /* Ray cones: the width grows by the spread times the distance travelled;
