@@ -39,7 +39,7 @@ static const char usage_text[] =
 	"                       of the pass has ended; continuous: a finished path's slot\n"
 	"                       takes a new camera ray at once (default sync)\n"
 	"  --seed N             sample seed (default 1)\n"
-	"  --threads N          worker threads (default: one per core)\n"
+	"  --threads N          worker threads (default: one per CPU it may run on)\n"
 	"  --sampler sobol|random\n"
 	"                       sample sequence (default sobol: Owen-scrambled Sobol)\n"
 	"  --rr-depth N         Russian roulette from N reflections on, -1 off (default 3)\n"

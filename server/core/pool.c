@@ -1,8 +1,10 @@
 /* The shared worker pool: a generation counter wakes the workers for each
  * job; tasks are claimed with an atomic counter. core/ */
+#define _GNU_SOURCE /* sched_getaffinity, CPU_COUNT */
 #include "pool.h"
 
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <unistd.h>
 #include <xmmintrin.h>
@@ -38,6 +40,11 @@ void rd_pool_set_ftz(void)
 
 int rd_pool_cpu_count(void)
 {
+	/* the CPUs this process may run on (taskset, a container's cpuset),
+	 * else the online ones */
+	cpu_set_t set;
+	if (sched_getaffinity(0, sizeof(set), &set) == 0 && CPU_COUNT(&set) > 0)
+		return CPU_COUNT(&set);
 	long n = sysconf(_SC_NPROCESSORS_ONLN);
 	return n > 0 ? (int)n : 1;
 }

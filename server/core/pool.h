@@ -12,7 +12,7 @@ struct rd_pool;
 typedef void (*rd_pool_task_fn)(void *ctx, int task, int worker);
 
 /* Creates a pool of nthreads workers (the calling thread counts as one of
- * them, so nthreads - 1 threads are started). nthreads <= 0: one per core. */
+ * them, so nthreads - 1 threads are started). nthreads <= 0: rd_pool_cpu_count(). */
 enum rd_status rd_pool_create(struct rd_pool **out, int nthreads, struct rd_error *err);
 
 /* Runs tasks 0 .. ntasks-1 and returns when all have finished. Tasks are
@@ -27,7 +27,8 @@ void rd_pool_destroy(struct rd_pool *pool);
 /* Sets flush-to-zero and denormals-are-zero on the calling thread. */
 void rd_pool_set_ftz(void);
 
-/* The number of online CPUs (at least 1). */
+/* The number of CPUs the process may run on (its affinity mask: taskset or a
+ * container's cpuset), else of online CPUs; at least 1. */
 int rd_pool_cpu_count(void);
 
 #endif

@@ -27,7 +27,7 @@ static const char serve_usage[] =
 	"  --scene-root DIR     scene files sessions may name (relative paths under DIR)\n"
 	"  --default-scene S    the scene of a session that names none (default builtin:cornell)\n"
 	"  --web-root DIR       the browser viewer's files, served at / (default clients/web)\n"
-	"  --threads N          render threads (default: one per core)\n"
+	"  --threads N          render threads (default: one per CPU it may run on)\n"
 	"  --max-sessions N     sessions at once (default 8, at most 64)\n"
 	"  --max-triangles N    the largest scene a session may load (default 50000000)\n"
 	"  --server-token T     required (Authorization: Bearer T) to create sessions\n"

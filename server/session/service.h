@@ -15,7 +15,7 @@ struct rd_service_config {
 	const char *server_token; /* required to create sessions (NULL: none) */
 	const char *default_scene;/* a session's scene when the request names none */
 	const char *web_root;     /* static files served at / (the viewer; NULL: none) */
-	int threads;              /* tick pool threads (0: one per core) */
+	int threads;              /* tick pool threads (0: rd_pool_cpu_count) */
 	int max_sessions;         /* default 8 */
 	int max_subscribers;      /* per session, default 8 */
 	int max_pixels;           /* per session, default 3840 x 2160 */

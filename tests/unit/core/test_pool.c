@@ -1,6 +1,9 @@
-/* The worker pool runs every task exactly once, on workers with FTZ/DAZ. */
+/* The worker pool runs every task exactly once, on workers with FTZ/DAZ,
+ * and its default size follows the process's CPU affinity. */
+#define _GNU_SOURCE /* sched_setaffinity */
 #include "../test.h"
 
+#include <sched.h>
 #include <stdatomic.h>
 #include <xmmintrin.h>
 
@@ -58,9 +61,29 @@ static void one_thread_pool(void)
 	rd_pool_destroy(pool);
 }
 
+/* Pinned to one CPU (taskset, a container's cpuset), the default thread
+ * count is 1, not the machine's CPU count; unpinned again, it is back. */
+static void cpu_count_follows_affinity(void)
+{
+	cpu_set_t all, one;
+	CHECK(sched_getaffinity(0, sizeof(all), &all) == 0);
+	int n = rd_pool_cpu_count();
+	CHECK(n == CPU_COUNT(&all));
+	int first = 0;
+	while (first < CPU_SETSIZE && !CPU_ISSET(first, &all))
+		first++;
+	CPU_ZERO(&one);
+	CPU_SET(first, &one);
+	CHECK(sched_setaffinity(0, sizeof(one), &one) == 0);
+	CHECK(rd_pool_cpu_count() == 1);
+	CHECK(sched_setaffinity(0, sizeof(all), &all) == 0);
+	CHECK(rd_pool_cpu_count() == n);
+}
+
 int main(void)
 {
 	RUN(every_task_once);
 	RUN(one_thread_pool);
+	RUN(cpu_count_follows_affinity);
 	TEST_MAIN_END();
 }
