@@ -33,7 +33,9 @@ static inline float rd_v3_maxc(rd_vec3 a)
 }
 static inline int rd_v3_finite(rd_vec3 a)
 {
-	return isfinite(a.x) && isfinite(a.y) && isfinite(a.z);
+	/* x - x is +0 for every finite x and NaN for inf and NaN: one compare
+	 * for all three, no branches (valid without -ffinite-math-only) */
+	return (a.x - a.x) + (a.y - a.y) + (a.z - a.z) == 0.0f;
 }
 /* Luminance of linear Rec.709 RGB (ITU-R BT.709-6 Y coefficients). */
 static inline float rd_v3_luminance(rd_vec3 a)

@@ -7,6 +7,8 @@
 #include "render/sphrect.h"
 #include "render/surface.h"
 
+#include <string.h>
+
 /* Solid-angle pdf of area sampling, d^2 / (|cos at the light| * area), for
  * d = q - p with d2 = |d|^2 and dist = sqrtf(d2). */
 static float area_pdf_d(const struct rd_light *l, rd_vec3 d, float d2, float dist)
@@ -33,11 +35,27 @@ static float area_pdf(const struct rd_light *l, rd_vec3 p, rd_vec3 q)
  * a function of (light, p) alone, so rd_light_pdf makes the same one. */
 #define RD_LIGHT_SOLID_ANGLE_MIN 0.1f
 
-static int by_solid_angle(const struct rd_light *l, rd_vec3 p)
+/* noinline: one copy of the test for the sampler and rd_light_pdf, so an
+ * fma contracted in one and not the other cannot split them at 0.1 */
+static __attribute__((noinline)) int by_solid_angle(const struct rd_light *l, rd_vec3 p)
 {
 	rd_vec3 d = rd_v3_sub(l->c, p);
 	float d2 = rd_v3_dot(d, d);
 	return l->area * fabsf(rd_v3_dot(d, l->n)) > RD_LIGHT_SOLID_ANGLE_MIN * d2 * sqrtf(d2);
+}
+
+/* A rectangle's frame (scene.h): the one the scene built, or, where an
+ * edit has changed e1 or e2 since (an object transform), the same frame
+ * made now into *tmp. Either way the same bits, so the sampler and
+ * rd_light_pdf see one solid angle. */
+static const struct rd_light_frame *rect_frame(const struct rd_light *l,
+					       struct rd_light_frame *tmp)
+{
+	if (memcmp(&l->frame.e1, &l->e1, sizeof(rd_vec3)) == 0 &&
+	    memcmp(&l->frame.e2, &l->e2, sizeof(rd_vec3)) == 0)
+		return &l->frame;
+	rd_scene_light_frame_init(tmp, l->e1, l->e2);
+	return tmp;
 }
 
 /* Whether p sees the emitting side of l. */
@@ -210,10 +228,12 @@ int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, r
 	radiance = l->radiance;
 	int area = 1;
 	if (l->kind == RD_LIGHT_RECT) {
-		struct rd_sphrect sr;
-		if (by_solid_angle(l, p) && rd_sphrect_init(&sr, p, l->p, l->e1, l->e2)) {
-			q = rd_sphrect_sample(&sr, u1, u2);
-			pdf = 1.0f / sr.solid_angle;
+		struct rd_light_frame tmp;
+		float st, tt, sa;
+		if (by_solid_angle(l, p) &&
+		    rd_sphrect_fast_sample(rect_frame(l, &tmp), p, l->p, u1, u2, &st, &tt, &sa)) {
+			q = rd_v3_add(l->p, rd_v3_add(rd_v3_scale(l->e1, st), rd_v3_scale(l->e2, tt)));
+			pdf = 1.0f / sa;
 			area = 0;
 		} else {
 			q = rd_v3_add(l->p, rd_v3_add(rd_v3_scale(l->e1, u1), rd_v3_scale(l->e2, u2)));
@@ -251,10 +271,12 @@ float rd_light_pdf(const struct rd_scene *s, const struct rd_lighttree *tree, si
 		return 0;
 	float pick = pick_pdf_of(s, tree, p, light);
 	if (l->kind == RD_LIGHT_RECT && by_solid_angle(l, p)) {
-		/* bit-identical to the solid angle rd_light_sample's init stored */
-		float sa = rd_sphrect_solid_angle(p, l->p, l->e1, l->e2);
+		/* bit-identical to the solid angle rd_light_sample's sampler
+		 * used, and rounded as its pdf is: (1 / sa) * pick */
+		struct rd_light_frame tmp;
+		float sa = rd_sphrect_fast_solid_angle(rect_frame(l, &tmp), p, l->p);
 		if (sa > 0)
-			return pick / sa;
+			return 1.0f / sa * pick;
 	}
 	return pick * area_pdf(l, p, q);
 }

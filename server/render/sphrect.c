@@ -6,6 +6,8 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "scene/scene.h"
+
 #define PI_D 3.14159265358979323846
 
 struct dv {
@@ -370,4 +372,308 @@ float rd_sphrect_solid_angle(rd_vec3 o, rd_vec3 corner, rd_vec3 ex, rd_vec3 ey)
 
 	/* init's own code for it, less init's setup of the sampler */
 	return (float)rect_local_solid_angle(&rl, o, corner, ex, ey);
+}
+
+/* The fast path. The same sampler, minus what is per light (the frame,
+ * made once by rd_scene_light_frame_init) and libm's trig; in double, so
+ * no step loses more than the reference's. */
+
+#define PIO2_D 1.57079632679489661923
+#define PIO4_D 0.78539816339744830962
+#define TAN_PI8_D 0.41421356237309504880
+
+/* atan(t) for |t| <= tan(pi/8): t P(t^2), P the Chebyshev fit of degree 8
+ * to atan(t) / t in t^2 on [0, tan^2(pi/8)] (mpmath's chebyfit; in exact
+ * arithmetic these double coefficients are within 2.7e-14 of it, i.e. of
+ * atan relative) */
+static inline __attribute__((always_inline)) double atan_small(double t)
+{
+	double q = t * t, p = 0.030660553362531068;
+
+	p = p * q - 0.058743839156979755;
+	p = p * q + 0.07563671793605889;
+	p = p * q - 0.09078387777920731;
+	p = p * q + 0.11110384726094209;
+	p = p * q - 0.14285690410969262;
+	p = p * q + 0.19999999604639704;
+	p = p * q - 0.3333333333080158;
+	p = p * q + 0.9999999999999732;
+	return t * p;
+}
+
+/* One division: the angle of (|x|, |y|) is atan(|y|/|x|) below pi/8,
+ * pi/4 + atan((|y| - |x|) / (|y| + |x|)) from pi/8 to 3 pi/8 (the
+ * difference is exact or nearly: the two are within a factor 2.5), and
+ * pi/2 + atan(-|x|/|y|) above; then the quadrant. Inlined into the solid
+ * angle (rd_sphrect__atan2 is the same for the tests). */
+static inline __attribute__((always_inline)) double atan2_poly(double y,
+								double x)
+{
+	double ax = fabs(x), ay = fabs(y), base, t, r;
+
+	if (ay <= TAN_PI8_D * ax)
+		base = 0.0, t = ay / ax;
+	else if (ay * TAN_PI8_D < ax)
+		base = PIO4_D, t = (ay - ax) / (ay + ax);
+	else
+		base = PIO2_D, t = -ax / ay;
+	r = base + atan_small(t);
+	if (x < 0.0)
+		r = PI_D - r;
+	return y < 0.0 ? -r : r;
+}
+
+double rd_sphrect__atan2(double y, double x) { return atan2_poly(y, x); }
+
+/* sin and cos for |r| <= pi/4 (and a little beyond): r S(r^2) and C(r^2),
+ * Chebyshev fits of degrees 5 and 6 in r^2 (within 4.3e-15 relative and
+ * 1e-16 absolute with these double coefficients, in exact arithmetic) */
+static inline __attribute__((always_inline)) void
+sincos_small(double r, double *s, double *c)
+{
+	double q = r * r, ps = -2.475652937959251e-08;
+	double pc = 2.063042988376311e-09;
+
+	ps = ps * q + 2.7555271485395277e-06;
+	ps = ps * q - 0.00019841263296432765;
+	ps = ps * q + 0.008333333323874375;
+	ps = ps * q - 0.1666666666661666;
+	ps = ps * q + 0.9999999999999957;
+	pc = pc * q - 2.7555233469269026e-07;
+	pc = pc * q + 2.4801578535940913e-05;
+	pc = pc * q - 0.001388888886997111;
+	pc = pc * q + 0.04166666666647221;
+	pc = pc * q - 0.4999999999999925;
+	pc = pc * q + 1.0;
+	*s = r * ps;
+	*c = pc;
+}
+
+/* a = q pi/2 + r, q the nearest integer (a >= -pi/4, so truncating a 2/pi
+ * + 1/2 rounds it), r within pi/4 but for rounding; q pi/2 costs about
+ * 2e-16 of r for q <= 4 */
+static inline __attribute__((always_inline)) void
+sincos_poly(double a, double *s, double *c)
+{
+	int q = (int)(a * (2.0 / PI_D) + 0.5);
+	double r = a - q * PIO2_D, sr, cr;
+
+	sincos_small(r, &sr, &cr);
+	switch (q & 3) {
+	case 0:
+		*s = sr, *c = cr;
+		break;
+	case 1:
+		*s = cr, *c = -sr;
+		break;
+	case 2:
+		*s = -sr, *c = -cr;
+		break;
+	default:
+		*s = -cr, *c = sr;
+		break;
+	}
+}
+
+void rd_sphrect__sincos(double a, double *s, double *c)
+{
+	sincos_poly(a, s, c);
+}
+
+/* What the fast solid angle leaves for the sampler: the paper's frame at o
+ * in the light's units (times 2^-k, as the frame), h = -z0 > 0 */
+struct rect_fast {
+	double x0, x1, y0, y1, h;
+	double r00, r01;
+	double bdr, bdi; /* the corners (x0, y0) and (x0, y1)'s product */
+};
+
+/* Beyond this many of the light's (scaled) sides from o in x, y or z the
+ * solid angle is below 1 / (2^20 - 1)^2 < 1e-12, under the threshold
+ * anyway; the cap keeps the products finite. */
+#define FAST_FAR 1048576.0
+/* Where atan2 puts the loop's turn below -WRAP, it is the solid angle less
+ * 2 pi. A point above the rectangle at height h sees less than the disc of
+ * radius its diagonal d <= sqrt(2) side around it, 2 pi (1 - h / sqrt(h^2 +
+ * d^2)): so with h > RD_SPHRECT_MIN_HEIGHT side, 2 pi - S > 4.4e-6, while
+ * a solid angle that rounds below 0 is within 1e-13 of it. */
+#define FAST_WRAP 2e-6
+
+/* The solid angle of [x0, x1] x [y0, y1] at height h above o: the integral
+ * of h / r^3 dA is F(x1, y1) - F(x0, y1) - F(x1, y0) + F(x0, y0) with F(x,
+ * y) = atan(x y / (h r)) = arg(h r + i x y), so it is the argument of the
+ * product of the four corners' h r_ij +- i x_i y_j, conjugated where F is
+ * subtracted: one atan2. Each factor and product keeps its components to
+ * a few eps of its modulus, so the argument comes out within ~1e-14 rad,
+ * never cancelling to worse (but relative to a tiny angle that is 1e-8 at
+ * 1e-6 sr). The same angles, as arg(i factor), are the paper's interior
+ * angles g_j of the edge planes; the sampler's e^{ik} = e^{-i(g2 + g3)}
+ * is the conjugate of -(the (x0, y1) and (x0, y0) corners' product). As
+ * rect_local_solid_angle, noinline so the sampler's and the pdf's copies
+ * run the same instructions. */
+static __attribute__((noinline)) double
+rect_fast_solid_angle(struct rect_fast *rf, const struct rd_light_frame *f,
+		      rd_vec3 o, rd_vec3 corner)
+{
+	double dx, dy, dz, x0, y0, x1, y1, h, hh, xx0, xx1, yy0, yy1, r00, r10,
+	    r11, r01, ar, ai, br, bi, cr, ci, dr, di, acr, aci, bdr, bdi, pr,
+	    pi, s;
+
+	if (!f->ok)
+		return 0.0;
+	/* Local frame: x along ex, y along ey, z the normal, from either
+	 * side (h = |z0|: the mirror image has the same solid angle) */
+	dx = (double)corner.x - o.x;
+	dy = (double)corner.y - o.y;
+	dz = (double)corner.z - o.z;
+	x0 = dx * f->x[0] + dy * f->x[1] + dz * f->x[2];
+	y0 = dx * f->y[0] + dy * f->y[1] + dz * f->y[2];
+	h = fabs(dx * f->z[0] + dy * f->z[1] + dz * f->z[2]);
+	/* init's guards (NaN fails them too) and the distance cap */
+	if (!(h > RD_SPHRECT_MIN_HEIGHT * f->side) || !(h <= FAST_FAR) ||
+	    !(fabs(x0) <= FAST_FAR) || !(fabs(y0) <= FAST_FAR))
+		return 0.0;
+	x1 = x0 + f->ax;
+	y1 = y0 + f->ay;
+
+	hh = h * h;
+	xx0 = x0 * x0;
+	xx1 = x1 * x1;
+	yy0 = y0 * y0;
+	yy1 = y1 * y1;
+	r00 = sqrt(xx0 + yy0 + hh);
+	r10 = sqrt(xx1 + yy0 + hh);
+	r11 = sqrt(xx1 + yy1 + hh);
+	r01 = sqrt(xx0 + yy1 + hh);
+	/* the corners: a (x1, y1) and b (x0, y0) added, c (x1, y0) and
+	 * d (x0, y1) subtracted */
+	ar = h * r11, ai = x1 * y1;
+	br = h * r00, bi = x0 * y0;
+	cr = h * r10, ci = -(x1 * y0);
+	dr = h * r01, di = -(x0 * y1);
+	acr = ar * cr - ai * ci;
+	aci = ar * ci + ai * cr;
+	bdr = br * dr - bi * di;
+	bdi = br * di + bi * dr;
+	pr = acr * bdr - aci * bdi;
+	pi = acr * bdi + aci * bdr;
+	s = atan2_poly(pi, pr);
+	if (s < -FAST_WRAP)
+		s += 2.0 * PI_D;
+	if (!(s >= RD_SPHRECT_MIN_SOLID_ANGLE))
+		return 0.0;
+	s = mind(s, 2.0 * PI_D);
+
+	rf->x0 = x0;
+	rf->x1 = x1;
+	rf->y0 = y0;
+	rf->y1 = y1;
+	rf->h = h;
+	rf->r00 = r00;
+	rf->r01 = r01;
+	rf->bdr = bdr;
+	rf->bdi = bdi;
+	return s;
+}
+
+float rd_sphrect_fast_solid_angle(const struct rd_light_frame *f, rd_vec3 o,
+				  rd_vec3 corner)
+{
+	struct rect_fast rf;
+
+	return (float)rect_fast_solid_angle(&rf, f, o, corner);
+}
+
+double rd_sphrect__fast_solid_angle(const struct rd_light_frame *f, rd_vec3 o,
+				    rd_vec3 corner)
+{
+	struct rect_fast rf;
+
+	return rect_fast_solid_angle(&rf, f, o, corner);
+}
+
+int rd_sphrect_fast_sample(const struct rd_light_frame *f, rd_vec3 o,
+			   rd_vec3 corner, float u, float v, float *s_out,
+			   float *t_out, float *solid_angle)
+{
+	struct rect_fast rf;
+	double s, x0, x1, y0, y1, z0, zz, l0, l2, l3s, b0, b1, n0y, ck, sk, sn,
+	    cs, sa, ca, cb, fu, q, xu, dd, r0, r1, h0, h1, m0, p0, m1, p1, hv,
+	    mp, yv;
+
+	s = rect_fast_solid_angle(&rf, f, o, corner);
+	*solid_angle = (float)s;
+	if (!(s > 0.0)) {
+		*s_out = u, *t_out = v; /* by area, if the caller wants it */
+		return 0;
+	}
+	x0 = rf.x0, x1 = rf.x1, y0 = rf.y0, y1 = rf.y1, z0 = -rf.h;
+	zz = z0 * z0;
+
+	/* init's setup: b0, b1 and n0y from the edge planes y = y0, y1;
+	 * cos k and sin k from the corners' product (the conjugate of minus
+	 * it, over its modulus l0 l2 l3^2), sin k rewritten as init does
+	 * where y1 r00 - y0 r01 cancels */
+	l0 = sqrt(y0 * y0 + zz);
+	l2 = sqrt(y1 * y1 + zz);
+	b0 = -y0 / l0;
+	b1 = y1 / l2;
+	n0y = -z0 / l0;
+	l3s = x0 * x0 + zz;
+	q = 1.0 / (l0 * l2 * l3s);
+	ck = -rf.bdr * q;
+	if (y0 * y1 > 0.0)
+		sk = z0 * x0 * (y1 - y0) * (y0 + y1) /
+		     (l0 * l2 * (y1 * rf.r00 + y0 * rf.r01));
+	else
+		sk = rf.bdi * q;
+
+	/* u: as rd_sphrect_sample_st, au = u S + k by the angle sum (u
+	 * clamped, NaN to 0: sincos_poly's domain and its int conversion) */
+	sincos_poly(clampd(u, 0.0, 1.0) * s, &sn, &cs);
+	sa = sn * ck + cs * sk;
+	ca = cs * ck - sn * sk;
+	if (sa == 0.0) {
+		xu = 0.0;
+	} else {
+		cb = ca * b0;
+		if (cb * b1 > 0.0 && fabs(cb) > 0.5 && fabs(b1) > 0.5) {
+			/* ca b0 - b1 from the e's, as the reference: here
+			 * 1 - |b0| and 1 - |b1| */
+			double e0 = zz / (l0 * (l0 + fabs(y0)));
+			double e1 = zz / (l2 * (l2 + fabs(y1)));
+			double ec = sa * sa / (1.0 + fabs(ca));
+			double d = e1 - ec - e0 + ec * e0;
+
+			fu = (b1 > 0.0 ? d : -d) / sa;
+		} else {
+			fu = (cb - b1) / sa;
+		}
+		q = (fabs(fu) - n0y) * (fabs(fu) + n0y);
+		if (q > 0.0)
+			xu = copysign(1.0, fu) * -z0 / sqrt(q);
+		else
+			xu = fu > 0.0 ? x1 : x0;
+	}
+	xu = clampd(xu, x0, x1);
+
+	/* v: uniform in h = cos of the angle to the y axis */
+	dd = xu * xu + zz;
+	r0 = sqrt(dd + y0 * y0);
+	r1 = sqrt(dd + y1 * y1);
+	h0 = y0 / r0;
+	h1 = y1 / r1;
+	one_pm_h(y0, r0, dd, &m0, &p0);
+	one_pm_h(y1, r1, dd, &m1, &p1);
+	hv = h0 + v * (h1 - h0);
+	mp = ((1.0 - v) * m0 + v * m1) * ((1.0 - v) * p0 + v * p1);
+	/* mp = (1 - hv)(1 + hv) >= min(m0, m1) min(p0, p1) > 0, so for an o
+	 * that the solid angle accepted (h and r bounded) dd / mp is finite;
+	 * the branch only keeps the reference's guard */
+	yv = mp > 0.0 ? hv * sqrt(dd / mp) : hv > 0.0 ? y1 : y0;
+	yv = clampd(yv, y0, y1);
+
+	*s_out = (float)clampd((xu - x0) / f->ax, 0.0, 1.0);
+	*t_out = (float)clampd((yv - y0) / f->ay, 0.0, 1.0);
+	return 1;
 }

@@ -63,4 +63,45 @@ rd_vec3 rd_sphrect_sample_st(const struct rd_sphrect *sr, float u, float v,
  * it skips the sampler's setup. Pure; any thread. */
 float rd_sphrect_solid_angle(rd_vec3 o, rd_vec3 corner, rd_vec3 ex, rd_vec3 ey);
 
+/* The fast path, for the light sampler: the rectangle's frame taken from
+ * the light (struct rd_light_frame, scene/scene.h: made once per light,
+ * not per point, the same bits as init's frame), the solid angle as the
+ * argument of one product of four complex numbers, and atan2 and sincos by
+ * the polynomials below instead of libm; about 2.3 times fewer
+ * instructions than init + sample. It declines (returns 0) where init
+ * would, but for rounding at the thresholds; its solid angle is within
+ * 3e-14 sr plus 1e-13 relative of init's (3e-8 relative at 1e-6 sr), and
+ * its (s, t) for the same (u, v) are the same floats as the reference
+ * sampler's or an ulp off, up to 1e-6 off where the map is steep (points
+ * near the plane, u or v at 0 or 1). tests/unit/render/test_sphrect_fast.c
+ * measures all three. */
+struct rd_light_frame;
+
+/* The solid angle of the light with frame f and corner `corner`, seen from
+ * o, as rd_sphrect_fast_sample stores it (bit-identical: one noinline
+ * function computes both), or 0 where that declines. Pure; any thread. */
+float rd_sphrect_fast_solid_angle(const struct rd_light_frame *f, rd_vec3 o,
+				  rd_vec3 corner);
+
+/* Samples the light by solid angle at o with (u, v) in [0,1]^2: returns 1
+ * and the point's (s, t) in [0,1]^2 (the point is corner + s e1 + t e2)
+ * and *solid_angle > 0, whose inverse is the point's direction's pdf; or
+ * returns 0 with *solid_angle = 0 where solid-angle sampling declines
+ * (not a rectangle, o (almost) in its plane, non-finite input, below
+ * RD_SPHRECT_MIN_SOLID_ANGLE): the caller samples by area. No NaN or inf
+ * comes out for any input. Pure; any thread. */
+int rd_sphrect_fast_sample(const struct rd_light_frame *f, rd_vec3 o,
+			   rd_vec3 corner, float u, float v, float *s,
+			   float *t, float *solid_angle);
+
+/* The fast path's trigonometry (internal; declared for the tests).
+ * atan2 of (y, x) != (0, 0), finite: within 3e-14 relative plus 5e-16
+ * absolute of the true angle (a degree-17 polynomial on a sixteenth of the
+ * circle). sincos of a in [-pi/4, 2 pi + pi/4]: within 1e-14 absolute. */
+double rd_sphrect__atan2(double y, double x);
+void rd_sphrect__sincos(double a, double *s, double *c);
+/* rd_sphrect_fast_solid_angle before its rounding to float (tests) */
+double rd_sphrect__fast_solid_angle(const struct rd_light_frame *f, rd_vec3 o,
+				    rd_vec3 corner);
+
 #endif

@@ -375,6 +375,56 @@ static int quad_is_rectangle(rd_vec3 v0, rd_vec3 v1, rd_vec3 v2, rd_vec3 v3)
 	return fabsf(rd_v3_dot(e1, e2)) <= 1e-5f * l1 * l2 + slack * (l1 + l2);
 }
 
+void rd_scene_light_frame_init(struct rd_light_frame *f, rd_vec3 e1, rd_vec3 e2)
+{
+	double ex[3] = {e1.x, e1.y, e1.z}, ey[3] = {e2.x, e2.y, e2.z};
+	double exl, eyl, zl, k, ix, iz, x[3], z[3];
+	int e, i;
+
+	memset(f, 0, sizeof(*f));
+	f->e1 = e1;
+	f->e2 = e2;
+	if (!rd_v3_finite(e1) || !rd_v3_finite(e2))
+		return;
+	exl = sqrt(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2]);
+	eyl = sqrt(ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2]);
+	if (!(exl > 0.0) || !(eyl > 0.0))
+		return;
+	/* as render/sphrect.c's reference does it, to the bit: its frame
+	 * and this one differ only by the exact 2^-k */
+	ix = 1.0 / exl;
+	for (i = 0; i < 3; i++)
+		x[i] = ex[i] * ix;
+	if (fabs(x[0] * ey[0] + x[1] * ey[1] + x[2] * ey[2]) > 1e-3 * eyl)
+		return; /* a parallelogram: area sampling handles it */
+	z[0] = ex[1] * ey[2] - ex[2] * ey[1];
+	z[1] = ex[2] * ey[0] - ex[0] * ey[2];
+	z[2] = ex[0] * ey[1] - ex[1] * ey[0];
+	zl = sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2]);
+	if (!(zl > 0.0))
+		return;
+	iz = 1.0 / zl;
+	for (i = 0; i < 3; i++)
+		z[i] *= iz;
+	/* 2^-k with max(|e1|, |e2|) 2^-k in [0.5, 1): a float light's sides
+	 * are within 2^-149 .. 2^128, so k is in range and the scaling exact */
+	frexp(exl > eyl ? exl : eyl, &e);
+	k = ldexp(1.0, -e);
+	f->x[0] = x[0] * k;
+	f->x[1] = x[1] * k;
+	f->x[2] = x[2] * k;
+	f->y[0] = (z[1] * x[2] - z[2] * x[1]) * k; /* z x x */
+	f->y[1] = (z[2] * x[0] - z[0] * x[2]) * k;
+	f->y[2] = (z[0] * x[1] - z[1] * x[0]) * k;
+	f->z[0] = z[0] * k;
+	f->z[1] = z[1] * k;
+	f->z[2] = z[2] * k;
+	f->ax = exl * k;
+	f->ay = eyl * k;
+	f->side = exl > eyl ? f->ax : f->ay;
+	f->ok = 1;
+}
+
 /* Selection power from the luminance in the rendering space (its own Y
  * weights: Rec.709's would misjudge saturated ACEScg colours). */
 static float light_power(const struct rd_scene *s, const struct rd_light *l)
@@ -473,6 +523,8 @@ static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *
 		l.c = rd_v3_add(l.p, rd_v3_scale(rd_v3_add(l.e1, l.e2),
 						 l.kind == RD_LIGHT_RECT ? 0.5f : 1.0f / 3.0f));
 		l.power = light_power(s, &l);
+		if (l.kind == RD_LIGHT_RECT)
+			rd_scene_light_frame_init(&l.frame, l.e1, l.e2);
 		if (grow((void **)&s->lights, &cap, s->nlights + 1, sizeof(*s->lights), err))
 			return RD_ERR_NOMEM;
 		s->lights[s->nlights] = l;

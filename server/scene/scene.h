@@ -111,6 +111,26 @@ enum rd_light_kind {
 	RD_LIGHT_ENV       /* the scene's environment map (scene->env) */
 };
 
+/* A rectangle light's frame, which does not depend on the shading point,
+ * for the solid-angle sampler (render/sphrect.c): in double, the unit axes
+ * along e1, along e2 (made exactly perpendicular to e1) and along e1 x e2,
+ * and the sides' lengths, all times 2^-k with k chosen so the longer side
+ * is in [0.5, 1) (exact, and it keeps the sampler's degree-8 products in
+ * range for any float light). ok = 0 where e1 or e2 is zero or not finite,
+ * or they are more than 1e-3 off perpendicular: area sampling. e1 and e2
+ * are the edges it was made from, so a reader can tell a stale frame. */
+struct rd_light_frame {
+	double x[3], y[3], z[3];
+	double ax, ay; /* |e1|, |e2| times 2^-k */
+	double side;   /* max(ax, ay) */
+	rd_vec3 e1, e2;
+	int ok;
+};
+
+/* Fills *f from the edges of a rectangle light; the same e1, e2 always give
+ * the same bits. Pure; any thread. */
+void rd_scene_light_frame_init(struct rd_light_frame *f, rd_vec3 e1, rd_vec3 e2);
+
 /* A light, in nits (luminance) and candela.
  * RECT: p + s*e1 + t*e2 (s, t in [0,1], e1 ⟂ e2), made of two scene
  * triangles. TRIANGLE: p, p + e1, p + e2. For both, n is the unit normal of
@@ -137,6 +157,10 @@ struct rd_light {
 	float power; /* luminous power proxy for light selection */
 	uint32_t tri; /* TRIANGLE / RECT: the (first) triangle it was made from */
 	int textured; /* TRIANGLE: its material has an emission texture */
+	/* RECT: rd_scene_light_frame_init(e1, e2), filled by the scene's
+	 * build; an edit of e1 or e2 that does not refill it leaves it stale,
+	 * which render/light.c detects (frame.e1, e2) and then recomputes */
+	struct rd_light_frame frame;
 };
 
 /* A pinhole (lens_radius 0) or thin-lens camera, and its exposure:

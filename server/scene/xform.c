@@ -129,6 +129,8 @@ void rd_scene_object_transformed(struct rd_scene *s, size_t oi, const struct rd_
 		l->c = rd_xform_point(x, l->c);
 		l->e1 = rd_xform_vector(x, l->e1);
 		l->e2 = rd_xform_vector(x, l->e2);
+		if (l->kind == RD_LIGHT_RECT)
+			rd_scene_light_frame_init(&l->frame, l->e1, l->e2);
 		l->n = rd_xform_normal(x, l->n);
 		l->area *= x->k * x->k;
 		l->power *= x->k * x->k;
