@@ -958,8 +958,11 @@ static size_t new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t 
 /* --- one step of a chunk --- */
 
 /* One bounce of the chunk's paths; returns how many slots still hold a
- * path (alive, or to start one next step). */
-static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_state *cs)
+ * path (alive, or to start one next step). may_start: slots may be
+ * marked new (continuous mode, or a sync pass's first step); sync mode
+ * marks none after that. */
+static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk_state *cs,
+			 int may_start)
 {
 	struct rd_raybuf *rb = &r->rb;
 	int sync = r->set.regen == RD_REGEN_SYNC;
@@ -968,7 +971,7 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 
 	/* New paths: the only camera rays of the step (shading clears the
 	 * flag) */
-	size_t ncam = new_paths(r, &vs, b, e, cs);
+	size_t ncam = may_start ? new_paths(r, &vs, b, e, cs) : 0;
 
 	/* Trace closest hits */
 	if (r->rec)
@@ -1050,10 +1053,11 @@ static void chunk_task(void *ctx, int task, int worker)
 	if (r->set.regen == RD_REGEN_SYNC && !r->new_pass && cs->alive == 0)
 		return;
 	size_t alive = 0;
+	int sync = r->set.regen == RD_REGEN_SYNC;
 	for (int k = 0; k < r->set.bounces_per_tick; k++) {
-		alive = step_chunk(r, b, e, cs);
+		alive = step_chunk(r, b, e, cs, !sync || (r->new_pass && k == 0));
 		/* sync: the chunk's pass has ended, its other steps would only scan */
-		if (alive == 0 && r->set.regen == RD_REGEN_SYNC)
+		if (alive == 0 && sync)
 			break;
 	}
 	cs->alive = alive;
