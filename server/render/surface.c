@@ -3,87 +3,162 @@
 #include "surface.h"
 
 #include <math.h>
-#include <pthread.h>
+#include <stdint.h>
+#include <string.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 
-static float srgb_lut[256];
-static pthread_once_t srgb_once = PTHREAD_ONCE_INIT;
+/* Four channels in one SSE register: a bilinear lookup does each step
+ * once for RGBA, every lane the same IEEE operations as one float would */
+typedef float tex_v4 __attribute__((vector_size(16)));
+typedef int32_t tex_i4 __attribute__((vector_size(16)));
 
-/* The sRGB decoding curve (IEC 61966-2-1) for 8-bit texels. */
-static void srgb_lut_init(void)
+/* i / 255.0f of each 8-bit code (folded by the compiler, correctly
+ * rounded like the division): linear channels and alpha */
+#define U1(i) ((float)(i) / 255.0f)
+#define U4(i) U1(i), U1((i) + 1), U1((i) + 2), U1((i) + 3)
+#define U16(i) U4(i), U4((i) + 4), U4((i) + 8), U4((i) + 12)
+#define U64(i) U16(i), U16((i) + 16), U16((i) + 32), U16((i) + 48)
+static const float unorm8[256] = {U64(0), U64(64), U64(128), U64(192)};
+#undef U64
+#undef U16
+#undef U4
+#undef U1
+
+/* An 8-bit texel through the per-channel tables (rgb: the sRGB curve or
+ * i / 255; alpha always i / 255) */
+static inline tex_v4 texel8(const unsigned char *p, const float *rgb)
 {
-	for (int i = 0; i < 256; i++) {
-		float c = (float)i / 255.0f;
-		srgb_lut[i] = c <= 0.04045f ? c / 12.92f : powf((c + 0.055f) / 1.055f, 2.4f);
-	}
+	return (tex_v4){rgb[p[0]], rgb[p[1]], rgb[p[2]], unorm8[p[3]]};
 }
 
-static void texel(const struct rd_texture *t, const unsigned char *px8, int w, int x, int y,
-		  float out[4])
+/* A linear 8-bit texel: the four bytes widened and divided by 255 in one
+ * register (each lane the quotient the table holds) */
+static inline tex_v4 texel8_linear(const unsigned char *p)
 {
-	size_t i = 4 * ((size_t)y * (size_t)w + (size_t)x);
-	if (t->rgbaf) {
-		for (int c = 0; c < 4; c++)
-			out[c] = t->rgbaf[i + (size_t)c];
-		return;
+#ifdef __SSE2__
+	int32_t w;
+	memcpy(&w, p, sizeof(w));
+	__m128i z = _mm_setzero_si128();
+	__m128i q = _mm_unpacklo_epi16(_mm_unpacklo_epi8(_mm_cvtsi32_si128(w), z), z);
+	return (tex_v4)_mm_cvtepi32_ps(q) / 255.0f;
+#else
+	return texel8(p, unorm8);
+#endif
+}
+
+static inline tex_v4 texelf(const float *p)
+{
+	tex_v4 r;
+	memcpy(&r, p, sizeof(r));
+	return r;
+}
+
+/* The bilinear lookup of rd_texture_sample on a texture with texels; the
+ * order of operations per channel is the reference's (the unit test
+ * compares bits) */
+static inline __attribute__((always_inline)) tex_v4
+texture_lookup(const struct rd_texture *t, float u, float v, float fw)
+{
+	int level = 0, top = t->nlevels - 1;
+
+	/* the mip level whose texels are no larger than the footprint (the
+	 * sharper of the two around it: a converging image stays sharp):
+	 * floor(log2(texels)) is the float's unbiased exponent, which also
+	 * sends an overflowed count (+inf, exponent 128) to the last level;
+	 * fw > 0 keeps NaN and negatives on level 0 */
+	if (top > 0 && fw > 0) {
+		float texels = fw * (float)(t->width > t->height ? t->width : t->height);
+		uint32_t bits;
+		memcpy(&bits, &texels, sizeof(bits));
+		level = (int)(bits >> 23) - 127;
+		level = level < 0 ? 0 : (level < top ? level : top);
 	}
-	for (int c = 0; c < 3; c++)
-		out[c] = t->srgb ? srgb_lut[px8[i + (size_t)c]] : px8[i + (size_t)c] / 255.0f;
-	out[3] = px8[i + 3] / 255.0f;
+	int w = top >= 0 ? t->level_w[level] : t->width;
+	int h = top >= 0 ? t->level_h[level] : t->height;
+
+	/* repeat wrapping; texel centres at half-integers; v = 0 is the
+	 * bottom row (OpenGL's and assimp's convention; images are stored top
+	 * row first). A coordinate of 2^23 or more is an integer (fraction 0,
+	 * as for 0); a NaN or infinite one reads (0, 0) */
+	if (!(fabsf(u) < 0x1p23f && fabsf(v) < 0x1p23f)) {
+		int finite = isfinite(u) && isfinite(v);
+		u = finite && fabsf(u) < 0x1p23f ? u : 0.0f;
+		v = finite && fabsf(v) < 0x1p23f ? v : 0.0f;
+	}
+	/* u - floorf(u) and v's in lanes 0 and 1: below 2^23 the integer part
+	 * truncates (exactly), and a negative fraction steps up by one (-f + 1
+	 * is exact where |u| >= 1, and rounds as u + 1 did below); -0 stays -0,
+	 * which the steps below treat as +0 */
+	tex_v4 uv = {u, v, 0, 0};
+	tex_v4 f = uv - __builtin_convertvector(__builtin_convertvector(uv, tex_i4), tex_v4);
+	f += (tex_v4)((f < 0) & (tex_i4)(tex_v4){1, 1, 1, 1});
+	/* (frac u, 1 - frac v) (1 + -f rounds as 1 - f) times the level's size */
+	tex_v4 side = {(float)w, (float)h, 0, 0};
+	tex_v4 xs = ((tex_v4){0, 1, 0, 0} + f * (tex_v4){1, -1, 0, 0}) * side;
+	/* xs is in [0, side], sides are at most 2^14 (this is exact to
+	 * 2^22): xs -/+ 0.5 are exact and the texel left of x = xs - 0.5 is
+	 * floor(xs + 0.5) - 1, the truncation of a positive number minus one */
+	tex_i4 i1 = __builtin_convertvector(xs + 0.5f, tex_i4), i0 = i1 - 1;
+	tex_v4 fxy = (xs - 0.5f) - __builtin_convertvector(i0, tex_v4);
+	float fx = fxy[0], fy = fxy[1];
+	int x0 = i0[0], y0 = i0[1], x1 = i1[0], y1 = i1[1];
+	/* x0, y0 are in [-1, side - 1]: one step of wrapping suffices */
+	x0 = x0 < 0 ? w - 1 : x0;
+	x1 = x1 >= w ? 0 : x1;
+	y0 = y0 < 0 ? h - 1 : y0;
+	y1 = y1 >= h ? 0 : y1;
+
+	size_t r0 = (size_t)y0 * (size_t)w, r1 = (size_t)y1 * (size_t)w;
+	tex_v4 a, b, c, d;
+	if (t->rgbaf) {
+		const float *px = t->rgbaf;
+		a = texelf(px + 4 * (r0 + (size_t)x0));
+		b = texelf(px + 4 * (r0 + (size_t)x1));
+		c = texelf(px + 4 * (r1 + (size_t)x0));
+		d = texelf(px + 4 * (r1 + (size_t)x1));
+	} else {
+		const unsigned char *px = t->rgba8 + (top >= 0 ? t->level_off[level] : 0);
+		const unsigned char *p0 = px + 4 * r0, *p1 = px + 4 * r1;
+		if (t->srgb) {
+			const float *lut = rd_texture_srgb_decode;
+			a = texel8(p0 + 4 * x0, lut);
+			b = texel8(p0 + 4 * x1, lut);
+			c = texel8(p1 + 4 * x0, lut);
+			d = texel8(p1 + 4 * x1, lut);
+		} else {
+			a = texel8_linear(p0 + 4 * x0);
+			b = texel8_linear(p0 + 4 * x1);
+			c = texel8_linear(p1 + 4 * x0);
+			d = texel8_linear(p1 + 4 * x1);
+		}
+	}
+	return (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d);
+}
+
+/* rd_texture_sample's value: (1,1,1,1) for no texture or one without
+ * texels */
+static inline __attribute__((always_inline)) tex_v4
+texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw)
+{
+	const struct rd_texture *t;
+	if (tex - 1u >= scene->ntextures)
+		return (tex_v4){1, 1, 1, 1};
+	t = &scene->textures[tex - 1];
+	if (t->width < 1 || t->height < 1 || (!t->rgba8 && !t->rgbaf))
+		return (tex_v4){1, 1, 1, 1};
+	return texture_lookup(t, u, v, fw);
 }
 
 void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw,
 		       float out[4])
 {
-	const struct rd_texture *t;
-	float a[4], b[4], c[4], d[4];
-	int level = 0, w, h;
-
-	out[0] = out[1] = out[2] = out[3] = 1.0f;
-	if (tex == 0 || tex > scene->ntextures)
-		return;
-	t = &scene->textures[tex - 1];
-	if (t->width < 1 || t->height < 1 || (!t->rgba8 && !t->rgbaf))
-		return;
-	pthread_once(&srgb_once, srgb_lut_init);
-	if (!isfinite(u) || !isfinite(v))
-		u = v = 0;
-	/* the mip level whose texels are no larger than the footprint (the
-	 * sharper of the two around it: a converging image stays sharp) */
-	if (t->nlevels > 1 && fw > 0) {
-		float texels = fw * (float)(t->width > t->height ? t->width : t->height);
-		if (!(texels < 3e38f)) {
-			level = t->nlevels - 1; /* overflowed (or fw was +inf): frexpf has no exponent for it */
-		} else if (texels >= 2.0f) {
-			int e;
-			frexpf(texels, &e); /* texels in [2^(e-1), 2^e) */
-			level = e - 1 < t->nlevels - 1 ? e - 1 : t->nlevels - 1;
-		}
-	}
-	w = t->nlevels > 0 ? t->level_w[level] : t->width;
-	h = t->nlevels > 0 ? t->level_h[level] : t->height;
-	const unsigned char *px8 = t->rgba8 ? t->rgba8 + (t->nlevels > 0 ? t->level_off[level] : 0) : NULL;
-	/* repeat wrapping; texel centres at half-integers; v = 0 is the
-	 * bottom row (OpenGL's and assimp's convention; images are stored top
-	 * row first) */
-	float x = (u - floorf(u)) * (float)w - 0.5f;
-	float y = (1.0f - (v - floorf(v))) * (float)h - 0.5f;
-	int x0 = (int)floorf(x), y0 = (int)floorf(y);
-	float fx = x - (float)x0, fy = y - (float)y0;
-	int x1 = x0 + 1, y1 = y0 + 1;
-	/* x, y are in [-0.5, side - 0.5]: one step of wrapping suffices */
-	x0 = x0 < 0 ? x0 + w : (x0 >= w ? x0 - w : x0);
-	x1 = x1 >= w ? x1 - w : x1;
-	y0 = y0 < 0 ? y0 + h : (y0 >= h ? y0 - h : y0);
-	y1 = y1 >= h ? y1 - h : y1;
-	texel(t, px8, w, x0, y0, a);
-	texel(t, px8, w, x1, y0, b);
-	texel(t, px8, w, x0, y1, c);
-	texel(t, px8, w, x1, y1, d);
-	for (int k = 0; k < 4; k++)
-		out[k] = (1 - fy) * ((1 - fx) * a[k] + fx * b[k]) + fy * ((1 - fx) * c[k] + fx * d[k]);
+	tex_v4 r = texture_sample(scene, tex, u, v, fw);
+	memcpy(out, &r, sizeof(r));
 }
 
-static rd_vec3 vattr3(const float *a, const uint32_t *idx, float w0, float w1, float w2, int stride)
+static inline rd_vec3 vattr3(const float *a, const uint32_t *idx, float w0, float w1, float w2, int stride)
 {
 	const float *p0 = a + (size_t)stride * idx[0], *p1 = a + (size_t)stride * idx[1];
 	const float *p2 = a + (size_t)stride * idx[2];
@@ -130,9 +205,8 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 		}
 	}
 	if (m->tex_normal && (flags & RD_TRI_UVS)) {
-		float tn[4];
 		rd_vec3 t, bt;
-		rd_texture_sample(scene, m->tex_normal, s->u, s->v, s->uv_fw, tn);
+		tex_v4 tn = texture_sample(scene, m->tex_normal, s->u, s->v, s->uv_fw);
 		rd_vec3 d = rd_v3((2 * tn[0] - 1) * m->normal_scale, (2 * tn[1] - 1) * m->normal_scale,
 				  2 * tn[2] - 1);
 		if (flags & RD_TRI_TANGENTS) {
@@ -171,10 +245,10 @@ int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu
 	if (m->tex_base && (ts->flags & RD_TRI_UVS)) {
 		/* the full-resolution alpha, whatever the ray's cone: shadow rays
 		 * have none, and both must see the same surface */
-		float w0 = 1.0f - bu - bv, t4[4];
+		float w0 = 1.0f - bu - bv;
 		const float *a = ts->uv;
-		rd_texture_sample(scene, m->tex_base, w0 * a[0] + bu * a[2] + bv * a[4],
-				  w0 * a[1] + bu * a[3] + bv * a[5], 0.0f, t4);
+		tex_v4 t4 = texture_sample(scene, m->tex_base, w0 * a[0] + bu * a[2] + bv * a[4],
+					   w0 * a[1] + bu * a[3] + bv * a[5], 0.0f);
 		alpha *= t4[3];
 	}
 	return m->alpha_mode == RD_ALPHA_MASK ? alpha < m->alpha_cutoff : u >= alpha;
@@ -185,8 +259,7 @@ int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu
 static rd_vec3 texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, float v,
 			   float fw, float *a)
 {
-	float t4[4];
-	rd_texture_sample(scene, tex, u, v, fw, t4);
+	tex_v4 t4 = texture_sample(scene, tex, u, v, fw);
 	rd_vec3 t = rd_v3(t4[0], t4[1], t4[2]);
 	if (scene->tex_convert) {
 		t = rd_color_apply(scene->tex_to_space, t);
@@ -225,8 +298,7 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 		albedo = rd_v3_mul(albedo, rd_v3(rd_minf(t.x, 1), rd_minf(t.y, 1), rd_minf(t.z, 1)));
 	}
 	if (m->tex_mr) {
-		float mr[4];
-		rd_texture_sample(scene, m->tex_mr, s->u, s->v, s->uv_fw, mr);
+		tex_v4 mr = texture_sample(scene, m->tex_mr, s->u, s->v, s->uv_fw);
 		rough *= mr[1];
 		metal *= mr[2];
 	}

@@ -77,6 +77,10 @@ struct rd_texture {
 	size_t level_off[RD_TEX_MAX_LEVELS];
 };
 
+/* The sRGB decoding curve (IEC 61966-2-1) of each 8-bit code: the one
+ * table the texture sampler and the mip builder read (scene/texture.c) */
+extern const float rd_texture_srgb_decode[256];
+
 /* A named range of triangles. */
 struct rd_object {
 	char name[64];

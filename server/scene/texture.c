@@ -3,7 +3,6 @@
  * image loaded once per scene however many materials use it. scene/ */
 #include <errno.h>
 #include <math.h>
-#include <pthread.h>
 #include <stb_image.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -82,35 +81,73 @@ static void bump_to_normal(unsigned char *rgba, int w, int h, float strength, fl
 
 /* --- mip levels --- */
 
-static float srgb_decode_lut[256];
-
-static void srgb_decode_lut_init(void)
-{
-	for (int i = 0; i < 256; i++) {
-		float c = (float)i / 255.0f;
-		srgb_decode_lut[i] = c <= 0.04045f ? c / 12.92f : powf((c + 0.055f) / 1.055f, 2.4f);
-	}
-}
+/* c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055)^2.4 of c = i / 255 in
+ * float, as powf gave it (tests/unit/render/test_surface.c checks each) */
+const float rd_texture_srgb_decode[256] = {
+	0x0p+0, 0x1.3e4568p-12, 0x1.3e4568p-11, 0x1.dd681cp-11, 0x1.3e4568p-10, 0x1.8dd6c2p-10,
+	0x1.dd681cp-10, 0x1.167cbap-9, 0x1.3e4568p-9, 0x1.660e16p-9, 0x1.8dd6c2p-9, 0x1.b6a31ap-9,
+	0x1.e1e31ap-9, 0x1.07c38cp-8, 0x1.1fcc2cp-8, 0x1.390ffap-8, 0x1.53936ep-8, 0x1.6f5adep-8,
+	0x1.8c6a92p-8, 0x1.aac6c2p-8, 0x1.ca7382p-8, 0x1.eb74ep-8, 0x1.06e76ap-7, 0x1.18c2a4p-7,
+	0x1.2b4e06p-7, 0x1.3e8b7cp-7, 0x1.527cd6p-7, 0x1.6723eep-7, 0x1.7c8292p-7, 0x1.929a86p-7,
+	0x1.a96d8ep-7, 0x1.c0fd62p-7, 0x1.d94bbep-7, 0x1.f25a44p-7, 0x1.06155p-6, 0x1.135f3ep-6,
+	0x1.210bb6p-6, 0x1.2f1b8ap-6, 0x1.3d8f84p-6, 0x1.4c6866p-6, 0x1.5ba6fap-6, 0x1.6b4c02p-6,
+	0x1.7b584p-6, 0x1.8bcc72p-6, 0x1.9ca956p-6, 0x1.adefaap-6, 0x1.bfa02p-6, 0x1.d1bb72p-6,
+	0x1.e44258p-6, 0x1.f73582p-6, 0x1.054ad2p-5, 0x1.0f31b8p-5, 0x1.194fccp-5, 0x1.23a55ep-5,
+	0x1.2e32c6p-5, 0x1.38f85cp-5, 0x1.43f678p-5, 0x1.4f2d64p-5, 0x1.5a9d76p-5, 0x1.6647p-5,
+	0x1.722a56p-5, 0x1.7e47c6p-5, 0x1.8a9fa2p-5, 0x1.973238p-5, 0x1.a3ffdep-5, 0x1.b108d4p-5,
+	0x1.be4d6ep-5, 0x1.cbcdfcp-5, 0x1.d98ac8p-5, 0x1.e7841ep-5, 0x1.f5ba52p-5, 0x1.0216cep-4,
+	0x1.096f2ap-4, 0x1.10e66p-4, 0x1.187c94p-4, 0x1.2031ecp-4, 0x1.28068ap-4, 0x1.2ffa94p-4,
+	0x1.380e2cp-4, 0x1.404176p-4, 0x1.489496p-4, 0x1.5107aep-4, 0x1.599aep-4, 0x1.624e5p-4,
+	0x1.6b2224p-4, 0x1.741676p-4, 0x1.7d2b6ap-4, 0x1.866124p-4, 0x1.8fb7c4p-4, 0x1.992f6cp-4,
+	0x1.a2c83ep-4, 0x1.ac8258p-4, 0x1.b65ddep-4, 0x1.c05aeep-4, 0x1.ca79aap-4, 0x1.d4ba32p-4,
+	0x1.df1ca4p-4, 0x1.e9a122p-4, 0x1.f447dp-4, 0x1.ff10c2p-4, 0x1.04fe0ep-3, 0x1.0a85p-3,
+	0x1.101d46p-3, 0x1.15c6fp-3, 0x1.1b820ap-3, 0x1.214ea8p-3, 0x1.272cd6p-3, 0x1.2d1ca4p-3,
+	0x1.331e2p-3, 0x1.39315ap-3, 0x1.3f566p-3, 0x1.458d46p-3, 0x1.4bd612p-3, 0x1.5230d8p-3,
+	0x1.589dap-3, 0x1.5f1c82p-3, 0x1.65ad88p-3, 0x1.6c50c2p-3, 0x1.73063cp-3, 0x1.79ce06p-3,
+	0x1.80a82cp-3, 0x1.8794bep-3, 0x1.8e93c8p-3, 0x1.95a55cp-3, 0x1.9cc984p-3, 0x1.a4004ep-3,
+	0x1.ab49ccp-3, 0x1.b2a606p-3, 0x1.ba1516p-3, 0x1.c196f8p-3, 0x1.c92bcp-3, 0x1.d0d37ep-3,
+	0x1.d88e4p-3, 0x1.e05c18p-3, 0x1.e83d08p-3, 0x1.f0312p-3, 0x1.f8387p-3, 0x1.002984p-2,
+	0x1.044078p-2, 0x1.08611ap-2, 0x1.0c8b74p-2, 0x1.10bf8ap-2, 0x1.14fd64p-2, 0x1.194506p-2,
+	0x1.1d967ap-2, 0x1.21f1c2p-2, 0x1.2656e8p-2, 0x1.2ac5fp-2, 0x1.2f3ee2p-2, 0x1.33c1c4p-2,
+	0x1.384e9cp-2, 0x1.3ce56ep-2, 0x1.418644p-2, 0x1.463124p-2, 0x1.4ae61p-2, 0x1.4fa512p-2,
+	0x1.546e3p-2, 0x1.59416ep-2, 0x1.5e1ed2p-2, 0x1.630666p-2, 0x1.67f83p-2, 0x1.6cf43p-2,
+	0x1.71fa6ep-2, 0x1.770af2p-2, 0x1.7c25c2p-2, 0x1.814ae2p-2, 0x1.867a5ap-2, 0x1.8bb42ep-2,
+	0x1.90f866p-2, 0x1.964706p-2, 0x1.9ba016p-2, 0x1.a1039ap-2, 0x1.a67198p-2, 0x1.abea16p-2,
+	0x1.b16d1ap-2, 0x1.b6faa8p-2, 0x1.bc92cap-2, 0x1.c23582p-2, 0x1.c7e2d6p-2, 0x1.cd9acep-2,
+	0x1.d35d6cp-2, 0x1.d92abap-2, 0x1.df02bap-2, 0x1.e4e574p-2, 0x1.ead2ecp-2, 0x1.f0cb28p-2,
+	0x1.f6ce2ep-2, 0x1.fcdc04p-2, 0x1.017a5ap-1, 0x1.048c1cp-1, 0x1.07a34ep-1, 0x1.0abff2p-1,
+	0x1.0de20cp-1, 0x1.11099ep-1, 0x1.1436acp-1, 0x1.176936p-1, 0x1.1aa14p-1, 0x1.1ddecep-1,
+	0x1.2121e2p-1, 0x1.246a7cp-1, 0x1.27b8a2p-1, 0x1.2b0c56p-1, 0x1.2e659ap-1, 0x1.31c472p-1,
+	0x1.3528dep-1, 0x1.3892e2p-1, 0x1.3c0282p-1, 0x1.3f77bep-1, 0x1.42f29cp-1, 0x1.46731cp-1,
+	0x1.49f94p-1, 0x1.4d850cp-1, 0x1.511682p-1, 0x1.54ada6p-1, 0x1.584a7ap-1, 0x1.5bedp-1,
+	0x1.5f953cp-1, 0x1.63432ep-1, 0x1.66f6d8p-1, 0x1.6ab04p-1, 0x1.6e6f66p-1, 0x1.72344cp-1,
+	0x1.75fef8p-1, 0x1.79cf6ap-1, 0x1.7da5a4p-1, 0x1.8181a8p-1, 0x1.85637cp-1, 0x1.894b2p-1,
+	0x1.8d3896p-1, 0x1.912be2p-1, 0x1.952504p-1, 0x1.992402p-1, 0x1.9d28dcp-1, 0x1.a13396p-1,
+	0x1.a5443p-1, 0x1.a95aaep-1, 0x1.ad7714p-1, 0x1.b1996p-1, 0x1.b5c19ap-1, 0x1.b9efcp-1,
+	0x1.be23d8p-1, 0x1.c25ddcp-1, 0x1.c69ddep-1, 0x1.cae3d2p-1, 0x1.cf2fc6p-1, 0x1.d381acp-1,
+	0x1.d7d99ap-1, 0x1.dc377ep-1, 0x1.e09b7p-1, 0x1.e5055ep-1, 0x1.e9755cp-1, 0x1.edeb5cp-1,
+	0x1.f26772p-1, 0x1.f6e98cp-1, 0x1.fb71cp-1, 0x1p+0,
+};
 
 /* The 8-bit sRGB code whose decoded value is nearest to linear x. */
 static unsigned char srgb_nearest(float x)
 {
+	const float *lut = rd_texture_srgb_decode;
 	int lo = 0, hi = 255;
 	while (lo < hi) { /* first code with lut >= x */
 		int mid = (lo + hi) / 2;
-		if (srgb_decode_lut[mid] < x)
+		if (lut[mid] < x)
 			lo = mid + 1;
 		else
 			hi = mid;
 	}
-	if (lo > 0 && x - srgb_decode_lut[lo - 1] < srgb_decode_lut[lo] - x)
+	if (lo > 0 && x - lut[lo - 1] < lut[lo] - x)
 		lo--;
 	return (unsigned char)lo;
 }
 
 enum rd_status rd_scene__texture_mips(struct rd_texture *t, struct rd_error *err)
 {
-	static pthread_once_t once = PTHREAD_ONCE_INIT;
 	int w = t->width, h = t->height, n = 1;
 	size_t total = (size_t)w * (size_t)h * 4;
 
@@ -134,7 +171,6 @@ enum rd_status rd_scene__texture_mips(struct rd_texture *t, struct rd_error *err
 		return rd_error_set(err, RD_ERR_NOMEM, "out of memory for the mip levels of %s", t->name);
 	t->rgba8 = px;
 	t->nlevels = n;
-	pthread_once(&once, srgb_decode_lut_init);
 	for (int k = 1; k < n; k++) {
 		const unsigned char *src = px + t->level_off[k - 1];
 		unsigned char *dst = px + t->level_off[k];
@@ -150,8 +186,9 @@ enum rd_status rd_scene__texture_mips(struct rd_texture *t, struct rd_error *err
 				unsigned char *o = dst + 4 * ((size_t)y * t->level_w[k] + x);
 				for (int c = 0; c < 4; c++) {
 					if (t->srgb && c < 3) {
-						float a = 0.25f * (srgb_decode_lut[q[0][c]] + srgb_decode_lut[q[1][c]] +
-								   srgb_decode_lut[q[2][c]] + srgb_decode_lut[q[3][c]]);
+						const float *lut = rd_texture_srgb_decode;
+						float a = 0.25f * (lut[q[0][c]] + lut[q[1][c]] + lut[q[2][c]] +
+								   lut[q[3][c]]);
 						o[c] = srgb_nearest(a);
 					} else {
 						o[c] = (unsigned char)((q[0][c] + q[1][c] + q[2][c] + q[3][c] + 2) / 4);

@@ -160,11 +160,236 @@ static void surface_footprint_from_cone(void)
 	rd_scene_destroy(s);
 }
 
+/* --- the bilinear lookup against a plain reference --- */
+
+/* rd_texture_sample as it was first written: floorf, frexpf and a
+ * per-channel decode, each step the obvious way. The sampler must give
+ * these bits exactly. */
+static void ref_texel(const struct rd_texture *t, int level, int x, int y, float out[4])
+{
+	int w = t->level_w[level];
+	size_t i = 4 * ((size_t)y * (size_t)w + (size_t)x);
+	if (t->rgbaf) {
+		for (int c = 0; c < 4; c++)
+			out[c] = t->rgbaf[i + (size_t)c];
+		return;
+	}
+	const unsigned char *px = t->rgba8 + t->level_off[level];
+	for (int c = 0; c < 3; c++)
+		out[c] = t->srgb ? srgb_decode(px[i + (size_t)c]) : px[i + (size_t)c] / 255.0f;
+	out[3] = px[i + 3] / 255.0f;
+}
+
+static void ref_sample(const struct rd_texture *t, float u, float v, float fw, float out[4])
+{
+	float a[4], b[4], c[4], d[4];
+	int level = 0;
+
+	if (!isfinite(u) || !isfinite(v))
+		u = v = 0;
+	if (t->nlevels > 1 && fw > 0) {
+		float texels = fw * (float)(t->width > t->height ? t->width : t->height);
+		if (!(texels < 3e38f)) {
+			level = t->nlevels - 1;
+		} else if (texels >= 2.0f) {
+			int e;
+			frexpf(texels, &e);
+			level = e - 1 < t->nlevels - 1 ? e - 1 : t->nlevels - 1;
+		}
+	}
+	int w = t->level_w[level], h = t->level_h[level];
+	float x = (u - floorf(u)) * (float)w - 0.5f;
+	float y = (1.0f - (v - floorf(v))) * (float)h - 0.5f;
+	int x0 = (int)floorf(x), y0 = (int)floorf(y);
+	float fx = x - (float)x0, fy = y - (float)y0;
+	int x1 = x0 + 1, y1 = y0 + 1;
+	x0 = x0 < 0 ? x0 + w : (x0 >= w ? x0 - w : x0);
+	x1 = x1 >= w ? x1 - w : x1;
+	y0 = y0 < 0 ? y0 + h : (y0 >= h ? y0 - h : y0);
+	y1 = y1 >= h ? y1 - h : y1;
+	ref_texel(t, level, x0, y0, a);
+	ref_texel(t, level, x1, y0, b);
+	ref_texel(t, level, x0, y1, c);
+	ref_texel(t, level, x1, y1, d);
+	for (int k = 0; k < 4; k++)
+		out[k] = (1 - fy) * ((1 - fx) * a[k] + fx * b[k]) + fy * ((1 - fx) * c[k] + fx * d[k]);
+}
+
+static uint32_t rng_next(uint32_t *s)
+{
+	*s ^= *s << 13;
+	*s ^= *s >> 17;
+	*s ^= *s << 5;
+	return *s;
+}
+
+static float rng_unit(uint32_t *s)
+{
+	return (float)(rng_next(s) >> 8) / 16777216.0f;
+}
+
+/* Textures of odd sizes (1 to 17 texels a side, mip chains with clamped
+ * pairs), sRGB, linear and float, random texels; one quad to finish on. */
+static const int lookup_sizes[][2] = {{1, 1}, {3, 5}, {7, 2}, {5, 9}, {13, 1}, {1, 6}, {17, 11}, {6, 3}};
+#define LOOKUP_NSIZES (sizeof(lookup_sizes) / sizeof(lookup_sizes[0]))
+
+static struct rd_scene *lookup_scene(uint32_t *seed)
+{
+	struct rd_scene_builder b;
+	struct rd_error err;
+	struct rd_material m;
+	struct rd_scene *s = NULL;
+	uint32_t mat, ti;
+	const float pos[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+	const uint32_t idx[] = {0, 1, 2, 0, 2, 3};
+
+	if (rd_scene_builder_init(&b, &err))
+		return NULL;
+	for (size_t k = 0; k < LOOKUP_NSIZES; k++)
+		for (int kind = 0; kind < 3; kind++) { /* sRGB, linear, float */
+			struct rd_texture t;
+			int w = lookup_sizes[k][0], h = lookup_sizes[k][1];
+			size_t n = 4 * (size_t)w * (size_t)h;
+			memset(&t, 0, sizeof(t));
+			snprintf(t.name, sizeof(t.name), "t%zu-%d", k, kind);
+			t.width = w;
+			t.height = h;
+			t.srgb = kind == 0;
+			if (kind < 2) {
+				t.rgba8 = rd_malloc(n);
+				for (size_t i = 0; t.rgba8 && i < n; i++)
+					t.rgba8[i] = (unsigned char)(rng_next(seed) >> 24);
+				/* a few texels at the ends of the range */
+				if (t.rgba8 && n >= 8)
+					memcpy(t.rgba8, (const unsigned char[8]){0, 255, 0, 255, 255, 0, 255, 0}, 8);
+			} else {
+				t.rgbaf = rd_malloc(n * sizeof(float));
+				for (size_t i = 0; t.rgbaf && i < n; i++)
+					t.rgbaf[i] = 7.0f * rng_unit(seed) - 2.0f + 0x1p-20f;
+			}
+			if (rd_scene_builder_add_texture(&b, &t, &ti, &err))
+				goto out;
+		}
+	rd_material_init(&m, "m", RD_MAT_LAMBERT);
+	if (rd_scene_builder_add_material(&b, &m, &mat, &err) ||
+	    rd_scene_builder_add_mesh(&b, pos, NULL, NULL, NULL, 4, idx, 2, mat, &err) ||
+	    rd_scene_builder_finish(&b, &s, &err))
+		s = NULL;
+out:
+	rd_scene_builder_release(&b);
+	return s;
+}
+
+/* Coordinates that stress the wrapping and the integer-part step: exact
+ * integers, -0, tiny negatives (u + 1 rounds to 1), just below integers,
+ * texel centres and edges, past 2^23 (integers only), past 2^31, NaN and
+ * infinities; then random ones near the unit square and far out. */
+static float lookup_coord(uint32_t *seed, int i, int side)
+{
+	static const float special[] = {0.0f, -0.0f, 1.0f, -1.0f, 2.0f, -2.0f, 0.5f, -0.5f, 1e-10f,
+					-1e-10f, -1e-30f, -0x1p-149f, 0x1.fffffep-1f, -0x1.fffffep-1f,
+					1.0000001f, -1.0000001f, 3.9999998f, -3.9999998f, 12345.678f,
+					-12345.678f, 8388607.5f, -8388607.5f, 8388608.0f, -8388608.0f,
+					8388609.0f, 16777216.0f, 2147483520.0f, 2147483648.0f,
+					-2147483648.0f, 3e9f, -3e9f, 1e30f, -1e30f, 3.4028235e38f,
+					-3.4028235e38f, INFINITY, -INFINITY, NAN, -NAN};
+	int ns = (int)(sizeof(special) / sizeof(special[0]));
+	if (i < ns)
+		return special[i];
+	i -= ns;
+	if (i < 4 * side + 2) /* texel edges and centres, one period out */
+		return (float)(i - side - 1) * 0.5f / (float)side;
+	switch (rng_next(seed) % 4) {
+	case 0:
+		return 8.0f * rng_unit(seed) - 4.0f;
+	case 1:
+		return rng_unit(seed) - 0.5f;
+	case 2: /* a random texel centre or edge, some periods out */
+		return (float)((int)(rng_next(seed) % (unsigned)(16 * side + 1)) - 8 * side) * 0.5f / (float)side;
+	default: /* wide: up to 2^24 either way */
+		return ldexpf(rng_unit(seed) - 0.5f, (int)(rng_next(seed) % 26));
+	}
+}
+
+static float lookup_fw(uint32_t *seed, int i)
+{
+	static const float special[] = {0.0f, -0.0f, -1.0f, NAN, INFINITY, -INFINITY, 1e38f,
+					3.4028235e38f, 0x1p-149f, 1e-30f, 0.5f, 1.0f, 2.0f, 0.25f,
+					0.125f, 1.0f / 3, 2.0f / 17, 4.0f / 17, 1.0f / 13, 2.0f / 13};
+	int ns = (int)(sizeof(special) / sizeof(special[0]));
+	if (i < ns)
+		return special[i];
+	/* log-uniform from 2^-8 to 2^3 of the unit square */
+	return ldexpf(1.0f + rng_unit(seed), -8 + (int)(rng_next(seed) % 12));
+}
+
+static void lookup_matches_reference(void)
+{
+	uint32_t seed = 0x9e3779b9u;
+	struct rd_scene *s = lookup_scene(&seed);
+	long n = 0, bad = 0;
+	CHECK(s != NULL);
+	if (!s)
+		return;
+	CHECK(s->ntextures == 3 * LOOKUP_NSIZES);
+	for (uint32_t tex = 1; tex <= s->ntextures; tex++) {
+		const struct rd_texture *t = &s->textures[tex - 1];
+		int side = t->width > t->height ? t->width : t->height;
+		for (int i = 0; i < 1500; i++) {
+			float u = lookup_coord(&seed, i % 750, side);
+			float v = lookup_coord(&seed, (i * 7 + 3) % 750, side);
+			float fw = lookup_fw(&seed, i % 60);
+			float got[4], want[4];
+			rd_texture_sample(s, tex, u, v, fw, got);
+			ref_sample(t, u, v, fw, want);
+			n++;
+			if (memcmp(got, want, sizeof(got)) != 0 && bad++ < 8)
+				printf("  texture %u (%dx%d, %s): (u, v) = (%a, %a), fw %a: got "
+				       "(%a %a %a %a), want (%a %a %a %a)\n",
+				       tex, t->width, t->height,
+				       t->rgbaf ? "float" : t->srgb ? "srgb" : "linear", u, v, fw,
+				       got[0], got[1], got[2], got[3], want[0], want[1], want[2],
+				       want[3]);
+		}
+	}
+	if (bad)
+		printf("  %ld of %ld lookups differ from the reference\n", bad, n);
+	CHECK(bad == 0);
+	/* the levels chosen cover the chains: a footprint of the whole
+	 * texture reads the 1x1 mean, of under two texels level 0 */
+	const struct rd_texture *t = &s->textures[3 * 6]; /* 17x11 sRGB */
+	float got[4], want[4];
+	CHECK(t->nlevels == 5);
+	rd_texture_sample(s, 3 * 6 + 1, 0.3f, 0.6f, 1.0f, got);
+	ref_texel(t, 4, 0, 0, want);
+	CHECK(memcmp(got, want, sizeof(got)) == 0);
+	/* no texture, or an index past the end: white */
+	for (uint32_t tex = 0; tex < 2; tex++) {
+		rd_texture_sample(s, tex ? (uint32_t)s->ntextures + 1 : 0, 0.3f, 0.6f, 0, got);
+		CHECK(got[0] == 1 && got[1] == 1 && got[2] == 1 && got[3] == 1);
+	}
+	rd_scene_destroy(s);
+}
+
+/* The sRGB table is the IEC 61966-2-1 curve of each code as powf gives it. */
+static void srgb_table_is_the_curve(void)
+{
+	int bad = 0;
+	for (int i = 0; i < 256; i++)
+		if (rd_texture_srgb_decode[i] != srgb_decode(i) && bad++ < 4)
+			printf("  code %d: table %a, curve %a\n", i, rd_texture_srgb_decode[i],
+			       srgb_decode(i));
+	CHECK(bad == 0);
+	CHECK(rd_texture_srgb_decode[0] == 0.0f && rd_texture_srgb_decode[255] == 1.0f);
+}
+
 int main(void)
 {
 	RUN(mip_chain_sizes_and_means);
 	RUN(footprint_picks_the_level);
 	RUN(shading_record_matches_arrays);
 	RUN(surface_footprint_from_cone);
+	RUN(lookup_matches_reference);
+	RUN(srgb_table_is_the_curve);
 	TEST_MAIN_END();
 }
