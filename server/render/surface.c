@@ -3,6 +3,7 @@
 #include "surface.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <string.h>
 #ifdef __SSE2__
@@ -158,12 +159,48 @@ void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, floa
 	memcpy(out, &r, sizeof(r));
 }
 
-static inline rd_vec3 vattr3(const float *a, const uint32_t *idx, float w0, float w1, float w2, int stride)
+/* --- shading frames: 3-vectors in lanes 0-2 of a tex_v4, lane 3 zero;
+ * each lane runs the operations of the rd_vec3 function named, in its
+ * order, so the frame has rd_vec3's bits --- */
+
+static inline tex_v4 v3_load(const float *p)
 {
-	const float *p0 = a + (size_t)stride * idx[0], *p1 = a + (size_t)stride * idx[1];
-	const float *p2 = a + (size_t)stride * idx[2];
-	return rd_v3(w0 * p0[0] + w1 * p1[0] + w2 * p2[0], w0 * p0[1] + w1 * p1[1] + w2 * p2[1],
-		     w0 * p0[2] + w1 * p1[2] + w2 * p2[2]);
+	return (tex_v4){p[0], p[1], p[2], 0};
+}
+
+/* p[0..2] where p[3] may be read too (its lane is cleared) */
+static inline tex_v4 v3_load_padded(const float *p)
+{
+	tex_v4 r;
+	memcpy(&r, p, sizeof(r));
+	return (tex_v4)((tex_i4)r & (tex_i4){-1, -1, -1, 0});
+}
+
+static inline rd_vec3 v3_store(tex_v4 a)
+{
+	return rd_v3(a[0], a[1], a[2]);
+}
+
+/* rd_v3_dot */
+static inline float v3_dot(tex_v4 a, tex_v4 b)
+{
+	tex_v4 p = a * b;
+	return p[0] + p[1] + p[2];
+}
+
+/* rd_v3_cross */
+static inline tex_v4 v3_cross(tex_v4 a, tex_v4 b)
+{
+	const tex_i4 yzx = {1, 2, 0, 3}, zxy = {2, 0, 1, 3};
+	return __builtin_shuffle(a, yzx) * __builtin_shuffle(b, zxy) -
+	       __builtin_shuffle(a, zxy) * __builtin_shuffle(b, yzx);
+}
+
+/* rd_v3_norm */
+static inline tex_v4 v3_norm(tex_v4 a)
+{
+	float l = sqrtf(v3_dot(a, a));
+	return l > 0.0f ? a * (1.0f / l) : a;
 }
 
 void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
@@ -174,63 +211,74 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 	const uint32_t *idx = ts->idx;
 	uint8_t flags = ts->flags;
 	float w0 = 1.0f - bu - bv;
-	rd_vec3 n = ts->n;
+	_Static_assert(offsetof(struct rd_tri_shade, material) == sizeof(rd_vec3),
+		       "the geometric normal's fourth float is the material");
+	tex_v4 n = v3_load_padded(&ts->n.x);
+	float dn = v3_dot((tex_v4){dir.x, dir.y, dir.z, 0}, n);
 
 	s->p = p;
-	s->front = rd_v3_dot(dir, n) < 0;
-	s->ng = s->front ? n : rd_v3_neg(n);
+	s->front = dn < 0;
+	tex_v4 ng = s->front ? n : -n;
+	s->ng = v3_store(ng);
 	s->u = s->v = 0;
 	s->uv_fw = 0;
 	if (flags & RD_TRI_UVS) {
 		/* the cone's footprint, stretched on a slanted surface (at most 4x:
 		 * an isotropic filter blurs grazing views along the short axis) */
-		float c = rd_maxf(fabsf(rd_v3_dot(dir, n)), 0.25f);
+		float c = rd_maxf(fabsf(dn), 0.25f);
 		s->uv_fw = cone_width / c * ts->uv_scale;
 		const float *a = ts->uv;
 		s->u = w0 * a[0] + bu * a[2] + bv * a[4];
 		s->v = w0 * a[1] + bu * a[3] + bv * a[5];
 	}
-	rd_vec3 ns = s->ng;
+	tex_v4 ns = ng;
 	/* the tangents were built around the normal the triangle's vertices
 	 * carry (or its own): flipped when ns is its reverse */
 	int flipped = !s->front;
 	if (flags & RD_TRI_NORMALS) {
-		rd_vec3 vn = vattr3(scene->normals, idx, w0, bu, bv, 3);
-		float l = rd_v3_len(vn);
+		const float *nv = scene->normals; /* 3 a vertex: the last has no 4th */
+		tex_v4 vn = w0 * v3_load(nv + 3 * (size_t)idx[0]) + bu * v3_load(nv + 3 * (size_t)idx[1]) +
+			    bv * v3_load(nv + 3 * (size_t)idx[2]);
+		float l = sqrtf(v3_dot(vn, vn));
 		if (l > 1e-12f && isfinite(l)) {
-			vn = rd_v3_scale(vn, 1.0f / l);
+			vn = vn * (1.0f / l);
 			/* the shading normal follows the side that was hit */
-			flipped = rd_v3_dot(vn, s->ng) < 0;
-			ns = flipped ? rd_v3_neg(vn) : vn;
+			flipped = v3_dot(vn, ng) < 0;
+			ns = flipped ? -vn : vn;
 		}
 	}
 	if (m->tex_normal && (flags & RD_TRI_UVS)) {
-		rd_vec3 t, bt;
+		tex_v4 t, bt;
 		tex_v4 tn = texture_sample(scene, m->tex_normal, s->u, s->v, s->uv_fw);
-		rd_vec3 d = rd_v3((2 * tn[0] - 1) * m->normal_scale, (2 * tn[1] - 1) * m->normal_scale,
-				  2 * tn[2] - 1);
+		/* z times 1: 2 tz - 1 exactly */
+		float ks = m->normal_scale;
+		tex_v4 d = (2 * tn - 1) * (tex_v4){ks, ks, 1, 0};
 		if (flags & RD_TRI_TANGENTS) {
 			const float *ta = scene->tangents;
-			rd_vec3 tt = vattr3(ta, idx, w0, bu, bv, 4);
+			tex_v4 tt = w0 * v3_load_padded(ta + 4 * (size_t)idx[0]) +
+				    bu * v3_load_padded(ta + 4 * (size_t)idx[1]) +
+				    bv * v3_load_padded(ta + 4 * (size_t)idx[2]);
 			float sign = ta[4 * idx[0] + 3] < 0 ? -1.0f : 1.0f;
-			t = rd_v3_norm(rd_v3_sub(tt, rd_v3_scale(ns, rd_v3_dot(tt, ns))));
-			bt = rd_v3_scale(rd_v3_cross(ns, t), sign);
+			t = v3_norm(tt - ns * v3_dot(tt, ns));
+			bt = v3_cross(ns, t) * sign;
 			/* a back face reverses the whole frame (glTF: the mapped
 			 * normal is negated); ns and bt are reversed already */
 			if (flipped)
-				t = rd_v3_neg(t);
+				t = -t;
 		} else {
-			rd_v3_basis(ns, &t, &bt);
+			rd_vec3 t3, b3;
+			rd_v3_basis(v3_store(ns), &t3, &b3);
+			t = (tex_v4){t3.x, t3.y, t3.z, 0};
+			bt = (tex_v4){b3.x, b3.y, b3.z, 0};
 		}
-		rd_vec3 nm = rd_v3_add(rd_v3_add(rd_v3_scale(t, d.x), rd_v3_scale(bt, d.y)),
-				       rd_v3_scale(ns, d.z));
-		float l = rd_v3_len(nm);
+		tex_v4 nm = t * d[0] + bt * d[1] + ns * d[2];
+		float l = sqrtf(v3_dot(nm, nm));
 		/* a perturbed normal is kept only in the hit side's hemisphere */
-		if (l > 1e-12f && isfinite(l) && rd_v3_dot(nm, s->ng) > 1e-3f * l)
-			ns = rd_v3_scale(nm, 1.0f / l);
+		if (l > 1e-12f && isfinite(l) && v3_dot(nm, ng) > 1e-3f * l)
+			ns = nm * (1.0f / l);
 	}
-	s->ns = ns;
-	rd_v3_basis(ns, &s->t, &s->b);
+	s->ns = v3_store(ns);
+	rd_v3_basis(s->ns, &s->t, &s->b);
 }
 
 int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu, float bv,
@@ -255,18 +303,14 @@ int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu
 }
 
 /* An RGB texel of tex taken into the rendering space (textures hold sRGB
- * primaries), negatives clamped; a[3] gets the alpha when a is not NULL. */
-static rd_vec3 texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, float v,
-			   float fw, float *a)
+ * primaries), negatives clamped; lane 3 the alpha. */
+static tex_v4 texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw)
 {
-	tex_v4 t4 = texture_sample(scene, tex, u, v, fw);
-	rd_vec3 t = rd_v3(t4[0], t4[1], t4[2]);
+	tex_v4 t = texture_sample(scene, tex, u, v, fw);
 	if (scene->tex_convert) {
-		t = rd_color_apply(scene->tex_to_space, t);
-		t = rd_v3(rd_maxf(t.x, 0), rd_maxf(t.y, 0), rd_maxf(t.z, 0));
+		rd_vec3 c = rd_color_apply(scene->tex_to_space, v3_store(t));
+		t = (tex_v4){rd_maxf(c.x, 0), rd_maxf(c.y, 0), rd_maxf(c.z, 0), t[3]};
 	}
-	if (a)
-		*a = t4[3];
 	return t;
 }
 
@@ -278,8 +322,9 @@ rd_vec3 rd_surface_emission(const struct rd_scene *scene, uint32_t prim, float b
 		return m->radiance;
 	float w0 = 1.0f - bu - bv;
 	const float *a = ts->uv;
-	return rd_v3_mul(m->radiance, texture_rgb(scene, m->tex_emissive, w0 * a[0] + bu * a[2] + bv * a[4],
-						  w0 * a[1] + bu * a[3] + bv * a[5], 0.0f, NULL));
+	tex_v4 t = texture_rgb(scene, m->tex_emissive, w0 * a[0] + bu * a[2] + bv * a[4],
+			       w0 * a[1] + bu * a[3] + bv * a[5], 0.0f);
+	return rd_v3_mul(m->radiance, v3_store(t));
 }
 
 void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scene,
@@ -294,8 +339,9 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 		/* a cut-out decides on the full-resolution alpha: averaged
 		 * alpha thins foliage at a distance */
 		float fw = m->alpha_mode == RD_ALPHA_MASK ? 0.0f : s->uv_fw;
-		rd_vec3 t = texture_rgb(scene, m->tex_base, s->u, s->v, fw, &base_alpha);
-		albedo = rd_v3_mul(albedo, rd_v3(rd_minf(t.x, 1), rd_minf(t.y, 1), rd_minf(t.z, 1)));
+		tex_v4 t = texture_rgb(scene, m->tex_base, s->u, s->v, fw);
+		albedo = rd_v3_mul(albedo, rd_v3(rd_minf(t[0], 1), rd_minf(t[1], 1), rd_minf(t[2], 1)));
+		base_alpha = t[3];
 	}
 	if (m->tex_mr) {
 		tex_v4 mr = texture_sample(scene, m->tex_mr, s->u, s->v, s->uv_fw);
@@ -307,7 +353,8 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 	/* emission at full resolution: next-event estimation reads it so
 	 * (rd_surface_emission), and MIS needs both to see one emitter */
 	if (m->tex_emissive)
-		*emission = rd_v3_mul(*emission, texture_rgb(scene, m->tex_emissive, s->u, s->v, 0.0f, NULL));
+		*emission = rd_v3_mul(*emission,
+				      v3_store(texture_rgb(scene, m->tex_emissive, s->u, s->v, 0.0f)));
 
 	bsdf->albedo = albedo;
 	bsdf->alpha = rough * rough;

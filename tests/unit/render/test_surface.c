@@ -230,7 +230,8 @@ static float rng_unit(uint32_t *s)
 
 /* Textures of odd sizes (1 to 17 texels a side, mip chains with clamped
  * pairs), sRGB, linear and float, random texels; one quad to finish on. */
-static const int lookup_sizes[][2] = {{1, 1}, {3, 5}, {7, 2}, {5, 9}, {13, 1}, {1, 6}, {17, 11}, {6, 3}};
+static const int lookup_sizes[][2] = {{1, 1},  {3, 5}, {7, 2},   {5, 9},
+				      {13, 1}, {1, 6}, {17, 11}, {6, 3}};
 #define LOOKUP_NSIZES (sizeof(lookup_sizes) / sizeof(lookup_sizes[0]))
 
 static struct rd_scene *lookup_scene(uint32_t *seed)
@@ -383,6 +384,201 @@ static void srgb_table_is_the_curve(void)
 	CHECK(rd_texture_srgb_decode[0] == 0.0f && rd_texture_srgb_decode[255] == 1.0f);
 }
 
+/* --- rd_surface_init against a plain reference --- */
+
+static rd_vec3 ref_vattr3(const float *a, const uint32_t *idx, float w0, float w1, float w2,
+			  int stride)
+{
+	const float *p0 = a + (size_t)stride * idx[0], *p1 = a + (size_t)stride * idx[1];
+	const float *p2 = a + (size_t)stride * idx[2];
+	return rd_v3(w0 * p0[0] + w1 * p1[0] + w2 * p2[0], w0 * p0[1] + w1 * p1[1] + w2 * p2[1],
+		     w0 * p0[2] + w1 * p1[2] + w2 * p2[2]);
+}
+
+/* rd_surface_init as it was first written, in rd_vec3 steps */
+static void ref_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
+			     rd_vec3 p, float bu, float bv, rd_vec3 dir, float cone_width,
+			     const struct rd_material *m)
+{
+	const struct rd_tri_shade *ts = &scene->tri_shade[prim];
+	const uint32_t *idx = ts->idx;
+	uint8_t flags = ts->flags;
+	float w0 = 1.0f - bu - bv;
+	rd_vec3 n = ts->n;
+
+	s->p = p;
+	s->front = rd_v3_dot(dir, n) < 0;
+	s->ng = s->front ? n : rd_v3_neg(n);
+	s->u = s->v = 0;
+	s->uv_fw = 0;
+	if (flags & RD_TRI_UVS) {
+		float c = rd_maxf(fabsf(rd_v3_dot(dir, n)), 0.25f);
+		s->uv_fw = cone_width / c * ts->uv_scale;
+		const float *a = ts->uv;
+		s->u = w0 * a[0] + bu * a[2] + bv * a[4];
+		s->v = w0 * a[1] + bu * a[3] + bv * a[5];
+	}
+	rd_vec3 ns = s->ng;
+	int flipped = !s->front;
+	if (flags & RD_TRI_NORMALS) {
+		rd_vec3 vn = ref_vattr3(scene->normals, idx, w0, bu, bv, 3);
+		float l = rd_v3_len(vn);
+		if (l > 1e-12f && isfinite(l)) {
+			vn = rd_v3_scale(vn, 1.0f / l);
+			flipped = rd_v3_dot(vn, s->ng) < 0;
+			ns = flipped ? rd_v3_neg(vn) : vn;
+		}
+	}
+	if (m->tex_normal && (flags & RD_TRI_UVS)) {
+		float tn[4];
+		rd_vec3 t, bt;
+		rd_texture_sample(scene, m->tex_normal, s->u, s->v, s->uv_fw, tn);
+		rd_vec3 d = rd_v3((2 * tn[0] - 1) * m->normal_scale, (2 * tn[1] - 1) * m->normal_scale,
+				  2 * tn[2] - 1);
+		if (flags & RD_TRI_TANGENTS) {
+			const float *ta = scene->tangents;
+			rd_vec3 tt = ref_vattr3(ta, idx, w0, bu, bv, 4);
+			float sign = ta[4 * idx[0] + 3] < 0 ? -1.0f : 1.0f;
+			t = rd_v3_norm(rd_v3_sub(tt, rd_v3_scale(ns, rd_v3_dot(tt, ns))));
+			bt = rd_v3_scale(rd_v3_cross(ns, t), sign);
+			if (flipped)
+				t = rd_v3_neg(t);
+		} else {
+			rd_v3_basis(ns, &t, &bt);
+		}
+		rd_vec3 nm = rd_v3_add(rd_v3_add(rd_v3_scale(t, d.x), rd_v3_scale(bt, d.y)),
+				       rd_v3_scale(ns, d.z));
+		float l = rd_v3_len(nm);
+		if (l > 1e-12f && isfinite(l) && rd_v3_dot(nm, s->ng) > 1e-3f * l)
+			ns = rd_v3_scale(nm, 1.0f / l);
+	}
+	s->ns = ns;
+	rd_v3_basis(ns, &s->t, &s->b);
+}
+
+static float rng_sym(uint32_t *s)
+{
+	return 2.0f * rng_unit(s) - 1.0f;
+}
+
+/* A bumpy 6x6 grid of quads five times over: with normals, uvs and
+ * tangents (signs mixed, one vertex normal zero); without tangents;
+ * without normals; without uvs; and with all but no normal map. The
+ * first four share a 7x5 normal map (mip chain and all). */
+static struct rd_scene *shading_scene(uint32_t *seed)
+{
+	enum { G = 7, NV = G * G, NT = 2 * (G - 1) * (G - 1) };
+	struct rd_scene_builder b;
+	struct rd_error err;
+	struct rd_material m;
+	struct rd_scene *s = NULL;
+	struct rd_texture t;
+	float pos[3 * NV], nrm[3 * NV], uv[2 * NV], tan[4 * NV];
+	uint32_t idx[3 * NT], ti, mat[2];
+
+	if (rd_scene_builder_init(&b, &err))
+		return NULL;
+	for (int i = 0; i < NV; i++) {
+		int x = i % G, y = i / G;
+		pos[3 * i] = (float)x + 0.2f * rng_sym(seed);
+		pos[3 * i + 1] = (float)y + 0.2f * rng_sym(seed);
+		pos[3 * i + 2] = 0.3f * rng_sym(seed);
+		rd_vec3 nv = rd_v3_norm(rd_v3(0.5f * rng_sym(seed), 0.5f * rng_sym(seed), 1.0f));
+		nrm[3 * i] = nv.x;
+		nrm[3 * i + 1] = nv.y;
+		nrm[3 * i + 2] = nv.z;
+		uv[2 * i] = 3.0f * (float)x / (G - 1) - 1.0f + 0.01f * rng_sym(seed);
+		uv[2 * i + 1] = 2.0f * (float)y / (G - 1) + 0.01f * rng_sym(seed);
+		tan[4 * i] = 1.0f;
+		tan[4 * i + 1] = 0.3f * rng_sym(seed);
+		tan[4 * i + 2] = 0.3f * rng_sym(seed);
+		tan[4 * i + 3] = rng_next(seed) & 1 ? 1.0f : -1.0f;
+	}
+	nrm[3 * 10] = nrm[3 * 10 + 1] = nrm[3 * 10 + 2] = 0;
+	for (int q = 0, k = 0; q < (G - 1) * (G - 1); q++) {
+		uint32_t v0 = (uint32_t)(q % (G - 1) + G * (q / (G - 1)));
+		const uint32_t quad[6] = {v0, v0 + 1, v0 + G + 1, v0, v0 + G + 1, v0 + G};
+		for (int j = 0; j < 6; j++)
+			idx[k++] = quad[j];
+	}
+	memset(&t, 0, sizeof(t));
+	snprintf(t.name, sizeof(t.name), "normals");
+	t.width = 7;
+	t.height = 5;
+	t.rgba8 = rd_malloc(4 * 7 * 5);
+	for (int i = 0; t.rgba8 && i < 4 * 7 * 5; i++)
+		t.rgba8[i] = (unsigned char)(i % 4 == 2 ? 160 + (int)(rng_next(seed) >> 26)
+						      : 64 + (int)(rng_next(seed) >> 25));
+	if (rd_scene_builder_add_texture(&b, &t, &ti, &err))
+		goto out;
+	rd_material_init(&m, "bumpy", RD_MAT_LAMBERT);
+	m.tex_normal = ti + 1;
+	m.normal_scale = 0.8f;
+	if (rd_scene_builder_add_material(&b, &m, &mat[0], &err))
+		goto out;
+	rd_material_init(&m, "plain", RD_MAT_PLASTIC);
+	if (rd_scene_builder_add_material(&b, &m, &mat[1], &err))
+		goto out;
+	if (rd_scene_builder_add_mesh(&b, pos, nrm, uv, tan, NV, idx, NT, mat[0], &err) ||
+	    rd_scene_builder_add_mesh(&b, pos, nrm, uv, NULL, NV, idx, NT, mat[0], &err) ||
+	    rd_scene_builder_add_mesh(&b, pos, NULL, uv, NULL, NV, idx, NT, mat[0], &err) ||
+	    rd_scene_builder_add_mesh(&b, pos, nrm, NULL, NULL, NV, idx, NT, mat[0], &err) ||
+	    rd_scene_builder_add_mesh(&b, pos, nrm, uv, tan, NV, idx, NT, mat[1], &err) ||
+	    rd_scene_builder_finish(&b, &s, &err))
+		s = NULL;
+out:
+	rd_scene_builder_release(&b);
+	return s;
+}
+
+static void surface_init_matches_reference(void)
+{
+	uint32_t seed = 0x2545f491u;
+	struct rd_scene *s = shading_scene(&seed);
+	long n = 0, bad = 0, back = 0, mapped = 0;
+	CHECK(s != NULL);
+	if (!s)
+		return;
+	CHECK(s->ntriangles == 5 * 72);
+	for (int i = 0; i < 40000; i++) {
+		uint32_t prim = rng_next(&seed) % (uint32_t)s->ntriangles;
+		float bu = rng_unit(&seed), bv = rng_unit(&seed);
+		if (bu + bv > 1) {
+			bu = 1 - bu;
+			bv = 1 - bv;
+		}
+		if (i % 50 == 0) /* vertices and edges */
+			bu = (float)(i / 50 % 3) * 0.5f, bv = (float)(i / 150 % 2) * 0.5f;
+		rd_vec3 dir = rd_v3_norm(rd_v3(rng_sym(&seed), rng_sym(&seed), rng_sym(&seed)));
+		if (i % 7 == 0) /* grazing */
+			dir = rd_v3_norm(rd_v3(rng_sym(&seed), rng_sym(&seed), 0.01f * rng_sym(&seed)));
+		float cone = i % 3 == 0 ? 0.0f : 0.3f * rng_unit(&seed) * rng_unit(&seed);
+		rd_vec3 p = rd_v3(rng_sym(&seed), rng_sym(&seed), rng_sym(&seed));
+		const struct rd_material *m = &s->materials[s->tri_material[prim]];
+		struct rd_surface got, want;
+		memset(&got, 0x5a, sizeof(got));
+		memset(&want, 0x5a, sizeof(want));
+		rd_surface_init(&got, s, prim, p, bu, bv, dir, cone, m);
+		ref_surface_init(&want, s, prim, p, bu, bv, dir, cone, m);
+		n++;
+		back += !want.front;
+		mapped += m->tex_normal && rd_v3_dot(want.ns, want.ng) < 0.999f;
+		if (memcmp(&got, &want, sizeof(got)) != 0 && bad++ < 4)
+			printf("  prim %u (%s, flags %u) at (%a, %a), dir (%a %a %a): ns (%a %a %a) "
+			       "vs (%a %a %a), t (%a %a %a) vs (%a %a %a)\n",
+			       prim, m->name, s->tri_flags[prim], bu, bv, dir.x, dir.y, dir.z,
+			       got.ns.x, got.ns.y, got.ns.z, want.ns.x, want.ns.y, want.ns.z,
+			       got.t.x, got.t.y, got.t.z, want.t.x, want.t.y, want.t.z);
+	}
+	if (bad)
+		printf("  %ld of %ld surfaces differ from the reference\n", bad, n);
+	CHECK(bad == 0);
+	/* both sides were hit, and the normal map tilted most mapped hits */
+	CHECK(back > n / 4 && back < 3 * n / 4);
+	CHECK(mapped > n / 4);
+	rd_scene_destroy(s);
+}
+
 int main(void)
 {
 	RUN(mip_chain_sizes_and_means);
@@ -391,5 +587,6 @@ int main(void)
 	RUN(surface_footprint_from_cone);
 	RUN(lookup_matches_reference);
 	RUN(srgb_table_is_the_curve);
+	RUN(surface_init_matches_reference);
 	TEST_MAIN_END();
 }
