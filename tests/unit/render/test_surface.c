@@ -160,11 +160,433 @@ static void surface_footprint_from_cone(void)
 	rd_scene_destroy(s);
 }
 
+/* --- the bilinear lookup against a plain reference --- */
+
+/* rd_texture_sample as it was first written: floorf, frexpf and a
+ * per-channel decode, each step the obvious way. The sampler must give
+ * these bits exactly. */
+static void ref_texel(const struct rd_texture *t, int level, int x, int y, float out[4])
+{
+	int w = t->level_w[level];
+	size_t i = 4 * ((size_t)y * (size_t)w + (size_t)x);
+	if (t->rgbaf) {
+		for (int c = 0; c < 4; c++)
+			out[c] = t->rgbaf[i + (size_t)c];
+		return;
+	}
+	const unsigned char *px = t->rgba8 + t->level_off[level];
+	for (int c = 0; c < 3; c++)
+		out[c] = t->srgb ? srgb_decode(px[i + (size_t)c]) : px[i + (size_t)c] / 255.0f;
+	out[3] = px[i + 3] / 255.0f;
+}
+
+static void ref_sample(const struct rd_texture *t, float u, float v, float fw, float out[4])
+{
+	float a[4], b[4], c[4], d[4];
+	int level = 0;
+
+	if (!isfinite(u) || !isfinite(v))
+		u = v = 0;
+	if (t->nlevels > 1 && fw > 0) {
+		float texels = fw * (float)(t->width > t->height ? t->width : t->height);
+		if (!(texels < 3e38f)) {
+			level = t->nlevels - 1;
+		} else if (texels >= 2.0f) {
+			int e;
+			frexpf(texels, &e);
+			level = e - 1 < t->nlevels - 1 ? e - 1 : t->nlevels - 1;
+		}
+	}
+	int w = t->level_w[level], h = t->level_h[level];
+	float x = (u - floorf(u)) * (float)w - 0.5f;
+	float y = (1.0f - (v - floorf(v))) * (float)h - 0.5f;
+	int x0 = (int)floorf(x), y0 = (int)floorf(y);
+	float fx = x - (float)x0, fy = y - (float)y0;
+	int x1 = x0 + 1, y1 = y0 + 1;
+	x0 = x0 < 0 ? x0 + w : (x0 >= w ? x0 - w : x0);
+	x1 = x1 >= w ? x1 - w : x1;
+	y0 = y0 < 0 ? y0 + h : (y0 >= h ? y0 - h : y0);
+	y1 = y1 >= h ? y1 - h : y1;
+	ref_texel(t, level, x0, y0, a);
+	ref_texel(t, level, x1, y0, b);
+	ref_texel(t, level, x0, y1, c);
+	ref_texel(t, level, x1, y1, d);
+	for (int k = 0; k < 4; k++)
+		out[k] = (1 - fy) * ((1 - fx) * a[k] + fx * b[k]) + fy * ((1 - fx) * c[k] + fx * d[k]);
+}
+
+static uint32_t rng_next(uint32_t *s)
+{
+	*s ^= *s << 13;
+	*s ^= *s >> 17;
+	*s ^= *s << 5;
+	return *s;
+}
+
+static float rng_unit(uint32_t *s)
+{
+	return (float)(rng_next(s) >> 8) / 16777216.0f;
+}
+
+/* Textures of odd sizes (1 to 17 texels a side, mip chains with clamped
+ * pairs), sRGB, linear and float, random texels; one quad to finish on. */
+static const int lookup_sizes[][2] = {{1, 1},  {3, 5}, {7, 2},   {5, 9},
+				      {13, 1}, {1, 6}, {17, 11}, {6, 3}};
+#define LOOKUP_NSIZES (sizeof(lookup_sizes) / sizeof(lookup_sizes[0]))
+
+static struct rd_scene *lookup_scene(uint32_t *seed)
+{
+	struct rd_scene_builder b;
+	struct rd_error err;
+	struct rd_material m;
+	struct rd_scene *s = NULL;
+	uint32_t mat, ti;
+	const float pos[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+	const uint32_t idx[] = {0, 1, 2, 0, 2, 3};
+
+	if (rd_scene_builder_init(&b, &err))
+		return NULL;
+	for (size_t k = 0; k < LOOKUP_NSIZES; k++)
+		for (int kind = 0; kind < 3; kind++) { /* sRGB, linear, float */
+			struct rd_texture t;
+			int w = lookup_sizes[k][0], h = lookup_sizes[k][1];
+			size_t n = 4 * (size_t)w * (size_t)h;
+			memset(&t, 0, sizeof(t));
+			snprintf(t.name, sizeof(t.name), "t%zu-%d", k, kind);
+			t.width = w;
+			t.height = h;
+			t.srgb = kind == 0;
+			if (kind < 2) {
+				t.rgba8 = rd_malloc(n);
+				for (size_t i = 0; t.rgba8 && i < n; i++)
+					t.rgba8[i] = (unsigned char)(rng_next(seed) >> 24);
+				/* a few texels at the ends of the range */
+				if (t.rgba8 && n >= 8)
+					memcpy(t.rgba8, (const unsigned char[8]){0, 255, 0, 255, 255, 0, 255, 0}, 8);
+			} else {
+				t.rgbaf = rd_malloc(n * sizeof(float));
+				for (size_t i = 0; t.rgbaf && i < n; i++)
+					t.rgbaf[i] = 7.0f * rng_unit(seed) - 2.0f + 0x1p-20f;
+			}
+			if (rd_scene_builder_add_texture(&b, &t, &ti, &err))
+				goto out;
+		}
+	rd_material_init(&m, "m", RD_MAT_LAMBERT);
+	if (rd_scene_builder_add_material(&b, &m, &mat, &err) ||
+	    rd_scene_builder_add_mesh(&b, pos, NULL, NULL, NULL, 4, idx, 2, mat, &err) ||
+	    rd_scene_builder_finish(&b, &s, &err))
+		s = NULL;
+out:
+	rd_scene_builder_release(&b);
+	return s;
+}
+
+/* Coordinates that stress the wrapping and the integer-part step: exact
+ * integers, -0, tiny negatives (u + 1 rounds to 1), just below integers,
+ * texel centres and edges, past 2^23 (integers only), past 2^31, NaN and
+ * infinities; then random ones near the unit square and far out. */
+static float lookup_coord(uint32_t *seed, int i, int side)
+{
+	static const float special[] = {0.0f, -0.0f, 1.0f, -1.0f, 2.0f, -2.0f, 0.5f, -0.5f, 1e-10f,
+					-1e-10f, -1e-30f, -0x1p-149f, 0x1.fffffep-1f, -0x1.fffffep-1f,
+					1.0000001f, -1.0000001f, 3.9999998f, -3.9999998f, 12345.678f,
+					-12345.678f, 8388607.5f, -8388607.5f, 8388608.0f, -8388608.0f,
+					8388609.0f, 16777216.0f, 2147483520.0f, 2147483648.0f,
+					-2147483648.0f, 3e9f, -3e9f, 1e30f, -1e30f, 3.4028235e38f,
+					-3.4028235e38f, INFINITY, -INFINITY, NAN, -NAN};
+	int ns = (int)(sizeof(special) / sizeof(special[0]));
+	if (i < ns)
+		return special[i];
+	i -= ns;
+	if (i < 4 * side + 2) /* texel edges and centres, one period out */
+		return (float)(i - side - 1) * 0.5f / (float)side;
+	switch (rng_next(seed) % 4) {
+	case 0:
+		return 8.0f * rng_unit(seed) - 4.0f;
+	case 1:
+		return rng_unit(seed) - 0.5f;
+	case 2: /* a random texel centre or edge, some periods out */
+		return (float)((int)(rng_next(seed) % (unsigned)(16 * side + 1)) - 8 * side) * 0.5f / (float)side;
+	default: /* wide: up to 2^24 either way */
+		return ldexpf(rng_unit(seed) - 0.5f, (int)(rng_next(seed) % 26));
+	}
+}
+
+static float lookup_fw(uint32_t *seed, int i)
+{
+	static const float special[] = {0.0f, -0.0f, -1.0f, NAN, INFINITY, -INFINITY, 1e38f,
+					3.4028235e38f, 0x1p-149f, 1e-30f, 0.5f, 1.0f, 2.0f, 0.25f,
+					0.125f, 1.0f / 3, 2.0f / 17, 4.0f / 17, 1.0f / 13, 2.0f / 13};
+	int ns = (int)(sizeof(special) / sizeof(special[0]));
+	if (i < ns)
+		return special[i];
+	/* log-uniform from 2^-8 to 2^3 of the unit square */
+	return ldexpf(1.0f + rng_unit(seed), -8 + (int)(rng_next(seed) % 12));
+}
+
+static void lookup_matches_reference(void)
+{
+	uint32_t seed = 0x9e3779b9u;
+	struct rd_scene *s = lookup_scene(&seed);
+	long n = 0, bad = 0;
+	CHECK(s != NULL);
+	if (!s)
+		return;
+	CHECK(s->ntextures == 3 * LOOKUP_NSIZES);
+	for (uint32_t tex = 1; tex <= s->ntextures; tex++) {
+		const struct rd_texture *t = &s->textures[tex - 1];
+		int side = t->width > t->height ? t->width : t->height;
+		for (int i = 0; i < 1500; i++) {
+			float u = lookup_coord(&seed, i % 750, side);
+			float v = lookup_coord(&seed, (i * 7 + 3) % 750, side);
+			float fw = lookup_fw(&seed, i % 60);
+			float got[4], want[4];
+			rd_texture_sample(s, tex, u, v, fw, got);
+			ref_sample(t, u, v, fw, want);
+			n++;
+			if (memcmp(got, want, sizeof(got)) != 0 && bad++ < 8)
+				printf("  texture %u (%dx%d, %s): (u, v) = (%a, %a), fw %a: got "
+				       "(%a %a %a %a), want (%a %a %a %a)\n",
+				       tex, t->width, t->height,
+				       t->rgbaf ? "float" : t->srgb ? "srgb" : "linear", u, v, fw,
+				       got[0], got[1], got[2], got[3], want[0], want[1], want[2],
+				       want[3]);
+		}
+	}
+	if (bad)
+		printf("  %ld of %ld lookups differ from the reference\n", bad, n);
+	CHECK(bad == 0);
+	/* the levels chosen cover the chains: a footprint of the whole
+	 * texture reads the 1x1 mean, of under two texels level 0 */
+	const struct rd_texture *t = &s->textures[3 * 6]; /* 17x11 sRGB */
+	float got[4], want[4];
+	CHECK(t->nlevels == 5);
+	rd_texture_sample(s, 3 * 6 + 1, 0.3f, 0.6f, 1.0f, got);
+	ref_texel(t, 4, 0, 0, want);
+	CHECK(memcmp(got, want, sizeof(got)) == 0);
+	/* no texture, or an index past the end: white */
+	for (uint32_t tex = 0; tex < 2; tex++) {
+		rd_texture_sample(s, tex ? (uint32_t)s->ntextures + 1 : 0, 0.3f, 0.6f, 0, got);
+		CHECK(got[0] == 1 && got[1] == 1 && got[2] == 1 && got[3] == 1);
+	}
+	rd_scene_destroy(s);
+}
+
+/* The sRGB table is the IEC 61966-2-1 curve of each code as powf gives it. */
+static void srgb_table_is_the_curve(void)
+{
+	int bad = 0;
+	for (int i = 0; i < 256; i++)
+		if (rd_texture_srgb_decode[i] != srgb_decode(i) && bad++ < 4)
+			printf("  code %d: table %a, curve %a\n", i, rd_texture_srgb_decode[i],
+			       srgb_decode(i));
+	CHECK(bad == 0);
+	CHECK(rd_texture_srgb_decode[0] == 0.0f && rd_texture_srgb_decode[255] == 1.0f);
+}
+
+/* --- rd_surface_init against a plain reference --- */
+
+static rd_vec3 ref_vattr3(const float *a, const uint32_t *idx, float w0, float w1, float w2,
+			  int stride)
+{
+	const float *p0 = a + (size_t)stride * idx[0], *p1 = a + (size_t)stride * idx[1];
+	const float *p2 = a + (size_t)stride * idx[2];
+	return rd_v3(w0 * p0[0] + w1 * p1[0] + w2 * p2[0], w0 * p0[1] + w1 * p1[1] + w2 * p2[1],
+		     w0 * p0[2] + w1 * p1[2] + w2 * p2[2]);
+}
+
+/* rd_surface_init as it was first written, in rd_vec3 steps */
+static void ref_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
+			     rd_vec3 p, float bu, float bv, rd_vec3 dir, float cone_width,
+			     const struct rd_material *m)
+{
+	const struct rd_tri_shade *ts = &scene->tri_shade[prim];
+	const uint32_t *idx = ts->idx;
+	uint8_t flags = ts->flags;
+	float w0 = 1.0f - bu - bv;
+	rd_vec3 n = ts->n;
+
+	s->p = p;
+	s->front = rd_v3_dot(dir, n) < 0;
+	s->ng = s->front ? n : rd_v3_neg(n);
+	s->u = s->v = 0;
+	s->uv_fw = 0;
+	if (flags & RD_TRI_UVS) {
+		float c = rd_maxf(fabsf(rd_v3_dot(dir, n)), 0.25f);
+		s->uv_fw = cone_width / c * ts->uv_scale;
+		const float *a = ts->uv;
+		s->u = w0 * a[0] + bu * a[2] + bv * a[4];
+		s->v = w0 * a[1] + bu * a[3] + bv * a[5];
+	}
+	rd_vec3 ns = s->ng;
+	int flipped = !s->front;
+	if (flags & RD_TRI_NORMALS) {
+		rd_vec3 vn = ref_vattr3(scene->normals, idx, w0, bu, bv, 3);
+		float l = rd_v3_len(vn);
+		if (l > 1e-12f && isfinite(l)) {
+			vn = rd_v3_scale(vn, 1.0f / l);
+			flipped = rd_v3_dot(vn, s->ng) < 0;
+			ns = flipped ? rd_v3_neg(vn) : vn;
+		}
+	}
+	if (m->tex_normal && (flags & RD_TRI_UVS)) {
+		float tn[4];
+		rd_vec3 t, bt;
+		rd_texture_sample(scene, m->tex_normal, s->u, s->v, s->uv_fw, tn);
+		rd_vec3 d = rd_v3((2 * tn[0] - 1) * m->normal_scale, (2 * tn[1] - 1) * m->normal_scale,
+				  2 * tn[2] - 1);
+		if (flags & RD_TRI_TANGENTS) {
+			const float *ta = scene->tangents;
+			rd_vec3 tt = ref_vattr3(ta, idx, w0, bu, bv, 4);
+			float sign = ta[4 * idx[0] + 3] < 0 ? -1.0f : 1.0f;
+			t = rd_v3_norm(rd_v3_sub(tt, rd_v3_scale(ns, rd_v3_dot(tt, ns))));
+			bt = rd_v3_scale(rd_v3_cross(ns, t), sign);
+			if (flipped)
+				t = rd_v3_neg(t);
+		} else {
+			rd_v3_basis(ns, &t, &bt);
+		}
+		rd_vec3 nm = rd_v3_add(rd_v3_add(rd_v3_scale(t, d.x), rd_v3_scale(bt, d.y)),
+				       rd_v3_scale(ns, d.z));
+		float l = rd_v3_len(nm);
+		if (l > 1e-12f && isfinite(l) && rd_v3_dot(nm, s->ng) > 1e-3f * l)
+			ns = rd_v3_scale(nm, 1.0f / l);
+	}
+	s->ns = ns;
+	rd_v3_basis(ns, &s->t, &s->b);
+}
+
+static float rng_sym(uint32_t *s)
+{
+	return 2.0f * rng_unit(s) - 1.0f;
+}
+
+/* A bumpy 6x6 grid of quads five times over: with normals, uvs and
+ * tangents (signs mixed, one vertex normal zero); without tangents;
+ * without normals; without uvs; and with all but no normal map. The
+ * first four share a 7x5 normal map (mip chain and all). */
+static struct rd_scene *shading_scene(uint32_t *seed)
+{
+	enum { G = 7, NV = G * G, NT = 2 * (G - 1) * (G - 1) };
+	struct rd_scene_builder b;
+	struct rd_error err;
+	struct rd_material m;
+	struct rd_scene *s = NULL;
+	struct rd_texture t;
+	float pos[3 * NV], nrm[3 * NV], uv[2 * NV], tan[4 * NV];
+	uint32_t idx[3 * NT], ti, mat[2];
+
+	if (rd_scene_builder_init(&b, &err))
+		return NULL;
+	for (int i = 0; i < NV; i++) {
+		int x = i % G, y = i / G;
+		pos[3 * i] = (float)x + 0.2f * rng_sym(seed);
+		pos[3 * i + 1] = (float)y + 0.2f * rng_sym(seed);
+		pos[3 * i + 2] = 0.3f * rng_sym(seed);
+		rd_vec3 nv = rd_v3_norm(rd_v3(0.5f * rng_sym(seed), 0.5f * rng_sym(seed), 1.0f));
+		nrm[3 * i] = nv.x;
+		nrm[3 * i + 1] = nv.y;
+		nrm[3 * i + 2] = nv.z;
+		uv[2 * i] = 3.0f * (float)x / (G - 1) - 1.0f + 0.01f * rng_sym(seed);
+		uv[2 * i + 1] = 2.0f * (float)y / (G - 1) + 0.01f * rng_sym(seed);
+		tan[4 * i] = 1.0f;
+		tan[4 * i + 1] = 0.3f * rng_sym(seed);
+		tan[4 * i + 2] = 0.3f * rng_sym(seed);
+		tan[4 * i + 3] = rng_next(seed) & 1 ? 1.0f : -1.0f;
+	}
+	nrm[3 * 10] = nrm[3 * 10 + 1] = nrm[3 * 10 + 2] = 0;
+	for (int q = 0, k = 0; q < (G - 1) * (G - 1); q++) {
+		uint32_t v0 = (uint32_t)(q % (G - 1) + G * (q / (G - 1)));
+		const uint32_t quad[6] = {v0, v0 + 1, v0 + G + 1, v0, v0 + G + 1, v0 + G};
+		for (int j = 0; j < 6; j++)
+			idx[k++] = quad[j];
+	}
+	memset(&t, 0, sizeof(t));
+	snprintf(t.name, sizeof(t.name), "normals");
+	t.width = 7;
+	t.height = 5;
+	t.rgba8 = rd_malloc(4 * 7 * 5);
+	for (int i = 0; t.rgba8 && i < 4 * 7 * 5; i++)
+		t.rgba8[i] = (unsigned char)(i % 4 == 2 ? 160 + (int)(rng_next(seed) >> 26)
+						      : 64 + (int)(rng_next(seed) >> 25));
+	if (rd_scene_builder_add_texture(&b, &t, &ti, &err))
+		goto out;
+	rd_material_init(&m, "bumpy", RD_MAT_LAMBERT);
+	m.tex_normal = ti + 1;
+	m.normal_scale = 0.8f;
+	if (rd_scene_builder_add_material(&b, &m, &mat[0], &err))
+		goto out;
+	rd_material_init(&m, "plain", RD_MAT_PLASTIC);
+	if (rd_scene_builder_add_material(&b, &m, &mat[1], &err))
+		goto out;
+	if (rd_scene_builder_add_mesh(&b, pos, nrm, uv, tan, NV, idx, NT, mat[0], &err) ||
+	    rd_scene_builder_add_mesh(&b, pos, nrm, uv, NULL, NV, idx, NT, mat[0], &err) ||
+	    rd_scene_builder_add_mesh(&b, pos, NULL, uv, NULL, NV, idx, NT, mat[0], &err) ||
+	    rd_scene_builder_add_mesh(&b, pos, nrm, NULL, NULL, NV, idx, NT, mat[0], &err) ||
+	    rd_scene_builder_add_mesh(&b, pos, nrm, uv, tan, NV, idx, NT, mat[1], &err) ||
+	    rd_scene_builder_finish(&b, &s, &err))
+		s = NULL;
+out:
+	rd_scene_builder_release(&b);
+	return s;
+}
+
+static void surface_init_matches_reference(void)
+{
+	uint32_t seed = 0x2545f491u;
+	struct rd_scene *s = shading_scene(&seed);
+	long n = 0, bad = 0, back = 0, mapped = 0;
+	CHECK(s != NULL);
+	if (!s)
+		return;
+	CHECK(s->ntriangles == 5 * 72);
+	for (int i = 0; i < 40000; i++) {
+		uint32_t prim = rng_next(&seed) % (uint32_t)s->ntriangles;
+		float bu = rng_unit(&seed), bv = rng_unit(&seed);
+		if (bu + bv > 1) {
+			bu = 1 - bu;
+			bv = 1 - bv;
+		}
+		if (i % 50 == 0) /* vertices and edges */
+			bu = (float)(i / 50 % 3) * 0.5f, bv = (float)(i / 150 % 2) * 0.5f;
+		rd_vec3 dir = rd_v3_norm(rd_v3(rng_sym(&seed), rng_sym(&seed), rng_sym(&seed)));
+		if (i % 7 == 0) /* grazing */
+			dir = rd_v3_norm(rd_v3(rng_sym(&seed), rng_sym(&seed), 0.01f * rng_sym(&seed)));
+		float cone = i % 3 == 0 ? 0.0f : 0.3f * rng_unit(&seed) * rng_unit(&seed);
+		rd_vec3 p = rd_v3(rng_sym(&seed), rng_sym(&seed), rng_sym(&seed));
+		const struct rd_material *m = &s->materials[s->tri_material[prim]];
+		struct rd_surface got, want;
+		memset(&got, 0x5a, sizeof(got));
+		memset(&want, 0x5a, sizeof(want));
+		rd_surface_init(&got, s, prim, p, bu, bv, dir, cone, m);
+		ref_surface_init(&want, s, prim, p, bu, bv, dir, cone, m);
+		n++;
+		back += !want.front;
+		mapped += m->tex_normal && rd_v3_dot(want.ns, want.ng) < 0.999f;
+		if (memcmp(&got, &want, sizeof(got)) != 0 && bad++ < 4)
+			printf("  prim %u (%s, flags %u) at (%a, %a), dir (%a %a %a): ns (%a %a %a) "
+			       "vs (%a %a %a), t (%a %a %a) vs (%a %a %a)\n",
+			       prim, m->name, s->tri_flags[prim], bu, bv, dir.x, dir.y, dir.z,
+			       got.ns.x, got.ns.y, got.ns.z, want.ns.x, want.ns.y, want.ns.z,
+			       got.t.x, got.t.y, got.t.z, want.t.x, want.t.y, want.t.z);
+	}
+	if (bad)
+		printf("  %ld of %ld surfaces differ from the reference\n", bad, n);
+	CHECK(bad == 0);
+	/* both sides were hit, and the normal map tilted most mapped hits */
+	CHECK(back > n / 4 && back < 3 * n / 4);
+	CHECK(mapped > n / 4);
+	rd_scene_destroy(s);
+}
+
 int main(void)
 {
 	RUN(mip_chain_sizes_and_means);
 	RUN(footprint_picks_the_level);
 	RUN(shading_record_matches_arrays);
 	RUN(surface_footprint_from_cone);
+	RUN(lookup_matches_reference);
+	RUN(srgb_table_is_the_curve);
+	RUN(surface_init_matches_reference);
 	TEST_MAIN_END();
 }
