@@ -76,8 +76,10 @@ static void exr_channels_from_the_cli(void)
 	struct rd_exr_image img;
 	struct rd_error err;
 	remove(out);
-	CHECK(system("./build/rayd render builtin:cornell --width 32 --height 32 --spp 4 --aovs "
-		     "--quiet --out build/test_aovs_cli.exr") == 0);
+	char cmd[768];
+	snprintf(cmd, sizeof(cmd), "%s render builtin:cornell --width 32 --height 32 --spp 4 --aovs "
+		 "--quiet --out %s", rd_test_rayd(), out);
+	CHECK(system(cmd) == 0);
 	if (rd_exr_read(out, &img, &err) != RD_OK) {
 		printf("  %s\n", err.msg);
 		CHECK(0);

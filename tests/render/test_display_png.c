@@ -18,10 +18,10 @@ static uint32_t be32(const unsigned char *p)
 /* Renders the Cornell box to an EXR and a PNG of display d in one run. */
 static int render(const char *display, const char *exr, const char *png)
 {
-	char cmd[512];
+	char cmd[1024];
 	snprintf(cmd, sizeof(cmd),
-		 "./build/rayd render builtin:cornell --width 48 --height 48 --spp 8 --quiet "
-		 "--exposure 1.5 --display %s --out %s --out %s", display, exr, png);
+		 "%s render builtin:cornell --width 48 --height 48 --spp 8 --quiet "
+		 "--exposure 1.5 --display %s --out %s --out %s", rd_test_rayd(), display, exr, png);
 	return system(cmd);
 }
 
@@ -137,13 +137,13 @@ static void overlay_over_hdr(void)
 	uint16_t *pa = NULL, *pb = NULL;
 	int w, h, w2, h2;
 	struct rd_error err;
-	char cmd[512];
+	char cmd[1024];
 	CHECK(write_overlay(ov, 48, 48) == 0);
-	snprintf(cmd, sizeof(cmd), "./build/rayd render builtin:cornell --width 48 --height 48 --spp 4 "
-		 "--quiet --exposure 6 --display hdr10-1000 --out %s --overlay %s", a, ov);
+	snprintf(cmd, sizeof(cmd), "%s render builtin:cornell --width 48 --height 48 --spp 4 "
+		 "--quiet --exposure 6 --display hdr10-1000 --out %s --overlay %s", rd_test_rayd(), a, ov);
 	CHECK(system(cmd) == 0);
-	snprintf(cmd, sizeof(cmd), "./build/rayd render builtin:cornell --width 48 --height 48 --spp 4 "
-		 "--quiet --exposure 6 --display hdr10-1000 --out %s", b);
+	snprintf(cmd, sizeof(cmd), "%s render builtin:cornell --width 48 --height 48 --spp 4 "
+		 "--quiet --exposure 6 --display hdr10-1000 --out %s", rd_test_rayd(), b);
 	CHECK(system(cmd) == 0);
 	if (rd_png_read_rgb16(a, &pa, &w, &h, NULL, &err) || rd_png_read_rgb16(b, &pb, &w2, &h2, NULL, &err)) {
 		printf("  %s\n", err.msg);
@@ -165,8 +165,9 @@ static void overlay_over_hdr(void)
 	       "differs by %.0f codes\n", left, right_diff);
 	CHECK(left <= 1);
 	CHECK(right_diff <= 1);
-	CHECK(system("./build/rayd render builtin:cornell --width 32 --height 32 --spp 1 --quiet "
-		     "--out build/test_overlay_c.png --overlay build/test_overlay_ui.png 2>/dev/null") != 0);
+	snprintf(cmd, sizeof(cmd), "%s render builtin:cornell --width 32 --height 32 --spp 1 --quiet "
+		 "--out build/test_overlay_c.png --overlay %s 2>/dev/null", rd_test_rayd(), ov);
+	CHECK(system(cmd) != 0);
 	rd_free(pa);
 	rd_free(pb);
 	remove(a);

@@ -55,4 +55,14 @@ static int rd_test__passed, rd_test__failed;
 		return rd_test__failed ? 1 : 0;                               \
 	} while (0)
 
+/* The rayd binary of the build under test: $BUILD/rayd (tests/run.sh
+ * exports BUILD: make asan runs build/asan/rayd), else build/rayd. */
+static inline const char *rd_test_rayd(void)
+{
+	static char path[512];
+	const char *b = getenv("BUILD");
+	snprintf(path, sizeof(path), "%s/rayd", b && *b ? b : "build");
+	return path;
+}
+
 #endif
