@@ -5,6 +5,7 @@
  * image does not depend on the thread count. render/ */
 #include <immintrin.h>
 #include <stdatomic.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "core/mem.h"
@@ -392,12 +393,23 @@ static void vs_draw(const struct rd_renderer *r, struct vertex_samples *v, size_
 /* The flat Lambert kernel: no textures, no vertex normals, no BSDF
  * dispatch (the Cornell box and every matte scene). */
 
+/* A camera ray's first-hit AOVs at a flat Lambert hit p. */
+static inline void lambert_aov(struct rd_renderer *r, size_t i, const struct rd_material *m,
+			       rd_vec3 p)
+{
+	const struct rd_raybuf *rb = &r->rb;
+	rd_vec3 n = r->scene->tri_shade[rb->hit_prim[i]].n;
+	int front = rd_v3_dot(rd_raybuf_dir(rb, i), n) < 0;
+	rd_accum_add_aov(&r->accum, rb->pixel[i], m->albedo, front ? n : rd_v3_neg(n),
+			 rd_v3_len(rd_v3_sub(p, rd_raybuf_org(rb, i))));
+}
+
 static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *cs,
 			  const struct rd_material *m, rd_vec3 p, const float *vs)
 {
 	struct rd_raybuf *rb = &r->rb;
 	const struct rd_scene *s = r->scene;
-	uint32_t prim = rb->hit_prim[i], depth = rb->depth[i], px = rb->pixel[i];
+	uint32_t prim = rb->hit_prim[i], depth = rb->depth[i];
 	rd_vec3 beta = rd_raybuf_beta(rb, i), dir = rd_raybuf_dir(rb, i);
 	rd_vec3 org = rd_raybuf_org(rb, i);
 	int camera = rb->flags[i] & RD_PATH_CAMERA;
@@ -406,8 +418,7 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	int front = rd_v3_dot(dir, n) < 0;
 
 	if (camera)
-		rd_accum_add_aov(&r->accum, px, m->albedo, front ? n : rd_v3_neg(n),
-				 rd_v3_len(rd_v3_sub(p, org)));
+		lambert_aov(r, i, m, p);
 
 	/* Emission, MIS-weighted against the light sampler that could have
 	 * found it from the previous vertex */
@@ -488,6 +499,343 @@ static void shade_lambert(struct rd_renderer *r, size_t i, struct chunk_state *c
 	rb->pdf_bsdf[i] = pdf;
 	rb->depth[i] = depth + 1;
 	rb->flags[i] = flags;
+}
+
+/* --- stage: flat Lambert hits eight at a time --- */
+
+/* shade_lambert for a group of up to eight hits, its arithmetic in AVX
+ * lanes written as the scalar expressions (GCC vector extensions), so each
+ * lane performs the scalar kernel's float operations, in its order, on the
+ * same operands: the same roundings. No FMA: target("avx2") does not
+ * enable it, so nothing contracts (the default build has none either).
+ * maxps/minps return the second operand for NaN and equal values, as
+ * rd_maxf/rd_minf do; negation, fabsf and copysignf are bit operations in
+ * both; both sides of the concentric map's and the power heuristic's
+ * branches are computed and selected. What is rare, or calls out, stays
+ * per lane: emission and its MIS weight, rd_light_sample, cones. The AOVs
+ * of camera hits were added in list order before (shade_hits8). AVX2 and
+ * not AVX alone: GCC turns blendvps into a select on the mask's sign,
+ * which without 256-bit integer compares it did lane by lane in scalar
+ * code. Every gather is scalar loads (no vgatherdps): the instruction
+ * counts say what the loads cost. */
+#define L8_TGT __attribute__((target("avx2")))
+#define L8_INL L8_TGT static inline __attribute__((always_inline))
+
+typedef float v8f __attribute__((vector_size(32)));
+typedef int32_t v8i __attribute__((vector_size(32)));
+
+L8_INL v8f l8_splat(float x) { return _mm256_set1_ps(x); }
+L8_INL v8f l8_max(v8f a, v8f b) { return _mm256_max_ps(a, b); } /* rd_maxf */
+L8_INL v8f l8_min(v8f a, v8f b) { return _mm256_min_ps(a, b); } /* rd_minf */
+L8_INL v8f l8_sqrt(v8f a) { return _mm256_sqrt_ps(a); }
+L8_INL v8f l8_abs(v8f a) { return (v8f)((v8i)a & INT32_MAX); }
+/* m ? a : b, lane by lane */
+L8_INL v8f l8_sel(v8i m, v8f a, v8f b) { return _mm256_blendv_ps(b, a, (v8f)m); }
+L8_INL unsigned l8_bits(v8i m) { return (unsigned)_mm256_movemask_ps((v8f)m); }
+/* the lanes of bit mask b as a vector mask */
+L8_INL v8i l8_mask(unsigned b)
+{
+	const v8i bit = {1, 2, 4, 8, 16, 32, 64, 128};
+	return (((v8i){0} + (int32_t)b) & bit) == bit;
+}
+
+/* Lane l: a[idx[l]]; or the float at byte offset off of *p[l] */
+L8_INL v8f l8_gather(const float *a, const uint32_t *idx)
+{
+	return _mm256_setr_ps(a[idx[0]], a[idx[1]], a[idx[2]], a[idx[3]], a[idx[4]], a[idx[5]],
+			      a[idx[6]], a[idx[7]]);
+}
+#define L8_AT(p, l, off) (*(const float *)((const char *)(p)[l] + (off)))
+#define L8_GATHER_AT(p, off)                                                                  \
+	_mm256_setr_ps(L8_AT(p, 0, off), L8_AT(p, 1, off), L8_AT(p, 2, off), L8_AT(p, 3, off), \
+		       L8_AT(p, 4, off), L8_AT(p, 5, off), L8_AT(p, 6, off), L8_AT(p, 7, off))
+
+/* A row of the group from array a: eight consecutive floats at idx[0]
+ * when the lanes are consecutive (run), else gathered. */
+L8_INL v8f l8_row(const float *a, const uint32_t *idx, int run)
+{
+	if (run)
+		return _mm256_loadu_ps(a + idx[0]);
+	return l8_gather(a, idx);
+}
+
+/* Stores the lanes of v in mask m (bits mb) to a[i0 + l]. */
+L8_INL void l8_put(float *a, uint32_t i0, v8i m, unsigned mb, v8f v)
+{
+	if (mb == 0xffu)
+		_mm256_storeu_ps(a + i0, v);
+	else
+		_mm256_maskstore_ps(a + i0, (__m256i)m, v);
+}
+
+/* rd_sample_power_heuristic, both branches selected */
+L8_INL v8f l8_power_heuristic(v8f pa, v8f pb)
+{
+	pa = (v8f)((v8i)pa & (pa > 0.0f));
+	pb = (v8f)((v8i)pb & (pb > 0.0f));
+	v8i gt = pa > pb;
+	v8f r = l8_sel(gt, pb, pa) / l8_sel(gt, pa, pb);
+	v8f w = l8_sel(gt, 1.0f / (1.0f + r * r), r * r / (1.0f + r * r));
+	return l8_sel(pa == pb, l8_splat(0.5f), w);
+}
+
+/* A group of flat Lambert hits: per lane its slot, its entry k in the
+ * step's list (its sample values are at vs.u + k), its depth, triangle
+ * and material. */
+struct lambert8_group {
+	uint32_t slot[8], k[8], depth[8];
+	const struct rd_tri_shade *ts[8];
+	const struct rd_material *m[8];
+};
+
+/* Shades the group's first n lanes (1..8); lanes past n are padded with
+ * lane 0's, computed and never written. */
+L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *r,
+							     struct chunk_state *cs,
+							     struct lambert8_group *g, int n,
+							     const float *vsu)
+{
+	struct rd_raybuf *rb = &r->rb;
+	const struct rd_scene *s = r->scene;
+	const struct rd_render_settings *set = &r->set;
+	const uint32_t *sl = g->slot, *ks = g->k, *dep = g->depth;
+	const struct rd_tri_shade *const *ts = g->ts;
+	const struct rd_material *const *mt = g->m;
+	const unsigned lanes = (1u << n) - 1;
+	const v8f zero = l8_splat(0.0f), one = l8_splat(1.0f);
+
+	for (int l = n; l < 8; l++) {
+		g->slot[l] = g->slot[0];
+		g->k[l] = g->k[0];
+		g->depth[l] = g->depth[0];
+		g->ts[l] = g->ts[0];
+		g->m[l] = g->m[0];
+	}
+	/* consecutive slots are consecutive entries of the list too, which
+	 * is in slot order */
+	int run = n == 8 && sl[7] - sl[0] == 7;
+
+	/* The hit point (shade_hit), its side, the offset point
+	 * (rd_trace_offset) */
+	v8f t = l8_row(rb->tfar, sl, run);
+	v8f dx = l8_row(rb->dir_x, sl, run), dy = l8_row(rb->dir_y, sl, run);
+	v8f dz = l8_row(rb->dir_z, sl, run);
+	v8f px = l8_row(rb->org_x, sl, run) + dx * t, py = l8_row(rb->org_y, sl, run) + dy * t;
+	v8f pz = l8_row(rb->org_z, sl, run) + dz * t;
+	v8f nx = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.x));
+	v8f ny = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.y));
+	v8f nz = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.z));
+	v8i front = dx * nx + dy * ny + dz * nz < 0.0f;
+	v8f sx = l8_sel(front, nx, -nx), sy = l8_sel(front, ny, -ny), sz = l8_sel(front, nz, -nz);
+	v8f off = 1e-5f * (rd_minf(r->offset_scale, 1.0f) +
+			   l8_max(l8_abs(px), l8_max(l8_abs(py), l8_abs(pz))));
+	v8f qx = px + sx * off, qy = py + sy * off, qz = pz + sz * off;
+
+	/* The material: emitters, reflecting albedos, f = albedo / pi */
+	v8f ax = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.x));
+	v8f ay = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.y));
+	v8f az = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.z));
+	v8i emits = ((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.x)) > 0.0f) |
+		    ((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.y)) > 0.0f) |
+		    ((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.z)) > 0.0f);
+	v8i reflects = l8_max(ax, l8_max(ay, az)) > 0.0f;
+	v8f fx = ax * (1.0f / 3.14159265358979f), fy = ay * (1.0f / 3.14159265358979f);
+	v8f fz = az * (1.0f / 3.14159265358979f);
+
+	/* The bounce limit and Russian roulette's depth test, on the depths
+	 * as floats: they are below 2^16 here, the thresholds clamped to
+	 * 2^20, so both compare exactly */
+	v8i di;
+	memcpy(&di, dep, sizeof(di));
+	v8f df = __builtin_convertvector(di, v8f);
+	int mb = set->max_bounces < (1 << 20) ? set->max_bounces : (1 << 20);
+	int rd = set->rr_depth < (1 << 20) ? set->rr_depth : (1 << 20);
+	v8i cont = reflects & ~(df > (mb < 0 ? INFINITY : (float)mb));
+	v8i rrl = df >= (rd < 0 ? INFINITY : (float)(rd - 1)); /* depth + 1 >= rr_depth */
+
+	/* rd_sample_cosine_hemisphere: the concentric disk with phi = t or
+	 * pi/2 - t (|t| <= pi/4), (0, 0) at the centre */
+	v8f a = 2.0f * l8_row(vsu + 2 * CHUNK, ks, run) - 1.0f;
+	v8f b = 2.0f * l8_row(vsu + 3 * CHUNK, ks, run) - 1.0f;
+	v8i big = l8_abs(a) > l8_abs(b);
+	v8f rad = l8_sel(big, a, b);
+	v8f phi = (0.25f * RD_SAMPLE_PI) * (l8_sel(big, b, a) / rad);
+	v8f t2 = phi * phi;
+	v8f sn = phi * (1.0f + t2 * (-1.0f / 6 + t2 * (1.0f / 120 + t2 * (-1.0f / 5040 +
+									t2 * (1.0f / 362880)))));
+	v8f cn = 1.0f + t2 * (-0.5f + t2 * (1.0f / 24 + t2 * (-1.0f / 720 + t2 * (1.0f / 40320))));
+	v8i centre = (a == 0.0f) & (b == 0.0f);
+	v8f lx = (v8f)(~centre & (v8i)(rad * l8_sel(big, cn, sn)));
+	v8f ly = (v8f)(~centre & (v8i)(rad * l8_sel(big, sn, cn)));
+	v8f lr = l8_min(l8_sqrt(lx * lx + ly * ly), one);
+	v8f lz = l8_sqrt((1.0f - lr) * (1.0f + lr));
+
+	/* wo in the frame rd_v3_basis builds around ns */
+	v8f sign = (v8f)(((v8i)sz & INT32_MIN) | (v8i)one); /* copysignf(1, ns.z) */
+	v8f ia = -1.0f / (sign + sz);
+	v8f bb = sx * sy * ia;
+	v8f tx = 1.0f + sign * sx * sx * ia, ty = sign * bb, tz = -sign * sx;
+	v8f by_ = sign + sy * sy * ia, bz_ = -sy;
+	v8f wx = tx * lx + bb * ly + sx * lz;
+	v8f wy = ty * lx + by_ * ly + sy * lz;
+	v8f wz = tz * lx + bz_ * ly + sz * lz;
+	v8f pdf = l8_max(lz, zero) * RD_SAMPLE_INV_PI;
+
+	/* The throughput times the albedo, divided by the survival
+	 * probability q where Russian roulette plays. A path goes on past
+	 * the bounce limit and the roulette with a positive pdf. */
+	v8f bx = l8_row(rb->beta_r, sl, run), by = l8_row(rb->beta_g, sl, run);
+	v8f bz = l8_row(rb->beta_b, sl, run);
+	v8f cx = bx * ax, cy = by * ay, cz = bz * az;
+	v8f q = l8_min(l8_sqrt(l8_max(cx, l8_max(cy, cz))), one);
+	v8f iq = 1.0f / q;
+	cx = l8_sel(rrl, cx * iq, cx);
+	cy = l8_sel(rrl, cy * iq, cy);
+	cz = l8_sel(rrl, cz * iq, cz);
+	v8i dies = rrl & ~(l8_row(vsu + 5 * CHUNK, ks, run) < q);
+	v8i alive = cont & (pdf > 0.0f) & ~dies;
+	unsigned fronts = l8_bits(front), contb = l8_bits(cont) & lanes;
+	unsigned aliveb = l8_bits(alive) & lanes;
+	_Alignas(32) float vq[3][8];
+	memcpy(vq[0], &qx, sizeof(qx));
+	memcpy(vq[1], &qy, sizeof(qy));
+	memcpy(vq[2], &qz, sizeof(qz));
+
+	/* Emission, MIS-weighted as in shade_lambert: few lanes */
+	for (unsigned e = l8_bits(emits) & lanes; e; e &= e - 1) {
+		int l = __builtin_ctz(e);
+		size_t i = sl[l];
+		const struct rd_material *m = mt[l];
+		if (!((fronts >> l) & 1u) && !m->two_sided)
+			continue;
+		float w = 1.0f;
+		int32_t light = ts[l]->light;
+		if (!(rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_SPECULAR)) && light >= 0) {
+			float pl = rd_light_pdf(s, r->tree, (size_t)light, rd_raybuf_org(rb, i),
+						rd_v3(px[l], py[l], pz[l]));
+			w = emission_weight(r, rb->pdf_bsdf[i], pl);
+		}
+		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(rd_v3(bx[l], by[l], bz[l]),
+							       m->radiance), w));
+	}
+
+	/* Next-event estimation: a light sample per lane, what it adds in
+	 * lanes (the weight, the contribution, the shadow ray) */
+	unsigned shb = 0;
+	if (s->nlights && set->lights != RD_LIGHTS_BSDF && contb) {
+		struct rd_light_sample ls[8];
+		unsigned ok = 0;
+		memset(ls, 0, sizeof(ls));
+		for (unsigned e = contb; e; e &= e - 1) {
+			int l = __builtin_ctz(e);
+			const float *u = vsu + ks[l];
+			if (rd_light_sample(s, r->tree, rd_v3(vq[0][l], vq[1][l], vq[2][l]),
+					    VS(u, 2, 0), VS(u, 0, 0), VS(u, 0, 1), &ls[l]))
+				ok |= 1u << l;
+		}
+		const struct rd_light_sample *lp[8] = {&ls[0], &ls[1], &ls[2], &ls[3],
+							&ls[4], &ls[5], &ls[6], &ls[7]};
+#define L8_LS(f) ((v8f)L8_GATHER_AT(lp, offsetof(struct rd_light_sample, f)))
+		v8f wix = L8_LS(wi.x), wiy = L8_LS(wi.y), wiz = L8_LS(wi.z), lpdf = L8_LS(pdf);
+		v8f cos_ = wix * sx + wiy * sy + wiz * sz;
+		v8f w = one;
+		if (ok && set->lights != RD_LIGHTS_NEE) {
+			v8i delta = {ls[0].delta, ls[1].delta, ls[2].delta, ls[3].delta,
+				     ls[4].delta, ls[5].delta, ls[6].delta, ls[7].delta};
+			w = l8_sel(delta != 0, one,
+				   l8_power_heuristic(lpdf, cos_ / 3.14159265358979f));
+		}
+		v8f k = cos_ * w / lpdf;
+		v8f lx_ = bx * fx * L8_LS(radiance.x) * k, ly_ = by * fy * L8_LS(radiance.y) * k;
+		v8f lz_ = bz * fz * L8_LS(radiance.z) * k;
+		v8i sh = l8_mask(ok) & (cos_ > 0.0f) & (l8_max(lx_, l8_max(ly_, lz_)) > 0.0f);
+		v8f tf = L8_LS(dist) * (1.0f - 1e-4f);
+#undef L8_LS
+		shb = l8_bits(sh);
+		cs->c.shadow_rays += (uint64_t)__builtin_popcount(shb);
+		if (run && shb) {
+			uint32_t i0 = sl[0];
+			l8_put(rb->sh_org_x, i0, sh, shb, qx);
+			l8_put(rb->sh_org_y, i0, sh, shb, qy);
+			l8_put(rb->sh_org_z, i0, sh, shb, qz);
+			l8_put(rb->sh_dir_x, i0, sh, shb, wix);
+			l8_put(rb->sh_dir_y, i0, sh, shb, wiy);
+			l8_put(rb->sh_dir_z, i0, sh, shb, wiz);
+			l8_put(rb->sh_tfar, i0, sh, shb, tf);
+			l8_put(rb->sh_r, i0, sh, shb, lx_);
+			l8_put(rb->sh_g, i0, sh, shb, ly_);
+			l8_put(rb->sh_b, i0, sh, shb, lz_);
+		}
+		for (unsigned e = run ? 0 : shb; e; e &= e - 1) {
+			int l = __builtin_ctz(e);
+			size_t i = sl[l];
+			rb->sh_org_x[i] = vq[0][l];
+			rb->sh_org_y[i] = vq[1][l];
+			rb->sh_org_z[i] = vq[2][l];
+			rb->sh_dir_x[i] = wix[l];
+			rb->sh_dir_y[i] = wiy[l];
+			rb->sh_dir_z[i] = wiz[l];
+			rb->sh_tfar[i] = tf[l];
+			rb->sh_r[i] = lx_[l];
+			rb->sh_g[i] = ly_[l];
+			rb->sh_b[i] = lz_[l];
+		}
+	}
+
+	/* The new rays of the paths that go on (the cone's width at this
+	 * hit first: it reads the hit's tfar), the flags of all */
+	if (r->cones)
+		for (unsigned e = aliveb; e; e &= e - 1)
+			cone_bounce(rb, sl[__builtin_ctz(e)], RD_CONE_DIFFUSE);
+	if (run) {
+		uint32_t i0 = sl[0];
+		if (aliveb) {
+			l8_put(rb->beta_r, i0, alive, aliveb, cx);
+			l8_put(rb->beta_g, i0, alive, aliveb, cy);
+			l8_put(rb->beta_b, i0, alive, aliveb, cz);
+			l8_put(rb->org_x, i0, alive, aliveb, qx);
+			l8_put(rb->org_y, i0, alive, aliveb, qy);
+			l8_put(rb->org_z, i0, alive, aliveb, qz);
+			l8_put(rb->dir_x, i0, alive, aliveb, wx);
+			l8_put(rb->dir_y, i0, alive, aliveb, wy);
+			l8_put(rb->dir_z, i0, alive, aliveb, wz);
+			l8_put(rb->tnear, i0, alive, aliveb, zero);
+			l8_put(rb->tfar, i0, alive, aliveb, l8_splat(INFINITY));
+			l8_put(rb->pdf_bsdf, i0, alive, aliveb, pdf);
+		}
+		for (int l = 0; l < 8; l++) {
+			uint8_t shadow = (uint8_t)(((shb >> l) & 1u) ? RD_PATH_SHADOW : 0);
+			if ((aliveb >> l) & 1u) {
+				rb->depth[i0 + (uint32_t)l] = dep[l] + 1;
+				rb->flags[i0 + (uint32_t)l] = (uint8_t)(RD_PATH_ALIVE | shadow);
+			} else {
+				rb->flags[i0 + (uint32_t)l] = (uint8_t)(RD_PATH_DONE | shadow);
+			}
+		}
+		return;
+	}
+	for (int l = 0; l < n; l++) {
+		uint8_t shadow = (uint8_t)(((shb >> l) & 1u) ? RD_PATH_SHADOW : 0);
+		size_t i = sl[l];
+		if (!((aliveb >> l) & 1u)) {
+			rb->flags[i] = (uint8_t)(RD_PATH_DONE | shadow);
+			continue;
+		}
+		rb->beta_r[i] = cx[l];
+		rb->beta_g[i] = cy[l];
+		rb->beta_b[i] = cz[l];
+		rb->org_x[i] = vq[0][l];
+		rb->org_y[i] = vq[1][l];
+		rb->org_z[i] = vq[2][l];
+		rb->dir_x[i] = wx[l];
+		rb->dir_y[i] = wy[l];
+		rb->dir_z[i] = wz[l];
+		rb->tnear[i] = 0.0f;
+		rb->tfar[i] = INFINITY;
+		rb->pdf_bsdf[i] = pdf[l];
+		rb->depth[i] = dep[l] + 1;
+		rb->flags[i] = (uint8_t)(RD_PATH_ALIVE | shadow);
+	}
 }
 
 /* Continues a path through an alpha-cut surface without a bounce: the
@@ -672,20 +1020,99 @@ static void shade_miss(struct rd_renderer *r, size_t i)
 	rb->flags[i] = RD_PATH_DONE;
 }
 
+/* The point slot i's ray hit. */
+static inline rd_vec3 hit_point(const struct rd_raybuf *rb, size_t i)
+{
+	return rd_v3_add(rd_raybuf_org(rb, i), rd_v3_scale(rd_raybuf_dir(rb, i), rb->tfar[i]));
+}
+
+/* Whether slot i's hit takes the flat Lambert kernel; *tso, *mo: its
+ * triangle and material. */
+static inline int takes_flat(const struct rd_renderer *r, size_t i,
+			     const struct rd_tri_shade **tso, const struct rd_material **mo)
+{
+	const struct rd_raybuf *rb = &r->rb;
+	const struct rd_tri_shade *ts = &r->scene->tri_shade[rb->hit_prim[i]];
+	const struct rd_material *m = &r->scene->materials[ts->material];
+	*tso = ts;
+	*mo = m;
+	return !r->set.force_general && rd_material_is_plain_lambert(m) &&
+	       !(ts->flags & RD_TRI_NORMALS) && !(rb->flags[i] & RD_PATH_WAS_CAMERA) &&
+	       (rb->depth[i] >> 16) == 0;
+}
+
 /* A ray that hit a surface: the kernel the scene and the hit call for. */
 static void shade_hit(struct rd_renderer *r, size_t i, struct chunk_state *cs, const float *vs)
 {
-	struct rd_raybuf *rb = &r->rb;
-	const struct rd_scene *s = r->scene;
-	uint32_t prim = rb->hit_prim[i];
-	const struct rd_tri_shade *ts = &s->tri_shade[prim];
-	const struct rd_material *m = &s->materials[ts->material];
-	rd_vec3 p = rd_v3_add(rd_raybuf_org(rb, i), rd_v3_scale(rd_raybuf_dir(rb, i), rb->tfar[i]));
-	if (!r->set.force_general && rd_material_is_plain_lambert(m) && !(ts->flags & RD_TRI_NORMALS) &&
-	    !(rb->flags[i] & RD_PATH_WAS_CAMERA) && (rb->depth[i] >> 16) == 0)
-		shade_lambert(r, i, cs, m, p, vs);
+	const struct rd_tri_shade *ts;
+	const struct rd_material *m;
+	if (takes_flat(r, i, &ts, &m))
+		shade_lambert(r, i, cs, m, hit_point(&r->rb, i), vs);
 	else
-		shade_general(r, i, cs, m, p, vs);
+		shade_general(r, i, cs, m, hit_point(&r->rb, i), vs);
+}
+
+/* Whether the CPU (and the OS) run AVX2, asked once. */
+static int have_avx2(void)
+{
+	static int have = -1;
+	int h = __atomic_load_n(&have, __ATOMIC_RELAXED);
+	if (h < 0) {
+		__builtin_cpu_init();
+		h = __builtin_cpu_supports("avx2") != 0;
+		__atomic_store_n(&have, h, __ATOMIC_RELAXED);
+	}
+	return h;
+}
+
+/* Shades the step's hits (v's list) in list order, the general ones at
+ * once and the flat Lambert ones in groups of eight (shade_lambert8).
+ * A flat hit's camera AOVs are added when the list reaches it, so every
+ * pixel's AOV sums take their terms in the scalar order (with adaptive
+ * sampling slots of a chunk share pixels); the rest of a flat hit writes
+ * its own slot alone. prefetch: fetch the triangle records ahead (see
+ * step_chunk). */
+static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
+			const struct vertex_samples *v, int prefetch)
+{
+	const struct rd_raybuf *rb = &r->rb;
+	const struct rd_scene *sc = r->scene;
+	const uint32_t *hit = v->slot;
+	size_t nh = v->nslot;
+	struct lambert8_group grp;
+	int g = 0, aovs = r->accum.aov != NULL;
+	for (size_t k = 0; k < nh; k++) {
+		if (prefetch) {
+			if (k + 16 < nh)
+				__builtin_prefetch(&sc->tri_shade[rb->hit_prim[hit[k + 16]]]);
+			if (k + 8 < nh && sc->normals) {
+				const struct rd_tri_shade *ts = &sc->tri_shade[rb->hit_prim[hit[k + 8]]];
+				if (ts->flags & RD_TRI_NORMALS)
+					for (int c = 0; c < 3; c++)
+						__builtin_prefetch(sc->normals + 3 * (size_t)ts->idx[c]);
+			}
+		}
+		size_t i = hit[k];
+		const struct rd_tri_shade *ts;
+		const struct rd_material *m;
+		if (!takes_flat(r, i, &ts, &m)) {
+			shade_general(r, i, cs, m, hit_point(rb, i), v->u + k);
+			continue;
+		}
+		if (aovs && (rb->flags[i] & RD_PATH_CAMERA))
+			lambert_aov(r, i, m, hit_point(rb, i));
+		grp.slot[g] = (uint32_t)i;
+		grp.k[g] = (uint32_t)k;
+		grp.depth[g] = rb->depth[i];
+		grp.ts[g] = ts;
+		grp.m[g] = m;
+		if (++g == 8) {
+			shade_lambert8(r, cs, &grp, 8, v->u);
+			g = 0;
+		}
+	}
+	if (g)
+		shade_lambert8(r, cs, &grp, g, v->u);
 }
 
 /* Shades the step's misses (their paths end there) and lists its hits in
@@ -990,8 +1417,13 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 	const struct rd_scene *sc = r->scene;
 	const uint32_t *hit = vs.slot;
 	size_t nh = vs.nslot;
-	/* a small scene stays in cache: prefetching would only cost */
-	if (sc->ntriangles <= 8192) {
+	/* Flat Lambert hits eight at a time where the CPU has AVX2; the
+	 * scalar kernel otherwise, when asked (scalar_shading) and while
+	 * rays are recorded (records keep the scalar order) */
+	if (!r->set.scalar_shading && !r->set.force_general && !r->rec && have_avx2()) {
+		shade_hits8(r, cs, &vs, sc->ntriangles > 8192);
+	} else if (sc->ntriangles <= 8192) {
+		/* a small scene stays in cache: prefetching would only cost */
 		for (size_t k = 0; k < nh; k++)
 			shade_hit(r, hit[k], cs, vs.u + k);
 	} else {

@@ -62,6 +62,10 @@ struct rd_render_settings {
 	/* 1: every hit through the general kernel, even where the features
 	 * record allows the flat Lambert one (to measure what it buys) */
 	int force_general;
+	/* 1: flat Lambert hits shaded one at a time by the scalar kernel even
+	 * where the CPU has AVX (the eight-wide kernel must match it bit for
+	 * bit: tests/render/test_lambert8.c) */
+	int scalar_shading;
 };
 
 /* Fills s with the defaults: 8 bounces, 1 bounce per tick, sync, seed 1,
