@@ -8,6 +8,7 @@
 #include <stddef.h>
 #include <string.h>
 
+#include "core/cpu.h"
 #include "core/mem.h"
 #include "render.h"
 #include "render/light.h"
@@ -1052,17 +1053,21 @@ static void shade_hit(struct rd_renderer *r, size_t i, struct chunk_state *cs, c
 		shade_general(r, i, cs, m, hit_point(&r->rb, i), vs);
 }
 
-/* Whether the CPU (and the OS) run AVX2, asked once. */
-static int have_avx2(void)
+/* Hits land on random triangles: fetches the record of the hit 16 entries
+ * after entry k of the list and, that one being in by now, the vertex
+ * normals of the hit 8 after, so the misses overlap instead of stalling
+ * one by one. */
+static inline void prefetch_hit(const struct rd_scene *sc, const struct rd_raybuf *rb,
+				const uint32_t *hit, size_t k, size_t nh)
 {
-	static int have = -1;
-	int h = __atomic_load_n(&have, __ATOMIC_RELAXED);
-	if (h < 0) {
-		__builtin_cpu_init();
-		h = __builtin_cpu_supports("avx2") != 0;
-		__atomic_store_n(&have, h, __ATOMIC_RELAXED);
+	if (k + 16 < nh)
+		__builtin_prefetch(&sc->tri_shade[rb->hit_prim[hit[k + 16]]]);
+	if (k + 8 < nh && sc->normals) {
+		const struct rd_tri_shade *ts = &sc->tri_shade[rb->hit_prim[hit[k + 8]]];
+		if (ts->flags & RD_TRI_NORMALS)
+			for (int c = 0; c < 3; c++)
+				__builtin_prefetch(sc->normals + 3 * (size_t)ts->idx[c]);
 	}
-	return h;
 }
 
 /* Shades the step's hits (v's list) in list order, the general ones at
@@ -1082,16 +1087,8 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 	struct lambert8_group grp;
 	int g = 0, aovs = r->accum.aov != NULL;
 	for (size_t k = 0; k < nh; k++) {
-		if (prefetch) {
-			if (k + 16 < nh)
-				__builtin_prefetch(&sc->tri_shade[rb->hit_prim[hit[k + 16]]]);
-			if (k + 8 < nh && sc->normals) {
-				const struct rd_tri_shade *ts = &sc->tri_shade[rb->hit_prim[hit[k + 8]]];
-				if (ts->flags & RD_TRI_NORMALS)
-					for (int c = 0; c < 3; c++)
-						__builtin_prefetch(sc->normals + 3 * (size_t)ts->idx[c]);
-			}
-		}
+		if (prefetch)
+			prefetch_hit(sc, rb, hit, k, nh);
 		size_t i = hit[k];
 		const struct rd_tri_shade *ts;
 		const struct rd_material *m;
@@ -1412,10 +1409,8 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 		rd_trace_closest_camera(r->rtscene, rb, b, e);
 	cs->c.extension_rays += rd_trace_closest_bounce(r->rtscene, rb, b, e, (int)r->set.trace_mode);
 
-	/* Shade: misses, then the hits split_hits listed. Hits land on
-	 * random triangles: fetch each one's record 16 hits ahead and, once
-	 * that is in, its vertex normals 8 ahead, so the misses overlap
-	 * instead of stalling one by one. */
+	/* Shade: misses, then the hits split_hits listed (prefetch_hit on
+	 * large scenes) */
 	split_hits(r, &vs, b, e);
 	const struct rd_scene *sc = r->scene;
 	const uint32_t *hit = vs.slot;
@@ -1423,7 +1418,7 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 	/* Flat Lambert hits eight at a time where the CPU has AVX2; the
 	 * scalar kernel otherwise, when asked (scalar_shading) and while
 	 * rays are recorded (records keep the scalar order) */
-	if (!r->set.scalar_shading && !r->set.force_general && !r->rec && have_avx2()) {
+	if (!r->set.scalar_shading && !r->set.force_general && !r->rec && rd_cpu_has_avx2()) {
 		shade_hits8(r, cs, &vs, sc->ntriangles > 8192);
 	} else if (sc->ntriangles <= 8192) {
 		/* a small scene stays in cache: prefetching would only cost */
@@ -1431,14 +1426,7 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 			shade_hit(r, hit[k], cs, vs.u + k);
 	} else {
 		for (size_t k = 0; k < nh; k++) {
-			if (k + 16 < nh)
-				__builtin_prefetch(&sc->tri_shade[rb->hit_prim[hit[k + 16]]]);
-			if (k + 8 < nh && sc->normals) {
-				const struct rd_tri_shade *ts = &sc->tri_shade[rb->hit_prim[hit[k + 8]]];
-				if (ts->flags & RD_TRI_NORMALS)
-					for (int c = 0; c < 3; c++)
-						__builtin_prefetch(sc->normals + 3 * (size_t)ts->idx[c]);
-			}
+			prefetch_hit(sc, rb, hit, k, nh);
 			shade_hit(r, hit[k], cs, vs.u + k);
 		}
 	}

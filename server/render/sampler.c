@@ -6,6 +6,8 @@
 
 #include <stddef.h>
 
+#include "core/cpu.h"
+
 typedef uint32_t v8u __attribute__((vector_size(32)));
 typedef int32_t v8i __attribute__((vector_size(32)));
 typedef float v8f __attribute__((vector_size(32)));
@@ -76,23 +78,11 @@ TGT static void sobol_pairs_avx2(size_t n, const uint32_t *ph, const uint32_t *r
 	}
 }
 
-static int have_avx2(void)
-{
-	static int have = -1;
-	int h = __atomic_load_n(&have, __ATOMIC_RELAXED);
-	if (h < 0) {
-		__builtin_cpu_init();
-		h = __builtin_cpu_supports("avx2") != 0;
-		__atomic_store_n(&have, h, __ATOMIC_RELAXED);
-	}
-	return h;
-}
-
 void rd_sampler_pairs_n(enum rd_sampler_kind kind, size_t n, const uint32_t *ph,
 			const uint32_t *index, const uint32_t *rindex, const uint32_t *dim0,
 			int npairs, float *out, size_t stride)
 {
-	if (kind == RD_SAMPLER_SOBOL && have_avx2()) {
+	if (kind == RD_SAMPLER_SOBOL && rd_cpu_has_avx2()) {
 		sobol_pairs_avx2(n, ph, rindex, dim0, npairs, out, stride);
 		return;
 	}

@@ -74,22 +74,26 @@ static void random_cfg(struct rd_pcg32 *r, struct cfg *c, float max_aspect,
 				   rd_v3_scale(n, h)));
 }
 
-/* The solid angle in long double: the frame as the reference makes it
- * (x along ex, z = ex x ey, y = z x x), then the antiderivative
- * atan(x y / (h r)) at the four corners */
-static ldbl closed_form_l(const struct cfg *c)
+/* The light's corner in the reference frame at c->o (x along ex, z = ex x
+ * ey, y = z x x), in long double: x0, y0, the height h and the sides */
+struct frame_l {
+	ldbl x0, y0, h, exl, eyl;
+};
+
+static struct frame_l local_l(const struct cfg *c)
 {
 	ldbl ex[3] = {c->ex.x, c->ex.y, c->ex.z};
 	ldbl ey[3] = {c->ey.x, c->ey.y, c->ey.z};
 	ldbl d[3] = {(ldbl)c->corner.x - c->o.x, (ldbl)c->corner.y - c->o.y,
 		     (ldbl)c->corner.z - c->o.z};
-	ldbl exl = sqrtl(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2]);
-	ldbl eyl = sqrtl(ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2]);
-	ldbl x[3], z[3], y[3], zl, x0, y0, h, x1, y1;
+	ldbl x[3], z[3], y[3], zl;
+	struct frame_l f;
 	int i;
 
+	f.exl = sqrtl(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2]);
+	f.eyl = sqrtl(ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2]);
 	for (i = 0; i < 3; i++)
-		x[i] = ex[i] / exl;
+		x[i] = ex[i] / f.exl;
 	z[0] = ex[1] * ey[2] - ex[2] * ey[1];
 	z[1] = ex[2] * ey[0] - ex[0] * ey[2];
 	z[2] = ex[0] * ey[1] - ex[1] * ey[0];
@@ -99,11 +103,18 @@ static ldbl closed_form_l(const struct cfg *c)
 	y[0] = z[1] * x[2] - z[2] * x[1];
 	y[1] = z[2] * x[0] - z[0] * x[2];
 	y[2] = z[0] * x[1] - z[1] * x[0];
-	x0 = d[0] * x[0] + d[1] * x[1] + d[2] * x[2];
-	y0 = d[0] * y[0] + d[1] * y[1] + d[2] * y[2];
-	h = fabsl(d[0] * z[0] + d[1] * z[1] + d[2] * z[2]);
-	x1 = x0 + exl;
-	y1 = y0 + eyl;
+	f.x0 = d[0] * x[0] + d[1] * x[1] + d[2] * x[2];
+	f.y0 = d[0] * y[0] + d[1] * y[1] + d[2] * y[2];
+	f.h = fabsl(d[0] * z[0] + d[1] * z[1] + d[2] * z[2]);
+	return f;
+}
+
+/* The solid angle in long double, in that frame: the antiderivative
+ * atan(x y / (h r)) at the four corners */
+static ldbl closed_form_l(const struct cfg *c)
+{
+	struct frame_l f = local_l(c);
+	ldbl x0 = f.x0, y0 = f.y0, h = f.h, x1 = x0 + f.exl, y1 = y0 + f.eyl;
 #define F(X, Y) atanl((X) * (Y) / (h * sqrtl((X) * (X) + (Y) * (Y) + h * h)))
 	return F(x1, y1) - F(x0, y1) - F(x1, y0) + F(x0, y0);
 #undef F
@@ -371,28 +382,10 @@ static double st_chisq(const struct cfg *c, int which, int n, unsigned seed)
 	struct rd_light_frame f;
 	struct rd_sphrect sr;
 	struct rd_pcg32 rng;
-	ldbl ex[3] = {c->ex.x, c->ex.y, c->ex.z}, ey[3] = {c->ey.x, c->ey.y, c->ey.z};
-	ldbl exl = sqrtl(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2]);
-	ldbl eyl = sqrtl(ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2]);
-	ldbl d[3] = {(ldbl)c->corner.x - c->o.x, (ldbl)c->corner.y - c->o.y,
-		     (ldbl)c->corner.z - c->o.z};
-	ldbl x[3], y[3], z[3], zl, x0, y0, h, total = 0;
+	struct frame_l fl = local_l(c);
+	ldbl x0 = fl.x0, y0 = fl.y0, h = fl.h, exl = fl.exl, eyl = fl.eyl, total = 0;
 	int i, j;
 
-	for (i = 0; i < 3; i++)
-		x[i] = ex[i] / exl;
-	z[0] = ex[1] * ey[2] - ex[2] * ey[1];
-	z[1] = ex[2] * ey[0] - ex[0] * ey[2];
-	z[2] = ex[0] * ey[1] - ex[1] * ey[0];
-	zl = sqrtl(z[0] * z[0] + z[1] * z[1] + z[2] * z[2]);
-	for (i = 0; i < 3; i++)
-		z[i] /= zl;
-	y[0] = z[1] * x[2] - z[2] * x[1];
-	y[1] = z[2] * x[0] - z[0] * x[2];
-	y[2] = z[0] * x[1] - z[1] * x[0];
-	x0 = d[0] * x[0] + d[1] * x[1] + d[2] * x[2];
-	y0 = d[0] * y[0] + d[1] * y[1] + d[2] * y[2];
-	h = fabsl(d[0] * z[0] + d[1] * z[1] + d[2] * z[2]);
 	for (i = 0; i < G; i++)
 		for (j = 0; j < G; j++) {
 			double w = st_closed_form(
