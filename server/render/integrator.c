@@ -580,6 +580,27 @@ L8_INL v8f l8_power_heuristic(v8f pa, v8f pb)
 	return l8_sel(pa == pb, l8_splat(0.5f), w);
 }
 
+/* rd_sample_cosine_hemisphere of (u1, u2): the concentric disk with phi
+ * = t or pi/2 - t (|t| <= pi/4), (0, 0) at the centre */
+L8_INL void l8_cosine_hemisphere(v8f u1, v8f u2, v8f *x, v8f *y, v8f *z)
+{
+	v8f a = 2.0f * u1 - 1.0f, b = 2.0f * u2 - 1.0f;
+	v8i big = l8_abs(a) > l8_abs(b);
+	v8f rad = l8_sel(big, a, b);
+	v8f phi = (0.25f * RD_SAMPLE_PI) * (l8_sel(big, b, a) / rad);
+	v8f t2 = phi * phi;
+	v8f sn = phi * (1.0f + t2 * (-1.0f / 6 + t2 * (1.0f / 120 + t2 * (-1.0f / 5040 +
+									t2 * (1.0f / 362880)))));
+	v8f cn = 1.0f + t2 * (-0.5f + t2 * (1.0f / 24 + t2 * (-1.0f / 720 + t2 * (1.0f / 40320))));
+	v8i centre = (a == 0.0f) & (b == 0.0f);
+	v8f lx = (v8f)(~centre & (v8i)(rad * l8_sel(big, cn, sn)));
+	v8f ly = (v8f)(~centre & (v8i)(rad * l8_sel(big, sn, cn)));
+	v8f lr = l8_min(l8_sqrt(lx * lx + ly * ly), l8_splat(1.0f));
+	*x = lx;
+	*y = ly;
+	*z = l8_sqrt((1.0f - lr) * (1.0f + lr));
+}
+
 /* A group of flat Lambert hits: per lane its slot, its entry k in the
  * step's list (its sample values are at vs.u + k), its depth, triangle
  * and material. */
@@ -654,22 +675,9 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
 	v8i cont = reflects & ~(df > (mb < 0 ? INFINITY : (float)mb));
 	v8i rrl = df >= (rd < 0 ? INFINITY : (float)(rd - 1)); /* depth + 1 >= rr_depth */
 
-	/* rd_sample_cosine_hemisphere: the concentric disk with phi = t or
-	 * pi/2 - t (|t| <= pi/4), (0, 0) at the centre */
-	v8f a = 2.0f * l8_row(vsu + 2 * CHUNK, ks, run) - 1.0f;
-	v8f b = 2.0f * l8_row(vsu + 3 * CHUNK, ks, run) - 1.0f;
-	v8i big = l8_abs(a) > l8_abs(b);
-	v8f rad = l8_sel(big, a, b);
-	v8f phi = (0.25f * RD_SAMPLE_PI) * (l8_sel(big, b, a) / rad);
-	v8f t2 = phi * phi;
-	v8f sn = phi * (1.0f + t2 * (-1.0f / 6 + t2 * (1.0f / 120 + t2 * (-1.0f / 5040 +
-									t2 * (1.0f / 362880)))));
-	v8f cn = 1.0f + t2 * (-0.5f + t2 * (1.0f / 24 + t2 * (-1.0f / 720 + t2 * (1.0f / 40320))));
-	v8i centre = (a == 0.0f) & (b == 0.0f);
-	v8f lx = (v8f)(~centre & (v8i)(rad * l8_sel(big, cn, sn)));
-	v8f ly = (v8f)(~centre & (v8i)(rad * l8_sel(big, sn, cn)));
-	v8f lr = l8_min(l8_sqrt(lx * lx + ly * ly), one);
-	v8f lz = l8_sqrt((1.0f - lr) * (1.0f + lr));
+	v8f lx, ly, lz;
+	l8_cosine_hemisphere(l8_row(vsu + 2 * CHUNK, ks, run), l8_row(vsu + 3 * CHUNK, ks, run),
+			     &lx, &ly, &lz);
 
 	/* wo in the frame rd_v3_basis builds around ns */
 	v8f sign = (v8f)(((v8i)sz & INT32_MIN) | (v8i)one); /* copysignf(1, ns.z) */
@@ -828,6 +836,318 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
 		rb->org_x[i] = vq[0][l];
 		rb->org_y[i] = vq[1][l];
 		rb->org_z[i] = vq[2][l];
+		rb->dir_x[i] = wx[l];
+		rb->dir_y[i] = wy[l];
+		rb->dir_z[i] = wz[l];
+		rb->tnear[i] = 0.0f;
+		rb->tfar[i] = INFINITY;
+		rb->pdf_bsdf[i] = pdf[l];
+		rb->depth[i] = dep[l] + 1;
+		rb->flags[i] = (uint8_t)(RD_PATH_ALIVE | shadow);
+	}
+}
+
+/* --- stage: smooth Lambert hits eight at a time --- */
+
+/* shade_general for a group of up to eight hits on plain Lambert
+ * materials (no textures, opaque) whose triangles carry vertex normals
+ * (no cut-out, no pass-through before): what rd_surface_init computes
+ * there (the interpolated shading normal on the hit side, its frame),
+ * rd_bsdf_eval and rd_bsdf_sample's Lambert lobe with the dispatch's
+ * checks, the geometric-normal side tests, the shadow ray re-aimed from
+ * the offset point, roulette, all written as shade_general's scalar
+ * expressions in lanes (see shade_lambert8 for why the bits agree).
+ * rd_bsdf_sample's eta is 1 for Lambert: roulette's maxc * eta * eta is
+ * maxc exactly. Per lane: emission and its MIS weight, rd_light_sample,
+ * cones. Camera hits with AOVs stay general (shade_hits8): their normal
+ * is the shading normal, added in list order. */
+L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r,
+							    struct chunk_state *cs,
+							    struct lambert8_group *g, int n,
+							    const float *vsu)
+{
+	struct rd_raybuf *rb = &r->rb;
+	const struct rd_scene *s = r->scene;
+	const struct rd_render_settings *set = &r->set;
+	const uint32_t *sl = g->slot, *ks = g->k, *dep = g->depth;
+	const struct rd_tri_shade *const *ts = g->ts;
+	const struct rd_material *const *mt = g->m;
+	const unsigned lanes = (1u << n) - 1;
+	const v8f zero = l8_splat(0.0f), one = l8_splat(1.0f), inv_pi = l8_splat(RD_SAMPLE_INV_PI);
+
+	for (int l = n; l < 8; l++) {
+		g->slot[l] = g->slot[0];
+		g->k[l] = g->k[0];
+		g->depth[l] = g->depth[0];
+		g->ts[l] = g->ts[0];
+		g->m[l] = g->m[0];
+	}
+	int run = n == 8 && sl[7] - sl[0] == 7;
+
+	/* The hit point, the side hit, the geometric normal on that side */
+	v8f t = l8_row(rb->tfar, sl, run);
+	v8f dx = l8_row(rb->dir_x, sl, run), dy = l8_row(rb->dir_y, sl, run);
+	v8f dz = l8_row(rb->dir_z, sl, run);
+	v8f px = l8_row(rb->org_x, sl, run) + dx * t, py = l8_row(rb->org_y, sl, run) + dy * t;
+	v8f pz = l8_row(rb->org_z, sl, run) + dz * t;
+	v8f nx = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.x));
+	v8f ny = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.y));
+	v8f nz = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.z));
+	v8i front = dx * nx + dy * ny + dz * nz < 0.0f;
+	v8f gx = l8_sel(front, nx, -nx), gy = l8_sel(front, ny, -ny), gz = l8_sel(front, nz, -nz);
+
+	/* rd_surface_init's shading normal: the vertex normals interpolated,
+	 * normalised and turned to ng's side; ng where that fails */
+	v8f bu = l8_row(rb->hit_u, sl, run), bv = l8_row(rb->hit_v, sl, run);
+	v8f w0 = 1.0f - bu - bv;
+	_Alignas(32) float vn[3][3][8];
+	for (int l = 0; l < 8; l++)
+		for (int c = 0; c < 3; c++) {
+			const float *a = s->normals + 3 * (size_t)ts[l]->idx[c];
+			vn[c][0][l] = a[0];
+			vn[c][1][l] = a[1];
+			vn[c][2][l] = a[2];
+		}
+	v8f vx, vy, vz, n0, n1, n2;
+	memcpy(&n0, vn[0][0], 32), memcpy(&n1, vn[1][0], 32), memcpy(&n2, vn[2][0], 32);
+	vx = w0 * n0 + bu * n1 + bv * n2;
+	memcpy(&n0, vn[0][1], 32), memcpy(&n1, vn[1][1], 32), memcpy(&n2, vn[2][1], 32);
+	vy = w0 * n0 + bu * n1 + bv * n2;
+	memcpy(&n0, vn[0][2], 32), memcpy(&n1, vn[1][2], 32), memcpy(&n2, vn[2][2], 32);
+	vz = w0 * n0 + bu * n1 + bv * n2;
+	v8f vl = l8_sqrt(vx * vx + vy * vy + vz * vz);
+	v8i good = (vl > 1e-12f) & (vl - vl == 0.0f); /* isfinite */
+	v8f il = 1.0f / vl;
+	vx = vx * il, vy = vy * il, vz = vz * il;
+	v8i flip = vx * gx + vy * gy + vz * gz < 0.0f;
+	v8f sx = l8_sel(good, l8_sel(flip, -vx, vx), gx);
+	v8f sy = l8_sel(good, l8_sel(flip, -vy, vy), gy);
+	v8f sz = l8_sel(good, l8_sel(flip, -vz, vz), gz);
+
+	/* its frame (rd_v3_basis), wo in it (rd_surface_to_local) */
+	v8f sign = (v8f)(((v8i)sz & INT32_MIN) | (v8i)one); /* copysignf(1, ns.z) */
+	v8f ia = -1.0f / (sign + sz);
+	v8f bb = sx * sy * ia;
+	v8f tx = 1.0f + sign * sx * sx * ia, ty = sign * bb, tz = -sign * sx;
+	v8f bx_ = bb, by_ = sign + sy * sy * ia, bz_ = -sy;
+	v8f mx = -dx, my = -dy, mz = -dz;
+	v8f wox = mx * tx + my * ty + mz * tz, woy = mx * bx_ + my * by_ + mz * bz_;
+	v8f woz = mx * sx + my * sy + mz * sz;
+
+	/* The offset of rd_trace_offset at p, along +-ng */
+	v8f off = 1e-5f * (rd_minf(r->offset_scale, 1.0f) +
+			   l8_max(l8_abs(px), l8_max(l8_abs(py), l8_abs(pz))));
+
+	/* The material: emitters, the Lambert albedo clamped to [0, 1]
+	 * (v3_clamp01: NaN to 0), f = albedo / pi */
+	v8f ax = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.x));
+	v8f ay = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.y));
+	v8f az = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.z));
+	ax = l8_sel(ax > 0.0f, l8_sel(ax < 1.0f, ax, one), zero);
+	ay = l8_sel(ay > 0.0f, l8_sel(ay < 1.0f, ay, one), zero);
+	az = l8_sel(az > 0.0f, l8_sel(az < 1.0f, az, one), zero);
+	v8i emits = ((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.x)) > 0.0f) |
+		    ((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.y)) > 0.0f) |
+		    ((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.z)) > 0.0f);
+	/* a black albedo: no light sample adds anything (f = 0) and no BSDF
+	 * sample is taken (its weight is 0) */
+	v8i reflects = l8_max(ax, l8_max(ay, az)) > 0.0f;
+
+	/* The bounce limit and roulette's depth test, as in shade_lambert8 */
+	v8i di;
+	memcpy(&di, dep, sizeof(di));
+	v8f df = __builtin_convertvector(di, v8f);
+	int mb = set->max_bounces < (1 << 20) ? set->max_bounces : (1 << 20);
+	int rd = set->rr_depth < (1 << 20) ? set->rr_depth : (1 << 20);
+	v8i cont = reflects & ~(df > (mb < 0 ? INFINITY : (float)mb));
+	v8i rrl = df >= (rd < 0 ? INFINITY : (float)(rd - 1));
+
+	/* rd_bsdf_sample: Lambert about ns on wo's side, the dispatch's
+	 * checks (wo off the plane and finite; pdf > 0 and finite; wi
+	 * finite), wi in the world, on the side ng says */
+	v8f lx, ly, lz;
+	l8_cosine_hemisphere(l8_row(vsu + 2 * CHUNK, ks, run), l8_row(vsu + 3 * CHUNK, ks, run),
+			     &lx, &ly, &lz);
+	v8i up = lz > 0.0f; /* not on the edge of the square */
+	lz = l8_sel(woz < 0.0f, -lz, lz);
+	v8f pdf = l8_abs(lz) * inv_pi;
+	v8i sampled = (woz != 0.0f) & ((wox - wox) + (woy - woy) + (woz - woz) == 0.0f) & up &
+		      (pdf > 0.0f) & (pdf - pdf == 0.0f) &
+		      ((lx - lx) + (ly - ly) + (lz - lz) == 0.0f);
+	v8f wx = tx * lx + bx_ * ly + sx * lz;
+	v8f wy = ty * lx + by_ * ly + sy * lz;
+	v8f wz = tz * lx + bz_ * ly + sz * lz;
+	v8f gs = wx * gx + wy * gy + wz * gz;
+	v8i gpos = gs > 0.0f;
+	v8i bside = (gpos == (lz > 0.0f)) & (gs != 0.0f);
+	v8f qx = px + l8_sel(gpos, gx, -gx) * off, qy = py + l8_sel(gpos, gy, -gy) * off;
+	v8f qz = pz + l8_sel(gpos, gz, -gz) * off;
+
+	/* The throughput times the weight (the albedo), roulette */
+	v8f bx = l8_row(rb->beta_r, sl, run), by = l8_row(rb->beta_g, sl, run);
+	v8f bz = l8_row(rb->beta_b, sl, run);
+	v8f cx = bx * ax, cy = by * ay, cz = bz * az;
+	v8f q = l8_min(l8_sqrt(l8_max(cx, l8_max(cy, cz))), one);
+	v8f iq = 1.0f / q;
+	cx = l8_sel(rrl, cx * iq, cx);
+	cy = l8_sel(rrl, cy * iq, cy);
+	cz = l8_sel(rrl, cz * iq, cz);
+	v8i dies = rrl & ~(l8_row(vsu + 5 * CHUNK, ks, run) < q);
+	v8i alive = cont & sampled & bside & ~dies;
+	unsigned fronts = l8_bits(front), contb = l8_bits(cont) & lanes;
+	unsigned aliveb = l8_bits(alive) & lanes;
+
+	/* Emission, MIS-weighted as in shade_general: few lanes */
+	for (unsigned e = l8_bits(emits) & lanes; e; e &= e - 1) {
+		int l = __builtin_ctz(e);
+		size_t i = sl[l];
+		const struct rd_material *m = mt[l];
+		if (!((fronts >> l) & 1u) && !m->two_sided)
+			continue;
+		float w = 1.0f;
+		int32_t light = ts[l]->light;
+		if (!(rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_SPECULAR)) && light >= 0) {
+			float pl = rd_light_pdf(s, r->tree, (size_t)light, rd_raybuf_org(rb, i),
+						rd_v3(px[l], py[l], pz[l]));
+			w = emission_weight(r, rb->pdf_bsdf[i], pl);
+		}
+		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(rd_v3(bx[l], by[l], bz[l]),
+							       m->radiance), w));
+	}
+
+	/* Next-event estimation: a light sample per lane from p, the rest
+	 * in lanes (the sides, rd_bsdf_eval, the weight, the contribution,
+	 * the shadow ray from the offset point, re-aimed at a finite
+	 * light's point) */
+	unsigned shb = 0;
+	if (s->nlights && set->lights != RD_LIGHTS_BSDF && contb) {
+		struct rd_light_sample ls[8];
+		unsigned ok = 0;
+		memset(ls, 0, sizeof(ls));
+		for (unsigned e = contb; e; e &= e - 1) {
+			int l = __builtin_ctz(e);
+			const float *u = vsu + ks[l];
+			if (rd_light_sample(s, r->tree, rd_v3(px[l], py[l], pz[l]), VS(u, 2, 0),
+					    VS(u, 0, 0), VS(u, 0, 1), &ls[l]))
+				ok |= 1u << l;
+		}
+		const struct rd_light_sample *lp[8] = {&ls[0], &ls[1], &ls[2], &ls[3],
+							&ls[4], &ls[5], &ls[6], &ls[7]};
+#define L8_LS(f) ((v8f)L8_GATHER_AT(lp, offsetof(struct rd_light_sample, f)))
+		v8f wix = L8_LS(wi.x), wiy = L8_LS(wi.y), wiz = L8_LS(wi.z), lpdf = L8_LS(pdf);
+		v8f liz = wix * sx + wiy * sy + wiz * sz; /* wi.z in the frame */
+		v8f ls_g = wix * gx + wiy * gy + wiz * gz;
+		v8i lgpos = ls_g > 0.0f;
+		v8i lside = (lgpos == (liz > 0.0f)) & (ls_g != 0.0f);
+		/* lambert_eval through rd_bsdf_eval: f and pb where wo.z wi.z > 0
+		 * and pb is finite, else 0 */
+		v8f pb = l8_abs(liz) * inv_pi;
+		v8i fok = (woz * liz > 0.0f) & (pb - pb == 0.0f);
+		pb = (v8f)(fok & (v8i)pb);
+		v8f fx = (v8f)(fok & (v8i)(ax * inv_pi)), fy = (v8f)(fok & (v8i)(ay * inv_pi));
+		v8f fz = (v8f)(fok & (v8i)(az * inv_pi));
+		v8f w = one;
+		if (ok && set->lights != RD_LIGHTS_NEE) {
+			v8i delta = {ls[0].delta, ls[1].delta, ls[2].delta, ls[3].delta,
+				     ls[4].delta, ls[5].delta, ls[6].delta, ls[7].delta};
+			w = l8_sel(delta != 0, one, l8_power_heuristic(lpdf, pb));
+		}
+		v8f k = l8_abs(liz) * w / lpdf;
+		v8f lx_ = bx * fx * L8_LS(radiance.x) * k, ly_ = by * fy * L8_LS(radiance.y) * k;
+		v8f lz_ = bz * fz * L8_LS(radiance.z) * k;
+		v8i sh = l8_mask(ok) & lside & (l8_max(lx_, l8_max(ly_, lz_)) > 0.0f);
+		shb = l8_bits(sh);
+		if (shb) {
+			v8f ox = px + l8_sel(lgpos, gx, -gx) * off;
+			v8f oy = py + l8_sel(lgpos, gy, -gy) * off;
+			v8f oz = pz + l8_sel(lgpos, gz, -gz) * off;
+			v8f ldist = L8_LS(dist);
+			v8i fin = ldist - ldist == 0.0f;
+			v8f ex = L8_LS(point.x) - ox, ey = L8_LS(point.y) - oy;
+			v8f ez = L8_LS(point.z) - oz;
+			v8f dist = l8_sqrt(ex * ex + ey * ey + ez * ez);
+			v8f idist = 1.0f / dist;
+			v8f sdx = l8_sel(fin, ex * idist, wix), sdy = l8_sel(fin, ey * idist, wiy);
+			v8f sdz = l8_sel(fin, ez * idist, wiz);
+			v8f tf = l8_sel(fin, dist * (1.0f - 1e-4f), l8_splat(INFINITY));
+			cs->c.shadow_rays += (uint64_t)__builtin_popcount(shb);
+			if (run) {
+				uint32_t i0 = sl[0];
+				l8_put(rb->sh_org_x, i0, sh, shb, ox);
+				l8_put(rb->sh_org_y, i0, sh, shb, oy);
+				l8_put(rb->sh_org_z, i0, sh, shb, oz);
+				l8_put(rb->sh_dir_x, i0, sh, shb, sdx);
+				l8_put(rb->sh_dir_y, i0, sh, shb, sdy);
+				l8_put(rb->sh_dir_z, i0, sh, shb, sdz);
+				l8_put(rb->sh_tfar, i0, sh, shb, tf);
+				l8_put(rb->sh_r, i0, sh, shb, lx_);
+				l8_put(rb->sh_g, i0, sh, shb, ly_);
+				l8_put(rb->sh_b, i0, sh, shb, lz_);
+			} else {
+				for (unsigned e = shb; e; e &= e - 1) {
+					int l = __builtin_ctz(e);
+					size_t i = sl[l];
+					rb->sh_org_x[i] = ox[l];
+					rb->sh_org_y[i] = oy[l];
+					rb->sh_org_z[i] = oz[l];
+					rb->sh_dir_x[i] = sdx[l];
+					rb->sh_dir_y[i] = sdy[l];
+					rb->sh_dir_z[i] = sdz[l];
+					rb->sh_tfar[i] = tf[l];
+					rb->sh_r[i] = lx_[l];
+					rb->sh_g[i] = ly_[l];
+					rb->sh_b[i] = lz_[l];
+				}
+			}
+		}
+#undef L8_LS
+	}
+
+	/* The new rays of the paths that go on (the cone first: it reads
+	 * the hit's tfar), the flags of all */
+	if (r->cones)
+		for (unsigned e = aliveb; e; e &= e - 1)
+			cone_bounce(rb, sl[__builtin_ctz(e)], RD_CONE_DIFFUSE);
+	if (run) {
+		uint32_t i0 = sl[0];
+		if (aliveb) {
+			l8_put(rb->beta_r, i0, alive, aliveb, cx);
+			l8_put(rb->beta_g, i0, alive, aliveb, cy);
+			l8_put(rb->beta_b, i0, alive, aliveb, cz);
+			l8_put(rb->org_x, i0, alive, aliveb, qx);
+			l8_put(rb->org_y, i0, alive, aliveb, qy);
+			l8_put(rb->org_z, i0, alive, aliveb, qz);
+			l8_put(rb->dir_x, i0, alive, aliveb, wx);
+			l8_put(rb->dir_y, i0, alive, aliveb, wy);
+			l8_put(rb->dir_z, i0, alive, aliveb, wz);
+			l8_put(rb->tnear, i0, alive, aliveb, zero);
+			l8_put(rb->tfar, i0, alive, aliveb, l8_splat(INFINITY));
+			l8_put(rb->pdf_bsdf, i0, alive, aliveb, pdf);
+		}
+		for (int l = 0; l < 8; l++) {
+			uint8_t shadow = (uint8_t)(((shb >> l) & 1u) ? RD_PATH_SHADOW : 0);
+			if ((aliveb >> l) & 1u) {
+				rb->depth[i0 + (uint32_t)l] = dep[l] + 1;
+				rb->flags[i0 + (uint32_t)l] = (uint8_t)(RD_PATH_ALIVE | shadow);
+			} else {
+				rb->flags[i0 + (uint32_t)l] = (uint8_t)(RD_PATH_DONE | shadow);
+			}
+		}
+		return;
+	}
+	for (int l = 0; l < n; l++) {
+		uint8_t shadow = (uint8_t)(((shb >> l) & 1u) ? RD_PATH_SHADOW : 0);
+		size_t i = sl[l];
+		if (!((aliveb >> l) & 1u)) {
+			rb->flags[i] = (uint8_t)(RD_PATH_DONE | shadow);
+			continue;
+		}
+		rb->beta_r[i] = cx[l];
+		rb->beta_g[i] = cy[l];
+		rb->beta_b[i] = cz[l];
+		rb->org_x[i] = qx[l];
+		rb->org_y[i] = qy[l];
+		rb->org_z[i] = qz[l];
 		rb->dir_x[i] = wx[l];
 		rb->dir_y[i] = wy[l];
 		rb->dir_z[i] = wz[l];
@@ -1042,6 +1362,18 @@ static inline int takes_flat(const struct rd_renderer *r, size_t i,
 	       (rb->depth[i] >> 16) == 0;
 }
 
+/* Whether slot i's hit, on triangle ts of material m, takes the smooth
+ * Lambert kernel (shade_smooth8): a plain Lambert material on a triangle
+ * with vertex normals, neither cut out nor reached through a cut-out. */
+static inline int takes_smooth(const struct rd_renderer *r, size_t i,
+			       const struct rd_tri_shade *ts, const struct rd_material *m)
+{
+	const struct rd_raybuf *rb = &r->rb;
+	return !r->set.force_general && rd_material_is_plain_lambert(m) &&
+	       (ts->flags & (RD_TRI_NORMALS | RD_TRI_ALPHA)) == RD_TRI_NORMALS &&
+	       !(rb->flags[i] & RD_PATH_WAS_CAMERA) && (rb->depth[i] >> 16) == 0;
+}
+
 /* A ray that hit a surface: the kernel the scene and the hit call for. */
 static void shade_hit(struct rd_renderer *r, size_t i, struct chunk_state *cs, const float *vs)
 {
@@ -1071,11 +1403,13 @@ static inline void prefetch_hit(const struct rd_scene *sc, const struct rd_raybu
 }
 
 /* Shades the step's hits (v's list) in list order, the general ones at
- * once and the flat Lambert ones in groups of eight (shade_lambert8).
- * A flat hit's camera AOVs are added when the list reaches it, so every
- * pixel's AOV sums take their terms in the scalar order (with adaptive
- * sampling slots of a chunk share pixels); the rest of a flat hit writes
- * its own slot alone. prefetch: fetch the triangle records ahead (see
+ * once, the flat Lambert ones in groups of eight (shade_lambert8) and
+ * the smooth Lambert ones in groups of their own (shade_smooth8). A flat
+ * hit's camera AOVs are added when the list reaches it, so every pixel's
+ * AOV sums take their terms in the scalar order (with adaptive sampling
+ * slots of a chunk share pixels); a smooth camera hit with AOVs is
+ * shaded general there and then. The rest of a grouped hit writes its
+ * own slot alone. prefetch: fetch the triangle records ahead (see
  * step_chunk). */
 static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 			const struct vertex_samples *v, int prefetch)
@@ -1084,8 +1418,8 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 	const struct rd_scene *sc = r->scene;
 	const uint32_t *hit = v->slot;
 	size_t nh = v->nslot;
-	struct lambert8_group grp;
-	int g = 0, aovs = r->accum.aov != NULL;
+	struct lambert8_group grp, sgrp;
+	int g = 0, sg = 0, aovs = r->accum.aov != NULL;
 	for (size_t k = 0; k < nh; k++) {
 		if (prefetch)
 			prefetch_hit(sc, rb, hit, k, nh);
@@ -1093,6 +1427,20 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 		const struct rd_tri_shade *ts;
 		const struct rd_material *m;
 		if (!takes_flat(r, i, &ts, &m)) {
+			/* a camera hit's AOV normal is the shading normal:
+			 * shade_general adds it in list order */
+			if (takes_smooth(r, i, ts, m) && !(aovs && (rb->flags[i] & RD_PATH_CAMERA))) {
+				sgrp.slot[sg] = (uint32_t)i;
+				sgrp.k[sg] = (uint32_t)k;
+				sgrp.depth[sg] = rb->depth[i];
+				sgrp.ts[sg] = ts;
+				sgrp.m[sg] = m;
+				if (++sg == 8) {
+					shade_smooth8(r, cs, &sgrp, 8, v->u);
+					sg = 0;
+				}
+				continue;
+			}
 			shade_general(r, i, cs, m, hit_point(rb, i), v->u + k);
 			continue;
 		}
@@ -1110,6 +1458,8 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 	}
 	if (g)
 		shade_lambert8(r, cs, &grp, g, v->u);
+	if (sg)
+		shade_smooth8(r, cs, &sgrp, sg, v->u);
 }
 
 /* Shades the step's misses (their paths end there) and lists its hits in
@@ -1415,9 +1765,9 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 	const struct rd_scene *sc = r->scene;
 	const uint32_t *hit = vs.slot;
 	size_t nh = vs.nslot;
-	/* Flat Lambert hits eight at a time where the CPU has AVX2; the
-	 * scalar kernel otherwise, when asked (scalar_shading) and while
-	 * rays are recorded (records keep the scalar order) */
+	/* Flat and smooth Lambert hits eight at a time where the CPU has
+	 * AVX2; the scalar kernels otherwise, when asked (scalar_shading) and
+	 * while rays are recorded (records keep the scalar order) */
 	if (!r->set.scalar_shading && !r->set.force_general && !r->rec && rd_cpu_has_avx2()) {
 		shade_hits8(r, cs, &vs, sc->ntriangles > 8192);
 	} else if (sc->ntriangles <= 8192) {

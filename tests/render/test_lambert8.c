@@ -5,7 +5,12 @@
  * the same, on scenes and settings that take every lane's branches —
  * emitters seen and hit through MIS, the bounce limit, roulette, groups of
  * consecutive and of scattered slots, flat hits mixed with general ones,
- * several slots of a chunk on one pixel (adaptive sampling), ray cones. */
+ * several slots of a chunk on one pixel (adaptive sampling), ray cones.
+ * The smooth Lambert kernel (shade_smooth8, vertex normals) likewise
+ * against shade_general: the bunny, and a Cornell box holding a bunny, so
+ * flat, smooth and general hits share a step. */
+#include <unistd.h>
+
 #include "../unit/test.h"
 #include "core/mem.h"
 #include "core/pool.h"
@@ -14,6 +19,8 @@
 #include "scene/scene.h"
 
 #define SPHERE_BOX "../shared/scenes/cornell-box/CornellBox-Sphere.obj"
+#define BUNNY "../shared/scenes/stanford-bunny/bun_zipper.ply"
+#define BUNNY2 "../shared/scenes/stanford-bunny/bun_zipper_res2.ply"
 
 /* What a render accumulated, copied out. */
 struct snap {
@@ -313,6 +320,112 @@ static void cones_and_two_sided(void)
 	rd_scene_destroy(sc);
 }
 
+/* Every hit smooth (the default rig's light is a flat emitter): with and
+ * without AOVs (camera hits with AOVs stay general), the light
+ * strategies, sync and continuous, adaptive sampling. */
+static void bunny(void)
+{
+	struct rd_scene *sc = load(BUNNY);
+	struct rd_render_settings s;
+	if (!sc)
+		return;
+	settings(&s);
+	s.width = s.height = 48;
+	same_bits(sc, &s, 4, 0, "bunny, sync, AOVs", NULL);
+	s.aovs = 0;
+	same_bits(sc, &s, 4, 0, "bunny, sync", NULL);
+	s.lights = RD_LIGHTS_NEE;
+	s.max_bounces = 2;
+	same_bits(sc, &s, 2, 0, "bunny, NEE only, 2 bounces", NULL);
+	s.lights = RD_LIGHTS_BSDF;
+	s.max_bounces = -1;
+	s.rr_depth = 0;
+	same_bits(sc, &s, 2, 0, "bunny, BSDF only, unbounded, roulette from 0", NULL);
+	settings(&s);
+	s.width = s.height = 48;
+	s.regen = RD_REGEN_CONTINUOUS;
+	same_bits(sc, &s, 0, 30, "bunny, continuous", NULL);
+	s.target_error = 0.01;
+	s.adaptive_min_spp = 2;
+	same_bits(sc, &s, 0, 120, "bunny, continuous, adaptive", NULL);
+	s.regen = RD_REGEN_SYNC;
+	same_bits(sc, &s, 24, 0, "bunny, sync, adaptive", NULL);
+	rd_scene_destroy(sc);
+}
+
+/* CornellBox-Sphere (its walls have vertex normals, from the OBJ import:
+ * smooth; glossy and glass spheres: general) with a smaller bunny
+ * (smooth) on a flat rug (a quad: flat), a point light (delta samples)
+ * and a sun through the open side (no finite distance) beside the area
+ * light; once more with textures in the scene (ray cones) and a
+ * two-sided light. */
+static void bunny_in_box(void)
+{
+	char box[4096], bun[4096], path[64], json[10240];
+	if (!realpath(SPHERE_BOX, box) || !realpath(BUNNY2, bun)) {
+		CHECK(0);
+		return;
+	}
+	snprintf(path, sizeof(path), "/tmp/rayd_smooth8_%d.json", (int)getpid());
+	snprintf(json, sizeof(json),
+		 "{\"camera\": {\"origin\": [0, 1, 3.9], \"target\": [0, 1, 0], "
+		 "\"vfov_deg\": 40},\n"
+		 " \"materials\": {\"clay\": {\"type\": \"lambert\", "
+		 "\"albedo\": [0.7, 0.6, 0.5]},\n"
+		 "  \"rug\": {\"type\": \"lambert\", \"albedo\": [0.2, 0.5, 0.3]}},\n"
+		 " \"shapes\": [{\"material\": \"rug\", \"quads\": [[[-0.9, 0.005, 0.9], "
+		 "[0.9, 0.005, 0.9], [0.9, 0.005, -0.2], [-0.9, 0.005, -0.2]]]}],\n"
+		 " \"lights\": [{\"type\": \"point\", \"position\": [0.5, 1.5, 0.6], "
+		 "\"intensity_cd\": 0.5},\n"
+		 "  {\"type\": \"sun\", \"direction\": [0.2, 0.4, 1], \"illuminance_lux\": 2}],\n"
+		 " \"models\": [{\"file\": \"%s\"},\n"
+		 "  {\"file\": \"%s\", \"material\": \"clay\", "
+		 "\"transform\": {\"translate\": [0.1, -0.17, 0.45], \"scale\": 5}}]}\n",
+		 box, bun);
+	FILE *f = fopen(path, "w");
+	CHECK(f != NULL);
+	if (!f)
+		return;
+	fputs(json, f);
+	fclose(f);
+	struct rd_scene *sc = load(path);
+	remove(path);
+	struct rd_render_settings s;
+	if (!sc)
+		return;
+	size_t smooth = 0;
+	for (size_t t = 0; t < sc->ntriangles; t++)
+		smooth += (sc->tri_shade[t].flags & RD_TRI_NORMALS) != 0;
+	printf("  %zu triangles, %zu with vertex normals, %zu lights\n", sc->ntriangles, smooth,
+	       sc->nlights);
+	CHECK(smooth > 0 && smooth < sc->ntriangles);
+	settings(&s);
+	same_bits(sc, &s, 6, 0, "bunny in CornellBox-Sphere, sync, AOVs", NULL);
+	s.aovs = 0;
+	same_bits(sc, &s, 6, 0, "bunny in CornellBox-Sphere, sync", NULL);
+	s.regen = RD_REGEN_CONTINUOUS;
+	same_bits(sc, &s, 0, 40, "bunny in CornellBox-Sphere, continuous", NULL);
+	settings(&s);
+	s.width = s.height = 48;
+	s.target_error = 0.004;
+	s.adaptive_min_spp = 4;
+	same_bits(sc, &s, 32, 0, "bunny in CornellBox-Sphere, sync, adaptive", NULL);
+	sc->textures = rd_calloc(1, sizeof(*sc->textures));
+	if (!sc->textures) {
+		CHECK(0);
+		rd_scene_destroy(sc);
+		return;
+	}
+	sc->ntextures = 1;
+	for (size_t i = 0; i < sc->nmaterials; i++)
+		if (sc->materials[i].radiance.x > 0)
+			sc->materials[i].two_sided = 1;
+	settings(&s);
+	s.aovs = 0;
+	same_bits(sc, &s, 4, 0, "bunny in CornellBox-Sphere, cones, two-sided light", NULL);
+	rd_scene_destroy(sc);
+}
+
 int main(void)
 {
 	RUN(cpu);
@@ -322,5 +435,7 @@ int main(void)
 	RUN(one_pixel_many_slots);
 	RUN(sphere_box);
 	RUN(cones_and_two_sided);
+	RUN(bunny);
+	RUN(bunny_in_box);
 	TEST_MAIN_END();
 }
