@@ -40,7 +40,7 @@ void rd_scene_features(const struct rd_scene *s, struct rd_scene_features *f)
 	memset(f, 0, sizeof(*f));
 	f->triangles = s->ntriangles;
 	f->lights_count = s->nlights;
-	f->flat_lambert = 1;
+	f->flat_lambert = f->lambert_only = 1;
 	f->albedo_clamped = s->albedo_clamped;
 	f->texels_repaired = s->texels_repaired;
 	for (size_t t = 0; t < s->ntriangles; t++) {
@@ -68,7 +68,7 @@ void rd_scene_features(const struct rd_scene *s, struct rd_scene_features *f)
 		}
 		if (!((m->type == RD_MAT_LAMBERT || m->type == RD_MAT_EMITTER) && !m->tex_base &&
 		      !m->tex_normal && !m->tex_emissive && m->alpha_mode == RD_ALPHA_OPAQUE))
-			f->flat_lambert = 0;
+			f->flat_lambert = f->lambert_only = 0;
 	}
 	rd_free(used);
 	for (size_t i = 0; i < s->nlights; i++) {
@@ -146,9 +146,13 @@ size_t rd_scene_features_json(const struct rd_scene_features *f, char *buf, size
 	    (double)f->max_radiance, (double)f->max_intensity);
 	put(&o, "\"albedo_clamped\": %zu, \"texels_repaired\": %zu, ", f->albedo_clamped,
 	    f->texels_repaired);
-	put(&o, "\"kernel\": \"%s\", \"kernel_why\": \"%s\", ", f->flat_lambert ? "flat_lambert" : "general",
+	put(&o, "\"kernel\": \"%s\", \"kernel_why\": \"%s\", ",
+	    f->flat_lambert ? "flat_lambert" : f->lambert_only ? "lambert" : "general",
 	    f->flat_lambert ? "every material is untextured, opaque Lambert on flat triangles"
-			    : "the scene has textures, vertex normals, alpha or non-Lambert BSDFs");
+	    : f->lambert_only ? "every material is untextured, opaque Lambert; triangles with vertex "
+				"normals take the smooth Lambert kernel, flat ones the flat kernel"
+			      : "the scene has textures, alpha or non-Lambert BSDFs: the general "
+				"kernel, plain Lambert hits the Lambert kernels");
 	put(&o, "\"next_event_estimation\": %s, \"nee_why\": \"%s\"}", nee ? "true" : "false",
 	    nee ? "the scene has lights that can be sampled"
 		: "no samplable light: paths find emission by BSDF sampling alone");

@@ -34,6 +34,9 @@ struct rd_scene_features {
 	float max_radiance;  /* largest emitted radiance luminance, nits */
 	float max_intensity; /* largest point/spot intensity, cd */
 	int flat_lambert;    /* every hit can take the flat Lambert kernel */
+	/* every material is untextured opaque Lambert (with or without vertex
+	 * normals): every hit takes a Lambert kernel, flat or smooth */
+	int lambert_only;
 	size_t albedo_clamped, texels_repaired; /* the loaders' repairs (scene.h) */
 };
 

@@ -935,9 +935,10 @@ static void emit_kernels(struct bench *b)
 	RTCScene rt0 = b->rtscene;
 	emit(b, "## Specialised kernels (256x256, %d spp, sync, %d threads)\n\n", REAL_SPP,
 	     b->nthreads);
-	emit(b, "Each scene rendered with the kernel its features record picks (`auto`: the flat "
+	emit(b, "Each scene rendered with the kernels picked per hit (`auto`: the flat "
 		 "Lambert kernel for untextured opaque Lambert triangles without vertex normals, "
-		 "else the general one; `--stats` names it and why) and with every hit forced "
+		 "the smooth Lambert kernel for those with vertex normals, both eight hits at a "
+		 "time in AVX2, else the general one; `--stats` names them and why) and with every hit forced "
 		 "through the general kernel (`force_general`), runs alternated, best of %d each; CPU s is the least CPU time of those runs. "
 		 "Both estimate the same image (the general kernel's BSDF is Lambert there too). "
 		 "Besides the kernel, every scene skips what its record says it lacks: next-event "
@@ -981,7 +982,9 @@ static void emit_kernels(struct bench *b)
 		if (ok)
 			emit(b, "| %s | %s | %.3f | %.3f | %.3f | %.3f | **%.2fx** | %.2fx |\n",
 			     kernel_scenes[i].name,
-			     f.flat_lambert ? "flat Lambert, every hit" : "general (flat for plain Lambert hits)",
+			     f.flat_lambert   ? "flat Lambert, every hit"
+			     : f.lambert_only ? "Lambert (flat and smooth)"
+					      : "general (Lambert kernels for plain Lambert hits)",
 			     (double)best[0].c.paths / best[0].wall * 1e-6,
 			     (double)best[1].c.paths / best[1].wall * 1e-6, cpu_min[0], cpu_min[1],
 			     best[1].wall / best[0].wall, cpu_min[1] / cpu_min[0]);
@@ -993,7 +996,7 @@ static void emit_kernels(struct bench *b)
 	}
 	emit(b, "\nSpeed-up: the general kernel's time over auto's, best wall and least CPU "
 		 "time of the runs. Runs of the same kernel here differ by up to 15 %% between "
-		 "bench runs on this shared VM, so only the Cornell box's difference is above the "
+		 "bench runs on this shared VM: a speed-up below about 1.15x is within that "
 		 "noise.\n\n");
 	fflush(stdout);
 }

@@ -23,7 +23,7 @@ static void cornell_is_diffuse_area_flat(void)
 	CHECK(f.lobes == RD_FEAT_DIFFUSE);
 	CHECK(f.lights == RD_FEAT_AREA);
 	CHECK(!f.textures && !f.alpha && !f.vertex_normals && f.emission);
-	CHECK(f.flat_lambert);
+	CHECK(f.flat_lambert && f.lambert_only);
 	CHECK(f.materials_used == 4);
 	/* Y of Rec.709 from its primaries (IEC 61966-2-1's 0.2126/0.7152/0.0722
 	 * rounded): 0.2126390059, 0.7151686788, 0.0721923154 */
@@ -50,10 +50,27 @@ static void water_bottle_is_textured_pbr(void)
 	CHECK(f.lobes & RD_FEAT_GLOSSY);
 	CHECK(f.lobes & RD_FEAT_DIFFUSE);
 	CHECK(!(f.lobes & RD_FEAT_TRANSMISSION));
-	CHECK(!f.flat_lambert);
+	CHECK(!f.flat_lambert && !f.lambert_only);
 	/* the default rig: a key light and a constant background */
 	CHECK(f.lights & RD_FEAT_AREA);
 	CHECK(f.lights & RD_FEAT_BACKGROUND);
+	rd_scene_destroy(s);
+}
+
+/* Lambert with vertex normals: not the flat kernel, but every hit takes a
+ * Lambert one (the smooth kernel), and the listing says so */
+static void bunny_is_smooth_lambert(void)
+{
+	struct rd_scene *s = load("../shared/scenes/stanford-bunny/bun_zipper.ply");
+	struct rd_scene_features f;
+	char json[2048];
+	if (!s)
+		{ CHECK(0); return; }
+	rd_scene_features(s, &f);
+	CHECK(f.vertex_normals && !f.textures && !f.alpha);
+	CHECK(!f.flat_lambert && f.lambert_only);
+	CHECK(rd_scene_features_json(&f, json, sizeof(json)) < sizeof(json));
+	CHECK(strstr(json, "\"kernel\": \"lambert\"") != NULL);
 	rd_scene_destroy(s);
 }
 
@@ -81,6 +98,7 @@ int main(void)
 {
 	RUN(cornell_is_diffuse_area_flat);
 	RUN(water_bottle_is_textured_pbr);
+	RUN(bunny_is_smooth_lambert);
 	RUN(analytic_lights_are_named);
 	TEST_MAIN_END();
 }
