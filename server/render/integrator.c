@@ -601,6 +601,105 @@ L8_INL void l8_cosine_hemisphere(v8f u1, v8f u2, v8f *x, v8f *y, v8f *z)
 	*z = l8_sqrt((1.0f - lr) * (1.0f + lr));
 }
 
+/* Stores the shadow rays of the lanes in shb (mask sh): a masked vector
+ * store where the group's slots are a run, else lane by lane. */
+L8_INL void l8_put_shadow(struct rd_raybuf *rb, const uint32_t *sl, int run, v8i sh,
+			  unsigned shb, v8f ox, v8f oy, v8f oz, v8f dx, v8f dy, v8f dz, v8f tf,
+			  v8f lr, v8f lg, v8f lb)
+{
+	if (run) {
+		uint32_t i0 = sl[0];
+		l8_put(rb->sh_org_x, i0, sh, shb, ox);
+		l8_put(rb->sh_org_y, i0, sh, shb, oy);
+		l8_put(rb->sh_org_z, i0, sh, shb, oz);
+		l8_put(rb->sh_dir_x, i0, sh, shb, dx);
+		l8_put(rb->sh_dir_y, i0, sh, shb, dy);
+		l8_put(rb->sh_dir_z, i0, sh, shb, dz);
+		l8_put(rb->sh_tfar, i0, sh, shb, tf);
+		l8_put(rb->sh_r, i0, sh, shb, lr);
+		l8_put(rb->sh_g, i0, sh, shb, lg);
+		l8_put(rb->sh_b, i0, sh, shb, lb);
+		return;
+	}
+	for (unsigned e = shb; e; e &= e - 1) {
+		int l = __builtin_ctz(e);
+		size_t i = sl[l];
+		rb->sh_org_x[i] = ox[l];
+		rb->sh_org_y[i] = oy[l];
+		rb->sh_org_z[i] = oz[l];
+		rb->sh_dir_x[i] = dx[l];
+		rb->sh_dir_y[i] = dy[l];
+		rb->sh_dir_z[i] = dz[l];
+		rb->sh_tfar[i] = tf[l];
+		rb->sh_r[i] = lr[l];
+		rb->sh_g[i] = lg[l];
+		rb->sh_b[i] = lb[l];
+	}
+}
+
+/* The end of a group's step: the cones of the paths that go on (first:
+ * cone_bounce reads the hit's tfar), their new throughput, ray (origin
+ * q, direction w, tnear 0, tfar +inf), pdf and depth, and every lane's
+ * flags (alive or done, with its pending shadow ray). */
+L8_INL void l8_finish(struct rd_renderer *r, const uint32_t *sl, const uint32_t *dep, int n,
+		      int run, v8i alive, unsigned aliveb, unsigned shb, v8f cx, v8f cy, v8f cz,
+		      v8f qx, v8f qy, v8f qz, v8f wx, v8f wy, v8f wz, v8f pdf)
+{
+	struct rd_raybuf *rb = &r->rb;
+	if (r->cones)
+		for (unsigned e = aliveb; e; e &= e - 1)
+			cone_bounce(rb, sl[__builtin_ctz(e)], RD_CONE_DIFFUSE);
+	if (run) {
+		uint32_t i0 = sl[0];
+		if (aliveb) {
+			l8_put(rb->beta_r, i0, alive, aliveb, cx);
+			l8_put(rb->beta_g, i0, alive, aliveb, cy);
+			l8_put(rb->beta_b, i0, alive, aliveb, cz);
+			l8_put(rb->org_x, i0, alive, aliveb, qx);
+			l8_put(rb->org_y, i0, alive, aliveb, qy);
+			l8_put(rb->org_z, i0, alive, aliveb, qz);
+			l8_put(rb->dir_x, i0, alive, aliveb, wx);
+			l8_put(rb->dir_y, i0, alive, aliveb, wy);
+			l8_put(rb->dir_z, i0, alive, aliveb, wz);
+			l8_put(rb->tnear, i0, alive, aliveb, l8_splat(0.0f));
+			l8_put(rb->tfar, i0, alive, aliveb, l8_splat(INFINITY));
+			l8_put(rb->pdf_bsdf, i0, alive, aliveb, pdf);
+		}
+		for (int l = 0; l < 8; l++) {
+			uint8_t shadow = (uint8_t)(((shb >> l) & 1u) ? RD_PATH_SHADOW : 0);
+			if ((aliveb >> l) & 1u) {
+				rb->depth[i0 + (uint32_t)l] = dep[l] + 1;
+				rb->flags[i0 + (uint32_t)l] = (uint8_t)(RD_PATH_ALIVE | shadow);
+			} else {
+				rb->flags[i0 + (uint32_t)l] = (uint8_t)(RD_PATH_DONE | shadow);
+			}
+		}
+		return;
+	}
+	for (int l = 0; l < n; l++) {
+		uint8_t shadow = (uint8_t)(((shb >> l) & 1u) ? RD_PATH_SHADOW : 0);
+		size_t i = sl[l];
+		if (!((aliveb >> l) & 1u)) {
+			rb->flags[i] = (uint8_t)(RD_PATH_DONE | shadow);
+			continue;
+		}
+		rb->beta_r[i] = cx[l];
+		rb->beta_g[i] = cy[l];
+		rb->beta_b[i] = cz[l];
+		rb->org_x[i] = qx[l];
+		rb->org_y[i] = qy[l];
+		rb->org_z[i] = qz[l];
+		rb->dir_x[i] = wx[l];
+		rb->dir_y[i] = wy[l];
+		rb->dir_z[i] = wz[l];
+		rb->tnear[i] = 0.0f;
+		rb->tfar[i] = INFINITY;
+		rb->pdf_bsdf[i] = pdf[l];
+		rb->depth[i] = dep[l] + 1;
+		rb->flags[i] = (uint8_t)(RD_PATH_ALIVE | shadow);
+	}
+}
+
 /* A group of flat Lambert hits: per lane its slot, its entry k in the
  * step's list (its sample values are at vs.u + k), its depth, triangle
  * and material. */
@@ -609,6 +708,92 @@ struct lambert8_group {
 	const struct rd_tri_shade *ts[8];
 	const struct rd_material *m[8];
 };
+
+/* What both group kernels start from: lanes past n padded with lane 0's
+ * (computed, never written), whether the slots are a run of eight, the
+ * ray direction, the hit point (shade_hit's org + dir t), whether the
+ * front side was hit, and the triangle's normal on the side hit. */
+struct l8_hit {
+	int run;
+	v8f dx, dy, dz, px, py, pz, nx, ny, nz;
+	v8i front;
+};
+
+L8_INL struct l8_hit l8_group_hit(const struct rd_raybuf *rb, struct lambert8_group *g, int n)
+{
+	const uint32_t *sl = g->slot;
+	const struct rd_tri_shade *const *ts = g->ts;
+	struct l8_hit h;
+	for (int l = n; l < 8; l++) {
+		g->slot[l] = g->slot[0];
+		g->k[l] = g->k[0];
+		g->depth[l] = g->depth[0];
+		g->ts[l] = g->ts[0];
+		g->m[l] = g->m[0];
+	}
+	/* consecutive slots are consecutive entries of the list too, which
+	 * is in slot order */
+	int run = h.run = n == 8 && sl[7] - sl[0] == 7;
+	v8f t = l8_row(rb->tfar, sl, run);
+	v8f dx = l8_row(rb->dir_x, sl, run), dy = l8_row(rb->dir_y, sl, run);
+	v8f dz = l8_row(rb->dir_z, sl, run);
+	v8f px = l8_row(rb->org_x, sl, run) + dx * t, py = l8_row(rb->org_y, sl, run) + dy * t;
+	v8f pz = l8_row(rb->org_z, sl, run) + dz * t;
+	v8f nx = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.x));
+	v8f ny = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.y));
+	v8f nz = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.z));
+	v8i front = dx * nx + dy * ny + dz * nz < 0.0f;
+	h.dx = dx, h.dy = dy, h.dz = dz, h.px = px, h.py = py, h.pz = pz;
+	h.front = front;
+	h.nx = l8_sel(front, nx, -nx), h.ny = l8_sel(front, ny, -ny), h.nz = l8_sel(front, nz, -nz);
+	return h;
+}
+
+/* A light sample from point o for each lane in cb (the others zeroed),
+ * with the lane's pairs 0 and 2 (vsu + its list entry); returns the
+ * lanes that got one. */
+L8_INL unsigned l8_light_samples(const struct rd_renderer *r, const struct lambert8_group *g,
+				 unsigned cb, const float *vsu, v8f ox, v8f oy, v8f oz,
+				 struct rd_light_sample ls[8])
+{
+	unsigned ok = 0;
+	memset(ls, 0, 8 * sizeof(*ls));
+	for (unsigned e = cb; e; e &= e - 1) {
+		int l = __builtin_ctz(e);
+		const float *u = vsu + g->k[l];
+		if (rd_light_sample(r->scene, r->tree, rd_v3(ox[l], oy[l], oz[l]), VS(u, 2, 0),
+				    VS(u, 0, 0), VS(u, 0, 1), &ls[l]))
+			ok |= 1u << l;
+	}
+	return ok;
+}
+
+/* The emission of the lanes in eb that hit an emitter, each per lane and
+ * MIS-weighted against the light sampler that could have found it from
+ * the ray's origin (the last vertex: the group kernels take no hit past a
+ * cut-out), unless seen by a camera or specular ray; fronts: the lanes
+ * that hit the front side. */
+L8_INL void l8_emission(struct rd_renderer *r, const struct lambert8_group *g, unsigned eb,
+			unsigned fronts, v8f px, v8f py, v8f pz, v8f bx, v8f by, v8f bz)
+{
+	struct rd_raybuf *rb = &r->rb;
+	for (unsigned e = eb; e; e &= e - 1) {
+		int l = __builtin_ctz(e);
+		size_t i = g->slot[l];
+		const struct rd_material *m = g->m[l];
+		if (!((fronts >> l) & 1u) && !m->two_sided)
+			continue;
+		float w = 1.0f;
+		int32_t light = g->ts[l]->light;
+		if (!(rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_SPECULAR)) && light >= 0) {
+			float pl = rd_light_pdf(r->scene, r->tree, (size_t)light,
+						rd_raybuf_org(rb, i), rd_v3(px[l], py[l], pz[l]));
+			w = emission_weight(r, rb->pdf_bsdf[i], pl);
+		}
+		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(rd_v3(bx[l], by[l], bz[l]),
+							       m->radiance), w));
+	}
+}
 
 /* Shades the group's first n lanes (1..8); lanes past n are padded with
  * lane 0's, computed and never written. */
@@ -621,34 +806,17 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
 	const struct rd_scene *s = r->scene;
 	const struct rd_render_settings *set = &r->set;
 	const uint32_t *sl = g->slot, *ks = g->k, *dep = g->depth;
-	const struct rd_tri_shade *const *ts = g->ts;
 	const struct rd_material *const *mt = g->m;
 	const unsigned lanes = (1u << n) - 1;
 	const v8f zero = l8_splat(0.0f), one = l8_splat(1.0f);
 
-	for (int l = n; l < 8; l++) {
-		g->slot[l] = g->slot[0];
-		g->k[l] = g->k[0];
-		g->depth[l] = g->depth[0];
-		g->ts[l] = g->ts[0];
-		g->m[l] = g->m[0];
-	}
-	/* consecutive slots are consecutive entries of the list too, which
-	 * is in slot order */
-	int run = n == 8 && sl[7] - sl[0] == 7;
-
 	/* The hit point (shade_hit), its side, the offset point
 	 * (rd_trace_offset) */
-	v8f t = l8_row(rb->tfar, sl, run);
-	v8f dx = l8_row(rb->dir_x, sl, run), dy = l8_row(rb->dir_y, sl, run);
-	v8f dz = l8_row(rb->dir_z, sl, run);
-	v8f px = l8_row(rb->org_x, sl, run) + dx * t, py = l8_row(rb->org_y, sl, run) + dy * t;
-	v8f pz = l8_row(rb->org_z, sl, run) + dz * t;
-	v8f nx = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.x));
-	v8f ny = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.y));
-	v8f nz = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.z));
-	v8i front = dx * nx + dy * ny + dz * nz < 0.0f;
-	v8f sx = l8_sel(front, nx, -nx), sy = l8_sel(front, ny, -ny), sz = l8_sel(front, nz, -nz);
+	struct l8_hit h = l8_group_hit(rb, g, n);
+	int run = h.run;
+	v8f px = h.px, py = h.py, pz = h.pz;
+	v8i front = h.front;
+	v8f sx = h.nx, sy = h.ny, sz = h.nz;
 	v8f off = 1e-5f * (rd_minf(r->offset_scale, 1.0f) +
 			   l8_max(l8_abs(px), l8_max(l8_abs(py), l8_abs(pz))));
 	v8f qx = px + sx * off, qy = py + sy * off, qz = pz + sz * off;
@@ -705,43 +873,16 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
 	v8i alive = cont & (pdf > 0.0f) & ~dies;
 	unsigned fronts = l8_bits(front), contb = l8_bits(cont) & lanes;
 	unsigned aliveb = l8_bits(alive) & lanes;
-	_Alignas(32) float vq[3][8];
-	memcpy(vq[0], &qx, sizeof(qx));
-	memcpy(vq[1], &qy, sizeof(qy));
-	memcpy(vq[2], &qz, sizeof(qz));
 
 	/* Emission, MIS-weighted as in shade_lambert: few lanes */
-	for (unsigned e = l8_bits(emits) & lanes; e; e &= e - 1) {
-		int l = __builtin_ctz(e);
-		size_t i = sl[l];
-		const struct rd_material *m = mt[l];
-		if (!((fronts >> l) & 1u) && !m->two_sided)
-			continue;
-		float w = 1.0f;
-		int32_t light = ts[l]->light;
-		if (!(rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_SPECULAR)) && light >= 0) {
-			float pl = rd_light_pdf(s, r->tree, (size_t)light, rd_raybuf_org(rb, i),
-						rd_v3(px[l], py[l], pz[l]));
-			w = emission_weight(r, rb->pdf_bsdf[i], pl);
-		}
-		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(rd_v3(bx[l], by[l], bz[l]),
-							       m->radiance), w));
-	}
+	l8_emission(r, g, l8_bits(emits) & lanes, fronts, px, py, pz, bx, by, bz);
 
 	/* Next-event estimation: a light sample per lane, what it adds in
 	 * lanes (the weight, the contribution, the shadow ray) */
 	unsigned shb = 0;
 	if (s->nlights && set->lights != RD_LIGHTS_BSDF && contb) {
 		struct rd_light_sample ls[8];
-		unsigned ok = 0;
-		memset(ls, 0, sizeof(ls));
-		for (unsigned e = contb; e; e &= e - 1) {
-			int l = __builtin_ctz(e);
-			const float *u = vsu + ks[l];
-			if (rd_light_sample(s, r->tree, rd_v3(vq[0][l], vq[1][l], vq[2][l]),
-					    VS(u, 2, 0), VS(u, 0, 0), VS(u, 0, 1), &ls[l]))
-				ok |= 1u << l;
-		}
+		unsigned ok = l8_light_samples(r, g, contb, vsu, qx, qy, qz, ls);
 		const struct rd_light_sample *lp[8] = {&ls[0], &ls[1], &ls[2], &ls[3],
 							&ls[4], &ls[5], &ls[6], &ls[7]};
 #define L8_LS(f) ((v8f)L8_GATHER_AT(lp, offsetof(struct rd_light_sample, f)))
@@ -762,89 +903,10 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
 #undef L8_LS
 		shb = l8_bits(sh);
 		cs->c.shadow_rays += (uint64_t)__builtin_popcount(shb);
-		if (run && shb) {
-			uint32_t i0 = sl[0];
-			l8_put(rb->sh_org_x, i0, sh, shb, qx);
-			l8_put(rb->sh_org_y, i0, sh, shb, qy);
-			l8_put(rb->sh_org_z, i0, sh, shb, qz);
-			l8_put(rb->sh_dir_x, i0, sh, shb, wix);
-			l8_put(rb->sh_dir_y, i0, sh, shb, wiy);
-			l8_put(rb->sh_dir_z, i0, sh, shb, wiz);
-			l8_put(rb->sh_tfar, i0, sh, shb, tf);
-			l8_put(rb->sh_r, i0, sh, shb, lx_);
-			l8_put(rb->sh_g, i0, sh, shb, ly_);
-			l8_put(rb->sh_b, i0, sh, shb, lz_);
-		}
-		for (unsigned e = run ? 0 : shb; e; e &= e - 1) {
-			int l = __builtin_ctz(e);
-			size_t i = sl[l];
-			rb->sh_org_x[i] = vq[0][l];
-			rb->sh_org_y[i] = vq[1][l];
-			rb->sh_org_z[i] = vq[2][l];
-			rb->sh_dir_x[i] = wix[l];
-			rb->sh_dir_y[i] = wiy[l];
-			rb->sh_dir_z[i] = wiz[l];
-			rb->sh_tfar[i] = tf[l];
-			rb->sh_r[i] = lx_[l];
-			rb->sh_g[i] = ly_[l];
-			rb->sh_b[i] = lz_[l];
-		}
+		l8_put_shadow(rb, sl, run, sh, shb, qx, qy, qz, wix, wiy, wiz, tf, lx_, ly_, lz_);
 	}
 
-	/* The new rays of the paths that go on (the cone's width at this
-	 * hit first: it reads the hit's tfar), the flags of all */
-	if (r->cones)
-		for (unsigned e = aliveb; e; e &= e - 1)
-			cone_bounce(rb, sl[__builtin_ctz(e)], RD_CONE_DIFFUSE);
-	if (run) {
-		uint32_t i0 = sl[0];
-		if (aliveb) {
-			l8_put(rb->beta_r, i0, alive, aliveb, cx);
-			l8_put(rb->beta_g, i0, alive, aliveb, cy);
-			l8_put(rb->beta_b, i0, alive, aliveb, cz);
-			l8_put(rb->org_x, i0, alive, aliveb, qx);
-			l8_put(rb->org_y, i0, alive, aliveb, qy);
-			l8_put(rb->org_z, i0, alive, aliveb, qz);
-			l8_put(rb->dir_x, i0, alive, aliveb, wx);
-			l8_put(rb->dir_y, i0, alive, aliveb, wy);
-			l8_put(rb->dir_z, i0, alive, aliveb, wz);
-			l8_put(rb->tnear, i0, alive, aliveb, zero);
-			l8_put(rb->tfar, i0, alive, aliveb, l8_splat(INFINITY));
-			l8_put(rb->pdf_bsdf, i0, alive, aliveb, pdf);
-		}
-		for (int l = 0; l < 8; l++) {
-			uint8_t shadow = (uint8_t)(((shb >> l) & 1u) ? RD_PATH_SHADOW : 0);
-			if ((aliveb >> l) & 1u) {
-				rb->depth[i0 + (uint32_t)l] = dep[l] + 1;
-				rb->flags[i0 + (uint32_t)l] = (uint8_t)(RD_PATH_ALIVE | shadow);
-			} else {
-				rb->flags[i0 + (uint32_t)l] = (uint8_t)(RD_PATH_DONE | shadow);
-			}
-		}
-		return;
-	}
-	for (int l = 0; l < n; l++) {
-		uint8_t shadow = (uint8_t)(((shb >> l) & 1u) ? RD_PATH_SHADOW : 0);
-		size_t i = sl[l];
-		if (!((aliveb >> l) & 1u)) {
-			rb->flags[i] = (uint8_t)(RD_PATH_DONE | shadow);
-			continue;
-		}
-		rb->beta_r[i] = cx[l];
-		rb->beta_g[i] = cy[l];
-		rb->beta_b[i] = cz[l];
-		rb->org_x[i] = vq[0][l];
-		rb->org_y[i] = vq[1][l];
-		rb->org_z[i] = vq[2][l];
-		rb->dir_x[i] = wx[l];
-		rb->dir_y[i] = wy[l];
-		rb->dir_z[i] = wz[l];
-		rb->tnear[i] = 0.0f;
-		rb->tfar[i] = INFINITY;
-		rb->pdf_bsdf[i] = pdf[l];
-		rb->depth[i] = dep[l] + 1;
-		rb->flags[i] = (uint8_t)(RD_PATH_ALIVE | shadow);
-	}
+	l8_finish(r, sl, dep, n, run, alive, aliveb, shb, cx, cy, cz, qx, qy, qz, wx, wy, wz, pdf);
 }
 
 /* --- stage: smooth Lambert hits eight at a time --- */
@@ -875,26 +937,12 @@ L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r
 	const unsigned lanes = (1u << n) - 1;
 	const v8f zero = l8_splat(0.0f), one = l8_splat(1.0f), inv_pi = l8_splat(RD_SAMPLE_INV_PI);
 
-	for (int l = n; l < 8; l++) {
-		g->slot[l] = g->slot[0];
-		g->k[l] = g->k[0];
-		g->depth[l] = g->depth[0];
-		g->ts[l] = g->ts[0];
-		g->m[l] = g->m[0];
-	}
-	int run = n == 8 && sl[7] - sl[0] == 7;
-
 	/* The hit point, the side hit, the geometric normal on that side */
-	v8f t = l8_row(rb->tfar, sl, run);
-	v8f dx = l8_row(rb->dir_x, sl, run), dy = l8_row(rb->dir_y, sl, run);
-	v8f dz = l8_row(rb->dir_z, sl, run);
-	v8f px = l8_row(rb->org_x, sl, run) + dx * t, py = l8_row(rb->org_y, sl, run) + dy * t;
-	v8f pz = l8_row(rb->org_z, sl, run) + dz * t;
-	v8f nx = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.x));
-	v8f ny = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.y));
-	v8f nz = L8_GATHER_AT(ts, offsetof(struct rd_tri_shade, n.z));
-	v8i front = dx * nx + dy * ny + dz * nz < 0.0f;
-	v8f gx = l8_sel(front, nx, -nx), gy = l8_sel(front, ny, -ny), gz = l8_sel(front, nz, -nz);
+	struct l8_hit h = l8_group_hit(rb, g, n);
+	int run = h.run;
+	v8f dx = h.dx, dy = h.dy, dz = h.dz, px = h.px, py = h.py, pz = h.pz;
+	v8i front = h.front;
+	v8f gx = h.nx, gy = h.ny, gz = h.nz;
 
 	/* rd_surface_init's shading normal: the vertex normals interpolated,
 	 * normalised and turned to ng's side; ng where that fails */
@@ -998,22 +1046,7 @@ L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r
 	unsigned aliveb = l8_bits(alive) & lanes;
 
 	/* Emission, MIS-weighted as in shade_general: few lanes */
-	for (unsigned e = l8_bits(emits) & lanes; e; e &= e - 1) {
-		int l = __builtin_ctz(e);
-		size_t i = sl[l];
-		const struct rd_material *m = mt[l];
-		if (!((fronts >> l) & 1u) && !m->two_sided)
-			continue;
-		float w = 1.0f;
-		int32_t light = ts[l]->light;
-		if (!(rb->flags[i] & (RD_PATH_CAMERA | RD_PATH_SPECULAR)) && light >= 0) {
-			float pl = rd_light_pdf(s, r->tree, (size_t)light, rd_raybuf_org(rb, i),
-						rd_v3(px[l], py[l], pz[l]));
-			w = emission_weight(r, rb->pdf_bsdf[i], pl);
-		}
-		rd_raybuf_add_rad(rb, i, rd_v3_scale(rd_v3_mul(rd_v3(bx[l], by[l], bz[l]),
-							       m->radiance), w));
-	}
+	l8_emission(r, g, l8_bits(emits) & lanes, fronts, px, py, pz, bx, by, bz);
 
 	/* Next-event estimation: a light sample per lane from p, the rest
 	 * in lanes (the sides, rd_bsdf_eval, the weight, the contribution,
@@ -1022,15 +1055,7 @@ L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r
 	unsigned shb = 0;
 	if (s->nlights && set->lights != RD_LIGHTS_BSDF && contb) {
 		struct rd_light_sample ls[8];
-		unsigned ok = 0;
-		memset(ls, 0, sizeof(ls));
-		for (unsigned e = contb; e; e &= e - 1) {
-			int l = __builtin_ctz(e);
-			const float *u = vsu + ks[l];
-			if (rd_light_sample(s, r->tree, rd_v3(px[l], py[l], pz[l]), VS(u, 2, 0),
-					    VS(u, 0, 0), VS(u, 0, 1), &ls[l]))
-				ok |= 1u << l;
-		}
+		unsigned ok = l8_light_samples(r, g, contb, vsu, px, py, pz, ls);
 		const struct rd_light_sample *lp[8] = {&ls[0], &ls[1], &ls[2], &ls[3],
 							&ls[4], &ls[5], &ls[6], &ls[7]};
 #define L8_LS(f) ((v8f)L8_GATHER_AT(lp, offsetof(struct rd_light_sample, f)))
@@ -1071,92 +1096,13 @@ L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r
 			v8f sdz = l8_sel(fin, ez * idist, wiz);
 			v8f tf = l8_sel(fin, dist * (1.0f - 1e-4f), l8_splat(INFINITY));
 			cs->c.shadow_rays += (uint64_t)__builtin_popcount(shb);
-			if (run) {
-				uint32_t i0 = sl[0];
-				l8_put(rb->sh_org_x, i0, sh, shb, ox);
-				l8_put(rb->sh_org_y, i0, sh, shb, oy);
-				l8_put(rb->sh_org_z, i0, sh, shb, oz);
-				l8_put(rb->sh_dir_x, i0, sh, shb, sdx);
-				l8_put(rb->sh_dir_y, i0, sh, shb, sdy);
-				l8_put(rb->sh_dir_z, i0, sh, shb, sdz);
-				l8_put(rb->sh_tfar, i0, sh, shb, tf);
-				l8_put(rb->sh_r, i0, sh, shb, lx_);
-				l8_put(rb->sh_g, i0, sh, shb, ly_);
-				l8_put(rb->sh_b, i0, sh, shb, lz_);
-			} else {
-				for (unsigned e = shb; e; e &= e - 1) {
-					int l = __builtin_ctz(e);
-					size_t i = sl[l];
-					rb->sh_org_x[i] = ox[l];
-					rb->sh_org_y[i] = oy[l];
-					rb->sh_org_z[i] = oz[l];
-					rb->sh_dir_x[i] = sdx[l];
-					rb->sh_dir_y[i] = sdy[l];
-					rb->sh_dir_z[i] = sdz[l];
-					rb->sh_tfar[i] = tf[l];
-					rb->sh_r[i] = lx_[l];
-					rb->sh_g[i] = ly_[l];
-					rb->sh_b[i] = lz_[l];
-				}
-			}
+			l8_put_shadow(rb, sl, run, sh, shb, ox, oy, oz, sdx, sdy, sdz, tf, lx_, ly_,
+				      lz_);
 		}
 #undef L8_LS
 	}
 
-	/* The new rays of the paths that go on (the cone first: it reads
-	 * the hit's tfar), the flags of all */
-	if (r->cones)
-		for (unsigned e = aliveb; e; e &= e - 1)
-			cone_bounce(rb, sl[__builtin_ctz(e)], RD_CONE_DIFFUSE);
-	if (run) {
-		uint32_t i0 = sl[0];
-		if (aliveb) {
-			l8_put(rb->beta_r, i0, alive, aliveb, cx);
-			l8_put(rb->beta_g, i0, alive, aliveb, cy);
-			l8_put(rb->beta_b, i0, alive, aliveb, cz);
-			l8_put(rb->org_x, i0, alive, aliveb, qx);
-			l8_put(rb->org_y, i0, alive, aliveb, qy);
-			l8_put(rb->org_z, i0, alive, aliveb, qz);
-			l8_put(rb->dir_x, i0, alive, aliveb, wx);
-			l8_put(rb->dir_y, i0, alive, aliveb, wy);
-			l8_put(rb->dir_z, i0, alive, aliveb, wz);
-			l8_put(rb->tnear, i0, alive, aliveb, zero);
-			l8_put(rb->tfar, i0, alive, aliveb, l8_splat(INFINITY));
-			l8_put(rb->pdf_bsdf, i0, alive, aliveb, pdf);
-		}
-		for (int l = 0; l < 8; l++) {
-			uint8_t shadow = (uint8_t)(((shb >> l) & 1u) ? RD_PATH_SHADOW : 0);
-			if ((aliveb >> l) & 1u) {
-				rb->depth[i0 + (uint32_t)l] = dep[l] + 1;
-				rb->flags[i0 + (uint32_t)l] = (uint8_t)(RD_PATH_ALIVE | shadow);
-			} else {
-				rb->flags[i0 + (uint32_t)l] = (uint8_t)(RD_PATH_DONE | shadow);
-			}
-		}
-		return;
-	}
-	for (int l = 0; l < n; l++) {
-		uint8_t shadow = (uint8_t)(((shb >> l) & 1u) ? RD_PATH_SHADOW : 0);
-		size_t i = sl[l];
-		if (!((aliveb >> l) & 1u)) {
-			rb->flags[i] = (uint8_t)(RD_PATH_DONE | shadow);
-			continue;
-		}
-		rb->beta_r[i] = cx[l];
-		rb->beta_g[i] = cy[l];
-		rb->beta_b[i] = cz[l];
-		rb->org_x[i] = qx[l];
-		rb->org_y[i] = qy[l];
-		rb->org_z[i] = qz[l];
-		rb->dir_x[i] = wx[l];
-		rb->dir_y[i] = wy[l];
-		rb->dir_z[i] = wz[l];
-		rb->tnear[i] = 0.0f;
-		rb->tfar[i] = INFINITY;
-		rb->pdf_bsdf[i] = pdf[l];
-		rb->depth[i] = dep[l] + 1;
-		rb->flags[i] = (uint8_t)(RD_PATH_ALIVE | shadow);
-	}
+	l8_finish(r, sl, dep, n, run, alive, aliveb, shb, cx, cy, cz, qx, qy, qz, wx, wy, wz, pdf);
 }
 
 /* Continues a path through an alpha-cut surface without a bounce: the

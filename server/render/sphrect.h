@@ -32,6 +32,11 @@ struct rd_sphrect {
 	double s;      /* the solid angle in double */
 };
 
+/* The double-precision sampler below (init, sample, solid angle) is the
+ * reference: the renderer samples through rd_sphrect_fast_* on a light's
+ * stored frame, and tests/unit/render/test_sphrect_fast.c holds the fast
+ * path to it. */
+
 /* Sets up sampling of the rectangle corner + s*ex + t*ey (s, t in [0,1],
  * ex perpendicular to ey, |cos| <= 1e-3) seen from o, from either side:
  * one atan2 and no other trig.
