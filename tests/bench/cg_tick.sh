@@ -1,7 +1,8 @@
 #!/bin/bash
 # Instructions of the render ticks only (scene load and BVH build left out),
 # on one thread, for three scenes: deterministic, so an A/B of two builds
-# on this noisy VM can see a 1 % change. Not run by make bench.
+# on this noisy VM can see a 1 % change. Not run by make bench or make
+# test; needs valgrind (Debian: apt-get install valgrind).
 #   tests/bench/cg_tick.sh [RAYD] [--cache]   (default RAYD: build/rayd)
 # --cache adds callgrind's cache simulation (1 MiB last level) and prints
 # the misses too. Prints: scene, instructions (and D1/LL misses), relMSE
