@@ -20,6 +20,10 @@
 #include "render/trace.h"
 
 #define CHUNK 512
+/* Scenes of more triangles than this have their triangle records fetched
+ * ahead of shading; a smaller scene stays in cache, where prefetching
+ * would only cost. */
+#define PREFETCH_MIN_TRIANGLES 8192
 #define ADAPT_TILE 8   /* adaptive sampling decides per 8x8 pixels: 192 terms
 			* keep the two-stream estimate within about 10 % */
 #define ADAPT_EVERY 4  /* continuous: tiles updated every 4 whole ticks */
@@ -1413,6 +1417,7 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 static void split_hits(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t e)
 {
 	struct rd_raybuf *rb = &r->rb;
+	int big = r->scene->ntriangles > PREFETCH_MIN_TRIANGLES;
 	size_t n = 0;
 	for (size_t i = b; i < e; i++) {
 		if (!(rb->flags[i] & RD_PATH_ALIVE))
@@ -1422,6 +1427,10 @@ static void split_hits(struct rd_renderer *r, struct vertex_samples *v, size_t b
 			continue;
 		}
 		uint32_t d = rb->depth[i];
+		/* hits land on random triangles: their records start coming
+		 * in now, a whole list ahead of shading */
+		if (big)
+			__builtin_prefetch(&r->scene->tri_shade[rb->hit_prim[i]]);
 		v->slot[n] = (uint32_t)i;
 		vs_push(r, v, n++, i, RD_DIM_VERTEX(d & 0xffffu, d >> 16, 0));
 	}
@@ -1626,6 +1635,9 @@ static void camera_rays(struct rd_renderer *r, struct vertex_samples *v, size_t 
 	}
 	for (size_t k = 0; k < n; k++) {
 		size_t i = v->slot[k];
+		/* the pixel's sums were last touched a pass ago: their lines
+		 * come in while the chunk traces, before the deposit */
+		rd_accum_prefetch(&r->accum, rb->pixel[i], (int)((rb->sample[i] - 1) & 1u));
 		rd_vec3 d = rd_v3(dx[k], dy[k], dz[k]), o = cf->o;
 		if (lens)
 			rd_camera_lens(cf, ul0[k], ul1[k], &o, &d);
@@ -1645,6 +1657,7 @@ static void camera_rays(struct rd_renderer *r, struct vertex_samples *v, size_t 
 /* Starts a path in every slot marked new that may take one (its film and
  * lens values drawn together), and clears the others; returns how many
  * started. */
+#define PX_HASH_AHEAD 32 /* slots */
 static size_t new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t e,
 			struct chunk_state *cs)
 {
@@ -1654,6 +1667,9 @@ static size_t new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t 
 	for (size_t i = b; i < e; i++) {
 		if (!(rb->flags[i] & RD_PATH_NEW))
 			continue;
+		/* the pixels' stream hashes, a pass cold: fetched ahead */
+		if (i + PX_HASH_AHEAD < e && r->slot_pixel[i + PX_HASH_AHEAD] != RD_NO_PIXEL)
+			__builtin_prefetch(&r->px_hash[2 * (size_t)r->slot_pixel[i + PX_HASH_AHEAD]]);
 		if ((sync || r->allow_new) && r->slot_pixel[i] != RD_NO_PIXEL &&
 		    !pixel_done(r, r->slot_pixel[i])) {
 			generate_begin(r, i);
@@ -1715,8 +1731,8 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 	 * AVX2; the scalar kernels otherwise, when asked (scalar_shading) and
 	 * while rays are recorded (records keep the scalar order) */
 	if (!r->set.scalar_shading && !r->set.force_general && !r->rec && rd_cpu_has_avx2()) {
-		shade_hits8(r, cs, &vs, sc->ntriangles > 8192);
-	} else if (sc->ntriangles <= 8192) {
+		shade_hits8(r, cs, &vs, sc->ntriangles > PREFETCH_MIN_TRIANGLES);
+	} else if (sc->ntriangles <= PREFETCH_MIN_TRIANGLES) {
 		/* a small scene stays in cache: prefetching would only cost */
 		for (size_t k = 0; k < nh; k++)
 			shade_hit(r, hit[k], cs, vs.u + k);
