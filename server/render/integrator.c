@@ -1418,21 +1418,27 @@ static void split_hits(struct rd_renderer *r, struct vertex_samples *v, size_t b
 {
 	struct rd_raybuf *rb = &r->rb;
 	int big = r->scene->ntriangles > PREFETCH_MIN_TRIANGLES;
-	size_t n = 0;
-	for (size_t i = b; i < e; i++) {
-		if (!(rb->flags[i] & RD_PATH_ALIVE))
-			continue;
-		if (rb->hit_prim[i] == RD_RAYBUF_NO_HIT) {
-			shade_miss(r, i);
-			continue;
-		}
+	uint32_t live[CHUNK], miss[CHUNK];
+	size_t nl = rd_raybuf_select_any(rb, b, e, RD_PATH_ALIVE, live), n = 0, nm = 0;
+	/* hits and misses apart without a branch on each (which half a ray
+	 * falls in is a coin) */
+	for (size_t j = 0; j < nl; j++) {
+		uint32_t i = live[j], h = rb->hit_prim[i] != RD_RAYBUF_NO_HIT;
+		v->slot[n] = i;
+		miss[nm] = i;
+		n += h;
+		nm += 1u - h;
+	}
+	for (size_t j = 0; j < nm; j++)
+		shade_miss(r, miss[j]);
+	for (size_t k = 0; k < n; k++) {
+		size_t i = v->slot[k];
 		uint32_t d = rb->depth[i];
 		/* hits land on random triangles: their records start coming
 		 * in now, a whole list ahead of shading */
 		if (big)
 			__builtin_prefetch(&r->scene->tri_shade[rb->hit_prim[i]]);
-		v->slot[n] = (uint32_t)i;
-		vs_push(r, v, n++, i, RD_DIM_VERTEX(d & 0xffffu, d >> 16, 0));
+		vs_push(r, v, k, i, RD_DIM_VERTEX(d & 0xffffu, d >> 16, 0));
 	}
 	v->nslot = n;
 	vs_draw(r, v, n, VERTEX_PAIRS, v->u);
@@ -1663,13 +1669,13 @@ static size_t new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t 
 {
 	struct rd_raybuf *rb = &r->rb;
 	int sync = r->set.regen == RD_REGEN_SYNC, lens = r->cam.lens_radius > 0;
-	size_t n = 0;
-	for (size_t i = b; i < e; i++) {
-		if (!(rb->flags[i] & RD_PATH_NEW))
-			continue;
+	uint32_t list[CHUNK];
+	size_t nl = rd_raybuf_select_any(rb, b, e, RD_PATH_NEW, list), n = 0;
+	for (size_t j = 0; j < nl; j++) {
+		size_t i = list[j];
 		/* the pixels' stream hashes, a pass cold: fetched ahead */
-		if (i + PX_HASH_AHEAD < e && r->slot_pixel[i + PX_HASH_AHEAD] != RD_NO_PIXEL)
-			__builtin_prefetch(&r->px_hash[2 * (size_t)r->slot_pixel[i + PX_HASH_AHEAD]]);
+		if (j + PX_HASH_AHEAD < nl && r->slot_pixel[list[j + PX_HASH_AHEAD]] != RD_NO_PIXEL)
+			__builtin_prefetch(&r->px_hash[2 * (size_t)r->slot_pixel[list[j + PX_HASH_AHEAD]]]);
 		if ((sync || r->allow_new) && r->slot_pixel[i] != RD_NO_PIXEL &&
 		    !pixel_done(r, r->slot_pixel[i])) {
 			generate_begin(r, i);
@@ -1748,8 +1754,10 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 
 	/* Unoccluded shadow rays add their light; finished paths are
 	 * deposited, and NaN and Inf never reach the accumulation */
-	size_t alive = 0;
-	for (size_t i = b; i < e; i++) {
+	uint32_t list[CHUNK];
+	size_t nl = rd_raybuf_select_any(rb, b, e, RD_PATH_SHADOW | RD_PATH_DONE, list);
+	for (size_t j = 0; j < nl; j++) {
+		size_t i = list[j];
 		if (rb->flags[i] & RD_PATH_SHADOW) {
 			rd_raybuf_add_rad(rb, i, rd_raybuf_shadow_contrib(rb, i));
 			rb->flags[i] &= (uint8_t)~RD_PATH_SHADOW;
@@ -1765,9 +1773,8 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 			}
 			rb->flags[i] = (!sync && r->allow_new) ? RD_PATH_NEW : 0;
 		}
-		alive += (rb->flags[i] & (RD_PATH_ALIVE | RD_PATH_NEW)) != 0;
 	}
-	return alive;
+	return rd_raybuf_count_any(rb, b, e, RD_PATH_ALIVE | RD_PATH_NEW);
 }
 
 static void chunk_task(void *ctx, int task, int worker)

@@ -24,7 +24,8 @@ enum rd_status rd_raybuf_init(struct rd_raybuf *rb, size_t n, struct rd_error *e
 	 * pages plus 65 lines, which puts array j's slot i j lines further
 	 * round the L1's 64 sets (and 65 j lines round the L2's). */
 	size_t stride4 = ((n * 4 + 4095) & ~(size_t)4095) + 65 * 64;
-	size_t stride1 = (n + 63) & ~(size_t)63;
+	/* flags: 16 bytes of padding at least, for rd_raybuf_select's blocks */
+	size_t stride1 = (n + 16 + 63) & ~(size_t)63;
 	unsigned char *p;
 
 	memset(rb, 0, sizeof(*rb));

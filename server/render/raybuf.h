@@ -6,6 +6,7 @@
 #ifndef RD_RENDER_RAYBUF_H
 #define RD_RENDER_RAYBUF_H
 
+#include <emmintrin.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -114,6 +115,56 @@ static inline void rd_raybuf_set_shadow(struct rd_raybuf *rb, size_t i, rd_vec3 
 static inline rd_vec3 rd_raybuf_shadow_contrib(const struct rd_raybuf *rb, size_t i)
 {
 	return rd_v3(rb->sh_r[i], rb->sh_g[i], rb->sh_b[i]);
+}
+
+/* The slots i in [b, e) whose flags have (flags & mask) == want (select_eq)
+ * or (flags & mask) != 0 (select_any), in slot order into out; returns
+ * their count. Sixteen flags a compare: a scan of slots with a branch on
+ * each lost more to mispredicted branches than it spent on the rest. The
+ * flags array has 16 bytes of padding at least (rd_raybuf_init), so the
+ * last block reads within it; lanes at e or past are dropped. */
+static inline size_t rd_raybuf__select(const struct rd_raybuf *rb, size_t b, size_t e,
+				       uint8_t mask, uint8_t want, int any, uint32_t *out)
+{
+	const __m128i m = _mm_set1_epi8((char)mask), w = _mm_set1_epi8((char)want);
+	size_t n = 0;
+	for (size_t i = b; i < e; i += 16) {
+		__m128i f = _mm_and_si128(_mm_loadu_si128((const __m128i *)(const void *)(rb->flags + i)), m);
+		unsigned bits = (unsigned)_mm_movemask_epi8(_mm_cmpeq_epi8(f, w));
+		if (any)
+			bits = ~bits & 0xffffu;
+		if (e - i < 16)
+			bits &= (1u << (e - i)) - 1u;
+		for (; bits; bits &= bits - 1u)
+			out[n++] = (uint32_t)(i + (unsigned)__builtin_ctz(bits));
+	}
+	return n;
+}
+static inline size_t rd_raybuf_select_eq(const struct rd_raybuf *rb, size_t b, size_t e,
+					 uint8_t mask, uint8_t want, uint32_t *out)
+{
+	return rd_raybuf__select(rb, b, e, mask, want, 0, out);
+}
+static inline size_t rd_raybuf_select_any(const struct rd_raybuf *rb, size_t b, size_t e,
+					  uint8_t mask, uint32_t *out)
+{
+	return rd_raybuf__select(rb, b, e, mask, 0, 1, out);
+}
+
+/* How many slots in [b, e) have any flag of mask. */
+static inline size_t rd_raybuf_count_any(const struct rd_raybuf *rb, size_t b, size_t e,
+					 uint8_t mask)
+{
+	const __m128i m = _mm_set1_epi8((char)mask), z = _mm_setzero_si128();
+	size_t n = 0;
+	for (size_t i = b; i < e; i += 16) {
+		__m128i f = _mm_and_si128(_mm_loadu_si128((const __m128i *)(const void *)(rb->flags + i)), m);
+		unsigned bits = ~(unsigned)_mm_movemask_epi8(_mm_cmpeq_epi8(f, z)) & 0xffffu;
+		if (e - i < 16)
+			bits &= (1u << (e - i)) - 1u;
+		n += (size_t)__builtin_popcount(bits);
+	}
+	return n;
 }
 
 #endif

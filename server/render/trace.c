@@ -13,6 +13,8 @@
 #include "render/surface.h"
 
 #define ALIGN64 __attribute__((aligned(64)))
+/* Slots whose flags are scanned at once into the list of rays to trace */
+#define TRACE_BLOCK 512
 
 /* Copies the 16 lanes of a packet member from or to a run of slots. */
 static inline void copy16(float *restrict dst, const float *restrict src)
@@ -115,16 +117,15 @@ void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, si
 	}
 }
 
-static size_t closest_single(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
+/* The bounce rays of the n slots in list, one at a time. */
+static void closest_single(RTCScene scene, struct rd_raybuf *rb, const uint32_t *list, size_t n)
 {
 	struct RTCIntersectContext ctx;
-	size_t traced = 0;
 
 	rtcInitIntersectContext(&ctx);
-	for (size_t i = begin; i < end; i++) {
+	for (size_t j = 0; j < n; j++) {
+		size_t i = list[j];
 		struct RTCRayHit rh;
-		if ((rb->flags[i] & (RD_PATH_ALIVE | RD_PATH_CAMERA)) != RD_PATH_ALIVE)
-			continue;
 		rh.ray.org_x = rb->org_x[i];
 		rh.ray.org_y = rb->org_y[i];
 		rh.ray.org_z = rb->org_z[i];
@@ -140,7 +141,6 @@ static size_t closest_single(RTCScene scene, struct rd_raybuf *rb, size_t begin,
 		rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
 		rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
 		rtcIntersect1(scene, &ctx, &rh);
-		traced++;
 		if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
 			rb->hit_prim[i] = RD_RAYBUF_NO_HIT;
 		} else {
@@ -150,13 +150,13 @@ static size_t closest_single(RTCScene scene, struct rd_raybuf *rb, size_t begin,
 			rb->hit_v[i] = rh.hit.v;
 		}
 	}
-	return traced;
 }
 
-static size_t closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin, size_t end)
+/* The bounce rays of the n slots in list, eight at a time. */
+static void closest_packet8(RTCScene scene, struct rd_raybuf *rb, const uint32_t *list, size_t nl)
 {
 	struct RTCIntersectContext ctx;
-	size_t i = begin, traced = 0;
+	size_t j = 0;
 
 	rtcInitIntersectContext(&ctx);
 	ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
@@ -168,15 +168,14 @@ static size_t closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin
 		rh.ray.id[k] = (unsigned)k;
 		rh.ray.flags[k] = 0;
 	}
-	while (i < end) {
+	while (j < nl) {
 		ALIGN64 int valid[8];
 		size_t slot[8];
 		int n = 0;
 
-		/* gather up to 8 live bounce rays */
-		for (; i < end && n < 8; i++) {
-			if ((rb->flags[i] & (RD_PATH_ALIVE | RD_PATH_CAMERA)) != RD_PATH_ALIVE)
-				continue;
+		/* the next 8 */
+		for (; j < nl && n < 8; j++) {
+			size_t i = list[j];
 			slot[n] = i;
 			rh.ray.org_x[n] = rb->org_x[i];
 			rh.ray.org_y[n] = rb->org_y[i];
@@ -188,8 +187,6 @@ static size_t closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin
 			rh.ray.tfar[n] = rb->tfar[i];
 			n++;
 		}
-		if (!n)
-			break;
 		for (int k = 0; k < 8; k++) {
 			valid[k] = k < n ? -1 : 0;
 			if (k >= n) {
@@ -203,7 +200,6 @@ static size_t closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin
 			rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
 		}
 		rtcIntersect8(valid, scene, &ctx, &rh);
-		traced += (size_t)n;
 		for (int k = 0; k < n; k++) {
 			size_t s = slot[k];
 			if (rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
@@ -216,15 +212,24 @@ static size_t closest_packet8(RTCScene scene, struct rd_raybuf *rb, size_t begin
 			}
 		}
 	}
-	return traced;
 }
 
 size_t rd_trace_closest_bounce(void *scene, struct rd_raybuf *rb, size_t begin, size_t end,
 			       int mode)
 {
-	if (mode == 1)
-		return closest_packet8((RTCScene)scene, rb, begin, end);
-	return closest_single((RTCScene)scene, rb, begin, end);
+	uint32_t list[TRACE_BLOCK];
+	size_t traced = 0;
+	for (size_t b = begin; b < end; b += TRACE_BLOCK) {
+		size_t e = end - b < TRACE_BLOCK ? end : b + TRACE_BLOCK;
+		size_t n = rd_raybuf_select_eq(rb, b, e, RD_PATH_ALIVE | RD_PATH_CAMERA,
+					       RD_PATH_ALIVE, list);
+		if (mode == 1)
+			closest_packet8((RTCScene)scene, rb, list, n);
+		else
+			closest_single((RTCScene)scene, rb, list, n);
+		traced += n;
+	}
+	return traced;
 }
 
 /* --- shadow rays through alpha materials --- */
@@ -288,16 +293,16 @@ static void shadow_ctx_init(struct shadow_ctx *sc, const struct rd_scene *scene,
 		sc->ctx.filter = shadow_filter;
 }
 
+/* The shadow rays of the n slots in list, one at a time. */
 static void shadow_single(RTCScene scene, const struct rd_scene *s, struct rd_raybuf *rb,
-			  size_t begin, size_t end)
+			  const uint32_t *list, size_t n)
 {
 	struct shadow_ctx sc;
 
 	shadow_ctx_init(&sc, s, 0);
-	for (size_t i = begin; i < end; i++) {
+	for (size_t j = 0; j < n; j++) {
+		size_t i = list[j];
 		struct RTCRay r;
-		if (!(rb->flags[i] & RD_PATH_SHADOW))
-			continue;
 		r.org_x = rb->sh_org_x[i];
 		r.org_y = rb->sh_org_y[i];
 		r.org_z = rb->sh_org_z[i];
@@ -316,11 +321,12 @@ static void shadow_single(RTCScene scene, const struct rd_scene *s, struct rd_ra
 	}
 }
 
+/* The shadow rays of the n slots in list, eight at a time. */
 static void shadow_packet8(RTCScene scene, const struct rd_scene *s, struct rd_raybuf *rb,
-			   size_t begin, size_t end)
+			   const uint32_t *list, size_t nl)
 {
 	struct shadow_ctx sc;
-	size_t i = begin;
+	size_t j = 0;
 
 	shadow_ctx_init(&sc, s, 0);
 	/* the fields Embree only reads, set once for every packet */
@@ -332,14 +338,13 @@ static void shadow_packet8(RTCScene scene, const struct rd_scene *s, struct rd_r
 		r.id[k] = (unsigned)k;
 		r.flags[k] = 0;
 	}
-	while (i < end) {
+	while (j < nl) {
 		ALIGN64 int valid[8];
 		size_t slot[8];
 		int n = 0;
 
-		for (; i < end && n < 8; i++) {
-			if (!(rb->flags[i] & RD_PATH_SHADOW))
-				continue;
+		for (; j < nl && n < 8; j++) {
+			size_t i = list[j];
 			slot[n] = i;
 			r.org_x[n] = rb->sh_org_x[i];
 			r.org_y[n] = rb->sh_org_y[i];
@@ -350,8 +355,6 @@ static void shadow_packet8(RTCScene scene, const struct rd_scene *s, struct rd_r
 			r.tfar[n] = rb->sh_tfar[i];
 			n++;
 		}
-		if (!n)
-			break;
 		for (int k = 0; k < 8; k++) {
 			valid[k] = k < n ? -1 : 0;
 			if (k >= n) {
@@ -371,8 +374,13 @@ static void shadow_packet8(RTCScene scene, const struct rd_scene *s, struct rd_r
 void rd_trace_shadow(void *rtscene, const struct rd_scene *scene, struct rd_raybuf *rb,
 		     size_t begin, size_t end, int mode)
 {
-	if (mode == 1)
-		shadow_packet8((RTCScene)rtscene, scene, rb, begin, end);
-	else
-		shadow_single((RTCScene)rtscene, scene, rb, begin, end);
+	uint32_t list[TRACE_BLOCK];
+	for (size_t b = begin; b < end; b += TRACE_BLOCK) {
+		size_t e = end - b < TRACE_BLOCK ? end : b + TRACE_BLOCK;
+		size_t n = rd_raybuf_select_any(rb, b, e, RD_PATH_SHADOW, list);
+		if (mode == 1)
+			shadow_packet8((RTCScene)rtscene, scene, rb, list, n);
+		else
+			shadow_single((RTCScene)rtscene, scene, rb, list, n);
+	}
 }
