@@ -56,8 +56,10 @@ static inline void rd_accum_add_aov(struct rd_accum *a, uint32_t px, rd_vec3 alb
  * NULL. Without AOVs every value is 0 (depth +inf). */
 void rd_accum_aovs(const struct rd_accum *a, float *albedo, float *normal, float *depth);
 
-/* Fetches the lines rd_accum_add_half(a, px, half, .) will write. */
-static inline void rd_accum_prefetch(const struct rd_accum *a, uint32_t px, int half)
+/* Fetches the lines rd_accum_add_half(a, px, half, .) will write.
+ * always_inline: GCC finds a function that only prefetches free of side
+ * effects and deletes its calls unless it was inlined first. */
+static inline __attribute__((always_inline)) void rd_accum_prefetch(const struct rd_accum *a, uint32_t px, int half)
 {
 	const double *s = a->sum + 3 * (size_t)px, *q = a->sumsq + 3 * (size_t)px;
 	__builtin_prefetch(s, 1);

@@ -1336,19 +1336,30 @@ static void shade_hit(struct rd_renderer *r, size_t i, struct chunk_state *cs, c
 }
 
 /* Hits land on random triangles: fetches the record of the hit 16 entries
- * after entry k of the list and, that one being in by now, the vertex
- * normals of the hit 8 after, so the misses overlap instead of stalling
- * one by one. */
-static inline void prefetch_hit(const struct rd_scene *sc, const struct rd_raybuf *rb,
-				const uint32_t *hit, size_t k, size_t nh)
+ * after entry k of the list (split_hits fetched them all once) and, that
+ * one being in by now, the vertex normals and tangents of the hit 8
+ * after, so the misses overlap instead of stalling one by one.
+ * always_inline: GCC finds a function that only loads and prefetches free
+ * of side effects and deletes its calls unless it was inlined first (it
+ * did, until this attribute: the binary had no prefetch of these). */
+static inline __attribute__((always_inline)) void
+prefetch_hit(const struct rd_scene *sc, const struct rd_raybuf *rb, const uint32_t *hit, size_t k,
+	     size_t nh)
 {
 	if (k + 16 < nh)
 		__builtin_prefetch(&sc->tri_shade[rb->hit_prim[hit[k + 16]]]);
 	if (k + 8 < nh && sc->normals) {
 		const struct rd_tri_shade *ts = &sc->tri_shade[rb->hit_prim[hit[k + 8]]];
+		/* a normal's 12 bytes may straddle two lines; a tangent's 16
+		 * never do */
 		if (ts->flags & RD_TRI_NORMALS)
-			for (int c = 0; c < 3; c++)
+			for (int c = 0; c < 3; c++) {
 				__builtin_prefetch(sc->normals + 3 * (size_t)ts->idx[c]);
+				__builtin_prefetch(sc->normals + 3 * (size_t)ts->idx[c] + 2);
+			}
+		if (ts->flags & RD_TRI_TANGENTS)
+			for (int c = 0; c < 3; c++)
+				__builtin_prefetch(sc->tangents + 4 * (size_t)ts->idx[c]);
 	}
 }
 
