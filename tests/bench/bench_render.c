@@ -745,8 +745,9 @@ static double ticks_p95_over_median_wall(const struct ticks *t)
 
 /* --- real geometry --- */
 
-#define REAL_SPP 16 /* spp of the 256x256 real-geometry runs */
-#define REAL_ALT 2  /* renderer runs of each scene on all threads; the best is kept */
+#define REAL_SPP 64 /* spp of the 256x256 real-geometry runs: at 16 a 2-thread bunny
+                     * run lasted 0.2 s and its ratio swung 0.35-0.43 */
+#define REAL_ALT 3  /* renderer runs of each scene on all threads; the best is kept */
 
 static const struct {
 	const char *name, *path;
