@@ -3,9 +3,12 @@
  * in one atan2, without trig in the setup. render/ */
 #include "sphrect.h"
 
+#include <immintrin.h>
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 
+#include "core/cpu.h"
 #include "scene/scene.h"
 
 #define PI_D 3.14159265358979323846
@@ -676,4 +679,379 @@ int rd_sphrect_fast_sample(const struct rd_light_frame *f, rd_vec3 o,
 	*s_out = (float)clampd((xu - x0) / f->ax, 0.0, 1.0);
 	*t_out = (float)clampd((yv - y0) / f->ay, 0.0, 1.0);
 	return 1;
+}
+
+/* --- The fast path four lanes at a time (AVX2) ---
+ *
+ * rect_fast_solid_angle and rd_sphrect_fast_sample for four lanes, written
+ * as their scalar expressions in AVX doubles (GCC vector extensions and
+ * intrinsics): each lane performs the scalar code's double operations, in
+ * its order, on the same operands, and add, mul, div and sqrt round
+ * correctly in both, so each lane gets the scalar bits. No FMA:
+ * target("avx2") does not enable it, so nothing contracts (the default
+ * build has none either). Each branch computes both sides and selects
+ * lane by lane with the scalar comparison: vcmppd's ordered predicates
+ * are C's <, <=, ==, > for NaN as well; maxpd and minpd return the second
+ * operand for NaN and equal values, as maxd and mind do; negation, fabs
+ * and copysign are bit operations in both; vcvttpd2dq gives INT_MIN where
+ * cvttsd2si does (NaN, out of range), and the quadrant is its low bits. */
+
+#define S4_TGT __attribute__((target("avx2")))
+#define S4_INL S4_TGT static inline __attribute__((always_inline))
+
+typedef double s4d __attribute__((vector_size(32)));
+typedef int64_t s4l __attribute__((vector_size(32)));
+
+S4_INL s4d s4_splat(double x) { return _mm256_set1_pd(x); }
+S4_INL s4d s4_max(s4d a, s4d b) { return _mm256_max_pd(a, b); } /* maxd */
+S4_INL s4d s4_min(s4d a, s4d b) { return _mm256_min_pd(a, b); } /* mind */
+S4_INL s4d s4_clamp(s4d x, s4d lo, s4d hi)
+{
+	return s4_min(s4_max(x, lo), hi); /* clampd */
+}
+S4_INL s4d s4_sqrt(s4d a) { return _mm256_sqrt_pd(a); }
+S4_INL s4d s4_abs(s4d a) { return (s4d)((s4l)a & INT64_MAX); }
+/* m ? a : b, lane by lane (m all ones or zero in each lane) */
+S4_INL s4d s4_sel(s4l m, s4d a, s4d b)
+{
+	return _mm256_blendv_pd(b, a, (__m256d)m);
+}
+/* four floats, exactly, as doubles */
+S4_INL s4d s4_of(const float *a) { return _mm256_cvtps_pd(_mm_loadu_ps(a)); }
+
+/* atan2_poly */
+S4_INL s4d atan2_poly4(s4d y, s4d x)
+{
+	s4d ax = s4_abs(x), ay = s4_abs(y), q, p, t, base, r;
+	s4l lo = ay <= TAN_PI8_D * ax, mid = ay * TAN_PI8_D < ax;
+
+	base = s4_sel(lo, s4_splat(0.0),
+		      s4_sel(mid, s4_splat(PIO4_D), s4_splat(PIO2_D)));
+	t = s4_sel(lo, ay / ax, s4_sel(mid, (ay - ax) / (ay + ax), -ax / ay));
+	/* atan_small */
+	q = t * t;
+	p = s4_splat(0.030660553362531068);
+	p = p * q - 0.058743839156979755;
+	p = p * q + 0.07563671793605889;
+	p = p * q - 0.09078387777920731;
+	p = p * q + 0.11110384726094209;
+	p = p * q - 0.14285690410969262;
+	p = p * q + 0.19999999604639704;
+	p = p * q - 0.3333333333080158;
+	p = p * q + 0.9999999999999732;
+	r = base + t * p;
+	r = s4_sel(x < 0.0, PI_D - r, r);
+	return s4_sel(y < 0.0, -r, r);
+}
+
+/* sincos_poly: both quadrant bits select, as the switch does */
+S4_INL void sincos_poly4(s4d a, s4d *s, s4d *c)
+{
+	__m128i qi = _mm256_cvttpd_epi32(a * (2.0 / PI_D) + 0.5);
+	s4l q = (s4l)_mm256_cvtepi32_epi64(qi);
+	s4d r = a - _mm256_cvtepi32_pd(qi) * PIO2_D, rr = r * r, ps, pc, sr, s1,
+	    c1;
+	s4l odd = (q & 1) != 0, neg = (q & 2) != 0;
+
+	ps = s4_splat(-2.475652937959251e-08);
+	pc = s4_splat(2.063042988376311e-09);
+	ps = ps * rr + 2.7555271485395277e-06;
+	ps = ps * rr - 0.00019841263296432765;
+	ps = ps * rr + 0.008333333323874375;
+	ps = ps * rr - 0.1666666666661666;
+	ps = ps * rr + 0.9999999999999957;
+	pc = pc * rr - 2.7555233469269026e-07;
+	pc = pc * rr + 2.4801578535940913e-05;
+	pc = pc * rr - 0.001388888886997111;
+	pc = pc * rr + 0.04166666666647221;
+	pc = pc * rr - 0.4999999999999925;
+	pc = pc * rr + 1.0;
+	sr = r * ps;
+	/* q & 3: 0 (s, c), 1 (c, -s), 2 (-s, -c), 3 (-c, s) */
+	s1 = s4_sel(odd, pc, sr);
+	c1 = s4_sel(odd, -sr, pc);
+	*s = s4_sel(neg, -s1, s1);
+	*c = s4_sel(neg, -c1, c1);
+}
+
+/* The frames' rows that the fast path reads, 12 doubles from x[0] on */
+_Static_assert(offsetof(struct rd_light_frame, y) == 3 * sizeof(double) &&
+		   offsetof(struct rd_light_frame, z) ==
+		       6 * sizeof(double) &&
+		   offsetof(struct rd_light_frame, ax) ==
+		       9 * sizeof(double) &&
+		   offsetof(struct rd_light_frame, ay) ==
+		       10 * sizeof(double) &&
+		   offsetof(struct rd_light_frame, side) ==
+		       11 * sizeof(double),
+	       "rd_light_frame's doubles are 12 in a row");
+
+/* The k-th four of those doubles */
+S4_INL const double *frame_row(const struct rd_light_frame *f, int k)
+{
+	return (const double *)(const void *)((const char *)f +
+					      4 * k * sizeof(double));
+}
+
+/* rect_fast's fields, four lanes, and the frames' sides */
+struct rect_fast4 {
+	s4d x0, x1, y0, y1, h, r00, r01, bdr, bdi, ax, ay;
+};
+
+/* rect_fast_solid_angle for the lanes in `lanes` (not 0): the solid
+ * angle, 0 where the scalar code returns 0 (and in lanes not asked), and
+ * in *okm the lanes where it is not. */
+S4_INL s4d rect_fast_solid_angle4(struct rect_fast4 *rf,
+				  const struct rd_sphrect_lanes *in,
+				  unsigned lanes, s4l *okm)
+{
+	const struct rd_light_frame *f[4];
+	s4d row[12], dx, dy, dz, x0, y0, x1, y1, h, hh, xx0, xx1, yy0, yy1,
+	    r00, r10, r11, r01, ar, ai, br, bi, cr, ci, dr, di, acr, aci, bdr,
+	    bdi, pr, pi, s;
+	s4l ok;
+	int l, first = __builtin_ctz(lanes);
+
+	/* The frames: a lane not asked takes the first asked lane's (its
+	 * own pointer may be anything); each lane's 12 doubles transposed
+	 * into 12 rows of four */
+	for (l = 0; l < 4; l++)
+		f[l] = in->f[(lanes >> l) & 1u ? l : first];
+	for (l = 0; l < 3; l++) {
+		s4d a = _mm256_loadu_pd(frame_row(f[0], l));
+		s4d b = _mm256_loadu_pd(frame_row(f[1], l));
+		s4d c = _mm256_loadu_pd(frame_row(f[2], l));
+		s4d d = _mm256_loadu_pd(frame_row(f[3], l));
+		s4d ab0 = _mm256_unpacklo_pd(a, b);
+		s4d ab1 = _mm256_unpackhi_pd(a, b);
+		s4d cd0 = _mm256_unpacklo_pd(c, d);
+		s4d cd1 = _mm256_unpackhi_pd(c, d);
+
+		row[4 * l + 0] = _mm256_permute2f128_pd(ab0, cd0, 0x20);
+		row[4 * l + 1] = _mm256_permute2f128_pd(ab1, cd1, 0x20);
+		row[4 * l + 2] = _mm256_permute2f128_pd(ab0, cd0, 0x31);
+		row[4 * l + 3] = _mm256_permute2f128_pd(ab1, cd1, 0x31);
+	}
+	ok = (s4l){f[0]->ok ? -1 : 0, f[1]->ok ? -1 : 0, f[2]->ok ? -1 : 0,
+		   f[3]->ok ? -1 : 0};
+	ok &= (s4l){lanes & 1u ? -1 : 0, lanes & 2u ? -1 : 0,
+		    lanes & 4u ? -1 : 0, lanes & 8u ? -1 : 0};
+
+	/* Local frame (row: x 0-2, y 3-5, z 6-8, ax 9, ay 10, side 11) */
+	dx = s4_of(in->cx) - s4_of(in->ox);
+	dy = s4_of(in->cy) - s4_of(in->oy);
+	dz = s4_of(in->cz) - s4_of(in->oz);
+	x0 = dx * row[0] + dy * row[1] + dz * row[2];
+	y0 = dx * row[3] + dy * row[4] + dz * row[5];
+	h = s4_abs(dx * row[6] + dy * row[7] + dz * row[8]);
+	ok &= (h > RD_SPHRECT_MIN_HEIGHT * row[11]) & (h <= FAST_FAR) &
+	      (s4_abs(x0) <= FAST_FAR) & (s4_abs(y0) <= FAST_FAR);
+	x1 = x0 + row[9];
+	y1 = y0 + row[10];
+
+	hh = h * h;
+	xx0 = x0 * x0;
+	xx1 = x1 * x1;
+	yy0 = y0 * y0;
+	yy1 = y1 * y1;
+	r00 = s4_sqrt(xx0 + yy0 + hh);
+	r10 = s4_sqrt(xx1 + yy0 + hh);
+	r11 = s4_sqrt(xx1 + yy1 + hh);
+	r01 = s4_sqrt(xx0 + yy1 + hh);
+	ar = h * r11, ai = x1 * y1;
+	br = h * r00, bi = x0 * y0;
+	cr = h * r10, ci = -(x1 * y0);
+	dr = h * r01, di = -(x0 * y1);
+	acr = ar * cr - ai * ci;
+	aci = ar * ci + ai * cr;
+	bdr = br * dr - bi * di;
+	bdi = br * di + bi * dr;
+	pr = acr * bdr - aci * bdi;
+	pi = acr * bdi + aci * bdr;
+	s = atan2_poly4(pi, pr);
+	s = s4_sel(s < -FAST_WRAP, s + 2.0 * PI_D, s);
+	ok &= s >= RD_SPHRECT_MIN_SOLID_ANGLE;
+	s = s4_min(s, s4_splat(2.0 * PI_D));
+
+	rf->x0 = x0;
+	rf->x1 = x1;
+	rf->y0 = y0;
+	rf->y1 = y1;
+	rf->h = h;
+	rf->r00 = r00;
+	rf->r01 = r01;
+	rf->bdr = bdr;
+	rf->bdi = bdi;
+	rf->ax = row[9];
+	rf->ay = row[10];
+	*okm = ok;
+	return s4_sel(ok, s, s4_splat(0.0));
+}
+
+/* one_pm_h */
+S4_INL void one_pm_h4(s4d y, s4d r, s4d dd, s4d *m, s4d *p)
+{
+	s4d small = dd / (r * (r + s4_abs(y))), h = y / r;
+	s4l ge = y >= 0.0;
+
+	*m = s4_sel(ge, small, 1.0 - h);
+	*p = s4_sel(ge, 1.0 + h, small);
+}
+
+/* The lanes of m (all ones or zero in each double) as bits */
+S4_INL unsigned s4_bits(s4l m)
+{
+	return (unsigned)_mm256_movemask_pd((__m256d)m);
+}
+
+/* Stores the lanes of the doubles a, rounded to float, in `lanes` to
+ * out[0..3]; where not m, the float bits alt[l] instead */
+S4_INL void s4_put(float *out, unsigned lanes, s4l m, s4d a,
+		   const float *alt)
+{
+	const __m128i bit = _mm_setr_epi32(1, 2, 4, 8);
+	__m128i want = _mm_set1_epi32((int)lanes), sel;
+	__m128 v = _mm256_cvtpd_ps(a);
+
+	/* the 64-bit lanes of m as 32-bit ones */
+	sel = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
+	    (__m256i)m, _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6)));
+	if (alt)
+		v = _mm_blendv_ps(_mm_loadu_ps(alt), v, _mm_castsi128_ps(sel));
+	_mm_maskstore_ps(out, _mm_cmpeq_epi32(_mm_and_si128(want, bit), bit),
+			 v);
+}
+
+S4_TGT static unsigned fast_solid_angle4_avx2(const struct rd_sphrect_lanes *in,
+					     unsigned lanes,
+					     float solid_angle[4])
+{
+	struct rect_fast4 rf;
+	s4l ok;
+	s4d s = rect_fast_solid_angle4(&rf, in, lanes, &ok);
+
+	s4_put(solid_angle, lanes, ok, s, NULL);
+	return s4_bits(ok);
+}
+
+S4_TGT static unsigned fast_sample4_avx2(const struct rd_sphrect_lanes *in,
+					unsigned lanes, float s_out[4],
+					float t_out[4], float solid_angle[4])
+{
+	struct rect_fast4 rf;
+	s4l ok, cond;
+	s4d s = rect_fast_solid_angle4(&rf, in, lanes, &ok);
+	s4d x0 = rf.x0, x1 = rf.x1, y0 = rf.y0, y1 = rf.y1, z0 = -rf.h, zz,
+	    l0, l2, l3s, b0, b1, n0y, q, ck, sk, sn, cs, sa, ca, cb, e0, e1, ec,
+	    d, fu, xu, dd, r0, r1, h0, h1, m0, p0, m1, p1, hv, u, v, w, mp, yv;
+
+	s4_put(solid_angle, lanes, ok, s, NULL);
+	zz = z0 * z0;
+
+	/* init's setup (rd_sphrect_fast_sample's words) */
+	l0 = s4_sqrt(y0 * y0 + zz);
+	l2 = s4_sqrt(y1 * y1 + zz);
+	b0 = -y0 / l0;
+	b1 = y1 / l2;
+	n0y = -z0 / l0;
+	l3s = x0 * x0 + zz;
+	q = 1.0 / (l0 * l2 * l3s);
+	ck = -rf.bdr * q;
+	sk = s4_sel(y0 * y1 > 0.0,
+		    z0 * x0 * (y1 - y0) * (y0 + y1) /
+			(l0 * l2 * (y1 * rf.r00 + y0 * rf.r01)),
+		    rf.bdi * q);
+
+	/* u */
+	u = s4_clamp(s4_of(in->u), s4_splat(0.0), s4_splat(1.0));
+	sincos_poly4(u * s, &sn, &cs);
+	sa = sn * ck + cs * sk;
+	ca = cs * ck - sn * sk;
+	cb = ca * b0;
+	cond = (cb * b1 > 0.0) & (s4_abs(cb) > 0.5) & (s4_abs(b1) > 0.5);
+	e0 = zz / (l0 * (l0 + s4_abs(y0)));
+	e1 = zz / (l2 * (l2 + s4_abs(y1)));
+	ec = sa * sa / (1.0 + s4_abs(ca));
+	d = e1 - ec - e0 + ec * e0;
+	fu = s4_sel(cond, s4_sel(b1 > 0.0, d, -d) / sa, (cb - b1) / sa);
+	q = (s4_abs(fu) - n0y) * (s4_abs(fu) + n0y);
+	/* copysign(1.0, fu) * -z0 */
+	w = (s4d)(((s4l)fu & INT64_MIN) | (s4l)s4_splat(1.0)) * -z0;
+	xu = s4_sel(q > 0.0, w / s4_sqrt(q), s4_sel(fu > 0.0, x1, x0));
+	xu = s4_sel(sa == 0.0, s4_splat(0.0), xu);
+	xu = s4_clamp(xu, x0, x1);
+
+	/* v */
+	v = s4_of(in->v);
+	dd = xu * xu + zz;
+	r0 = s4_sqrt(dd + y0 * y0);
+	r1 = s4_sqrt(dd + y1 * y1);
+	h0 = y0 / r0;
+	h1 = y1 / r1;
+	one_pm_h4(y0, r0, dd, &m0, &p0);
+	one_pm_h4(y1, r1, dd, &m1, &p1);
+	hv = h0 + v * (h1 - h0);
+	mp = ((1.0 - v) * m0 + v * m1) * ((1.0 - v) * p0 + v * p1);
+	yv = s4_sel(mp > 0.0, hv * s4_sqrt(dd / mp), s4_sel(hv > 0.0, y1, y0));
+	yv = s4_clamp(yv, y0, y1);
+
+	s4_put(s_out, lanes, ok,
+	       s4_clamp((xu - x0) / rf.ax, s4_splat(0.0), s4_splat(1.0)),
+	       in->u);
+	s4_put(t_out, lanes, ok,
+	       s4_clamp((yv - y0) / rf.ay, s4_splat(0.0), s4_splat(1.0)),
+	       in->v);
+	return s4_bits(ok);
+}
+
+/* Without AVX2: the scalar code, lane by lane */
+static unsigned fast4_scalar(const struct rd_sphrect_lanes *in,
+			     unsigned lanes, float *s, float *t,
+			     float *solid_angle)
+{
+	unsigned got = 0;
+	int l;
+
+	for (l = 0; l < 4; l++) {
+		rd_vec3 o = rd_v3(in->ox[l], in->oy[l], in->oz[l]);
+		rd_vec3 c = rd_v3(in->cx[l], in->cy[l], in->cz[l]);
+
+		if (!((lanes >> l) & 1u))
+			continue;
+		if (s) {
+			if (rd_sphrect_fast_sample(in->f[l], o, c, in->u[l],
+						   in->v[l], &s[l], &t[l],
+						   &solid_angle[l]))
+				got |= 1u << l;
+		} else {
+			solid_angle[l] =
+			    rd_sphrect_fast_solid_angle(in->f[l], o, c);
+			if (solid_angle[l] > 0.0f)
+				got |= 1u << l;
+		}
+	}
+	return got;
+}
+
+unsigned rd_sphrect_fast_sample4(const struct rd_sphrect_lanes *in,
+				 unsigned lanes, float s[4], float t[4],
+				 float solid_angle[4])
+{
+	lanes &= 15u;
+	if (!lanes)
+		return 0;
+	if (!rd_cpu_has_avx2())
+		return fast4_scalar(in, lanes, s, t, solid_angle);
+	return fast_sample4_avx2(in, lanes, s, t, solid_angle);
+}
+
+unsigned rd_sphrect_fast_solid_angle4(const struct rd_sphrect_lanes *in,
+				      unsigned lanes, float solid_angle[4])
+{
+	lanes &= 15u;
+	if (!lanes)
+		return 0;
+	if (!rd_cpu_has_avx2())
+		return fast4_scalar(in, lanes, NULL, NULL, solid_angle);
+	return fast_solid_angle4_avx2(in, lanes, solid_angle);
 }

@@ -99,6 +99,41 @@ int rd_sphrect_fast_sample(const struct rd_light_frame *f, rd_vec3 o,
 			   rd_vec3 corner, float u, float v, float *s,
 			   float *t, float *solid_angle);
 
+/* The fast path four lanes at a time, for the light sampler's batches
+ * (render/light.c, rd_light_sample_lanes): lane l asks about the light
+ * with frame f[l] and corner (cx, cy, cz)[l], seen from (ox, oy, oz)[l],
+ * sampled with (u, v)[l]; the lanes may hold different lights. Structure
+ * of arrays, so rows of the renderer's float arrays fill it by copies.
+ * Of a lane not in `lanes` f is not read and the floats are read but
+ * ignored (copy an active lane's there: garbage is harmless but may be
+ * slow, as denormals are). */
+struct rd_sphrect_lanes {
+	const struct rd_light_frame *f[4];
+	float ox[4], oy[4], oz[4];
+	float cx[4], cy[4], cz[4];
+	float u[4], v[4];
+};
+
+/* rd_sphrect_fast_sample for the lanes in `lanes` (bits 0..3): lane l's
+ * s[l], t[l] and solid_angle[l] are the bits rd_sphrect_fast_sample
+ * writes for that lane's inputs (the failure path's s = u, t = v, sa = 0
+ * included), and bit l of the result is set where it returns 1. Lanes not
+ * in `lanes` are neither written nor set. In AVX2 where the CPU has it
+ * (the scalar code's double operations, in its order, lane by lane: the
+ * same roundings), else the scalar function lane by lane. Bit-identical to
+ * the scalar code in a build without FMA contraction (the default: no
+ * -march); with -mfma or -march=native the scalar code may contract and
+ * these lanes do not. Pure; any thread. */
+unsigned rd_sphrect_fast_sample4(const struct rd_sphrect_lanes *in,
+				 unsigned lanes, float s[4], float t[4],
+				 float solid_angle[4]);
+
+/* rd_sphrect_fast_solid_angle for the lanes in `lanes` (u and v unused):
+ * solid_angle[l] its bits, bit l of the result set where it is > 0;
+ * otherwise as rd_sphrect_fast_sample4. */
+unsigned rd_sphrect_fast_solid_angle4(const struct rd_sphrect_lanes *in,
+				      unsigned lanes, float solid_angle[4]);
+
 /* The fast path's trigonometry (internal; declared for the tests).
  * atan2 of (y, x) != (0, 0), finite: within 3e-14 relative plus 5e-16
  * absolute of the true angle (a degree-17 polynomial on a sixteenth of the

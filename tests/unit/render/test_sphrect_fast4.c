@@ -1,0 +1,527 @@
+/* Unit tests for the four-lane fast path of render/sphrect.c
+ * (rd_sphrect_fast_sample4, rd_sphrect_fast_solid_angle4): every lane,
+ * byte for byte, against the scalar rd_sphrect_fast_sample and
+ * rd_sphrect_fast_solid_angle on the same inputs, over random lanes of
+ * every kind of light and point, the scalar tests' edge cases, mixed
+ * frames and inactive lanes. */
+#include <float.h>
+#include <stdint.h>
+
+#include "core/cpu.h"
+#include "core/rng.h"
+#include "core/time.h"
+#include "render/sample.h"
+#include "render/sphrect.h"
+#include "scene/scene.h"
+#include "../test.h"
+
+#define ONE_MINUS_ULP 0x1.fffffep-1f
+
+/* What a lane must not have written: a float that no lane computes (a NaN
+ * with a payload) */
+#define UNTOUCHED 0x7fa5a5a5u
+
+/* One lane's query */
+struct q1 {
+	const struct rd_light_frame *f;
+	rd_vec3 o, corner;
+	float u, v;
+};
+
+/* Mismatches and what the lanes did, over a test */
+struct tally {
+	long lanes, ok, bad, bad_untouched;
+	int printed;
+};
+
+static float uni(struct rd_pcg32 *r, float lo, float hi)
+{
+	return lo + (hi - lo) * rd_pcg32_unit(r);
+}
+
+/* +-1e-38 .. 1e38, log-uniform in magnitude */
+static float garbage(struct rd_pcg32 *r)
+{
+	float m = uni(r, -1, 1);
+
+	return m * powf(10.0f, uni(r, -38, 38));
+}
+
+static uint32_t bits_of(float x)
+{
+	uint32_t b;
+
+	memcpy(&b, &x, sizeof(b));
+	return b;
+}
+
+static float float_of(uint32_t b)
+{
+	float x;
+
+	memcpy(&x, &b, sizeof(x));
+	return x;
+}
+
+static void report(struct tally *t, const char *what, int l, const struct q1 *q,
+		   float got, float want)
+{
+	t->bad++;
+	if (t->printed++ >= 5)
+		return;
+	printf("  lane %d %s: 0x%08x (%.9g), scalar 0x%08x (%.9g); o (%a %a %a) "
+	       "corner (%a %a %a) u %a v %a\n",
+	       l, what, bits_of(got), got, bits_of(want), want, q->o.x, q->o.y,
+	       q->o.z, q->corner.x, q->corner.y, q->corner.z, q->u, q->v);
+}
+
+/* Runs the lanes of q in `lanes` through both four-lane functions and
+ * each active lane through the scalar ones: the same return bits and
+ * output bytes, nothing written in the other lanes. Inactive lanes get a
+ * NULL frame and NaN inputs: the four-lane code must not read them. */
+static void check4(struct tally *t, const struct q1 q[4], unsigned lanes)
+{
+	struct rd_sphrect_lanes in;
+	float s[4], tt[4], sa[4], sa2[4];
+	unsigned got, got2;
+	int l;
+
+	for (l = 0; l < 4; l++) {
+		int on = (lanes >> l) & 1u;
+
+		in.f[l] = on ? q[l].f : NULL;
+		in.ox[l] = on ? q[l].o.x : NAN;
+		in.oy[l] = on ? q[l].o.y : -INFINITY;
+		in.oz[l] = on ? q[l].o.z : NAN;
+		in.cx[l] = on ? q[l].corner.x : 1e-40f;
+		in.cy[l] = on ? q[l].corner.y : NAN;
+		in.cz[l] = on ? q[l].corner.z : INFINITY;
+		in.u[l] = on ? q[l].u : NAN;
+		in.v[l] = on ? q[l].v : NAN;
+		s[l] = tt[l] = sa[l] = sa2[l] = float_of(UNTOUCHED);
+	}
+	/* bits past the fourth are not lanes */
+	got = rd_sphrect_fast_sample4(&in, lanes | 0xf0u, s, tt, sa);
+	got2 = rd_sphrect_fast_solid_angle4(&in, lanes | 0x30u, sa2);
+	for (l = 0; l < 4; l++) {
+		float s1 = float_of(UNTOUCHED), t1 = s1, sa1 = s1, sa3;
+		int ok;
+
+		if (!((lanes >> l) & 1u)) {
+			if (bits_of(s[l]) != UNTOUCHED ||
+			    bits_of(tt[l]) != UNTOUCHED ||
+			    bits_of(sa[l]) != UNTOUCHED ||
+			    bits_of(sa2[l]) != UNTOUCHED || ((got >> l) & 1u) ||
+			    ((got2 >> l) & 1u))
+				t->bad_untouched++;
+			continue;
+		}
+		t->lanes++;
+		ok = rd_sphrect_fast_sample(q[l].f, q[l].o, q[l].corner, q[l].u,
+					    q[l].v, &s1, &t1, &sa1);
+		sa3 = rd_sphrect_fast_solid_angle(q[l].f, q[l].o, q[l].corner);
+		t->ok += ok;
+		if ((int)((got >> l) & 1u) != ok)
+			report(t, "return", l, &q[l], (float)((got >> l) & 1u),
+			       (float)ok);
+		if (bits_of(s[l]) != bits_of(s1))
+			report(t, "s", l, &q[l], s[l], s1);
+		if (bits_of(tt[l]) != bits_of(t1))
+			report(t, "t", l, &q[l], tt[l], t1);
+		if (bits_of(sa[l]) != bits_of(sa1))
+			report(t, "solid angle", l, &q[l], sa[l], sa1);
+		if (bits_of(sa2[l]) != bits_of(sa3))
+			report(t, "solid_angle4", l, &q[l], sa2[l], sa3);
+		if ((int)((got2 >> l) & 1u) != (sa3 > 0.0f))
+			report(t, "solid_angle4 return", l, &q[l],
+			       (float)((got2 >> l) & 1u), sa3);
+	}
+	if (got >> 4 || got2 >> 4)
+		t->bad_untouched++;
+}
+
+/* u and v where the sampler's clamps and guards act: the ends of [0, 1]
+ * and just inside, outside it, NaN, denormal */
+static const float edge_uv[] = {0.0f,	   -0.0f,    1.0f,	   ONE_MINUS_ULP,
+				0x1p-24f,  1e-30f,   1e-45f,	   0.5f,
+				NAN,	   -NAN,     1.5f,	   -0.25f,
+				INFINITY,  -INFINITY};
+#define N_EDGE_UV ((int)(sizeof(edge_uv) / sizeof(edge_uv[0])))
+
+static float random_uv(struct rd_pcg32 *r)
+{
+	if (rd_pcg32_unit(r) < 0.2f)
+		return edge_uv[rd_pcg32_next(r) % N_EDGE_UV];
+	return rd_pcg32_unit(r);
+}
+
+/* A random light and a point, each lane its own: random or axis-aligned
+ * orientation; sides 1e-3 to 1e3, now and then 1e-35 to 1e35; aspect up
+ * to 1000; seen from either side from over [-2, 3]^2 of its (s, t) (or
+ * exactly an edge's line) at a height of 1e-7 to 1e-2 of its size (near),
+ * around the 1e-6 guard (grazing), 1e-2 to 10 (mid), up to 1e8 (far, past
+ * the distance cap), or 0 (in the plane); a few skewed (frame not ok). */
+struct light4 {
+	struct rd_light_frame f;
+	rd_vec3 corner, ex, ey, n;
+};
+
+static void random_light(struct rd_pcg32 *r, struct light4 *L)
+{
+	float size = powf(10.0f, uni(r, -3, 3)), k;
+	float kind = rd_pcg32_unit(r);
+	rd_vec3 n, tt, bb;
+
+	if (rd_pcg32_unit(r) < 0.04f)
+		size = powf(10.0f, uni(r, -35, 35));
+	k = powf(1000.0f, rd_pcg32_unit(r) * rd_pcg32_unit(r));
+	if (kind < 0.15f) {
+		/* axis-aligned: exact frames, exact edges */
+		int a = (int)(rd_pcg32_next(r) % 3u);
+		n = rd_v3(a == 0, a == 1, a == 2);
+		tt = rd_v3(a == 1, a == 2, a == 0);
+		bb = rd_v3_cross(n, tt);
+	} else {
+		float phi = uni(r, 0, 6.2831853f);
+		rd_vec3 t0, b0;
+
+		n = rd_sample_uniform_sphere(rd_pcg32_unit(r),
+					     rd_pcg32_unit(r));
+		rd_v3_basis(n, &t0, &b0);
+		tt = rd_v3_add(rd_v3_scale(t0, cosf(phi)),
+			       rd_v3_scale(b0, sinf(phi)));
+		bb = rd_v3_cross(n, tt);
+	}
+	if (rd_pcg32_unit(r) < 0.5f) {
+		L->ex = rd_v3_scale(tt, size);
+		L->ey = rd_v3_scale(bb, size / k);
+	} else {
+		L->ex = rd_v3_scale(tt, size / k);
+		L->ey = rd_v3_scale(bb, size);
+	}
+	if (rd_pcg32_unit(r) < 0.02f) /* skewed: not a rectangle */
+		L->ey = rd_v3_add(L->ey, rd_v3_scale(L->ex, 0.3f));
+	L->n = n;
+	L->corner = rd_v3_scale(rd_v3(uni(r, -10, 10), uni(r, -10, 10),
+				      uni(r, -10, 10)),
+				size);
+	if (kind < 0.15f && rd_pcg32_unit(r) < 0.5f)
+		L->corner = rd_v3((float)(int)uni(r, -4, 4),
+				  (float)(int)uni(r, -4, 4),
+				  (float)(int)uni(r, -4, 4));
+	rd_scene_light_frame_init(&L->f, L->ex, L->ey);
+}
+
+static rd_vec3 random_point(struct rd_pcg32 *r, const struct light4 *L)
+{
+	float size = fmaxf(rd_v3_len(L->ex), rd_v3_len(L->ey));
+	float s = uni(r, -2, 3), t = uni(r, -2, 3), h, w = rd_pcg32_unit(r);
+
+	if (w < 0.3f)
+		h = powf(10.0f, uni(r, -7, -2));
+	else if (w < 0.4f)
+		h = powf(10.0f, uni(r, -6.3f, -5.7f));
+	else if (w < 0.85f)
+		h = powf(10.0f, uni(r, -2, 1));
+	else if (w < 0.97f)
+		h = powf(10.0f, uni(r, 1, 8));
+	else
+		h = 0.0f;
+	if (rd_pcg32_unit(r) < 0.5f)
+		h = -h;
+	/* on the lines of the edges, where y0 or x0 is 0 (or nearly) */
+	if (rd_pcg32_unit(r) < 0.1f)
+		s = (float)(rd_pcg32_next(r) & 1u);
+	if (rd_pcg32_unit(r) < 0.1f)
+		t = (float)(rd_pcg32_next(r) & 1u);
+	return rd_v3_add(L->corner,
+			 rd_v3_add(rd_v3_add(rd_v3_scale(L->ex, s),
+					     rd_v3_scale(L->ey, t)),
+				   rd_v3_scale(L->n, h * size)));
+}
+
+/* (a) 1.1e6 random lanes, each its own light (four to a call), all lane
+ * masks */
+static void test_random_lanes(void)
+{
+	enum { NL = 64 };
+	static struct light4 lights[NL];
+	struct rd_pcg32 rng;
+	struct tally t = {0};
+	long i;
+	int l;
+
+	rd_pcg32_seed(&rng, 41, 7);
+	for (i = 0; i < 420000; i++) {
+		struct q1 q[4];
+		unsigned lanes = i % 4 == 0 ? 15u : 1u + rd_pcg32_next(&rng) % 15u;
+
+		/* fresh lights now and then, each lane any of them */
+		if (i % 16 == 0)
+			for (l = 0; l < NL; l++)
+				if (i == 0 || rd_pcg32_next(&rng) % 8u == 0)
+					random_light(&rng, &lights[l]);
+		for (l = 0; l < 4; l++) {
+			const struct light4 *L =
+			    &lights[rd_pcg32_next(&rng) % NL];
+
+			q[l].f = &L->f;
+			q[l].corner = L->corner;
+			q[l].o = random_point(&rng, L);
+			q[l].u = random_uv(&rng);
+			q[l].v = random_uv(&rng);
+		}
+		check4(&t, q, lanes);
+	}
+	printf("  %ld lanes, %ld sampled by solid angle, %ld declined: %ld "
+	       "differ from the scalar bits, %ld inactive lanes written\n",
+	       t.lanes, t.ok, t.lanes - t.ok, t.bad, t.bad_untouched);
+	CHECK(t.lanes >= 1000000);
+	CHECK(t.ok > t.lanes / 3 && t.lanes - t.ok > t.lanes / 10);
+	CHECK(t.bad == 0);
+	CHECK(t.bad_untouched == 0);
+}
+
+/* (b) test_sphrect_fast.c's guards: scaled scenes, points in the plane
+ * and at the distance cap, non-finite points and corners, frames that
+ * are not ok, FLT_MAX lights, random garbage; each with edge u, v, four
+ * cases to a call in every arrangement */
+static void test_edge_cases(void)
+{
+	const rd_vec3 corner = {-0.5f, -0.5f, 0}, ex = {1, 0, 0}, ey = {0, 1, 0};
+	const float scale[] = {1e-38f, 1e-30f, 1e-3f, 1.0f, 1e4f, 1e30f, 1e38f};
+	const rd_vec3 pts[] = {
+	    {0.1f, 0.2f, 0.5f},	 {2.0f, 1.5f, 0.7f},	{0.2f, 0.3f, 1e-5f},
+	    {0, 0, 999.0f},	 {0, 0, 1e4f},		{3.0f, 0, 0},
+	    {0.2f, 0.3f, 0},	 {-900.0f, 20.0f, 40.0f}, {0.2f, 0.3f, 1e-9f},
+	    {-0.5f, 0.1f, 0.3f}, {0.5f, -0.5f, -0.3f},	{-0.5f, -0.5f, 1e-6f},
+	    {0.1f, 0.2f, -0.5f}, {0, NAN, 1},		{0, 0, INFINITY},
+	    {1048576.0f, 0, 1},	 {0, 0, 1048577.0f},	{-0.5f, 5.0f, 0.01f}};
+	enum { NS = sizeof(scale) / sizeof(scale[0]), NP = sizeof(pts) / sizeof(pts[0]) };
+	static struct rd_light_frame fs[NS + 6];
+	static struct q1 cases[20000];
+	struct rd_pcg32 rng;
+	struct tally t = {0};
+	int n = 0, i, j, k, nf;
+
+	for (i = 0; i < NS; i++)
+		rd_scene_light_frame_init(&fs[i], rd_v3_scale(ex, scale[i]),
+					  rd_v3_scale(ey, scale[i]));
+	/* not ok: a zero side, equal sides, skewed, NaN; then FLT_MAX */
+	rd_scene_light_frame_init(&fs[NS], rd_v3(0, 0, 0), ey);
+	rd_scene_light_frame_init(&fs[NS + 1], ex, ex);
+	rd_scene_light_frame_init(&fs[NS + 2], ex, rd_v3(0.5f, 1.0f, 0));
+	rd_scene_light_frame_init(&fs[NS + 3], ex, rd_v3(NAN, 1, 0));
+	rd_scene_light_frame_init(&fs[NS + 4], rd_v3(FLT_MAX, 0, 0),
+				  rd_v3(0, FLT_MAX, 0));
+	rd_scene_light_frame_init(&fs[NS + 5], ex, ey);
+	CHECK(!fs[NS].ok && !fs[NS + 1].ok && !fs[NS + 2].ok &&
+	      !fs[NS + 3].ok && fs[NS + 4].ok);
+	nf = NS + 6;
+	for (i = 0; i < nf; i++) {
+		float m = i < NS ? scale[i] : 1.0f;
+
+		for (j = 0; j < NP; j++)
+			for (k = 0; k < N_EDGE_UV + 2; k++) {
+				struct q1 *c = &cases[n++];
+
+				c->f = &fs[i];
+				c->o = rd_v3_scale(pts[j], m);
+				c->corner = rd_v3_scale(corner, m);
+				c->u = k < N_EDGE_UV ? edge_uv[k] : 0.3f;
+				c->v = k < N_EDGE_UV ? edge_uv[(k * 5 + 3) % N_EDGE_UV]
+						     : edge_uv[k - N_EDGE_UV];
+			}
+	}
+	/* the FLT_MAX light from far above; an infinite corner */
+	for (k = 0; k < N_EDGE_UV; k++) {
+		cases[n++] = (struct q1){&fs[NS + 4], rd_v3(0, 0, 1e38f),
+					 rd_v3(-FLT_MAX / 2, -FLT_MAX / 2, 0),
+					 edge_uv[k], 0.5f};
+		cases[n++] = (struct q1){&fs[NS + 5], rd_v3(0, 0, 1),
+					 rd_v3(-INFINITY, 0, 0), 0.5f,
+					 edge_uv[k]};
+	}
+	/* every case in every lane, beside the others */
+	for (i = 0; i + 3 < n * 4; i += 3) {
+		struct q1 q[4] = {cases[i % n], cases[(i + 1) % n],
+				  cases[(i + 2) % n], cases[(i + 3) % n]};
+
+		check4(&t, q, 15u);
+		check4(&t, q, 1u + (unsigned)i % 15u);
+	}
+	/* random garbage, as test_sphrect_fast.c's */
+	{
+		static struct rd_light_frame gf[4];
+
+		rd_pcg32_seed(&rng, 99, 1);
+		for (k = 0; k < 25000; k++) {
+			struct q1 q[4];
+			int l;
+
+			for (l = 0; l < 4; l++) {
+				rd_vec3 v[3], nn, tt, bb;
+				int a;
+
+				for (a = 0; a < 3; a++) {
+					float x = garbage(&rng), y = garbage(&rng);
+
+					v[a] = rd_v3(x, y, garbage(&rng));
+				}
+				nn = rd_v3_norm(v[2]);
+				rd_v3_basis(nn, &tt, &bb);
+				rd_scene_light_frame_init(
+				    &gf[l],
+				    rd_v3_scale(tt, powf(10.0f, uni(&rng, -38, 38))),
+				    rd_v3_scale(bb, powf(10.0f, uni(&rng, -38, 38))));
+				q[l] = (struct q1){&gf[l], v[0], v[1],
+						   rd_pcg32_unit(&rng),
+						   rd_pcg32_unit(&rng)};
+			}
+			check4(&t, q, 15u);
+		}
+	}
+	printf("  %d cases, %ld lanes (%ld sampled): %ld differ from the "
+	       "scalar bits, %ld inactive lanes written\n",
+	       n, t.lanes, t.ok, t.bad, t.bad_untouched);
+	CHECK(t.ok > 1000 && t.lanes - t.ok > 1000);
+	CHECK(t.bad == 0);
+	CHECK(t.bad_untouched == 0);
+}
+
+/* (c) Lanes of different lights in one call, and lanes not asked: a lane
+ * gives the same bits whatever its neighbours are and whether they are
+ * asked (their frames NULL, their inputs NaN), for all 16 masks; lanes
+ * that fail keep s = u, t = v bit for bit (NaN payloads included). */
+static void test_mixed_lanes(void)
+{
+	struct rd_pcg32 rng;
+	struct light4 L[4];
+	struct tally t = {0};
+	long same = 0, n = 0, kept = 0, failed = 0;
+	int i, l;
+	unsigned m;
+
+	rd_pcg32_seed(&rng, 5, 11);
+	for (i = 0; i < 4000; i++) {
+		struct q1 q[4];
+		struct rd_sphrect_lanes in;
+		float s[4], tt[4], sa[4];
+
+		for (l = 0; l < 4; l++) {
+			random_light(&rng, &L[l]);
+			q[l] = (struct q1){&L[l].f, random_point(&rng, &L[l]),
+					   L[l].corner, random_uv(&rng),
+					   random_uv(&rng)};
+			if (i % 7 == 0)
+				q[l].u = float_of(0x7fc12345u + (unsigned)l);
+		}
+		for (m = 1; m < 16; m++)
+			check4(&t, q, m);
+		/* one lane alone and with all four: the same bytes */
+		for (l = 0; l < 4; l++) {
+			in.f[l] = q[l].f;
+			in.ox[l] = q[l].o.x, in.oy[l] = q[l].o.y, in.oz[l] = q[l].o.z;
+			in.cx[l] = q[l].corner.x, in.cy[l] = q[l].corner.y;
+			in.cz[l] = q[l].corner.z;
+			in.u[l] = q[l].u, in.v[l] = q[l].v;
+		}
+		unsigned all = rd_sphrect_fast_sample4(&in, 15u, s, tt, sa);
+		for (l = 0; l < 4; l++) {
+			float s1[4], t1[4], sa1[4];
+			unsigned one = rd_sphrect_fast_sample4(&in, 1u << l, s1, t1, sa1);
+
+			n++;
+			if (((one ^ all) & (1u << l)) == 0 && one >> l <= 1 &&
+			    bits_of(s1[l]) == bits_of(s[l]) &&
+			    bits_of(t1[l]) == bits_of(tt[l]) &&
+			    bits_of(sa1[l]) == bits_of(sa[l]))
+				same++;
+			if (!((all >> l) & 1u)) {
+				failed++;
+				kept += bits_of(s[l]) == bits_of(q[l].u) &&
+					bits_of(tt[l]) == bits_of(q[l].v) &&
+					bits_of(sa[l]) == 0u;
+			}
+		}
+	}
+	printf("  %ld lanes under all 15 masks: %ld differ, %ld inactive "
+	       "written; alone vs beside others %ld of %ld the same; %ld of "
+	       "%ld declined lanes keep u, v's bits\n",
+	       t.lanes, t.bad, t.bad_untouched, same, n, kept, failed);
+	CHECK(t.bad == 0 && t.bad_untouched == 0);
+	CHECK(same == n);
+	CHECK(failed > 100 && kept == failed);
+}
+
+/* Scalar vs four lanes: ns per lane (printed, never asserted) */
+static void bench(void)
+{
+	enum { NQ = 4096, REP = 60 };
+	static struct q1 q[NQ];
+	static struct light4 L[16];
+	struct rd_pcg32 rng;
+	float s, t, sa, s4[4], t4[4], sa4[4], sink = 0;
+	double t0, t1, t2;
+	int i, r;
+
+	rd_pcg32_seed(&rng, 77, 1);
+	for (i = 0; i < 16; i++) {
+		do
+			random_light(&rng, &L[i]);
+		while (!L[i].f.ok);
+	}
+	/* the light sampler's regime: lights of more than ~0.1 sr */
+	for (i = 0; i < NQ;) {
+		const struct light4 *l = &L[i % 16];
+		rd_vec3 o = random_point(&rng, l);
+
+		if (!(rd_sphrect_fast_solid_angle(&l->f, o, l->corner) > 0.1f))
+			continue;
+		q[i++] = (struct q1){&l->f, o, l->corner, rd_pcg32_unit(&rng),
+				     rd_pcg32_unit(&rng)};
+	}
+	t0 = rd_time_now();
+	for (r = 0; r < REP; r++)
+		for (i = 0; i < NQ; i++) {
+			rd_sphrect_fast_sample(q[i].f, q[i].o, q[i].corner, q[i].u,
+					       q[i].v, &s, &t, &sa);
+			sink += s;
+		}
+	t1 = rd_time_now();
+	for (r = 0; r < REP; r++)
+		for (i = 0; i < NQ; i += 4) {
+			struct rd_sphrect_lanes in;
+			int l;
+
+			for (l = 0; l < 4; l++) {
+				const struct q1 *c = &q[i + l];
+
+				in.f[l] = c->f;
+				in.ox[l] = c->o.x, in.oy[l] = c->o.y, in.oz[l] = c->o.z;
+				in.cx[l] = c->corner.x, in.cy[l] = c->corner.y;
+				in.cz[l] = c->corner.z;
+				in.u[l] = c->u, in.v[l] = c->v;
+			}
+			rd_sphrect_fast_sample4(&in, 15u, s4, t4, sa4);
+			sink += s4[0];
+		}
+	t2 = rd_time_now();
+	printf("  %d samples of >= 0.1 sr: scalar %.1f ns, four lanes %.1f ns "
+	       "a sample (AVX2 %s; timing only, not checked) %s\n",
+	       NQ * REP, 1e9 * (t1 - t0) / (NQ * REP),
+	       1e9 * (t2 - t1) / (NQ * REP), rd_cpu_has_avx2() ? "yes" : "no",
+	       sink == 12345.0f ? "!" : "");
+}
+
+int main(void)
+{
+	if (!rd_cpu_has_avx2())
+		printf("  no AVX2 here: the four-lane functions run the scalar "
+		       "code\n");
+	RUN(test_random_lanes);
+	RUN(test_edge_cases);
+	RUN(test_mixed_lanes);
+	bench();
+	TEST_MAIN_END();
+}
