@@ -6,6 +6,7 @@
 #include "scene/envmap.h"
 #include "render/sphrect.h"
 #include "render/surface.h"
+#include "core/cpu.h"
 
 #include <string.h>
 
@@ -186,13 +187,46 @@ rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, const struct rd_lighttre
 	return sum;
 }
 
-int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
-		    float u_pick, float u1, float u2, struct rd_light_sample *out)
+/* rd_light_sample's end for an area light: the distance to q, the pdf
+ * (by area where area, else the given one) and the sample. */
+static inline int sample_tail(const struct rd_light *l, rd_vec3 p, rd_vec3 q, rd_vec3 radiance,
+			      float pdf, int area, float pick_pdf, struct rd_light_sample *out)
 {
-	float pick_pdf, pdf;
+	rd_vec3 d = rd_v3_sub(q, p);
+	float d2 = rd_v3_dot(d, d);
+	out->dist = sqrtf(d2);
+	if (area)
+		pdf = area_pdf_d(l, d, d2, out->dist);
+	if (!(pdf > 0) || !isfinite(pdf) || !(out->dist > 0))
+		return 0;
+	out->point = q;
+	out->wi = rd_v3_scale(d, 1.0f / out->dist);
+	out->radiance = radiance;
+	out->pdf = pdf * pick_pdf;
+	return 1;
+}
+
+/* What sample_head returns for a rectangle that it leaves to the solid-angle
+ * sampler (rd_sphrect_fast_sample, or four lanes of it) and rect_tail. */
+#define SAMPLE_SPHRECT 2
+
+/* rd_light_sample but for the solid-angle rectangle sampler: returns its
+ * value (0 or 1) and out as it leaves it; or, for a rectangle that
+ * by_solid_angle sends there, SAMPLE_SPHRECT with *lp the light and
+ * *pick_out its choice's probability (out->delta written). Inlined into
+ * rd_light_sample (which so runs what it ran as one function: 682
+ * instructions a sample in callgrind, 684 before) and into the lanes:
+ * the two copies agree to the bit where nothing contracts to an fma, the
+ * default build, as render/sphrect.h's lanes do. */
+static inline __attribute__((always_inline)) int
+sample_head(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p, float u_pick,
+	    float u1, float u2, struct rd_light_sample *out, const struct rd_light **lp,
+	    float *pick_out)
+{
+	float pick_pdf;
 	size_t i;
 	const struct rd_light *l;
-	rd_vec3 q, d, radiance;
+	rd_vec3 q, radiance;
 
 	if (s->nlights == 0)
 		return 0;
@@ -226,18 +260,13 @@ int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, r
 	if (!faces(l, p))
 		return 0;
 	radiance = l->radiance;
-	int area = 1;
 	if (l->kind == RD_LIGHT_RECT) {
-		struct rd_light_frame tmp;
-		float st, tt, sa;
-		if (by_solid_angle(l, p) &&
-		    rd_sphrect_fast_sample(rect_frame(l, &tmp), p, l->p, u1, u2, &st, &tt, &sa)) {
-			q = rd_v3_add(l->p, rd_v3_add(rd_v3_scale(l->e1, st), rd_v3_scale(l->e2, tt)));
-			pdf = 1.0f / sa;
-			area = 0;
-		} else {
-			q = rd_v3_add(l->p, rd_v3_add(rd_v3_scale(l->e1, u1), rd_v3_scale(l->e2, u2)));
+		if (by_solid_angle(l, p)) {
+			*lp = l;
+			*pick_out = pick_pdf;
+			return SAMPLE_SPHRECT;
 		}
+		q = rd_v3_add(l->p, rd_v3_add(rd_v3_scale(l->e1, u1), rd_v3_scale(l->e2, u2)));
 	} else {
 		float b0, b1;
 		rd_sample_uniform_triangle(u1, u2, &b0, &b1);
@@ -246,18 +275,99 @@ int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, r
 		if (l->textured)
 			radiance = rd_surface_emission(s, l->tri, b0, b1);
 	}
-	d = rd_v3_sub(q, p);
-	float d2 = rd_v3_dot(d, d);
-	out->dist = sqrtf(d2);
-	if (area)
-		pdf = area_pdf_d(l, d, d2, out->dist);
-	if (!(pdf > 0) || !isfinite(pdf) || !(out->dist > 0))
-		return 0;
-	out->point = q;
-	out->wi = rd_v3_scale(d, 1.0f / out->dist);
-	out->radiance = radiance;
-	out->pdf = pdf * pick_pdf;
-	return 1;
+	return sample_tail(l, p, q, radiance, 0.0f, 1, pick_pdf, out);
+}
+
+/* The end of rd_light_sample for a rectangle that sample_head left to the
+ * solid-angle sampler, given what rd_sphrect_fast_sample returned (ok)
+ * and wrote (st, tt, sa): that point, or by area where it declined. */
+static inline __attribute__((always_inline)) int
+rect_tail(const struct rd_light *l, rd_vec3 p, float u1, float u2, int ok, float st, float tt,
+	  float sa, float pick_pdf, struct rd_light_sample *out)
+{
+	rd_vec3 q;
+
+	if (ok) {
+		q = rd_v3_add(l->p, rd_v3_add(rd_v3_scale(l->e1, st), rd_v3_scale(l->e2, tt)));
+		return sample_tail(l, p, q, l->radiance, 1.0f / sa, 0, pick_pdf, out);
+	}
+	q = rd_v3_add(l->p, rd_v3_add(rd_v3_scale(l->e1, u1), rd_v3_scale(l->e2, u2)));
+	return sample_tail(l, p, q, l->radiance, 0.0f, 1, pick_pdf, out);
+}
+
+int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
+		    float u_pick, float u1, float u2, struct rd_light_sample *out)
+{
+	const struct rd_light *l;
+	struct rd_light_frame tmp;
+	float pick_pdf, st, tt, sa;
+	int r = sample_head(s, tree, p, u_pick, u1, u2, out, &l, &pick_pdf), ok;
+
+	if (r != SAMPLE_SPHRECT)
+		return r;
+	ok = rd_sphrect_fast_sample(rect_frame(l, &tmp), p, l->p, u1, u2, &st, &tt, &sa);
+	return rect_tail(l, p, u1, u2, ok, st, tt, sa, pick_pdf, out);
+}
+
+int rd_light_sample_lanes(const struct rd_scene *s, const struct rd_lighttree *tree,
+			  const float *px, const float *py, const float *pz, const float *u_pick,
+			  const float *u1, const float *u2, unsigned lanes,
+			  struct rd_light_sample out[8])
+{
+	const struct rd_light *rl[8];
+	float pick[8];
+	int todo[8], n = 0;
+	unsigned ok = 0;
+
+	lanes &= 0xffu;
+	if (!rd_cpu_has_avx2()) {
+		for (unsigned e = lanes; e; e &= e - 1) {
+			int k = __builtin_ctz(e);
+			if (rd_light_sample(s, tree, rd_v3(px[k], py[k], pz[k]), u_pick[k], u1[k],
+					    u2[k], &out[k]))
+				ok |= 1u << k;
+		}
+		return (int)ok;
+	}
+
+	/* Each lane's pick and whatever it needs but the solid-angle sampler */
+	for (unsigned e = lanes; e; e &= e - 1) {
+		int k = __builtin_ctz(e);
+		int r = sample_head(s, tree, rd_v3(px[k], py[k], pz[k]), u_pick[k], u1[k], u2[k],
+				    &out[k], &rl[k], &pick[k]);
+		if (r == SAMPLE_SPHRECT)
+			todo[n++] = k;
+		else if (r)
+			ok |= 1u << k;
+	}
+
+	/* The rectangles' samplers four lanes at a time; each lane's frame
+	 * as rect_frame gives it (a stale one rebuilt into its own tmp) */
+	for (int g = 0; g < n; g += 4) {
+		struct rd_sphrect_lanes in;
+		struct rd_light_frame tmp[4];
+		float st[4], tt[4], sa[4];
+		int m = n - g < 4 ? n - g : 4;
+		unsigned got;
+
+		for (int j = 0; j < 4; j++) {
+			/* lanes past m: a copy of the first (not asked, but read) */
+			int k = todo[g + (j < m ? j : 0)];
+			const struct rd_light *l = rl[k];
+			in.f[j] = j < m ? rect_frame(l, &tmp[j]) : in.f[0];
+			in.ox[j] = px[k], in.oy[j] = py[k], in.oz[j] = pz[k];
+			in.cx[j] = l->p.x, in.cy[j] = l->p.y, in.cz[j] = l->p.z;
+			in.u[j] = u1[k], in.v[j] = u2[k];
+		}
+		got = rd_sphrect_fast_sample4(&in, (1u << m) - 1, st, tt, sa);
+		for (int j = 0; j < m; j++) {
+			int k = todo[g + j], hit = (int)((got >> j) & 1u);
+			if (rect_tail(rl[k], rd_v3(px[k], py[k], pz[k]), u1[k], u2[k], hit, st[j],
+				      tt[j], sa[j], pick[k], &out[k]))
+				ok |= 1u << k;
+		}
+	}
+	return (int)ok;
 }
 
 float rd_light_pdf(const struct rd_scene *s, const struct rd_lighttree *tree, size_t light,

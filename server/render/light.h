@@ -26,6 +26,25 @@ struct rd_light_sample {
 int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
 		    float u_pick, float u1, float u2, struct rd_light_sample *out);
 
+/* rd_light_sample for up to eight shading points at once (the renderer's
+ * lanes): for each bit l of `lanes` (bits 0..7), lane l is
+ * rd_light_sample(s, tree, (px, py, pz)[l], u_pick[l], u1[l], u2[l],
+ * &out[l]) to the bit: bit l of the result is set where that returns 1,
+ * and out[l] holds what it writes. A lane that fails holds what
+ * rd_light_sample leaves on failure: some fields written (delta, dist,
+ * ...), the others as they were (callers clear out first, as for
+ * rd_light_sample). out[l] of a lane not in `lanes` is not touched, and
+ * only the arrays' lanes in `lanes` are read. Each lane picks its light
+ * and does the cheap parts alone; the lanes whose rectangle is sampled by
+ * solid angle go through rd_sphrect_fast_sample4 four at a time where the
+ * CPU has AVX2 (else every lane runs rd_light_sample). Bit-identical to
+ * rd_light_sample in a build without FMA contraction (the default; see
+ * render/sphrect.h). Pure; any thread. */
+int rd_light_sample_lanes(const struct rd_scene *s, const struct rd_lighttree *tree,
+			  const float *px, const float *py, const float *pz, const float *u_pick,
+			  const float *u1, const float *u2, unsigned lanes,
+			  struct rd_light_sample out[8]);
+
 /* Radiance of the environment map and the suns seen in direction dir (a
  * ray that left the scene), and in *pdf the next-event pdf of that
  * direction (light choice included), for MIS. */

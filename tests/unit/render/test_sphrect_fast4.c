@@ -3,13 +3,18 @@
  * byte for byte, against the scalar rd_sphrect_fast_sample and
  * rd_sphrect_fast_solid_angle on the same inputs, over random lanes of
  * every kind of light and point, the scalar tests' edge cases, mixed
- * frames and inactive lanes. */
+ * frames and inactive lanes; and render/light.c's batch,
+ * rd_light_sample_lanes, lane by lane against rd_light_sample on scenes
+ * of rectangles (one- and two-sided, stale frames) and other lights,
+ * picked by power and by a light tree. */
 #include <float.h>
 #include <stdint.h>
 
 #include "core/cpu.h"
 #include "core/rng.h"
 #include "core/time.h"
+#include "render/light.h"
+#include "render/lighttree.h"
 #include "render/sample.h"
 #include "render/sphrect.h"
 #include "scene/scene.h"
@@ -454,6 +459,298 @@ static void test_mixed_lanes(void)
 	CHECK(failed > 100 && kept == failed);
 }
 
+/* --- render/light.c: rd_light_sample_lanes --- */
+
+/* Rectangles one-sided (facing -y), two-sided (x = 1) and tiny, a
+ * triangle, a point, a sphere and a spot, picked by power */
+static const char mixed_json[] =
+    "{\"camera\":{\"origin\":[0,0,-3],\"target\":[0,0,0],\"vfov_deg\":40},"
+    "\"materials\":{\"w\":{\"type\":\"lambert\"}},"
+    "\"shapes\":[{\"material\":\"w\",\"triangles\":[[[0,-5,0],[1,-5,0],[0,-5,"
+    "1]]]}],"
+    "\"lights\":[{\"type\":\"quad\",\"radiance\":[4,4,4],"
+    "\"quad\":[[-0.6,1,-0.25],[-0.1,1,-0.25],[-0.1,1,0.25],[-0.6,1,0.25]]},"
+    "{\"type\":\"quad\",\"radiance\":[1,2,3],\"two_sided\":true,"
+    "\"quad\":[[1,-1,-1],[1,1,-1],[1,1,1],[1,-1,1]]},"
+    "{\"type\":\"quad\",\"radiance\":[3000,3000,3000],"
+    "\"quad\":[[-0.01,0,0.5],[0.01,0,0.5],[0.01,0.01,0.5],[-0.01,0.01,0.5]]},"
+    "{\"type\":\"triangle\",\"radiance\":[2,2,2],\"two_sided\":true,"
+    "\"triangle\":[[0.1,1,-0.25],[0.6,1,-0.25],[0.1,1,0.25]]},"
+    "{\"type\":\"point\",\"position\":[0,0.5,0],\"intensity_cd\":1},"
+    "{\"type\":\"sphere\",\"position\":[-1,0,0],\"radius\":0.1,"
+    "\"radiance_nits\":3},"
+    "{\"type\":\"spot\",\"position\":[0,-1,0],\"direction\":[0,1,0],"
+    "\"intensity_cd\":2}]}";
+
+/* 60 rectangles of random orientation, size (0.2 to 1) and sidedness
+ * over [-6, 6]^3, 10 triangles, 4 dim points: a light tree's scene. The
+ * tree picks a point's nearest light far less often than power over
+ * distance would (its upper nodes' bounds hold the point), so fewer
+ * lanes reach the solid-angle sampler than by power. */
+static struct rd_scene *many_lights_scene(void)
+{
+	static char buf[64 * 1024];
+	struct rd_scene *sc = NULL;
+	struct rd_error err;
+	struct rd_pcg32 r;
+	size_t n = 0;
+	int i;
+
+	rd_pcg32_seed(&r, 8, 8);
+	n += (size_t)snprintf(buf + n, sizeof(buf) - n,
+			      "{\"camera\":{\"origin\":[0,0,-9],\"target\":[0,0,"
+			      "0],\"vfov_deg\":40},\"materials\":{\"w\":{\"type\":"
+			      "\"lambert\"}},\"shapes\":[{\"material\":\"w\","
+			      "\"triangles\":[[[0,-5,0],[1,-5,0],[0,-5,1]]]}],"
+			      "\"lights\":[");
+	for (i = 0; i < 74; i++) {
+		rd_vec3 c = rd_v3(uni(&r, -6, 6), uni(&r, -6, 6), uni(&r, -6, 6));
+		rd_vec3 nn, t, b, e1, e2, v[4];
+		float a = powf(10.0f, uni(&r, -0.7f, 0)), k = uni(&r, 1, 3);
+		int j, ts = rd_pcg32_next(&r) % 3u == 0;
+
+		if (i % 4 == 0) {
+			int ax = (int)(rd_pcg32_next(&r) % 3u);
+			nn = rd_v3(ax == 0, ax == 1, ax == 2);
+		} else {
+			nn = rd_sample_uniform_sphere(rd_pcg32_unit(&r),
+						      rd_pcg32_unit(&r));
+		}
+		rd_v3_basis(nn, &t, &b);
+		e1 = rd_v3_scale(t, a);
+		e2 = rd_v3_scale(b, a / k);
+		v[0] = c, v[1] = rd_v3_add(c, e1);
+		v[2] = rd_v3_add(v[1], e2), v[3] = rd_v3_add(c, e2);
+		if (i < 60) {
+			n += (size_t)snprintf(buf + n, sizeof(buf) - n,
+					      "%s{\"type\":\"quad\",\"radiance\":[%g,9,9],"
+					      "\"two_sided\":%s,\"quad\":[",
+					      i ? "," : "", 10.0 + 10 * (i % 7), ts ? "true" : "false");
+			for (j = 0; j < 4; j++)
+				n += (size_t)snprintf(buf + n, sizeof(buf) - n,
+						      "%s[%.9g,%.9g,%.9g]", j ? "," : "",
+						      v[j].x, v[j].y, v[j].z);
+			n += (size_t)snprintf(buf + n, sizeof(buf) - n, "]}");
+		} else if (i < 70) {
+			n += (size_t)snprintf(buf + n, sizeof(buf) - n,
+					      ",{\"type\":\"triangle\",\"radiance\":[2,2,2],"
+					      "\"triangle\":[[%.9g,%.9g,%.9g],[%.9g,%.9g,%.9g],"
+					      "[%.9g,%.9g,%.9g]]}",
+					      v[0].x, v[0].y, v[0].z, v[1].x, v[1].y, v[1].z,
+					      v[3].x, v[3].y, v[3].z);
+		} else {
+			n += (size_t)snprintf(buf + n, sizeof(buf) - n,
+					      ",{\"type\":\"point\",\"position\":[%.9g,%.9g,"
+					      "%.9g],\"intensity_cd\":0.01}",
+					      c.x, c.y, c.z);
+		}
+	}
+	n += (size_t)snprintf(buf + n, sizeof(buf) - n, "]}");
+	if (n >= sizeof(buf) ||
+	    rd_scene_parse_json(buf, n, "many.json", &sc, &err)) {
+		printf("  many lights: %s\n", n >= sizeof(buf) ? "too long" : err.msg);
+		return NULL;
+	}
+	return sc;
+}
+
+/* light.c's by_solid_angle, for counting the lanes that take the
+ * four-lane sampler */
+static int takes_sphrect(const struct rd_light *l, rd_vec3 p)
+{
+	rd_vec3 d = rd_v3_sub(l->c, p);
+	float d2 = rd_v3_dot(d, d);
+
+	return l->kind == RD_LIGHT_RECT &&
+	       (l->two_sided || rd_v3_dot(rd_v3_sub(p, l->p), l->n) > 0) &&
+	       l->area * fabsf(rd_v3_dot(d, l->n)) > 0.1f * d2 * sqrtf(d2);
+}
+
+struct lanes_tally {
+	long lanes, ok, sphrect, bad, bad_ret, bad_inactive;
+	int printed;
+};
+
+/* Batches of up to eight points around the scene's lights (1e-2 to 5 of
+ * a side away, either side; a tenth anywhere in [-5, 5]^3), u1 and u2 at
+ * times 0, 1 - ulp, 1 or NaN, random masks: each lane's return and
+ * sample bytes those of rd_light_sample, and out of lanes not asked
+ * untouched, with out cleared to 0 and to a pattern first. */
+static void lanes_vs_scalar(struct lanes_tally *t, const struct rd_scene *sc,
+			    const struct rd_lighttree *tree, int batches,
+			    unsigned seed)
+{
+	static const float eu[] = {0.0f, ONE_MINUS_ULP, 1.0f, NAN, 0.5f};
+	struct rd_pcg32 r;
+	int b, l;
+
+	rd_pcg32_seed(&r, seed, 3);
+	for (b = 0; b < batches; b++) {
+		float px[8], py[8], pz[8], up[8], u1[8], u2[8];
+		struct rd_light_sample a[8], ref[8];
+		unsigned lanes = b % 3 ? 0xffu : 1u + rd_pcg32_next(&r) % 255u;
+		unsigned got;
+		int fill = b % 2 ? 0x5a : 0;
+
+		for (l = 0; l < 8; l++) {
+			const struct rd_light *L =
+			    &sc->lights[rd_pcg32_next(&r) % sc->nlights];
+			float side = L->kind == RD_LIGHT_RECT || L->kind == RD_LIGHT_TRIANGLE
+					 ? sqrtf(L->area) : 0.5f;
+			rd_vec3 c = L->kind == RD_LIGHT_RECT || L->kind == RD_LIGHT_TRIANGLE
+					? L->c : L->p;
+			rd_vec3 dir = rd_sample_uniform_sphere(rd_pcg32_unit(&r),
+							       rd_pcg32_unit(&r));
+			rd_vec3 p = rd_v3_add(
+			    c, rd_v3_scale(dir, side * powf(10.0f, uni(&r, -2, 0.7f))));
+
+			if (rd_pcg32_unit(&r) < 0.1f)
+				p = rd_v3(uni(&r, -5, 5), uni(&r, -5, 5), uni(&r, -5, 5));
+			px[l] = p.x, py[l] = p.y, pz[l] = p.z;
+			up[l] = rd_pcg32_unit(&r);
+			u1[l] = rd_pcg32_unit(&r) < 0.1f ? eu[rd_pcg32_next(&r) % 5u]
+							 : rd_pcg32_unit(&r);
+			u2[l] = rd_pcg32_unit(&r) < 0.1f ? eu[rd_pcg32_next(&r) % 5u]
+							 : rd_pcg32_unit(&r);
+		}
+		memset(a, fill, sizeof(a));
+		memset(ref, fill, sizeof(ref));
+		got = (unsigned)rd_light_sample_lanes(sc, tree, px, py, pz, up, u1, u2,
+						      lanes, a);
+		for (l = 0; l < 8; l++) {
+			rd_vec3 p = rd_v3(px[l], py[l], pz[l]);
+			int ok;
+
+			if (!((lanes >> l) & 1u)) {
+				if (memcmp(&a[l], &ref[l], sizeof(a[l])) != 0 ||
+				    ((got >> l) & 1u))
+					t->bad_inactive++;
+				continue;
+			}
+			t->lanes++;
+			ok = rd_light_sample(sc, tree, p, up[l], u1[l], u2[l], &ref[l]);
+			t->ok += ok;
+			/* the light it picked, for the count */
+			{
+				float pp;
+				size_t i = tree ? rd_lighttree_pick(tree, p, rd_v3(0, 0, 0),
+								    up[l], &pp)
+						: rd_scene_pick_light(sc, up[l], &pp);
+
+				if (i < sc->nlights && pp > 0 &&
+				    takes_sphrect(&sc->lights[i], p))
+					t->sphrect++;
+			}
+			if ((int)((got >> l) & 1u) != ok)
+				t->bad_ret++;
+			if (memcmp(&a[l], &ref[l], sizeof(a[l])) != 0) {
+				t->bad++;
+				if (t->printed++ < 5)
+					printf("  lane %d at (%a %a %a) u %a %a %a: pdf "
+					       "%a vs %a, point (%a %a %a) vs (%a %a "
+					       "%a)\n",
+					       l, px[l], py[l], pz[l], up[l], u1[l], u2[l],
+					       a[l].pdf, ref[l].pdf, a[l].point.x,
+					       a[l].point.y, a[l].point.z, ref[l].point.x,
+					       ref[l].point.y, ref[l].point.z);
+			}
+		}
+		if (got >> 8)
+			t->bad_inactive++;
+	}
+}
+
+static void print_lanes(const char *what, const struct lanes_tally *t)
+{
+	printf("  %s: %ld lanes, %ld sampled, %ld by the solid-angle "
+	       "rectangle sampler: %ld differ from rd_light_sample's bytes, "
+	       "%ld returns, %ld lanes not asked written\n",
+	       what, t->lanes, t->ok, t->sphrect, t->bad, t->bad_ret,
+	       t->bad_inactive);
+}
+
+/* The lanes against rd_light_sample by power on the mixed scene, then
+ * with its rectangles' frames stale: one zeroed, one whose e1 and e2
+ * an edit scaled (a smaller light) without refilling the frame */
+static void test_light_lanes(void)
+{
+	struct rd_scene *sc;
+	struct rd_error err;
+	struct lanes_tally t = {0}, ts = {0};
+
+	if (rd_scene_parse_json(mixed_json, sizeof(mixed_json) - 1, "mixed.json",
+				&sc, &err)) {
+		printf("  %s\n", err.msg);
+		CHECK(0);
+		return;
+	}
+	CHECK(sc->nlights == 7 && sc->lights[0].kind == RD_LIGHT_RECT &&
+	      sc->lights[1].kind == RD_LIGHT_RECT && sc->lights[1].two_sided &&
+	      sc->lights[2].kind == RD_LIGHT_RECT);
+	lanes_vs_scalar(&t, sc, NULL, 40000, 1);
+	print_lanes("by power", &t);
+	CHECK(t.lanes > 200000 && t.sphrect > t.lanes / 5 && t.ok > t.lanes / 2 &&
+	      t.lanes - t.ok > 1000);
+	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0);
+
+	memset(&sc->lights[0].frame, 0, sizeof(sc->lights[0].frame));
+	{
+		struct rd_light *l = &sc->lights[1];
+
+		l->e1 = rd_v3_scale(l->e1, 0.75f);
+		l->e2 = rd_v3_scale(l->e2, 0.5f);
+		l->area *= 0.375f;
+		l->c = rd_v3_add(l->p, rd_v3_scale(rd_v3_add(l->e1, l->e2), 0.5f));
+	}
+	lanes_vs_scalar(&ts, sc, NULL, 40000, 2);
+	print_lanes("stale frames", &ts);
+	CHECK(ts.sphrect > ts.lanes / 5);
+	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0);
+	rd_scene_destroy(sc);
+}
+
+/* The same by a light tree over 74 lights, fresh, then with a third of
+ * the rectangles stale (scaled) and a third zeroed */
+static void test_light_lanes_tree(void)
+{
+	struct rd_scene *sc = many_lights_scene();
+	struct rd_lighttree *tree = NULL;
+	struct rd_error err;
+	struct lanes_tally t = {0}, ts = {0};
+	size_t i, nrect = 0;
+
+	CHECK(sc != NULL);
+	if (!sc)
+		return;
+	CHECK(rd_lighttree_build(&tree, sc, &err) == RD_OK && tree);
+	for (i = 0; i < sc->nlights; i++)
+		nrect += sc->lights[i].kind == RD_LIGHT_RECT && sc->lights[i].frame.ok;
+	CHECK(sc->nlights == 74 && nrect == 60);
+	lanes_vs_scalar(&t, sc, tree, 30000, 3);
+	print_lanes("light tree", &t);
+	CHECK(t.sphrect > 5000 && t.ok > t.lanes / 3);
+	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0);
+	for (i = 0; i < sc->nlights; i++) {
+		struct rd_light *l = &sc->lights[i];
+
+		if (l->kind != RD_LIGHT_RECT)
+			continue;
+		if (i % 3 == 0) {
+			l->e1 = rd_v3_scale(l->e1, 0.875f);
+			l->area *= 0.875f;
+			l->c = rd_v3_add(l->p, rd_v3_scale(rd_v3_add(l->e1, l->e2), 0.5f));
+		} else if (i % 3 == 1) {
+			memset(&l->frame, 0, sizeof(l->frame));
+		}
+	}
+	lanes_vs_scalar(&ts, sc, tree, 30000, 4);
+	print_lanes("light tree, stale frames", &ts);
+	CHECK(ts.sphrect > 5000);
+	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0);
+	rd_lighttree_destroy(tree);
+	rd_scene_destroy(sc);
+}
+
 /* Scalar vs four lanes: ns per lane (printed, never asserted) */
 static void bench(void)
 {
@@ -522,6 +819,8 @@ int main(void)
 	RUN(test_random_lanes);
 	RUN(test_edge_cases);
 	RUN(test_mixed_lanes);
+	RUN(test_light_lanes);
+	RUN(test_light_lanes_tree);
 	bench();
 	TEST_MAIN_END();
 }
