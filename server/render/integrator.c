@@ -760,16 +760,22 @@ L8_INL unsigned l8_light_samples(const struct rd_renderer *r, const struct lambe
 				 unsigned cb, const float *vsu, v8f ox, v8f oy, v8f oz,
 				 struct rd_light_sample ls[8])
 {
-	unsigned ok = 0;
+	_Alignas(32) float o[3][8], up[8], u1[8], u2[8];
 	memset(ls, 0, 8 * sizeof(*ls));
+	memcpy(o[0], &ox, sizeof(ox));
+	memcpy(o[1], &oy, sizeof(oy));
+	memcpy(o[2], &oz, sizeof(oz));
 	for (unsigned e = cb; e; e &= e - 1) {
 		int l = __builtin_ctz(e);
 		const float *u = vsu + g->k[l];
-		if (rd_light_sample(r->scene, r->tree, rd_v3(ox[l], oy[l], oz[l]), VS(u, 2, 0),
-				    VS(u, 0, 0), VS(u, 0, 1), &ls[l]))
-			ok |= 1u << l;
+		up[l] = VS(u, 2, 0);
+		u1[l] = VS(u, 0, 0);
+		u2[l] = VS(u, 0, 1);
 	}
-	return ok;
+	/* rd_light_sample lane by lane, to the bit; rectangles four at a
+	 * time */
+	return (unsigned)rd_light_sample_lanes(r->scene, r->tree, o[0], o[1], o[2], up, u1, u2, cb,
+					       ls);
 }
 
 /* The emission of the lanes in eb that hit an emitter, each per lane and
@@ -1604,6 +1610,12 @@ static inline void pixel_col_row(const struct rd_renderer *r, uint32_t px, float
 	*row = (float)y;
 }
 
+static inline void fill_f(float *a, size_t n, float x)
+{
+	for (size_t k = 0; k < n; k++)
+		a[k] = x;
+}
+
 /* The camera rays of a chunk's n new paths, in slots v->slot: the pinhole
  * directions through their film values (rows 0-1 of v->u; rows 2-3 the
  * lens values), four at a time in SSE in rd_camera_dir's order of
@@ -1650,11 +1662,49 @@ static void camera_rays(struct rd_renderer *r, struct vertex_samples *v, size_t 
 		_mm_storeu_ps(dy + k, _mm_mul_ps(y, inv));
 		_mm_storeu_ps(dz + k, _mm_mul_ps(z, inv));
 	}
+	/* the pixels' sums were last touched a pass ago: their lines come in
+	 * while the chunk traces, before the deposit */
 	for (size_t k = 0; k < n; k++) {
 		size_t i = v->slot[k];
-		/* the pixel's sums were last touched a pass ago: their lines
-		 * come in while the chunk traces, before the deposit */
 		rd_accum_prefetch(&r->accum, rb->pixel[i], (int)((rb->sample[i] - 1) & 1u));
+	}
+	if (!lens && n > 0 && v->slot[n - 1] - v->slot[0] == n - 1) {
+		/* a run of consecutive slots (a sync pass): the path state
+		 * array by array, as the loop below writes it slot by slot */
+		size_t i0 = v->slot[0];
+		memcpy(rb->dir_x + i0, dx, n * sizeof(float));
+		memcpy(rb->dir_y + i0, dy, n * sizeof(float));
+		memcpy(rb->dir_z + i0, dz, n * sizeof(float));
+		fill_f(rb->org_x + i0, n, cf->o.x);
+		fill_f(rb->org_y + i0, n, cf->o.y);
+		fill_f(rb->org_z + i0, n, cf->o.z);
+		if (cf->near_clip > 0) {
+			/* rd_camera_tnear */
+			const float nc = cf->near_clip, gx = cf->f.x, gy = cf->f.y, gz = cf->f.z;
+			float *tn = rb->tnear + i0;
+			for (size_t k = 0; k < n; k++)
+				tn[k] = nc / (dx[k] * gx + dy[k] * gy + dz[k] * gz);
+		} else {
+			fill_f(rb->tnear + i0, n, 0.0f);
+		}
+		fill_f(rb->tfar + i0, n, INFINITY);
+		fill_f(rb->beta_r + i0, n, 1.0f);
+		fill_f(rb->beta_g + i0, n, 1.0f);
+		fill_f(rb->beta_b + i0, n, 1.0f);
+		fill_f(rb->rad_r + i0, n, 0.0f);
+		fill_f(rb->rad_g + i0, n, 0.0f);
+		fill_f(rb->rad_b + i0, n, 0.0f);
+		memset(rb->depth + i0, 0, n * sizeof(uint32_t));
+		fill_f(rb->pdf_bsdf + i0, n, 0.0f);
+		fill_f(rb->cone_w + i0, n, 0.0f);
+		fill_f(rb->cone_s + i0, n, r->pixel_spread);
+		memset(rb->flags + i0, RD_PATH_ALIVE | RD_PATH_CAMERA, n);
+		cs->started += n;
+		cs->c.camera_rays += n;
+		return;
+	}
+	for (size_t k = 0; k < n; k++) {
+		size_t i = v->slot[k];
 		rd_vec3 d = rd_v3(dx[k], dy[k], dz[k]), o = cf->o;
 		if (lens)
 			rd_camera_lens(cf, ul0[k], ul1[k], &o, &d);
