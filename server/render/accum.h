@@ -56,23 +56,19 @@ static inline void rd_accum_add_aov(struct rd_accum *a, uint32_t px, rd_vec3 alb
  * NULL. Without AOVs every value is 0 (depth +inf). */
 void rd_accum_aovs(const struct rd_accum *a, float *albedo, float *normal, float *depth);
 
-/* Fetches the lines rd_accum_add_half(a, px, half, .) will write.
- * always_inline: GCC finds a function that only prefetches free of side
- * effects and deletes its calls unless it was inlined first. */
-static inline __attribute__((always_inline)) void rd_accum_prefetch(const struct rd_accum *a, uint32_t px, int half)
+/* Fetches the first line of each of pixel px's sums that rd_accum_add_half
+ * writes (the pixels of a tile row lie side by side, so a row's next
+ * pixel fetches most of the rest). always_inline: GCC finds a function
+ * that only prefetches free of side effects and deletes its calls unless
+ * it was inlined first. */
+static inline __attribute__((always_inline)) void rd_accum_prefetch(const struct rd_accum *a,
+								    uint32_t px)
 {
-	const double *s = a->sum + 3 * (size_t)px, *q = a->sumsq + 3 * (size_t)px;
-	__builtin_prefetch(s, 1);
-	__builtin_prefetch(s + 2, 1);
-	__builtin_prefetch(q, 1);
-	__builtin_prefetch(q + 2, 1);
+	__builtin_prefetch(a->sum + 3 * (size_t)px, 1);
+	__builtin_prefetch(a->sumsq + 3 * (size_t)px, 1);
+	__builtin_prefetch(a->sum_b + 3 * (size_t)px, 1);
 	__builtin_prefetch(a->count + px, 1);
-	if (half) {
-		const double *b = a->sum_b + 3 * (size_t)px;
-		__builtin_prefetch(b, 1);
-		__builtin_prefetch(b + 2, 1);
-		__builtin_prefetch(a->count_b + px, 1);
-	}
+	__builtin_prefetch(a->count_b + px, 1);
 }
 
 /* Adds one sample to pixel px; half 1 (an odd sample index) also goes to

@@ -1664,10 +1664,8 @@ static void camera_rays(struct rd_renderer *r, struct vertex_samples *v, size_t 
 	}
 	/* the pixels' sums were last touched a pass ago: their lines come in
 	 * while the chunk traces, before the deposit */
-	for (size_t k = 0; k < n; k++) {
-		size_t i = v->slot[k];
-		rd_accum_prefetch(&r->accum, rb->pixel[i], (int)((rb->sample[i] - 1) & 1u));
-	}
+	for (size_t k = 0; k < n; k++)
+		rd_accum_prefetch(&r->accum, rb->pixel[v->slot[k]]);
 	if (!lens && n > 0 && v->slot[n - 1] - v->slot[0] == n - 1) {
 		/* a run of consecutive slots (a sync pass): the path state
 		 * array by array, as the loop below writes it slot by slot */

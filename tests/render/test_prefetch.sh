@@ -25,8 +25,8 @@ check() { # helper, minimum count
 }
 # the triangle record, 3 vertex normals (two lines each), 3 tangents
 check prefetch_hit 8
-# sum and sum of squares (two lines each) and the count, half B's three
-check rd_accum_prefetch 8
+# the first lines of the sum, sum of squares, half B sum and both counts
+check rd_accum_prefetch 5
 check split_hits 1
 check new_paths 1
 echo "$passed passed, $failed failed"
