@@ -1446,8 +1446,18 @@ static void split_hits(struct rd_renderer *r, struct vertex_samples *v, size_t b
 		n += h;
 		nm += 1u - h;
 	}
-	for (size_t j = 0; j < nm; j++)
-		shade_miss(r, miss[j]);
+	if (r->scene->env || r->scene->nsuns) {
+		for (size_t j = 0; j < nm; j++)
+			shade_miss(r, miss[j]);
+	} else {
+		/* shade_miss with the background alone */
+		const rd_vec3 bg = r->scene->background;
+		for (size_t j = 0; j < nm; j++) {
+			uint32_t i = miss[j];
+			rd_raybuf_add_rad(rb, i, rd_v3_mul(rd_raybuf_beta(rb, i), bg));
+			rb->flags[i] = RD_PATH_DONE;
+		}
+	}
 	for (size_t k = 0; k < n; k++) {
 		size_t i = v->slot[k];
 		uint32_t d = rb->depth[i];
@@ -1612,7 +1622,11 @@ static inline void pixel_col_row(const struct rd_renderer *r, uint32_t px, float
 
 static inline void fill_f(float *a, size_t n, float x)
 {
-	for (size_t k = 0; k < n; k++)
+	const __m128 v = _mm_set1_ps(x);
+	size_t k = 0;
+	for (; k + 4 <= n; k += 4)
+		_mm_storeu_ps(a + k, v);
+	for (; k < n; k++)
 		a[k] = x;
 }
 
@@ -1723,6 +1737,59 @@ static void camera_rays(struct rd_renderer *r, struct vertex_samples *v, size_t 
  * lens values drawn together), and clears the others; returns how many
  * started. */
 #define PX_HASH_AHEAD 32 /* slots */
+
+typedef uint32_t v4u __attribute__((vector_size(16)));
+
+static inline v4u v4u_load(const uint32_t *p)
+{
+	v4u x;
+	memcpy(&x, p, sizeof(x));
+	return x;
+}
+static inline void v4u_store(uint32_t *p, v4u x) { memcpy(p, &x, sizeof(x)); }
+
+/* rd_sampler_index_reversed, four at a time */
+static inline v4u v4u_reverse(v4u x)
+{
+	x = (x >> 16) | (x << 16);
+	x = ((x >> 8) & 0x00ff00ffu) | ((x & 0x00ff00ffu) << 8);
+	x = ((x >> 4) & 0x0f0f0f0fu) | ((x & 0x0f0f0f0fu) << 4);
+	x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
+	return ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
+}
+
+/* generate_begin and vs_push(., RD_DIM_FILM) for the n slots from b on,
+ * four at a time (SSE2); returns how many it did (n less its tail of
+ * fewer than four, which the caller starts slot by slot). */
+static size_t generate_run(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t n)
+{
+	struct rd_raybuf *rb = &r->rb;
+	const uint32_t *hash = r->px_hash;
+	const v4u step = {0, 1, 2, 3};
+	const int one = r->set.one_stream;
+	size_t k = 0;
+	for (; k + 4 <= n; k += 4) {
+		size_t i = b + k;
+		if (k + PX_HASH_AHEAD < n) /* a tile row's four pixels: one line */
+			__builtin_prefetch(&hash[2 * (size_t)r->slot_pixel[i + PX_HASH_AHEAD]]);
+		v4u px = v4u_load(r->slot_pixel + i), sample = v4u_load(r->slot_next + i);
+		v4u_store(r->slot_next + i, sample + v4u_load(r->slot_stride + i));
+		v4u_store(rb->pixel + i, px);
+		v4u_store(rb->sample + i, sample + 1);
+		v4u h = px * 2 + (sample & 1);
+		v4u ph = {hash[h[0]], hash[h[1]], hash[h[2]], hash[h[3]]};
+		v4u index = one ? sample : sample >> 1;
+		v4u rindex = v4u_reverse(index);
+		v4u_store(rb->phash + i, ph);
+		v4u_store(rb->rindex + i, rindex);
+		v4u_store(v->ph + k, ph);
+		v4u_store(v->index + k, index);
+		v4u_store(v->rindex + k, rindex);
+		v4u_store(v->dim0 + k, (v4u){RD_DIM_FILM, RD_DIM_FILM, RD_DIM_FILM, RD_DIM_FILM});
+		v4u_store(v->slot + k, (uint32_t)i + step);
+	}
+	return k;
+}
 static size_t new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t e,
 			struct chunk_state *cs)
 {
@@ -1730,7 +1797,12 @@ static size_t new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t 
 	int sync = r->set.regen == RD_REGEN_SYNC, lens = r->cam.lens_radius > 0;
 	uint32_t list[CHUNK];
 	size_t nl = rd_raybuf_select_any(rb, b, e, RD_PATH_NEW, list), n = 0;
-	for (size_t j = 0; j < nl; j++) {
+	/* a sync pass starting every slot of the chunk, every slot mapped
+	 * (no adaptive sampling): four at a time */
+	if (sync && !(r->set.target_error > 0) && nl == e - b && r->mapped == r->nslots) {
+		n = generate_run(r, v, b, nl); /* the loop takes the tail */
+	}
+	for (size_t j = n; j < nl; j++) {
 		size_t i = list[j];
 		/* the pixels' stream hashes, a pass cold: fetched ahead */
 		if (j + PX_HASH_AHEAD < nl && r->slot_pixel[list[j + PX_HASH_AHEAD]] != RD_NO_PIXEL)

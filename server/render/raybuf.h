@@ -135,6 +135,15 @@ static inline size_t rd_raybuf__select(const struct rd_raybuf *rb, size_t b, siz
 			bits = ~bits & 0xffffu;
 		if (e - i < 16)
 			bits &= (1u << (e - i)) - 1u;
+		if (bits == 0xffffu) {
+			/* a full block (a new pass, its camera rays, their
+			 * misses): sixteen indices in four stores */
+			__m128i x = _mm_add_epi32(_mm_set1_epi32((int)i), _mm_setr_epi32(0, 1, 2, 3));
+			for (int q = 0; q < 4; q++, x = _mm_add_epi32(x, _mm_set1_epi32(4)))
+				_mm_storeu_si128((__m128i *)(void *)(out + n + 4 * q), x);
+			n += 16;
+			continue;
+		}
 		for (; bits; bits &= bits - 1u)
 			out[n++] = (uint32_t)(i + (unsigned)__builtin_ctz(bits));
 	}

@@ -22,8 +22,13 @@ static void select_matches_a_scan(void)
 	for (int round = 0; round < 40; round++) {
 		for (size_t i = 0; i < n; i++) {
 			h = rd_hash32(h + (uint32_t)i);
-			/* sparse, dense and mixed rounds */
-			rb.flags[i] = (uint8_t)(round % 3 == 0 ? (h & 0x7f) : round % 3 == 1 ? (h & 0x11) == 0x11 : h);
+			/* sparse, dense and mixed rounds, and rounds of full
+			 * blocks (every flag set, a few cleared: the
+			 * sixteen-at-once path and its neighbours) */
+			if (round % 4 == 3)
+				rb.flags[i] = (h & 0x3f0) == 0 ? 0 : 0xff;
+			else
+				rb.flags[i] = (uint8_t)(round % 3 == 0 ? (h & 0x7f) : round % 3 == 1 ? (h & 0x11) == 0x11 : h);
 		}
 		for (size_t bi = 0; bi < sizeof(begins) / sizeof(begins[0]); bi++)
 			for (size_t ei = 0; ei < sizeof(ends) / sizeof(ends[0]); ei++) {
@@ -51,6 +56,11 @@ static void select_matches_a_scan(void)
 				CHECK(rd_raybuf_count_any(&rb, b, e, mask) == cnt);
 			}
 	}
+	/* a range of full blocks and a partial last one */
+	memset(rb.flags, RD_PATH_ALIVE, n);
+	CHECK(rd_raybuf_select_any(&rb, 16, n, RD_PATH_ALIVE, got) == n - 16);
+	for (size_t i = 16; i < n; i++)
+		CHECK(got[i - 16] == i);
 	/* an empty range lists nothing */
 	CHECK(rd_raybuf_select_any(&rb, 16, 16, 0xff, got) == 0);
 	rd_raybuf_release(&rb);
