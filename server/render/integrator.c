@@ -1630,6 +1630,29 @@ static inline void fill_f(float *a, size_t n, float x)
 		a[k] = x;
 }
 
+/* pixel_col_row for the pixels of the n slots in slot, two at a time in
+ * SSE2 doubles: the quotient by the reciprocal and its correction are
+ * exact there (px, w < 2^28), so the same integers come out. */
+static void pixel_cols_rows(const struct rd_renderer *r, const struct rd_raybuf *rb,
+			    const uint32_t *slot, size_t n, float *col, float *row)
+{
+	const __m128d inv = _mm_set1_pd(r->inv_width), w = _mm_set1_pd((double)r->set.width);
+	const __m128d one = _mm_set1_pd(1.0);
+	size_t k = 0;
+	for (; k + 2 <= n; k += 2) {
+		__m128d p = _mm_setr_pd((double)rb->pixel[slot[k]], (double)rb->pixel[slot[k + 1]]);
+		__m128d y = _mm_cvtepi32_pd(_mm_cvttpd_epi32(_mm_mul_pd(p, inv)));
+		/* y w > p: one less; (y + 1) w <= p: one more */
+		y = _mm_sub_pd(y, _mm_and_pd(_mm_cmpgt_pd(_mm_mul_pd(y, w), p), one));
+		y = _mm_add_pd(y, _mm_and_pd(_mm_cmple_pd(_mm_mul_pd(_mm_add_pd(y, one), w), p), one));
+		__m128 c = _mm_cvtpd_ps(_mm_sub_pd(p, _mm_mul_pd(y, w))), q = _mm_cvtpd_ps(y);
+		_mm_storel_pi((__m64 *)(void *)(col + k), c);
+		_mm_storel_pi((__m64 *)(void *)(row + k), q);
+	}
+	for (; k < n; k++)
+		pixel_col_row(r, rb->pixel[slot[k]], &col[k], &row[k]);
+}
+
 /* The camera rays of a chunk's n new paths, in slots v->slot: the pinhole
  * directions through their film values (rows 0-1 of v->u; rows 2-3 the
  * lens values), four at a time in SSE in rd_camera_dir's order of
@@ -1648,8 +1671,7 @@ static void camera_rays(struct rd_renderer *r, struct vertex_samples *v, size_t 
 	float *col = dx, *row = dy;
 	int lens = cf->lens_radius > 0;
 
-	for (size_t k = 0; k < n; k++)
-		pixel_col_row(r, rb->pixel[v->slot[k]], &col[k], &row[k]);
+	pixel_cols_rows(r, rb, v->slot, n, col, row);
 	for (size_t k = n; k & 3u; k++)
 		col[k] = row[k] = fu[k] = fv[k] = 0;
 	const __m128 two = _mm_set1_ps(2.0f), one = _mm_set1_ps(1.0f), zero = _mm_setzero_ps();

@@ -6,6 +6,7 @@
 #include "trace.h"
 
 #include <embree3/rtcore.h>
+#include <emmintrin.h>
 #include <math.h>
 #include <string.h>
 
@@ -38,24 +39,27 @@ void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, si
 		rh.ray.flags[k] = 0;
 		rh.hit.u[k] = rh.hit.v[k] = 0;
 	}
+	ALIGN64 static const int all16[16] = {-1, -1, -1, -1, -1, -1, -1, -1,
+					      -1, -1, -1, -1, -1, -1, -1, -1};
+	const __m128i cam = _mm_set1_epi8(RD_PATH_ALIVE | RD_PATH_CAMERA);
+	const __m128i none = _mm_set1_epi32((int)RTC_INVALID_GEOMETRY_ID);
+	const __m128i nohit = _mm_set1_epi32((int)RD_RAYBUF_NO_HIT);
 	for (size_t g = begin; g < end; g += 16) {
 		ALIGN64 int valid[16];
-		int any = 0, all = -1;
 		size_t n = end - g < 16 ? end - g : 16;
 
-		/* most steps have no camera ray at all: look before packing */
-		for (size_t k = 0; k < n; k++) {
-			uint8_t fl = rb->flags[g + k];
-			valid[k] = (fl & (RD_PATH_ALIVE | RD_PATH_CAMERA)) ==
-					   (RD_PATH_ALIVE | RD_PATH_CAMERA) ? -1 : 0;
-			any |= valid[k];
-			all &= valid[k];
-		}
-		if (!any)
+		/* most steps have no camera ray at all: look before packing
+		 * (sixteen flags a compare; the flags are padded, see
+		 * rd_raybuf_init) */
+		__m128i fl = _mm_loadu_si128((const __m128i *)(const void *)(rb->flags + g));
+		unsigned bits = (unsigned)_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_and_si128(fl, cam), cam));
+		if (n < 16)
+			bits &= (1u << n) - 1u;
+		if (!bits)
 			continue;
 		/* A full packet (every slot of a new pass): its rays are 16
 		 * consecutive slots, so each member is one copy each way */
-		if (all && n == 16) {
+		if (bits == 0xffffu) {
 			copy16(rh.ray.org_x, rb->org_x + g);
 			copy16(rh.ray.org_y, rb->org_y + g);
 			copy16(rh.ray.org_z, rb->org_z + g);
@@ -64,14 +68,20 @@ void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, si
 			copy16(rh.ray.dir_z, rb->dir_z + g);
 			copy16(rh.ray.tnear, rb->tnear + g);
 			copy16(rh.ray.tfar, rb->tfar + g);
-			for (size_t k = 0; k < 16; k++)
-				rh.hit.geomID[k] = rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
-			rtcIntersect16(valid, (RTCScene)scene, &ctx, &rh);
+			for (size_t k = 0; k < 16; k += 4) {
+				_mm_store_si128((__m128i *)(void *)(rh.hit.geomID + k), none);
+				_mm_store_si128((__m128i *)(void *)(rh.hit.instID[0] + k), none);
+			}
+			rtcIntersect16(all16, (RTCScene)scene, &ctx, &rh);
 			/* a miss leaves tfar as it was (+inf) and its u, v unused */
-			for (size_t k = 0; k < 16; k++)
-				rb->hit_prim[g + k] = rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID
-							      ? RD_RAYBUF_NO_HIT
-							      : rh.hit.primID[k];
+			for (size_t k = 0; k < 16; k += 4) {
+				__m128i gid = _mm_load_si128((const __m128i *)(const void *)(rh.hit.geomID + k));
+				__m128i pid = _mm_load_si128((const __m128i *)(const void *)(rh.hit.primID + k));
+				__m128i miss = _mm_cmpeq_epi32(gid, none);
+				_mm_storeu_si128((__m128i *)(void *)(rb->hit_prim + g + k),
+						 _mm_or_si128(_mm_and_si128(miss, nohit),
+							      _mm_andnot_si128(miss, pid)));
+			}
 			copy16(rb->tfar + g, rh.ray.tfar);
 			copy16(rb->hit_u + g, rh.hit.u);
 			copy16(rb->hit_v + g, rh.hit.v);
@@ -79,8 +89,7 @@ void rd_trace_closest_camera(void *scene, struct rd_raybuf *rb, size_t begin, si
 		}
 		for (size_t k = 0; k < 16; k++) {
 			size_t i = g + k;
-			if (k >= n)
-				valid[k] = 0;
+			valid[k] = (bits >> k) & 1u ? -1 : 0;
 			if (!valid[k]) {
 				rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0;
 				rh.ray.dir_x[k] = rh.ray.dir_y[k] = 0;
