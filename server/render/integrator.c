@@ -933,10 +933,8 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
  * maxc exactly. Per lane: emission and its MIS weight, rd_light_sample,
  * cones. Camera hits with AOVs stay general (shade_hits8): their normal
  * is the shading normal, added in list order. */
-L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r,
-							    struct chunk_state *cs,
-							    struct lambert8_group *g, int n,
-							    const float *vsu)
+L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lambert8_group *g, int n,
+		    const float *vsu, int tex)
 {
 	struct rd_raybuf *rb = &r->rb;
 	const struct rd_scene *s = r->scene;
@@ -953,7 +951,35 @@ L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r
 	v8f dx = h.dx, dy = h.dy, dz = h.dz, px = h.px, py = h.py, pz = h.pz;
 	v8i front = h.front;
 	v8f gx = h.nx, gy = h.ny, gz = h.nz;
+	v8f sx, sy, sz, ax, ay, az;
+	v8i emits;
 
+	if (tex) {
+		/* Textured Lambert: each lane's surface (rd_surface_init: uv,
+		 * vertex and mapped normals) and base colour
+		 * (rd_surface_material) as shade_general takes them, the rest
+		 * in lanes */
+		_Alignas(32) float sv[9][8];
+		for (int l = 0; l < 8; l++) {
+			int k = l < n ? l : 0; /* padding: lane 0's */
+			size_t i = sl[k];
+			struct rd_surface sf;
+			struct rd_bsdf bsdf;
+			rd_vec3 le;
+			float alpha;
+			rd_surface_init(&sf, s, rb->hit_prim[i], rd_v3(px[k], py[k], pz[k]),
+					rb->hit_u[i], rb->hit_v[i], rd_v3(dx[k], dy[k], dz[k]),
+					r->cones ? cone_width_at_hit(rb, i) : 0.0f, mt[k]);
+			rd_surface_material(&sf, s, mt[k], VS(vsu + ks[k], 3, 0), &bsdf, &le, &alpha);
+			sv[0][l] = sf.ns.x, sv[1][l] = sf.ns.y, sv[2][l] = sf.ns.z;
+			sv[3][l] = sf.ng.x, sv[4][l] = sf.ng.y, sv[5][l] = sf.ng.z;
+			sv[6][l] = bsdf.albedo.x, sv[7][l] = bsdf.albedo.y, sv[8][l] = bsdf.albedo.z;
+		}
+		memcpy(&sx, sv[0], 32), memcpy(&sy, sv[1], 32), memcpy(&sz, sv[2], 32);
+		memcpy(&gx, sv[3], 32), memcpy(&gy, sv[4], 32), memcpy(&gz, sv[5], 32);
+		memcpy(&ax, sv[6], 32), memcpy(&ay, sv[7], 32), memcpy(&az, sv[8], 32);
+		emits = (v8i){0}; /* takes_tex: no emitters */
+	} else {
 	/* rd_surface_init's shading normal: the vertex normals interpolated,
 	 * normalised and turned to ng's side; ng where that fails */
 	v8f bu = l8_row(rb->hit_u, sl, run), bv = l8_row(rb->hit_v, sl, run);
@@ -978,9 +1004,16 @@ L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r
 	v8f il = 1.0f / vl;
 	vx = vx * il, vy = vy * il, vz = vz * il;
 	v8i flip = vx * gx + vy * gy + vz * gz < 0.0f;
-	v8f sx = l8_sel(good, l8_sel(flip, -vx, vx), gx);
-	v8f sy = l8_sel(good, l8_sel(flip, -vy, vy), gy);
-	v8f sz = l8_sel(good, l8_sel(flip, -vz, vz), gz);
+	sx = l8_sel(good, l8_sel(flip, -vx, vx), gx);
+	sy = l8_sel(good, l8_sel(flip, -vy, vy), gy);
+	sz = l8_sel(good, l8_sel(flip, -vz, vz), gz);
+	ax = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.x));
+	ay = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.y));
+	az = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.z));
+	emits = ((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.x)) > 0.0f) |
+		((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.y)) > 0.0f) |
+		((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.z)) > 0.0f);
+	}
 
 	/* its frame (rd_v3_basis), wo in it (rd_surface_to_local) */
 	v8f sign = (v8f)(((v8i)sz & INT32_MIN) | (v8i)one); /* copysignf(1, ns.z) */
@@ -998,15 +1031,9 @@ L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r
 
 	/* The material: emitters, the Lambert albedo clamped to [0, 1]
 	 * (v3_clamp01: NaN to 0), f = albedo / pi */
-	v8f ax = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.x));
-	v8f ay = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.y));
-	v8f az = L8_GATHER_AT(mt, offsetof(struct rd_material, albedo.z));
 	ax = l8_sel(ax > 0.0f, l8_sel(ax < 1.0f, ax, one), zero);
 	ay = l8_sel(ay > 0.0f, l8_sel(ay < 1.0f, ay, one), zero);
 	az = l8_sel(az > 0.0f, l8_sel(az < 1.0f, az, one), zero);
-	v8i emits = ((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.x)) > 0.0f) |
-		    ((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.y)) > 0.0f) |
-		    ((v8f)L8_GATHER_AT(mt, offsetof(struct rd_material, radiance.z)) > 0.0f);
 	/* a black albedo: no light sample adds anything (f = 0) and no BSDF
 	 * sample is taken (its weight is 0) */
 	v8i reflects = l8_max(ax, l8_max(ay, az)) > 0.0f;
@@ -1113,6 +1140,24 @@ L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r
 	}
 
 	l8_finish(r, sl, dep, n, run, alive, aliveb, shb, cx, cy, cz, qx, qy, qz, wx, wy, wz, pdf);
+}
+
+L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r,
+							    struct chunk_state *cs,
+							    struct lambert8_group *g, int n,
+							    const float *vsu)
+{
+	smooth8(r, cs, g, n, vsu, 0);
+}
+
+/* Textured Lambert hits (takes_tex) eight at a time: shade_smooth8 on
+ * each lane's surface and base colour */
+L8_TGT __attribute__((noinline)) static void shade_tex8(struct rd_renderer *r,
+							 struct chunk_state *cs,
+							 struct lambert8_group *g, int n,
+							 const float *vsu)
+{
+	smooth8(r, cs, g, n, vsu, 1);
 }
 
 /* Continues a path through an alpha-cut surface without a bounce: the
@@ -1330,6 +1375,20 @@ static inline int takes_smooth(const struct rd_renderer *r, size_t i,
 	       !(rb->flags[i] & RD_PATH_WAS_CAMERA) && (rb->depth[i] >> 16) == 0;
 }
 
+/* Whether slot i's hit, on triangle ts of material m, takes the textured
+ * Lambert kernel (shade_tex8): a Lambert material with a base colour or
+ * normal map, not emitting, opaque, neither cut out nor reached through a
+ * cut-out. */
+static inline int takes_tex(const struct rd_renderer *r, size_t i, const struct rd_tri_shade *ts,
+			    const struct rd_material *m)
+{
+	const struct rd_raybuf *rb = &r->rb;
+	return !r->set.force_general && m->type == RD_MAT_LAMBERT && (m->tex_base || m->tex_normal) &&
+	       !m->tex_emissive && !(m->radiance.x > 0 || m->radiance.y > 0 || m->radiance.z > 0) &&
+	       m->alpha_mode == RD_ALPHA_OPAQUE && !(ts->flags & RD_TRI_ALPHA) &&
+	       !(rb->flags[i] & RD_PATH_WAS_CAMERA) && (rb->depth[i] >> 16) == 0;
+}
+
 /* A ray that hit a surface: the kernel the scene and the hit call for. */
 static void shade_hit(struct rd_renderer *r, size_t i, struct chunk_state *cs, const float *vs)
 {
@@ -1385,8 +1444,8 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 	const struct rd_scene *sc = r->scene;
 	const uint32_t *hit = v->slot;
 	size_t nh = v->nslot;
-	struct lambert8_group grp, sgrp;
-	int g = 0, sg = 0, aovs = r->accum.aov != NULL;
+	struct lambert8_group grp, sgrp, tgrp;
+	int g = 0, sg = 0, tg = 0, aovs = r->accum.aov != NULL;
 	for (size_t k = 0; k < nh; k++) {
 		if (prefetch)
 			prefetch_hit(sc, rb, hit, k, nh);
@@ -1405,6 +1464,18 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 				if (++sg == 8) {
 					shade_smooth8(r, cs, &sgrp, 8, v->u);
 					sg = 0;
+				}
+				continue;
+			}
+			if (takes_tex(r, i, ts, m) && !(aovs && (rb->flags[i] & RD_PATH_CAMERA))) {
+				tgrp.slot[tg] = (uint32_t)i;
+				tgrp.k[tg] = (uint32_t)k;
+				tgrp.depth[tg] = rb->depth[i];
+				tgrp.ts[tg] = ts;
+				tgrp.m[tg] = m;
+				if (++tg == 8) {
+					shade_tex8(r, cs, &tgrp, 8, v->u);
+					tg = 0;
 				}
 				continue;
 			}
@@ -1427,6 +1498,8 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 		shade_lambert8(r, cs, &grp, g, v->u);
 	if (sg)
 		shade_smooth8(r, cs, &sgrp, sg, v->u);
+	if (tg)
+		shade_tex8(r, cs, &tgrp, tg, v->u);
 }
 
 /* Shades the step's misses (their paths end there) and lists its hits in

@@ -985,7 +985,7 @@ static void emit_kernels(struct bench *b)
 			     kernel_scenes[i].name,
 			     f.flat_lambert   ? "flat Lambert, every hit"
 			     : f.lambert_only ? "Lambert (flat and smooth)"
-					      : "general (Lambert kernels for plain Lambert hits)",
+					      : "general (Lambert kernels for plain and textured Lambert hits)",
 			     (double)best[0].c.paths / best[0].wall * 1e-6,
 			     (double)best[1].c.paths / best[1].wall * 1e-6, cpu_min[0], cpu_min[1],
 			     best[1].wall / best[0].wall, cpu_min[1] / cpu_min[0]);

@@ -8,7 +8,8 @@
  * several slots of a chunk on one pixel (adaptive sampling), ray cones.
  * The smooth Lambert kernel (shade_smooth8, vertex normals) likewise
  * against shade_general: the bunny, and a Cornell box holding a bunny, so
- * flat, smooth and general hits share a step. */
+ * flat, smooth and general hits share a step; and the textured Lambert
+ * kernel (shade_tex8) against shade_general on the Sponza atrium. */
 #include <unistd.h>
 
 #include "../unit/test.h"
@@ -21,6 +22,7 @@
 #define SPHERE_BOX "../shared/scenes/cornell-box/CornellBox-Sphere.obj"
 #define BUNNY "../shared/scenes/stanford-bunny/bun_zipper.ply"
 #define BUNNY2 "../shared/scenes/stanford-bunny/bun_zipper_res2.ply"
+#define SPONZA "tests/bench/scenes/sponza_interior.json"
 
 /* What a render accumulated, copied out. */
 struct snap {
@@ -426,6 +428,49 @@ static void bunny_in_box(void)
 	rd_scene_destroy(sc);
 }
 
+/* The Sponza atrium (OBJ: Lambert materials with base-colour textures and
+ * bump maps turned normal maps, one glossy) under a sun and a sky: its
+ * textured Lambert hits take shade_tex8 — camera hits too without AOVs —
+ * against shade_general. */
+static void sponza_textured(void)
+{
+	struct rd_scene *sc = load(SPONZA);
+	struct rd_render_settings s;
+	if (!sc)
+		return;
+	size_t tex = 0, nmap = 0;
+	for (size_t t = 0; t < sc->ntriangles; t++) {
+		const struct rd_material *m = &sc->materials[sc->tri_shade[t].material];
+		tex += m->type == RD_MAT_LAMBERT && m->tex_base;
+		nmap += m->type == RD_MAT_LAMBERT && m->tex_normal;
+	}
+	printf("  %zu triangles, %zu textured Lambert, %zu with normal maps\n", sc->ntriangles,
+	       tex, nmap);
+	CHECK(tex > sc->ntriangles / 2 && nmap > 0);
+	settings(&s);
+	s.width = s.height = 40;
+	same_bits(sc, &s, 4, 0, "Sponza, sync, AOVs", NULL);
+	s.aovs = 0;
+	same_bits(sc, &s, 4, 0, "Sponza, sync", NULL);
+	s.lights = RD_LIGHTS_NEE;
+	s.max_bounces = 1;
+	same_bits(sc, &s, 2, 0, "Sponza, NEE only, 1 bounce", NULL);
+	s.lights = RD_LIGHTS_BSDF;
+	s.max_bounces = -1;
+	s.rr_depth = 0;
+	same_bits(sc, &s, 2, 0, "Sponza, BSDF only, unbounded, roulette from 0", NULL);
+	settings(&s);
+	s.width = s.height = 40;
+	s.aovs = 0;
+	s.regen = RD_REGEN_CONTINUOUS;
+	same_bits(sc, &s, 0, 24, "Sponza, continuous", NULL);
+	s.regen = RD_REGEN_SYNC;
+	s.target_error = 0.02;
+	s.adaptive_min_spp = 2;
+	same_bits(sc, &s, 12, 0, "Sponza, sync, adaptive", NULL);
+	rd_scene_destroy(sc);
+}
+
 int main(void)
 {
 	RUN(cpu);
@@ -437,5 +482,6 @@ int main(void)
 	RUN(cones_and_two_sided);
 	RUN(bunny);
 	RUN(bunny_in_box);
+	RUN(sponza_textured);
 	TEST_MAIN_END();
 }
