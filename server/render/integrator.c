@@ -1519,7 +1519,7 @@ static void split_hits(struct rd_renderer *r, struct vertex_samples *v, size_t b
 		n += h;
 		nm += 1u - h;
 	}
-	if (r->scene->env || r->scene->nsuns) {
+	if (r->scene->env || r->scene->nsuns || r->set.scalar_shading) {
 		for (size_t j = 0; j < nm; j++)
 			shade_miss(r, miss[j]);
 	} else {
@@ -1712,7 +1712,7 @@ static void pixel_cols_rows(const struct rd_renderer *r, const struct rd_raybuf 
 	const __m128d inv = _mm_set1_pd(r->inv_width), w = _mm_set1_pd((double)r->set.width);
 	const __m128d one = _mm_set1_pd(1.0);
 	size_t k = 0;
-	for (; k + 2 <= n; k += 2) {
+	for (; k + 2 <= n && !r->set.scalar_shading; k += 2) {
 		__m128d p = _mm_setr_pd((double)rb->pixel[slot[k]], (double)rb->pixel[slot[k + 1]]);
 		__m128d y = _mm_cvtepi32_pd(_mm_cvttpd_epi32(_mm_mul_pd(p, inv)));
 		/* y w > p: one less; (y + 1) w <= p: one more */
@@ -1775,7 +1775,7 @@ static void camera_rays(struct rd_renderer *r, struct vertex_samples *v, size_t 
 	 * while the chunk traces, before the deposit */
 	for (size_t k = 0; k < n; k++)
 		rd_accum_prefetch(&r->accum, rb->pixel[v->slot[k]]);
-	if (!lens && n > 0 && v->slot[n - 1] - v->slot[0] == n - 1) {
+	if (!lens && n > 0 && v->slot[n - 1] - v->slot[0] == n - 1 && !r->set.scalar_shading) {
 		/* a run of consecutive slots (a sync pass): the path state
 		 * array by array, as the loop below writes it slot by slot */
 		size_t i0 = v->slot[0];
@@ -1894,7 +1894,8 @@ static size_t new_paths(struct rd_renderer *r, struct vertex_samples *v, size_t 
 	size_t nl = rd_raybuf_select_any(rb, b, e, RD_PATH_NEW, list), n = 0;
 	/* a sync pass starting every slot of the chunk, every slot mapped
 	 * (no adaptive sampling): four at a time */
-	if (sync && !(r->set.target_error > 0) && nl == e - b && r->mapped == r->nslots) {
+	if (sync && !(r->set.target_error > 0) && nl == e - b && r->mapped == r->nslots &&
+	    !r->set.scalar_shading) {
 		n = generate_run(r, v, b, nl); /* the loop takes the tail */
 	}
 	for (size_t j = n; j < nl; j++) {

@@ -62,9 +62,11 @@ struct rd_render_settings {
 	/* 1: every hit through the general kernel, even where the features
 	 * record allows the flat Lambert one (to measure what it buys) */
 	int force_general;
-	/* 1: flat Lambert hits shaded one at a time by the scalar kernel even
-	 * where the CPU has AVX (the eight-wide kernel must match it bit for
-	 * bit: tests/render/test_lambert8.c) */
+	/* 1: the scalar reference path everywhere the integrator has a
+	 * vector one: hits shaded one at a time by the scalar kernels even
+	 * where the CPU has AVX2, paths started, camera rays written and
+	 * misses shaded slot by slot (each vector path must match its scalar
+	 * one bit for bit: tests/render/test_lambert8.c) */
 	int scalar_shading;
 };
 

@@ -6,7 +6,9 @@
  * emitters seen and hit through MIS, the bounce limit, roulette, groups of
  * consecutive and of scattered slots, flat hits mixed with general ones,
  * several slots of a chunk on one pixel (adaptive sampling), ray cones.
- * The smooth Lambert kernel (shade_smooth8, vertex normals) likewise
+ * The vector paths that start paths, write camera rays and shade misses
+ * (scalar_shading turns them off too) ride along. The smooth Lambert
+ * kernel (shade_smooth8, vertex normals) likewise
  * against shade_general: the bunny, and a Cornell box holding a bunny, so
  * flat, smooth and general hits share a step; and the textured Lambert
  * kernel (shade_tex8) against shade_general on the Sponza atrium. */
