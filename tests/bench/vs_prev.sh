@@ -28,7 +28,8 @@ prev=$wt/build/rayd
 scenes="builtin:cornell|builtin:cornell|256 256|16
 Cornell PCG (cornell-pcg/scene.json)|../shared/scenes/cornell-pcg/scene.json|256 256|16
 Stanford bunny|../shared/scenes/stanford-bunny/bun_zipper.ply|256 256|16
-Sponza, interior|tests/bench/scenes/sponza_interior.json|128 128|8"
+Sponza, interior|tests/bench/scenes/sponza_interior.json|128 128|8
+Sponza (Dabrovic), its default view|../shared/scenes/sponza-dabrovic/sponza.obj.gz|128 128|8"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cpu() { # binary scene w h spp -> render seconds (--stats "seconds": the
