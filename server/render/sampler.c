@@ -4,6 +4,7 @@
  * sampler's. render/ */
 #include "sampler.h"
 
+#include <immintrin.h>
 #include <stddef.h>
 
 #include "core/cpu.h"
@@ -26,13 +27,22 @@ INL v8u v_hash_combine(v8u seed, v8u v)
 	return v_hash32(seed ^ (v + 0x9e3779b9U + (seed << 6) + (seed >> 2)));
 }
 
+/* The bits of each lane reversed: its bytes in reverse order (one byte
+ * shuffle), then each byte's bits by two nibble lookups (shuffles of a
+ * 16-entry table) */
 INL v8u v_reverse(v8u x)
 {
-	x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
-	x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
-	x = ((x >> 4) & 0x0f0f0f0fu) | ((x & 0x0f0f0f0fu) << 4);
-	x = ((x >> 8) & 0x00ff00ffu) | ((x & 0x00ff00ffu) << 8);
-	return (x >> 16) | (x << 16);
+	const __m256i bswap = _mm256_setr_epi8(3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12,
+					       3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12);
+	/* rev4[i]: i's four bits reversed; rev4hi: the same, shifted up */
+	const __m256i rev4 = _mm256_setr_epi8(0, 8, 4, 12, 2, 10, 6, 14, 1, 9, 5, 13, 3, 11, 7, 15,
+					      0, 8, 4, 12, 2, 10, 6, 14, 1, 9, 5, 13, 3, 11, 7, 15);
+	const __m256i rev4hi = _mm256_slli_epi16(rev4, 4); /* no carries: values < 16 */
+	const __m256i lo4 = _mm256_set1_epi8(0x0f);
+	__m256i b = _mm256_shuffle_epi8((__m256i)x, bswap);
+	__m256i lo = _mm256_and_si256(b, lo4);
+	__m256i hi = _mm256_and_si256(_mm256_srli_epi16(b, 4), lo4);
+	return (v8u)_mm256_or_si256(_mm256_shuffle_epi8(rev4hi, lo), _mm256_shuffle_epi8(rev4, hi));
 }
 
 INL v8u v_lk(v8u x, v8u seed)
