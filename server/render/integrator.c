@@ -1981,26 +1981,30 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 
 	/* Unoccluded shadow rays add their light; finished paths are
 	 * deposited, and NaN and Inf never reach the accumulation */
+	/* (every slot's shadow ray before any deposit: a slot's own
+	 * shadow still comes before its deposit, and the deposits keep
+	 * slot order) */
 	uint32_t list[CHUNK];
-	size_t nl = rd_raybuf_select_any(rb, b, e, RD_PATH_SHADOW | RD_PATH_DONE, list);
+	size_t nl = rd_raybuf_select_any(rb, b, e, RD_PATH_SHADOW, list);
 	for (size_t j = 0; j < nl; j++) {
 		size_t i = list[j];
-		if (rb->flags[i] & RD_PATH_SHADOW) {
-			rd_raybuf_add_rad(rb, i, rd_raybuf_shadow_contrib(rb, i));
-			rb->flags[i] &= (uint8_t)~RD_PATH_SHADOW;
-		}
-		if (rb->flags[i] & RD_PATH_DONE) {
-			rd_vec3 l = rd_raybuf_rad(rb, i);
-			if (rd_v3_finite(l)) {
-				rd_accum_add_half(&r->accum, rb->pixel[i],
-						  (int)((rb->sample[i] - 1) & 1u), l);
-				cs->c.paths++;
-			} else {
-				cs->c.nan_inf_dropped++;
-			}
-			rb->flags[i] = (!sync && r->allow_new) ? RD_PATH_NEW : 0;
-		}
+		rd_raybuf_add_rad(rb, i, rd_raybuf_shadow_contrib(rb, i));
+		rb->flags[i] &= (uint8_t)~RD_PATH_SHADOW;
 	}
+	nl = rd_raybuf_select_any(rb, b, e, RD_PATH_DONE, list);
+	const uint8_t next = (!sync && r->allow_new) ? RD_PATH_NEW : 0;
+	uint64_t paths = 0;
+	for (size_t j = 0; j < nl; j++) {
+		size_t i = list[j];
+		rd_vec3 l = rd_raybuf_rad(rb, i);
+		if (rd_v3_finite(l)) {
+			rd_accum_add_half(&r->accum, rb->pixel[i], (int)((rb->sample[i] - 1) & 1u), l);
+			paths++;
+		}
+		rb->flags[i] = next;
+	}
+	cs->c.paths += paths;
+	cs->c.nan_inf_dropped += nl - paths;
 	return rd_raybuf_count_any(rb, b, e, RD_PATH_ALIVE | RD_PATH_NEW);
 }
 
