@@ -47,7 +47,7 @@ static float clamp01(float x)
 
 static rd_vec3 v3_clamp01(rd_vec3 a)
 {
-	return rd_v3(clamp01(a.x), clamp01(a.y), clamp01(a.z));
+	return rd_bsdf__clamp01(a);
 }
 
 static rd_vec3 v3_flip_z(rd_vec3 a)
@@ -300,32 +300,7 @@ static void half_vector(rd_vec3 wo, rd_vec3 wi, double e, struct half *hv)
 	hv->ci = x * i[0] + y * i[1] + z * i[2];
 }
 
-/* Lambert (two-sided: reflects on wo's side) */
-
-static rd_vec3 lambert_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
-			    float *pdf)
-{
-	*pdf = 0.0f;
-	if (!(wo.z * wi.z > 0.0f))
-		return rd_v3(0.0f, 0.0f, 0.0f);
-	*pdf = fabsf(wi.z) * INV_PI_F;
-	return rd_v3_scale(v3_clamp01(b->albedo), INV_PI_F);
-}
-
-static int lambert_sample(const struct rd_bsdf *b, rd_vec3 wo, float u1,
-			  float u2, struct rd_bsdf_sample *s)
-{
-	rd_vec3 wi = rd_sample_cosine_hemisphere(u1, u2);
-
-	if (!(wi.z > 0.0f))
-		return 0; /* the edge of the square */
-	if (wo.z < 0.0f)
-		wi.z = -wi.z;
-	s->wi = wi;
-	s->pdf = fabsf(wi.z) * INV_PI_F;
-	s->weight = v3_clamp01(b->albedo); /* (a / pi) cos / (cos / pi) */
-	return 1;
-}
+/* Lambert (two-sided: reflects on wo's side): bsdf.h, inline */
 
 /* Conductor: GGX reflection, exact or Schlick Fresnel; two-sided */
 
@@ -632,17 +607,17 @@ static int plastic_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0,
 
 /* Dispatch */
 
-rd_vec3 rd_bsdf_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
-		     float *pdf)
+rd_vec3 rd_bsdf__eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi, float *pdf)
 {
 	float p = 0.0f;
 	rd_vec3 f = rd_v3(0.0f, 0.0f, 0.0f);
 
+	if (b->kind == RD_BSDF_LAMBERT)
+		return rd_bsdf_eval(b, wo, wi, pdf);
 	/* In-plane and NaN directions: nothing (wo.z * wi.z is NaN or 0) */
 	if (fabsf(wo.z * wi.z) > 0.0f) {
 		switch (b->kind) {
 		case RD_BSDF_LAMBERT:
-			f = lambert_eval(b, wo, wi, &p);
 			break;
 		case RD_BSDF_CONDUCTOR:
 			f = conductor_eval(b, wo, wi, &p);
@@ -665,11 +640,13 @@ rd_vec3 rd_bsdf_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
 	return f;
 }
 
-int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
-		   float u2, struct rd_bsdf_sample *s)
+int rd_bsdf__sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1, float u2,
+		    struct rd_bsdf_sample *s)
 {
 	int ok = 0;
 
+	if (b->kind == RD_BSDF_LAMBERT)
+		return rd_bsdf_sample(b, wo, u0, u1, u2, s);
 	s->weight = rd_v3(0.0f, 0.0f, 0.0f);
 	s->wi = rd_v3(0.0f, 0.0f, 1.0f);
 	s->pdf = 0.0f;
@@ -680,7 +657,6 @@ int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
 		return 0;
 	switch (b->kind) {
 	case RD_BSDF_LAMBERT:
-		ok = lambert_sample(b, wo, u1, u2, s);
 		break;
 	case RD_BSDF_CONDUCTOR:
 		ok = conductor_sample(b, wo, u1, u2, s);
@@ -706,7 +682,7 @@ int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
 	return ok;
 }
 
-int rd_bsdf_is_delta(const struct rd_bsdf *b)
+int rd_bsdf__is_delta(const struct rd_bsdf *b)
 {
 	switch (b->kind) {
 	case RD_BSDF_CONDUCTOR:

@@ -5,6 +5,7 @@
 #define RD_RENDER_BSDF_H
 
 #include "core/vec.h"
+#include "render/sample.h"
 
 /* Conventions. The frame is local: z is the shading normal. wo points
  * towards the viewer (the previous path vertex), wi towards the light (the
@@ -63,11 +64,45 @@ struct rd_bsdf_sample {
 			   crossed, 1 for reflection */
 };
 
+/* rd_bsdf_eval, rd_bsdf_sample and rd_bsdf_is_delta for every kind, out
+ * of line; call the inline functions below, which answer Lambert (most
+ * hits of a textured scene) without the call and its checks. */
+rd_vec3 rd_bsdf__eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi, float *pdf);
+int rd_bsdf__sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1, float u2,
+		    struct rd_bsdf_sample *s);
+int rd_bsdf__is_delta(const struct rd_bsdf *b);
+
+/* A colour clamped to [0, 1] per channel, NaN to 0 (the BSDFs' albedo) */
+static inline rd_vec3 rd_bsdf__clamp01(rd_vec3 a)
+{
+	return rd_v3(a.x > 0.0f ? (a.x < 1.0f ? a.x : 1.0f) : 0.0f,
+		     a.y > 0.0f ? (a.y < 1.0f ? a.y : 1.0f) : 0.0f,
+		     a.z > 0.0f ? (a.z < 1.0f ? a.z : 1.0f) : 0.0f);
+}
+
 /* f(wo, wi), without the cosine, and in *pdf (may be NULL) the solid-angle
  * pdf with which rd_bsdf_sample would return wi for this wo. Delta lobes
  * contribute 0 to both. Finite and >= 0 for any input. Pure; any thread. */
-rd_vec3 rd_bsdf_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
-		     float *pdf);
+static inline rd_vec3 rd_bsdf_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
+				   float *pdf)
+{
+	if (b->kind != RD_BSDF_LAMBERT)
+		return rd_bsdf__eval(b, wo, wi, pdf);
+	/* Lambert reflects on wo's side (NaN and in-plane: nothing); f is
+	 * finite, a pdf that is not (an infinite wi.z) zeroes both */
+	float p = 0.0f;
+	rd_vec3 f = rd_v3(0.0f, 0.0f, 0.0f);
+	if (wo.z * wi.z > 0.0f) {
+		p = fabsf(wi.z) * RD_SAMPLE_INV_PI;
+		if (isfinite(p))
+			f = rd_v3_scale(rd_bsdf__clamp01(b->albedo), RD_SAMPLE_INV_PI);
+		else
+			p = 0.0f;
+	}
+	if (pdf)
+		*pdf = p;
+	return f;
+}
 
 /* Samples wi for wo; u0 in [0,1) picks the lobe, (u1, u2) in [0,1)^2 the
  * direction. Returns 1 and fills *s, or 0 when there is no direction (a
@@ -77,12 +112,53 @@ rd_vec3 rd_bsdf_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 wi,
  * s->pdf is s->weight and its pdf is s->pdf (the sampler computes both
  * with eval, so they agree to rounding wherever float can resolve the
  * microfacet). Pure; any thread. */
-int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
-		   float u2, struct rd_bsdf_sample *s);
+static inline int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
+				 float u2, struct rd_bsdf_sample *s)
+{
+	if (b->kind != RD_BSDF_LAMBERT)
+		return rd_bsdf__sample(b, wo, u0, u1, u2, s);
+	s->weight = rd_v3(0.0f, 0.0f, 0.0f);
+	s->wi = rd_v3(0.0f, 0.0f, 1.0f);
+	s->pdf = 0.0f;
+	s->delta = 0;
+	s->transmit = 0;
+	s->eta = 1.0f;
+	if (!(wo.z != 0.0f) || !rd_v3_finite(wo)) /* in the plane, NaN */
+		return 0;
+	/* cosine-weighted on wo's side, weight (a / pi) cos / (cos / pi);
+	 * wi.z > 0 makes wi finite and the pdf at most 1 / pi, and the
+	 * clamped albedo is finite: what stays of the dispatch's checks is a
+	 * pdf that underflows and a black albedo. A failure leaves s as the
+	 * dispatch does (wi the sampled direction, the rest reset). */
+	rd_vec3 wi = rd_sample_cosine_hemisphere(u1, u2);
+	if (!(wi.z > 0.0f))
+		return 0; /* the edge of the square */
+	if (wo.z < 0.0f)
+		wi.z = -wi.z;
+	s->wi = wi;
+	float p = fabsf(wi.z) * RD_SAMPLE_INV_PI;
+	rd_vec3 w = rd_bsdf__clamp01(b->albedo);
+	if (!(p > 0.0f) || !(rd_v3_maxc(w) > 0.0f))
+		return 0;
+	s->pdf = p;
+	s->weight = w;
+	return 1;
+}
 
 /* 1 when every lobe of b is a delta lobe, so rd_bsdf_eval is always 0 and
  * next-event estimation is useless; 0 when it has a non-delta lobe. */
-int rd_bsdf_is_delta(const struct rd_bsdf *b);
+static inline int rd_bsdf_is_delta(const struct rd_bsdf *b)
+{
+	return b->kind != RD_BSDF_LAMBERT && b->kind != RD_BSDF_PLASTIC && rd_bsdf__is_delta(b);
+}
+
+/* 1 when b only reflects (Lambert, conductor, plastic): rd_bsdf_eval is 0
+ * for every wi with !(wo.z * wi.z > 0), so a light sample there needs no
+ * evaluation. */
+static inline int rd_bsdf_reflects_only(const struct rd_bsdf *b)
+{
+	return b->kind != RD_BSDF_DIELECTRIC;
+}
 
 /* The Fresnel reflectance of a smooth dielectric interface, unpolarized,
  * for light meeting it at cos_i (< 0: from inside, the side the normal

@@ -1207,8 +1207,11 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 			rd_vec3 wi = rd_surface_to_local(&sf, ls.wi);
 			float gside = rd_v3_dot(ls.wi, sf.ng), pb;
 			/* the geometric normal decides the side: a shading normal
-			 * never lets light through a surface */
-			if ((gside > 0) == (wi.z > 0) && gside != 0) {
+			 * never lets light through a surface; a BSDF that only
+			 * reflects is black on the side wo is not on (half the
+			 * sky, a sun behind the surface) */
+			if ((gside > 0) == (wi.z > 0) && gside != 0 &&
+			    (!rd_bsdf_reflects_only(&bsdf) || wo.z * wi.z > 0)) {
 				rd_vec3 f = rd_bsdf_eval(&bsdf, wo, wi, &pb);
 				float w = nee_weight(r, ls.delta, ls.pdf, pb);
 				rd_vec3 c = rd_v3_scale(rd_v3_mul(rd_v3_mul(beta, f), ls.radiance),
