@@ -1203,7 +1203,13 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	/* Next-event estimation, for BSDFs with a non-delta lobe */
 	if (s->nlights && r->set.lights != RD_LIGHTS_BSDF && !rd_bsdf_is_delta(&bsdf)) {
 		struct rd_light_sample ls;
-		if (rd_light_sample(s, r->tree, p, pick[0], u[0], u[1], &ls)) {
+		/* a BSDF that only reflects, with wo not below ns, takes
+		 * nothing from below ng (see the side test): a sun there need
+		 * not be sampled */
+		int got = s->nsuns && rd_bsdf_reflects_only(&bsdf) && !(wo.z < 0)
+			? rd_light_sample_above(s, r->tree, p, sf.ng, pick[0], u[0], u[1], &ls)
+			: rd_light_sample(s, r->tree, p, pick[0], u[0], u[1], &ls);
+		if (got) {
 			rd_vec3 wi = rd_surface_to_local(&sf, ls.wi);
 			float gside = rd_v3_dot(ls.wi, sf.ng), pb;
 			/* the geometric normal decides the side: a shading normal

@@ -187,6 +187,19 @@ rd_vec3 rd_light_sun_radiance(const struct rd_scene *s, const struct rd_lighttre
 	return sum;
 }
 
+/* Whether every direction sample_cone draws in sun l's cone lies below
+ * the plane of unit normal n by more than 1e-3 (its dot with n < -1e-3):
+ * a direction is c axis + sn (cos phi t + sin phi b) with c >= 1 - omc
+ * and sn <= sqrt(2 omc), so its dot with n is at most
+ * (1 - omc) (axis . n) + sqrt(2 omc) when axis . n < 0 (omc < 1, the
+ * scene's bound). The margin is thousands of times the rounding of the
+ * sampler's float frame and of a caller's dot product. */
+static inline int sun_below(const struct rd_light *l, rd_vec3 n)
+{
+	float omc = l->sun_omc;
+	return rd_v3_dot(l->n, n) * (1.0f - omc) + sqrtf(2.0f * omc) < -1e-3f;
+}
+
 /* rd_light_sample's end for an area light: the distance to q, the pdf
  * (by area where area, else the given one) and the sample. */
 static inline int sample_tail(const struct rd_light *l, rd_vec3 p, rd_vec3 q, rd_vec3 radiance,
@@ -219,9 +232,9 @@ static inline int sample_tail(const struct rd_light *l, rd_vec3 p, rd_vec3 q, rd
  * the two copies agree to the bit where nothing contracts to an fma, the
  * default build, as render/sphrect.h's lanes do. */
 static inline __attribute__((always_inline)) int
-sample_head(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p, float u_pick,
-	    float u1, float u2, struct rd_light_sample *out, const struct rd_light **lp,
-	    float *pick_out)
+sample_head(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
+	    const rd_vec3 *above, float u_pick, float u1, float u2, struct rd_light_sample *out,
+	    const struct rd_light **lp, float *pick_out)
 {
 	float pick_pdf;
 	size_t i;
@@ -252,6 +265,8 @@ sample_head(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p
 		return 1;
 	}
 	if (l->kind >= RD_LIGHT_POINT) {
+		if (above && l->kind == RD_LIGHT_SUN && sun_below(l, *above))
+			return 0;
 		if (!sample_analytic(l, p, u1, u2, out))
 			return 0;
 		out->pdf *= pick_pdf;
@@ -301,7 +316,22 @@ int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, r
 	const struct rd_light *l;
 	struct rd_light_frame tmp;
 	float pick_pdf, st, tt, sa;
-	int r = sample_head(s, tree, p, u_pick, u1, u2, out, &l, &pick_pdf), ok;
+	int r = sample_head(s, tree, p, NULL, u_pick, u1, u2, out, &l, &pick_pdf), ok;
+
+	if (r != SAMPLE_SPHRECT)
+		return r;
+	ok = rd_sphrect_fast_sample(rect_frame(l, &tmp), p, l->p, u1, u2, &st, &tt, &sa);
+	return rect_tail(l, p, u1, u2, ok, st, tt, sa, pick_pdf, out);
+}
+
+/* rd_light_sample with the sun test: the general kernel's */
+int rd_light_sample_above(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
+			  rd_vec3 n, float u_pick, float u1, float u2, struct rd_light_sample *out)
+{
+	const struct rd_light *l;
+	struct rd_light_frame tmp;
+	float pick_pdf, st, tt, sa;
+	int r = sample_head(s, tree, p, &n, u_pick, u1, u2, out, &l, &pick_pdf), ok;
 
 	if (r != SAMPLE_SPHRECT)
 		return r;
@@ -333,8 +363,8 @@ int rd_light_sample_lanes(const struct rd_scene *s, const struct rd_lighttree *t
 	/* Each lane's pick and whatever it needs but the solid-angle sampler */
 	for (unsigned e = lanes; e; e &= e - 1) {
 		int k = __builtin_ctz(e);
-		int r = sample_head(s, tree, rd_v3(px[k], py[k], pz[k]), u_pick[k], u1[k], u2[k],
-				    &out[k], &rl[k], &pick[k]);
+		int r = sample_head(s, tree, rd_v3(px[k], py[k], pz[k]), NULL, u_pick[k], u1[k],
+				    u2[k], &out[k], &rl[k], &pick[k]);
 		if (r == SAMPLE_SPHRECT)
 			todo[n++] = k;
 		else if (r)

@@ -26,6 +26,14 @@ struct rd_light_sample {
 int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
 		    float u_pick, float u1, float u2, struct rd_light_sample *out);
 
+/* rd_light_sample for a caller that uses no direction below the plane
+ * through p of unit normal n (the geometric normal of a surface that only
+ * reflects, seen from the side wo is on): the same result, except that it
+ * returns 0 without sampling a sun whose whole cone lies below that plane
+ * (by more than 1e-3 in the cosine). */
+int rd_light_sample_above(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
+			  rd_vec3 n, float u_pick, float u1, float u2, struct rd_light_sample *out);
+
 /* rd_light_sample for up to eight shading points at once (the renderer's
  * lanes): for each bit l of `lanes` (bits 0..7), lane l is
  * rd_light_sample(s, tree, (px, py, pz)[l], u_pick[l], u1[l], u2[l],

@@ -5,6 +5,9 @@
  * false-failure rate of 1e-3. */
 #include "../test.h"
 
+#include <math.h>
+#include <string.h>
+
 #include "core/rng.h"
 #include "lib_chisq.h"
 #include "render/light.h"
@@ -146,6 +149,56 @@ static void wrong_pdf_rejected(void)
 	CHECK(pv < 1e-9);
 }
 
+/* rd_light_sample_above against rd_light_sample with a wide sun (40
+ * degrees, where a bound that forgot the cone's width would skip
+ * directions above the plane): over planes of every tilt, a sample it
+ * gives is rd_light_sample's to the bit, and a sun it declines is one
+ * whose sample lies below the plane. */
+static const char sun_json[] =
+	"{\"camera\":{\"origin\":[0,0,-3],\"target\":[0,0,0],\"vfov_deg\":40},"
+	"\"materials\":{\"w\":{\"type\":\"lambert\"}},"
+	"\"shapes\":[{\"material\":\"w\",\"triangles\":[[[0,-5,0],[1,-5,0],[0,-5,1]]]}],"
+	"\"lights\":[{\"type\":\"sun\",\"direction\":[0.3,1,0.15],\"illuminance_lux\":1000,"
+	"\"angular_diameter_deg\":40}]}";
+
+static void sun_above(void)
+{
+	struct rd_scene *sc;
+	struct rd_error err;
+	if (rd_scene_parse_json(sun_json, sizeof(sun_json) - 1, "sun.json", &sc, &err)) {
+		printf("  %s\n", err.msg);
+		CHECK(0);
+		return;
+	}
+	struct rd_pcg32 g;
+	rd_pcg32_seed(&g, 5, 9);
+	int declined = 0, near_edge = 0;
+	rd_vec3 p = rd_v3(0.2f, 0.1f, -0.3f);
+	for (int k = 0; k < 200000; k++) {
+		float z = 2 * rd_pcg32_unit(&g) - 1, a = 6.2831853f * rd_pcg32_unit(&g);
+		float r = sqrtf(1 - z * z);
+		rd_vec3 n = rd_v3(r * cosf(a), r * sinf(a), z);
+		float up = rd_pcg32_unit(&g), u1 = rd_pcg32_unit(&g), u2 = rd_pcg32_unit(&g);
+		struct rd_light_sample a1, a2;
+		memset(&a1, 0, sizeof(a1));
+		memset(&a2, 0, sizeof(a2));
+		int r1 = rd_light_sample(sc, NULL, p, up, u1, u2, &a1);
+		int r2 = rd_light_sample_above(sc, NULL, p, n, up, u1, u2, &a2);
+		if (r2) {
+			CHECK(r1 == 1 && memcmp(&a1, &a2, sizeof(a1)) == 0);
+		} else if (r1) {
+			declined++;
+			float d = rd_v3_dot(a1.wi, n);
+			CHECK(d < -1e-3f);
+			near_edge += d > -0.05f;
+		}
+	}
+	printf("  declined %d of 200000, %d within 0.05 of the plane\n", declined, near_edge);
+	CHECK(declined > 20000);
+	CHECK(near_edge > 0);
+	rd_scene_destroy(sc);
+}
+
 int main(void)
 {
 	struct rd_error err;
@@ -159,6 +212,7 @@ int main(void)
 	RUN(off_axis);
 	RUN(behind_one_sided);
 	RUN(wrong_pdf_rejected);
+	RUN(sun_above);
 	rd_scene_destroy(scene);
 	TEST_MAIN_END();
 }
