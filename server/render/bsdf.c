@@ -507,6 +507,22 @@ struct plastic {
 	rd_vec3 kd; /* k a (1 - F(zo)) / (pi (1 - Fbar)) */
 };
 
+/* fresnel_avg_ext of a coat index, remembered per thread for the last
+ * index asked: a scene's plastics share one or two, and the closed form
+ * takes two logs (a third of a plastic sample's time). The same double
+ * either way. */
+static double plastic_fbar(float ior)
+{
+	static _Thread_local float last_ior; /* 0: none (a coat's is >= 1) */
+	static _Thread_local double last_fbar;
+
+	if (ior != last_ior) {
+		last_fbar = fresnel_avg_ext(ior);
+		last_ior = ior;
+	}
+	return last_fbar;
+}
+
 /* wo.z > 0 */
 static void plastic_init(const struct rd_bsdf *b, rd_vec3 wo, struct plastic *p)
 {
@@ -520,7 +536,7 @@ static void plastic_init(const struct rd_bsdf *b, rd_vec3 wo, struct plastic *p)
 	p->kd = rd_v3_scale(
 	    v3_clamp01(b->albedo),
 	    (float)((p->smooth ? 1.0 : PLASTIC_ROUGH_K) * (1.0 - p->fo) /
-		    (RD_SAMPLE_PI * (1.0 - fresnel_avg_ext(p->ior)))));
+		    (RD_SAMPLE_PI * (1.0 - plastic_fbar(p->ior)))));
 	/* Lobe choice by the lobes' albedos, F(zo) and (1 - F(zo)) a */
 	amax = rd_v3_maxc(v3_clamp01(b->albedo));
 	e = p->fo + (1.0f - p->fo) * amax;
