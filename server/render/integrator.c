@@ -1161,9 +1161,9 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	float alpha, ua[2];
 	float lobe[2] = {VS(vs, 3, 0), VS(vs, 3, 1)};
 
-	rd_surface_init(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir,
-			r->cones ? cone_width_at_hit(rb, i) : 0.0f, m);
-	rd_surface_material(&sf, s, m, lobe[0], &bsdf, &le, &alpha);
+	rd_surface_init_material(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir,
+				 r->cones ? cone_width_at_hit(rb, i) : 0.0f, m, lobe[0], &bsdf, &le,
+				 &alpha);
 
 	/* Alpha: cut out (mask) or stochastically transparent (blend), the
 	 * same test shadow rays make (trace.c) */

@@ -56,11 +56,37 @@ static inline tex_v4 texelf(const float *p)
 	return r;
 }
 
-/* The bilinear lookup of rd_texture_sample on a texture with texels; the
- * order of operations per channel is the reference's (the unit test
- * compares bits) */
-static inline __attribute__((always_inline)) tex_v4
-texture_lookup(const struct rd_texture *t, float u, float v, float fw)
+/* Where a bilinear lookup reads: the mip level, the two rows' first texel
+ * and the two columns, the weights. It depends on the texture only
+ * through its size and level count, so a second texture of the same size
+ * looked up at the same (u, v, fw) reads the same places (tex_fetch). */
+struct tex_at {
+	const struct rd_texture *t; /* the texture it was made for; NULL: none */
+	float fw;
+	int level, x0, x1;
+	size_t r0, r1;
+	float fx, fy;
+};
+
+/* GCC (12) warns that a footprint's fields may be read unset in
+ * rd_surface_init_material, where one is read only once its t is set: its
+ * flow analysis does not follow at->t through the inlined lookups. Zeroing
+ * the footprint instead costs 20 instructions a hit (callgrind). */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+/* Whether texture t read at filter width fw reads where at does */
+static inline int tex_at_fits(const struct tex_at *at, const struct rd_texture *t, float fw)
+{
+	const struct rd_texture *a = at->t;
+	return a && a->width == t->width && a->height == t->height &&
+	       a->nlevels == t->nlevels && at->fw == fw;
+}
+
+/* The first half of the bilinear lookup of rd_texture_sample on a texture
+ * with texels: where it reads */
+static inline __attribute__((always_inline)) void
+texture_at(const struct rd_texture *t, float u, float v, float fw, struct tex_at *at)
 {
 	int level = 0, top = t->nlevels - 1;
 
@@ -111,7 +137,26 @@ texture_lookup(const struct rd_texture *t, float u, float v, float fw)
 	y0 = y0 < 0 ? h - 1 : y0;
 	y1 = y1 >= h ? 0 : y1;
 
-	size_t r0 = (size_t)y0 * (size_t)w, r1 = (size_t)y1 * (size_t)w;
+	at->t = t;
+	at->fw = fw;
+	at->level = level;
+	at->x0 = x0;
+	at->x1 = x1;
+	at->r0 = (size_t)y0 * (size_t)w;
+	at->r1 = (size_t)y1 * (size_t)w;
+	at->fx = fx;
+	at->fy = fy;
+}
+
+/* The second half: the four texels of t where at says, blended; the order
+ * of operations per channel is the reference's (the unit test compares
+ * bits) */
+static inline __attribute__((always_inline)) tex_v4
+texture_fetch(const struct rd_texture *t, const struct tex_at *at)
+{
+	int level = at->level, top = t->nlevels - 1, x0 = at->x0, x1 = at->x1;
+	size_t r0 = at->r0, r1 = at->r1;
+	float fx = at->fx, fy = at->fy;
 	tex_v4 a, b, c, d;
 	if (t->rgbaf) {
 		const float *px = t->rgbaf;
@@ -137,19 +182,34 @@ texture_lookup(const struct rd_texture *t, float u, float v, float fw)
 	}
 	return (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d);
 }
+#pragma GCC diagnostic pop
 
 /* rd_texture_sample's value: (1,1,1,1) for no texture or one without
- * texels */
+ * texels. at (may be NULL): a footprint to read through where it fits
+ * (tex_at_fits), else one to fill in (t NULL where nothing was read). */
 static inline __attribute__((always_inline)) tex_v4
-texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw)
+texture_sample_at(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw,
+		  struct tex_at *at)
 {
 	const struct rd_texture *t;
+	struct tex_at here;
 	if (tex - 1u >= scene->ntextures)
 		return (tex_v4){1, 1, 1, 1};
 	t = &scene->textures[tex - 1];
 	if (t->width < 1 || t->height < 1 || (!t->rgba8 && !t->rgbaf))
 		return (tex_v4){1, 1, 1, 1};
-	return texture_lookup(t, u, v, fw);
+	if (!at)
+		at = &here;
+	else if (tex_at_fits(at, t, fw))
+		return texture_fetch(t, at);
+	texture_at(t, u, v, fw, at);
+	return texture_fetch(t, at);
+}
+
+static inline __attribute__((always_inline)) tex_v4
+texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw)
+{
+	return texture_sample_at(scene, tex, u, v, fw, NULL);
 }
 
 void rd_texture_sample(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw,
@@ -203,9 +263,12 @@ static inline tex_v4 v3_norm(tex_v4 a)
 	return l > 0.0f ? a * (1.0f / l) : a;
 }
 
-void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
-		     rd_vec3 p, float bu, float bv, rd_vec3 dir, float cone_width,
-		     const struct rd_material *m)
+/* rd_surface_init; at (may be NULL, else its t NULL): where the normal
+ * map was read */
+static inline __attribute__((always_inline)) void
+surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim, rd_vec3 p,
+	     float bu, float bv, rd_vec3 dir, float cone_width, const struct rd_material *m,
+	     struct tex_at *at)
 {
 	const struct rd_tri_shade *ts = &scene->tri_shade[prim];
 	const uint32_t *idx = ts->idx;
@@ -249,7 +312,7 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 	}
 	if (m->tex_normal && (flags & RD_TRI_UVS)) {
 		tex_v4 t, bt;
-		tex_v4 tn = texture_sample(scene, m->tex_normal, s->u, s->v, s->uv_fw);
+		tex_v4 tn = texture_sample_at(scene, m->tex_normal, s->u, s->v, s->uv_fw, at);
 		/* z times 1: 2 tz - 1 exactly */
 		float ks = m->normal_scale;
 		tex_v4 d = (2 * tn - 1) * (tex_v4){ks, ks, 1, 0};
@@ -281,6 +344,13 @@ void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_
 	rd_v3_basis(s->ns, &s->t, &s->b);
 }
 
+void rd_surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
+		     rd_vec3 p, float bu, float bv, rd_vec3 dir, float cone_width,
+		     const struct rd_material *m)
+{
+	surface_init(s, scene, prim, p, bu, bv, dir, cone_width, m, NULL);
+}
+
 int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu, float bv,
 			   float u)
 {
@@ -303,10 +373,12 @@ int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu
 }
 
 /* An RGB texel of tex taken into the rendering space (textures hold sRGB
- * primaries), negatives clamped; lane 3 the alpha. */
-static tex_v4 texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw)
+ * primaries), negatives clamped; lane 3 the alpha. at: texture_sample_at's */
+static inline __attribute__((always_inline)) tex_v4
+texture_rgb(const struct rd_scene *scene, uint32_t tex, float u, float v, float fw,
+			  struct tex_at *at)
 {
-	tex_v4 t = texture_sample(scene, tex, u, v, fw);
+	tex_v4 t = texture_sample_at(scene, tex, u, v, fw, at);
 	if (scene->tex_convert) {
 		rd_vec3 c = rd_color_apply(scene->tex_to_space, v3_store(t));
 		t = (tex_v4){rd_maxf(c.x, 0), rd_maxf(c.y, 0), rd_maxf(c.z, 0), t[3]};
@@ -323,13 +395,16 @@ rd_vec3 rd_surface_emission(const struct rd_scene *scene, uint32_t prim, float b
 	float w0 = 1.0f - bu - bv;
 	const float *a = ts->uv;
 	tex_v4 t = texture_rgb(scene, m->tex_emissive, w0 * a[0] + bu * a[2] + bv * a[4],
-			       w0 * a[1] + bu * a[3] + bv * a[5], 0.0f);
+			       w0 * a[1] + bu * a[3] + bv * a[5], 0.0f, NULL);
 	return rd_v3_mul(m->radiance, v3_store(t));
 }
 
-void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scene,
-			 const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
-			 rd_vec3 *emission, float *alpha)
+/* rd_surface_material; at (may be NULL): a footprint its lookups may
+ * share (surface_init's), updated to the last one made */
+static inline __attribute__((always_inline)) void
+surface_material(const struct rd_surface *s, const struct rd_scene *scene,
+		 const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
+		 rd_vec3 *emission, float *alpha, struct tex_at *at)
 {
 	float base_alpha = 1;
 	rd_vec3 albedo = m->albedo;
@@ -339,12 +414,12 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 		/* a cut-out decides on the full-resolution alpha: averaged
 		 * alpha thins foliage at a distance */
 		float fw = m->alpha_mode == RD_ALPHA_MASK ? 0.0f : s->uv_fw;
-		tex_v4 t = texture_rgb(scene, m->tex_base, s->u, s->v, fw);
+		tex_v4 t = texture_rgb(scene, m->tex_base, s->u, s->v, fw, at);
 		albedo = rd_v3_mul(albedo, rd_v3(rd_minf(t[0], 1), rd_minf(t[1], 1), rd_minf(t[2], 1)));
 		base_alpha = t[3];
 	}
 	if (m->tex_mr) {
-		tex_v4 mr = texture_sample(scene, m->tex_mr, s->u, s->v, s->uv_fw);
+		tex_v4 mr = texture_sample_at(scene, m->tex_mr, s->u, s->v, s->uv_fw, at);
 		rough *= mr[1];
 		metal *= mr[2];
 	}
@@ -354,7 +429,7 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 	 * (rd_surface_emission), and MIS needs both to see one emitter */
 	if (m->tex_emissive)
 		*emission = rd_v3_mul(*emission,
-				      v3_store(texture_rgb(scene, m->tex_emissive, s->u, s->v, 0.0f)));
+				      v3_store(texture_rgb(scene, m->tex_emissive, s->u, s->v, 0.0f, at)));
 
 	bsdf->albedo = albedo;
 	bsdf->alpha = rough * rough;
@@ -391,4 +466,22 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 		bsdf->kind = RD_BSDF_LAMBERT;
 		break;
 	}
+}
+
+void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scene,
+			 const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
+			 rd_vec3 *emission, float *alpha)
+{
+	surface_material(s, scene, m, u_lobe, bsdf, emission, alpha, NULL);
+}
+
+void rd_surface_init_material(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
+			      rd_vec3 p, float bu, float bv, rd_vec3 dir, float cone_width,
+			      const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
+			      rd_vec3 *emission, float *alpha)
+{
+	struct tex_at at;
+	at.t = NULL; /* nothing read yet */
+	surface_init(s, scene, prim, p, bu, bv, dir, cone_width, m, &at);
+	surface_material(s, scene, m, u_lobe, bsdf, emission, alpha, &at);
 }

@@ -35,6 +35,14 @@ void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scen
 			 const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
 			 rd_vec3 *emission, float *alpha);
 
+/* rd_surface_init then rd_surface_material, the same bits, where the
+ * material's textures of the normal map's size are read at the texels
+ * and weights the normal map's lookup found (the general kernel's call). */
+void rd_surface_init_material(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim,
+			      rd_vec3 p, float bu, float bv, rd_vec3 dir, float cone_width,
+			      const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
+			      rd_vec3 *emission, float *alpha);
+
 /* The radiance triangle prim emits at barycentrics (bu, bv): its
  * material's radiance times its emission texture (full resolution). */
 rd_vec3 rd_surface_emission(const struct rd_scene *scene, uint32_t prim, float bu, float bv);

@@ -519,6 +519,44 @@ static struct rd_scene *shading_scene(uint32_t *seed)
 	rd_material_init(&m, "plain", RD_MAT_PLASTIC);
 	if (rd_scene_builder_add_material(&b, &m, &mat[1], &err))
 		goto out;
+	/* for init_material_matches_two_calls (no mesh uses them): a base
+	 * colour and a metal/rough map of the normal map's size, a base of
+	 * another, materials that read them at the normal map's footprint,
+	 * at another size, and a cut-out's at full resolution */
+	uint32_t tex_extra[3], mat_extra[4];
+	const int ew[3] = {7, 6, 7}, srgb[3] = {1, 1, 0};
+	for (int k = 0; k < 3; k++) {
+		memset(&t, 0, sizeof(t));
+		snprintf(t.name, sizeof(t.name), "extra%d", k);
+		t.width = ew[k];
+		t.height = 5;
+		t.srgb = srgb[k];
+		t.rgba8 = rd_malloc((size_t)4 * ew[k] * 5);
+		for (int i = 0; t.rgba8 && i < 4 * ew[k] * 5; i++)
+			t.rgba8[i] = (unsigned char)(rng_next(seed) >> 24);
+		if (rd_scene_builder_add_texture(&b, &t, &tex_extra[k], &err))
+			goto out;
+	}
+	for (int k = 0; k < 4; k++) {
+		rd_material_init(&m, "textured", k == 0 ? RD_MAT_LAMBERT : RD_MAT_PBR);
+		m.tex_normal = ti + 1;
+		m.normal_scale = 0.8f;
+		m.tex_base = tex_extra[k == 1 ? 1 : 0] + 1;
+		m.metallic = 0.5f;
+		m.roughness = 0.6f;
+		if (k >= 2)
+			m.tex_mr = tex_extra[2] + 1;
+		if (k == 2) {
+			m.alpha_mode = RD_ALPHA_MASK;
+			m.alpha_cutoff = 0.5f;
+		}
+		if (k == 3) {
+			m.tex_emissive = tex_extra[0] + 1;
+			m.radiance = rd_v3(2, 3, 4);
+		}
+		if (rd_scene_builder_add_material(&b, &m, &mat_extra[k], &err))
+			goto out;
+	}
 	if (rd_scene_builder_add_mesh(&b, pos, nrm, uv, tan, NV, idx, NT, mat[0], &err) ||
 	    rd_scene_builder_add_mesh(&b, pos, nrm, uv, NULL, NV, idx, NT, mat[0], &err) ||
 	    rd_scene_builder_add_mesh(&b, pos, NULL, uv, NULL, NV, idx, NT, mat[0], &err) ||
@@ -579,6 +617,58 @@ static void surface_init_matches_reference(void)
 	rd_scene_destroy(s);
 }
 
+/* rd_surface_init_material is rd_surface_init then rd_surface_material,
+ * bit for bit, for every material of the shading scene: textures read at
+ * the normal map's footprint (the same size), at their own (another size),
+ * at full resolution (a cut-out's base), metal/rough and emission maps. */
+static void init_material_matches_two_calls(void)
+{
+	uint32_t seed = 0x9e3779b9u;
+	struct rd_scene *s = shading_scene(&seed);
+	long bad = 0, n = 0, lifted = 0;
+	CHECK(s != NULL);
+	if (!s)
+		return;
+	for (int i = 0; i < 20000; i++) {
+		uint32_t prim = rng_next(&seed) % (uint32_t)s->ntriangles;
+		float bu = rng_unit(&seed), bv = rng_unit(&seed);
+		if (bu + bv > 1) {
+			bu = 1 - bu;
+			bv = 1 - bv;
+		}
+		rd_vec3 dir = rd_v3_norm(rd_v3(rng_sym(&seed), rng_sym(&seed), rng_sym(&seed)));
+		float cone = i % 3 == 0 ? 0.0f : 0.3f * rng_unit(&seed) * rng_unit(&seed);
+		rd_vec3 p = rd_v3(rng_sym(&seed), rng_sym(&seed), rng_sym(&seed));
+		float ul = rng_unit(&seed);
+		for (size_t k = 0; k < s->nmaterials; k++) {
+			const struct rd_material *m = &s->materials[k];
+			struct rd_surface s1, s2;
+			struct rd_bsdf b1, b2;
+			rd_vec3 e1, e2;
+			float a1, a2;
+			memset(&s1, 0x5a, sizeof(s1));
+			memset(&s2, 0x5a, sizeof(s2));
+			memset(&b1, 0x5a, sizeof(b1));
+			memset(&b2, 0x5a, sizeof(b2));
+			rd_surface_init(&s1, s, prim, p, bu, bv, dir, cone, m);
+			rd_surface_material(&s1, s, m, ul, &b1, &e1, &a1);
+			rd_surface_init_material(&s2, s, prim, p, bu, bv, dir, cone, m, ul, &b2, &e2, &a2);
+			n++;
+			lifted += m->tex_base && s1.uv_fw > 0 && m->alpha_mode != RD_ALPHA_MASK;
+			if (memcmp(&s1, &s2, sizeof(s1)) || memcmp(&b1, &b2, sizeof(b1)) ||
+			    memcmp(&e1, &e2, sizeof(e1)) || memcmp(&a1, &a2, sizeof(a1)))
+				if (bad++ < 4)
+					printf("  prim %u, material %s: albedo (%a %a %a) vs (%a %a %a)\n",
+					       prim, m->name, b1.albedo.x, b1.albedo.y, b1.albedo.z,
+					       b2.albedo.x, b2.albedo.y, b2.albedo.z);
+		}
+	}
+	printf("  %ld of %ld differ; %ld textured with a footprint\n", bad, n, lifted);
+	CHECK(bad == 0);
+	CHECK(lifted > n / 10);
+	rd_scene_destroy(s);
+}
+
 int main(void)
 {
 	RUN(mip_chain_sizes_and_means);
@@ -588,5 +678,6 @@ int main(void)
 	RUN(lookup_matches_reference);
 	RUN(srgb_table_is_the_curve);
 	RUN(surface_init_matches_reference);
+	RUN(init_material_matches_two_calls);
 	TEST_MAIN_END();
 }
