@@ -1206,9 +1206,9 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	float alpha, ua[2];
 	float lobe[2] = {VS(vs, 3, 0), VS(vs, 3, 1)};
 
-	rd_surface_init(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir,
-			r->cones ? cone_width_at_hit(rb, i) : 0.0f, m);
-	rd_surface_material(&sf, s, m, lobe[0], &bsdf, &le, &alpha);
+	rd_surface_init_material(&sf, s, prim, p, rb->hit_u[i], rb->hit_v[i], dir,
+				 r->cones ? cone_width_at_hit(rb, i) : 0.0f, m, lobe[0], &bsdf, &le,
+				 &alpha);
 
 	/* Alpha: cut out (mask) or stochastically transparent (blend), the
 	 * same test shadow rays make (trace.c) */
@@ -1248,12 +1248,21 @@ static void shade_general(struct rd_renderer *r, size_t i, struct chunk_state *c
 	/* Next-event estimation, for BSDFs with a non-delta lobe */
 	if (s->nlights && r->set.lights != RD_LIGHTS_BSDF && !rd_bsdf_is_delta(&bsdf)) {
 		struct rd_light_sample ls;
-		if (rd_light_sample(s, r->tree, p, pick[0], u[0], u[1], &ls)) {
+		/* a BSDF that only reflects, with wo not below ns, takes
+		 * nothing from below ng (see the side test): a sun there need
+		 * not be sampled */
+		int got = s->nsuns && rd_bsdf_reflects_only(&bsdf) && !(wo.z < 0)
+			? rd_light_sample_above(s, r->tree, p, sf.ng, pick[0], u[0], u[1], &ls)
+			: rd_light_sample(s, r->tree, p, pick[0], u[0], u[1], &ls);
+		if (got) {
 			rd_vec3 wi = rd_surface_to_local(&sf, ls.wi);
 			float gside = rd_v3_dot(ls.wi, sf.ng), pb;
 			/* the geometric normal decides the side: a shading normal
-			 * never lets light through a surface */
-			if ((gside > 0) == (wi.z > 0) && gside != 0) {
+			 * never lets light through a surface; a BSDF that only
+			 * reflects is black on the side wo is not on (half the
+			 * sky, a sun behind the surface) */
+			if ((gside > 0) == (wi.z > 0) && gside != 0 &&
+			    (!rd_bsdf_reflects_only(&bsdf) || wo.z * wi.z > 0)) {
 				rd_vec3 f = rd_bsdf_eval(&bsdf, wo, wi, &pb);
 				float w = nee_weight(r, ls.delta, ls.pdf, pb);
 				rd_vec3 c = rd_v3_scale(rd_v3_mul(rd_v3_mul(beta, f), ls.radiance),
