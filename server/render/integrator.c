@@ -755,16 +755,26 @@ L8_INL struct l8_hit l8_group_hit(const struct rd_raybuf *rb, struct lambert8_gr
 
 /* A light sample from point o for each lane in cb (the others zeroed),
  * with the lane's pairs 0 and 2 (vsu + its list entry); returns the
- * lanes that got one. */
+ * lanes that got one. The lanes of `above` add nothing from below the
+ * plane of their unit normal n (rd_light_sample_lanes_above). */
 L8_INL unsigned l8_light_samples(const struct rd_renderer *r, const struct lambert8_group *g,
 				 unsigned cb, const float *vsu, v8f ox, v8f oy, v8f oz,
+				 v8f nx, v8f ny, v8f nz, unsigned above,
 				 struct rd_light_sample ls[8])
 {
-	_Alignas(32) float o[3][8], up[8], u1[8], u2[8];
+	_Alignas(32) float o[3][8], nv[3][8], up[8], u1[8], u2[8];
 	memset(ls, 0, 8 * sizeof(*ls));
 	memcpy(o[0], &ox, sizeof(ox));
 	memcpy(o[1], &oy, sizeof(oy));
 	memcpy(o[2], &oz, sizeof(oz));
+	/* a sun wholly below the lanes' planes adds nothing: not sampled */
+	if (r->scene->nsuns) {
+		memcpy(nv[0], &nx, sizeof(nx));
+		memcpy(nv[1], &ny, sizeof(ny));
+		memcpy(nv[2], &nz, sizeof(nz));
+	} else {
+		above = 0;
+	}
 	for (unsigned e = cb; e; e &= e - 1) {
 		int l = __builtin_ctz(e);
 		const float *u = vsu + g->k[l];
@@ -774,8 +784,8 @@ L8_INL unsigned l8_light_samples(const struct rd_renderer *r, const struct lambe
 	}
 	/* rd_light_sample lane by lane, to the bit; rectangles four at a
 	 * time */
-	return (unsigned)rd_light_sample_lanes(r->scene, r->tree, o[0], o[1], o[2], up, u1, u2, cb,
-					       ls);
+	return (unsigned)rd_light_sample_lanes_above(r->scene, r->tree, o[0], o[1], o[2], nv[0],
+						     nv[1], nv[2], above & cb, up, u1, u2, cb, ls);
 }
 
 /* The emission of the lanes in eb that hit an emitter, each per lane and
@@ -892,7 +902,8 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
 	unsigned shb = 0;
 	if (s->nlights && set->lights != RD_LIGHTS_BSDF && contb) {
 		struct rd_light_sample ls[8];
-		unsigned ok = l8_light_samples(r, g, contb, vsu, qx, qy, qz, ls);
+		/* a light counts only with cos_ > 0: above the normal */
+		unsigned ok = l8_light_samples(r, g, contb, vsu, qx, qy, qz, sx, sy, sz, 0xffu, ls);
 		const struct rd_light_sample *lp[8] = {&ls[0], &ls[1], &ls[2], &ls[3],
 							&ls[4], &ls[5], &ls[6], &ls[7]};
 #define L8_LS(f) ((v8f)L8_GATHER_AT(lp, offsetof(struct rd_light_sample, f)))
@@ -955,10 +966,9 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 	v8i emits;
 
 	if (tex) {
-		/* Textured Lambert: each lane's surface (rd_surface_init: uv,
-		 * vertex and mapped normals) and base colour
-		 * (rd_surface_material) as shade_general takes them, the rest
-		 * in lanes */
+		/* Textured Lambert: each lane's surface (uv, vertex and mapped
+		 * normals) and base colour as shade_general takes them
+		 * (rd_surface_init_material), the rest in lanes */
 		_Alignas(32) float sv[9][8];
 		for (int l = 0; l < 8; l++) {
 			int k = l < n ? l : 0; /* padding: lane 0's */
@@ -967,10 +977,10 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 			struct rd_bsdf bsdf;
 			rd_vec3 le;
 			float alpha;
-			rd_surface_init(&sf, s, rb->hit_prim[i], rd_v3(px[k], py[k], pz[k]),
-					rb->hit_u[i], rb->hit_v[i], rd_v3(dx[k], dy[k], dz[k]),
-					r->cones ? cone_width_at_hit(rb, i) : 0.0f, mt[k]);
-			rd_surface_material(&sf, s, mt[k], VS(vsu + ks[k], 3, 0), &bsdf, &le, &alpha);
+			rd_surface_init_material(&sf, s, rb->hit_prim[i], rd_v3(px[k], py[k], pz[k]),
+						 rb->hit_u[i], rb->hit_v[i], rd_v3(dx[k], dy[k], dz[k]),
+						 r->cones ? cone_width_at_hit(rb, i) : 0.0f, mt[k],
+						 VS(vsu + ks[k], 3, 0), &bsdf, &le, &alpha);
 			sv[0][l] = sf.ns.x, sv[1][l] = sf.ns.y, sv[2][l] = sf.ns.z;
 			sv[3][l] = sf.ng.x, sv[4][l] = sf.ng.y, sv[5][l] = sf.ng.z;
 			sv[6][l] = bsdf.albedo.x, sv[7][l] = bsdf.albedo.y, sv[8][l] = bsdf.albedo.z;
@@ -1092,7 +1102,10 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 	unsigned shb = 0;
 	if (s->nlights && set->lights != RD_LIGHTS_BSDF && contb) {
 		struct rd_light_sample ls[8];
-		unsigned ok = l8_light_samples(r, g, contb, vsu, px, py, pz, ls);
+		/* with wo not below ns, a light counts only above ng (the
+		 * side test and fok): as shade_general's rd_light_sample_above */
+		unsigned ok = l8_light_samples(r, g, contb, vsu, px, py, pz, gx, gy, gz,
+					       l8_bits(~(woz < 0.0f)), ls);
 		const struct rd_light_sample *lp[8] = {&ls[0], &ls[1], &ls[2], &ls[3],
 							&ls[4], &ls[5], &ls[6], &ls[7]};
 #define L8_LS(f) ((v8f)L8_GATHER_AT(lp, offsetof(struct rd_light_sample, f)))

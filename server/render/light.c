@@ -344,6 +344,16 @@ int rd_light_sample_lanes(const struct rd_scene *s, const struct rd_lighttree *t
 			  const float *u1, const float *u2, unsigned lanes,
 			  struct rd_light_sample out[8])
 {
+	return rd_light_sample_lanes_above(s, tree, px, py, pz, NULL, NULL, NULL, 0, u_pick, u1,
+					   u2, lanes, out);
+}
+
+int rd_light_sample_lanes_above(const struct rd_scene *s, const struct rd_lighttree *tree,
+				const float *px, const float *py, const float *pz, const float *nx,
+				const float *ny, const float *nz, unsigned above,
+				const float *u_pick, const float *u1, const float *u2,
+				unsigned lanes, struct rd_light_sample out[8])
+{
 	const struct rd_light *rl[8];
 	float pick[8];
 	int todo[8], n = 0;
@@ -353,8 +363,11 @@ int rd_light_sample_lanes(const struct rd_scene *s, const struct rd_lighttree *t
 	if (!rd_cpu_has_avx2()) {
 		for (unsigned e = lanes; e; e &= e - 1) {
 			int k = __builtin_ctz(e);
-			if (rd_light_sample(s, tree, rd_v3(px[k], py[k], pz[k]), u_pick[k], u1[k],
-					    u2[k], &out[k]))
+			rd_vec3 p = rd_v3(px[k], py[k], pz[k]);
+			if ((above >> k) & 1u
+				? rd_light_sample_above(s, tree, p, rd_v3(nx[k], ny[k], nz[k]),
+							u_pick[k], u1[k], u2[k], &out[k])
+				: rd_light_sample(s, tree, p, u_pick[k], u1[k], u2[k], &out[k]))
 				ok |= 1u << k;
 		}
 		return (int)ok;
@@ -363,8 +376,9 @@ int rd_light_sample_lanes(const struct rd_scene *s, const struct rd_lighttree *t
 	/* Each lane's pick and whatever it needs but the solid-angle sampler */
 	for (unsigned e = lanes; e; e &= e - 1) {
 		int k = __builtin_ctz(e);
-		int r = sample_head(s, tree, rd_v3(px[k], py[k], pz[k]), NULL, u_pick[k], u1[k],
-				    u2[k], &out[k], &rl[k], &pick[k]);
+		rd_vec3 ng = (above >> k) & 1u ? rd_v3(nx[k], ny[k], nz[k]) : rd_v3(0, 0, 0);
+		int r = sample_head(s, tree, rd_v3(px[k], py[k], pz[k]), (above >> k) & 1u ? &ng : NULL,
+				    u_pick[k], u1[k], u2[k], &out[k], &rl[k], &pick[k]);
 		if (r == SAMPLE_SPHRECT)
 			todo[n++] = k;
 		else if (r)

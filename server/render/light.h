@@ -53,6 +53,16 @@ int rd_light_sample_lanes(const struct rd_scene *s, const struct rd_lighttree *t
 			  const float *u1, const float *u2, unsigned lanes,
 			  struct rd_light_sample out[8]);
 
+/* rd_light_sample_lanes where each lane of `above` is
+ * rd_light_sample_above with the unit normal (nx, ny, nz)[l] instead
+ * (a sun wholly below that plane declined unsampled); the normals are
+ * read for those lanes only (NULL when above is 0). */
+int rd_light_sample_lanes_above(const struct rd_scene *s, const struct rd_lighttree *tree,
+				const float *px, const float *py, const float *pz, const float *nx,
+				const float *ny, const float *nz, unsigned above,
+				const float *u_pick, const float *u1, const float *u2,
+				unsigned lanes, struct rd_light_sample out[8]);
+
 /* Radiance of the environment map and the suns seen in direction dir (a
  * ray that left the scene), and in *pdf the next-event pdf of that
  * direction (light choice included), for MIS. */
