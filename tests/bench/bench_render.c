@@ -922,10 +922,13 @@ static void emit_real(struct bench *b)
 #define KERNEL_ALT 7
 static const struct {
 	const char *name, *path;
+	int spp; /* 0: REAL_SPP */
 } kernel_scenes[] = {
-	{"builtin:cornell", "builtin:cornell"},
-	{"CornellBox-Original (OBJ/MTL)", "../shared/scenes/cornell-box/CornellBox-Original.obj"},
-	{"glTF Duck (textured PBR)", "../shared/scenes/gltf-duck/Duck.gltf"},
+	{"builtin:cornell", "builtin:cornell", 0},
+	{"CornellBox-Original (OBJ/MTL)", "../shared/scenes/cornell-box/CornellBox-Original.obj", 0},
+	{"glTF Duck (textured PBR)", "../shared/scenes/gltf-duck/Duck.gltf", 0},
+	/* textured Lambert (OBJ/MTL): 8 spp, a render there costs 12x the Duck's */
+	{"Sponza, interior (textured OBJ)", "tests/bench/scenes/sponza_interior.json", 8},
 };
 
 static void emit_kernels(struct bench *b)
@@ -934,20 +937,21 @@ static void emit_kernels(struct bench *b)
 	struct rd_scene *scene0 = b->scene;
 	struct rd_accel *accel0 = b->accel;
 	RTCScene rt0 = b->rtscene;
-	emit(b, "## Specialised kernels (256x256, %d spp, sync, %d threads)\n\n", REAL_SPP,
-	     b->nthreads);
+	emit(b, "## Specialised kernels (256x256, sync, %d threads)\n\n", b->nthreads);
 	emit(b, "Each scene rendered with the kernels picked per hit (`auto`: the flat "
 		 "Lambert kernel for untextured opaque Lambert triangles without vertex normals, "
-		 "the smooth Lambert kernel for those with vertex normals, both eight hits at a "
-		 "time in AVX2, else the general one; `--stats` names them and why) and with every hit forced "
+		 "the smooth Lambert kernel for those with vertex normals, the textured Lambert "
+		 "kernel for opaque Lambert materials with a base-colour texture or normal map, all "
+		 "three eight hits at a time in AVX2, else the general one; `--stats` names them and why) and with every hit forced "
 		 "through the general kernel (`force_general`), runs alternated, best of %d each; CPU s is the least CPU time of those runs. "
 		 "Both estimate the same image (the general kernel's BSDF is Lambert there too). "
 		 "Besides the kernel, every scene skips what its record says it lacks: next-event "
 		 "estimation without lights, environment lookups without an environment, alpha "
 		 "tests and the shadow-ray filter without cut-outs, ray cones without textures.\n\n",
 	     KERNEL_ALT);
-	emit(b, "| scene | kernel picked | auto Msamples/s | general Msamples/s | auto CPU s | "
-		 "general CPU s | speed-up (wall) | speed-up (CPU) |\n|---|---|--:|--:|--:|--:|--:|--:|\n");
+	emit(b, "| scene | spp | kernel picked | auto Msamples/s | general Msamples/s | auto CPU s | "
+		 "general CPU s | speed-up (wall) | speed-up (CPU) |\n"
+		 "|---|--:|---|--:|--:|--:|--:|--:|--:|\n");
 	for (size_t i = 0; i < n; i++) {
 		struct rd_scene *scene = NULL;
 		struct rd_accel *accel = NULL;
@@ -956,7 +960,7 @@ static void emit_kernels(struct bench *b)
 		fflush(stdout);
 		if (rd_scene_load(kernel_scenes[i].path, &scene, &err) ||
 		    rd_accel_build(b->dev, scene, &accel, &err)) {
-			emit(b, "| %s | skipped: %s | | | | | |\n", kernel_scenes[i].name, err.msg);
+			emit(b, "| %s | | skipped: %s | | | | | |\n", kernel_scenes[i].name, err.msg);
 			rd_scene_destroy(scene);
 			continue;
 		}
@@ -965,13 +969,13 @@ static void emit_kernels(struct bench *b)
 		b->rtscene = (RTCScene)rd_accel_handle(accel);
 		struct run best[2];
 		double cpu_min[2] = {0, 0};
-		int ok = 1;
+		int ok = 1, spp = kernel_scenes[i].spp ? kernel_scenes[i].spp : REAL_SPP;
 		memset(best, 0, sizeof(best));
 		for (int k = 0; k < KERNEL_ALT && ok; k++)
 			for (int g = 0; g < 2 && ok; g++) {
 				struct run r;
 				force_general = g;
-				ok = render_sync(b, 256, 256, b->mode, REAL_SPP, b->pool_all, &r) == 0;
+				ok = render_sync(b, 256, 256, b->mode, spp, b->pool_all, &r) == 0;
 				if (ok && (k == 0 || r.wall < best[g].wall))
 					best[g] = r;
 				if (ok && (k == 0 || r.cpu < cpu_min[g]))
@@ -981,8 +985,8 @@ static void emit_kernels(struct bench *b)
 		struct rd_scene_features f;
 		rd_scene_features(scene, &f);
 		if (ok)
-			emit(b, "| %s | %s | %.3f | %.3f | %.3f | %.3f | **%.2fx** | %.2fx |\n",
-			     kernel_scenes[i].name,
+			emit(b, "| %s | %d | %s | %.3f | %.3f | %.3f | %.3f | **%.2fx** | %.2fx |\n",
+			     kernel_scenes[i].name, spp,
 			     f.flat_lambert   ? "flat Lambert, every hit"
 			     : f.lambert_only ? "Lambert (flat and smooth)"
 					      : "general (Lambert kernels for plain and textured Lambert hits)",
@@ -1004,9 +1008,11 @@ static void emit_kernels(struct bench *b)
 
 int main(int argc, char **argv)
 {
-	/* --real: only the real-geometry section, printed (for quick runs) */
+	/* --real, --kernels: only the real-geometry or the kernels section,
+	 * printed (for quick runs) */
 	int real_only = argc > 1 && strcmp(argv[1], "--real") == 0;
-	const char *path = argc > 1 && !real_only ? argv[1] : "tests/bench/RESULTS.md";
+	int kernels_only = argc > 1 && strcmp(argv[1], "--kernels") == 0;
+	const char *path = argc > 1 && !real_only && !kernels_only ? argv[1] : "tests/bench/RESULTS.md";
 	struct bench b = {0};
 	struct rd_error err = {0};
 	char load0[64], load1[64], cpu_model[256], date[64];
@@ -1027,8 +1033,11 @@ int main(int argc, char **argv)
 		goto out;
 	}
 	b.rtscene = (RTCScene)rd_accel_handle(b.accel);
-	if (real_only) {
-		emit_real(&b);
+	if (real_only || kernels_only) {
+		if (real_only)
+			emit_real(&b);
+		else
+			emit_kernels(&b);
 		rc = 0;
 		goto out;
 	}
