@@ -1450,6 +1450,21 @@ prefetch_hit(const struct rd_scene *sc, const struct rd_raybuf *rb, const uint32
 	}
 }
 
+/* Adds slot i's hit (list entry k) to group g of *n lanes; whether the
+ * group is full. */
+static inline int group_add(struct lambert8_group *g, int *n, const struct rd_raybuf *rb,
+			    size_t i, size_t k, const struct rd_tri_shade *ts,
+			    const struct rd_material *m)
+{
+	int l = (*n)++;
+	g->slot[l] = (uint32_t)i;
+	g->k[l] = (uint32_t)k;
+	g->depth[l] = rb->depth[i];
+	g->ts[l] = ts;
+	g->m[l] = m;
+	return *n == 8;
+}
+
 /* Shades the step's hits (v's list) in list order, the general ones at
  * once, the flat Lambert ones in groups of eight (shade_lambert8) and
  * the smooth Lambert ones in groups of their own (shade_smooth8). A flat
@@ -1477,25 +1492,16 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 		if (!takes_flat(r, i, &ts, &m)) {
 			/* a camera hit's AOV normal is the shading normal:
 			 * shade_general adds it in list order */
-			if (takes_smooth(r, i, ts, m) && !(aovs && (rb->flags[i] & RD_PATH_CAMERA))) {
-				sgrp.slot[sg] = (uint32_t)i;
-				sgrp.k[sg] = (uint32_t)k;
-				sgrp.depth[sg] = rb->depth[i];
-				sgrp.ts[sg] = ts;
-				sgrp.m[sg] = m;
-				if (++sg == 8) {
+			int camera_aov = aovs && (rb->flags[i] & RD_PATH_CAMERA);
+			if (takes_smooth(r, i, ts, m) && !camera_aov) {
+				if (group_add(&sgrp, &sg, rb, i, k, ts, m)) {
 					shade_smooth8(r, cs, &sgrp, 8, v->u);
 					sg = 0;
 				}
 				continue;
 			}
-			if (takes_tex(r, i, ts, m) && !(aovs && (rb->flags[i] & RD_PATH_CAMERA))) {
-				tgrp.slot[tg] = (uint32_t)i;
-				tgrp.k[tg] = (uint32_t)k;
-				tgrp.depth[tg] = rb->depth[i];
-				tgrp.ts[tg] = ts;
-				tgrp.m[tg] = m;
-				if (++tg == 8) {
+			if (takes_tex(r, i, ts, m) && !camera_aov) {
+				if (group_add(&tgrp, &tg, rb, i, k, ts, m)) {
 					shade_tex8(r, cs, &tgrp, 8, v->u);
 					tg = 0;
 				}
@@ -1506,12 +1512,7 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 		}
 		if (aovs && (rb->flags[i] & RD_PATH_CAMERA))
 			lambert_aov(r, i, m, hit_point(rb, i));
-		grp.slot[g] = (uint32_t)i;
-		grp.k[g] = (uint32_t)k;
-		grp.depth[g] = rb->depth[i];
-		grp.ts[g] = ts;
-		grp.m[g] = m;
-		if (++g == 8) {
+		if (group_add(&grp, &g, rb, i, k, ts, m)) {
 			shade_lambert8(r, cs, &grp, 8, v->u);
 			g = 0;
 		}
