@@ -663,13 +663,7 @@ int rd_bsdf__sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1, flo
 
 	if (b->kind == RD_BSDF_LAMBERT)
 		return rd_bsdf_sample(b, wo, u0, u1, u2, s);
-	s->weight = rd_v3(0.0f, 0.0f, 0.0f);
-	s->wi = rd_v3(0.0f, 0.0f, 1.0f);
-	s->pdf = 0.0f;
-	s->delta = 0;
-	s->transmit = 0;
-	s->eta = 1.0f;
-	if (!(wo.z != 0.0f) || !rd_v3_finite(wo)) /* in the plane, NaN */
+	if (!rd_bsdf__sample_start(wo, s))
 		return 0;
 	switch (b->kind) {
 	case RD_BSDF_LAMBERT:

@@ -112,18 +112,25 @@ static inline rd_vec3 rd_bsdf_eval(const struct rd_bsdf *b, rd_vec3 wo, rd_vec3 
  * s->pdf is s->weight and its pdf is s->pdf (the sampler computes both
  * with eval, so they agree to rounding wherever float can resolve the
  * microfacet). Pure; any thread. */
-static inline int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
-				 float u2, struct rd_bsdf_sample *s)
+/* What every sampler writes first, and whether wo can be sampled at all
+ * (not in the plane, not NaN). */
+static inline int rd_bsdf__sample_start(rd_vec3 wo, struct rd_bsdf_sample *s)
 {
-	if (b->kind != RD_BSDF_LAMBERT)
-		return rd_bsdf__sample(b, wo, u0, u1, u2, s);
 	s->weight = rd_v3(0.0f, 0.0f, 0.0f);
 	s->wi = rd_v3(0.0f, 0.0f, 1.0f);
 	s->pdf = 0.0f;
 	s->delta = 0;
 	s->transmit = 0;
 	s->eta = 1.0f;
-	if (!(wo.z != 0.0f) || !rd_v3_finite(wo)) /* in the plane, NaN */
+	return wo.z != 0.0f && rd_v3_finite(wo);
+}
+
+static inline int rd_bsdf_sample(const struct rd_bsdf *b, rd_vec3 wo, float u0, float u1,
+				 float u2, struct rd_bsdf_sample *s)
+{
+	if (b->kind != RD_BSDF_LAMBERT)
+		return rd_bsdf__sample(b, wo, u0, u1, u2, s);
+	if (!rd_bsdf__sample_start(wo, s))
 		return 0;
 	/* cosine-weighted on wo's side, weight (a / pi) cos / (cos / pi);
 	 * wi.z > 0 makes wi finite and the pdf at most 1 / pi, and the
