@@ -605,6 +605,22 @@ L8_INL void l8_cosine_hemisphere(v8f u1, v8f u2, v8f *x, v8f *y, v8f *z)
 	*z = l8_sqrt((1.0f - lr) * (1.0f + lr));
 }
 
+/* The throughput b times the albedo a (the Lambert sample's weight),
+ * then Russian roulette where rrl plays: survival q = min(sqrt(max c),
+ * 1) (eta 1), c divided by q, and the lanes that die (u, pair 2's second
+ * value, not below q). Into *c; returns the dying lanes. */
+L8_INL v8i l8_roulette(v8f bx, v8f by, v8f bz, v8f ax, v8f ay, v8f az, v8i rrl, v8f u, v8f *cx,
+		       v8f *cy, v8f *cz)
+{
+	v8f x = bx * ax, y = by * ay, z = bz * az;
+	v8f q = l8_min(l8_sqrt(l8_max(x, l8_max(y, z))), l8_splat(1.0f));
+	v8f iq = 1.0f / q;
+	*cx = l8_sel(rrl, x * iq, x);
+	*cy = l8_sel(rrl, y * iq, y);
+	*cz = l8_sel(rrl, z * iq, z);
+	return rrl & ~(u < q);
+}
+
 /* Stores the shadow rays of the lanes in shb (mask sh): a masked vector
  * store where the group's slots are a run, else lane by lane. */
 L8_INL void l8_put_shadow(struct rd_raybuf *rb, const uint32_t *sl, int run, v8i sh,
@@ -883,13 +899,9 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
 	 * the bounce limit and the roulette with a positive pdf. */
 	v8f bx = l8_row(rb->beta_r, sl, run), by = l8_row(rb->beta_g, sl, run);
 	v8f bz = l8_row(rb->beta_b, sl, run);
-	v8f cx = bx * ax, cy = by * ay, cz = bz * az;
-	v8f q = l8_min(l8_sqrt(l8_max(cx, l8_max(cy, cz))), one);
-	v8f iq = 1.0f / q;
-	cx = l8_sel(rrl, cx * iq, cx);
-	cy = l8_sel(rrl, cy * iq, cy);
-	cz = l8_sel(rrl, cz * iq, cz);
-	v8i dies = rrl & ~(l8_row(vsu + 5 * CHUNK, ks, run) < q);
+	v8f cx, cy, cz;
+	v8i dies = l8_roulette(bx, by, bz, ax, ay, az, rrl, l8_row(vsu + 5 * CHUNK, ks, run), &cx,
+			       &cy, &cz);
 	v8i alive = cont & (pdf > 0.0f) & ~dies;
 	unsigned fronts = l8_bits(front), contb = l8_bits(cont) & lanes;
 	unsigned aliveb = l8_bits(alive) & lanes;
@@ -1081,13 +1093,9 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 	/* The throughput times the weight (the albedo), roulette */
 	v8f bx = l8_row(rb->beta_r, sl, run), by = l8_row(rb->beta_g, sl, run);
 	v8f bz = l8_row(rb->beta_b, sl, run);
-	v8f cx = bx * ax, cy = by * ay, cz = bz * az;
-	v8f q = l8_min(l8_sqrt(l8_max(cx, l8_max(cy, cz))), one);
-	v8f iq = 1.0f / q;
-	cx = l8_sel(rrl, cx * iq, cx);
-	cy = l8_sel(rrl, cy * iq, cy);
-	cz = l8_sel(rrl, cz * iq, cz);
-	v8i dies = rrl & ~(l8_row(vsu + 5 * CHUNK, ks, run) < q);
+	v8f cx, cy, cz;
+	v8i dies = l8_roulette(bx, by, bz, ax, ay, az, rrl, l8_row(vsu + 5 * CHUNK, ks, run), &cx,
+			       &cy, &cz);
 	v8i alive = cont & sampled & bside & ~dies;
 	unsigned fronts = l8_bits(front), contb = l8_bits(cont) & lanes;
 	unsigned aliveb = l8_bits(alive) & lanes;
@@ -1856,7 +1864,7 @@ static void camera_rays(struct rd_renderer *r, struct vertex_samples *v, size_t 
  * started. */
 #define PX_HASH_AHEAD 32 /* slots */
 
-typedef uint32_t v4u __attribute__((vector_size(16)));
+typedef rd_sampler_u4 v4u;
 
 static inline v4u v4u_load(const uint32_t *p)
 {
@@ -1865,16 +1873,6 @@ static inline v4u v4u_load(const uint32_t *p)
 	return x;
 }
 static inline void v4u_store(uint32_t *p, v4u x) { memcpy(p, &x, sizeof(x)); }
-
-/* rd_sampler_index_reversed, four at a time */
-static inline v4u v4u_reverse(v4u x)
-{
-	x = (x >> 16) | (x << 16);
-	x = ((x >> 8) & 0x00ff00ffu) | ((x & 0x00ff00ffu) << 8);
-	x = ((x >> 4) & 0x0f0f0f0fu) | ((x & 0x0f0f0f0fu) << 4);
-	x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
-	return ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
-}
 
 /* generate_begin and vs_push(., RD_DIM_FILM) for the n slots from b on,
  * four at a time (SSE2); returns how many it did (n less its tail of
@@ -1897,7 +1895,7 @@ static size_t generate_run(struct rd_renderer *r, struct vertex_samples *v, size
 		v4u h = px * 2 + (sample & 1);
 		v4u ph = {hash[h[0]], hash[h[1]], hash[h[2]], hash[h[3]]};
 		v4u index = one ? sample : sample >> 1;
-		v4u rindex = v4u_reverse(index);
+		v4u rindex = rd_sampler_index_reversed4(index);
 		v4u_store(rb->phash + i, ph);
 		v4u_store(rb->rindex + i, rindex);
 		v4u_store(v->ph + k, ph);

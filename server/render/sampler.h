@@ -116,6 +116,18 @@ static inline uint32_t rd_sampler_index_reversed(uint32_t index)
 	return rd_sampler__reverse(index);
 }
 
+/* rd_sampler_index_reversed of four indices at once (SSE2 through GCC's
+ * vector extensions: a byte-swap is not there, so five swap steps) */
+typedef uint32_t rd_sampler_u4 __attribute__((vector_size(16)));
+static inline rd_sampler_u4 rd_sampler_index_reversed4(rd_sampler_u4 x)
+{
+	x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
+	x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
+	x = ((x >> 4) & 0x0f0f0f0fu) | ((x & 0x0f0f0f0fu) << 4);
+	x = ((x >> 8) & 0x00ff00ffu) | ((x & 0x00ff00ffu) << 8);
+	return (x >> 16) | (x << 16);
+}
+
 /* Two values in [0,1) for sample `index` of the pixel whose hash is ph, in
  * dimension pair `dim`. Sobol: the index is shuffled by a nested uniform
  * scramble seeded per (pixel, pair), then each coordinate of the 2-D Sobol

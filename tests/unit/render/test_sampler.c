@@ -122,8 +122,28 @@ static void batch_matches_scalar(void)
 	}
 }
 
+/* The four-lane reversal the renderer starts paths with equals the
+ * scalar one on every bit pattern class: single bits, all ones, random. */
+static void reversed4_matches_scalar(void)
+{
+	uint32_t x = 99;
+	int bad = 0;
+	for (int round = 0; round < 20000; round++) {
+		rd_sampler_u4 in;
+		for (int l = 0; l < 4; l++) {
+			x = rd_hash32(x + 1);
+			in[l] = round < 8 ? (1u << (4 * round + l)) : round == 8 ? 0xffffffffu - (uint32_t)l : x;
+		}
+		rd_sampler_u4 out = rd_sampler_index_reversed4(in);
+		for (int l = 0; l < 4; l++)
+			bad += out[l] != rd_sampler_index_reversed(in[l]);
+	}
+	CHECK(bad == 0);
+}
+
 int main(void)
 {
+	RUN(reversed4_matches_scalar);
 	RUN(sobol_prefixes_are_stratified);
 	RUN(random_is_not_stratified);
 	RUN(values_uniform_in_unit_interval);
