@@ -86,6 +86,22 @@ static inline void rd_accum_add_half(struct rd_accum *a, uint32_t px, int half, 
 	}
 }
 
+/* rd_accum_add_half of a sample known ahead: s3 its value and q3 its
+ * squares, in double (the same sums, without the conversions). */
+static inline void rd_accum_add_const(struct rd_accum *a, uint32_t px, int half,
+				      const double s3[3], const double q3[3])
+{
+	double *s = a->sum + 3 * (size_t)px, *q = a->sumsq + 3 * (size_t)px;
+	s[0] += s3[0]; s[1] += s3[1]; s[2] += s3[2];
+	q[0] += q3[0]; q[1] += q3[1]; q[2] += q3[2];
+	a->count[px]++;
+	if (half) {
+		double *b = a->sum_b + 3 * (size_t)px;
+		b[0] += s3[0]; b[1] += s3[1]; b[2] += s3[2];
+		a->count_b[px]++;
+	}
+}
+
 /* Adds one sample, alternating halves by the pixel's count (the sample
  * index, where every sample of a pixel is deposited in order). */
 static inline void rd_accum_add(struct rd_accum *a, uint32_t px, rd_vec3 l)

@@ -1535,7 +1535,8 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 
 /* Shades the step's misses (their paths end there) and lists its hits in
  * v->slot with their pairs 0-3, which shading reads. */
-static void split_hits(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t e)
+static void split_hits(struct rd_renderer *r, struct vertex_samples *v, size_t b, size_t e,
+		       struct chunk_state *cs)
 {
 	struct rd_raybuf *rb = &r->rb;
 	int big = r->scene->ntriangles > PREFETCH_MIN_TRIANGLES;
@@ -1556,11 +1557,30 @@ static void split_hits(struct rd_renderer *r, struct vertex_samples *v, size_t b
 	} else {
 		/* shade_miss with the background alone */
 		const rd_vec3 bg = r->scene->background;
+		/* A camera ray's miss (throughput 1, nothing gathered: its
+		 * sample is exactly bg) is deposited here, not at the step's
+		 * end, where every pixel has one slot (no adaptive remap, so
+		 * the order of a pixel's deposits cannot change): the same
+		 * sums, without the path state's round trip. */
+		int direct = r->mapped == r->nslots && !(r->set.target_error > 0) &&
+			     rd_v3_finite(bg) && !r->set.scalar_shading;
+		const double s3[3] = {bg.x, bg.y, bg.z};
+		const double q3[3] = {(double)bg.x * bg.x, (double)bg.y * bg.y, (double)bg.z * bg.z};
+		const uint8_t next = (r->set.regen != RD_REGEN_SYNC && r->allow_new) ? RD_PATH_NEW : 0;
+		uint64_t nd = 0;
 		for (size_t j = 0; j < nm; j++) {
 			uint32_t i = miss[j];
+			if (direct && (rb->flags[i] & RD_PATH_CAMERA)) {
+				rd_accum_add_const(&r->accum, rb->pixel[i], (int)((rb->sample[i] - 1) & 1u),
+						   s3, q3);
+				rb->flags[i] = next;
+				nd++;
+				continue;
+			}
 			rd_raybuf_add_rad(rb, i, rd_v3_mul(rd_raybuf_beta(rb, i), bg));
 			rb->flags[i] = RD_PATH_DONE;
 		}
+		cs->c.paths += nd;
 	}
 	for (size_t k = 0; k < n; k++) {
 		size_t i = v->slot[k];
@@ -1977,7 +1997,7 @@ static size_t step_chunk(struct rd_renderer *r, size_t b, size_t e, struct chunk
 
 	/* Shade: misses, then the hits split_hits listed (prefetch_hit on
 	 * large scenes) */
-	split_hits(r, &vs, b, e);
+	split_hits(r, &vs, b, e, cs);
 	const struct rd_scene *sc = r->scene;
 	const uint32_t *hit = vs.slot;
 	size_t nh = vs.nslot;
