@@ -981,10 +981,23 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 		/* Textured Lambert: each lane's surface (uv, vertex and mapped
 		 * normals) and base colour as shade_general takes them
 		 * (rd_surface_init_material), the rest in lanes */
-		_Alignas(32) float sv[9][8];
+		_Alignas(32) float sn[3][8], sa[3][8], dir[3][8], bu[8], bv[8], cw[8];
+		uint32_t prim[8];
+		for (int l = 0; l < 8; l++)
+			prim[l] = rb->hit_prim[sl[l]]; /* padding: lane 0's */
+		memcpy(dir[0], &dx, 32), memcpy(dir[1], &dy, 32), memcpy(dir[2], &dz, 32);
+		v8f bu8 = l8_row(rb->hit_u, sl, run), bv8 = l8_row(rb->hit_v, sl, run);
+		v8f cw8 = r->cones ? l8_row(rb->cone_w, sl, run) +
+					     l8_row(rb->cone_s, sl, run) * l8_row(rb->tfar, sl, run)
+				   : zero;
+		memcpy(bu, &bu8, 32), memcpy(bv, &bv8, 32), memcpy(cw, &cw8, 32);
+		unsigned lanes8 = rd_surface_lambert_tex8(s, prim, mt, bu, bv,
+							  (const float(*)[8])dir, cw, sn, sa);
 		for (int l = 0; l < 8; l++) {
 			int k = l < n ? l : 0; /* padding: lane 0's */
 			size_t i = sl[k];
+			if ((lanes8 >> l) & 1u)
+				continue;
 			struct rd_surface sf;
 			struct rd_bsdf bsdf;
 			rd_vec3 le;
@@ -993,13 +1006,12 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 						 rb->hit_u[i], rb->hit_v[i], rd_v3(dx[k], dy[k], dz[k]),
 						 r->cones ? cone_width_at_hit(rb, i) : 0.0f, mt[k],
 						 VS(vsu + ks[k], 3, 0), &bsdf, &le, &alpha);
-			sv[0][l] = sf.ns.x, sv[1][l] = sf.ns.y, sv[2][l] = sf.ns.z;
-			sv[3][l] = sf.ng.x, sv[4][l] = sf.ng.y, sv[5][l] = sf.ng.z;
-			sv[6][l] = bsdf.albedo.x, sv[7][l] = bsdf.albedo.y, sv[8][l] = bsdf.albedo.z;
+			sn[0][l] = sf.ns.x, sn[1][l] = sf.ns.y, sn[2][l] = sf.ns.z;
+			sa[0][l] = bsdf.albedo.x, sa[1][l] = bsdf.albedo.y, sa[2][l] = bsdf.albedo.z;
 		}
-		memcpy(&sx, sv[0], 32), memcpy(&sy, sv[1], 32), memcpy(&sz, sv[2], 32);
-		memcpy(&gx, sv[3], 32), memcpy(&gy, sv[4], 32), memcpy(&gz, sv[5], 32);
-		memcpy(&ax, sv[6], 32), memcpy(&ay, sv[7], 32), memcpy(&az, sv[8], 32);
+		/* ng: the hit side's triangle normal, as surface_init's */
+		memcpy(&sx, sn[0], 32), memcpy(&sy, sn[1], 32), memcpy(&sz, sn[2], 32);
+		memcpy(&ax, sa[0], 32), memcpy(&ay, sa[1], 32), memcpy(&az, sa[2], 32);
 		emits = (v8i){0}; /* takes_tex: no emitters */
 	} else {
 	/* rd_surface_init's shading normal: the vertex normals interpolated,

@@ -8,6 +8,7 @@
 #include <string.h>
 #ifdef __SSE2__
 #include <emmintrin.h>
+#include <immintrin.h>
 #endif
 
 /* Four channels in one SSE register: a bilinear lookup does each step
@@ -484,4 +485,289 @@ void rd_surface_init_material(struct rd_surface *s, const struct rd_scene *scene
 	at.t = NULL; /* nothing read yet */
 	surface_init(s, scene, prim, p, bu, bv, dir, cone_width, m, &at);
 	surface_material(s, scene, m, u_lobe, bsdf, emission, alpha, &at);
+}
+
+/* --- eight textured Lambert hits at a time (AVX2) --- */
+
+/* rd_surface_lambert_tex8's lanes run surface_init's and surface_material's
+ * float operations in their order (no FMA: target("avx2") does not enable
+ * it), so each lane has the scalar call's bits. */
+#define S8_TGT __attribute__((target("avx2")))
+#define S8_INL S8_TGT static inline __attribute__((always_inline))
+typedef float s8f __attribute__((vector_size(32)));
+typedef int32_t s8i __attribute__((vector_size(32)));
+typedef uint32_t s8u __attribute__((vector_size(32)));
+
+S8_INL s8f s8_load(const float *p)
+{
+	s8f r;
+	memcpy(&r, p, sizeof(r));
+	return r;
+}
+S8_INL s8i s8_loadi(const int32_t *p)
+{
+	s8i r;
+	memcpy(&r, p, sizeof(r));
+	return r;
+}
+S8_INL void s8_store(float *p, s8f v) { memcpy(p, &v, sizeof(v)); }
+S8_INL s8f s8_sel(s8i m, s8f a, s8f b) { return _mm256_blendv_ps(b, a, (s8f)m); }
+S8_INL s8i s8_seli(s8i m, s8i a, s8i b) { return (a & m) | (b & ~m); }
+S8_INL s8f s8_sqrt(s8f a) { return _mm256_sqrt_ps(a); }
+S8_INL s8f s8_abs(s8f a) { return (s8f)((s8i)a & INT32_MAX); }
+S8_INL s8f s8_gather(const float *base, s8i idx)
+{
+	return _mm256_i32gather_ps(base, (__m256i)idx, 4);
+}
+S8_INL s8i s8_gatheri(const int32_t *base, s8i idx)
+{
+	return (s8i)_mm256_i32gather_epi32(base, (__m256i)idx, 4);
+}
+S8_INL s8i s8_finite(s8f a) { return a - a == 0.0f; }
+
+/* The bilinear RGB of eight 8-bit textures tx[l] at (u, v), filter width
+ * fw: texture_at then texture_fetch per lane (alpha not read) */
+S8_INL void tex8_rgb(const struct rd_texture *const tx[8], s8f u, s8f v, s8f fw, s8f *r,
+		     s8f *g, s8f *b)
+{
+	_Alignas(32) float side[8];
+	_Alignas(32) int32_t top[8], lw[8], lh[8];
+	unsigned srgb = 0;
+	for (int l = 0; l < 8; l++) {
+		const struct rd_texture *t = tx[l];
+		side[l] = (float)(t->width > t->height ? t->width : t->height);
+		top[l] = t->nlevels - 1;
+		srgb |= t->srgb ? 1u << l : 0u;
+	}
+	/* the level: the footprint's texel count's unbiased exponent */
+	s8i topv = s8_loadi(top);
+	s8f texels = fw * s8_load(side);
+	s8i lev = (s8i)((s8u)texels >> 23) - 127;
+	lev = s8_seli(lev < 0, (s8i){0}, s8_seli(lev < topv, lev, topv));
+	lev = (topv > 0) & (fw > 0.0f) & lev;
+	const unsigned char *base[8];
+	for (int l = 0; l < 8; l++) {
+		const struct rd_texture *t = tx[l];
+		int k = lev[l];
+		lw[l] = t->level_w[k];
+		lh[l] = t->level_h[k];
+		base[l] = t->rgba8 + t->level_off[k];
+	}
+	s8i w = s8_loadi(lw), h = s8_loadi(lh);
+	/* NaN, infinite and huge coordinates read (0, 0) */
+	s8i fin = s8_finite(u) & s8_finite(v);
+	u = (s8f)(fin & (s8_abs(u) < 0x1p23f) & (s8i)u);
+	v = (s8f)(fin & (s8_abs(v) < 0x1p23f) & (s8i)v);
+	s8f fu = u - __builtin_convertvector(__builtin_convertvector(u, s8i), s8f);
+	s8f fv = v - __builtin_convertvector(__builtin_convertvector(v, s8i), s8f);
+	const s8f one = _mm256_set1_ps(1.0f);
+	fu = fu + (s8f)((fu < 0.0f) & (s8i)one);
+	fv = fv + (s8f)((fv < 0.0f) & (s8i)one);
+	s8f xs = (0.0f + fu * 1.0f) * __builtin_convertvector(w, s8f);
+	s8f ys = (1.0f + fv * -1.0f) * __builtin_convertvector(h, s8f);
+	s8i x1 = __builtin_convertvector(xs + 0.5f, s8i), x0 = x1 - 1;
+	s8i y1 = __builtin_convertvector(ys + 0.5f, s8i), y0 = y1 - 1;
+	s8f fx = (xs - 0.5f) - __builtin_convertvector(x0, s8f);
+	s8f fy = (ys - 0.5f) - __builtin_convertvector(y0, s8f);
+	x0 = s8_seli(x0 < 0, w - 1, x0);
+	x1 = s8_seli(x1 >= w, (s8i){0}, x1);
+	y0 = s8_seli(y0 < 0, h - 1, y0);
+	y1 = s8_seli(y1 >= h, (s8i){0}, y1);
+	s8i r0 = y0 * w, r1 = y1 * w;
+	s8i oa = 4 * (r0 + x0), ob = 4 * (r0 + x1), oc = 4 * (r1 + x0), od = 4 * (r1 + x1);
+	_Alignas(32) int32_t ta[8], tb[8], tc[8], td[8];
+	for (int l = 0; l < 8; l++) {
+		memcpy(&ta[l], base[l] + oa[l], 4);
+		memcpy(&tb[l], base[l] + ob[l], 4);
+		memcpy(&tc[l], base[l] + oc[l], 4);
+		memcpy(&td[l], base[l] + od[l], 4);
+	}
+	s8i q[4] = {s8_loadi(ta), s8_loadi(tb), s8_loadi(tc), s8_loadi(td)};
+	s8i sm = (s8i){0} + (int32_t)srgb;
+	sm = (sm & (s8i){1, 2, 4, 8, 16, 32, 64, 128}) != 0;
+	s8f c[4][3];
+	for (int k = 0; k < 4; k++)
+		for (int ch = 0; ch < 3; ch++) {
+			s8i code = (q[k] >> (8 * ch)) & 0xff;
+			/* texel8_linear's quotient; texel8's table for sRGB */
+			s8f lin = __builtin_convertvector(code, s8f) / 255.0f;
+			if (srgb == 0xffu)
+				c[k][ch] = s8_gather(rd_texture_srgb_decode, code);
+			else if (srgb == 0)
+				c[k][ch] = lin;
+			else
+				c[k][ch] = s8_sel(sm, s8_gather(rd_texture_srgb_decode, code), lin);
+		}
+	s8f *out[3] = {r, g, b};
+	for (int ch = 0; ch < 3; ch++)
+		*out[ch] = (1 - fy) * ((1 - fx) * c[0][ch] + fx * c[1][ch]) +
+			   fy * ((1 - fx) * c[2][ch] + fx * c[3][ch]);
+}
+
+/* A texture index+1 this path reads: 8-bit texels, one level or more
+ * (byte offsets within a level fit an int32) */
+static inline const struct rd_texture *tex8_of(const struct rd_scene *s, uint32_t tex)
+{
+	if (tex - 1u >= s->ntextures)
+		return NULL;
+	const struct rd_texture *t = &s->textures[tex - 1];
+	return t->width >= 1 && t->height >= 1 && t->rgba8 && !t->rgbaf && t->nlevels >= 1 &&
+			       (size_t)t->width * (size_t)t->height < (1u << 28)
+		       ? t
+		       : NULL;
+}
+
+S8_TGT unsigned rd_surface_lambert_tex8(const struct rd_scene *s, const uint32_t prim[8],
+					const struct rd_material *const m[8], const float bu_[8],
+					const float bv_[8], const float dir[3][8],
+					const float cone_w[8], float ns_out[3][8],
+					float albedo_out[3][8])
+{
+	if (s->tex_convert || s->ntriangles >= (1u << 26) || s->nvertices >= (1u << 28))
+		return 0;
+	const struct rd_texture *tn[8] = {0}, *tb[8] = {0};
+	unsigned ok = 0, has_n = 0, has_b = 0, has_vn = 0;
+	int any_n = -1, any_b = -1;
+	for (int l = 0; l < 8; l++) {
+		const struct rd_tri_shade *ts = &s->tri_shade[prim[l]];
+		const struct rd_material *mt = m[l];
+		if (!(ts->flags & RD_TRI_UVS))
+			continue;
+		if (mt->tex_base && !(tb[l] = tex8_of(s, mt->tex_base)))
+			continue;
+		if (mt->tex_normal &&
+		    (!(ts->flags & RD_TRI_TANGENTS) || !(tn[l] = tex8_of(s, mt->tex_normal))))
+			continue;
+		ok |= 1u << l;
+		has_n |= tn[l] ? 1u << l : 0u;
+		has_b |= tb[l] ? 1u << l : 0u;
+		has_vn |= ts->flags & RD_TRI_NORMALS ? 1u << l : 0u;
+		if (tn[l])
+			any_n = l;
+		if (tb[l])
+			any_b = l;
+	}
+	if (!ok)
+		return 0;
+	/* lanes without a texture read another lane's (and drop it) */
+	for (int l = 0; l < 8; l++) {
+		if (!tn[l] && any_n >= 0)
+			tn[l] = tn[any_n];
+		if (!tb[l] && any_b >= 0)
+			tb[l] = tb[any_b];
+	}
+	const s8i bit = {1, 2, 4, 8, 16, 32, 64, 128};
+#define S8_MASK(b) ((((s8i){0} + (int32_t)(b)) & bit) != 0)
+
+	/* the triangle record's fields, 16 floats a record */
+	const float *tsf = (const float *)(const void *)s->tri_shade;
+	s8i rec = s8_loadi((const int32_t *)(const void *)prim) * 16;
+	s8f nx = s8_gather(tsf, rec), ny = s8_gather(tsf, rec + 1), nz = s8_gather(tsf, rec + 2);
+	const int io = (int)(offsetof(struct rd_tri_shade, idx) / 4);
+	const int uo = (int)(offsetof(struct rd_tri_shade, uv) / 4);
+	const int so = (int)(offsetof(struct rd_tri_shade, uv_scale) / 4);
+	s8i i0 = s8_gatheri((const int32_t *)(const void *)tsf, rec + io);
+	s8i i1 = s8_gatheri((const int32_t *)(const void *)tsf, rec + io + 1);
+	s8i i2 = s8_gatheri((const int32_t *)(const void *)tsf, rec + io + 2);
+	s8f dx = s8_load(dir[0]), dy = s8_load(dir[1]), dz = s8_load(dir[2]);
+	s8f bu = s8_load(bu_), bv = s8_load(bv_);
+	s8f w0 = 1.0f - bu - bv;
+
+	/* surface_init: the side hit, the geometric normal there */
+	s8f dn = dx * nx + dy * ny + dz * nz;
+	s8i front = dn < 0.0f;
+	s8f gx = s8_sel(front, nx, -nx), gy = s8_sel(front, ny, -ny), gz = s8_sel(front, nz, -nz);
+	/* the cone's footprint and the texture coordinates */
+	s8f cdn = _mm256_max_ps(s8_abs(dn), _mm256_set1_ps(0.25f));
+	s8f fw = s8_load(cone_w) / cdn * s8_gather(tsf, rec + so);
+	s8f u = w0 * s8_gather(tsf, rec + uo) + bu * s8_gather(tsf, rec + uo + 2) +
+		bv * s8_gather(tsf, rec + uo + 4);
+	s8f v = w0 * s8_gather(tsf, rec + uo + 1) + bu * s8_gather(tsf, rec + uo + 3) +
+		bv * s8_gather(tsf, rec + uo + 5);
+
+	/* the vertex normals, interpolated and turned to ng's side */
+	s8f sx = gx, sy = gy, sz = gz;
+	s8i flipped = ~front;
+	if (has_vn & ok) {
+		s8i on = S8_MASK(has_vn);
+		const float *nv = s->normals;
+		s8i a0 = (i0 & on) * 3, a1 = (i1 & on) * 3, a2 = (i2 & on) * 3;
+		s8f vx = w0 * s8_gather(nv, a0) + bu * s8_gather(nv, a1) + bv * s8_gather(nv, a2);
+		s8f vy = w0 * s8_gather(nv, a0 + 1) + bu * s8_gather(nv, a1 + 1) +
+			 bv * s8_gather(nv, a2 + 1);
+		s8f vz = w0 * s8_gather(nv, a0 + 2) + bu * s8_gather(nv, a1 + 2) +
+			 bv * s8_gather(nv, a2 + 2);
+		s8f vl = s8_sqrt(vx * vx + vy * vy + vz * vz);
+		s8i good = on & (vl > 1e-12f) & s8_finite(vl);
+		s8f il = 1.0f / vl;
+		vx = vx * il, vy = vy * il, vz = vz * il;
+		s8i fl = vx * gx + vy * gy + vz * gz < 0.0f;
+		flipped = s8_seli(good, fl, flipped);
+		sx = s8_sel(good, s8_sel(fl, -vx, vx), gx);
+		sy = s8_sel(good, s8_sel(fl, -vy, vy), gy);
+		sz = s8_sel(good, s8_sel(fl, -vz, vz), gz);
+	}
+
+	/* the normal map, in the frame of the interpolated tangents */
+	if (has_n & ok) {
+		_Alignas(32) float ks[8];
+		for (int l = 0; l < 8; l++)
+			ks[l] = m[l]->normal_scale;
+		s8f mr, mg, mb;
+		tex8_rgb(tn, u, v, fw, &mr, &mg, &mb);
+		s8f ksv = s8_load(ks);
+		s8f d0 = (2 * mr - 1) * ksv, d1 = (2 * mg - 1) * ksv, d2 = (2 * mb - 1) * 1.0f;
+		s8i on = S8_MASK(has_n & ok);
+		const float *ta = s->tangents;
+		s8i a0 = (i0 & on) * 4, a1 = (i1 & on) * 4, a2 = (i2 & on) * 4;
+		s8f tx = w0 * s8_gather(ta, a0) + bu * s8_gather(ta, a1) + bv * s8_gather(ta, a2);
+		s8f ty = w0 * s8_gather(ta, a0 + 1) + bu * s8_gather(ta, a1 + 1) +
+			 bv * s8_gather(ta, a2 + 1);
+		s8f tz = w0 * s8_gather(ta, a0 + 2) + bu * s8_gather(ta, a1 + 2) +
+			 bv * s8_gather(ta, a2 + 2);
+		s8f sign = s8_sel(s8_gather(ta, a0 + 3) < 0.0f, _mm256_set1_ps(-1.0f),
+				  _mm256_set1_ps(1.0f));
+		/* t = v3_norm(tt - ns dot(tt, ns)) */
+		s8f dt = tx * sx + ty * sy + tz * sz;
+		tx = tx - sx * dt, ty = ty - sy * dt, tz = tz - sz * dt;
+		s8f tl = s8_sqrt(tx * tx + ty * ty + tz * tz);
+		s8i tpos = tl > 0.0f;
+		s8f itl = 1.0f / tl;
+		tx = s8_sel(tpos, tx * itl, tx), ty = s8_sel(tpos, ty * itl, ty);
+		tz = s8_sel(tpos, tz * itl, tz);
+		/* bt = ns x t times the sign; a back face reverses t */
+		s8f bx = (sy * tz - sz * ty) * sign, by = (sz * tx - sx * tz) * sign;
+		s8f bz = (sx * ty - sy * tx) * sign;
+		tx = s8_sel(flipped, -tx, tx), ty = s8_sel(flipped, -ty, ty);
+		tz = s8_sel(flipped, -tz, tz);
+		s8f mx = tx * d0 + bx * d1 + sx * d2, my = ty * d0 + by * d1 + sy * d2;
+		s8f mz = tz * d0 + bz * d1 + sz * d2;
+		s8f ml = s8_sqrt(mx * mx + my * my + mz * mz);
+		s8i keep = on & (ml > 1e-12f) & s8_finite(ml) & (mx * gx + my * gy + mz * gz > 1e-3f * ml);
+		s8f iml = 1.0f / ml;
+		sx = s8_sel(keep, mx * iml, sx), sy = s8_sel(keep, my * iml, sy);
+		sz = s8_sel(keep, mz * iml, sz);
+	}
+
+	/* surface_material: the albedo times the base colour (at most 1) */
+	_Alignas(32) float al[3][8];
+	for (int l = 0; l < 8; l++) {
+		al[0][l] = m[l]->albedo.x;
+		al[1][l] = m[l]->albedo.y;
+		al[2][l] = m[l]->albedo.z;
+	}
+	s8f ax = s8_load(al[0]), ay = s8_load(al[1]), az = s8_load(al[2]);
+	if (has_b & ok) {
+		s8f br, bg, bb;
+		tex8_rgb(tb, u, v, fw, &br, &bg, &bb);
+		s8i on = S8_MASK(has_b & ok);
+		const s8f one = _mm256_set1_ps(1.0f);
+		ax = s8_sel(on, ax * _mm256_min_ps(br, one), ax);
+		ay = s8_sel(on, ay * _mm256_min_ps(bg, one), ay);
+		az = s8_sel(on, az * _mm256_min_ps(bb, one), az);
+	}
+#undef S8_MASK
+	s8_store(ns_out[0], sx), s8_store(ns_out[1], sy), s8_store(ns_out[2], sz);
+	s8_store(albedo_out[0], ax), s8_store(albedo_out[1], ay), s8_store(albedo_out[2], az);
+	return ok;
 }

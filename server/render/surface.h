@@ -43,6 +43,18 @@ void rd_surface_init_material(struct rd_surface *s, const struct rd_scene *scene
 			      const struct rd_material *m, float u_lobe, struct rd_bsdf *bsdf,
 			      rd_vec3 *emission, float *alpha);
 
+/* rd_surface_init_material's shading normal ns and BSDF albedo for eight
+ * hits (prim, material, Embree barycentrics, ray direction dir[axis][lane]
+ * and cone width), the same bits, in AVX2 (the caller checks the CPU):
+ * for opaque Lambert materials whose textures are 8-bit, on triangles
+ * with texture coordinates (and tangents where there is a normal map),
+ * in a scene without a texture colour conversion. Returns the lanes it
+ * did; the others are left to the scalar call. */
+unsigned rd_surface_lambert_tex8(const struct rd_scene *s, const uint32_t prim[8],
+				 const struct rd_material *const m[8], const float bu[8],
+				 const float bv[8], const float dir[3][8], const float cone_w[8],
+				 float ns[3][8], float albedo[3][8]);
+
 /* The radiance triangle prim emits at barycentrics (bu, bv): its
  * material's radiance times its emission texture (full resolution). */
 rd_vec3 rd_surface_emission(const struct rd_scene *scene, uint32_t prim, float bu, float bv);

@@ -2,6 +2,7 @@
  * cone's footprint) and the per-triangle shading record. */
 #include "../test.h"
 
+#include "core/cpu.h"
 #include "core/mem.h"
 #include "render/surface.h"
 #include "scene/scene.h"
@@ -669,6 +670,118 @@ static void init_material_matches_two_calls(void)
 	rd_scene_destroy(s);
 }
 
+/* rd_surface_lambert_tex8 against rd_surface_init_material, bit for bit:
+ * groups of eight random hits on every mesh of the shading scene (with and
+ * without tangents, normals, uvs), each lane its own Lambert material (a
+ * normal map, a normal map and an sRGB base colour of its size, bases of
+ * another size in sRGB and linear, a base colour index past the scene's
+ * textures), cones from 0 to one that reads the last mip level (and NaN
+ * or negative ones, which read level 0), NaN and
+ * huge barycentrics (coordinates the lookup sends to (0, 0)) and rays
+ * parallel to the surface. A lane is left to the scalar call exactly when
+ * its triangle lacks uvs, its normal map lacks tangents, or a texture is
+ * not an 8-bit one this path reads. */
+static void lambert_tex8_matches_scalar(void)
+{
+	if (!rd_cpu_has_avx2()) {
+		printf("  skipped: no AVX2\n");
+		return;
+	}
+	uint32_t seed = 0x51ed270bu;
+	struct rd_scene *s = shading_scene(&seed);
+	CHECK(s != NULL);
+	if (!s)
+		return;
+	/* the scene's textures: 0 the 7x5 normal map, then extra0 (7x5 sRGB),
+	 * extra1 (6x5 sRGB), extra2 (7x5 linear) */
+	struct rd_material lm[6];
+	for (int k = 0; k < 6; k++) {
+		rd_material_init(&lm[k], "lanes", RD_MAT_LAMBERT);
+		lm[k].albedo = rd_v3(0.9f - 0.1f * (float)k, 0.5f, 0.25f + 0.1f * (float)k);
+		lm[k].normal_scale = 0.5f + 0.2f * (float)k;
+	}
+	lm[0].tex_normal = 1;
+	lm[1].tex_normal = 1, lm[1].tex_base = 2;
+	lm[2].tex_base = 3;
+	lm[3].tex_base = 4;
+	lm[4].tex_normal = 1, lm[4].tex_base = 4;
+	lm[5].tex_base = (uint32_t)s->ntextures + 5; /* not a texture: the scalar call's */
+	long lanes = 0, bad = 0, wrong_mask = 0, per_mat[6] = {0}, mips = 0;
+	for (int it = 0; it < 6000; it++) {
+		uint32_t prim[8];
+		const struct rd_material *m[8];
+		float bu[8], bv[8], dir[3][8], cw[8], ns[3][8], al[3][8];
+		int mk[8];
+		for (int l = 0; l < 8; l++) {
+			prim[l] = rng_next(&seed) % (uint32_t)s->ntriangles;
+			mk[l] = (int)(rng_next(&seed) % 6);
+			m[l] = &lm[mk[l]];
+			bu[l] = rng_unit(&seed), bv[l] = rng_unit(&seed);
+			if (bu[l] + bv[l] > 1)
+				bu[l] = 1 - bu[l], bv[l] = 1 - bv[l];
+			int odd = (int)(rng_next(&seed) % 40);
+			if (odd == 0)
+				bu[l] = NAN;
+			else if (odd == 1)
+				bu[l] = 3e7f; /* u past 2^23 */
+			else if (odd == 2)
+				bv[l] = -1e30f;
+			rd_vec3 d = rd_v3_norm(rd_v3(rng_sym(&seed), rng_sym(&seed), rng_sym(&seed)));
+			if (odd == 3) /* along the surface's plane, roughly */
+				d = rd_v3_norm(rd_v3(rng_sym(&seed), rng_sym(&seed), 1e-4f * rng_sym(&seed)));
+			dir[0][l] = d.x, dir[1][l] = d.y, dir[2][l] = d.z;
+			int c = (int)(rng_next(&seed) % 8);
+			cw[l] = c == 0 ? 0.0f
+			      : c == 1 ? 1e30f
+			      : c == 2 ? 3.0f * rng_unit(&seed)
+			      : c == 3 ? (it & 1 ? NAN : -0.5f) /* level 0 */
+				       : 0.3f * rng_unit(&seed) * rng_unit(&seed);
+		}
+		memset(ns, 0x5a, sizeof(ns));
+		memset(al, 0x5a, sizeof(al));
+		unsigned got = rd_surface_lambert_tex8(s, prim, m, bu, bv, (const float(*)[8])dir, cw,
+						       ns, al);
+		for (int l = 0; l < 8; l++) {
+			const struct rd_tri_shade *ts = &s->tri_shade[prim[l]];
+			int want = (ts->flags & RD_TRI_UVS) && mk[l] != 5 &&
+				   (!m[l]->tex_normal || (ts->flags & RD_TRI_TANGENTS));
+			if (want != (int)((got >> l) & 1u)) {
+				wrong_mask++;
+				continue;
+			}
+			if (!want)
+				continue;
+			struct rd_surface sf;
+			struct rd_bsdf bsdf;
+			rd_vec3 le;
+			float alpha;
+			rd_surface_init_material(&sf, s, prim[l], rd_v3(0, 0, 0), bu[l], bv[l],
+						 rd_v3(dir[0][l], dir[1][l], dir[2][l]), cw[l], m[l], 0.5f,
+						 &bsdf, &le, &alpha);
+			float w[6] = {sf.ns.x, sf.ns.y, sf.ns.z, bsdf.albedo.x, bsdf.albedo.y,
+				      bsdf.albedo.z};
+			float g[6] = {ns[0][l], ns[1][l], ns[2][l], al[0][l], al[1][l], al[2][l]};
+			lanes++;
+			per_mat[mk[l]]++;
+			mips += sf.uv_fw * 7.0f >= 2.0f;
+			if (memcmp(w, g, sizeof(w)) && bad++ < 4)
+				printf("  prim %u material %d: ns (%a %a %a) albedo (%a %a %a), "
+				       "scalar ns (%a %a %a) albedo (%a %a %a)\n", prim[l], mk[l], g[0],
+				       g[1], g[2], g[3], g[4], g[5], w[0], w[1], w[2], w[3], w[4], w[5]);
+		}
+	}
+	printf("  %ld lanes compared (materials %ld %ld %ld %ld %ld), %ld past level 0; "
+	       "%ld differ, %ld left to the wrong path\n", lanes, per_mat[0], per_mat[1],
+	       per_mat[2], per_mat[3], per_mat[4], mips, bad, wrong_mask);
+	CHECK(bad == 0);
+	CHECK(wrong_mask == 0);
+	CHECK(lanes > 20000);
+	CHECK(mips > lanes / 10);
+	for (int k = 0; k < 5; k++)
+		CHECK(per_mat[k] > 2000);
+	rd_scene_destroy(s);
+}
+
 int main(void)
 {
 	RUN(mip_chain_sizes_and_means);
@@ -679,5 +792,6 @@ int main(void)
 	RUN(srgb_table_is_the_curve);
 	RUN(surface_init_matches_reference);
 	RUN(init_material_matches_two_calls);
+	RUN(lambert_tex8_matches_scalar);
 	TEST_MAIN_END();
 }
