@@ -776,10 +776,9 @@ L8_INL struct l8_hit l8_group_hit(const struct rd_raybuf *rb, struct lambert8_gr
 L8_INL unsigned l8_light_samples(const struct rd_renderer *r, const struct lambert8_group *g,
 				 unsigned cb, const float *vsu, v8f ox, v8f oy, v8f oz,
 				 v8f nx, v8f ny, v8f nz, unsigned above,
-				 struct rd_light_sample ls[8])
+				 struct rd_light_lanes *ls)
 {
 	_Alignas(32) float o[3][8], nv[3][8], up[8], u1[8], u2[8];
-	memset(ls, 0, 8 * sizeof(*ls));
 	memcpy(o[0], &ox, sizeof(ox));
 	memcpy(o[1], &oy, sizeof(oy));
 	memcpy(o[2], &oz, sizeof(oz));
@@ -798,10 +797,10 @@ L8_INL unsigned l8_light_samples(const struct rd_renderer *r, const struct lambe
 		u1[l] = VS(u, 0, 0);
 		u2[l] = VS(u, 0, 1);
 	}
-	/* rd_light_sample lane by lane, to the bit; rectangles four at a
+	/* rd_light_sample lane by lane, to the bit; rectangles eight at a
 	 * time */
-	return (unsigned)rd_light_sample_lanes_above(r->scene, r->tree, o[0], o[1], o[2], nv[0],
-						     nv[1], nv[2], above & cb, up, u1, u2, cb, ls);
+	return rd_light_sample8(r->scene, r->tree, o[0], o[1], o[2], nv[0], nv[1], nv[2],
+				above & cb, up, u1, u2, cb, ls);
 }
 
 /* The emission of the lanes in eb that hit an emitter, each per lane and
@@ -913,24 +912,22 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
 	 * lanes (the weight, the contribution, the shadow ray) */
 	unsigned shb = 0;
 	if (s->nlights && set->lights != RD_LIGHTS_BSDF && contb) {
-		struct rd_light_sample ls[8];
+		struct rd_light_lanes ls;
 		/* a light counts only with cos_ > 0: above the normal */
-		unsigned ok = l8_light_samples(r, g, contb, vsu, qx, qy, qz, sx, sy, sz, 0xffu, ls);
-		const struct rd_light_sample *lp[8] = {&ls[0], &ls[1], &ls[2], &ls[3],
-							&ls[4], &ls[5], &ls[6], &ls[7]};
-#define L8_LS(f) ((v8f)L8_GATHER_AT(lp, offsetof(struct rd_light_sample, f)))
-		v8f wix = L8_LS(wi.x), wiy = L8_LS(wi.y), wiz = L8_LS(wi.z), lpdf = L8_LS(pdf);
+		unsigned ok = l8_light_samples(r, g, contb, vsu, qx, qy, qz, sx, sy, sz, 0xffu, &ls);
+#define L8_LS(f) ((v8f)_mm256_loadu_ps(ls.f))
+		v8f wix = L8_LS(wi[0]), wiy = L8_LS(wi[1]), wiz = L8_LS(wi[2]), lpdf = L8_LS(pdf);
 		v8f cos_ = wix * sx + wiy * sy + wiz * sz;
 		v8f w = one;
 		if (ok && set->lights != RD_LIGHTS_NEE) {
-			v8i delta = {ls[0].delta, ls[1].delta, ls[2].delta, ls[3].delta,
-				     ls[4].delta, ls[5].delta, ls[6].delta, ls[7].delta};
+			v8i delta;
+			memcpy(&delta, ls.delta, sizeof(delta));
 			w = l8_sel(delta != 0, one,
 				   l8_power_heuristic(lpdf, cos_ / 3.14159265358979f));
 		}
 		v8f k = cos_ * w / lpdf;
-		v8f lx_ = bx * fx * L8_LS(radiance.x) * k, ly_ = by * fy * L8_LS(radiance.y) * k;
-		v8f lz_ = bz * fz * L8_LS(radiance.z) * k;
+		v8f lx_ = bx * fx * L8_LS(radiance[0]) * k, ly_ = by * fy * L8_LS(radiance[1]) * k;
+		v8f lz_ = bz * fz * L8_LS(radiance[2]) * k;
 		v8i sh = l8_mask(ok) & (cos_ > 0.0f) & (l8_max(lx_, l8_max(ly_, lz_)) > 0.0f);
 		v8f tf = L8_LS(dist) * (1.0f - 1e-4f);
 #undef L8_LS
@@ -1121,15 +1118,13 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 	 * light's point) */
 	unsigned shb = 0;
 	if (s->nlights && set->lights != RD_LIGHTS_BSDF && contb) {
-		struct rd_light_sample ls[8];
+		struct rd_light_lanes ls;
 		/* with wo not below ns, a light counts only above ng (the
 		 * side test and fok): as shade_general's rd_light_sample_above */
 		unsigned ok = l8_light_samples(r, g, contb, vsu, px, py, pz, gx, gy, gz,
-					       l8_bits(~(woz < 0.0f)), ls);
-		const struct rd_light_sample *lp[8] = {&ls[0], &ls[1], &ls[2], &ls[3],
-							&ls[4], &ls[5], &ls[6], &ls[7]};
-#define L8_LS(f) ((v8f)L8_GATHER_AT(lp, offsetof(struct rd_light_sample, f)))
-		v8f wix = L8_LS(wi.x), wiy = L8_LS(wi.y), wiz = L8_LS(wi.z), lpdf = L8_LS(pdf);
+					       l8_bits(~(woz < 0.0f)), &ls);
+#define L8_LS(f) ((v8f)_mm256_loadu_ps(ls.f))
+		v8f wix = L8_LS(wi[0]), wiy = L8_LS(wi[1]), wiz = L8_LS(wi[2]), lpdf = L8_LS(pdf);
 		v8f liz = wix * sx + wiy * sy + wiz * sz; /* wi.z in the frame */
 		v8f ls_g = wix * gx + wiy * gy + wiz * gz;
 		v8i lgpos = ls_g > 0.0f;
@@ -1143,13 +1138,13 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 		v8f fz = (v8f)(fok & (v8i)(az * inv_pi));
 		v8f w = one;
 		if (ok && set->lights != RD_LIGHTS_NEE) {
-			v8i delta = {ls[0].delta, ls[1].delta, ls[2].delta, ls[3].delta,
-				     ls[4].delta, ls[5].delta, ls[6].delta, ls[7].delta};
+			v8i delta;
+			memcpy(&delta, ls.delta, sizeof(delta));
 			w = l8_sel(delta != 0, one, l8_power_heuristic(lpdf, pb));
 		}
 		v8f k = l8_abs(liz) * w / lpdf;
-		v8f lx_ = bx * fx * L8_LS(radiance.x) * k, ly_ = by * fy * L8_LS(radiance.y) * k;
-		v8f lz_ = bz * fz * L8_LS(radiance.z) * k;
+		v8f lx_ = bx * fx * L8_LS(radiance[0]) * k, ly_ = by * fy * L8_LS(radiance[1]) * k;
+		v8f lz_ = bz * fz * L8_LS(radiance[2]) * k;
 		v8i sh = l8_mask(ok) & lside & (l8_max(lx_, l8_max(ly_, lz_)) > 0.0f);
 		shb = l8_bits(sh);
 		if (shb) {
@@ -1158,8 +1153,8 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 			v8f oz = pz + l8_sel(lgpos, gz, -gz) * off;
 			v8f ldist = L8_LS(dist);
 			v8i fin = ldist - ldist == 0.0f;
-			v8f ex = L8_LS(point.x) - ox, ey = L8_LS(point.y) - oy;
-			v8f ez = L8_LS(point.z) - oz;
+			v8f ex = L8_LS(point[0]) - ox, ey = L8_LS(point[1]) - oy;
+			v8f ez = L8_LS(point[2]) - oz;
 			v8f dist = l8_sqrt(ex * ex + ey * ey + ez * ez);
 			v8f idist = 1.0f / dist;
 			v8f sdx = l8_sel(fin, ex * idist, wix), sdy = l8_sel(fin, ey * idist, wiy);

@@ -8,6 +8,7 @@
 #include "render/surface.h"
 #include "core/cpu.h"
 
+#include <immintrin.h>
 #include <string.h>
 
 /* Solid-angle pdf of area sampling, d^2 / (|cos at the light| * area), for
@@ -232,6 +233,11 @@ static inline int sample_tail(const struct rd_light *l, rd_vec3 p, rd_vec3 q, rd
  * the two copies agree to the bit where nothing contracts to an fma, the
  * default build, as render/sphrect.h's lanes do. */
 static inline __attribute__((always_inline)) int
+sample_picked(const struct rd_scene *s, const struct rd_light *l, float pick_pdf, rd_vec3 p,
+	      const rd_vec3 *above, float u1, float u2, struct rd_light_sample *out,
+	      const struct rd_light **lp, float *pick_out);
+
+static inline __attribute__((always_inline)) int
 sample_head(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
 	    const rd_vec3 *above, float u_pick, float u1, float u2, struct rd_light_sample *out,
 	    const struct rd_light **lp, float *pick_out)
@@ -239,7 +245,6 @@ sample_head(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p
 	float pick_pdf;
 	size_t i;
 	const struct rd_light *l;
-	rd_vec3 q, radiance;
 
 	if (s->nlights == 0)
 		return 0;
@@ -253,6 +258,17 @@ sample_head(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p
 	l = &s->lights[i];
 	if (!(pick_pdf > 0))
 		return 0;
+	return sample_picked(s, l, pick_pdf, p, above, u1, u2, out, lp, pick_out);
+}
+
+/* sample_head once light l is picked (with probability pick_pdf > 0) */
+static inline __attribute__((always_inline)) int
+sample_picked(const struct rd_scene *s, const struct rd_light *l, float pick_pdf, rd_vec3 p,
+	      const rd_vec3 *above, float u1, float u2, struct rd_light_sample *out,
+	      const struct rd_light **lp, float *pick_out)
+{
+	rd_vec3 q, radiance;
+
 	out->delta = 0;
 	if (l->kind == RD_LIGHT_ENV) {
 		float pe;
@@ -412,6 +428,232 @@ int rd_light_sample_lanes_above(const struct rd_scene *s, const struct rd_lightt
 		}
 	}
 	return (int)ok;
+}
+
+/* --- rd_light_sample8: rectangles eight lanes at a time (AVX2) --- */
+
+/* The lanes run sample_head's and sample_tail's float operations in
+ * their order (no FMA: target("avx2") does not enable it). */
+#define LS8_TGT __attribute__((target("avx2")))
+typedef float ls8f __attribute__((vector_size(32)));
+typedef int32_t ls8i __attribute__((vector_size(32)));
+
+LS8_TGT static inline ls8f ls8_load(const float *p)
+{
+	ls8f v;
+	memcpy(&v, p, sizeof(v));
+	return v;
+}
+/* m ? a : b, lane by lane */
+LS8_TGT static inline ls8f ls8_sel(ls8i m, ls8f a, ls8f b)
+{
+	return _mm256_blendv_ps(b, a, (ls8f)m);
+}
+/* dst's lanes of m set to v */
+LS8_TGT static inline void ls8_put(float *dst, ls8i m, ls8f v)
+{
+	ls8f r = ls8_sel(m, v, ls8_load(dst));
+	memcpy(dst, &r, sizeof(r));
+}
+
+/* One lane's sample, written into out's lane k */
+static void lanes_put(struct rd_light_lanes *out, int k, const struct rd_light_sample *ls)
+{
+	out->point[0][k] = ls->point.x, out->point[1][k] = ls->point.y;
+	out->point[2][k] = ls->point.z;
+	out->wi[0][k] = ls->wi.x, out->wi[1][k] = ls->wi.y, out->wi[2][k] = ls->wi.z;
+	out->dist[k] = ls->dist;
+	out->radiance[0][k] = ls->radiance.x, out->radiance[1][k] = ls->radiance.y;
+	out->radiance[2][k] = ls->radiance.z;
+	out->pdf[k] = ls->pdf;
+	out->delta[k] = ls->delta;
+}
+
+LS8_TGT unsigned rd_light_sample8(const struct rd_scene *s, const struct rd_lighttree *tree,
+				  const float *px, const float *py, const float *pz,
+				  const float *nx, const float *ny, const float *nz,
+				  unsigned above, const float *u_pick, const float *u1,
+				  const float *u2, unsigned lanes, struct rd_light_lanes *out)
+{
+	const struct rd_light *rl[8];
+	_Alignas(32) float pick[8];
+	unsigned ok = 0, rect = 0;
+
+	memset(out, 0, sizeof(*out));
+	lanes &= 0xffu;
+	if (s->nlights == 0)
+		return 0;
+	/* Each lane's pick (one light by power: the same for every u);
+	 * lights other than rectangles lane by lane */
+	float pdf1 = 0;
+	int single = !tree && s->nlights == 1;
+	if (single)
+		(void)rd_scene_pick_light(s, 0.0f, &pdf1);
+	for (unsigned e = lanes; e; e &= e - 1) {
+		int k = __builtin_ctz(e);
+		rd_vec3 p = rd_v3(px[k], py[k], pz[k]);
+		float pick_pdf;
+		size_t i;
+		if (single) {
+			i = 0;
+			pick_pdf = pdf1;
+		} else if (tree) {
+			i = rd_lighttree_pick(tree, p, rd_v3(0, 0, 0), u_pick[k], &pick_pdf);
+			if (i >= s->nlights)
+				continue;
+		} else {
+			i = rd_scene_pick_light(s, u_pick[k], &pick_pdf);
+		}
+		const struct rd_light *l = &s->lights[i];
+		if (!(pick_pdf > 0))
+			continue;
+		if (l->kind == RD_LIGHT_RECT) {
+			rl[k] = l;
+			pick[k] = pick_pdf;
+			rect |= 1u << k;
+			continue;
+		}
+		struct rd_light_sample ls;
+		const struct rd_light *lp;
+		float pk;
+		rd_vec3 ng = (above >> k) & 1u ? rd_v3(nx[k], ny[k], nz[k]) : rd_v3(0, 0, 0);
+		memset(&ls, 0, sizeof(ls));
+		if (sample_picked(s, l, pick_pdf, p, (above >> k) & 1u ? &ng : NULL, u1[k], u2[k],
+				  &ls, &lp, &pk) == 1) {
+			lanes_put(out, k, &ls);
+			ok |= 1u << k;
+		}
+	}
+	if (!rect)
+		return ok;
+
+	/* The rectangles' fields in lanes: one light for all (splat) or each
+	 * its own; lanes not in rect read the first rectangle's */
+	int first = __builtin_ctz(rect), same = 1;
+	for (unsigned e = rect; e; e &= e - 1)
+		same &= rl[__builtin_ctz(e)] == rl[first];
+	for (int k = 0; k < 8; k++)
+		if (!((rect >> k) & 1u)) {
+			rl[k] = rl[first];
+			pick[k] = 1.0f;
+		}
+	ls8f lpx, lpy, lpz, lnx, lny, lnz, lcx, lcy, lcz, e1x, e1y, e1z, e2x, e2y, e2z, area;
+	ls8i two;
+	if (same) {
+		const struct rd_light *l = rl[first];
+		lpx = _mm256_set1_ps(l->p.x), lpy = _mm256_set1_ps(l->p.y);
+		lpz = _mm256_set1_ps(l->p.z);
+		lnx = _mm256_set1_ps(l->n.x), lny = _mm256_set1_ps(l->n.y);
+		lnz = _mm256_set1_ps(l->n.z);
+		lcx = _mm256_set1_ps(l->c.x), lcy = _mm256_set1_ps(l->c.y);
+		lcz = _mm256_set1_ps(l->c.z);
+		e1x = _mm256_set1_ps(l->e1.x), e1y = _mm256_set1_ps(l->e1.y);
+		e1z = _mm256_set1_ps(l->e1.z);
+		e2x = _mm256_set1_ps(l->e2.x), e2y = _mm256_set1_ps(l->e2.y);
+		e2z = _mm256_set1_ps(l->e2.z);
+		area = _mm256_set1_ps(l->area);
+		two = (ls8i){0} - (l->two_sided != 0);
+	} else {
+		_Alignas(32) float f[17][8];
+		for (int k = 0; k < 8; k++) {
+			const struct rd_light *l = rl[k];
+			f[0][k] = l->p.x, f[1][k] = l->p.y, f[2][k] = l->p.z;
+			f[3][k] = l->n.x, f[4][k] = l->n.y, f[5][k] = l->n.z;
+			f[6][k] = l->c.x, f[7][k] = l->c.y, f[8][k] = l->c.z;
+			f[9][k] = l->e1.x, f[10][k] = l->e1.y, f[11][k] = l->e1.z;
+			f[12][k] = l->e2.x, f[13][k] = l->e2.y, f[14][k] = l->e2.z;
+			f[15][k] = l->area;
+			f[16][k] = l->two_sided ? -1.0f : 0.0f;
+		}
+		lpx = ls8_load(f[0]), lpy = ls8_load(f[1]), lpz = ls8_load(f[2]);
+		lnx = ls8_load(f[3]), lny = ls8_load(f[4]), lnz = ls8_load(f[5]);
+		lcx = ls8_load(f[6]), lcy = ls8_load(f[7]), lcz = ls8_load(f[8]);
+		e1x = ls8_load(f[9]), e1y = ls8_load(f[10]), e1z = ls8_load(f[11]);
+		e2x = ls8_load(f[12]), e2y = ls8_load(f[13]), e2z = ls8_load(f[14]);
+		area = ls8_load(f[15]);
+		two = (ls8i)ls8_load(f[16]) != 0;
+	}
+	ls8f ox = ls8_load(px), oy = ls8_load(py), oz = ls8_load(pz);
+	ls8f a = ls8_load(u1), b = ls8_load(u2);
+	const ls8i bit = {1, 2, 4, 8, 16, 32, 64, 128};
+	ls8i inrect = (((ls8i){0} + (int32_t)rect) & bit) != 0;
+
+	/* faces: two-sided, or p on the side the normal points to */
+	ls8f fx = ox - lpx, fy = oy - lpy, fz = oz - lpz;
+	ls8i facing = inrect & (two | (fx * lnx + fy * lny + fz * lnz > 0.0f));
+	/* by_solid_angle, from the centre */
+	ls8f cx = lcx - ox, cy = lcy - oy, cz = lcz - oz;
+	ls8f c2 = cx * cx + cy * cy + cz * cz;
+	ls8f cdn = (ls8f)((ls8i)(cx * lnx + cy * lny + cz * lnz) & INT32_MAX);
+	ls8i bysa = facing & (area * cdn > RD_LIGHT_SOLID_ANGLE_MIN * c2 * _mm256_sqrt_ps(c2));
+	unsigned sab = (unsigned)_mm256_movemask_ps((ls8f)bysa);
+
+	/* The solid-angle lanes four at a time: where the sampler takes a
+	 * lane, its point and 1 / solid angle; the rest by area */
+	_Alignas(32) float st[8], tt[8], isa[8];
+	_Alignas(32) int32_t use[8] = {0};
+	int todo[8], n = 0;
+	for (unsigned e = sab; e; e &= e - 1)
+		todo[n++] = __builtin_ctz(e);
+	struct rd_light_frame tmp0;
+	const struct rd_light_frame *f0 = same && n ? rect_frame(rl[first], &tmp0) : NULL;
+	for (int g = 0; g < n; g += 4) {
+		struct rd_sphrect_lanes in;
+		struct rd_light_frame tmp[4];
+		float s4[4], t4[4], a4[4];
+		int m = n - g < 4 ? n - g : 4;
+		for (int j = 0; j < 4; j++) {
+			int k = todo[g + (j < m ? j : 0)];
+			const struct rd_light *l = rl[k];
+			in.f[j] = f0 ? f0 : j < m ? rect_frame(l, &tmp[j]) : in.f[0];
+			in.ox[j] = px[k], in.oy[j] = py[k], in.oz[j] = pz[k];
+			in.cx[j] = l->p.x, in.cy[j] = l->p.y, in.cz[j] = l->p.z;
+			in.u[j] = u1[k], in.v[j] = u2[k];
+		}
+		unsigned got = rd_sphrect_fast_sample4(&in, (1u << m) - 1, s4, t4, a4);
+		for (int j = 0; j < m; j++) {
+			int k = todo[g + j];
+			use[k] = (got >> j) & 1u ? -1 : 0;
+			st[k] = s4[j], tt[k] = t4[j], isa[k] = 1.0f / a4[j];
+		}
+	}
+	ls8i usv;
+	memcpy(&usv, use, sizeof(usv));
+	ls8f ss = ls8_sel(usv, ls8_load(st), a), sv = ls8_sel(usv, ls8_load(tt), b);
+	/* rect_tail's point: the sampler's (st, tt) or (u1, u2) by area */
+	ls8f qx = lpx + (e1x * ss + e2x * sv), qy = lpy + (e1y * ss + e2y * sv);
+	ls8f qz = lpz + (e1z * ss + e2z * sv);
+	/* sample_tail */
+	ls8f dx = qx - ox, dy = qy - oy, dz = qz - oz;
+	ls8f d2 = dx * dx + dy * dy + dz * dz;
+	ls8f dist = _mm256_sqrt_ps(d2);
+	ls8f cl = (ls8f)((ls8i)(lnx * dx + lny * dy + lnz * dz) & INT32_MAX) / dist;
+	ls8f apdf = (ls8f)((cl > 1e-7f) & (d2 > 0.0f) & (ls8i)(d2 / (cl * area)));
+	ls8f pdf = ls8_sel(usv, ls8_load(isa), apdf);
+	ls8i good = facing & (pdf > 0.0f) & (pdf - pdf == 0.0f) & (dist > 0.0f);
+	unsigned gb = (unsigned)_mm256_movemask_ps((ls8f)good);
+	if (!gb)
+		return ok;
+	ls8f idist = 1.0f / dist;
+	ls8_put(out->point[0], good, qx);
+	ls8_put(out->point[1], good, qy);
+	ls8_put(out->point[2], good, qz);
+	ls8_put(out->wi[0], good, dx * idist);
+	ls8_put(out->wi[1], good, dy * idist);
+	ls8_put(out->wi[2], good, dz * idist);
+	ls8_put(out->dist, good, dist);
+	_Alignas(32) float rad[3][8];
+	for (int k = 0; k < 8; k++) {
+		const struct rd_light *l = rl[same ? first : k];
+		rad[0][k] = l->radiance.x;
+		rad[1][k] = l->radiance.y;
+		rad[2][k] = l->radiance.z;
+	}
+	ls8_put(out->radiance[0], good, ls8_load(rad[0]));
+	ls8_put(out->radiance[1], good, ls8_load(rad[1]));
+	ls8_put(out->radiance[2], good, ls8_load(rad[2]));
+	ls8_put(out->pdf, good, pdf * ls8_load(pick));
+	return ok | gb;
 }
 
 float rd_light_pdf(const struct rd_scene *s, const struct rd_lighttree *tree, size_t light,

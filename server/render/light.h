@@ -63,6 +63,25 @@ int rd_light_sample_lanes_above(const struct rd_scene *s, const struct rd_lightt
 				const float *u_pick, const float *u1, const float *u2,
 				unsigned lanes, struct rd_light_sample out[8]);
 
+/* Eight light samples, lane by lane (rd_light_sample's fields) */
+struct rd_light_lanes {
+	float point[3][8], wi[3][8], dist[8], radiance[3][8], pdf[8];
+	int32_t delta[8];
+};
+
+/* rd_light_sample_lanes_above with the samples in lanes: where bit l of
+ * the result is set, lane l of out holds rd_light_sample's (or, in
+ * `above`, rd_light_sample_above's) sample, to the bit; every other lane
+ * of out is 0. Each lane picks its light; the lanes that pick a
+ * rectangle are sampled eight at a time (by area, or by solid angle
+ * through rd_sphrect_fast_sample4), the others lane by lane. AVX2: the
+ * caller checks the CPU (rd_cpu_has_avx2). Pure; any thread. */
+unsigned rd_light_sample8(const struct rd_scene *s, const struct rd_lighttree *tree,
+			  const float *px, const float *py, const float *pz, const float *nx,
+			  const float *ny, const float *nz, unsigned above, const float *u_pick,
+			  const float *u1, const float *u2, unsigned lanes,
+			  struct rd_light_lanes *out);
+
 /* Radiance of the environment map and the suns seen in direction dir (a
  * ray that left the scene), and in *pdf the next-event pdf of that
  * direction (light choice included), for MIS. */

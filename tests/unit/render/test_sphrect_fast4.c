@@ -568,8 +568,27 @@ static int takes_sphrect(const struct rd_light *l, rd_vec3 p)
 
 struct lanes_tally {
 	long lanes, ok, sphrect, bad, bad_ret, bad_inactive;
+	long bad8; /* rd_light_sample8: lanes whose return or sample differ */
 	int printed;
 };
+
+/* Whether lane l of rd_light_sample8's out holds sample a (ok) or zeros */
+static int lane8_is(const struct rd_light_lanes *o, int l, int ok, const struct rd_light_sample *a)
+{
+	struct rd_light_sample z;
+	memset(&z, 0, sizeof(z));
+	if (!ok)
+		a = &z;
+	float got[13] = {o->point[0][l], o->point[1][l], o->point[2][l], o->wi[0][l], o->wi[1][l],
+			 o->wi[2][l], o->dist[l], o->radiance[0][l], o->radiance[1][l],
+			 o->radiance[2][l], o->pdf[l]};
+	float want[13] = {a->point.x, a->point.y, a->point.z, a->wi.x, a->wi.y, a->wi.z, a->dist,
+			  a->radiance.x, a->radiance.y, a->radiance.z, a->pdf};
+	memcpy(&got[11], &o->delta[l], sizeof(float));
+	memcpy(&want[11], &a->delta, sizeof(float));
+	got[12] = want[12] = 0;
+	return memcmp(got, want, sizeof(got)) == 0;
+}
 
 /* Batches of up to eight points around the scene's lights (1e-2 to 5 of
  * a side away, either side; a tenth anywhere in [-5, 5]^3), u1 and u2 at
@@ -617,6 +636,12 @@ static void lanes_vs_scalar(struct lanes_tally *t, const struct rd_scene *sc,
 		memset(ref, fill, sizeof(ref));
 		got = (unsigned)rd_light_sample_lanes(sc, tree, px, py, pz, up, u1, u2,
 						      lanes, a);
+		struct rd_light_lanes o8;
+		memset(&o8, fill, sizeof(o8));
+		unsigned got8 = rd_cpu_has_avx2()
+				    ? rd_light_sample8(sc, tree, px, py, pz, NULL, NULL, NULL, 0, up, u1,
+						       u2, lanes, &o8)
+				    : got;
 		for (l = 0; l < 8; l++) {
 			rd_vec3 p = rd_v3(px[l], py[l], pz[l]);
 			int ok;
@@ -625,10 +650,15 @@ static void lanes_vs_scalar(struct lanes_tally *t, const struct rd_scene *sc,
 				if (memcmp(&a[l], &ref[l], sizeof(a[l])) != 0 ||
 				    ((got >> l) & 1u))
 					t->bad_inactive++;
+				if (rd_cpu_has_avx2() && (((got8 >> l) & 1u) || !lane8_is(&o8, l, 0, NULL)))
+					t->bad8++;
 				continue;
 			}
 			t->lanes++;
 			ok = rd_light_sample(sc, tree, p, up[l], u1[l], u2[l], &ref[l]);
+			if (rd_cpu_has_avx2() &&
+			    ((int)((got8 >> l) & 1u) != ok || !lane8_is(&o8, l, ok, &ref[l])))
+				t->bad8++;
 			t->ok += ok;
 			/* the light it picked, for the count */
 			{
@@ -657,6 +687,8 @@ static void lanes_vs_scalar(struct lanes_tally *t, const struct rd_scene *sc,
 		}
 		if (got >> 8)
 			t->bad_inactive++;
+		if (got8 >> 8)
+			t->bad8++;
 	}
 }
 
@@ -664,9 +696,10 @@ static void print_lanes(const char *what, const struct lanes_tally *t)
 {
 	printf("  %s: %ld lanes, %ld sampled, %ld by the solid-angle "
 	       "rectangle sampler: %ld differ from rd_light_sample's bytes, "
-	       "%ld returns, %ld lanes not asked written\n",
+	       "%ld returns, %ld lanes not asked written; rd_light_sample8: %ld "
+	       "lanes differ\n",
 	       what, t->lanes, t->ok, t->sphrect, t->bad, t->bad_ret,
-	       t->bad_inactive);
+	       t->bad_inactive, t->bad8);
 }
 
 /* The lanes against rd_light_sample by power on the mixed scene, then
@@ -691,7 +724,7 @@ static void test_light_lanes(void)
 	print_lanes("by power", &t);
 	CHECK(t.lanes > 200000 && t.sphrect > t.lanes / 5 && t.ok > t.lanes / 2 &&
 	      t.lanes - t.ok > 1000);
-	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0);
+	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0 && t.bad8 == 0);
 
 	memset(&sc->lights[0].frame, 0, sizeof(sc->lights[0].frame));
 	{
@@ -705,7 +738,39 @@ static void test_light_lanes(void)
 	lanes_vs_scalar(&ts, sc, NULL, 40000, 2);
 	print_lanes("stale frames", &ts);
 	CHECK(ts.sphrect > ts.lanes / 5);
-	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0);
+	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0 && ts.bad8 == 0);
+	rd_scene_destroy(sc);
+}
+
+/* One rectangle (the renderer's one-light case: every lane picks it, by
+ * power, whatever u_pick), near enough for the solid-angle sampler and
+ * far enough for area sampling, then with its frame stale */
+static void test_light_lanes_one(void)
+{
+	static const char one_json[] =
+	    "{\"camera\":{\"origin\":[0,0,-3],\"target\":[0,0,0],\"vfov_deg\":40},"
+	    "\"materials\":{\"w\":{\"type\":\"lambert\"}},"
+	    "\"shapes\":[{\"material\":\"w\",\"triangles\":[[[0,-5,0],[1,-5,0],[0,-5,1]]]}],"
+	    "\"lights\":[{\"type\":\"quad\",\"radiance\":[4,5,6],"
+	    "\"quad\":[[-0.6,1,-0.25],[-0.1,1,-0.25],[-0.1,1,0.25],[-0.6,1,0.25]]}]}";
+	struct rd_scene *sc;
+	struct rd_error err;
+	struct lanes_tally t = {0}, ts = {0};
+
+	if (rd_scene_parse_json(one_json, sizeof(one_json) - 1, "one.json", &sc, &err)) {
+		printf("  %s\n", err.msg);
+		CHECK(0);
+		return;
+	}
+	CHECK(sc->nlights == 1 && sc->lights[0].kind == RD_LIGHT_RECT);
+	lanes_vs_scalar(&t, sc, NULL, 20000, 5);
+	print_lanes("one rectangle", &t);
+	CHECK(t.sphrect > t.lanes / 5 && t.ok - t.sphrect > t.lanes / 10);
+	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0 && t.bad8 == 0);
+	memset(&sc->lights[0].frame, 0, sizeof(sc->lights[0].frame));
+	lanes_vs_scalar(&ts, sc, NULL, 20000, 6);
+	print_lanes("one rectangle, stale frame", &ts);
+	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0 && ts.bad8 == 0);
 	rd_scene_destroy(sc);
 }
 
@@ -729,7 +794,7 @@ static void test_light_lanes_tree(void)
 	lanes_vs_scalar(&t, sc, tree, 30000, 3);
 	print_lanes("light tree", &t);
 	CHECK(t.sphrect > 5000 && t.ok > t.lanes / 3);
-	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0);
+	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0 && t.bad8 == 0);
 	for (i = 0; i < sc->nlights; i++) {
 		struct rd_light *l = &sc->lights[i];
 
@@ -746,7 +811,7 @@ static void test_light_lanes_tree(void)
 	lanes_vs_scalar(&ts, sc, tree, 30000, 4);
 	print_lanes("light tree, stale frames", &ts);
 	CHECK(ts.sphrect > 5000);
-	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0);
+	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0 && ts.bad8 == 0);
 	rd_lighttree_destroy(tree);
 	rd_scene_destroy(sc);
 }
@@ -820,6 +885,7 @@ int main(void)
 	RUN(test_edge_cases);
 	RUN(test_mixed_lanes);
 	RUN(test_light_lanes);
+	RUN(test_light_lanes_one);
 	RUN(test_light_lanes_tree);
 	bench();
 	TEST_MAIN_END();
