@@ -747,7 +747,8 @@ static double ticks_p95_over_median_wall(const struct ticks *t)
 
 #define REAL_SPP 64 /* spp of the 256x256 real-geometry runs: at 16 a 2-thread bunny
                      * run lasted 0.2 s and its ratio swung 0.35-0.43 */
-#define REAL_ALT 3  /* renderer runs of each scene on all threads; the best is kept */
+#define REAL_PAIRS 5 /* alternated renderer run / raw trace pairs on all threads */
+#define REAL_PAIRS1 3 /* ... and on 1 thread */
 
 static const struct {
 	const char *name, *path;
@@ -763,10 +764,14 @@ struct real {
 	int ok;
 	size_t ntriangles;
 	double build_ms;
-	struct run all, one;     /* best all-thread run; a 1-thread run */
-	double raw_rate[3];      /* raw Embree, all threads, the renderer's query per kind */
-	double raw_s, raw_one_s; /* raw time for the renderer's rays: all threads; 1 thread */
-	double cpu_one_s;        /* CPU time of the 1-thread run */
+	struct run all, one;     /* the fastest all-thread and 1-thread runs */
+	double raw_rate[3];      /* raw Embree, all threads, the renderer's query per kind:
+				  * the fastest of the pairs */
+	double raw_one_s;        /* raw 1-thread time for the fastest 1-thread run's rays */
+	double cpu_one_s;        /* CPU time of the fastest 1-thread run */
+	/* renderer / raw of each alternated pair: raw time for the run's rays
+	 * (its kinds at the pair's raw rates) over the run's wall time */
+	double pair[REAL_PAIRS], pair1[REAL_PAIRS1];
 	double hit[3];           /* raw hit (occluded) fraction per kind */
 	size_t recorded;
 };
@@ -799,17 +804,14 @@ static int bench_real(struct bench *b, const char *path, struct real *out)
 	out->ntriangles = scene->ntriangles;
 	out->build_ms = rd_accel_build_seconds(accel) * 1e3;
 
-	for (int i = 0; i < REAL_ALT; i++) {
-		struct run r;
-		if (render_sync(b, 256, 256, b->mode, REAL_SPP, b->pool_all, &r))
-			goto done;
-		if (i == 0 || r.wall < out->all.wall)
-			out->all = r;
-	}
-	if (render_sync(b, 256, 256, b->mode, REAL_SPP, b->pool_one, &out->one))
+	/* the rays of a first run's passes, then pairs of a render and raw
+	 * Embree on those rays, one after the other, so a change in the
+	 * machine's speed (this VM's moves by 1.3x) hits both sides of a pair */
+	struct run r0;
+	if (render_sync(b, 256, 256, b->mode, REAL_SPP, b->pool_all, &r0))
 		goto done;
 	struct rays rays;
-	if (record_rays(b, &out->all, &rays)) {
+	if (record_rays(b, &r0, &rays)) {
 		rays_release(&rays);
 		goto done;
 	}
@@ -817,18 +819,38 @@ static int bench_real(struct bench *b, const char *path, struct real *out)
 	enum raw_method m[3] = {RAW_INT16_COH,
 				b->mode == RD_TRACE_PACKET8 ? RAW_INT8_INCOH : RAW_INT1,
 				b->mode == RD_TRACE_PACKET8 ? RAW_OCC8_INCOH : RAW_OCC1};
-	double cnt[3] = {(double)out->all.c.camera_rays, (double)out->all.c.extension_rays,
-			 (double)out->all.c.shadow_rays};
-	double cnt1[3] = {(double)out->one.c.camera_rays, (double)out->one.c.extension_rays,
-			  (double)out->one.c.shadow_rays};
-	for (int k = 0; k < 3; k++) {
-		struct raw_result ra = raw_trace(b, b->pool_all, rays.kind[k], rays.n[k], m[k]);
-		struct raw_result r1 = raw_trace(b, b->pool_one, rays.kind[k], rays.n[k], m[k]);
-		double rate1 = raw_rate(&r1);
-		out->raw_rate[k] = raw_rate(&ra);
-		out->hit[k] = ra.traced ? (double)ra.hits / (double)ra.traced : 0;
-		out->raw_s += out->raw_rate[k] > 0 ? cnt[k] / out->raw_rate[k] : 0;
-		out->raw_one_s += rate1 > 0 ? cnt1[k] / rate1 : 0;
+	for (int i = 0; i < REAL_PAIRS + REAL_PAIRS1; i++) {
+		int one = i >= REAL_PAIRS;
+		struct rd_pool *pool = one ? b->pool_one : b->pool_all;
+		struct run r;
+		if (render_sync(b, 256, 256, b->mode, REAL_SPP, pool, &r)) {
+			rays_release(&rays);
+			goto done;
+		}
+		double cnt[3] = {(double)r.c.camera_rays, (double)r.c.extension_rays,
+				 (double)r.c.shadow_rays};
+		double raw_s = 0, rate[3];
+		for (int k = 0; k < 3; k++) {
+			struct raw_result ra = raw_trace(b, pool, rays.kind[k], rays.n[k], m[k]);
+			rate[k] = raw_rate(&ra);
+			raw_s += rate[k] > 0 ? cnt[k] / rate[k] : 0;
+			if (!one) {
+				if (rate[k] > out->raw_rate[k])
+					out->raw_rate[k] = rate[k];
+				out->hit[k] = ra.traced ? (double)ra.hits / (double)ra.traced : 0;
+			}
+		}
+		if (one) {
+			out->pair1[i - REAL_PAIRS] = raw_s / r.wall;
+			if (i == REAL_PAIRS || r.wall < out->one.wall) {
+				out->one = r;
+				out->raw_one_s = raw_s;
+			}
+		} else {
+			out->pair[i] = raw_s / r.wall;
+			if (i == 0 || r.wall < out->all.wall)
+				out->all = r;
+		}
 	}
 	out->cpu_one_s = out->one.cpu;
 	rays_release(&rays);
@@ -854,11 +876,15 @@ static void emit_real(struct bench *b)
 	}
 	emit(b, "## Real geometry (256x256, %d spp, sync, default settings)\n\n", REAL_SPP);
 	emit(b, "Scenes loaded with `rd_scene_load` (default camera and light rig where the file "
-		 "has none), paths relative to the repository root. Renderer: best of %d runs on %d "
-		 "threads, and one run on 1 thread. Raw Embree: %d sync passes recorded with "
-		 "`rd_renderer_record_rays` and traced with the renderer's default queries (%s), "
-		 "best of at least %d repetitions and %.1f s, as in section 2.\n\n",
-	     REAL_ALT, b->nthreads, RECORD_PASSES, mode_name(b->mode), RAW_REPS, RAW_MIN_SECONDS);
+		 "has none), paths relative to the repository root. Raw Embree: %d sync passes "
+		 "recorded with `rd_renderer_record_rays` and traced with the renderer's default "
+		 "queries (%s), best of at least %d repetitions and %.1f s, as in section 2. "
+		 "Renderer and raw Embree alternate: %d pairs of a render on %d threads and raw "
+		 "Embree on as many, then %d pairs on 1 thread, so that a change in the machine's "
+		 "speed between runs falls on both sides of a pair. The first table shows the "
+		 "fastest run of each thread count.\n\n",
+	     RECORD_PASSES, mode_name(b->mode), RAW_REPS, RAW_MIN_SECONDS, REAL_PAIRS, b->nthreads,
+	     REAL_PAIRS1);
 	for (int i = 0; i < NREAL; i++)
 		if (!res[i].ok)
 			emit(b, "- %s (`%s`): **skipped**, it failed to load or render (see the "
@@ -885,9 +911,10 @@ static void emit_real(struct bench *b)
 			     (double)run_rays(r) / w * 1e-6, (double)run_rays(r) / (double)r->c.paths);
 		}
 	}
-	emit(b, "\nRenderer ÷ raw Embree on the same rays: per kind, the renderer's rays/s of that "
-		 "kind (%d threads) over raw Embree's; overall, raw time for the renderer's ray mix "
-		 "over its wall time (goal: >= 0.8). \"CPU outside Embree\" is 1 - raw 1-thread "
+	emit(b, "\nRenderer ÷ raw Embree on the same rays: per kind, the fastest run's rays/s of "
+		 "that kind (%d threads) over raw Embree's fastest; overall, for each pair, raw time "
+		 "for the run's ray mix over the run's wall time: the median of the pairs and, in "
+		 "brackets, their range (goal: >= 0.8). \"CPU outside Embree\" is 1 - raw 1-thread "
 		 "Embree time for the 1-thread run's rays / that run's CPU time: shading, sampling, "
 		 "ray generation, buffer scans and the pool. \"hit\" is raw Embree's hit rate "
 		 "(occluded for shadow rays).\n\n", b->nthreads);
@@ -904,11 +931,16 @@ static void emit_real(struct bench *b)
 		double ratio[3];
 		for (int k = 0; k < 3; k++)
 			ratio[k] = r->raw_rate[k] > 0 ? cnt[k] / r->all.wall / r->raw_rate[k] : 0;
-		emit(b, "| %s | %7.2f | %7.2f | %7.2f | %5.3f | %5.3f | %5.3f | **%5.3f** | %5.3f | "
-			"%4.1f%% | %.0f / %.0f / %.0f |\n",
+		double pa[REAL_PAIRS], p1[REAL_PAIRS1];
+		memcpy(pa, r->pair, sizeof(pa));
+		memcpy(p1, r->pair1, sizeof(p1));
+		qsort(pa, REAL_PAIRS, sizeof(double), cmp_double);
+		qsort(p1, REAL_PAIRS1, sizeof(double), cmp_double);
+		emit(b, "| %s | %7.2f | %7.2f | %7.2f | %5.3f | %5.3f | %5.3f | **%5.3f** (%.3f-%.3f) "
+			"| %5.3f (%.3f-%.3f) | %4.1f%% | %.0f / %.0f / %.0f |\n",
 		     real_scenes[i].name, r->raw_rate[0] * 1e-6, r->raw_rate[1] * 1e-6,
-		     r->raw_rate[2] * 1e-6, ratio[0], ratio[1], ratio[2], r->raw_s / r->all.wall,
-		     r->raw_one_s / r->one.wall,
+		     r->raw_rate[2] * 1e-6, ratio[0], ratio[1], ratio[2], pa[REAL_PAIRS / 2], pa[0],
+		     pa[REAL_PAIRS - 1], p1[REAL_PAIRS1 / 2], p1[0], p1[REAL_PAIRS1 - 1],
 		     r->cpu_one_s > 0 ? 100.0 * (1.0 - r->raw_one_s / r->cpu_one_s) : 0,
 		     100 * r->hit[0], 100 * r->hit[1], 100 * r->hit[2]);
 	}
