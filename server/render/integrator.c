@@ -772,7 +772,7 @@ L8_INL struct l8_hit l8_group_hit(const struct rd_raybuf *rb, struct lambert8_gr
 /* A light sample from point o for each lane in cb (the others zeroed),
  * with the lane's pairs 0 and 2 (vsu + its list entry); returns the
  * lanes that got one. The lanes of `above` add nothing from below the
- * plane of their unit normal n (rd_light_sample_lanes_above). */
+ * plane of their unit normal n (rd_light_sample8). */
 L8_INL unsigned l8_light_samples(const struct rd_renderer *r, const struct lambert8_group *g,
 				 unsigned cb, const float *vsu, v8f ox, v8f oy, v8f oz,
 				 v8f nx, v8f ny, v8f nz, unsigned above,

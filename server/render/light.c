@@ -355,81 +355,6 @@ int rd_light_sample_above(const struct rd_scene *s, const struct rd_lighttree *t
 	return rect_tail(l, p, u1, u2, ok, st, tt, sa, pick_pdf, out);
 }
 
-int rd_light_sample_lanes(const struct rd_scene *s, const struct rd_lighttree *tree,
-			  const float *px, const float *py, const float *pz, const float *u_pick,
-			  const float *u1, const float *u2, unsigned lanes,
-			  struct rd_light_sample out[8])
-{
-	return rd_light_sample_lanes_above(s, tree, px, py, pz, NULL, NULL, NULL, 0, u_pick, u1,
-					   u2, lanes, out);
-}
-
-int rd_light_sample_lanes_above(const struct rd_scene *s, const struct rd_lighttree *tree,
-				const float *px, const float *py, const float *pz, const float *nx,
-				const float *ny, const float *nz, unsigned above,
-				const float *u_pick, const float *u1, const float *u2,
-				unsigned lanes, struct rd_light_sample out[8])
-{
-	const struct rd_light *rl[8];
-	float pick[8];
-	int todo[8], n = 0;
-	unsigned ok = 0;
-
-	lanes &= 0xffu;
-	if (!rd_cpu_has_avx2()) {
-		for (unsigned e = lanes; e; e &= e - 1) {
-			int k = __builtin_ctz(e);
-			rd_vec3 p = rd_v3(px[k], py[k], pz[k]);
-			if ((above >> k) & 1u
-				? rd_light_sample_above(s, tree, p, rd_v3(nx[k], ny[k], nz[k]),
-							u_pick[k], u1[k], u2[k], &out[k])
-				: rd_light_sample(s, tree, p, u_pick[k], u1[k], u2[k], &out[k]))
-				ok |= 1u << k;
-		}
-		return (int)ok;
-	}
-
-	/* Each lane's pick and whatever it needs but the solid-angle sampler */
-	for (unsigned e = lanes; e; e &= e - 1) {
-		int k = __builtin_ctz(e);
-		rd_vec3 ng = (above >> k) & 1u ? rd_v3(nx[k], ny[k], nz[k]) : rd_v3(0, 0, 0);
-		int r = sample_head(s, tree, rd_v3(px[k], py[k], pz[k]), (above >> k) & 1u ? &ng : NULL,
-				    u_pick[k], u1[k], u2[k], &out[k], &rl[k], &pick[k]);
-		if (r == SAMPLE_SPHRECT)
-			todo[n++] = k;
-		else if (r)
-			ok |= 1u << k;
-	}
-
-	/* The rectangles' samplers four lanes at a time; each lane's frame
-	 * as rect_frame gives it (a stale one rebuilt into its own tmp) */
-	for (int g = 0; g < n; g += 4) {
-		struct rd_sphrect_lanes in;
-		struct rd_light_frame tmp[4];
-		float st[4], tt[4], sa[4];
-		int m = n - g < 4 ? n - g : 4;
-		unsigned got;
-
-		for (int j = 0; j < 4; j++) {
-			/* lanes past m: a copy of the first (not asked, but read) */
-			int k = todo[g + (j < m ? j : 0)];
-			const struct rd_light *l = rl[k];
-			in.f[j] = j < m ? rect_frame(l, &tmp[j]) : in.f[0];
-			in.ox[j] = px[k], in.oy[j] = py[k], in.oz[j] = pz[k];
-			in.cx[j] = l->p.x, in.cy[j] = l->p.y, in.cz[j] = l->p.z;
-			in.u[j] = u1[k], in.v[j] = u2[k];
-		}
-		got = rd_sphrect_fast_sample4(&in, (1u << m) - 1, st, tt, sa);
-		for (int j = 0; j < m; j++) {
-			int k = todo[g + j], hit = (int)((got >> j) & 1u);
-			if (rect_tail(rl[k], rd_v3(px[k], py[k], pz[k]), u1[k], u2[k], hit, st[j],
-				      tt[j], sa[j], pick[k], &out[k]))
-				ok |= 1u << k;
-		}
-	}
-	return (int)ok;
-}
-
 /* --- rd_light_sample8: rectangles eight lanes at a time (AVX2) --- */
 
 /* The lanes run sample_head's and sample_tail's float operations in
@@ -469,11 +394,11 @@ static void lanes_put(struct rd_light_lanes *out, int k, const struct rd_light_s
 	out->delta[k] = ls->delta;
 }
 
-LS8_TGT unsigned rd_light_sample8(const struct rd_scene *s, const struct rd_lighttree *tree,
-				  const float *px, const float *py, const float *pz,
-				  const float *nx, const float *ny, const float *nz,
-				  unsigned above, const float *u_pick, const float *u1,
-				  const float *u2, unsigned lanes, struct rd_light_lanes *out)
+LS8_TGT static unsigned sample8_avx2(const struct rd_scene *s, const struct rd_lighttree *tree,
+				     const float *px, const float *py, const float *pz,
+				     const float *nx, const float *ny, const float *nz,
+				     unsigned above, const float *u_pick, const float *u1,
+				     const float *u2, unsigned lanes, struct rd_light_lanes *out)
 {
 	const struct rd_light *rl[8];
 	_Alignas(32) float pick[8];
@@ -654,6 +579,33 @@ LS8_TGT unsigned rd_light_sample8(const struct rd_scene *s, const struct rd_ligh
 	ls8_put(out->radiance[2], good, ls8_load(rad[2]));
 	ls8_put(out->pdf, good, pdf * ls8_load(pick));
 	return ok | gb;
+}
+
+unsigned rd_light_sample8(const struct rd_scene *s, const struct rd_lighttree *tree,
+			  const float *px, const float *py, const float *pz, const float *nx,
+			  const float *ny, const float *nz, unsigned above, const float *u_pick,
+			  const float *u1, const float *u2, unsigned lanes,
+			  struct rd_light_lanes *out)
+{
+	if (rd_cpu_has_avx2())
+		return sample8_avx2(s, tree, px, py, pz, nx, ny, nz, above, u_pick, u1, u2, lanes,
+				    out);
+	unsigned ok = 0;
+	memset(out, 0, sizeof(*out));
+	for (unsigned e = lanes & 0xffu; e; e &= e - 1) {
+		int k = __builtin_ctz(e);
+		rd_vec3 p = rd_v3(px[k], py[k], pz[k]);
+		struct rd_light_sample ls;
+		memset(&ls, 0, sizeof(ls));
+		if ((above >> k) & 1u
+			? rd_light_sample_above(s, tree, p, rd_v3(nx[k], ny[k], nz[k]), u_pick[k],
+						u1[k], u2[k], &ls)
+			: rd_light_sample(s, tree, p, u_pick[k], u1[k], u2[k], &ls)) {
+			lanes_put(out, k, &ls);
+			ok |= 1u << k;
+		}
+	}
+	return ok;
 }
 
 float rd_light_pdf(const struct rd_scene *s, const struct rd_lighttree *tree, size_t light,

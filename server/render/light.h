@@ -34,48 +34,26 @@ int rd_light_sample(const struct rd_scene *s, const struct rd_lighttree *tree, r
 int rd_light_sample_above(const struct rd_scene *s, const struct rd_lighttree *tree, rd_vec3 p,
 			  rd_vec3 n, float u_pick, float u1, float u2, struct rd_light_sample *out);
 
-/* rd_light_sample for up to eight shading points at once (the renderer's
- * lanes): for each bit l of `lanes` (bits 0..7), lane l is
- * rd_light_sample(s, tree, (px, py, pz)[l], u_pick[l], u1[l], u2[l],
- * &out[l]) to the bit: bit l of the result is set where that returns 1,
- * and out[l] holds what it writes. A lane that fails holds what
- * rd_light_sample leaves on failure: some fields written (delta, dist,
- * ...), the others as they were (callers clear out first, as for
- * rd_light_sample). out[l] of a lane not in `lanes` is not touched, and
- * only the arrays' lanes in `lanes` are read. Each lane picks its light
- * and does the cheap parts alone; the lanes whose rectangle is sampled by
- * solid angle go through rd_sphrect_fast_sample4 four at a time where the
- * CPU has AVX2 (else every lane runs rd_light_sample). Bit-identical to
- * rd_light_sample in a build without FMA contraction (the default; see
- * render/sphrect.h). Pure; any thread. */
-int rd_light_sample_lanes(const struct rd_scene *s, const struct rd_lighttree *tree,
-			  const float *px, const float *py, const float *pz, const float *u_pick,
-			  const float *u1, const float *u2, unsigned lanes,
-			  struct rd_light_sample out[8]);
-
-/* rd_light_sample_lanes where each lane of `above` is
- * rd_light_sample_above with the unit normal (nx, ny, nz)[l] instead
- * (a sun wholly below that plane declined unsampled); the normals are
- * read for those lanes only (NULL when above is 0). */
-int rd_light_sample_lanes_above(const struct rd_scene *s, const struct rd_lighttree *tree,
-				const float *px, const float *py, const float *pz, const float *nx,
-				const float *ny, const float *nz, unsigned above,
-				const float *u_pick, const float *u1, const float *u2,
-				unsigned lanes, struct rd_light_sample out[8]);
-
 /* Eight light samples, lane by lane (rd_light_sample's fields) */
 struct rd_light_lanes {
 	float point[3][8], wi[3][8], dist[8], radiance[3][8], pdf[8];
 	int32_t delta[8];
 };
 
-/* rd_light_sample_lanes_above with the samples in lanes: where bit l of
- * the result is set, lane l of out holds rd_light_sample's (or, in
- * `above`, rd_light_sample_above's) sample, to the bit; every other lane
- * of out is 0. Each lane picks its light; the lanes that pick a
- * rectangle are sampled eight at a time (by area, or by solid angle
- * through rd_sphrect_fast_sample4), the others lane by lane. AVX2: the
- * caller checks the CPU (rd_cpu_has_avx2). Pure; any thread. */
+/* rd_light_sample for up to eight shading points at once (the renderer's
+ * lanes): for each bit l of `lanes` (bits 0..7), lane l of out holds
+ * rd_light_sample(s, tree, (px, py, pz)[l], u_pick[l], u1[l], u2[l]) to
+ * the bit where that returns 1, and bit l of the result is set; every
+ * other lane of out is 0, and only the arrays' lanes in `lanes` are read.
+ * A lane of `above` is rd_light_sample_above with the unit normal (nx, ny,
+ * nz)[l] instead (a sun wholly below that plane declined unsampled); the
+ * normals are read for those lanes only (NULL when above is 0). Each lane
+ * picks its light (once for a single light by power); where the CPU has
+ * AVX2 the lanes that pick a rectangle are sampled eight at a time, by
+ * area or by solid angle (rd_sphrect_fast_sample4), other lights lane by
+ * lane; without AVX2 every lane runs rd_light_sample. Bit-identical in a
+ * build without FMA contraction (the default; see render/sphrect.h).
+ * Pure; any thread. */
 unsigned rd_light_sample8(const struct rd_scene *s, const struct rd_lighttree *tree,
 			  const float *px, const float *py, const float *pz, const float *nx,
 			  const float *ny, const float *nz, unsigned above, const float *u_pick,

@@ -100,7 +100,7 @@ int rd_sphrect_fast_sample(const struct rd_light_frame *f, rd_vec3 o,
 			   float *t, float *solid_angle);
 
 /* The fast path four lanes at a time, for the light sampler's batches
- * (render/light.c, rd_light_sample_lanes): lane l asks about the light
+ * (render/light.c, rd_light_sample8): lane l asks about the light
  * with frame f[l] and corner (cx, cy, cz)[l], seen from (ox, oy, oz)[l],
  * sampled with (u, v)[l]; the lanes may hold different lights. Structure
  * of arrays, so rows of the renderer's float arrays fill it by copies.

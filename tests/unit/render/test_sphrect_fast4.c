@@ -4,7 +4,7 @@
  * rd_sphrect_fast_solid_angle on the same inputs, over random lanes of
  * every kind of light and point, the scalar tests' edge cases, mixed
  * frames and inactive lanes; and render/light.c's batch,
- * rd_light_sample_lanes, lane by lane against rd_light_sample on scenes
+ * rd_light_sample8, lane by lane against rd_light_sample on scenes
  * of rectangles (one- and two-sided, stale frames) and other lights,
  * picked by power and by a light tree. */
 #include <float.h>
@@ -459,7 +459,7 @@ static void test_mixed_lanes(void)
 	CHECK(failed > 100 && kept == failed);
 }
 
-/* --- render/light.c: rd_light_sample_lanes --- */
+/* --- render/light.c: rd_light_sample8 --- */
 
 /* Rectangles one-sided (facing -y), two-sided (x = 1) and tiny, a
  * triangle, a point, a sphere and a spot, picked by power */
@@ -567,8 +567,8 @@ static int takes_sphrect(const struct rd_light *l, rd_vec3 p)
 }
 
 struct lanes_tally {
-	long lanes, ok, sphrect, bad, bad_ret, bad_inactive;
-	long bad8; /* rd_light_sample8: lanes whose return or sample differ */
+	long lanes, ok, sphrect;
+	long bad, bad_ret, bad_inactive; /* samples, returns, lanes not asked */
 	int printed;
 };
 
@@ -593,8 +593,9 @@ static int lane8_is(const struct rd_light_lanes *o, int l, int ok, const struct 
 /* Batches of up to eight points around the scene's lights (1e-2 to 5 of
  * a side away, either side; a tenth anywhere in [-5, 5]^3), u1 and u2 at
  * times 0, 1 - ulp, 1 or NaN, random masks: each lane's return and
- * sample bytes those of rd_light_sample, and out of lanes not asked
- * untouched, with out cleared to 0 and to a pattern first. */
+ * sample bytes those of rd_light_sample (its fields where it returns 1,
+ * else zeros), and the lanes not asked zero and not returned, with out
+ * filled with a pattern first. */
 static void lanes_vs_scalar(struct lanes_tally *t, const struct rd_scene *sc,
 			    const struct rd_lighttree *tree, int batches,
 			    unsigned seed)
@@ -606,9 +607,8 @@ static void lanes_vs_scalar(struct lanes_tally *t, const struct rd_scene *sc,
 	rd_pcg32_seed(&r, seed, 3);
 	for (b = 0; b < batches; b++) {
 		float px[8], py[8], pz[8], up[8], u1[8], u2[8];
-		struct rd_light_sample a[8], ref[8];
+		struct rd_light_sample ref[8];
 		unsigned lanes = b % 3 ? 0xffu : 1u + rd_pcg32_next(&r) % 255u;
-		unsigned got;
 		int fill = b % 2 ? 0x5a : 0;
 
 		for (l = 0; l < 8; l++) {
@@ -632,33 +632,22 @@ static void lanes_vs_scalar(struct lanes_tally *t, const struct rd_scene *sc,
 			u2[l] = rd_pcg32_unit(&r) < 0.1f ? eu[rd_pcg32_next(&r) % 5u]
 							 : rd_pcg32_unit(&r);
 		}
-		memset(a, fill, sizeof(a));
 		memset(ref, fill, sizeof(ref));
-		got = (unsigned)rd_light_sample_lanes(sc, tree, px, py, pz, up, u1, u2,
-						      lanes, a);
 		struct rd_light_lanes o8;
 		memset(&o8, fill, sizeof(o8));
-		unsigned got8 = rd_cpu_has_avx2()
-				    ? rd_light_sample8(sc, tree, px, py, pz, NULL, NULL, NULL, 0, up, u1,
-						       u2, lanes, &o8)
-				    : got;
+		unsigned got8 = rd_light_sample8(sc, tree, px, py, pz, NULL, NULL, NULL, 0, up, u1,
+						 u2, lanes, &o8);
 		for (l = 0; l < 8; l++) {
 			rd_vec3 p = rd_v3(px[l], py[l], pz[l]);
 			int ok;
 
 			if (!((lanes >> l) & 1u)) {
-				if (memcmp(&a[l], &ref[l], sizeof(a[l])) != 0 ||
-				    ((got >> l) & 1u))
+				if (((got8 >> l) & 1u) || !lane8_is(&o8, l, 0, NULL))
 					t->bad_inactive++;
-				if (rd_cpu_has_avx2() && (((got8 >> l) & 1u) || !lane8_is(&o8, l, 0, NULL)))
-					t->bad8++;
 				continue;
 			}
 			t->lanes++;
 			ok = rd_light_sample(sc, tree, p, up[l], u1[l], u2[l], &ref[l]);
-			if (rd_cpu_has_avx2() &&
-			    ((int)((got8 >> l) & 1u) != ok || !lane8_is(&o8, l, ok, &ref[l])))
-				t->bad8++;
 			t->ok += ok;
 			/* the light it picked, for the count */
 			{
@@ -671,24 +660,22 @@ static void lanes_vs_scalar(struct lanes_tally *t, const struct rd_scene *sc,
 				    takes_sphrect(&sc->lights[i], p))
 					t->sphrect++;
 			}
-			if ((int)((got >> l) & 1u) != ok)
+			if ((int)((got8 >> l) & 1u) != ok)
 				t->bad_ret++;
-			if (memcmp(&a[l], &ref[l], sizeof(a[l])) != 0) {
+			if (!lane8_is(&o8, l, ok, &ref[l])) {
 				t->bad++;
 				if (t->printed++ < 5)
 					printf("  lane %d at (%a %a %a) u %a %a %a: pdf "
 					       "%a vs %a, point (%a %a %a) vs (%a %a "
 					       "%a)\n",
 					       l, px[l], py[l], pz[l], up[l], u1[l], u2[l],
-					       a[l].pdf, ref[l].pdf, a[l].point.x,
-					       a[l].point.y, a[l].point.z, ref[l].point.x,
+					       o8.pdf[l], ref[l].pdf, o8.point[0][l],
+					       o8.point[1][l], o8.point[2][l], ref[l].point.x,
 					       ref[l].point.y, ref[l].point.z);
 			}
 		}
-		if (got >> 8)
-			t->bad_inactive++;
 		if (got8 >> 8)
-			t->bad8++;
+			t->bad_inactive++;
 	}
 }
 
@@ -696,10 +683,8 @@ static void print_lanes(const char *what, const struct lanes_tally *t)
 {
 	printf("  %s: %ld lanes, %ld sampled, %ld by the solid-angle "
 	       "rectangle sampler: %ld differ from rd_light_sample's bytes, "
-	       "%ld returns, %ld lanes not asked written; rd_light_sample8: %ld "
-	       "lanes differ\n",
-	       what, t->lanes, t->ok, t->sphrect, t->bad, t->bad_ret,
-	       t->bad_inactive, t->bad8);
+	       "%ld returns, %ld lanes not asked not zero\n",
+	       what, t->lanes, t->ok, t->sphrect, t->bad, t->bad_ret, t->bad_inactive);
 }
 
 /* The lanes against rd_light_sample by power on the mixed scene, then
@@ -724,7 +709,7 @@ static void test_light_lanes(void)
 	print_lanes("by power", &t);
 	CHECK(t.lanes > 200000 && t.sphrect > t.lanes / 5 && t.ok > t.lanes / 2 &&
 	      t.lanes - t.ok > 1000);
-	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0 && t.bad8 == 0);
+	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0);
 
 	memset(&sc->lights[0].frame, 0, sizeof(sc->lights[0].frame));
 	{
@@ -738,7 +723,7 @@ static void test_light_lanes(void)
 	lanes_vs_scalar(&ts, sc, NULL, 40000, 2);
 	print_lanes("stale frames", &ts);
 	CHECK(ts.sphrect > ts.lanes / 5);
-	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0 && ts.bad8 == 0);
+	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0);
 	rd_scene_destroy(sc);
 }
 
@@ -766,11 +751,11 @@ static void test_light_lanes_one(void)
 	lanes_vs_scalar(&t, sc, NULL, 20000, 5);
 	print_lanes("one rectangle", &t);
 	CHECK(t.sphrect > t.lanes / 5 && t.ok - t.sphrect > t.lanes / 10);
-	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0 && t.bad8 == 0);
+	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0);
 	memset(&sc->lights[0].frame, 0, sizeof(sc->lights[0].frame));
 	lanes_vs_scalar(&ts, sc, NULL, 20000, 6);
 	print_lanes("one rectangle, stale frame", &ts);
-	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0 && ts.bad8 == 0);
+	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0);
 	rd_scene_destroy(sc);
 }
 
@@ -794,7 +779,7 @@ static void test_light_lanes_tree(void)
 	lanes_vs_scalar(&t, sc, tree, 30000, 3);
 	print_lanes("light tree", &t);
 	CHECK(t.sphrect > 5000 && t.ok > t.lanes / 3);
-	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0 && t.bad8 == 0);
+	CHECK(t.bad == 0 && t.bad_ret == 0 && t.bad_inactive == 0);
 	for (i = 0; i < sc->nlights; i++) {
 		struct rd_light *l = &sc->lights[i];
 
@@ -811,7 +796,7 @@ static void test_light_lanes_tree(void)
 	lanes_vs_scalar(&ts, sc, tree, 30000, 4);
 	print_lanes("light tree, stale frames", &ts);
 	CHECK(ts.sphrect > 5000);
-	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0 && ts.bad8 == 0);
+	CHECK(ts.bad == 0 && ts.bad_ret == 0 && ts.bad_inactive == 0);
 	rd_lighttree_destroy(tree);
 	rd_scene_destroy(sc);
 }
