@@ -799,8 +799,8 @@ L8_INL unsigned l8_light_samples(const struct rd_renderer *r, const struct lambe
 	}
 	/* rd_light_sample lane by lane, to the bit; rectangles eight at a
 	 * time */
-	return rd_light_sample8(r->scene, r->tree, o[0], o[1], o[2], nv[0], nv[1], nv[2],
-				above & cb, up, u1, u2, cb, ls);
+	return rd_light_sample8_avx2(r->scene, r->tree, o[0], o[1], o[2], nv[0], nv[1], nv[2],
+				     above & cb, up, u1, u2, cb, ls);
 }
 
 /* The emission of the lanes in eb that hit an emitter, each per lane and

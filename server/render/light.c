@@ -394,7 +394,7 @@ static void lanes_put(struct rd_light_lanes *out, int k, const struct rd_light_s
 	out->delta[k] = ls->delta;
 }
 
-LS8_TGT static unsigned sample8_avx2(const struct rd_scene *s, const struct rd_lighttree *tree,
+LS8_TGT unsigned rd_light_sample8_avx2(const struct rd_scene *s, const struct rd_lighttree *tree,
 				     const float *px, const float *py, const float *pz,
 				     const float *nx, const float *ny, const float *nz,
 				     unsigned above, const float *u_pick, const float *u1,
@@ -588,8 +588,8 @@ unsigned rd_light_sample8(const struct rd_scene *s, const struct rd_lighttree *t
 			  struct rd_light_lanes *out)
 {
 	if (rd_cpu_has_avx2())
-		return sample8_avx2(s, tree, px, py, pz, nx, ny, nz, above, u_pick, u1, u2, lanes,
-				    out);
+		return rd_light_sample8_avx2(s, tree, px, py, pz, nx, ny, nz, above, u_pick, u1,
+					     u2, lanes, out);
 	unsigned ok = 0;
 	memset(out, 0, sizeof(*out));
 	for (unsigned e = lanes & 0xffu; e; e &= e - 1) {

@@ -60,6 +60,14 @@ unsigned rd_light_sample8(const struct rd_scene *s, const struct rd_lighttree *t
 			  const float *u1, const float *u2, unsigned lanes,
 			  struct rd_light_lanes *out);
 
+/* rd_light_sample8's AVX2 path, for callers that have checked the CPU
+ * (the renderer's AVX2 kernels): the same result, without the check. */
+unsigned rd_light_sample8_avx2(const struct rd_scene *s, const struct rd_lighttree *tree,
+			       const float *px, const float *py, const float *pz, const float *nx,
+			       const float *ny, const float *nz, unsigned above, const float *u_pick,
+			       const float *u1, const float *u2, unsigned lanes,
+			       struct rd_light_lanes *out);
+
 /* Radiance of the environment map and the suns seen in direction dir (a
  * ray that left the scene), and in *pdf the next-event pdf of that
  * direction (light choice included), for MIS. */
