@@ -611,6 +611,7 @@ static volatile double bench_sink; /* keeps timed results alive */
 
 struct pieces {
 	double light_ns, sobol_ns, random_ns;             /* per call */
+	double light8_ns, pairs_ns;                       /* per lane; per pair */
 	double scan_camera_ns, scan_bounce_ns, scan_shadow_ns; /* per slot, no ray to trace */
 };
 
@@ -637,6 +638,68 @@ static double time_light_sample(struct bench *b, const struct rays *rays)
 			best = t;
 	}
 	bench_sink = sink;
+	return best * 1e9;
+}
+
+/* rd_light_sample8 as the group kernels call it: eight recorded shadow-ray
+ * origins a call, every lane asked; ns per lane */
+static double time_light_sample8(struct bench *b, const struct rays *rays)
+{
+	size_t n = rays->n[2] < 1000000 ? rays->n[2] : 1000000;
+	n &= ~(size_t)7;
+	struct rd_light_lanes ll;
+	double best = 0, sink = 0;
+	if (!n)
+		return 0;
+	for (int rep = 0; rep < RAW_REPS; rep++) {
+		double t0 = rd_time_now();
+		for (size_t i = 0; i < n; i += 8) {
+			float px[8], py[8], pz[8], up[8], u1[8], u2[8];
+			for (int l = 0; l < 8; l++) {
+				const struct rd_ray_record *q = &rays->kind[2][i + (size_t)l];
+				uint32_t h = rd_hash32((uint32_t)(i + (size_t)l));
+				px[l] = q->ox, py[l] = q->oy, pz[l] = q->oz;
+				up[l] = rd_u32_to_unit(h);
+				u1[l] = rd_u32_to_unit(rd_hash32(h ^ 1u));
+				u2[l] = rd_u32_to_unit(rd_hash32(h ^ 2u));
+			}
+			if (rd_light_sample8(b->scene, NULL, px, py, pz, NULL, NULL, NULL, 0, up, u1, u2,
+					     0xffu, &ll))
+				sink += ll.pdf[0];
+		}
+		double t = (rd_time_now() - t0) / (double)n;
+		if (rep == 0 || t < best)
+			best = t;
+	}
+	bench_sink = sink;
+	return best * 1e9;
+}
+
+/* rd_sampler_pairs_n, Sobol, as the renderer draws a step's values: 512
+ * paths (a chunk) and 4 pairs each; ns per pair */
+static double time_sampler_pairs(void)
+{
+	enum { N = 512, PAIRS = 4, CALLS = 4096 };
+	static uint32_t ph[N], index[N], rindex[N], dim0[N];
+	static float out[2 * PAIRS * N];
+	double best = 0;
+	for (int k = 0; k < N; k++) {
+		ph[k] = rd_hash32((uint32_t)k);
+		index[k] = (uint32_t)k & 63u;
+		rindex[k] = rd_sampler_index_reversed(index[k]);
+		dim0[k] = (uint32_t)k % 25u;
+	}
+	for (int rep = 0; rep < RAW_REPS; rep++) {
+		double t0 = rd_time_now();
+		for (int c = 0; c < CALLS; c++) {
+			ph[c & (N - 1)] ^= (uint32_t)c; /* a new batch each call */
+			rd_sampler_pairs_n(RD_SAMPLER_SOBOL, N, ph, index, rindex, dim0, PAIRS, out, N);
+		}
+		double t = (rd_time_now() - t0) / ((double)CALLS * N * PAIRS);
+		if (rep == 0 || t < best)
+			best = t;
+	}
+	bench_sink = out[7];
 	return best * 1e9;
 }
 
@@ -1302,6 +1365,8 @@ int main(int argc, char **argv)
 	if (time_scans(&b, &pc))
 		goto out;
 	pc.light_ns = time_light_sample(&b, &rays);
+	pc.light8_ns = time_light_sample8(&b, &rays);
+	pc.pairs_ns = time_sampler_pairs();
 	pc.sobol_ns = time_sampler(RD_SAMPLER_SOBOL);
 	pc.random_ns = time_sampler(RD_SAMPLER_RANDOM);
 	double spp_paths = (double)r512.c.paths;
@@ -1316,9 +1381,13 @@ int main(int argc, char **argv)
 	for (int k = 0; k < 3; k++)
 		embree_ns += raw_rate(&one[k]) > 0 ? counts[k] / spp_paths / raw_rate(&one[k]) * 1e9 : 0;
 	emit(&b, "## 6. Where the CPU time of a sample goes (512x512 run of section 1)\n\n");
-	emit(&b, "Each piece timed alone on one thread (best of %d); calls per sample from the "
-		 "run's counters (shaded vertices = camera + extension hits, from the hit rates of "
-		 "section 3; every shaded vertex is counted as sampling a light, an upper bound). Timed alone, a "
+	emit(&b, "Each piece timed alone on one thread (best of %d), as the renderer calls it: "
+		 "light samples eight lanes a call (`rd_light_sample8`, the group kernels'), sample "
+		 "values a chunk of 512 paths times 4 pairs a call (`rd_sampler_pairs_n`); the "
+		 "scalar calls, which only the general kernel makes, for scale. Calls per sample "
+		 "from the run's counters (shaded vertices = camera + extension hits, from the hit "
+		 "rates of section 3; every shaded vertex is counted as sampling a light, an upper "
+		 "bound; a sample draws a film pair and 4 pairs a shaded vertex). Timed alone, a "
 		 "piece cannot overlap with its neighbours as it does inside the renderer, so these "
 		 "shares are upper estimates; `perf record` on `rayd render` gives the in-place "
 		 "split.\n\n",
@@ -1329,11 +1398,14 @@ int main(int argc, char **argv)
 	emit(&b, "| raw Embree, the ray mix (1 thread) | %.1f per ray | %.2f rays | %.0f | %.0f%% |\n",
 	     embree_ns / (nrays / spp_paths), nrays / spp_paths, embree_ns,
 	     100 * embree_ns / cpu_ns);
-	emit(&b, "| rd_light_sample | %.1f | <= %.2f | <= %.0f | <= %.0f%% |\n",
-	     pc.light_ns, shaded, pc.light_ns * shaded, 100 * pc.light_ns * shaded / cpu_ns);
-	emit(&b, "| rd_sampler_2d, Sobol | %.1f | %.2f | %.0f | %.0f%% |\n", pc.sobol_ns,
-	     1 + 3 * shaded, pc.sobol_ns * (1 + 3 * shaded),
-	     100 * pc.sobol_ns * (1 + 3 * shaded) / cpu_ns);
+	double pairs = 1 + 4 * shaded;
+	emit(&b, "| rd_light_sample8, per lane | %.1f | <= %.2f | <= %.0f | <= %.0f%% |\n",
+	     pc.light8_ns, shaded, pc.light8_ns * shaded, 100 * pc.light8_ns * shaded / cpu_ns);
+	emit(&b, "| rd_sampler_pairs_n, Sobol, per pair | %.1f | %.2f | %.0f | %.0f%% |\n",
+	     pc.pairs_ns, pairs, pc.pairs_ns * pairs, 100 * pc.pairs_ns * pairs / cpu_ns);
+	emit(&b, "| (rd_light_sample, one call, for scale) | %.1f | | | |\n", pc.light_ns);
+	emit(&b, "| (rd_sampler_2d, Sobol, one pair a call, for scale) | %.1f | | | |\n",
+	     pc.sobol_ns);
 	emit(&b, "| (rd_sampler_2d, random, for scale) | %.1f | | | |\n", pc.random_ns);
 	emit(&b, "| buffer scans of the 3 trace calls, per slot and step, no ray | %.2f + %.2f + "
 		 "%.2f | %.2f steps | %.0f | %.0f%% |\n\n",
