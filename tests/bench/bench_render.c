@@ -811,6 +811,7 @@ static double ticks_p95_over_median_wall(const struct ticks *t)
 #define REAL_SPP 64 /* spp of the 256x256 real-geometry runs: at 16 a 2-thread bunny
                      * run lasted 0.2 s and its ratio swung 0.35-0.43 */
 #define REAL_PAIRS 5 /* alternated renderer run / raw trace pairs on all threads */
+#define SEC2_PAIRS 5 /* the same for section 2's 512x512 run */
 #define REAL_PAIRS1 3 /* ... and on 1 thread */
 
 static const struct {
@@ -1242,9 +1243,29 @@ int main(int argc, char **argv)
 		 "%.3f s |\n\n",
 	     raw_total > 0 ? nrays / raw_total * 1e-6 : 0, nrays / r512.wall * 1e-6,
 	     raw_total / r512.wall, raw_total, r512.wall);
-	emit(&b, "So %.0f%% of the renderer's wall time is Embree traversal; the rest is ray "
-		 "generation, shading and sampling, buffer scans and the pool (section 6).\n\n",
-	     100.0 * raw_total / r512.wall);
+	/* the same ratio from alternated pairs (as the real-geometry section) */
+	double pr[SEC2_PAIRS];
+	for (int i = 0; i < SEC2_PAIRS; i++) {
+		struct run r;
+		if (render_sync(&b, 512, 512, b.mode, SPP_512, b.pool_all, &r))
+			goto out;
+		double c3[3] = {(double)r.c.camera_rays, (double)r.c.extension_rays,
+				(double)r.c.shadow_rays}, rs = 0;
+		for (int k = 0; k < 3; k++) {
+			struct raw_result ra = raw_trace(&b, b.pool_all, rays.kind[k], rays.n[k],
+							 rq[use[k]].m);
+			rs += raw_rate(&ra) > 0 ? c3[k] / raw_rate(&ra) : 0;
+		}
+		pr[i] = rs / r.wall;
+	}
+	qsort(pr, SEC2_PAIRS, sizeof(double), cmp_double);
+	emit(&b, "So %.0f%% of that run's wall time is Embree traversal; the rest is ray "
+		 "generation, shading and sampling, buffer scans and the pool (section 6). The "
+		 "machine's speed moves between runs, so the ratio is also taken from %d "
+		 "alternated pairs of a 512x512 render and raw Embree on the rays above: median "
+		 "**%.3f**, range %.3f-%.3f.\n\n",
+	     100.0 * raw_total / r512.wall, SEC2_PAIRS, pr[SEC2_PAIRS / 2], pr[0],
+	     pr[SEC2_PAIRS - 1]);
 	fflush(stdout);
 
 	/* 3. Trace modes */
