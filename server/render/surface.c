@@ -525,6 +525,20 @@ S8_INL s8i s8_gatheri(const int32_t *base, s8i idx)
 }
 S8_INL s8i s8_finite(s8f a) { return a - a == 0.0f; }
 
+/* A vertex attribute's first three floats (stride floats a vertex)
+ * interpolated over the triangles of vertices i0, i1, i2 with weights
+ * w0, bu, bv: w0 a0 + bu a1 + bv a2, in that order */
+S8_INL void s8_interp3(const float *base, int stride, s8i i0, s8i i1, s8i i2, s8f w0, s8f bu,
+		       s8f bv, s8f *x, s8f *y, s8f *z)
+{
+	s8i a0 = i0 * stride, a1 = i1 * stride, a2 = i2 * stride;
+	*x = w0 * s8_gather(base, a0) + bu * s8_gather(base, a1) + bv * s8_gather(base, a2);
+	*y = w0 * s8_gather(base, a0 + 1) + bu * s8_gather(base, a1 + 1) +
+	     bv * s8_gather(base, a2 + 1);
+	*z = w0 * s8_gather(base, a0 + 2) + bu * s8_gather(base, a1 + 2) +
+	     bv * s8_gather(base, a2 + 2);
+}
+
 /* The bilinear RGB of eight 8-bit textures tx[l] at (u, v), filter width
  * fw: texture_at then texture_fetch per lane (alpha not read) */
 S8_INL void tex8_rgb(const struct rd_texture *const tx[8], s8f u, s8f v, s8f fw, s8f *r,
@@ -690,13 +704,8 @@ S8_TGT unsigned rd_surface_lambert_tex8(const struct rd_scene *s, const uint32_t
 	s8i flipped = ~front;
 	if (has_vn & ok) {
 		s8i on = S8_MASK(has_vn);
-		const float *nv = s->normals;
-		s8i a0 = (i0 & on) * 3, a1 = (i1 & on) * 3, a2 = (i2 & on) * 3;
-		s8f vx = w0 * s8_gather(nv, a0) + bu * s8_gather(nv, a1) + bv * s8_gather(nv, a2);
-		s8f vy = w0 * s8_gather(nv, a0 + 1) + bu * s8_gather(nv, a1 + 1) +
-			 bv * s8_gather(nv, a2 + 1);
-		s8f vz = w0 * s8_gather(nv, a0 + 2) + bu * s8_gather(nv, a1 + 2) +
-			 bv * s8_gather(nv, a2 + 2);
+		s8f vx, vy, vz;
+		s8_interp3(s->normals, 3, i0 & on, i1 & on, i2 & on, w0, bu, bv, &vx, &vy, &vz);
 		s8f vl = s8_sqrt(vx * vx + vy * vy + vz * vz);
 		s8i good = on & (vl > 1e-12f) & s8_finite(vl);
 		s8f il = 1.0f / vl;
@@ -718,15 +727,10 @@ S8_TGT unsigned rd_surface_lambert_tex8(const struct rd_scene *s, const uint32_t
 		s8f ksv = s8_load(ks);
 		s8f d0 = (2 * mr - 1) * ksv, d1 = (2 * mg - 1) * ksv, d2 = (2 * mb - 1) * 1.0f;
 		s8i on = S8_MASK(has_n & ok);
-		const float *ta = s->tangents;
-		s8i a0 = (i0 & on) * 4, a1 = (i1 & on) * 4, a2 = (i2 & on) * 4;
-		s8f tx = w0 * s8_gather(ta, a0) + bu * s8_gather(ta, a1) + bv * s8_gather(ta, a2);
-		s8f ty = w0 * s8_gather(ta, a0 + 1) + bu * s8_gather(ta, a1 + 1) +
-			 bv * s8_gather(ta, a2 + 1);
-		s8f tz = w0 * s8_gather(ta, a0 + 2) + bu * s8_gather(ta, a1 + 2) +
-			 bv * s8_gather(ta, a2 + 2);
-		s8f sign = s8_sel(s8_gather(ta, a0 + 3) < 0.0f, _mm256_set1_ps(-1.0f),
-				  _mm256_set1_ps(1.0f));
+		s8f tx, ty, tz;
+		s8_interp3(s->tangents, 4, i0 & on, i1 & on, i2 & on, w0, bu, bv, &tx, &ty, &tz);
+		s8f sign = s8_sel(s8_gather(s->tangents, (i0 & on) * 4 + 3) < 0.0f,
+				  _mm256_set1_ps(-1.0f), _mm256_set1_ps(1.0f));
 		/* t = v3_norm(tt - ns dot(tt, ns)) */
 		s8f dt = tx * sx + ty * sy + tz * sz;
 		tx = tx - sx * dt, ty = ty - sy * dt, tz = tz - sz * dt;
