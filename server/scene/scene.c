@@ -459,6 +459,28 @@ enum rd_status rd_scene_builder_add_light(struct rd_scene_builder *b, const stru
 	return RD_OK;
 }
 
+/* An analytic light's power for light selection, from its fields:
+ * luminous intensity over 4 pi (point) or its cone taken at the mean of
+ * the two edges (spot), a Lambertian sphere's pi L over its area, a sun's
+ * illuminance over the scene's cross-section of radius scene_r */
+static float analytic_power(enum rd_color_space space, const struct rd_light *l, float scene_r)
+{
+	float lum = rd_color_luminance(space, l->radiance);
+	const float pi = 3.14159265f;
+	if (!(lum > 0))
+		lum = rd_v3_maxc(l->radiance);
+	switch (l->kind) {
+	case RD_LIGHT_POINT:
+		return 4 * pi * lum;
+	case RD_LIGHT_SPOT:
+		return 2 * pi * (1 - 0.5f * (l->cos_inner + l->cos_outer)) * lum;
+	case RD_LIGHT_SPHERE:
+		return 4 * pi * pi * l->radius * l->radius * lum;
+	default: /* sun */
+		return lum * pi * l->sun_omc * (2 - l->sun_omc) * pi * fmaxf(scene_r * scene_r, 1e-6f);
+	}
+}
+
 static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *err)
 {
 	struct rd_scene *s = b->scene;
@@ -550,27 +572,11 @@ static enum rd_status build_lights(struct rd_scene_builder *b, struct rd_error *
 	/* Analytic lights after the triangle ones */
 	for (size_t k = 0; k < b->nextra; k++) {
 		struct rd_light l = b->extra_lights[k];
-		float lum = rd_color_luminance(s->space, l.radiance);
-		const float pi = 3.14159265f;
-		if (!(lum > 0))
-			lum = rd_v3_maxc(l.radiance);
-		switch (l.kind) {
-		case RD_LIGHT_POINT:
-			l.power = 4 * pi * lum;
-			break;
-		case RD_LIGHT_SPOT:
-			l.power = 2 * pi * (1 - 0.5f * (l.cos_inner + l.cos_outer)) * lum;
-			break;
-		case RD_LIGHT_SPHERE:
-			l.power = 4 * pi * pi * l.radius * l.radius * lum;
-			break;
-		default: /* sun: illuminance on the scene's cross-section */
-			l.power = lum * pi * l.sun_omc * (2 - l.sun_omc) * pi *
-				  fmaxf(scene_r * scene_r, 1e-6f);
+		l.power = analytic_power(s->space, &l, scene_r);
+		if (l.kind == RD_LIGHT_SUN) {
 			if (s->nsuns == sizeof(s->sun_index) / sizeof(s->sun_index[0]))
 				return rd_error_set(err, RD_ERR_INPUT, "more than 8 suns");
 			s->sun_index[s->nsuns++] = (uint32_t)s->nlights;
-			break;
 		}
 		if (grow((void **)&s->lights, &cap, s->nlights + 1, sizeof(*s->lights), err))
 			return RD_ERR_NOMEM;
@@ -793,6 +799,48 @@ void rd_scene_light_cdf_refresh(struct rd_scene *s)
 	}
 	if (s->nlights && s->light_cdf)
 		s->light_cdf[s->nlights] = 1.0f;
+}
+
+void rd_light_set_cone(struct rd_light *l, float outer_deg, float blend)
+{
+	const float pi = 3.14159265358979f;
+	float inner = outer_deg * (1 - blend);
+	l->cos_outer = cosf(0.5f * outer_deg * pi / 180);
+	l->cos_inner = cosf(0.5f * inner * pi / 180);
+	if (!(l->cos_inner > l->cos_outer))
+		l->cos_inner = fminf(1.0f, l->cos_outer + 1e-6f);
+}
+
+void rd_light_cone(const struct rd_light *l, double *outer_deg, double *blend)
+{
+	double o = 2 * acos(fmin(1, fmax(-1, (double)l->cos_outer))) * 180 / 3.14159265358979;
+	double in = 2 * acos(fmin(1, fmax(-1, (double)l->cos_inner))) * 180 / 3.14159265358979;
+	*outer_deg = o;
+	*blend = o > 0 ? fmax(0, 1 - in / o) : 0;
+}
+
+double rd_light_set_sun_size(struct rd_light *l, float diameter_deg)
+{
+	double a = 0.5 * diameter_deg * 3.14159265358979 / 180, s2 = sin(a) * sin(a);
+	l->cos_outer = (float)cos(a);
+	l->sun_omc = (float)(s2 / (1 + cos(a))); /* 1 - cos a, no cancellation */
+	return (double)l->sun_omc * (2 - (double)l->sun_omc);
+}
+
+double rd_light_sun_diameter(const struct rd_light *l)
+{
+	double omc = l->sun_omc, s2 = omc * (2 - omc);
+	return 2 * asin(sqrt(fmin(1, fmax(0, s2)))) * 180 / 3.14159265358979;
+}
+
+void rd_scene_light_refresh_power(struct rd_scene *s, size_t i)
+{
+	struct rd_light *l = &s->lights[i];
+	if (l->kind < RD_LIGHT_POINT || l->kind == RD_LIGHT_ENV)
+		return;
+	l->power = analytic_power(s->space, l,
+				  0.5f * rd_v3_len(rd_v3_sub(s->bounds_max, s->bounds_min)));
+	rd_scene_light_cdf_refresh(s);
 }
 
 void rd_scene_light_scale(struct rd_scene *s, size_t i, float k)

@@ -315,6 +315,20 @@ uint64_t rd_scene_hash(const struct rd_scene *s);
 void rd_scene_light_cdf_refresh(struct rd_scene *s);
 void rd_scene_light_scale(struct rd_scene *s, size_t i, float k);
 int rd_scene_material_emission_scale(struct rd_scene *s, size_t m, float k);
+/* Analytic light i's selection power again from its fields (after an edit
+ * of its kind, cone, radius or angular size), as the build computes it;
+ * the CDF is rebuilt. Other lights: nothing. */
+void rd_scene_light_refresh_power(struct rd_scene *s, size_t i);
+
+/* A spot's cone from its full angle (degrees) and the blend (0..1 of it
+ * that fades), as the scene format gives them; rd_light_cone reads them
+ * back (to the cosines' precision). */
+void rd_light_set_cone(struct rd_light *l, float outer_deg, float blend);
+void rd_light_cone(const struct rd_light *l, double *outer_deg, double *blend);
+/* A sun's angular diameter (degrees); returns sin^2 of its angular
+ * radius, which the illuminance divides by (E = L pi sin^2). */
+double rd_light_set_sun_size(struct rd_light *l, float diameter_deg);
+double rd_light_sun_diameter(const struct rd_light *l);
 
 void rd_scene_destroy(struct rd_scene *scene);
 

@@ -499,18 +499,14 @@ static enum rd_status parse_analytic_light(struct parse *p, const cJSON *light, 
 	}
 	if (strcmp(type, "point") == 0 || strcmp(type, "spot") == 0) {
 		static const char *const keys[] = {"intensity_cd", "lumens"};
-		float outer = 0, inner = 0;
+		float outer = 0;
 		l.kind = strcmp(type, "point") == 0 ? RD_LIGHT_POINT : RD_LIGHT_SPOT;
 		if (l.kind == RD_LIGHT_SPOT) {
 			float blend;
 			if (get_angle(p, light, path, "cone_angle_deg", 0, 180, 45, &outer) ||
 			    get_angle(p, light, path, "blend", -1e-9f, 1 + 1e-9f, 0.15f, &blend))
 				return RD_ERR_INPUT;
-			inner = outer * (1 - blend);
-			l.cos_outer = cosf(0.5f * outer * pi / 180);
-			l.cos_inner = cosf(0.5f * inner * pi / 180);
-			if (!(l.cos_inner > l.cos_outer))
-				l.cos_inner = fminf(1.0f, l.cos_outer + 1e-6f);
+			rd_light_set_cone(&l, outer, blend);
 		}
 		if (light_amount(p, light, path, keys, 2, &which, &v))
 			return RD_ERR_INPUT;
@@ -542,11 +538,9 @@ static enum rd_status parse_analytic_light(struct parse *p, const cJSON *light, 
 		if (get_angle(p, light, path, "angular_diameter_deg", 0, 180, 0.53f, &diam) ||
 		    light_amount(p, light, path, keys, 1, &which, &v))
 			return RD_ERR_INPUT;
-		double a = 0.5 * diam * 3.14159265358979 / 180, s2 = sin(a) * sin(a);
-		l.cos_outer = (float)cos(a);
-		l.sun_omc = (float)(s2 / (1 + cos(a))); /* 1 - cos a, no cancellation */
 		/* E = integral over the disc of L cos = L pi sin^2(a), facing it;
 		 * sin^2 = omc (2 - omc) from the cone that is sampled */
+		(void)rd_light_set_sun_size(&l, diam);
 		l.radiance = rd_v3_scale(col, (float)(v / (pi * (double)l.sun_omc *
 						       (2 - (double)l.sun_omc))));
 	}

@@ -829,7 +829,9 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 			rd_free(u->rgba);
 		rd_free(u);
 	} else if (strcmp(type->valuestring, "light") == 0 || strcmp(type->valuestring, "material") == 0) {
-		/* light: {"index", "scale", "position", "direction"}; material:
+		/* light: {"index", "scale", "intensity", "color", "position",
+		 * "direction", "kind", "cone_angle_deg", "blend", "radius",
+		 * "angular_diameter_deg"}; material:
 		 * {"name", "albedo" (rendering space, 0..1), "roughness",
 		 * "emission_scale"}. They change the image: accumulation reset,
 		 * BVH kept (a light that is geometry is moved as a geometry edit,
@@ -892,6 +894,44 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 					 "space, with luminance");
 				goto out;
 			}
+			/* the light's shape, its amount in its unit kept: point <->
+			 * spot (kind), a spot's cone and blend, a sphere's radius, a
+			 * sun's angular diameter */
+			const cJSON *kd = cJSON_GetObjectItemCaseSensitive(j, "kind");
+			const cJSON *ca = cJSON_GetObjectItemCaseSensitive(j, "cone_angle_deg");
+			const cJSON *bl = cJSON_GetObjectItemCaseSensitive(j, "blend");
+			const cJSON *ra = cJSON_GetObjectItemCaseSensitive(j, "radius");
+			const cJSON *ad = cJSON_GetObjectItemCaseSensitive(j, "angular_diameter_deg");
+			int pointlike = l->kind == RD_LIGHT_POINT || l->kind == RD_LIGHT_SPOT;
+			enum rd_light_kind to = l->kind;
+			if (kd && pointlike && cJSON_IsString(kd))
+				to = !strcmp(kd->valuestring, "point") ? RD_LIGHT_POINT
+				   : !strcmp(kd->valuestring, "spot")  ? RD_LIGHT_SPOT
+								       : RD_LIGHT_ENV;
+			if (kd && (!pointlike || to == RD_LIGHT_ENV)) {
+				snprintf(se->error, sizeof(se->error), "bad_edit: kind: point or spot, for "
+					 "point and spot lights");
+				goto out;
+			}
+			if ((ca && (to != RD_LIGHT_SPOT || !cJSON_IsNumber(ca) ||
+				    !(ca->valuedouble > 0 && ca->valuedouble <= 180))) ||
+			    (bl && (to != RD_LIGHT_SPOT || !cJSON_IsNumber(bl) ||
+				    !(bl->valuedouble >= 0 && bl->valuedouble <= 1))) ||
+			    (ra && (l->kind != RD_LIGHT_SPHERE || !cJSON_IsNumber(ra) ||
+				    !(ra->valuedouble > 0 && ra->valuedouble < 1e6))) ||
+			    (ad && (l->kind != RD_LIGHT_SUN || !cJSON_IsNumber(ad) ||
+				    !(ad->valuedouble > 0 && ad->valuedouble < 180)))) {
+				snprintf(se->error, sizeof(se->error), "bad_edit: cone_angle_deg in (0, 180] "
+					 "and blend 0..1 for spot lights, radius in (0, 1e6) m for sphere "
+					 "lights, angular_diameter_deg in (0, 180) for suns");
+				goto out;
+			}
+			if (to == RD_LIGHT_SPOT && l->kind == RD_LIGHT_POINT && !hd &&
+			    !(rd_v3_len(l->n) > 0)) {
+				snprintf(se->error, sizeof(se->error), "bad_edit: a point light made a spot "
+					 "needs a direction");
+				goto out;
+			}
 			if (dry)
 				goto ok;
 			struct rd_light *lw = &se->scene->lights[ix->valueint];
@@ -899,6 +939,26 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 				lw->p = lw->c = pos;
 			if (hd)
 				lw->n = rd_v3_norm(dir);
+			if (to != lw->kind || ca || bl) {
+				/* a point made a spot starts from the scene format's
+				 * cone (45 degrees, blend 0.15) */
+				double outer = 45, blend = 0.15;
+				if (lw->kind == RD_LIGHT_SPOT)
+					rd_light_cone(lw, &outer, &blend);
+				lw->kind = to;
+				if (to == RD_LIGHT_SPOT)
+					rd_light_set_cone(lw, (float)(ca ? ca->valuedouble : outer),
+							  (float)(bl ? bl->valuedouble : blend));
+			}
+			if (ra)
+				lw->radius = (float)ra->valuedouble; /* its nits kept */
+			if (ad) { /* its lux kept: L sin^2 of the radius stays */
+				double was = (double)lw->sun_omc * (2 - (double)lw->sun_omc);
+				double now = rd_light_set_sun_size(lw, (float)ad->valuedouble);
+				lw->radiance = rd_v3_scale(lw->radiance, (float)(was / now));
+			}
+			if (kd || ca || bl || ra || ad)
+				rd_scene_light_refresh_power(se->scene, (size_t)ix->valueint);
 			if (sc)
 				rd_scene_light_scale(se->scene, (size_t)ix->valueint, (float)sc->valuedouble);
 			if (in || hc) {
@@ -2574,13 +2634,27 @@ static void route(void *ctx, const struct rd_http_request *req, struct rd_http_r
 			double in = light_intensity(se->scene->space, l, &unit);
 			double yl = rd_color_luminance(se->scene->space, l->radiance);
 			rd_vec3 lc = yl > 0 ? rd_v3_scale(l->radiance, (float)(1 / yl)) : l->radiance;
+			/* what the light edit's shape fields set */
+			char shape[160] = "";
+			if (l->kind == RD_LIGHT_SPOT) {
+				double o, b;
+				rd_light_cone(l, &o, &b);
+				snprintf(shape, sizeof(shape), ",\"direction\":[%.9g,%.9g,%.9g],"
+					 "\"cone_angle_deg\":%.6g,\"blend\":%.6g", l->n.x, l->n.y, l->n.z, o, b);
+			} else if (l->kind == RD_LIGHT_SPHERE) {
+				snprintf(shape, sizeof(shape), ",\"radius\":%.9g", l->radius);
+			} else if (l->kind == RD_LIGHT_SUN) {
+				snprintf(shape, sizeof(shape), ",\"direction\":[%.9g,%.9g,%.9g],"
+					 "\"angular_diameter_deg\":%.6g", l->n.x, l->n.y, l->n.z,
+					 rd_light_sun_diameter(l));
+			}
 			k += (size_t)snprintf(out + k, cap - k,
 					      "%s{\"index\":%zu,\"kind\":\"%s\",\"position\":[%.9g,%.9g,%.9g],"
 					      "\"radiance\":[%g,%g,%g],\"intensity\":%g,\"unit\":\"%s\","
-					      "\"color\":[%g,%g,%g],\"textured\":%s}", i ? "," : "", i,
+					      "\"color\":[%g,%g,%g],\"textured\":%s%s}", i ? "," : "", i,
 					      kinds[kind], l->p.x + off[0], l->p.y + off[1], l->p.z + off[2], l->radiance.x, l->radiance.y,
 					      l->radiance.z, in, unit, lc.x, lc.y, lc.z,
-					      l->textured ? "true" : "false");
+					      l->textured ? "true" : "false", shape);
 		}
 		k += (size_t)snprintf(out + k, cap > k ? cap - k : 0, "],\"materials\":[");
 		for (size_t i = 0; i < se->scene->nmaterials && i < 256 && k < cap; i++) {

@@ -4,6 +4,7 @@ overlay upload, resolution scale, regeneration mode, light intensity and
 colour in physical units, and frame.exr. A real daemon (argv[1]); every
 wait bounded in count and time; nothing asserts wall-clock speed."""
 import asyncio
+import math
 import struct
 import time
 import zlib
@@ -506,6 +507,98 @@ same = [k for k in ("exposure_stops", "regen", "display", "y_max", "blue_fix", "
 check("record_replays", not same and l1["lights"][0]["intensity"] == l2["lights"][0]["intensity"]
       and l1["lights"][0]["color"] == l2["lights"][0]["color"] and l1["cameras"] == l2["cameras"], same)
 http("DELETE", "/api/v1/sessions/" + s2["id"], token=s2["token"])
+
+
+# --- light shape edits: a spot's cone and its kind, a sphere's radius, a
+# sun's angular size, each keeping the light's amount in its unit (cd,
+# nits, lux); probes on the floor where the spot reaches and where only a
+# wider cone does
+shp = {"camera": {"origin": [0, 3, -4], "target": [0, 0, 0], "vfov_deg": 60},
+       "materials": {"w": {"type": "lambert", "albedo": [0.6, 0.6, 0.6]}},
+       "shapes": [{"material": "w", "triangles": [[[-5, 0, -5], [5, 0, -5], [5, 0, 5]],
+                                                  [[-5, 0, -5], [5, 0, 5], [-5, 0, 5]]]}],
+       "lights": [{"type": "spot", "position": [0, 2, 0], "direction": [0, -1, 0],
+                   "cone_angle_deg": 90, "blend": 0.1, "intensity_cd": 20},
+                  {"type": "sphere", "position": [3, 1, 3], "radius": 0.2, "radiance_nits": 5},
+                  {"type": "sun", "direction": [0.3, 1, 0.2], "illuminance_lux": 0.01,
+                   "angular_diameter_deg": 2},
+                  {"type": "point", "position": [-3, 1, 3], "intensity_cd": 0.01}]}
+SW, SH = 48, 32
+
+
+def pixel_of(pt):
+    """The pixel (column, row from the top) that sees world point pt."""
+    o, t = [0, 3, -4], [0, 0, 0]
+    f = [t[k] - o[k] for k in range(3)]
+    n = math.sqrt(sum(x * x for x in f))
+    f = [x / n for x in f]
+    r = [f[1] * 0 - f[2] * 1, f[2] * 0 - f[0] * 0, f[0] * 1 - f[1] * 0]  # f x up
+    n = math.sqrt(sum(x * x for x in r))
+    r = [x / n for x in r]
+    u = [r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]]
+    d = [pt[k] - o[k] for k in range(3)]
+    z = sum(d[k] * f[k] for k in range(3))
+    tn = math.tan(math.radians(30))
+    x = sum(d[k] * r[k] for k in range(3)) / z / (tn * SW / SH)
+    y = sum(d[k] * u[k] for k in range(3)) / z / tn
+    return int((x + 1) * SW / 2), int((1 - y) * SH / 2)
+
+
+st, ls, _ = http("POST", "/api/v1/sessions", {"scene": shp, "width": SW, "height": SH, "spp": 256})
+lid2, ltok2 = ls.get("id"), ls.get("token")
+inner_px, mid_px = pixel_of([0.3, 0, 0.3]), pixel_of([1.5, 0, 0])
+
+
+def lum_at2(px):
+    return http("GET", "/api/v1/sessions/%s/probe?x=%d&y=%d" % (lid2, px[0], px[1]), token=ltok2)[1]["luminance_nits"]
+
+
+def lights2():
+    return http("GET", "/api/v1/sessions/%s/scene" % lid2, token=ltok2)[1]["lights"]
+
+
+wait_seq(lid2, ltok2, 0, done=True)
+L0 = lights2()
+a0, b0 = lum_at2(inner_px), lum_at2(mid_px)
+check("light_shape_listing", st == 201 and abs(L0[0]["cone_angle_deg"] - 90) < 1e-3 and abs(L0[0]["blend"] - 0.1) < 1e-4
+      and abs(L0[1]["radius"] - 0.2) < 1e-6 and abs(L0[2]["angular_diameter_deg"] - 2) < 1e-4
+      and L0[0]["direction"] == [0, -1, 0] and b0 > 0.2 * a0, (st, L0[:3], a0, b0))
+# a 40-degree cone: the point 36.9 degrees off the axis leaves it, the one
+# under the spot keeps its light (the spot is a delta light: next-event
+# estimation sees it exactly; the bounds are the sphere's and the sun's noise)
+st, e, _ = edit(lid2, ltok2, {"type": "light", "index": 0, "cone_angle_deg": 40})
+wait_seq(lid2, ltok2, e["edit_seq"], done=True)
+L1 = lights2()
+a1, b1 = lum_at2(inner_px), lum_at2(mid_px)
+check("spot_cone_edit", st == 202 and abs(L1[0]["cone_angle_deg"] - 40) < 1e-3 and abs(L1[0]["blend"] - 0.1) < 1e-4
+      and abs(L1[0]["intensity"] - L0[0]["intensity"]) < 1e-6 * L0[0]["intensity"]
+      and 0.8 < a1 / a0 < 1.25 and b1 < 0.2 * b0, (st, L1[0], a0, a1, b0, b1))
+st, e, _ = edit(lid2, ltok2, {"type": "light", "index": 0, "kind": "point"})
+wait_seq(lid2, ltok2, e["edit_seq"], done=True)
+L2 = lights2()
+b2 = lum_at2(mid_px)
+check("spot_to_point", st == 202 and L2[0]["kind"] == "point" and "cone_angle_deg" not in L2[0]
+      and abs(L2[0]["intensity"] - L0[0]["intensity"]) < 1e-6 * L0[0]["intensity"] and 0.8 < b2 / b0 < 1.25,
+      (st, L2[0], b0, b2))
+st, e, _ = edit(lid2, ltok2, {"type": "light", "index": 0, "kind": "spot", "cone_angle_deg": 60, "blend": 0})
+wait_seq(lid2, ltok2, e["edit_seq"], done=True)
+L3 = lights2()
+check("point_to_spot", st == 202 and L3[0]["kind"] == "spot" and abs(L3[0]["cone_angle_deg"] - 60) < 1e-3
+      and L3[0]["blend"] < 1e-4 and L3[0]["direction"] == [0, -1, 0], (st, L3[0]))
+st, e, _ = edit(lid2, ltok2, {"type": "light", "index": 1, "radius": 0.4})
+st2, e2, _ = edit(lid2, ltok2, {"type": "light", "index": 2, "angular_diameter_deg": 4})
+wait_seq(lid2, ltok2, e2.get("edit_seq", 0), done=True)
+L4 = lights2()
+check("sphere_radius_sun_size", st == 202 and st2 == 202 and abs(L4[1]["radius"] - 0.4) < 1e-6
+      and abs(L4[1]["intensity"] - L0[1]["intensity"]) < 1e-6 * L0[1]["intensity"]
+      and abs(L4[2]["angular_diameter_deg"] - 4) < 1e-4
+      and abs(L4[2]["intensity"] - L0[2]["intensity"]) < 1e-4 * L0[2]["intensity"], (st, st2, L4[1:3]))
+bad = [{"index": 1, "cone_angle_deg": 30}, {"index": 0, "kind": "sun"}, {"index": 1, "kind": "spot"},
+       {"index": 1, "radius": -1}, {"index": 2, "angular_diameter_deg": 0}, {"index": 0, "blend": 2},
+       {"index": 3, "kind": "spot"}, {"index": 0, "cone_angle_deg": "wide"}, {"index": 2, "radius": 1}]
+codes = [edit(lid2, ltok2, dict(b, type="light"))[1].get("code") for b in bad]
+check("light_shape_bad_input", codes == ["bad_edit"] * len(bad), codes)
+http("DELETE", "/api/v1/sessions/" + lid2, token=ltok2)
 
 
 # --- subscriber cap: the ninth stream of a session is refused at the
