@@ -208,8 +208,12 @@ export function initControls(ctx) {
   function showLight() {
     const l = lights[Number(lightSel.value)];
     if (!l) return;
-    // the type is the scene's: the light edit has no field that changes it (PROTOCOL.md)
-    $('light-kind').textContent = `${l.kind}${l.textured ? ' (textured)' : ''}`;
+    // point and spot lights may swap types; the others' type is the scene's (PROTOCOL.md)
+    const pointlike = l.kind === 'point' || l.kind === 'spot';
+    $('light-kind').textContent = pointlike ? '' : `${l.kind}${l.textured ? ' (textured)' : ''}`;
+    $('light-kind-sel').hidden = !pointlike;
+    if (pointlike) $('light-kind-sel').value = l.kind;
+    showShape(l, pointlike ? $('light-kind-sel').value : l.kind);
     $('light-unit').textContent = l.unit || '';
     $('light-intensity').value = l.intensity !== undefined ? r4(l.intensity) : '';
     // the listing's colour is in the rendering space, at unit luminance
@@ -221,6 +225,25 @@ export function initControls(ctx) {
     for (const id of ['light-intensity', 'light-r', 'light-g', 'light-b', 'light-swatch', 'light-apply'])
       $(id).disabled = !editable;
   }
+  // the shape fields of a light of this kind: a spot's cone and blend, a
+  // sphere's radius, a sun's angular size (a point made a spot starts from
+  // the scene format's 45-degree cone, blend 0.15)
+  function showShape(l, kind) {
+    const spot = kind === 'spot';
+    $('light-cone-l').hidden = $('light-blend-l').hidden = !spot;
+    $('light-radius-l').hidden = kind !== 'sphere';
+    $('light-size-l').hidden = kind !== 'sun';
+    if (spot) {
+      $('light-cone').value = r4(l.cone_angle_deg !== undefined ? l.cone_angle_deg : 45);
+      $('light-blend').value = r4(l.blend !== undefined ? l.blend : 0.15);
+    }
+    if (l.radius !== undefined) $('light-radius').value = r4(l.radius);
+    if (l.angular_diameter_deg !== undefined) $('light-size').value = r4(l.angular_diameter_deg);
+  }
+  $('light-kind-sel').addEventListener('change', () => {
+    const l = lights[Number(lightSel.value)];
+    if (l) showShape(l, $('light-kind-sel').value);
+  });
   ctx.setLights = (ls) => {
     lights = ls || [];
     const cur = lightSel.value;
@@ -256,7 +279,25 @@ export function initControls(ctx) {
     const col = ['r', 'g', 'b'].map((k) => Number($(`light-${k}`).value));
     if (!(I > 0)) { showError(`The intensity must be above 0 ${l.unit || ''}.`); return; }
     if (col.some((v) => !(v >= 0)) || !col.some((v) => v > 0)) { showError('The colour needs numbers of at least 0, not all 0.'); return; }
-    sendEdit({ type: 'light', index: l.index, intensity: I, color: col, color_space: space });
+    const e = { type: 'light', index: l.index, intensity: I, color: col, color_space: space };
+    const kind = l.kind === 'point' || l.kind === 'spot' ? $('light-kind-sel').value : l.kind;
+    if (kind !== l.kind) e.kind = kind;
+    if (kind === 'spot') {
+      const a = Number($('light-cone').value), b = Number($('light-blend').value);
+      if (!(a > 0 && a <= 180) || !(b >= 0 && b <= 1)) { showError('The cone is 0 to 180° (above 0), the blend 0 to 1.'); return; }
+      // a point light of the scene file has no direction: the spot points down
+      if (l.kind === 'point' && !l.direction) e.direction = [0, -1, 0];
+      e.cone_angle_deg = a; e.blend = b;
+    } else if (kind === 'sphere') {
+      const r = Number($('light-radius').value);
+      if (!(r > 0)) { showError('The radius must be above 0 m.'); return; }
+      e.radius = r;
+    } else if (kind === 'sun') {
+      const d = Number($('light-size').value);
+      if (!(d > 0 && d < 180)) { showError('The sun\'s size is above 0 and below 180°.'); return; }
+      e.angular_diameter_deg = d;
+    }
+    sendEdit(e);
     setTimeout(() => ctx.reloadLights(), 400);
   });
 

@@ -2641,6 +2641,10 @@ static void route(void *ctx, const struct rd_http_request *req, struct rd_http_r
 				rd_light_cone(l, &o, &b);
 				snprintf(shape, sizeof(shape), ",\"direction\":[%.9g,%.9g,%.9g],"
 					 "\"cone_angle_deg\":%.6g,\"blend\":%.6g", l->n.x, l->n.y, l->n.z, o, b);
+			} else if (l->kind == RD_LIGHT_POINT && rd_v3_len(l->n) > 0) {
+				/* a spot made a point keeps its direction */
+				snprintf(shape, sizeof(shape), ",\"direction\":[%.9g,%.9g,%.9g]", l->n.x,
+					 l->n.y, l->n.z);
 			} else if (l->kind == RD_LIGHT_SPHERE) {
 				snprintf(shape, sizeof(shape), ",\"radius\":%.9g", l->radius);
 			} else if (l->kind == RD_LIGHT_SUN) {

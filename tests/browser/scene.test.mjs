@@ -1,7 +1,8 @@
 // The viewer on sessions whose scene it knows: an inline scene (Rec.2020
 // rendering space, a camera at EV100 2, two emitters on black: a Rec.709
 // orange and a Rec.2020 green outside Rec.709) for EV100, the light
-// editor's rendering space, a pan whose next frame moves the emitters by
+// editor's rendering space and its shape fields (a spot behind the camera
+// made a point and back), a pan whose next frame moves the emitters by
 // the drag and changes nothing else, and the gamut debug view; and
 // builtin:cornell at devicePixelRatio 2.
 import { test, before, after } from 'node:test';
@@ -24,6 +25,8 @@ const SCENE = {
   lights: [
     { type: 'quad', radiance: [8, 1.6, 0.8], color_space: 'rec709', quad: quad(-1.2, -0.4, -0.4, 0.4) },
     { type: 'quad', radiance: [0, 6, 0], color_space: 'rec2020', quad: quad(0.4, 1.2, -0.4, 0.4) },
+    // behind the camera, pointing away, white: it lights nothing in view
+    { type: 'spot', position: [0, 0, -10], direction: [0, 0, -1], intensity_cd: 1 },
   ],
 };
 
@@ -143,11 +146,12 @@ test('EV100: the scene\'s is shown, setting one sends the offset, and the status
   assert.deepEqual(consoleErrors, []);
 });
 
-test('the light editor shows listed colours from the rendering space (Rec.2020) and the type read-only', async () => {
+test('the light editor shows listed colours from the rendering space (Rec.2020) and the type of an area light read-only', async () => {
   await page.evaluate(() => { document.getElementById('lights-box').open = true; });
   const l0 = (await call('GET', '/scene')).lights[0];
   assert.equal(await page.textContent('#light-kind'), l0.kind);
-  assert.match(await page.textContent('#lights-box'), /the service's light edit cannot change it/);
+  assert.equal(await page.isVisible('#light-kind-sel'), false);
+  assert.match(await page.textContent('#lights-box'), /other types are the scene's/);
   assert.match(await page.textContent('#light-render-space'), /Rec\.2020 \(from the service\)/);
   const nums = async () => Promise.all(['r', 'g', 'b'].map(async (k) => Number(await value(`#light-${k}`))));
   // the listing's numbers are Rec.2020; as Rec.709 they are the scene's [8, 1.6, 0.8] at unit luminance
@@ -173,6 +177,41 @@ test('the light editor shows listed colours from the rendering space (Rec.2020) 
   const inferred = await page.evaluate(async (ls) => (await import('/controls.js')).inferSpace(ls),
     (await call('GET', '/scene')).lights);
   assert.equal(inferred, 'rec2020');
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('the light editor sets a spot\'s cone and turns it into a point and back', async () => {
+  await page.evaluate(() => { document.getElementById('lights-box').open = true; });
+  await page.selectOption('#light-index', '2');
+  const l0 = (await call('GET', '/scene')).lights[2];
+  assert.equal(l0.kind, 'spot');
+  assert.equal(await page.isVisible('#light-kind-sel'), true);
+  assert.equal(await value('#light-kind-sel'), 'spot');
+  assert.equal(Number(await value('#light-cone')), 45); // the scene format's default
+  assert.equal(Number(await value('#light-blend')), 0.15);
+  assert.equal(await page.isVisible('#light-radius-l'), false);
+  await page.fill('#light-cone', '30'); await page.fill('#light-blend', '0.5');
+  const ack = await acked(() => page.click('#light-apply'));
+  await until(async () => (await status()).edit_seq >= ack.edit_seq, 'the cone edit');
+  const l1 = (await call('GET', '/scene')).lights[2];
+  assert.ok(l1.kind === 'spot' && Math.abs(l1.cone_angle_deg - 30) < 1e-3 && Math.abs(l1.blend - 0.5) < 1e-4 &&
+    Math.abs(l1.intensity - l0.intensity) < 1e-4 * l0.intensity, JSON.stringify(l1));
+  await page.waitForTimeout(700); // the editor reloads the listing 400 ms after an edit
+  await page.selectOption('#light-kind-sel', 'point');
+  assert.equal(await page.isVisible('#light-cone-l'), false);
+  const ack2 = await acked(() => page.click('#light-apply'));
+  await until(async () => (await status()).edit_seq >= ack2.edit_seq, 'the kind edit');
+  const l2 = (await call('GET', '/scene')).lights[2];
+  assert.ok(l2.kind === 'point' && l2.cone_angle_deg === undefined, JSON.stringify(l2));
+  await page.waitForTimeout(700);
+  assert.equal(await value('#light-kind-sel'), 'point');
+  await page.selectOption('#light-kind-sel', 'spot');
+  assert.equal(Number(await value('#light-cone')), 45); // a point made a spot starts from the default
+  const ack3 = await acked(() => page.click('#light-apply'));
+  await until(async () => (await status()).edit_seq >= ack3.edit_seq, 'the second kind edit');
+  const l3 = (await call('GET', '/scene')).lights[2];
+  assert.ok(l3.kind === 'spot' && Math.abs(l3.cone_angle_deg - 45) < 1e-3 &&
+    JSON.stringify(l3.direction) === '[0,0,-1]', JSON.stringify(l3));
   assert.deepEqual(consoleErrors, []);
 });
 
