@@ -778,7 +778,8 @@ L8_INL unsigned l8_light_samples(const struct rd_renderer *r, const struct lambe
 				 v8f nx, v8f ny, v8f nz, unsigned above,
 				 struct rd_light_lanes *ls)
 {
-	_Alignas(32) float o[3][8], nv[3][8], up[8], u1[8], u2[8];
+	/* (rd_light_sample8 loads all eight lanes of each: the others are 0) */
+	_Alignas(32) float o[3][8], nv[3][8], up[8] = {0}, u1[8] = {0}, u2[8] = {0};
 	memcpy(o[0], &ox, sizeof(ox));
 	memcpy(o[1], &oy, sizeof(oy));
 	memcpy(o[2], &oz, sizeof(oz));

@@ -44,7 +44,8 @@ struct rd_light_lanes {
  * lanes): for each bit l of `lanes` (bits 0..7), lane l of out holds
  * rd_light_sample(s, tree, (px, py, pz)[l], u_pick[l], u1[l], u2[l]) to
  * the bit where that returns 1, and bit l of the result is set; every
- * other lane of out is 0, and only the arrays' lanes in `lanes` are read.
+ * other lane of out is 0. The arrays hold eight floats each (all are
+ * loaded), but only the lanes in `lanes` affect the result.
  * A lane of `above` is rd_light_sample_above with the unit normal (nx, ny,
  * nz)[l] instead (a sun wholly below that plane declined unsampled); the
  * normals are read for those lanes only (NULL when above is 0). Each lane
