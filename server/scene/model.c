@@ -140,11 +140,11 @@ static void z_free(void *opaque, void *p)
 
 /* Reads a whole file into memory (at most RD_SCENE_MAX_FILE_BYTES). errno
  * is left set on failure; EFBIG for an oversized file. */
-static unsigned char *read_all(const char *path, size_t *size)
+static unsigned char *read_all(const char *root, const char *path, size_t *size)
 {
 	struct stat sb;
 	unsigned char *buf;
-	FILE *f = fopen(path, "rb");
+	FILE *f = rd_scene__fopen_inside(root, path);
 
 	if (!f)
 		return NULL;
@@ -173,11 +173,11 @@ static unsigned char *read_all(const char *path, size_t *size)
 
 /* Inflates a gzip file (every member) into memory, capped. Returns NULL,
  * the error code in *code and a reason in why. */
-static unsigned char *gunzip(const char *path, size_t *size, enum rd_status *code, char *why,
-			     size_t whycap)
+static unsigned char *gunzip(const char *root, const char *path, size_t *size,
+			     enum rd_status *code, char *why, size_t whycap)
 {
 	size_t in_size = 0, cap = 0, n = 0;
-	unsigned char *in = read_all(path, &in_size), *out = NULL;
+	unsigned char *in = read_all(root, path, &in_size), *out = NULL;
 	z_stream zs;
 	int zr = Z_OK;
 
@@ -396,7 +396,7 @@ static struct aiFile *io_open(struct aiFileIO *fio, const char *path, const char
 	if (resolve_ci(path, real, PATH_MAX)) {
 		if (io_refuse(io, real))
 			goto fail;
-		if (!(h->f = fopen(real, "rb")) || fstat(fileno(h->f), &sb) != 0 ||
+		if (!(h->f = rd_scene__fopen_inside(io->root, real)) || fstat(fileno(h->f), &sb) != 0 ||
 		    (unsigned long long)sb.st_size > RD_SCENE_MAX_FILE_BYTES)
 			goto fail;
 		h->size = (size_t)sb.st_size;
@@ -404,7 +404,7 @@ static struct aiFile *io_open(struct aiFileIO *fio, const char *path, const char
 	}
 	snprintf(real, sizeof(real), "%s.gz", path);
 	if (strlen(path) < PATH_MAX && is_regular(real) && !io_refuse(io, real)) {
-		if ((h->data = gunzip(real, &h->size, &code, why, sizeof(why)))) {
+		if ((h->data = gunzip(io->root, real, &h->size, &code, why, sizeof(why)))) {
 			h->owned = 1;
 			return &h->ai;
 		}
@@ -1567,15 +1567,18 @@ enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 	if (nvirt > 3 && strcasecmp(virt + nvirt - 3, ".gz") == 0) {
 		virt[nvirt - 3] = '\0';
 		enum rd_status code;
-		if (!(io.main = gunzip(path, &io.main_size, &code, why, sizeof(why)))) {
+		if (!(io.main = gunzip(b->root, path, &io.main_size, &code, why, sizeof(why)))) {
 			rd_free(virt);
 			return rd_error_set(err, code, "%s: %s", who, why);
 		}
 	} else {
-		FILE *f = fopen(path, "rb");
+		FILE *f = rd_scene__fopen_inside(b->root, path);
 		if (!f) {
 			rd_free(virt);
-			return rd_error_set(err, RD_ERR_IO, "%s: cannot open: %s", who, strerror(errno));
+			return rd_error_set(err, errno == EACCES && b->root ? RD_ERR_INPUT : RD_ERR_IO,
+					    "%s: cannot open: %s", who,
+					    errno == EACCES && b->root ? "it leaves the scene root"
+								       : strerror(errno));
 		}
 		fclose(f);
 	}

@@ -2,12 +2,15 @@
  * power-proportional light selection. scene/ */
 #include "scene.h"
 
+#include <errno.h>
 #include <limits.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "core/mem.h"
 #include "envmap.h"
@@ -81,6 +84,33 @@ int rd_scene__inside(const char *root, const char *path)
 	if (!realpath(path, real))
 		return 0;
 	return under(root, real) ? 1 : -1;
+}
+
+FILE *rd_scene__fopen_inside(const char *root, const char *path)
+{
+	FILE *f = fopen(path, "rb");
+	if (!f || !root)
+		return f;
+	/* Where the open file really is: checked after the open, so a symlink
+	 * swapped in after rd_scene__inside's look cannot lead outside */
+	char link[64], real[PATH_MAX];
+	snprintf(link, sizeof(link), "/proc/self/fd/%d", fileno(f));
+	ssize_t n = readlink(link, real, sizeof(real) - 1);
+	if (n > 0 && (size_t)n < sizeof(real) - 1) {
+		real[n] = '\0';
+		if (under(root, real))
+			return f;
+	} else {
+		/* no /proc: the file opened must be the one its path resolves
+		 * to now, inside root */
+		struct stat a, b;
+		if (realpath(path, real) && under(root, real) && fstat(fileno(f), &a) == 0 &&
+		    stat(real, &b) == 0 && a.st_dev == b.st_dev && a.st_ino == b.st_ino)
+			return f;
+	}
+	fclose(f);
+	errno = EACCES;
+	return NULL;
 }
 
 enum rd_status rd_scene_builder_init(struct rd_scene_builder *b, struct rd_error *err)

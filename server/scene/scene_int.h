@@ -2,6 +2,8 @@
 #ifndef RD_SCENE_INT_H
 #define RD_SCENE_INT_H
 
+#include <stdio.h>
+
 #include "scene.h"
 
 /* Reads and parses a JSON scene file (scene_json.c); root as
@@ -15,6 +17,13 @@ enum rd_status rd_scene_load_json_file(const char *path, const char *root,
  * absolute, out lexically, or resolving (symlinks followed) outside.
  * root NULL: always 1. */
 int rd_scene__inside(const char *root, const char *path);
+
+/* fopen(path, "rb") for a confined load: the file opened is checked to be
+ * inside root (its /proc/self/fd link; without /proc, its inode against
+ * path's resolution), so swapping a symlink after rd_scene__inside looked
+ * cannot open a file outside. NULL with errno EACCES when it is outside.
+ * root NULL: plain fopen. */
+FILE *rd_scene__fopen_inside(const char *root, const char *path);
 
 /* Builds builtin:NAME (builtin.c); RD_ERR_INPUT for an unknown name. */
 enum rd_status rd_scene__builtin(const char *name, struct rd_scene **out,

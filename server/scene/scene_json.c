@@ -1215,12 +1215,15 @@ out:
 	return st;
 }
 
-static enum rd_status read_file(const char *path, char **text, size_t *len, struct rd_error *err)
+static enum rd_status read_file(const char *root, const char *path, char **text, size_t *len,
+				struct rd_error *err)
 {
-	FILE *f = fopen(path, "rb");
+	FILE *f = rd_scene__fopen_inside(root, path);
 	long size;
 	char *buf;
 
+	if (!f && errno == EACCES && root)
+		return rd_error_set(err, RD_ERR_INPUT, "%s: leaves the scene root", path);
 	if (!f)
 		return rd_error_set(err, RD_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
 	if (fseek(f, 0, SEEK_END) != 0 || (size = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
@@ -1268,7 +1271,7 @@ enum rd_status rd_scene_load_json_file(const char *path, const char *root,
 		snprintf(dir, sizeof(dir), "%.*s", (int)(slash - path), path);
 	else
 		return rd_error_set(err, RD_ERR_INPUT, "%s: path too long", path);
-	if ((st = read_file(path, &text, &len, err)))
+	if ((st = read_file(root, path, &text, &len, err)))
 		return st;
 	st = rd_scene__parse_json_at(text, len, path, dir, root, out, err);
 	rd_free(text);

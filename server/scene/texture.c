@@ -322,7 +322,7 @@ enum rd_status rd_scene__load_texture(struct rd_scene_builder *b, const char *pa
 		return rd_error_set(err, RD_ERR_INPUT, "texture %s: leaves the scene root", path);
 	/* stat first: opening a FIFO would block */
 	errno = 0;
-	if (stat(path, &sb) != 0 || !S_ISREG(sb.st_mode) || !(f = fopen(path, "rb"))) {
+	if (stat(path, &sb) != 0 || !S_ISREG(sb.st_mode) || !(f = rd_scene__fopen_inside(b->root, path))) {
 		rd_scene__warn_once(b, "texture %s: cannot open: %s (the material keeps its factor)",
 				    path, errno ? strerror(errno) : "not a regular file");
 		return RD_OK;

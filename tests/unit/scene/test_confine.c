@@ -1,7 +1,9 @@
 /* Confining a scene's files to a root (scene.c rd_scene__inside,
- * rd_scene_load_confined): the lexical and the resolved checks, and that
+ * rd_scene__fopen_inside, rd_scene_load_confined): the lexical and the
+ * resolved checks, the check of the file opened, and that
  * the same scene file loads without a root (rayd render) and is refused
  * with one when a model or environment map it names is outside. */
+#include <errno.h>
 #include <limits.h>
 #include <stdlib.h>
 #include <sys/stat.h>
@@ -49,6 +51,41 @@ static void inside_lexical_and_resolved(void)
 	snprintf(p + strlen(p), sizeof(p) - strlen(p), "%.3000s/a.obj", root);
 	CHECK(rd_scene__inside(root, p) == 1); /* .. above / stays at / */
 	CHECK(rd_scene__inside("/", "/etc/passwd") == 1);
+}
+
+/* rd_scene__fopen_inside checks the file it opened, not the name: a
+ * symlink swapped after rd_scene__inside looked (the race a confined load
+ * had between its check and its open) is refused */
+static void fopen_checks_the_open_file(void)
+{
+	char p[PATH_MAX * 2], q[PATH_MAX * 2];
+	snprintf(p, sizeof(p), "%s/a.obj", root);
+	FILE *f = rd_scene__fopen_inside(root, p);
+	CHECK(f != NULL);
+	if (f)
+		fclose(f);
+	snprintf(p, sizeof(p), "%s/link.obj", root); /* a symlink out */
+	errno = 0;
+	CHECK(rd_scene__fopen_inside(root, p) == NULL && errno == EACCES);
+	f = rd_scene__fopen_inside(NULL, p); /* no root: any file */
+	CHECK(f != NULL);
+	if (f)
+		fclose(f);
+	/* the swap: inside when looked at, outside when opened */
+	snprintf(p, sizeof(p), "%s/swap.obj", root);
+	snprintf(q, sizeof(q), "%s/a.obj", root);
+	unlink(p);
+	CHECK(symlink(q, p) == 0);
+	CHECK(rd_scene__inside(root, p) == 1);
+	snprintf(q, sizeof(q), "%s/out.obj", tmp);
+	CHECK(unlink(p) == 0 && symlink(q, p) == 0);
+	errno = 0;
+	CHECK(rd_scene__fopen_inside(root, p) == NULL && errno == EACCES);
+	f = fopen(p, "rb"); /* what a plain open after the check got */
+	CHECK(f != NULL);
+	if (f)
+		fclose(f);
+	unlink(p);
 }
 
 static void scene_file_confined_not_render(void)
@@ -119,6 +156,7 @@ int main(void)
 	fclose(f);
 
 	RUN(inside_lexical_and_resolved);
+	RUN(fopen_checks_the_open_file);
 	RUN(scene_file_confined_not_render);
 
 	snprintf(p, sizeof(p), "rm -rf '%s'", tmp);
