@@ -205,9 +205,15 @@ export function initControls(ctx) {
   let lights = [];
   let space = 'rec709';
   const lightSel = $('light-index');
-  function showLight() {
+  let shown = '';
+  // force: a light chosen; otherwise (a reloaded listing) the fields keep
+  // what the user typed unless the light itself changed
+  function showLight(force = true) {
     const l = lights[Number(lightSel.value)];
     if (!l) return;
+    const key = JSON.stringify(l);
+    if (!force && key === shown) return;
+    shown = key;
     // point and spot lights may swap types; the others' type is the scene's (PROTOCOL.md)
     const pointlike = l.kind === 'point' || l.kind === 'spot';
     $('light-kind').textContent = pointlike ? '' : `${l.kind}${l.textured ? ' (textured)' : ''}`;
@@ -254,9 +260,9 @@ export function initControls(ctx) {
     }));
     if (cur && lights.some((l) => String(l.index) === cur)) lightSel.value = cur;
     $('lights-box').hidden = !lights.length;
-    showLight();
+    showLight(lightSel.value !== cur);
   };
-  lightSel.addEventListener('change', showLight);
+  lightSel.addEventListener('change', () => showLight(true));
   $('light-space').addEventListener('change', () => {
     // the same colour in the new space's numbers
     const v = ['r', 'g', 'b'].map((k) => Number($(`light-${k}`).value) || 0);

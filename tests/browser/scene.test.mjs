@@ -182,6 +182,9 @@ test('the light editor shows listed colours from the rendering space (Rec.2020) 
 
 test('the light editor sets a spot\'s cone and turns it into a point and back', async () => {
   await page.evaluate(() => { document.getElementById('lights-box').open = true; });
+  // the editor reloads the listing 400 ms after an edit (the last test's
+  // included), refilling the fields: only fill them after that
+  await page.waitForTimeout(700);
   await page.selectOption('#light-index', '2');
   const l0 = (await call('GET', '/scene')).lights[2];
   assert.equal(l0.kind, 'spot');
