@@ -1,5 +1,6 @@
 /* Area-light sampling and pdfs. render/ */
 #include "light.h"
+#include "lanes8.h"
 
 #include "render/sample.h"
 #include "render/lighttree.h"
@@ -8,7 +9,6 @@
 #include "render/surface.h"
 #include "core/cpu.h"
 
-#include <immintrin.h>
 #include <string.h>
 
 /* Solid-angle pdf of area sampling, d^2 / (|cos at the light| * area), for
@@ -358,28 +358,7 @@ int rd_light_sample_above(const struct rd_scene *s, const struct rd_lighttree *t
 /* --- rd_light_sample8: rectangles eight lanes at a time (AVX2) --- */
 
 /* The lanes run sample_head's and sample_tail's float operations in
- * their order (no FMA: target("avx2") does not enable it). */
-#define LS8_TGT __attribute__((target("avx2")))
-typedef float ls8f __attribute__((vector_size(32)));
-typedef int32_t ls8i __attribute__((vector_size(32)));
-
-LS8_TGT static inline ls8f ls8_load(const float *p)
-{
-	ls8f v;
-	memcpy(&v, p, sizeof(v));
-	return v;
-}
-/* m ? a : b, lane by lane */
-LS8_TGT static inline ls8f ls8_sel(ls8i m, ls8f a, ls8f b)
-{
-	return _mm256_blendv_ps(b, a, (ls8f)m);
-}
-/* dst's lanes of m set to v */
-LS8_TGT static inline void ls8_put(float *dst, ls8i m, ls8f v)
-{
-	ls8f r = ls8_sel(m, v, ls8_load(dst));
-	memcpy(dst, &r, sizeof(r));
-}
+ * their order (render/lanes8.h). */
 
 /* One lane's sample, written into out's lane k */
 static void lanes_put(struct rd_light_lanes *out, int k, const struct rd_light_sample *ls)
@@ -394,7 +373,7 @@ static void lanes_put(struct rd_light_lanes *out, int k, const struct rd_light_s
 	out->delta[k] = ls->delta;
 }
 
-LS8_TGT unsigned rd_light_sample8_avx2(const struct rd_scene *s, const struct rd_lighttree *tree,
+S8_TGT unsigned rd_light_sample8_avx2(const struct rd_scene *s, const struct rd_lighttree *tree,
 				     const float *px, const float *py, const float *pz,
 				     const float *nx, const float *ny, const float *nz,
 				     unsigned above, const float *u_pick, const float *u1,
@@ -462,8 +441,8 @@ LS8_TGT unsigned rd_light_sample8_avx2(const struct rd_scene *s, const struct rd
 			rl[k] = rl[first];
 			pick[k] = 1.0f;
 		}
-	ls8f lpx, lpy, lpz, lnx, lny, lnz, lcx, lcy, lcz, e1x, e1y, e1z, e2x, e2y, e2z, area;
-	ls8i two;
+	s8f lpx, lpy, lpz, lnx, lny, lnz, lcx, lcy, lcz, e1x, e1y, e1z, e2x, e2y, e2z, area;
+	s8i two;
 	if (same) {
 		const struct rd_light *l = rl[first];
 		lpx = _mm256_set1_ps(l->p.x), lpy = _mm256_set1_ps(l->p.y);
@@ -477,7 +456,7 @@ LS8_TGT unsigned rd_light_sample8_avx2(const struct rd_scene *s, const struct rd
 		e2x = _mm256_set1_ps(l->e2.x), e2y = _mm256_set1_ps(l->e2.y);
 		e2z = _mm256_set1_ps(l->e2.z);
 		area = _mm256_set1_ps(l->area);
-		two = (ls8i){0} - (l->two_sided != 0);
+		two = (s8i){0} - (l->two_sided != 0);
 	} else {
 		_Alignas(32) float f[17][8];
 		for (int k = 0; k < 8; k++) {
@@ -490,28 +469,28 @@ LS8_TGT unsigned rd_light_sample8_avx2(const struct rd_scene *s, const struct rd
 			f[15][k] = l->area;
 			f[16][k] = l->two_sided ? -1.0f : 0.0f;
 		}
-		lpx = ls8_load(f[0]), lpy = ls8_load(f[1]), lpz = ls8_load(f[2]);
-		lnx = ls8_load(f[3]), lny = ls8_load(f[4]), lnz = ls8_load(f[5]);
-		lcx = ls8_load(f[6]), lcy = ls8_load(f[7]), lcz = ls8_load(f[8]);
-		e1x = ls8_load(f[9]), e1y = ls8_load(f[10]), e1z = ls8_load(f[11]);
-		e2x = ls8_load(f[12]), e2y = ls8_load(f[13]), e2z = ls8_load(f[14]);
-		area = ls8_load(f[15]);
-		two = (ls8i)ls8_load(f[16]) != 0;
+		lpx = s8_load(f[0]), lpy = s8_load(f[1]), lpz = s8_load(f[2]);
+		lnx = s8_load(f[3]), lny = s8_load(f[4]), lnz = s8_load(f[5]);
+		lcx = s8_load(f[6]), lcy = s8_load(f[7]), lcz = s8_load(f[8]);
+		e1x = s8_load(f[9]), e1y = s8_load(f[10]), e1z = s8_load(f[11]);
+		e2x = s8_load(f[12]), e2y = s8_load(f[13]), e2z = s8_load(f[14]);
+		area = s8_load(f[15]);
+		two = (s8i)s8_load(f[16]) != 0;
 	}
-	ls8f ox = ls8_load(px), oy = ls8_load(py), oz = ls8_load(pz);
-	ls8f a = ls8_load(u1), b = ls8_load(u2);
-	const ls8i bit = {1, 2, 4, 8, 16, 32, 64, 128};
-	ls8i inrect = (((ls8i){0} + (int32_t)rect) & bit) != 0;
+	s8f ox = s8_load(px), oy = s8_load(py), oz = s8_load(pz);
+	s8f a = s8_load(u1), b = s8_load(u2);
+	const s8i bit = {1, 2, 4, 8, 16, 32, 64, 128};
+	s8i inrect = (((s8i){0} + (int32_t)rect) & bit) != 0;
 
 	/* faces: two-sided, or p on the side the normal points to */
-	ls8f fx = ox - lpx, fy = oy - lpy, fz = oz - lpz;
-	ls8i facing = inrect & (two | (fx * lnx + fy * lny + fz * lnz > 0.0f));
+	s8f fx = ox - lpx, fy = oy - lpy, fz = oz - lpz;
+	s8i facing = inrect & (two | (fx * lnx + fy * lny + fz * lnz > 0.0f));
 	/* by_solid_angle, from the centre */
-	ls8f cx = lcx - ox, cy = lcy - oy, cz = lcz - oz;
-	ls8f c2 = cx * cx + cy * cy + cz * cz;
-	ls8f cdn = (ls8f)((ls8i)(cx * lnx + cy * lny + cz * lnz) & INT32_MAX);
-	ls8i bysa = facing & (area * cdn > RD_LIGHT_SOLID_ANGLE_MIN * c2 * _mm256_sqrt_ps(c2));
-	unsigned sab = (unsigned)_mm256_movemask_ps((ls8f)bysa);
+	s8f cx = lcx - ox, cy = lcy - oy, cz = lcz - oz;
+	s8f c2 = cx * cx + cy * cy + cz * cz;
+	s8f cdn = (s8f)((s8i)(cx * lnx + cy * lny + cz * lnz) & INT32_MAX);
+	s8i bysa = facing & (area * cdn > RD_LIGHT_SOLID_ANGLE_MIN * c2 * _mm256_sqrt_ps(c2));
+	unsigned sab = (unsigned)_mm256_movemask_ps((s8f)bysa);
 
 	/* The solid-angle lanes four at a time: where the sampler takes a
 	 * lane, its point and 1 / solid angle; the rest by area */
@@ -542,31 +521,31 @@ LS8_TGT unsigned rd_light_sample8_avx2(const struct rd_scene *s, const struct rd
 			st[k] = s4[j], tt[k] = t4[j], isa[k] = 1.0f / a4[j];
 		}
 	}
-	ls8i usv;
+	s8i usv;
 	memcpy(&usv, use, sizeof(usv));
-	ls8f ss = ls8_sel(usv, ls8_load(st), a), sv = ls8_sel(usv, ls8_load(tt), b);
+	s8f ss = s8_sel(usv, s8_load(st), a), sv = s8_sel(usv, s8_load(tt), b);
 	/* rect_tail's point: the sampler's (st, tt) or (u1, u2) by area */
-	ls8f qx = lpx + (e1x * ss + e2x * sv), qy = lpy + (e1y * ss + e2y * sv);
-	ls8f qz = lpz + (e1z * ss + e2z * sv);
+	s8f qx = lpx + (e1x * ss + e2x * sv), qy = lpy + (e1y * ss + e2y * sv);
+	s8f qz = lpz + (e1z * ss + e2z * sv);
 	/* sample_tail */
-	ls8f dx = qx - ox, dy = qy - oy, dz = qz - oz;
-	ls8f d2 = dx * dx + dy * dy + dz * dz;
-	ls8f dist = _mm256_sqrt_ps(d2);
-	ls8f cl = (ls8f)((ls8i)(lnx * dx + lny * dy + lnz * dz) & INT32_MAX) / dist;
-	ls8f apdf = (ls8f)((cl > 1e-7f) & (d2 > 0.0f) & (ls8i)(d2 / (cl * area)));
-	ls8f pdf = ls8_sel(usv, ls8_load(isa), apdf);
-	ls8i good = facing & (pdf > 0.0f) & (pdf - pdf == 0.0f) & (dist > 0.0f);
-	unsigned gb = (unsigned)_mm256_movemask_ps((ls8f)good);
+	s8f dx = qx - ox, dy = qy - oy, dz = qz - oz;
+	s8f d2 = dx * dx + dy * dy + dz * dz;
+	s8f dist = _mm256_sqrt_ps(d2);
+	s8f cl = (s8f)((s8i)(lnx * dx + lny * dy + lnz * dz) & INT32_MAX) / dist;
+	s8f apdf = (s8f)((cl > 1e-7f) & (d2 > 0.0f) & (s8i)(d2 / (cl * area)));
+	s8f pdf = s8_sel(usv, s8_load(isa), apdf);
+	s8i good = facing & (pdf > 0.0f) & (pdf - pdf == 0.0f) & (dist > 0.0f);
+	unsigned gb = (unsigned)_mm256_movemask_ps((s8f)good);
 	if (!gb)
 		return ok;
-	ls8f idist = 1.0f / dist;
-	ls8_put(out->point[0], good, qx);
-	ls8_put(out->point[1], good, qy);
-	ls8_put(out->point[2], good, qz);
-	ls8_put(out->wi[0], good, dx * idist);
-	ls8_put(out->wi[1], good, dy * idist);
-	ls8_put(out->wi[2], good, dz * idist);
-	ls8_put(out->dist, good, dist);
+	s8f idist = 1.0f / dist;
+	s8_put(out->point[0], good, qx);
+	s8_put(out->point[1], good, qy);
+	s8_put(out->point[2], good, qz);
+	s8_put(out->wi[0], good, dx * idist);
+	s8_put(out->wi[1], good, dy * idist);
+	s8_put(out->wi[2], good, dz * idist);
+	s8_put(out->dist, good, dist);
 	_Alignas(32) float rad[3][8];
 	for (int k = 0; k < 8; k++) {
 		const struct rd_light *l = rl[same ? first : k];
@@ -574,10 +553,10 @@ LS8_TGT unsigned rd_light_sample8_avx2(const struct rd_scene *s, const struct rd
 		rad[1][k] = l->radiance.y;
 		rad[2][k] = l->radiance.z;
 	}
-	ls8_put(out->radiance[0], good, ls8_load(rad[0]));
-	ls8_put(out->radiance[1], good, ls8_load(rad[1]));
-	ls8_put(out->radiance[2], good, ls8_load(rad[2]));
-	ls8_put(out->pdf, good, pdf * ls8_load(pick));
+	s8_put(out->radiance[0], good, s8_load(rad[0]));
+	s8_put(out->radiance[1], good, s8_load(rad[1]));
+	s8_put(out->radiance[2], good, s8_load(rad[2]));
+	s8_put(out->pdf, good, pdf * s8_load(pick));
 	return ok | gb;
 }
 

@@ -1,6 +1,7 @@
 /* Surface interaction: interpolated attributes, normal mapping, texture
  * lookups and the material → BSDF mapping. render/ */
 #include "surface.h"
+#include "lanes8.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -8,7 +9,6 @@
 #include <string.h>
 #ifdef __SSE2__
 #include <emmintrin.h>
-#include <immintrin.h>
 #endif
 
 /* Four channels in one SSE register: a bilinear lookup does each step
@@ -491,39 +491,7 @@ void rd_surface_init_material(struct rd_surface *s, const struct rd_scene *scene
 
 /* rd_surface_lambert_tex8's lanes run surface_init's and surface_material's
  * float operations in their order (no FMA: target("avx2") does not enable
- * it), so each lane has the scalar call's bits. */
-#define S8_TGT __attribute__((target("avx2")))
-#define S8_INL S8_TGT static inline __attribute__((always_inline))
-typedef float s8f __attribute__((vector_size(32)));
-typedef int32_t s8i __attribute__((vector_size(32)));
-typedef uint32_t s8u __attribute__((vector_size(32)));
-
-S8_INL s8f s8_load(const float *p)
-{
-	s8f r;
-	memcpy(&r, p, sizeof(r));
-	return r;
-}
-S8_INL s8i s8_loadi(const int32_t *p)
-{
-	s8i r;
-	memcpy(&r, p, sizeof(r));
-	return r;
-}
-S8_INL void s8_store(float *p, s8f v) { memcpy(p, &v, sizeof(v)); }
-S8_INL s8f s8_sel(s8i m, s8f a, s8f b) { return _mm256_blendv_ps(b, a, (s8f)m); }
-S8_INL s8i s8_seli(s8i m, s8i a, s8i b) { return (a & m) | (b & ~m); }
-S8_INL s8f s8_sqrt(s8f a) { return _mm256_sqrt_ps(a); }
-S8_INL s8f s8_abs(s8f a) { return (s8f)((s8i)a & INT32_MAX); }
-S8_INL s8f s8_gather(const float *base, s8i idx)
-{
-	return _mm256_i32gather_ps(base, (__m256i)idx, 4);
-}
-S8_INL s8i s8_gatheri(const int32_t *base, s8i idx)
-{
-	return (s8i)_mm256_i32gather_epi32(base, (__m256i)idx, 4);
-}
-S8_INL s8i s8_finite(s8f a) { return a - a == 0.0f; }
+ * it), so each lane has the scalar call's bits (render/lanes8.h). */
 
 /* A vertex attribute's first three floats (stride floats a vertex)
  * interpolated over the triangles of vertices i0, i1, i2 with weights

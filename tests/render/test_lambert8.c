@@ -327,24 +327,39 @@ static void cones_and_two_sided(void)
 /* Every hit smooth (the default rig's light is a flat emitter): with and
  * without AOVs (camera hits with AOVs stay general), the light
  * strategies, sync and continuous, adaptive sampling. */
+/* A scene at side x side in sync mode: with and without AOVs, next-event
+ * estimation alone to nee_bounces, BSDF sampling alone unbounded with
+ * roulette from the start; leaves s at the last of these */
+static void strategies(struct rd_scene *sc, struct rd_render_settings *s, const char *name,
+		       int side, int nee_bounces)
+{
+	char what[96];
+	settings(s);
+	s->width = s->height = side;
+	snprintf(what, sizeof(what), "%s, sync, AOVs", name);
+	same_bits(sc, s, 4, 0, what, NULL);
+	s->aovs = 0;
+	snprintf(what, sizeof(what), "%s, sync", name);
+	same_bits(sc, s, 4, 0, what, NULL);
+	s->lights = RD_LIGHTS_NEE;
+	s->max_bounces = nee_bounces;
+	snprintf(what, sizeof(what), "%s, NEE only, %d bounce%s", name, nee_bounces,
+		 nee_bounces == 1 ? "" : "s");
+	same_bits(sc, s, 2, 0, what, NULL);
+	s->lights = RD_LIGHTS_BSDF;
+	s->max_bounces = -1;
+	s->rr_depth = 0;
+	snprintf(what, sizeof(what), "%s, BSDF only, unbounded, roulette from 0", name);
+	same_bits(sc, s, 2, 0, what, NULL);
+}
+
 static void bunny(void)
 {
 	struct rd_scene *sc = load(BUNNY);
 	struct rd_render_settings s;
 	if (!sc)
 		return;
-	settings(&s);
-	s.width = s.height = 48;
-	same_bits(sc, &s, 4, 0, "bunny, sync, AOVs", NULL);
-	s.aovs = 0;
-	same_bits(sc, &s, 4, 0, "bunny, sync", NULL);
-	s.lights = RD_LIGHTS_NEE;
-	s.max_bounces = 2;
-	same_bits(sc, &s, 2, 0, "bunny, NEE only, 2 bounces", NULL);
-	s.lights = RD_LIGHTS_BSDF;
-	s.max_bounces = -1;
-	s.rr_depth = 0;
-	same_bits(sc, &s, 2, 0, "bunny, BSDF only, unbounded, roulette from 0", NULL);
+	strategies(sc, &s, "bunny", 48, 2);
 	settings(&s);
 	s.width = s.height = 48;
 	s.regen = RD_REGEN_CONTINUOUS;
@@ -449,18 +464,7 @@ static void sponza_textured(void)
 	printf("  %zu triangles, %zu textured Lambert, %zu with normal maps\n", sc->ntriangles,
 	       tex, nmap);
 	CHECK(tex > sc->ntriangles / 2 && nmap > 0);
-	settings(&s);
-	s.width = s.height = 40;
-	same_bits(sc, &s, 4, 0, "Sponza, sync, AOVs", NULL);
-	s.aovs = 0;
-	same_bits(sc, &s, 4, 0, "Sponza, sync", NULL);
-	s.lights = RD_LIGHTS_NEE;
-	s.max_bounces = 1;
-	same_bits(sc, &s, 2, 0, "Sponza, NEE only, 1 bounce", NULL);
-	s.lights = RD_LIGHTS_BSDF;
-	s.max_bounces = -1;
-	s.rr_depth = 0;
-	same_bits(sc, &s, 2, 0, "Sponza, BSDF only, unbounded, roulette from 0", NULL);
+	strategies(sc, &s, "Sponza", 40, 1);
 	settings(&s);
 	s.width = s.height = 40;
 	s.aovs = 0;
