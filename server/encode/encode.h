@@ -39,31 +39,6 @@ enum rd_status rd_exr_write_attrs(const char *path, int width, int height,
 				  const struct rd_exr_attr *attrs, int nattrs,
 				  struct rd_error *err);
 
-#define RD_EXR_MAX_ATTRS 8
-struct rd_exr_read_attr {
-	char name[64];
-	char value[2048]; /* truncated */
-};
-
-/* An EXR read back into float planes (every channel converted to float). */
-struct rd_exr_image {
-	int nattrs; /* string attributes of the header, the first RD_EXR_MAX_ATTRS */
-	struct rd_exr_read_attr attrs[RD_EXR_MAX_ATTRS];
-	int width, height;
-	int nchannels;
-	char (*names)[64];  /* nchannels names */
-	float **planes;     /* nchannels planes of width * height floats */
-	int has_chroma;
-	struct rd_chromaticities chroma;
-};
-
-/* Reads path into out (owned by the caller: rd_exr_image_release). */
-enum rd_status rd_exr_read(const char *path, struct rd_exr_image *out,
-			   struct rd_error *err);
-/* The plane of the channel called name, or NULL. */
-const float *rd_exr_image_plane(const struct rd_exr_image *img, const char *name);
-void rd_exr_image_release(struct rd_exr_image *img);
-
 /* PNG colour signalling beyond sRGB, for HDR stills (PNG 3rd edition):
  * a cICP chunk (ITU-T H.273 code points) and optionally mDCv and cLLi, all
  * written before PLTE and IDAT. The values are already in the chunks'

@@ -10,7 +10,9 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "core/colorspace.h"
 #include "core/mem.h"
+#include "exr_read.h"
 #include "scene.h"
 #include "scene_int.h"
 
@@ -229,7 +231,91 @@ static enum rd_status add(struct rd_scene_builder *b, const char *key, int w, in
 	return RD_OK;
 }
 
-/* Decodes an encoded image held in memory (PNG, JPEG, TGA, BMP, HDR, ...).
+/* An OpenEXR image (scanline, part 0, its data window) as a float texture:
+ * R, G, B, or Y as grey; A, or 1. Its pixels are linear and, where the file
+ * records primaries other than Rec.709's, are taken to Rec.709 (the
+ * textures' space) by rd_color_matrix, Bradford from its white to D65. A
+ * file OpenEXR cannot read, or one without colour channels, is a warning
+ * (*index_plus_1 stays 0). Non-finite texels are add_texture's to repair. */
+static enum rd_status decode_exr(struct rd_scene_builder *b, const char *key, const char *what,
+				 const unsigned char *data, size_t size, unsigned flags,
+				 uint32_t *index_plus_1, struct rd_error *err)
+{
+	struct rd_exr_image img;
+	struct rd_error e;
+	enum rd_status st;
+
+	if (flags & RD_TEX_BUMP_TO_NORMAL) {
+		rd_scene__warn_once(b, "%s: an OpenEXR bump map is not supported, ignored", what);
+		return RD_OK;
+	}
+	/* the planes within the texture cap (RGBA floats take as much) */
+	if ((st = rd_exr_read_memory(data, size, what, RD_TEXTURE_MAX_BYTES / sizeof(float), &img,
+				     &e))) {
+		if (st == RD_ERR_NOMEM)
+			return rd_error_set(err, st, "out of memory decoding %s", what);
+		/* e.msg is "cannot read <what>: <why>" */
+		const char *why = strncmp(e.msg, "cannot read ", 12) == 0 && strstr(e.msg, ": ")
+					  ? strstr(e.msg, ": ") + 2
+					  : e.msg;
+		rd_scene__warn_once(b, "%s: cannot decode (OpenEXR: %s), ignored", what, why);
+		return RD_OK;
+	}
+	const float *y = rd_exr_image_plane(&img, "Y"), *a = rd_exr_image_plane(&img, "A");
+	const float *rgb[3] = {rd_exr_image_plane(&img, "R"), rd_exr_image_plane(&img, "G"),
+			       rd_exr_image_plane(&img, "B")};
+	int w = img.width, h = img.height;
+	if (!(rgb[0] && rgb[1] && rgb[2]) && !y) {
+		rd_scene__warn_once(b, "%s: cannot decode (OpenEXR: no R, G, B or Y channel), ignored",
+				    what);
+		rd_exr_image_release(&img);
+		return RD_OK;
+	}
+	if (too_big(w, h, 4 * sizeof(float))) {
+		rd_scene__warn_once(b, "%s: %dx%d is over the %dx%d / %d MiB texture cap, ignored",
+				    what, w, h, RD_TEXTURE_MAX_SIDE, RD_TEXTURE_MAX_SIDE,
+				    RD_TEXTURE_MAX_BYTES >> 20);
+		rd_exr_image_release(&img);
+		return RD_OK;
+	}
+	/* the file's primaries to Rec.709's; none recorded: Rec.709 (the
+	 * OpenEXR default) */
+	double m[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+	int convert = 0;
+	if (img.has_chroma && rgb[0] && rgb[1] && rgb[2]) {
+		const struct rd_chromaticities *c = &img.chroma;
+		struct rd_primaries src = {c->red_x, c->red_y, c->green_x, c->green_y,
+					   c->blue_x, c->blue_y, c->white_x, c->white_y};
+		convert = memcmp(c, &RD_CHROMA_REC709, sizeof(*c)) != 0;
+		if (convert && rd_color_matrix(&src, rd_color_space_primaries(RD_SPACE_REC709), m)) {
+			rd_scene__warn_once(b, "%s: its chromaticities are degenerate: read as Rec.709",
+					    what);
+			convert = 0;
+		}
+	}
+	size_t n = (size_t)w * (size_t)h;
+	float *px = rd_malloc(n * 4 * sizeof(float));
+	if (!px) {
+		rd_exr_image_release(&img);
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory decoding %s", what);
+	}
+	for (size_t i = 0; i < n; i++) {
+		float *q = px + 4 * i;
+		if (rgb[0] && rgb[1] && rgb[2]) {
+			double r = rgb[0][i], g = rgb[1][i], bl = rgb[2][i];
+			for (int k = 0; k < 3; k++)
+				q[k] = convert ? (float)(m[k][0] * r + m[k][1] * g + m[k][2] * bl)
+					       : rgb[k][i];
+		} else {
+			q[0] = q[1] = q[2] = y[i];
+		}
+		q[3] = a ? a[i] : 1.0f;
+	}
+	rd_exr_image_release(&img);
+	return add(b, key, w, h, flags, NULL, px, index_plus_1, err);
+}
+
+/* Decodes an encoded image held in memory (PNG, JPEG, TGA, BMP, HDR, EXR ...).
  * A bad or oversized image is a warning (*index_plus_1 stays 0). */
 static enum rd_status decode(struct rd_scene_builder *b, const char *key, const char *what,
 			     const unsigned char *data, size_t size, unsigned flags,
@@ -243,6 +329,8 @@ static enum rd_status decode(struct rd_scene_builder *b, const char *key, const 
 				      RD_TEXTURE_MAX_BYTES >> 20);
 		return RD_OK;
 	}
+	if (rd_exr_is_exr(data, size))
+		return decode_exr(b, key, what, data, size, flags, index_plus_1, err);
 	if (!stbi_info_from_memory(data, (int)size, &w, &h, &comp)) {
 		rd_scene__warn_once(b, "%s: cannot decode (%s), ignored", what,
 				      stbi_failure_reason());

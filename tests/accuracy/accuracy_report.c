@@ -18,6 +18,7 @@
 #include "color/upscale.h"
 #include "core/time.h"
 #include "encode/encode.h"
+#include "scene/exr_read.h"
 #include "lib_bench.h"
 #include "session/session.h"
 

@@ -5,6 +5,7 @@
 #include <cjson/cJSON.h>
 
 #include "encode/encode.h"
+#include "scene/exr_read.h"
 #include "lib_render.h"
 
 /* The camera at the origin looks down -z (vfov 20 deg, 32x32) at a plane

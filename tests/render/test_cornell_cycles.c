@@ -10,6 +10,7 @@
  * near 0.05 %, so 0.5 % is about 10 sigma. */
 #include "../unit/test.h"
 #include "encode/encode.h"
+#include "scene/exr_read.h"
 #include "lib_render.h"
 
 #define REF "tests/data/cornell_cycles_256.exr"

@@ -9,6 +9,7 @@
 #include "color/hdrmeta.h"
 #include "core/mem.h"
 #include "encode/encode.h"
+#include "scene/exr_read.h"
 
 static uint32_t be32(const unsigned char *p)
 {

@@ -8,6 +8,7 @@
 
 #include "core/mem.h"
 #include "encode/encode.h"
+#include "scene/exr_read.h"
 #include "../test.h"
 
 static char tmpdir[64];

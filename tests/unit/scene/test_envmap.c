@@ -8,11 +8,17 @@
 
 #include <float.h>
 #include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <unistd.h>
 
+#include "core/colorspace.h"
 #include "core/mem.h"
+#include "encode/encode.h"
 #include "core/rng.h"
 #include "lib_chisq.h"
 #include "scene/envmap.h"
+#include "scene/exr_read.h"
 #include "scene/scene.h"
 #include "scene/scene_int.h"
 
@@ -926,6 +932,205 @@ static void json_environment(void)
 	CHECK(nomem > 5);
 }
 
+/* --- OpenEXR environment maps --- */
+
+/* Writes the RGB of the float texture t (times the matrix m, NULL: as it
+ * is) to path with chromaticities c */
+static int write_exr_rgb(const char *path, const struct rd_texture *t, const double m[3][3],
+			 const struct rd_chromaticities *c)
+{
+	size_t n = (size_t)t->width * (size_t)t->height;
+	float *px = malloc(n * 3 * sizeof(float));
+	for (size_t i = 0; i < n; i++) {
+		const float *q = t->rgbaf + 4 * i;
+		for (int k = 0; k < 3; k++)
+			px[3 * i + (size_t)k] = m ? (float)(m[k][0] * q[0] + m[k][1] * q[1] + m[k][2] * q[2])
+						  : q[k];
+	}
+	struct rd_exr_channel ch[3] = {
+	    {"R", px, 3, 3 * (size_t)t->width},
+	    {"G", px + 1, 3, 3 * (size_t)t->width},
+	    {"B", px + 2, 3, 3 * (size_t)t->width}};
+	struct rd_error err;
+	int ok = rd_exr_write(path, t->width, t->height, ch, 3, c, &err) == RD_OK;
+	if (!ok)
+		printf("  %s\n", err.msg);
+	free(px);
+	return ok;
+}
+
+static void *slurp(const char *path, size_t *size)
+{
+	FILE *f = fopen(path, "rb");
+	if (!f)
+		return NULL;
+	fseek(f, 0, SEEK_END);
+	long n = ftell(f);
+	fseek(f, 0, SEEK_SET);
+	void *d = malloc(n > 0 ? (size_t)n : 1);
+	*size = fread(d, 1, (size_t)n, f);
+	fclose(f);
+	return d;
+}
+
+static void json_environment_exr(void)
+{
+	char dir[] = "/tmp/rd_envexr_XXXXXX", path[256], file[320];
+	struct rd_scene *s = NULL;
+	struct rd_error err;
+	struct rd_envmap ref;
+	if (!venice_t || !mkdtemp(dir) || !build(&ref, venice_t, 1, 0)) {
+		CHECK(0);
+		return;
+	}
+	size_t n3 = 3 * (size_t)venice_t->width * (size_t)venice_t->height;
+
+	/* The HDRI as a float32 EXR (Rec.709 chromaticities): the same map,
+	 * bit for bit */
+	snprintf(path, sizeof(path), "%s/venice.exr", dir);
+	CHECK(write_exr_rgb(path, venice_t, NULL, &RD_CHROMA_REC709));
+	CHECK(parse_env(",\"environment\":{\"file\":\"venice.exr\"}", dir, &s, &err) == RD_OK);
+	if (s && s->env && s->env->width == venice_t->width && s->env->height == venice_t->height) {
+		size_t same = 0;
+		for (size_t i = 0; i < n3; i++)
+			same += s->env->rgb[i] == ref.rgb[i];
+		CHECK(same == n3);
+		CHECK(s->ntextures == 0);
+	} else {
+		printf("  venice.exr: %s\n", err.msg);
+		CHECK(0);
+	}
+	rd_scene_destroy(s);
+	s = NULL;
+
+	/* The same radiance stored in ACEScg (AP1 primaries, ACES white) with
+	 * its chromaticities: taken back to Rec.709. Tolerance: the AP1 floats
+	 * round at 6e-8 relative, the two matrices mix channels, so 1e-5 of
+	 * the texel's largest channel (a skipped conversion is off by tens of
+	 * percent in the saturated sky, checked below) */
+	double to_ap1[3][3];
+	const struct rd_primaries *ap1 = rd_color_space_primaries(RD_SPACE_ACESCG);
+	CHECK(rd_color_matrix(rd_color_space_primaries(RD_SPACE_REC709), ap1, to_ap1) == 0);
+	struct rd_chromaticities c1 = {(float)ap1->rx, (float)ap1->ry, (float)ap1->gx, (float)ap1->gy,
+				       (float)ap1->bx, (float)ap1->by, (float)ap1->wx, (float)ap1->wy};
+	snprintf(path, sizeof(path), "%s/venice_ap1.exr", dir);
+	CHECK(write_exr_rgb(path, venice_t, (const double(*)[3])to_ap1, &c1));
+	CHECK(parse_env(",\"environment\":{\"file\":\"venice_ap1.exr\"}", dir, &s, &err) == RD_OK);
+	if (s && s->env && s->env->width == venice_t->width) {
+		size_t bad = 0;
+		double worst_raw = 0; /* how far the AP1 values are from Rec.709's */
+		for (size_t i = 0; i < n3; i += 3) {
+			double mx = fmax(ref.rgb[i], fmax(ref.rgb[i + 1], ref.rgb[i + 2]));
+			for (int k = 0; k < 3; k++) {
+				if (fabs((double)s->env->rgb[i + (size_t)k] - ref.rgb[i + (size_t)k]) > 1e-5 * mx + 1e-30)
+					bad++;
+				const float *q = venice_t->rgbaf + 4 * (i / 3);
+				double raw = to_ap1[k][0] * q[0] + to_ap1[k][1] * q[1] + to_ap1[k][2] * q[2];
+				if (mx > 0)
+					worst_raw = fmax(worst_raw, fabs(raw - q[k]) / mx);
+			}
+		}
+		printf("  AP1 EXR: %zu of %zu channels off; unconverted AP1 would be off by %.3f\n", bad,
+		       n3, worst_raw);
+		CHECK(bad == 0);
+		CHECK(worst_raw > 0.05);
+	} else {
+		printf("  venice_ap1.exr: %s\n", err.msg);
+		CHECK(0);
+	}
+	rd_scene_destroy(s);
+	s = NULL;
+
+	/* A luminance-only file (Y) reads as grey */
+	{
+		struct rd_texture g = make_tex(16, 8, 2, 0, 0, 0);
+		float y[128];
+		for (int i = 0; i < 128; i++) {
+			y[i] = g.rgbaf[4 * i + 1];
+			g.rgbaf[4 * i] = g.rgbaf[4 * i + 2] = y[i];
+		}
+		struct rd_exr_channel ch = {"Y", y, 1, 16};
+		struct rd_envmap gref;
+		snprintf(path, sizeof(path), "%s/grey.exr", dir);
+		CHECK(rd_exr_write(path, 16, 8, &ch, 1, NULL, &err) == RD_OK);
+		CHECK(parse_env(",\"environment\":{\"file\":\"grey.exr\"}", dir, &s, &err) == RD_OK);
+		if (s && s->env && build(&gref, &g, 1, 0)) {
+			int same = 1;
+			for (int i = 0; i < 3 * 128; i++)
+				same &= s->env->rgb[i] == gref.rgb[i];
+			CHECK(same);
+			rd_envmap_release(&gref);
+		} else {
+			CHECK(0);
+		}
+		rd_scene_destroy(s);
+		s = NULL;
+
+		/* no colour channel at all: an error that says so */
+		struct rd_exr_channel z = {"Z", y, 1, 16};
+		snprintf(path, sizeof(path), "%s/depth.exr", dir);
+		CHECK(rd_exr_write(path, 16, 8, &z, 1, NULL, &err) == RD_OK);
+		CHECK(parse_env(",\"environment\":{\"file\":\"depth.exr\"}", dir, &s, &err) ==
+		      RD_ERR_INPUT);
+		CHECK(!s && strstr(err.msg, "environment.file") && strstr(err.msg, "no R, G, B or Y"));
+		rd_scene_destroy(s);
+		s = NULL;
+		free(g.rgbaf);
+	}
+
+	/* A truncated file: an error naming OpenEXR's reason; the reader's
+	 * cap on what a small file may make it allocate */
+	size_t size = 0;
+	snprintf(path, sizeof(path), "%s/venice.exr", dir);
+	unsigned char *data = slurp(path, &size);
+	CHECK(data && size > 1000 && rd_exr_is_exr(data, size));
+	if (data) {
+		snprintf(file, sizeof(file), "%s/cut.exr", dir);
+		FILE *f = fopen(file, "wb");
+		fwrite(data, 1, size / 2, f);
+		fclose(f);
+		CHECK(parse_env(",\"environment\":{\"file\":\"cut.exr\"}", dir, &s, &err) ==
+		      RD_ERR_INPUT);
+		printf("  cut.exr: %s\n", err.msg);
+		CHECK(!s && strstr(err.msg, "environment.file") && strstr(err.msg, "OpenEXR"));
+		rd_scene_destroy(s);
+		s = NULL;
+
+		struct rd_exr_image img;
+		CHECK(rd_exr_read_memory(data, size, "venice.exr", n3 - 1, &img, &err) == RD_ERR_IO);
+		CHECK(strstr(err.msg, "too large") != NULL && img.planes == NULL);
+		CHECK(rd_exr_read_memory(data, size, "venice.exr", n3, &img, &err) == RD_OK);
+		CHECK(img.nchannels == 3 && img.width == venice_t->width &&
+		      rd_exr_image_plane(&img, "G") &&
+		      rd_exr_image_plane(&img, "G")[5] == venice_t->rgbaf[4 * 5 + 1]);
+		rd_exr_image_release(&img);
+		CHECK(rd_exr_read_memory(data, 3, "x", 0, &img, &err) == RD_ERR_IO);
+		free(data);
+	}
+
+	/* out of memory anywhere while loading one: an error, no leak */
+	int nomem = 0;
+	for (long k = 0; k < 400; k++) {
+		rd_mem_fail_after(k);
+		enum rd_status st = parse_env(",\"environment\":{\"file\":\"venice.exr\"}", dir, &s, &err);
+		rd_mem_fail_after(-1);
+		rd_scene_destroy(s);
+		s = NULL;
+		if (st == RD_OK)
+			break;
+		nomem += st == RD_ERR_NOMEM;
+	}
+	CHECK(nomem > 5);
+
+	rd_envmap_release(&ref);
+	const char *names[] = {"venice.exr", "venice_ap1.exr", "grey.exr", "depth.exr", "cut.exr"};
+	for (size_t k = 0; k < sizeof(names) / sizeof(names[0]); k++) {
+		snprintf(file, sizeof(file), "%s/%s", dir, names[k]);
+		unlink(file);
+	}
+	rmdir(dir);
+}
+
 int main(void)
 {
 	venice_t = load_hdr(VENICE, &venice_b);
@@ -948,6 +1153,7 @@ int main(void)
 	RUN(poles_are_finite);
 	RUN(bad_input_is_handled);
 	RUN(json_environment);
+	RUN(json_environment_exr);
 	printf("  %d chi-square tests at alpha %.3g each (suite 1e-3 over %d)\n", n_chisq_run,
 	       rd_chisq_alpha(N_CHISQ), N_CHISQ);
 	if (n_chisq_run != N_CHISQ) {
