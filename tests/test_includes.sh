@@ -14,7 +14,9 @@ check() { # NAME PATTERN ALLOWED-FILES...
 	else echo "FAIL $name: included by$extra"; fail=$((fail + 1)); fi
 }
 check embree '#include <embree3/' server/render/trace.c server/scene/accel.c
-check openexr '#include <openexr' server/encode/exr.c
+# OpenEXR: encode/ writes frames, scene/ reads environment maps and float
+# textures (a loader; the stages never call each other)
+check openexr '#include <openexr' server/encode/exr.c server/scene/exr_read.c
 check libpng '#include <png\.h>' server/encode/png.c
 # cJSON: the scene parser and the service's request handling (a proto/
 # module takes the latter when the protocol grows)

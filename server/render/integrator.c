@@ -942,6 +942,22 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
 
 /* --- stage: smooth Lambert hits eight at a time --- */
 
+/* The BSDF rd_surface_material makes of plastic m with base colour
+ * (ax, ay, az) (its albedo times the texture's), roughness untextured */
+static inline struct rd_bsdf l8_plastic_bsdf(const struct rd_material *m, float ax, float ay,
+					     float az)
+{
+	struct rd_bsdf b;
+	b.kind = RD_BSDF_PLASTIC;
+	b.albedo = rd_v3(ax, ay, az);
+	b.alpha = m->roughness * m->roughness;
+	b.eta = m->eta;
+	b.k = m->k;
+	b.ior = m->ior;
+	b.tint = rd_v3(1, 1, 1);
+	return b;
+}
+
 /* shade_general for a group of up to eight hits on plain Lambert
  * materials (no textures, opaque) whose triangles carry vertex normals
  * (no cut-out, no pass-through before): what rd_surface_init computes
@@ -955,7 +971,7 @@ L8_TGT __attribute__((noinline)) static void shade_lambert8(struct rd_renderer *
  * cones. Camera hits with AOVs stay general (shade_hits8): their normal
  * is the shading normal, added in list order. */
 L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lambert8_group *g, int n,
-		    const float *vsu, int tex)
+		    const float *vsu, int tex, int plastic)
 {
 	struct rd_raybuf *rb = &r->rb;
 	const struct rd_scene *s = r->scene;
@@ -975,8 +991,8 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 	v8f sx, sy, sz, ax, ay, az;
 	v8i emits;
 
-	if (tex) {
-		/* Textured Lambert: each lane's surface (uv, vertex and mapped
+	if (tex || plastic) {
+		/* Textured Lambert and plastic: each lane's surface (uv, vertex and mapped
 		 * normals) and base colour as shade_general takes them
 		 * (rd_surface_init_material), the rest in lanes */
 		_Alignas(32) float sn[3][8], sa[3][8], dir[3][8], bu[8], bv[8], cw[8];
@@ -1010,7 +1026,7 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 		/* ng: the hit side's triangle normal, as surface_init's */
 		memcpy(&sx, sn[0], 32), memcpy(&sy, sn[1], 32), memcpy(&sz, sn[2], 32);
 		memcpy(&ax, sa[0], 32), memcpy(&ay, sa[1], 32), memcpy(&az, sa[2], 32);
-		emits = (v8i){0}; /* takes_tex: no emitters */
+		emits = (v8i){0}; /* takes_tex, takes_plastic: no emitters */
 	} else {
 	/* rd_surface_init's shading normal: the vertex normals interpolated,
 	 * normalised and turned to ng's side; ng where that fails */
@@ -1063,12 +1079,15 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 
 	/* The material: emitters, the Lambert albedo clamped to [0, 1]
 	 * (v3_clamp01: NaN to 0), f = albedo / pi */
+	/* plastic: the base colour as rd_surface_material gives it (the BSDF
+	 * clamps it), and the coat reflects whatever the base */
+	v8f rax = ax, ray = ay, raz = az;
 	ax = l8_sel(ax > 0.0f, l8_sel(ax < 1.0f, ax, one), zero);
 	ay = l8_sel(ay > 0.0f, l8_sel(ay < 1.0f, ay, one), zero);
 	az = l8_sel(az > 0.0f, l8_sel(az < 1.0f, az, one), zero);
 	/* a black albedo: no light sample adds anything (f = 0) and no BSDF
 	 * sample is taken (its weight is 0) */
-	v8i reflects = l8_max(ax, l8_max(ay, az)) > 0.0f;
+	v8i reflects = plastic ? l8_splat(0.0f) == 0.0f : l8_max(ax, l8_max(ay, az)) > 0.0f;
 
 	/* The bounce limit and roulette's depth test, as in shade_lambert8 */
 	v8i di;
@@ -1082,15 +1101,38 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 	/* rd_bsdf_sample: Lambert about ns on wo's side, the dispatch's
 	 * checks (wo off the plane and finite; pdf > 0 and finite; wi
 	 * finite), wi in the world, on the side ng says */
-	v8f lx, ly, lz;
-	l8_cosine_hemisphere(l8_row(vsu + 2 * CHUNK, ks, run), l8_row(vsu + 3 * CHUNK, ks, run),
-			     &lx, &ly, &lz);
-	v8i up = lz > 0.0f; /* not on the edge of the square */
-	lz = l8_sel(woz < 0.0f, -lz, lz);
-	v8f pdf = l8_abs(lz) * inv_pi;
-	v8i sampled = (woz != 0.0f) & ((wox - wox) + (woy - woy) + (woz - woz) == 0.0f) & up &
-		      (pdf > 0.0f) & (pdf - pdf == 0.0f) &
-		      ((lx - lx) + (ly - ly) + (lz - lz) == 0.0f);
+	v8f lx, ly, lz, pdf, wtx = ax, wty = ay, wtz = az; /* Lambert: the weight is the albedo */
+	v8i sampled;
+	if (plastic) {
+		/* the coat or the base, lane by lane (rd_bsdf_sample) */
+		_Alignas(32) float o[7][8] = {{0}};
+		_Alignas(32) int32_t got[8] = {0};
+		for (unsigned e = l8_bits(cont) & lanes; e; e &= e - 1) {
+			int l = __builtin_ctz(e);
+			const float *u = vsu + ks[l];
+			struct rd_bsdf b = l8_plastic_bsdf(mt[l], rax[l], ray[l], raz[l]);
+			struct rd_bsdf_sample bs;
+			if (!rd_bsdf_sample(&b, rd_v3(wox[l], woy[l], woz[l]), VS(u, 3, 1), VS(u, 1, 0),
+					    VS(u, 1, 1), &bs))
+				continue;
+			got[l] = -1;
+			o[0][l] = bs.wi.x, o[1][l] = bs.wi.y, o[2][l] = bs.wi.z;
+			o[3][l] = bs.weight.x, o[4][l] = bs.weight.y, o[5][l] = bs.weight.z;
+			o[6][l] = bs.pdf;
+		}
+		memcpy(&lx, o[0], 32), memcpy(&ly, o[1], 32), memcpy(&lz, o[2], 32);
+		memcpy(&wtx, o[3], 32), memcpy(&wty, o[4], 32), memcpy(&wtz, o[5], 32);
+		memcpy(&pdf, o[6], 32), memcpy(&sampled, got, 32);
+	} else {
+		l8_cosine_hemisphere(l8_row(vsu + 2 * CHUNK, ks, run),
+				     l8_row(vsu + 3 * CHUNK, ks, run), &lx, &ly, &lz);
+		v8i up = lz > 0.0f; /* not on the edge of the square */
+		lz = l8_sel(woz < 0.0f, -lz, lz);
+		pdf = l8_abs(lz) * inv_pi;
+		sampled = (woz != 0.0f) & ((wox - wox) + (woy - woy) + (woz - woz) == 0.0f) & up &
+			  (pdf > 0.0f) & (pdf - pdf == 0.0f) &
+			  ((lx - lx) + (ly - ly) + (lz - lz) == 0.0f);
+	}
 	v8f wx = tx * lx + bx_ * ly + sx * lz;
 	v8f wy = ty * lx + by_ * ly + sy * lz;
 	v8f wz = tz * lx + bz_ * ly + sz * lz;
@@ -1100,12 +1142,13 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 	v8f qx = px + l8_sel(gpos, gx, -gx) * off, qy = py + l8_sel(gpos, gy, -gy) * off;
 	v8f qz = pz + l8_sel(gpos, gz, -gz) * off;
 
-	/* The throughput times the weight (the albedo), roulette */
+	/* The throughput times the weight (Lambert: the albedo), roulette
+	 * (plastic reflects: eta 1) */
 	v8f bx = l8_row(rb->beta_r, sl, run), by = l8_row(rb->beta_g, sl, run);
 	v8f bz = l8_row(rb->beta_b, sl, run);
 	v8f cx, cy, cz;
-	v8i dies = l8_roulette(bx, by, bz, ax, ay, az, rrl, l8_row(vsu + 5 * CHUNK, ks, run), &cx,
-			       &cy, &cz);
+	v8i dies = l8_roulette(bx, by, bz, wtx, wty, wtz, rrl, l8_row(vsu + 5 * CHUNK, ks, run),
+			       &cx, &cy, &cz);
 	v8i alive = cont & sampled & bside & ~dies;
 	unsigned fronts = l8_bits(front), contb = l8_bits(cont) & lanes;
 	unsigned aliveb = l8_bits(alive) & lanes;
@@ -1137,6 +1180,21 @@ L8_INL void smooth8(struct rd_renderer *r, struct chunk_state *cs, struct lamber
 		pb = (v8f)(fok & (v8i)pb);
 		v8f fx = (v8f)(fok & (v8i)(ax * inv_pi)), fy = (v8f)(fok & (v8i)(ay * inv_pi));
 		v8f fz = (v8f)(fok & (v8i)(az * inv_pi));
+		if (plastic) {
+			/* rd_bsdf_eval lane by lane where the sides let light in
+			 * (elsewhere shade_general adds nothing) */
+			v8f lix = wix * tx + wiy * ty + wiz * tz, liy = wix * bx_ + wiy * by_ + wiz * bz_;
+			_Alignas(32) float o[4][8] = {{0}};
+			for (unsigned e = ok & l8_bits(lside); e; e &= e - 1) {
+				int l = __builtin_ctz(e);
+				struct rd_bsdf b = l8_plastic_bsdf(mt[l], rax[l], ray[l], raz[l]);
+				rd_vec3 f = rd_bsdf_eval(&b, rd_v3(wox[l], woy[l], woz[l]),
+							 rd_v3(lix[l], liy[l], liz[l]), &o[3][l]);
+				o[0][l] = f.x, o[1][l] = f.y, o[2][l] = f.z;
+			}
+			memcpy(&fx, o[0], 32), memcpy(&fy, o[1], 32), memcpy(&fz, o[2], 32);
+			memcpy(&pb, o[3], 32);
+		}
 		v8f w = one;
 		if (ok && set->lights != RD_LIGHTS_NEE) {
 			v8i delta;
@@ -1176,7 +1234,7 @@ L8_TGT __attribute__((noinline)) static void shade_smooth8(struct rd_renderer *r
 							    struct lambert8_group *g, int n,
 							    const float *vsu)
 {
-	smooth8(r, cs, g, n, vsu, 0);
+	smooth8(r, cs, g, n, vsu, 0, 0);
 }
 
 /* Textured Lambert hits (takes_tex) eight at a time: shade_smooth8 on
@@ -1186,7 +1244,17 @@ L8_TGT __attribute__((noinline)) static void shade_tex8(struct rd_renderer *r,
 							 struct lambert8_group *g, int n,
 							 const float *vsu)
 {
-	smooth8(r, cs, g, n, vsu, 1);
+	smooth8(r, cs, g, n, vsu, 1, 0);
+}
+
+/* Plastic hits (takes_plastic) eight at a time: shade_tex8's surface and
+ * its lanes, rd_bsdf_eval and rd_bsdf_sample lane by lane */
+L8_TGT __attribute__((noinline)) static void shade_plastic8(struct rd_renderer *r,
+							     struct chunk_state *cs,
+							     struct lambert8_group *g, int n,
+							     const float *vsu)
+{
+	smooth8(r, cs, g, n, vsu, 0, 1);
 }
 
 /* Continues a path through an alpha-cut surface without a bounce: the
@@ -1427,6 +1495,22 @@ static inline int takes_tex(const struct rd_renderer *r, size_t i, const struct 
 	       !(rb->flags[i] & RD_PATH_WAS_CAMERA) && (rb->depth[i] >> 16) == 0;
 }
 
+/* Whether slot i's hit, on triangle ts of material m, takes the plastic
+ * kernel (shade_plastic8): a plastic material whose coat is rough (no delta
+ * lobe: rd_bsdf_is_delta's alpha test on roughness^2, NaN smooth) and not
+ * textured, not emitting, opaque, neither cut out nor reached through a
+ * cut-out. */
+static inline int takes_plastic(const struct rd_renderer *r, size_t i,
+				const struct rd_tri_shade *ts, const struct rd_material *m)
+{
+	const struct rd_raybuf *rb = &r->rb;
+	return !r->set.force_general && m->type == RD_MAT_PLASTIC &&
+	       m->roughness * m->roughness >= RD_BSDF_ALPHA_DELTA && !m->tex_mr &&
+	       !m->tex_emissive && !(m->radiance.x > 0 || m->radiance.y > 0 || m->radiance.z > 0) &&
+	       m->alpha_mode == RD_ALPHA_OPAQUE && !(ts->flags & RD_TRI_ALPHA) &&
+	       !(rb->flags[i] & RD_PATH_WAS_CAMERA) && (rb->depth[i] >> 16) == 0;
+}
+
 /* A ray that hit a surface: the kernel the scene and the hit call for. */
 static void shade_hit(struct rd_renderer *r, size_t i, struct chunk_state *cs, const float *vs)
 {
@@ -1497,8 +1581,8 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 	const struct rd_scene *sc = r->scene;
 	const uint32_t *hit = v->slot;
 	size_t nh = v->nslot;
-	struct lambert8_group grp, sgrp, tgrp;
-	int g = 0, sg = 0, tg = 0, aovs = r->accum.aov != NULL;
+	struct lambert8_group grp, sgrp, tgrp, pgrp;
+	int g = 0, sg = 0, tg = 0, pg = 0, aovs = r->accum.aov != NULL;
 	for (size_t k = 0; k < nh; k++) {
 		if (prefetch)
 			prefetch_hit(sc, rb, hit, k, nh);
@@ -1523,6 +1607,13 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 				}
 				continue;
 			}
+			if (takes_plastic(r, i, ts, m) && !camera_aov) {
+				if (group_add(&pgrp, &pg, rb, i, k, ts, m)) {
+					shade_plastic8(r, cs, &pgrp, 8, v->u);
+					pg = 0;
+				}
+				continue;
+			}
 			shade_general(r, i, cs, m, hit_point(rb, i), v->u + k);
 			continue;
 		}
@@ -1539,6 +1630,8 @@ static void shade_hits8(struct rd_renderer *r, struct chunk_state *cs,
 		shade_smooth8(r, cs, &sgrp, sg, v->u);
 	if (tg)
 		shade_tex8(r, cs, &tgrp, tg, v->u);
+	if (pg)
+		shade_plastic8(r, cs, &pgrp, pg, v->u);
 }
 
 /* Shades the step's misses (their paths end there) and lists its hits in

@@ -152,8 +152,9 @@ size_t rd_scene_features_json(const struct rd_scene_features *f, char *buf, size
 	    : f->lambert_only ? "every material is untextured, opaque Lambert; triangles with vertex "
 				"normals take the smooth Lambert kernel, flat ones the flat kernel"
 			      : "the scene has textures, alpha or non-Lambert BSDFs: the general "
-				"kernel, plain Lambert hits the Lambert kernels and opaque textured "
-				"Lambert hits the textured Lambert kernel");
+				"kernel, plain Lambert hits the Lambert kernels, opaque textured "
+				"Lambert hits the textured Lambert kernel and opaque rough plastic "
+				"hits the plastic kernel");
 	put(&o, "\"next_event_estimation\": %s, \"nee_why\": \"%s\"}", nee ? "true" : "false",
 	    nee ? "the scene has lights that can be sampled"
 		: "no samplable light: paths find emission by BSDF sampling alone");

@@ -11,7 +11,9 @@
  * kernel (shade_smooth8, vertex normals) likewise
  * against shade_general: the bunny, and a Cornell box holding a bunny, so
  * flat, smooth and general hits share a step; and the textured Lambert
- * kernel (shade_tex8) against shade_general on the Sponza atrium. */
+ * kernel (shade_tex8) against shade_general on the Sponza atrium, whose
+ * vaults are plastic (shade_plastic8); and shade_plastic8 on a box of
+ * plastics from rough to nearly smooth (that one stays general). */
 #include <unistd.h>
 
 #include "../unit/test.h"
@@ -477,6 +479,72 @@ static void sponza_textured(void)
 	rd_scene_destroy(sc);
 }
 
+/* A box of plastic walls, rough (0.9, 0.3), glossy (0.05, a black base)
+ * and nearly smooth (0.01: its coat is a delta lobe, shade_general's),
+ * a plastic bunny (vertex normals), an area light, a point light and a
+ * sun: shade_plastic8 against shade_general */
+static void plastic_box(void)
+{
+	char bun[4096], path[64], json[8192];
+	if (!realpath(BUNNY2, bun)) {
+		CHECK(0);
+		return;
+	}
+	snprintf(path, sizeof(path), "/tmp/rayd_plastic8_%d.json", (int)getpid());
+	snprintf(json, sizeof(json),
+		 "{\"camera\": {\"origin\": [0, 0.5, 2.2], \"target\": [0, 0.3, 0], \"vfov_deg\": 50},\n"
+		 " \"materials\": {\n"
+		 "  \"floor\": {\"type\": \"plastic\", \"albedo\": [0.6, 0.5, 0.4], \"roughness\": 0.3},\n"
+		 "  \"wall\": {\"type\": \"plastic\", \"albedo\": [0.2, 0.7, 0.3], \"roughness\": 0.9, "
+		 "\"ior\": 1.4},\n"
+		 "  \"back\": {\"type\": \"plastic\", \"albedo\": [0, 0, 0], \"roughness\": 0.05, "
+		 "\"ior\": 1.6},\n"
+		 "  \"smooth\": {\"type\": \"plastic\", \"albedo\": [0.8, 0.1, 0.1], \"roughness\": 0.01},\n"
+		 "  \"bun\": {\"type\": \"plastic\", \"albedo\": [0.9, 0.9, 0.9], \"roughness\": 0.5},\n"
+		 "  \"lamp\": {\"type\": \"emitter\", \"radiance\": [20, 20, 20]}},\n"
+		 " \"shapes\": [\n"
+		 "  {\"material\": \"floor\", \"quads\": [[[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]]]},\n"
+		 "  {\"material\": \"back\", \"quads\": [[[-1, 0, -1], [1, 0, -1], [1, 1.5, -1], "
+		 "[-1, 1.5, -1]]]},\n"
+		 "  {\"material\": \"wall\", \"quads\": [[[-1, 0, -1], [-1, 1.5, -1], [-1, 1.5, 1], "
+		 "[-1, 0, 1]]]},\n"
+		 "  {\"material\": \"smooth\", \"quads\": [[[1, 0, -1], [1, 0, 1], [1, 1.5, 1], "
+		 "[1, 1.5, -1]]]},\n"
+		 "  {\"material\": \"lamp\", \"quads\": [[[-0.3, 1.49, -0.3], [0.3, 1.49, -0.3], "
+		 "[0.3, 1.49, 0.3], [-0.3, 1.49, 0.3]]]}],\n"
+		 " \"models\": [{\"file\": \"%s\", \"material\": \"bun\", "
+		 "\"transform\": {\"scale\": 3, \"translate\": [0, -0.1, 0]}}],\n"
+		 " \"lights\": [{\"type\": \"point\", \"position\": [0.5, 1.0, 0.5], "
+		 "\"intensity_cd\": 2},\n"
+		 "  {\"type\": \"sun\", \"direction\": [0.3, 1, 0.6], \"illuminance_lux\": 3, "
+		 "\"angular_diameter_deg\": 2}],\n"
+		 " \"background\": [0.05, 0.05, 0.08]}\n",
+		 bun);
+	FILE *f = fopen(path, "w");
+	CHECK(f != NULL);
+	if (!f)
+		return;
+	fputs(json, f);
+	fclose(f);
+	struct rd_scene *sc = load(path);
+	remove(path);
+	struct rd_render_settings s;
+	if (!sc)
+		return;
+	size_t plastic = 0;
+	for (size_t t = 0; t < sc->ntriangles; t++)
+		plastic += sc->materials[sc->tri_shade[t].material].type == RD_MAT_PLASTIC;
+	printf("  %zu triangles, %zu plastic\n", sc->ntriangles, plastic);
+	CHECK(plastic + 2 == sc->ntriangles);
+	strategies(sc, &s, "plastic box", 48, 2);
+	settings(&s);
+	s.width = s.height = 48;
+	s.aovs = 0;
+	s.regen = RD_REGEN_CONTINUOUS;
+	same_bits(sc, &s, 0, 30, "plastic box, continuous", NULL);
+	rd_scene_destroy(sc);
+}
+
 int main(void)
 {
 	RUN(cpu);
@@ -489,5 +557,6 @@ int main(void)
 	RUN(bunny);
 	RUN(bunny_in_box);
 	RUN(sponza_textured);
+	RUN(plastic_box);
 	TEST_MAIN_END();
 }
