@@ -674,14 +674,42 @@ static enum rd_status parse_model(struct parse *p, const cJSON *model, int index
 	return rd_scene__model_add(&p->b, full, has_xform ? m : NULL, material, field, NULL, p->err);
 }
 
-/* A light entry: a quad or triangle emitter with its material (or an inline
- * radiance). Zero-area lights are an error. */
+/* A disk light is a regular polygon of RD_DISK_SIDES triangles about its
+ * centre, its circumradius set so that its area is the disk's (pi r^2):
+ * what is sampled and what a ray hits are then one surface, each triangle
+ * a triangle light. With 32 sides its corners are 0.32 % of r outside the
+ * circle and its edges' midpoints 0.16 % inside. */
+#define RD_DISK_SIDES 32
+
+/* The polygon of a disk light: centre c, emitting towards unit n, radius
+ * r; v gets RD_DISK_SIDES + 1 points, the rim with v[RD_DISK_SIDES] =
+ * v[0], wound so each triangle (c, v[k], v[k + 1]) faces n. */
+static void disk_rim(rd_vec3 c, rd_vec3 n, float r, rd_vec3 *v)
+{
+	const double pi = 3.14159265358979323846, step = 2 * pi / RD_DISK_SIDES;
+	rd_vec3 t, b;
+	rd_v3_basis(n, &t, &b);
+	b = rd_v3_cross(n, t); /* t x b = n */
+	double R = r * sqrt(2 * pi / (RD_DISK_SIDES * sin(step)));
+	for (int k = 0; k < RD_DISK_SIDES; k++) {
+		double a = k * step;
+		v[k] = rd_v3_add(c, rd_v3_add(rd_v3_scale(t, (float)(R * cos(a))),
+					      rd_v3_scale(b, (float)(R * sin(a)))));
+	}
+	v[RD_DISK_SIDES] = v[0];
+}
+
+/* A light entry: a quad, triangle or disk emitter with its material, an
+ * inline radiance (an RGB in nits), or a photometric amount with a colour
+ * (radiance_nits, or lumens: a Lambertian emitter of radiance L and area A
+ * sends pi L A lumens from each side it emits from). Zero-area lights are
+ * an error. */
 static enum rd_status parse_light(struct parse *p, const cJSON *light, int index)
 {
 	char path[64], sub[200];
 	const cJSON *type = cJSON_GetObjectItemCaseSensitive(light, "type");
 	uint32_t material;
-	rd_vec3 v[4];
+	rd_vec3 v[RD_DISK_SIDES + 1], centre = rd_v3(0, 0, 0);
 	int nv;
 
 	snprintf(path, sizeof(path), "lights[%d]", index);
@@ -693,13 +721,58 @@ static enum rd_status parse_light(struct parse *p, const cJSON *light, int index
 		nv = 4;
 	else if (strcmp(type->valuestring, "triangle") == 0)
 		nv = 3;
+	else if (strcmp(type->valuestring, "disk") == 0)
+		nv = 0;
 	else if (!strcmp(type->valuestring, "point") || !strcmp(type->valuestring, "spot") ||
 		 !strcmp(type->valuestring, "sphere") || !strcmp(type->valuestring, "sun"))
 		return parse_analytic_light(p, light, path, type->valuestring);
 	else
 		return fail(p, path, ".type",
-			    "unknown light type (quad, triangle, point, spot, sphere, sun)");
+			    "unknown light type (quad, triangle, disk, point, spot, sphere, sun)");
+
+	/* The shape and its area */
+	float area;
+	if (nv) {
+		snprintf(sub, sizeof(sub), "%s.%s", path, nv == 4 ? "quad" : "triangle");
+		if (parse_polygon(p, cJSON_GetObjectItemCaseSensitive(light, nv == 4 ? "quad" : "triangle"),
+				  nv, sub, v))
+			return RD_ERR_INPUT;
+		rd_vec3 c = rd_v3_cross(rd_v3_sub(v[1], v[0]), rd_v3_sub(v[2], v[0]));
+		area = 0.5f * rd_v3_len(c);
+		if (nv == 4)
+			area += 0.5f * rd_v3_len(rd_v3_cross(rd_v3_sub(v[2], v[0]), rd_v3_sub(v[3], v[0])));
+	} else {
+		rd_vec3 n;
+		float r;
+		snprintf(sub, sizeof(sub), "%s.position", path);
+		if (get_point(p, cJSON_GetObjectItemCaseSensitive(light, "position"), sub, &centre))
+			return RD_ERR_INPUT;
+		snprintf(sub, sizeof(sub), "%s.normal", path);
+		if (get_vec3(p, cJSON_GetObjectItemCaseSensitive(light, "normal"), sub, &n))
+			return RD_ERR_INPUT;
+		if (!(rd_v3_len(n) > 0) || !isfinite(rd_v3_len(n)))
+			return fail(p, sub, "", "zero direction");
+		snprintf(sub, sizeof(sub), "%s.radius", path);
+		if (get_number(p, cJSON_GetObjectItemCaseSensitive(light, "radius"), sub, &r))
+			return RD_ERR_INPUT;
+		if (!(r > 0) || !(r < 1e6f))
+			return fail(p, sub, "", "must be in (0, 1e6)");
+		disk_rim(centre, rd_v3_norm(n), r, v);
+		area = (float)(3.14159265358979323846 * r * r);
+		snprintf(sub, sizeof(sub), "%s.radius", path);
+	}
+	/* any positive area: a light 1e-9 m across (1e-18 m^2) is a light */
+	if (!(area > 0) || !isfinite(area))
+		return fail(p, sub, "", "zero-area light");
+
+	/* What it emits */
+	static const char *const amounts[] = {"radiance_nits", "lumens"};
+	const cJSON *rad = cJSON_GetObjectItemCaseSensitive(light, "radiance");
+	int photometric = cJSON_GetObjectItemCaseSensitive(light, amounts[0]) ||
+			  cJSON_GetObjectItemCaseSensitive(light, amounts[1]);
 	if (cJSON_GetObjectItemCaseSensitive(light, "material")) {
+		if (rad || photometric)
+			return fail(p, path, ".material", "give a material or what the light emits, not both");
 		if (lookup_material(p, light, path, &material))
 			return RD_ERR_INPUT;
 		if (!(rd_v3_maxc(p->b.scene->materials[material].radiance) > 0))
@@ -710,33 +783,49 @@ static enum rd_status parse_light(struct parse *p, const cJSON *light, int index
 		char name[32];
 		snprintf(name, sizeof(name), "lights[%d]", index);
 		rd_material_init(&m, name, RD_MAT_EMITTER);
-		snprintf(sub, sizeof(sub), "%s.radiance", path);
-		if (get_vec3(p, cJSON_GetObjectItemCaseSensitive(light, "radiance"), sub,
-			     &m.radiance))
-			return RD_ERR_INPUT;
-		if (!(rd_v3_maxc(m.radiance) > 0) || m.radiance.x < 0 || m.radiance.y < 0 ||
-		    m.radiance.z < 0)
-			return fail(p, sub, "", "must be >= 0 and not all 0");
 		m.two_sided = cJSON_IsTrue(ts);
-		if (picker_space(p, light, path, &m.space))
-			return RD_ERR_INPUT;
+		if (rad && photometric)
+			return fail(p, path, ".radiance", "give radiance or radiance_nits or lumens, not two");
+		if (photometric) {
+			rd_vec3 col;
+			int which;
+			float a;
+			if (light_color(p, light, path, &col) ||
+			    light_amount(p, light, path, amounts, 2, &which, &a))
+				return RD_ERR_INPUT;
+			if (which == 1)
+				a = (float)(a / (3.14159265358979323846 * area * (m.two_sided ? 2 : 1)));
+			m.radiance = rd_v3_scale(col, a);
+			m.space = p->space; /* light_color took col there */
+			if (!(rd_v3_maxc(m.radiance) > 0) || !rd_v3_finite(m.radiance))
+				return fail(p, path, which ? ".lumens" : ".radiance_nits",
+					    "gives no finite radiance over this area");
+		} else {
+			snprintf(sub, sizeof(sub), "%s.radiance", path);
+			if (!rad)
+				return fail(p, path, "", "needs material, radiance, radiance_nits or lumens");
+			if (get_vec3(p, rad, sub, &m.radiance))
+				return RD_ERR_INPUT;
+			if (!(rd_v3_maxc(m.radiance) > 0) || m.radiance.x < 0 || m.radiance.y < 0 ||
+			    m.radiance.z < 0)
+				return fail(p, sub, "", "must be >= 0 and not all 0");
+			if (picker_space(p, light, path, &m.space))
+				return RD_ERR_INPUT;
+		}
 		if (rd_scene_builder_add_material(&p->b, &m, &material, p->err))
 			return p->err ? p->err->code : RD_ERR_NOMEM;
 	}
-	snprintf(sub, sizeof(sub), "%s.%s", path, nv == 4 ? "quad" : "triangle");
-	if (parse_polygon(p, cJSON_GetObjectItemCaseSensitive(light, nv == 4 ? "quad" : "triangle"),
-			  nv, sub, v))
-		return RD_ERR_INPUT;
-	rd_vec3 c = rd_v3_cross(rd_v3_sub(v[1], v[0]), rd_v3_sub(v[2], v[0]));
-	float area = 0.5f * rd_v3_len(c);
-	if (nv == 4)
-		area += 0.5f * rd_v3_len(rd_v3_cross(rd_v3_sub(v[2], v[0]), rd_v3_sub(v[3], v[0])));
-	/* any positive area: a light 1e-9 m across (1e-18 m^2) is a light */
-	if (!(area > 0) || !isfinite(area))
-		return fail(p, sub, "", "zero-area light");
 	if (nv == 4)
 		return rd_scene_builder_add_quad(&p->b, v, material, p->err);
-	return rd_scene_builder_add_triangle(&p->b, v[0], v[1], v[2], material, p->err);
+	if (nv == 3)
+		return rd_scene_builder_add_triangle(&p->b, v[0], v[1], v[2], material, p->err);
+	for (int k = 0; k < RD_DISK_SIDES; k++) {
+		enum rd_status st = rd_scene_builder_add_triangle(&p->b, centre, v[k], v[k + 1],
+								  material, p->err);
+		if (st)
+			return st;
+	}
+	return RD_OK;
 }
 
 /* --- environment --- */

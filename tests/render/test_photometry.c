@@ -74,6 +74,25 @@ static void spot_light_cone(void)
 	/* 45 degrees off axis is outside a 60-degree cone */
 	CHECK_NEAR(meter(s, rd_v3(1, 0, 0), rd_v3(0, 1, 0), 10), 0.0, 0);
 	rd_scene_destroy(s);
+	/* in lumens: the flux it sends over the sphere about it is the flux
+	 * asked (E = I / 1 m^2 at 40000 Fibonacci points of the unit sphere;
+	 * the quadrature of the blended edge is good to about 1e-4) */
+	s = parse("{\"type\":\"spot\",\"position\":[0,1,0],\"direction\":[0.6,-0.8,0],"
+		  "\"cone_angle_deg\":50,\"blend\":0.4,\"lumens\":800}");
+	if (!s)
+		{ CHECK(0); return; }
+	const int np = 40000;
+	double flux = 0;
+	for (int k = 0; k < np; k++) {
+		double z = 1 - (2 * k + 1) / (double)np, r = sqrt(1 - z * z);
+		double a = k * PI * (3 - sqrt(5.0));
+		rd_vec3 d = rd_v3((float)(r * cos(a)), (float)z, (float)(r * sin(a)));
+		flux += meter(s, rd_v3_add(rd_v3(0, 1, 0), d), rd_v3_neg(d), 1);
+	}
+	flux *= 4 * PI / np;
+	printf("  spot of 800 lm: %.3f lm over the sphere\n", flux);
+	CHECK_NEAR(flux, 800.0, 0.5);
+	rd_scene_destroy(s);
 }
 
 /* A sphere of flux F seen from far away is a point of F / (4 pi) cd. */
@@ -231,6 +250,92 @@ static void roof_blocks_sun_and_sky(void)
 	}
 }
 
+/* Area lights in photometric units. A disk of Phi lumens emitting down
+ * from 1 m, radius 0.1: L = Phi / (pi * pi r^2), and straight below it
+ * E = pi L r^2 / (r^2 + d^2) = Phi / (pi (r^2 + d^2)) (a Lambertian disk,
+ * on axis). The disk is a 32-gon of the disk's area: on axis at d = 10 r
+ * the two differ by about 1e-5 (the rim's shape is a second-order change),
+ * within the 1e-3 asked; the meter's noise at 400k samples is below 1e-4
+ * (the cosines vary by 1 % over the disk). Two-sided: half the radiance,
+ * the same flux. A quad of lumens, of radiance_nits with a colour: the
+ * emitter's luminance is Phi / (pi A), resp. the nits. */
+static void area_light_lumens_and_disks(void)
+{
+	struct rd_scene *s = parse("{\"type\":\"disk\",\"position\":[0,1,0],\"normal\":[0,-1,0],"
+				   "\"radius\":0.1,\"lumens\":1000}");
+	if (!s)
+		{ CHECK(0); return; }
+	/* the polygon: 32 triangles facing the normal, the disk's area,
+	 * its corners 0.32 % outside the circle (so its edges' midpoints are
+	 * 0.16 % inside) */
+	size_t lights = 0;
+	double area = 0, rmin = 1e9, rmax = 0;
+	for (size_t i = 0; i < s->nlights; i++) {
+		const struct rd_light *l = &s->lights[i];
+		if (l->kind != RD_LIGHT_TRIANGLE)
+			continue;
+		lights++;
+		area += l->area;
+		CHECK(l->n.y < -0.99999f);
+		for (int k = 0; k < 3; k++) {
+			const float *v = s->positions + 3 * s->indices[3 * (size_t)l->tri + (size_t)k];
+			double r = sqrt((double)v[0] * v[0] + (double)v[2] * v[2]);
+			if (r > 1e-6) {
+				rmin = fmin(rmin, r);
+				rmax = fmax(rmax, r);
+			}
+		}
+	}
+	printf("  disk: %zu triangles, area %.7f (pi r^2 %.7f), rim %.5f..%.5f\n", lights, area,
+	       PI * 0.01, rmin, rmax);
+	CHECK(lights == 32);
+	CHECK_NEAR(area, PI * 0.01, 1e-6);
+	CHECK(rmin > 0.1 * 1.003 && rmax < 0.1 * 1.0035);
+	double e = meter(s, rd_v3(0, 0, 0), rd_v3(0, 1, 0), 400000), want = 1000 / (PI * 1.01);
+	printf("  disk of 1000 lm at 1 m: %.4f lux (a circle: %.4f)\n", e, want);
+	CHECK_NEAR(e, want, 1e-3 * want);
+	/* nothing above it */
+	CHECK_NEAR(meter(s, rd_v3(0, 2, 0), rd_v3(0, -1, 0), 1000), 0.0, 0);
+	rd_scene_destroy(s);
+
+	s = parse("{\"type\":\"disk\",\"position\":[0,1,0],\"normal\":[0,-2,0],\"radius\":0.1,"
+		  "\"lumens\":1000,\"two_sided\":true}");
+	if (!s)
+		{ CHECK(0); return; }
+	e = meter(s, rd_v3(0, 0, 0), rd_v3(0, 1, 0), 400000);
+	CHECK_NEAR(e, want / 2, 1e-3 * want / 2);
+	CHECK_NEAR(meter(s, rd_v3(0, 2, 0), rd_v3(0, -1, 0), 400000), want / 2, 1e-3 * want / 2);
+	rd_scene_destroy(s);
+
+	/* a quad: 0.5 x 0.2 m^2, 100 lm, coloured: Y = 100 / (pi 0.1) */
+	s = parse("{\"type\":\"quad\",\"quad\":[[0,3,0],[0.5,3,0],[0.5,3,0.2],[0,3,0.2]],"
+		  "\"lumens\":100,\"color\":[1,0.6,0.2]}");
+	if (!s)
+		{ CHECK(0); return; }
+	const struct rd_material *m = &s->materials[s->tri_shade[s->lights[0].tri].material];
+	CHECK_NEAR(rd_color_luminance(s->space, m->radiance), 100 / (PI * 0.1), 1e-4 * 100 / (PI * 0.1));
+	CHECK(m->radiance.x > m->radiance.y && m->radiance.y > m->radiance.z);
+	/* and its flux back from the meter: far below (30 m), E = I / d^2
+	 * with I = L A = Phi / pi, to the square's near-field 1e-4 */
+	rd_scene_destroy(s);
+	s = parse("{\"type\":\"quad\",\"quad\":[[0,30,0],[0.5,30,0],[0.5,30,0.2],[0,30,0.2]],"
+		  "\"lumens\":100}");
+	if (!s)
+		{ CHECK(0); return; }
+	e = meter(s, rd_v3(0.25, 0, 0.1), rd_v3(0, 1, 0), 20000);
+	CHECK_NEAR(e, 100 / PI / 900, 1e-3 * 100 / PI / 900);
+	rd_scene_destroy(s);
+
+	/* radiance_nits with a colour: that luminance */
+	s = parse("{\"type\":\"triangle\",\"triangle\":[[0,3,0],[0,3,1],[1,3,0]],"
+		  "\"radiance_nits\":500,\"color\":[0.2,0.3,1],\"color_space\":\"acescg\"}");
+	if (!s)
+		{ CHECK(0); return; }
+	m = &s->materials[s->tri_shade[s->lights[0].tri].material];
+	CHECK_NEAR(rd_color_luminance(s->space, m->radiance), 500, 5e-3);
+	rd_scene_destroy(s);
+}
+
 static void bad_lights_are_errors(void)
 {
 	const char *bad[][2] = {
@@ -241,6 +346,17 @@ static void bad_lights_are_errors(void)
 		{"{\"type\":\"sun\",\"direction\":[0,1,0],\"illuminance_lux\":1,\"angular_diameter_deg\":200}", "angular_diameter_deg: must be in (0, 180)"},
 		{"{\"type\":\"point\",\"position\":[0,1,0],\"lumens\":1,\"intensity_cd\":1}", "give only one"},
 		{"{\"type\":\"laser\"}", "unknown light type"},
+		{"{\"type\":\"disk\",\"position\":[0,1,0],\"normal\":[0,-1,0],\"lumens\":1}", "radius: missing"},
+		{"{\"type\":\"disk\",\"position\":[0,1,0],\"normal\":[0,-1,0],\"radius\":-1,\"lumens\":1}", "radius: must be in (0, 1e6)"},
+		{"{\"type\":\"disk\",\"position\":[0,1,0],\"normal\":[0,0,0],\"radius\":1,\"lumens\":1}", "normal: zero direction"},
+		{"{\"type\":\"disk\",\"normal\":[0,1,0],\"radius\":1,\"lumens\":1}", "position: missing"},
+		{"{\"type\":\"disk\",\"position\":[0,1,0],\"normal\":[0,-1,0],\"radius\":1e-30,\"lumens\":1}", "zero-area light"},
+		{"{\"type\":\"disk\",\"position\":[0,1,0],\"normal\":[0,-1,0],\"radius\":1}", "needs material, radiance, radiance_nits or lumens"},
+		{"{\"type\":\"quad\",\"quad\":[[0,1,0],[1,1,0],[1,1,1],[0,1,1]],\"lumens\":1,\"radiance\":[1,1,1]}", "not two"},
+		{"{\"type\":\"quad\",\"quad\":[[0,1,0],[1,1,0],[1,1,1],[0,1,1]],\"lumens\":1,\"radiance_nits\":1}", "give only one"},
+		{"{\"type\":\"quad\",\"quad\":[[0,1,0],[1,1,0],[1,1,1],[0,1,1]],\"lumens\":-1}", "lumens: must be > 0"},
+		{"{\"type\":\"triangle\",\"triangle\":[[0,1,0],[1,1,0],[1,1,1]],\"lumens\":1,\"color\":[0,0,0]}", "has no luminance"},
+		{"{\"type\":\"triangle\",\"triangle\":[[0,1,0],[1e-9,1,0],[0,1,1e-9]],\"lumens\":1e30}", "gives no finite radiance"},
 	};
 	for (size_t k = 0; k < sizeof(bad) / sizeof(bad[0]); k++) {
 		char json[1024];
@@ -269,6 +385,7 @@ int main(void)
 	RUN(rendered_plane_radiance);
 	RUN(plane_under_environment);
 	RUN(roof_blocks_sun_and_sky);
+	RUN(area_light_lumens_and_disks);
 	RUN(bad_lights_are_errors);
 	TEST_MAIN_END();
 }
