@@ -680,6 +680,7 @@ struct conv {
 	float m[12];       /* rows of the affine transform */
 	float nm[9];       /* inverse transpose of its 3x3 */
 	int has_emitter;
+	struct rd_gltf_info gltf; /* a glTF's JSON extras (empty otherwise) */
 };
 
 static int strip_prefix(char *s, const char *prefix)
@@ -974,7 +975,22 @@ static enum rd_status load_textures(struct conv *c, const struct aiMaterial *mat
 }
 
 /* glTF metal/rough as assimp exposes it. */
-static enum rd_status convert_gltf(struct conv *c, const struct aiMaterial *mat,
+/* KHR_materials_emissive_strength of assimp material i, which assimp 5.2
+ * does not read: from the file's JSON, where assimp's material i is the
+ * file's material i (its glTF importer keeps the order and appends its
+ * default material), checked by name; 1 where the file gives none. */
+static float gltf_emissive_strength(struct conv *c, unsigned i, const char *name)
+{
+	const struct rd_gltf_info *g = &c->gltf;
+	if (i < g->nmaterials && (!g->name[i][0] || strcmp(g->name[i], name) == 0))
+		return g->emissive_strength[i];
+	for (size_t k = 0; k < g->nmaterials; k++)
+		if (g->name[k][0] && strcmp(g->name[k], name) == 0)
+			return g->emissive_strength[k];
+	return 1.0f;
+}
+
+static enum rd_status convert_gltf(struct conv *c, const struct aiMaterial *mat, unsigned index,
 				   struct rd_material *m, struct rd_error *err)
 {
 	struct aiString mode;
@@ -1005,9 +1021,11 @@ static enum rd_status convert_gltf(struct conv *c, const struct aiMaterial *mat,
 	m->alpha_cutoff = fminf(fmaxf(get_float(mat, AI_MATKEY_GLTF_ALPHACUTOFF, 0.5f, NULL), 0), 1);
 	if (aiGetMaterialIntegerArray(mat, AI_MATKEY_TWOSIDED, &twosided, &max) == aiReturn_SUCCESS)
 		m->two_sided = twosided != 0;
-	/* KHR_materials_emissive_strength, when the assimp in use exposes it
-	 * (5.2 does not: strength 1) */
-	strength = get_float(mat, AI_MATKEY_EMISSIVE_INTENSITY, 1.0f, NULL);
+	/* KHR_materials_emissive_strength: from assimp where it exposes it,
+	 * else from the file (assimp 5.2) */
+	strength = get_float(mat, AI_MATKEY_EMISSIVE_INTENSITY, 1.0f, &found);
+	if (!found)
+		strength = gltf_emissive_strength(c, index, m->name);
 	if (!(strength >= 0))
 		strength = 1.0f;
 	m->radiance = get_color(mat, AI_MATKEY_COLOR_EMISSIVE, rd_v3(0, 0, 0), NULL, NULL);
@@ -1120,7 +1138,7 @@ static enum rd_status model_material(struct conv *c, unsigned i, uint32_t *out,
 	rd_material_init(&m, name.data, RD_MAT_LAMBERT);
 	/* PLY carries no materials: rayd's default Lambert 0.8 */
 	if (mat && c->fmt == RD_MODEL_GLTF)
-		st = convert_gltf(c, mat, &m, err);
+		st = convert_gltf(c, mat, i, &m, err);
 	else if (mat && c->fmt == RD_MODEL_OBJ)
 		st = convert_obj(c, mat, &m, err);
 	else
@@ -1515,6 +1533,72 @@ static enum rd_status set_xform(struct conv *c, const float *x, struct rd_error 
 	return RD_OK;
 }
 
+/* A glTF's JSON into c->gltf: from the inflated bytes of a .gz, else from
+ * the file (a .glb's header and JSON chunk only). Nothing on any failure:
+ * the import that follows reports the file's faults. */
+static void gltf_extras(struct conv *c, const struct io *io, const char *path)
+{
+	if (io->main) {
+		(void)rd_scene__gltf_info(io->main, io->main_size, &c->gltf);
+		return;
+	}
+	FILE *f = rd_scene__fopen_inside(c->b->root, path);
+	unsigned char head[20], *buf = NULL;
+	size_t n = f ? fread(head, 1, sizeof(head), f) : 0, size = 0;
+	uint32_t h[5];
+	memcpy(h, head, sizeof(h));
+	if (n == sizeof(head) && memcmp(head, "glTF", 4) == 0) {
+		/* the header and the JSON chunk */
+		if (h[3] <= RD_SCENE_MAX_FILE_BYTES && (buf = rd_malloc(20 + (size_t)h[3]))) {
+			memcpy(buf, head, 20);
+			size = 20 + fread(buf + 20, 1, h[3], f);
+		}
+	} else if (f) {
+		fclose(f);
+		f = NULL;
+		buf = read_all(c->b->root, path, &size);
+	}
+	if (f)
+		fclose(f);
+	if (buf)
+		(void)rd_scene__gltf_info(buf, size, &c->gltf);
+	rd_free(buf);
+}
+
+/* Warns of each extension a glTF uses that rayd ignores (assimp may read
+ * more of them, but nothing here uses what it reads) */
+static void gltf_warn_extensions(struct conv *c)
+{
+	/* read (ior, transmission, emissive strength), or warned of per
+	 * material (texture transforms) */
+	static const char *const handled[] = {"KHR_materials_ior", "KHR_materials_transmission",
+					      "KHR_materials_emissive_strength",
+					      "KHR_texture_transform"};
+	const struct rd_gltf_info *g = &c->gltf;
+	for (int k = 0; k < g->nused; k++) {
+		int known = 0, required = 0;
+		for (size_t j = 0; j < sizeof(handled) / sizeof(handled[0]); j++)
+			known |= strcmp(g->used[k], handled[j]) == 0;
+		if (known)
+			continue;
+		for (int j = 0; j < g->nrequired; j++)
+			required |= strcmp(g->used[k], g->required[j]) == 0;
+		rd_scene__warn_once(c->b, "%s: glTF extension %s is not supported, ignored%s", c->who,
+				    g->used[k],
+				    required ? " (the file requires it: the render may be wrong)" : "");
+	}
+	/* a required extension the file forgot to list as used */
+	for (int j = 0; j < g->nrequired; j++) {
+		int listed = 0;
+		for (int k = 0; k < g->nused; k++)
+			listed |= strcmp(g->used[k], g->required[j]) == 0;
+		if (!listed)
+			rd_scene__warn_once(c->b, "%s: glTF extension %s is required by the file but "
+					    "not supported, ignored (the render may be wrong)", c->who,
+					    g->required[j]);
+	}
+}
+
 enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 				   const float *xform, long material_index, const char *field,
 				   int *has_emitter, struct rd_error *err)
@@ -1582,6 +1666,9 @@ enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 		}
 		fclose(f);
 	}
+	/* a glTF's JSON, for what assimp leaves out */
+	if (fmt == RD_MODEL_GLTF)
+		gltf_extras(&c, &io, path);
 	io.virt = virt;
 	io.fio.OpenProc = io_open;
 	io.fio.CloseProc = io_close;
@@ -1621,6 +1708,7 @@ enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 		goto out;
 	}
 	c.sc = sc;
+	gltf_warn_extensions(&c);
 	if (*repaired)
 		rd_scene_builder_warn(b, "%s: repaired what assimp's validation refused: %s", who,
 				      repaired);
@@ -1704,6 +1792,7 @@ out:
 	rd_free(drop);
 	rd_free(c.mat_map);
 	rd_free(c.mat_lit);
+	rd_scene__gltf_info_release(&c.gltf);
 	return st;
 }
 

@@ -65,6 +65,25 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 				       const char *dir, const char *root,
 				       struct rd_scene **out, struct rd_error *err);
 
+/* What a glTF file's JSON holds that assimp 5.2 does not pass on
+ * (scene_json.c, the owner of cJSON): per glTF material, in the file's
+ * order, its KHR_materials_emissive_strength and its name; the file's
+ * extensionsUsed and extensionsRequired (the first RD_GLTF_MAX_EXT). */
+#define RD_GLTF_MAX_EXT 24
+struct rd_gltf_info {
+	size_t nmaterials;
+	float *emissive_strength; /* 1 where the material gives none */
+	char (*name)[64];	  /* "" where it has none */
+	int nused, nrequired;
+	char used[RD_GLTF_MAX_EXT][64], required[RD_GLTF_MAX_EXT][64];
+};
+
+/* Fills *out from a .gltf's text or a .glb's bytes (its JSON chunk).
+ * Returns 0, or -1 when the JSON cannot be found or parsed (*out then
+ * empty: assimp's import reports the file's faults) or memory ran out. */
+int rd_scene__gltf_info(const unsigned char *bytes, size_t n, struct rd_gltf_info *out);
+void rd_scene__gltf_info_release(struct rd_gltf_info *info);
+
 /* --- textures (texture.c) --- */
 
 /* Caps on one texture: side length and decoded bytes. */

@@ -1366,3 +1366,83 @@ enum rd_status rd_scene_load_json_file(const char *path, const char *root,
 	rd_free(text);
 	return st;
 }
+
+/* --- glTF JSON (model.c's extras) --- */
+
+/* The JSON of a .glb (its first chunk) or the text of a .gltf */
+static const char *gltf_json(const unsigned char *b, size_t n, size_t *len)
+{
+	uint32_t h[5];
+	if (n >= 20 && memcmp(b, "glTF", 4) == 0) {
+		memcpy(h, b, sizeof(h));
+		/* the first chunk, JSON ("JSON" little-endian), inside the file */
+		if (h[4] != 0x4E4F534Au || h[3] > n - 20)
+			return NULL;
+		*len = h[3];
+		return (const char *)b + 20;
+	}
+	*len = n;
+	return (const char *)b;
+}
+
+static void gltf_names(const cJSON *arr, char (*out)[64], int *count)
+{
+	const cJSON *it;
+	*count = 0;
+	cJSON_ArrayForEach(it, arr) {
+		if (*count >= RD_GLTF_MAX_EXT)
+			break;
+		if (cJSON_IsString(it))
+			snprintf(out[(*count)++], 64, "%s", it->valuestring);
+	}
+}
+
+int rd_scene__gltf_info(const unsigned char *bytes, size_t n, struct rd_gltf_info *out)
+{
+	size_t len = 0;
+	memset(out, 0, sizeof(*out));
+	const char *text = bytes ? gltf_json(bytes, n, &len) : NULL;
+	cJSON *root = text ? cJSON_ParseWithLength(text, len) : NULL;
+	if (!root)
+		return -1;
+	gltf_names(cJSON_GetObjectItemCaseSensitive(root, "extensionsUsed"), out->used, &out->nused);
+	gltf_names(cJSON_GetObjectItemCaseSensitive(root, "extensionsRequired"), out->required,
+		   &out->nrequired);
+	const cJSON *mats = cJSON_GetObjectItemCaseSensitive(root, "materials");
+	int nm = cJSON_IsArray(mats) ? cJSON_GetArraySize(mats) : 0;
+	int rc = 0;
+	if (nm > 0) {
+		out->emissive_strength = rd_malloc((size_t)nm * sizeof(float));
+		out->name = rd_calloc((size_t)nm, sizeof(*out->name));
+		if (!out->emissive_strength || !out->name) {
+			rd_scene__gltf_info_release(out);
+			rc = -1;
+		} else {
+			out->nmaterials = (size_t)nm;
+			for (int i = 0; i < nm; i++) {
+				const cJSON *m = cJSON_GetArrayItem(mats, i);
+				const cJSON *nmj = cJSON_GetObjectItemCaseSensitive(m, "name");
+				const cJSON *ext = cJSON_GetObjectItemCaseSensitive(m, "extensions");
+				const cJSON *es = cJSON_GetObjectItemCaseSensitive(
+				    cJSON_GetObjectItemCaseSensitive(ext, "KHR_materials_emissive_strength"),
+				    "emissiveStrength");
+				out->emissive_strength[i] = 1.0f;
+				/* the extension's default is 1; it must be >= 0 */
+				if (cJSON_IsNumber(es) && es->valuedouble >= 0 && es->valuedouble < 3e38)
+					out->emissive_strength[i] = (float)es->valuedouble;
+				if (cJSON_IsString(nmj))
+					snprintf(out->name[i], sizeof(out->name[i]), "%s", nmj->valuestring);
+			}
+		}
+	}
+	cJSON_Delete(root);
+	return rc;
+}
+
+void rd_scene__gltf_info_release(struct rd_gltf_info *info)
+{
+	rd_free(info->emissive_strength);
+	rd_free(info->name);
+	memset(info, 0, sizeof(*info));
+}
+

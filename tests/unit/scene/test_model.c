@@ -837,6 +837,8 @@ static void obj_generated_normals_keep_hard_edges(void)
 
 /* A binary glTF built here (one triangle under a translated node, a
  * material using the extensions assimp 5.2 reads), as .glb and .glb.gz. */
+static void write_glb_json(const char *name, int gz, const char *json_text, size_t json_len);
+
 static void write_glb(const char *name, int gz)
 {
 	static const char json_text[] =
@@ -855,9 +857,16 @@ static void write_glb(const char *name, int gz)
 		"\"accessors\":[{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\","
 		"\"min\":[0,0,0],\"max\":[1,1,0]},"
 		"{\"bufferView\":1,\"componentType\":5123,\"count\":3,\"type\":\"SCALAR\"}]}";
+	write_glb_json(name, gz, json_text, sizeof(json_text) - 1);
+}
+
+/* A .glb (or .glb.gz) of json_text and one triangle's buffer: 3 float
+ * positions (0,0,0), (1,0,0), (0,1,0) then 3 uint16 indices, 44 bytes */
+static void write_glb_json(const char *name, int gz, const char *json_text, size_t json_len)
+{
 	const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
 	const uint16_t idx[4] = {0, 1, 2, 0};
-	uint32_t jlen = (uint32_t)(sizeof(json_text) - 1 + 3) & ~3u, blen = 44;
+	uint32_t jlen = (uint32_t)(json_len + 3) & ~3u, blen = 44;
 	uint32_t total = 12 + 8 + jlen + 8 + blen;
 	unsigned char buf[4096];
 	size_t o = 0;
@@ -865,7 +874,7 @@ static void write_glb(const char *name, int gz)
 	memcpy(buf, head, sizeof(head));
 	o = sizeof(head);
 	memset(buf + o, ' ', jlen);
-	memcpy(buf + o, json_text, sizeof(json_text) - 1);
+	memcpy(buf + o, json_text, json_len);
 	o += jlen;
 	uint32_t bhead[2] = {blen, 0x004E4942};
 	memcpy(buf + o, bhead, 8);
@@ -921,6 +930,68 @@ static void gltf_binary_and_material_extensions(void)
 		CHECK_NEAR(m->radiance.y, 2, 0);
 		CHECK(s->nlights == 1 && s->lights[0].two_sided);
 		check_default_camera(s);
+		rd_scene_destroy(s);
+	}
+}
+
+/* What assimp 5.2 leaves out of a glTF, read from its JSON: the emissive
+ * strength of each material (by the file's order: the second material has
+ * no name), and a warning for each extension nothing here uses */
+static void gltf_emissive_strength_and_extensions(void)
+{
+	static const char json_text[] =
+		"{\"asset\":{\"version\":\"2.0\"},\"scene\":0,\"scenes\":[{\"nodes\":[0,1]}],"
+		"\"nodes\":[{\"mesh\":0,\"translation\":[0,0,-2]},{\"mesh\":1,\"translation\":[2,0,-2]}],"
+		"\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0},\"indices\":1,\"material\":0}]},"
+		"{\"primitives\":[{\"attributes\":{\"POSITION\":0},\"indices\":1,\"material\":1}]}],"
+		"\"materials\":[{\"name\":\"sign\",\"emissiveFactor\":[4,2,0],"
+		"\"extensions\":{\"KHR_materials_emissive_strength\":{\"emissiveStrength\":2.5},"
+		"\"KHR_materials_clearcoat\":{\"clearcoatFactor\":1}}},"
+		"{\"emissiveFactor\":[1,1,1],"
+		"\"extensions\":{\"KHR_materials_emissive_strength\":{\"emissiveStrength\":7}}}],"
+		"\"extensionsUsed\":[\"KHR_materials_emissive_strength\",\"KHR_materials_clearcoat\","
+		"\"KHR_lights_punctual\"],"
+		"\"extensionsRequired\":[\"KHR_mesh_quantization\"],"
+		"\"buffers\":[{\"byteLength\":44}],"
+		"\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":36},"
+		"{\"buffer\":0,\"byteOffset\":36,\"byteLength\":6}],"
+		"\"accessors\":[{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\","
+		"\"min\":[0,0,0],\"max\":[1,1,0]},"
+		"{\"bufferView\":1,\"componentType\":5123,\"count\":3,\"type\":\"SCALAR\"}]}";
+	const char *names[2] = {"ext.glb", "ext.glb.gz"};
+	for (int gz = 0; gz < 2; gz++) {
+		struct rd_error err;
+		char path[256];
+		write_glb_json(names[gz], gz, json_text, sizeof(json_text) - 1);
+		tmp_path(path, sizeof(path), names[gz]);
+		struct rd_scene *s = load(path, &err);
+		CHECK(s != NULL);
+		if (!s) {
+			printf("  %s\n", err.msg);
+			continue;
+		}
+		CHECK(s->ntriangles == 2 && s->nmaterials == 2);
+		/* each triangle's material: emissive factor x strength */
+		int seen = 0;
+		for (size_t t = 0; t < s->ntriangles; t++) {
+			const struct rd_material *m = &s->materials[s->tri_shade[t].material];
+			float x = s->positions[3 * s->indices[3 * t]];
+			if (x < 1) { /* the first node's */
+				CHECK(strcmp(m->name, "sign") == 0);
+				CHECK_NEAR(m->radiance.x, 10, 0);
+				CHECK_NEAR(m->radiance.y, 5, 0);
+				seen |= 1;
+			} else {
+				CHECK_NEAR(m->radiance.x, 7, 0);
+				CHECK_NEAR(m->radiance.z, 7, 0);
+				seen |= 2;
+			}
+		}
+		CHECK(seen == 3);
+		CHECK(find_warning(s, "glTF extension KHR_materials_clearcoat is not supported") != NULL);
+		CHECK(find_warning(s, "glTF extension KHR_lights_punctual is not supported") != NULL);
+		CHECK(find_warning(s, "KHR_mesh_quantization is required by the file") != NULL);
+		CHECK(find_warning(s, "emissive_strength") == NULL);
 		rd_scene_destroy(s);
 	}
 }
@@ -1129,6 +1200,7 @@ int main(void)
 	RUN(obj_texture_names);
 	RUN(obj_generated_normals_keep_hard_edges);
 	RUN(gltf_binary_and_material_extensions);
+	RUN(gltf_emissive_strength_and_extensions);
 	RUN(json_models_place_the_bunny);
 	RUN(concurrent_loads);
 	RUN(out_of_memory);
