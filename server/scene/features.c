@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "core/mem.h"
+#include "envmap.h"
 
 static unsigned material_lobes(const struct rd_material *m)
 {
@@ -88,10 +89,21 @@ void rd_scene_features(const struct rd_scene *s, struct rd_scene_features *f)
 		else if (l->kind == RD_LIGHT_SPHERE || l->kind == RD_LIGHT_SUN)
 			f->max_radiance = lum > f->max_radiance ? lum : f->max_radiance;
 	}
-	if (s->env)
+	if (s->env) {
 		f->lights |= RD_FEAT_ENVIRONMENT;
-	else if (rd_v3_maxc(s->background) > 0)
+		size_t n = (size_t)s->env->width * (size_t)s->env->height;
+		for (size_t i = 0; s->env->rgb && i < n; i++) {
+			const float *c = s->env->rgb + 3 * i;
+			float lum = rd_color_luminance(s->space, rd_v3(c[0], c[1], c[2]));
+			if (lum > f->max_radiance)
+				f->max_radiance = lum;
+		}
+	} else if (rd_v3_maxc(s->background) > 0) {
 		f->lights |= RD_FEAT_BACKGROUND;
+		float lum = rd_color_luminance(s->space, s->background);
+		if (lum > f->max_radiance)
+			f->max_radiance = lum;
+	}
 }
 
 struct out {
@@ -155,8 +167,33 @@ size_t rd_scene_features_json(const struct rd_scene_features *f, char *buf, size
 				"kernel, plain Lambert hits the Lambert kernels, opaque textured "
 				"Lambert hits the textured Lambert kernel and opaque rough plastic "
 				"hits the plastic kernel");
-	put(&o, "\"next_event_estimation\": %s, \"nee_why\": \"%s\"}", nee ? "true" : "false",
+	put(&o, "\"next_event_estimation\": %s, \"nee_why\": \"%s\", ", nee ? "true" : "false",
 	    nee ? "the scene has lights that can be sampled"
 		: "no samplable light: paths find emission by BSDF sampling alone");
+	/* what the renderer leaves out for this scene, and why */
+	struct {
+		int skip;
+		const char *what, *why;
+	} sk[] = {
+	    {!nee, "next-event estimation", "no light can be sampled"},
+	    {!(f->lobes & (RD_FEAT_GLOSSY | RD_FEAT_SPECULAR)), "microfacet and delta lobes",
+	     "every material is diffuse"},
+	    {!(f->lobes & RD_FEAT_TRANSMISSION), "refraction", "no material transmits"},
+	    {!(f->lights & RD_FEAT_ENVIRONMENT), "environment lookups and sampling",
+	     "no environment: a ray that leaves sees the background constant"},
+	    {!(f->lights & RD_FEAT_SUN), "sun discs on missed rays", "no sun"},
+	    {!f->alpha, "alpha tests and the shadow-ray filter", "no material is cut out or blended"},
+	    {!f->textures, "texture lookups and ray cones", "no textures"},
+	    {!f->normal_maps, "normal mapping", "no normal maps"},
+	};
+	int first = 1;
+	put(&o, "\"skipped\": [");
+	for (size_t k = 0; k < sizeof(sk) / sizeof(sk[0]); k++)
+		if (sk[k].skip) {
+			put(&o, "%s{\"what\": \"%s\", \"why\": \"%s\"}", first ? "" : ", ", sk[k].what,
+			    sk[k].why);
+			first = 0;
+		}
+	put(&o, "]}");
 	return o.len;
 }

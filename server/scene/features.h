@@ -31,7 +31,10 @@ struct rd_scene_features {
 	unsigned lights; /* RD_FEAT_AREA ... */
 	int textures, normal_maps, alpha, vertex_normals, emission;
 	size_t materials_used, triangles, lights_count;
-	float max_radiance;  /* largest emitted radiance luminance, nits */
+	/* the largest radiance luminance a path can pick up, nits: emitters,
+	 * spheres and suns, the environment map's brightest texel or the
+	 * background */
+	float max_radiance;
 	float max_intensity; /* largest point/spot intensity, cd */
 	int flat_lambert;    /* every hit can take the flat Lambert kernel */
 	/* every material is untextured opaque Lambert (with or without vertex
@@ -43,8 +46,9 @@ struct rd_scene_features {
 /* Analyses s: only materials some triangle uses count. Pure. */
 void rd_scene_features(const struct rd_scene *s, struct rd_scene_features *f);
 
-/* Writes f as a JSON object (with the reason for each kernel choice) into
- * buf; returns the length it needed (like snprintf). */
+/* Writes f as a JSON object (with the reason for each kernel choice, and
+ * "skipped": each piece of work the renderer leaves out for this scene,
+ * with why) into buf; returns the length it needed (like snprintf). */
 size_t rd_scene_features_json(const struct rd_scene_features *f, char *buf, size_t n);
 
 #endif

@@ -32,6 +32,13 @@ static void cornell_is_diffuse_area_flat(void)
 	CHECK(n < sizeof(json));
 	CHECK(strstr(json, "\"lobes\": [\"diffuse\"]") != NULL);
 	CHECK(strstr(json, "\"kernel\": \"flat_lambert\"") != NULL);
+	/* what is left out: every lobe but diffuse, the environment, alpha,
+	 * textures; not next-event estimation (it has a light) */
+	CHECK(strstr(json, "{\"what\": \"microfacet and delta lobes\", \"why\": \"every material is diffuse\"}"));
+	CHECK(strstr(json, "\"what\": \"environment lookups and sampling\""));
+	CHECK(strstr(json, "\"what\": \"alpha tests and the shadow-ray filter\""));
+	CHECK(strstr(json, "\"what\": \"texture lookups and ray cones\""));
+	CHECK(!strstr(json, "\"what\": \"next-event estimation\""));
 	/* truncation is safe and reports the full length */
 	char small[16];
 	CHECK(rd_scene_features_json(&f, small, sizeof(small)) == n);
@@ -54,6 +61,12 @@ static void water_bottle_is_textured_pbr(void)
 	/* the default rig: a key light and a constant background */
 	CHECK(f.lights & RD_FEAT_AREA);
 	CHECK(f.lights & RD_FEAT_BACKGROUND);
+	char json[2048];
+	CHECK(rd_scene_features_json(&f, json, sizeof(json)) < sizeof(json));
+	CHECK(strstr(json, "\"what\": \"refraction\""));
+	CHECK(!strstr(json, "\"what\": \"texture lookups and ray cones\""));
+	CHECK(!strstr(json, "\"what\": \"microfacet and delta lobes\""));
+	CHECK(!strstr(json, "\"what\": \"normal mapping\""));
 	rd_scene_destroy(s);
 }
 
@@ -94,11 +107,45 @@ static void analytic_lights_are_named(void)
 	rd_scene_destroy(s);
 }
 
+/* The largest radiance a path can meet counts what the sky gives: the
+ * background, or the environment's brightest texel; without a light
+ * next-event estimation is listed as skipped */
+static void sky_counts_in_the_largest_radiance(void)
+{
+	const char *head = "{\"camera\":{\"origin\":[0,1,0],\"target\":[0,0,0],\"up\":[0,0,1],\"vfov_deg\":20},"
+			   "\"materials\":{\"w\":{\"type\":\"lambert\"}},"
+			   "\"shapes\":[{\"material\":\"w\",\"triangles\":[[[0,0,0],[1,0,0],[0,0,1]]]}]";
+	const char *tails[] = {",\"background\":[1,2,3]}", ",\"environment\":{\"radiance\":[40,50,60]}}"};
+	const double want[] = {0.2126390059 * 1 + 0.7151686788 * 2 + 0.0721923154 * 3,
+			       0.2126390059 * 40 + 0.7151686788 * 50 + 0.0721923154 * 60};
+	for (int k = 0; k < 2; k++) {
+		char json[1024], out[2048];
+		struct rd_error err;
+		struct rd_scene *s = NULL;
+		struct rd_scene_features f;
+		snprintf(json, sizeof(json), "%s%s", head, tails[k]);
+		CHECK(rd_scene_parse_json(json, strlen(json), "sky.json", &s, &err) == RD_OK);
+		if (!s) {
+			printf("  %s\n", err.msg);
+			continue;
+		}
+		rd_scene_features(s, &f);
+		CHECK_NEAR(f.max_radiance, want[k], 1e-4 * want[k]);
+		CHECK(rd_scene_features_json(&f, out, sizeof(out)) < sizeof(out));
+		/* a constant environment is still looked up and sampled */
+		CHECK(!strstr(out, "\"what\": \"environment lookups and sampling\"") == (k == 1));
+		if (k == 0)
+			CHECK(strstr(out, "{\"what\": \"next-event estimation\", \"why\": \"no light can be sampled\"}"));
+		rd_scene_destroy(s);
+	}
+}
+
 int main(void)
 {
 	RUN(cornell_is_diffuse_area_flat);
 	RUN(water_bottle_is_textured_pbr);
 	RUN(bunny_is_smooth_lambert);
 	RUN(analytic_lights_are_named);
+	RUN(sky_counts_in_the_largest_radiance);
 	TEST_MAIN_END();
 }
