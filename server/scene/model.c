@@ -1818,18 +1818,66 @@ static void bounds(const struct rd_scene *s, rd_vec3 *lo, rd_vec3 *hi)
 	}
 }
 
+/* The side a model is seen from: the axis direction its triangles' summed
+ * area vector (sum of n A over the unit normals n of its triangles)
+ * points along most, where that is more than a tenth of their total area,
+ * else +Z. A closed surface sums to 0 (seen from +Z, as before); a room or
+ * box left open on one side, its walls facing in, sums to the missing
+ * wall's area along the way out: the camera looks in through it (the
+ * measured Cornell box, open towards -Z). *up: the camera's. */
+static rd_vec3 view_side(const struct rd_scene *s, rd_vec3 *up)
+{
+	double n[3] = {0, 0, 0}, total = 0;
+	for (size_t t = 0; t < s->ntriangles; t++) {
+		const float *p0 = s->positions + 3 * s->indices[3 * t];
+		const float *p1 = s->positions + 3 * s->indices[3 * t + 1];
+		const float *p2 = s->positions + 3 * s->indices[3 * t + 2];
+		double u[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]};
+		double v[3] = {p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]};
+		double c[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+			       u[0] * v[1] - u[1] * v[0]};
+		for (int k = 0; k < 3; k++)
+			n[k] += 0.5 * c[k];
+		total += 0.5 * sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+	}
+	int axis = 2, sign = 1;
+	double best = 0;
+	for (int k = 0; k < 3; k++)
+		if (fabs(n[k]) > best) {
+			best = fabs(n[k]);
+			axis = k;
+			sign = n[k] < 0 ? -1 : 1;
+		}
+	if (!(best > 0.1 * total) || !isfinite(best)) {
+		axis = 2;
+		sign = 1;
+	}
+	rd_vec3 d = rd_v3(0, 0, 0);
+	if (axis == 0)
+		d.x = (float)sign;
+	else if (axis == 1)
+		d.y = (float)sign;
+	else
+		d.z = (float)sign;
+	/* up +Y, or for a view along Y the image's top towards -Z from
+	 * above, +Z from below */
+	*up = axis == 1 ? rd_v3(0, 0, (float)-sign) : rd_v3(0, 1, 0);
+	return d;
+}
+
 /* The default rig (protocol/scene-format.md): a 1-nit background and a
- * square key light of side 2R at c + R (0, 2, 2), facing c, whose radiance
+ * square key light of side 2R at c + 2R (up + d) for a camera on side d
+ * with up vector up (c + R (0, 2, 2) from +Z), facing c, whose radiance
  * gives an illuminance of 4 pi lux at c on a surface facing it. */
-static enum rd_status add_default_rig(struct rd_scene_builder *b, rd_vec3 c, float r,
-				      struct rd_error *err)
+static enum rd_status add_default_rig(struct rd_scene_builder *b, rd_vec3 c, float r, rd_vec3 d,
+				      rd_vec3 up, struct rd_error *err)
 {
 	struct rd_material m;
 	uint32_t index;
 	enum rd_status st;
-	rd_vec3 centre = rd_v3_add(c, rd_v3(0, 2 * r, 2 * r));
-	rd_vec3 e1 = rd_v3(2 * r, 0, 0);
-	rd_vec3 e2 = rd_v3_scale(rd_v3(0, -1, 1), 2 * r / sqrtf(2.0f)); /* e1 x e2 faces c */
+	rd_vec3 centre = rd_v3_add(c, rd_v3_scale(rd_v3_add(up, d), 2 * r));
+	rd_vec3 e1 = rd_v3_scale(rd_v3_cross(up, d), 2 * r); /* the camera's right */
+	rd_vec3 e2 = rd_v3_scale(rd_v3_sub(d, up), 2 * r / sqrtf(2.0f)); /* e1 x e2 faces c */
 	rd_vec3 v0 = rd_v3_sub(centre, rd_v3_scale(rd_v3_add(e1, e2), 0.5f));
 	rd_vec3 v[4] = {v0, rd_v3_add(v0, e1), rd_v3_add(v0, rd_v3_add(e1, e2)), rd_v3_add(v0, e2)};
 	float radiance = (float)(4.0 * M_PI / rect_projected_solid_angle(2, 2, 2 * sqrt(2.0)));
@@ -1860,20 +1908,22 @@ enum rd_status rd_scene_load_model(const char *path, const char *root, struct rd
 	if ((st = rd_scene__model_add(&b, path, NULL, -1, NULL, &lit, err)))
 		goto out;
 
-	/* The camera: along -Z at the bounds centre, the bounding sphere
-	 * filling a 40 degree vertical field of view */
+	/* The camera: from the model's open side (view_side; +Z for a closed
+	 * one) towards the bounds centre, the bounding sphere filling a 40
+	 * degree vertical field of view */
 	bounds(b.scene, &lo, &hi);
 	c = rd_v3_scale(rd_v3_add(lo, hi), 0.5f);
 	r = 0.5f * rd_v3_len(rd_v3_sub(hi, lo));
 	if (!(r > 0) || !isfinite(r))
 		r = 1.0f;
-	b.scene->camera.origin = rd_v3_add(c, rd_v3(0, 0, r / sinf(20.0f * (float)M_PI / 180.0f)));
+	rd_vec3 up, side = view_side(b.scene, &up);
+	b.scene->camera.origin = rd_v3_add(c, rd_v3_scale(side, r / sinf(20.0f * (float)M_PI / 180.0f)));
 	b.scene->camera.target = c;
-	b.scene->camera.up = rd_v3(0, 1, 0);
+	b.scene->camera.up = up;
 	b.scene->camera.vfov_deg = 40.0f;
 	if (!lit) {
 		rd_scene_builder_warn(&b, "no lights in %s: added the default rig", path);
-		if ((st = add_default_rig(&b, c, r, err)))
+		if ((st = add_default_rig(&b, c, r, side, up, err)))
 			goto out;
 	}
 	st = rd_scene_builder_finish(&b, out, err);

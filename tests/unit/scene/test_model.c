@@ -150,7 +150,16 @@ static void check_bounds(const struct rd_scene *s, rd_vec3 lo_want, rd_vec3 hi_w
 
 /* The default camera: at the bounds centre's +Z side looking along -Z,
  * 40 degrees, every corner of the bounds inside the cone of half-angle 20. */
+static void check_default_camera_from(const struct rd_scene *s, float side);
+
 static void check_default_camera(const struct rd_scene *s)
+{
+	check_default_camera_from(s, 1);
+}
+
+/* The default camera on side +Z (side 1) or -Z (side -1) of the bounds,
+ * looking at their centre, the bounding sphere filling 40 degrees */
+static void check_default_camera_from(const struct rd_scene *s, float side)
 {
 	rd_vec3 lo, hi;
 	model_bounds(s, &lo, &hi);
@@ -170,11 +179,11 @@ static void check_default_camera(const struct rd_scene *s)
 	CHECK_NEAR(cam->target.z, c.z, 1e-4 * r);
 	CHECK_NEAR(cam->origin.x, c.x, 1e-4 * r);
 	CHECK_NEAR(cam->origin.y, c.y, 1e-4 * r);
-	CHECK(cam->origin.z > hi.z);
+	CHECK(side > 0 ? cam->origin.z > hi.z : cam->origin.z < lo.z);
 	CHECK_NEAR(cam->vfov_deg, 40, 0);
 	CHECK_NEAR(cam->up.y, 1, 0);
 	rd_vec3 fwd = rd_v3_norm(rd_v3_sub(cam->target, cam->origin));
-	CHECK_NEAR(fwd.z, -1, 1e-6);
+	CHECK_NEAR(fwd.z, -side, 1e-6);
 	for (int i = 0; i < 8; i++) {
 		rd_vec3 corner = rd_v3(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
 		rd_vec3 d = rd_v3_norm(rd_v3_sub(corner, cam->origin));
@@ -385,7 +394,8 @@ static void obj_material_rules(void)
 }
 
 /* tinyobjloader's measured box: 36 triangles in millimetres, the light
- * encoded as Ka 20 20 20 (read as emission, with a warning). */
+ * encoded as Ka 20 20 20 (read as emission, with a warning), no front
+ * wall. */
 static void measured_cornell_box(void)
 {
 	struct rd_error err;
@@ -398,7 +408,9 @@ static void measured_cornell_box(void)
 	CHECK(model_tris(s) == 36);
 	check_attributes(s);
 	check_bounds(s, rd_v3(0, 0, 0), rd_v3(556.0f, 548.8f, 559.2f), 0.05f);
-	check_default_camera(s);
+	/* open towards -Z (its front wall has no faces, the others face in):
+	 * seen from there, as the Cornell data's camera at z = -800 is */
+	check_default_camera_from(s, -1);
 	CHECK(find_warning(s, "Ka (20, 20, 20) is over 1") != NULL);
 	CHECK(s->nlights == 1);
 	if (s->nlights == 1) {
@@ -996,6 +1008,60 @@ static void gltf_emissive_strength_and_extensions(void)
 	}
 }
 
+/* A model open on one side, its walls facing in, is seen through that
+ * side, with the rig beside the camera: a box open towards -X, and a
+ * ground plane facing +Y (seen from above, the image's top towards -Z) */
+static void open_models_are_seen_from_their_open_side(void)
+{
+	/* a unit box without its x = 0 wall; faces wound to face inwards */
+	static const char box[] =
+		"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+		"f 2 6 7 3\n"  /* x = 1, facing -x */
+		"f 1 5 6 2\n"  /* y = 0, facing +y */
+		"f 4 3 7 8\n"  /* y = 1, facing -y */
+		"f 1 2 3 4\n"  /* z = 0, facing +z */
+		"f 5 8 7 6\n"; /* z = 1, facing -z */
+	static const char ground[] = "v -5 0 -5\nv 5 0 -5\nv 5 0 5\nv -5 0 5\nf 1 4 3 2\n";
+	const char *text[2] = {box, ground}, *name[2] = {"openx.obj", "ground.obj"};
+	for (int k = 0; k < 2; k++) {
+		struct rd_error err;
+		char path[256];
+		write_text(name[k], text[k]);
+		tmp_path(path, sizeof(path), name[k]);
+		struct rd_scene *s = load(path, &err);
+		if (!s) {
+			printf("  %s\n", err.msg);
+			CHECK(0);
+			continue;
+		}
+		rd_vec3 lo, hi;
+		model_bounds(s, &lo, &hi);
+		const struct rd_camera *cam = &s->camera;
+		rd_vec3 fwd = rd_v3_norm(rd_v3_sub(cam->target, cam->origin));
+		if (k == 0) {
+			CHECK(cam->origin.x < lo.x);
+			CHECK_NEAR(fwd.x, 1, 1e-6);
+			CHECK_NEAR(cam->up.y, 1, 0);
+		} else {
+			CHECK(cam->origin.y > hi.y);
+			CHECK_NEAR(fwd.y, -1, 1e-6);
+			CHECK_NEAR(cam->up.z, -1, 0);
+		}
+		/* the rig's light on the camera's side, facing the model */
+		size_t rig = 0;
+		for (size_t t = 0; t < s->ntriangles; t++)
+			if (is_rig(s, t)) {
+				rig++;
+				const float *p = s->positions + 3 * s->indices[3 * t];
+				CHECK(k == 0 ? p[0] < lo.x : p[1] > hi.y);
+				rd_vec3 n = s->tri_normal[t];
+				CHECK(k == 0 ? n.x > 0.5f : n.y < -0.5f);
+			}
+		CHECK(rig == 2);
+		rd_scene_destroy(s);
+	}
+}
+
 /* --- JSON "models" --- */
 
 /* Bounds of triangles [t0, t1) and how many of them have the shading
@@ -1201,6 +1267,7 @@ int main(void)
 	RUN(obj_generated_normals_keep_hard_edges);
 	RUN(gltf_binary_and_material_extensions);
 	RUN(gltf_emissive_strength_and_extensions);
+	RUN(open_models_are_seen_from_their_open_side);
 	RUN(json_models_place_the_bunny);
 	RUN(concurrent_loads);
 	RUN(out_of_memory);
