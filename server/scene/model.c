@@ -273,6 +273,11 @@ struct io {
 	int leaked;           /* ... and never closed (assimp bug) */
 	const char *root;     /* b->root: side files must be inside it */
 	char escaped[PATH_MAX + 8]; /* the first side file refused for leaving it */
+	/* a glTF's buffers: one shorter than it declares is read padded with
+	 * zeros (warned of in b, naming who) */
+	const struct rd_gltf_info *gltf;
+	struct rd_scene_builder *b;
+	const char *who;
 };
 
 /* A side file outside io->root: refused (not opened) and remembered, so
@@ -356,6 +361,43 @@ static enum aiReturn io_seek(struct aiFile *af, size_t off, enum aiOrigin origin
 	return aiReturn_SUCCESS;
 }
 
+/* A glTF buffer file (h, open as path) shorter than its declared
+ * byteLength, as a truncated download leaves it: read into memory and
+ * padded with zeros to that length, with a warning, so assimp loads what
+ * is there (accessors reaching into the zeros give degenerate triangles,
+ * dropped later) instead of refusing the model. Returns -1 when memory ran
+ * out (h left as it was), else 0. */
+static int pad_buffer(struct io *io, struct io_file *h, const char *path)
+{
+	const struct rd_gltf_info *g = io->gltf;
+	size_t n = strlen(path);
+	for (int k = 0; k < g->nbuffers; k++) {
+		size_t u = strlen(g->buffer_uri[k]);
+		unsigned long long want = g->buffer_length[k];
+		if (u == 0 || u > n || strcmp(path + n - u, g->buffer_uri[k]) != 0 ||
+		    (u < n && path[n - u - 1] != '/') || want <= h->size ||
+		    want > RD_SCENE_MAX_FILE_BYTES)
+			continue;
+		unsigned char *d = rd_calloc(1, (size_t)want);
+		if (!d) {
+			io->nomem = 1;
+			return -1;
+		}
+		size_t got = fread(d, 1, h->size, h->f);
+		fclose(h->f);
+		h->f = NULL;
+		rd_scene__warn_once(io->b, "%s: buffer %s holds %zu of the %llu bytes it declares "
+				    "(truncated?): the rest read as zeros", io->who, g->buffer_uri[k], got,
+				    want);
+		h->data = d;
+		h->size = (size_t)want;
+		h->pos = 0;
+		h->owned = 1;
+		return 0;
+	}
+	return 0;
+}
+
 static void io_close(struct aiFileIO *fio, struct aiFile *af);
 
 static struct aiFile *io_open(struct aiFileIO *fio, const char *path, const char *mode)
@@ -400,6 +442,8 @@ static struct aiFile *io_open(struct aiFileIO *fio, const char *path, const char
 		    (unsigned long long)sb.st_size > RD_SCENE_MAX_FILE_BYTES)
 			goto fail;
 		h->size = (size_t)sb.st_size;
+		if (io->gltf && pad_buffer(io, h, path))
+			goto fail;
 		return &h->ai;
 	}
 	snprintf(real, sizeof(real), "%s.gz", path);
@@ -1565,6 +1609,42 @@ static void gltf_extras(struct conv *c, const struct io *io, const char *path)
 	rd_free(buf);
 }
 
+/* A .glb whose bytes (io->main, or the file) fall short of the total
+ * length its header declares: held in io->main padded with zeros to that
+ * length, with a warning. */
+static enum rd_status pad_glb(struct conv *c, struct io *io, const char *path,
+			      struct rd_error *err)
+{
+	unsigned long long want = c->gltf.glb_length;
+	size_t have = io->main_size;
+	unsigned char *d;
+	if (!want || want > RD_SCENE_MAX_FILE_BYTES)
+		return RD_OK;
+	if (!io->main) {
+		struct stat sb;
+		if (stat(path, &sb) != 0 || (unsigned long long)sb.st_size >= want)
+			return RD_OK;
+		if (!(d = rd_calloc(1, (size_t)want)))
+			return rd_error_set(err, RD_ERR_NOMEM, "%s: out of memory", c->who);
+		FILE *f = rd_scene__fopen_inside(c->b->root, path);
+		have = f ? fread(d, 1, (size_t)want, f) : 0;
+		if (f)
+			fclose(f);
+	} else {
+		if (have >= want)
+			return RD_OK;
+		if (!(d = rd_calloc(1, (size_t)want)))
+			return rd_error_set(err, RD_ERR_NOMEM, "%s: out of memory", c->who);
+		memcpy(d, io->main, have);
+		rd_free(io->main);
+	}
+	io->main = d;
+	io->main_size = (size_t)want;
+	rd_scene__warn_once(c->b, "%s: holds %zu of the %llu bytes its header declares "
+			    "(truncated?): the rest read as zeros", c->who, have, want);
+	return RD_OK;
+}
+
 /* Warns of each extension a glTF uses that rayd ignores (assimp may read
  * more of them, but nothing here uses what it reads) */
 static void gltf_warn_extensions(struct conv *c)
@@ -1666,9 +1746,20 @@ enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 		}
 		fclose(f);
 	}
-	/* a glTF's JSON, for what assimp leaves out */
-	if (fmt == RD_MODEL_GLTF)
+	/* a glTF's JSON, for what assimp leaves out; a .glb shorter than its
+	 * header says, padded as pad_buffer pads a buffer file */
+	if (fmt == RD_MODEL_GLTF) {
 		gltf_extras(&c, &io, path);
+		io.gltf = &c.gltf;
+		io.b = b;
+		io.who = who;
+		if ((st = pad_glb(&c, &io, path, err))) {
+			rd_free(virt);
+			rd_free(io.main);
+			rd_scene__gltf_info_release(&c.gltf);
+			return st;
+		}
+	}
 	io.virt = virt;
 	io.fio.OpenProc = io_open;
 	io.fio.CloseProc = io_close;

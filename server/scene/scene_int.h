@@ -76,6 +76,12 @@ struct rd_gltf_info {
 	char (*name)[64];	  /* "" where it has none */
 	int nused, nrequired;
 	char used[RD_GLTF_MAX_EXT][64], required[RD_GLTF_MAX_EXT][64];
+	/* buffers with a uri to a file (not data: URIs), their declared
+	 * byteLength; a .glb's declared total length (0: not a .glb) */
+	int nbuffers;
+	char buffer_uri[RD_GLTF_MAX_EXT][256];
+	unsigned long long buffer_length[RD_GLTF_MAX_EXT];
+	unsigned long long glb_length;
 };
 
 /* Fills *out from a .gltf's text or a .glb's bytes (its JSON chunk).

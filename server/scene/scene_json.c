@@ -3,6 +3,7 @@
  * field (or line, for syntax). scene/ */
 #include <cjson/cJSON.h>
 #include <errno.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -1401,6 +1402,11 @@ int rd_scene__gltf_info(const unsigned char *bytes, size_t n, struct rd_gltf_inf
 {
 	size_t len = 0;
 	memset(out, 0, sizeof(*out));
+	if (bytes && n >= 12 && memcmp(bytes, "glTF", 4) == 0) {
+		uint32_t total;
+		memcpy(&total, bytes + 8, 4);
+		out->glb_length = total;
+	}
 	const char *text = bytes ? gltf_json(bytes, n, &len) : NULL;
 	cJSON *root = text ? cJSON_ParseWithLength(text, len) : NULL;
 	if (!root)
@@ -1408,6 +1414,20 @@ int rd_scene__gltf_info(const unsigned char *bytes, size_t n, struct rd_gltf_inf
 	gltf_names(cJSON_GetObjectItemCaseSensitive(root, "extensionsUsed"), out->used, &out->nused);
 	gltf_names(cJSON_GetObjectItemCaseSensitive(root, "extensionsRequired"), out->required,
 		   &out->nrequired);
+	const cJSON *buf;
+	cJSON_ArrayForEach(buf, cJSON_GetObjectItemCaseSensitive(root, "buffers")) {
+		const cJSON *uri = cJSON_GetObjectItemCaseSensitive(buf, "uri");
+		const cJSON *bl = cJSON_GetObjectItemCaseSensitive(buf, "byteLength");
+		if (out->nbuffers >= RD_GLTF_MAX_EXT)
+			break;
+		if (!cJSON_IsString(uri) || strncmp(uri->valuestring, "data:", 5) == 0 ||
+		    !cJSON_IsNumber(bl) || !(bl->valuedouble >= 0 && bl->valuedouble < 1e18) ||
+		    strlen(uri->valuestring) >= sizeof(out->buffer_uri[0]))
+			continue;
+		snprintf(out->buffer_uri[out->nbuffers], sizeof(out->buffer_uri[0]), "%s",
+			 uri->valuestring);
+		out->buffer_length[out->nbuffers++] = (unsigned long long)bl->valuedouble;
+	}
 	const cJSON *mats = cJSON_GetObjectItemCaseSensitive(root, "materials");
 	int nm = cJSON_IsArray(mats) ? cJSON_GetArraySize(mats) : 0;
 	int rc = 0;

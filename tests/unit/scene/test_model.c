@@ -628,6 +628,8 @@ static void tmp_path(char *out, size_t cap, const char *name)
 	snprintf(out, cap, "%s/%s", tmpdir, name);
 }
 
+static void write_glb(const char *name, int gz);
+
 static void truncated_and_broken_files(void)
 {
 	struct rd_error err;
@@ -646,9 +648,41 @@ static void truncated_and_broken_files(void)
 	CHECK(rd_scene_load(path, &s, &err) == RD_ERR_INPUT && s == NULL);
 	CHECK(strstr(err.msg, "WaterBottle.bin") != NULL && strstr(err.msg, path) != NULL);
 
-	/* ... with a truncated .bin: a clean error too */
+	/* ... with a truncated .bin: loads what is there, the rest zeros, with a
+	 * warning saying so (here the indices are past the cut: every
+	 * triangle collapses onto vertex 0, and the copies are removed) */
 	copy_file(SCENES "gltf-water-bottle/WaterBottle.bin", "WaterBottle.bin", 100000);
-	CHECK(rd_scene_load(path, &s, &err) == RD_ERR_INPUT && s == NULL);
+	s = load(path, &err);
+	CHECK(s != NULL);
+	if (s) {
+		CHECK(find_warning(s, "buffer WaterBottle.bin holds 100000 of the 149412 bytes it "
+				      "declares (truncated?): the rest read as zeros") != NULL);
+		CHECK(model_tris(s) >= 1);
+		rd_scene_destroy(s);
+	} else {
+		printf("  %s\n", err.msg);
+	}
+
+	/* a .glb cut in its last index: its header's length is met with
+	 * zeros, the triangle keeps two of its corners */
+	{
+		char whole[256], cut[256];
+		write_glb("whole.glb", 0);
+		tmp_path(whole, sizeof(whole), "whole.glb");
+		long n = file_size(whole);
+		copy_file(whole, "cut.glb", (size_t)n - 4);
+		tmp_path(cut, sizeof(cut), "cut.glb");
+		s = load(cut, &err);
+		CHECK(s != NULL);
+		if (s) {
+			char want[160];
+			snprintf(want, sizeof(want), "holds %ld of the %ld bytes its header declares", n - 4, n);
+			CHECK(find_warning(s, want) != NULL);
+			rd_scene_destroy(s);
+		} else {
+			printf("  %s\n", err.msg);
+		}
+	}
 
 	/* ... with the whole .bin but no PNGs: loads, each missing texture a
 	 * warning naming it, the material keeping its factors */
