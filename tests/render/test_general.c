@@ -2,6 +2,8 @@
  * cut-outs) against the flat Lambert kernel on scenes where both must give
  * the same image: block z-tests on 64x64, Bonferroni over 192 tests for a
  * family-wise false-failure rate of 1e-3 per comparison. */
+#include <unistd.h>
+
 #include "../unit/test.h"
 #include "core/mem.h"
 #include "lib_render.h"
@@ -330,6 +332,70 @@ static void furnace_general_kernel(void)
 	rd_scene_destroy(s);
 }
 
+/* Shading normals never let light through a surface: a plane (facing +Y)
+ * whose vertex normals lean 72 degrees towards +X, a plastic one too, and
+ * below it, off to +X (where every point's shading normal faces them), a
+ * point light and a sun shining up. Seen from above, nothing
+ * reaches the camera: no light sample from below the plane is taken,
+ * however the shading normal leans (a side test on it would light the
+ * plane where the light is on its side), and no bounce leaves below it.
+ * Exactly 0 with both kernels, while the same lights above light it. */
+static void shading_normals_do_not_leak(void)
+{
+	char obj[64], json[64], text[2048];
+	snprintf(obj, sizeof(obj), "/tmp/rayd_tilt_%d.obj", (int)getpid());
+	snprintf(json, sizeof(json), "/tmp/rayd_tilt_%d.json", (int)getpid());
+	FILE *f = fopen(obj, "w");
+	CHECK(f != NULL);
+	if (!f)
+		return;
+	fputs("v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nvn 0.95 0.31 0\nf 1//1 4//1 3//1 2//1\n", f);
+	fclose(f);
+	const char *mats[2] = {"{\"type\": \"lambert\", \"albedo\": [0.8, 0.8, 0.8]}",
+			       "{\"type\": \"plastic\", \"albedo\": [0.8, 0.8, 0.8], \"roughness\": 0.4}"};
+	for (int m = 0; m < 2; m++)
+		for (int above = 0; above < 2; above++) {
+			snprintf(text, sizeof(text),
+				 "{\"camera\": {\"origin\": [0, 3, 0.01], \"target\": [0, 0, 0], \"vfov_deg\": 30},\n"
+				 " \"materials\": {\"m\": %s},\n"
+				 " \"models\": [{\"file\": \"%s\", \"material\": \"m\"}],\n"
+				 " \"lights\": [{\"type\": \"point\", \"position\": [3, %s, 0.2], \"intensity_cd\": 50},\n"
+				 "  {\"type\": \"sun\", \"direction\": [0.9, %s, 0.1], \"illuminance_lux\": 3}],\n"
+				 " \"background\": [0, 0, 0]}\n",
+				 mats[m], obj, above ? "0.3" : "-0.3", above ? "0.3" : "-0.3");
+			f = fopen(json, "w");
+			CHECK(f != NULL);
+			if (!f)
+				continue;
+			fputs(text, f);
+			fclose(f);
+			for (int general = 0; general < 2; general++) {
+				struct rd_render_settings set;
+				struct rt_image img;
+				settings(&set);
+				set.width = set.height = 24;
+				set.force_general = general;
+				if (rt_render(json, &set, 2, 16, &img)) {
+					CHECK(0);
+					continue;
+				}
+				double sum = 0;
+				for (int i = 0; i < 3 * img.width * img.height; i++)
+					sum += img.mean[i];
+				printf("  %s, lights %s, %s kernel: mean %.6g\n", m ? "plastic" : "Lambert",
+				       above ? "above" : "below", general ? "general" : "auto",
+				       sum / (3.0 * img.width * img.height));
+				if (above)
+					CHECK(sum > 0);
+				else
+					CHECK(sum == 0);
+				rt_image_release(&img);
+			}
+		}
+	remove(obj);
+	remove(json);
+}
+
 int main(void)
 {
 	struct rd_render_settings set;
@@ -343,6 +409,7 @@ int main(void)
 	RUN(blended_sheet_halves_direct_light);
 	RUN(textured_emitter_sampled_with_its_texture);
 	RUN(furnace_general_kernel);
+	RUN(shading_normals_do_not_leak);
 	rt_image_release(&flat);
 	TEST_MAIN_END();
 }
