@@ -720,6 +720,8 @@ struct conv {
 	long *mat_map;     /* aiMaterial -> builder material, -1: not yet */
 	uint8_t *mat_lit;  /* MAT_* per aiMaterial */
 	long override;
+	struct rd_model_remap *remap; /* by name, nremap of them */
+	size_t nremap;
 	int has_xform, mirror;
 	float m[12];       /* rows of the affine transform */
 	float nm[9];       /* inverse transpose of its 3x3 */
@@ -1179,6 +1181,13 @@ static enum rd_status model_material(struct conv *c, unsigned i, uint32_t *out,
 	if (c->fmt == RD_MODEL_PLY || !mat ||
 	    aiGetMaterialString(mat, AI_MATKEY_NAME, &name) != aiReturn_SUCCESS || !name.length)
 		snprintf(name.data, sizeof(name.data), "material %u", i);
+	for (size_t k = 0; k < c->nremap; k++)
+		if (strcmp(c->remap[k].from, name.data) == 0) {
+			c->remap[k].used = 1;
+			c->mat_map[i] = (long)c->remap[k].to;
+			*out = c->remap[k].to;
+			return RD_OK;
+		}
 	rd_material_init(&m, name.data, RD_MAT_LAMBERT);
 	/* PLY carries no materials: rayd's default Lambert 0.8 */
 	if (mat && c->fmt == RD_MODEL_GLTF)
@@ -1683,6 +1692,16 @@ enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 				   const float *xform, long material_index, const char *field,
 				   int *has_emitter, struct rd_error *err)
 {
+	return rd_scene__model_add_remap(b, path, xform, material_index, NULL, 0, field, has_emitter,
+					 err);
+}
+
+enum rd_status rd_scene__model_add_remap(struct rd_scene_builder *b, const char *path,
+					 const float *xform, long material_index,
+					 struct rd_model_remap *remap, size_t nremap,
+					 const char *field, int *has_emitter,
+					 struct rd_error *err)
+{
 	struct io io;
 	struct conv c;
 	struct mesh_stats ms;
@@ -1710,6 +1729,8 @@ enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 	c.who = who;
 	c.path = path;
 	c.override = material_index;
+	c.remap = remap;
+	c.nremap = nremap;
 	if ((st = set_xform(&c, xform, err)))
 		return st;
 
@@ -1870,6 +1891,10 @@ enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 		c.has_emitter = 1;
 	if (has_emitter)
 		*has_emitter = c.has_emitter;
+	for (size_t k = 0; k < nremap && c.override < 0; k++)
+		if (!remap[k].used)
+			rd_scene_builder_warn(b, "%s: materials: the file has no material \"%s\", "
+					      "ignored", who, remap[k].from);
 	st = RD_OK;
 out:
 	if (sc) {

@@ -2,6 +2,7 @@
 #ifndef RD_SCENE_INT_H
 #define RD_SCENE_INT_H
 
+#include <stdint.h>
 #include <stdio.h>
 
 #include "scene.h"
@@ -56,6 +57,22 @@ enum rd_status rd_scene_load_model(const char *path, const char *root,
 enum rd_status rd_scene__model_add(struct rd_scene_builder *b, const char *path,
 				   const float *xform, long material, const char *field,
 				   int *has_emitter, struct rd_error *err);
+
+/* A model's own material renamed to a builder material (a JSON scene's
+ * models[].materials entry) */
+struct rd_model_remap {
+	const char *from; /* the material's name in the model file */
+	uint32_t to;	  /* the builder material used instead */
+	int used;	  /* set when some material of the model had that name */
+};
+
+/* rd_scene__model_add, with nremap of the model's materials replaced by
+ * name (remap may be NULL; material, when >= 0, still replaces all). */
+enum rd_status rd_scene__model_add_remap(struct rd_scene_builder *b, const char *path,
+					 const float *xform, long material,
+					 struct rd_model_remap *remap, size_t nremap,
+					 const char *field, int *has_emitter,
+					 struct rd_error *err);
 
 /* Parses a JSON scene; dir is the directory "models" paths are relative
  * to, or NULL when the text did not come from a file (then "models" is an

@@ -626,8 +626,9 @@ static enum rd_status parse_transform(struct parse *p, const cJSON *t, const cha
 	return RD_OK;
 }
 
-/* A model entry: {"file", "transform", "material"}; the file's path is
- * relative to the scene file's directory. */
+/* A model entry: {"file", "transform", "material" or "materials"}; the
+ * file's path is relative to the scene file's directory. */
+#define RD_MODEL_MAX_REMAP 256
 static enum rd_status parse_model(struct parse *p, const cJSON *model, int index)
 {
 	char path[64], field[256], full[4096];
@@ -661,9 +662,37 @@ static enum rd_status parse_model(struct parse *p, const cJSON *model, int index
 	}
 	if ((it = cJSON_GetObjectItemCaseSensitive(model, "material"))) {
 		uint32_t index_m;
+		if (cJSON_GetObjectItemCaseSensitive(model, "materials"))
+			return fail(p, path, ".material", "give material (all) or materials (by name), not both");
 		if (lookup_material(p, model, path, &index_m))
 			return RD_ERR_INPUT;
 		material = (long)index_m;
+	}
+	/* "materials": {"name in the file": "name in materials", ...} */
+	struct rd_model_remap remap[RD_MODEL_MAX_REMAP];
+	size_t nremap = 0;
+	if ((it = cJSON_GetObjectItemCaseSensitive(model, "materials"))) {
+		const cJSON *e;
+		if (!cJSON_IsObject(it))
+			return fail(p, path, ".materials", "not an object of model material: material");
+		cJSON_ArrayForEach(e, it) {
+			char sub[300];
+			snprintf(sub, sizeof(sub), "%s.materials.%.200s", path, e->string);
+			if (nremap >= RD_MODEL_MAX_REMAP)
+				return fail(p, sub, "", "too many (at most 256)");
+			if (!cJSON_IsString(e))
+				return fail(p, sub, "", "not the name of a material");
+			long found = rd_scene_builder_find_material(&p->b, e->valuestring);
+			if (found < 0) {
+				char what[120];
+				snprintf(what, sizeof(what), "unknown material \"%.64s\"", e->valuestring);
+				return fail(p, sub, "", what);
+			}
+			remap[nremap].from = e->string;
+			remap[nremap].to = (uint32_t)found;
+			remap[nremap].used = 0;
+			nremap++;
+		}
 	}
 	if (file->valuestring[0] == '/')
 		snprintf(full, sizeof(full), "%s", file->valuestring);
@@ -672,7 +701,8 @@ static enum rd_status parse_model(struct parse *p, const cJSON *model, int index
 	if (strlen(full) >= sizeof(full) - 1)
 		return fail(p, path, ".file", "path too long");
 	snprintf(field, sizeof(field), "%s: %s.file", p->name, path);
-	return rd_scene__model_add(&p->b, full, has_xform ? m : NULL, material, field, NULL, p->err);
+	return rd_scene__model_add_remap(&p->b, full, has_xform ? m : NULL, material,
+					 nremap ? remap : NULL, nremap, field, NULL, p->err);
 }
 
 /* A disk light is a regular polygon of RD_DISK_SIDES triangles about its

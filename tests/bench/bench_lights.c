@@ -198,7 +198,8 @@ struct strat_result {
 	long zero; /* estimates of 0 */
 };
 
-/* strategy 0: by power, 1: light tree */
+/* strategy 0: by power, 1: light tree, 2: uniform (the baseline: every
+ * light with probability 1 / n) */
 static void run_strategy(const struct bench_scene *bs, const struct rd_lighttree *t, int strategy,
 			 const rd_vec3 *pts, int npts, struct strat_result *res)
 {
@@ -212,8 +213,15 @@ static void run_strategy(const struct bench_scene *bs, const struct rd_lighttree
 		double m = 0, m2 = 0;
 		for (int j = 0; j < SAMPLES; j++) {
 			float pdf, u = rd_pcg32_unit(&r), u1 = rd_pcg32_unit(&r), u2 = rd_pcg32_unit(&r);
-			size_t i = strategy ? rd_lighttree_pick(t, pts[k], up, u, &pdf)
-					    : rd_scene_pick_light(bs->scene, u, &pdf);
+			size_t n = bs->scene->nlights, i;
+			if (strategy == 2) {
+				i = (size_t)(u * (float)n);
+				i = i < n ? i : n - 1;
+				pdf = 1.0f / (float)n;
+			} else {
+				i = strategy ? rd_lighttree_pick(t, pts[k], up, u, &pdf)
+					     : rd_scene_pick_light(bs->scene, u, &pdf);
+			}
 			double f = nee(bs, pts[k], i, pdf, u1, u2);
 			m += f;
 			m2 += f * f;
@@ -261,7 +269,7 @@ static int bench_grid(int grid, float side, int npts_max)
 	struct rd_lighttree *t = NULL;
 	struct rd_lighttree_info info;
 	struct rd_error err;
-	struct strat_result pw, tr;
+	struct strat_result pw, tr, un;
 	struct rd_pcg32 r;
 	rd_vec3 *pts = malloc((size_t)npts_max * sizeof(*pts));
 	int npts = 0;
@@ -284,6 +292,7 @@ static int bench_grid(int grid, float side, int npts_max)
 	}
 	run_strategy(&bs, t, 0, pts, npts, &pw);
 	run_strategy(&bs, t, 1, pts, npts, &tr);
+	run_strategy(&bs, t, 2, pts, npts, &un);
 	double ns_power = time_select(&bs, t, 0, pts, npts), ns_tree = time_select(&bs, t, 1, pts, npts);
 	double ns_pdf = time_select(&bs, t, 2, pts, npts);
 
@@ -293,10 +302,12 @@ static int bench_grid(int grid, float side, int npts_max)
 	double z = (pw.mean_sum / npts - tr.mean_sum / npts) / se;
 	double vr = pw.var_sum / tr.var_sum, tr_time = tr.cpu_s / pw.cpu_s;
 
-	emit("| %dx%d rects %.2g m | %zu | %u | %.2f | %d x %d | %.4g | %.4g | **%.2f** | %.2f | %.0f / "
+	emit("| %dx%d rects %.2g m | %zu | %u | %.2f | %d x %d | %.4g | %.4g | %.4g | **%.2f** / **%.2f** | "
+	     "**%.2f** | %.2f | %.0f / "
 	     "%.0f | %.2f | **%.2f** | %.0f / %.0f / %.0f | %.0f%% / %.0f%% | %.2f |\n",
 	     grid, grid, side, bs.scene->nlights, info.depth, build_ms, npts, SAMPLES,
-	     pw.var_sum / npts, tr.var_sum / npts, vr, pw.rel_var_sum / tr.rel_var_sum,
+	     un.var_sum / npts, pw.var_sum / npts, tr.var_sum / npts, un.var_sum / pw.var_sum,
+	     un.var_sum / tr.var_sum, vr, pw.rel_var_sum / tr.rel_var_sum,
 	     pw.cpu_s / nest * 1e9, tr.cpu_s / nest * 1e9, tr_time, vr / tr_time, ns_power, ns_tree,
 	     ns_pdf,
 	     100.0 * pw.zero / nest, 100.0 * tr.zero / nest, z);
@@ -382,8 +393,9 @@ int main(int argc, char **argv)
 	     "lights 3 m up, facing down, radiance log-uniform in [2, 200] nits, %d boxes (0.5-2 m "
 	     "wide, 0.5-2.5 m tall) on the floor, written as JSON and loaded with "
 	     "`rd_scene_parse_json`. At random floor points outside the boxes, one next-event "
-	     "estimate of the reflected radiance a sample: choose a light (by power: "
-	     "`rd_scene_pick_light`; tree: `rd_lighttree_pick` with the floor normal), a point "
+	     "estimate of the reflected radiance a sample: choose a light (uniformly, the "
+	     "baseline: 1 / n each; by power: `rd_scene_pick_light`; tree: `rd_lighttree_pick` with "
+	     "the floor normal), a point "
 	     "uniform on it, a shadow ray against the boxes; %d samples a point. \"variance\" is "
 	     "the mean over points of the variance of one estimate; \"rel.\" compares mean "
 	     "variance / mean^2; \"time\" is the whole estimate (selection, point, shadow ray "
@@ -395,11 +407,12 @@ int main(int argc, char **argv)
 	     "estimates that were 0 (point behind the light, blocked). z: difference of the two "
 	     "grand means in standard errors (both are unbiased).\n\n",
 	     ALBEDO, NBLOCKS, SAMPLES, NBLOCKS);
-	emit("| lights | n | tree depth | build ms | points x samples | variance, power | "
-	     "variance, tree | variance ratio | rel. ratio | ns an estimate, power / tree | time "
+	emit("| lights | n | tree depth | build ms | points x samples | variance, uniform | "
+	     "variance, power | variance, tree | uniform / power, uniform / tree | variance ratio "
+	     "power / tree | rel. ratio | ns an estimate, power / tree | time "
 	     "ratio | efficiency ratio | selection ns: power / tree / pdf | zero power / tree | z "
 	     "|\n");
-	emit("|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|\n");
+	emit("|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|\n");
 	if (bench_grid(10, 0.3f, POINTS) || bench_grid(32, 0.15f, POINTS) ||
 	    bench_grid(100, 0.08f, POINTS / 4))
 		return 1;

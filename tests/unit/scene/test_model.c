@@ -1119,6 +1119,66 @@ static size_t range_bounds(const struct rd_scene *s, size_t t0, size_t t1, rd_ve
 	return agree;
 }
 
+/* models[].materials replaces a model's materials by name: the Cornell
+ * box's left wall made blue and its light a black Lambert (so the scene
+ * has no light left), a name the file lacks a warning; bad entries are
+ * errors naming the field */
+static void json_models_remap_materials(void)
+{
+	struct rd_error err;
+	char path[256], json[8192], abs[4096];
+	if (!realpath(SCENES "cornell-box/CornellBox-Original.obj", abs)) {
+		CHECK(0);
+		return;
+	}
+	static const char *const head =
+		"{\"camera\": {\"origin\": [0, 1, 3], \"target\": [0, 1, 0], \"vfov_deg\": 40},\n"
+		" \"materials\": {\"blue\": {\"type\": \"lambert\", \"albedo\": [0.1, 0.1, 0.8]},\n"
+		"               \"dark\": {\"type\": \"lambert\", \"albedo\": [0, 0, 0]}},\n";
+	snprintf(json, sizeof(json), "%s \"models\": [{\"file\": \"%s\", \"materials\": "
+		 "{\"leftWall\": \"blue\", \"light\": \"dark\", \"noSuchWall\": \"blue\"}}]}", head, abs);
+	write_text("remap.json", json);
+	tmp_path(path, sizeof(path), "remap.json");
+	struct rd_scene *s = load(path, &err);
+	CHECK(s != NULL);
+	if (s) {
+		long blue = find_material(s, "blue"), dark = find_material(s, "dark");
+		long left = find_material(s, "leftWall"), right = find_material(s, "rightWall");
+		size_t nblue = 0, ndark = 0;
+		for (size_t t = 0; t < s->ntriangles; t++) {
+			nblue += s->tri_material[t] == (uint32_t)blue;
+			ndark += s->tri_material[t] == (uint32_t)dark;
+		}
+		printf("  remapped: %zu blue, %zu dark triangles, %zu lights\n", nblue, ndark,
+		       s->nlights);
+		CHECK(blue >= 0 && dark >= 0 && nblue == 2 && ndark == 2);
+		CHECK(left < 0);   /* never converted: nothing uses it */
+		CHECK(right >= 0); /* the others are the file's */
+		CHECK(s->nlights == 0);
+		CHECK(find_warning(s, "materials: the file has no material \"noSuchWall\", ignored"));
+		rd_scene_destroy(s);
+	}
+	struct {
+		const char *materials, *want;
+	} bad[] = {
+	    {"\"materials\": [1]", "models[0].materials: not an object"},
+	    {"\"materials\": {\"leftWall\": 3}", "models[0].materials.leftWall: not the name of a material"},
+	    {"\"materials\": {\"leftWall\": \"nope\"}", "models[0].materials.leftWall: unknown material \"nope\""},
+	    {"\"material\": \"blue\", \"materials\": {\"leftWall\": \"blue\"}", "models[0].material: give material"},
+	};
+	for (size_t k = 0; k < sizeof(bad) / sizeof(bad[0]); k++) {
+		snprintf(json, sizeof(json), "%s \"models\": [{\"file\": \"%s\", %s}]}", head, abs,
+			 bad[k].materials);
+		write_text("remap.json", json);
+		struct rd_scene *b = NULL;
+		CHECK(rd_scene_load(path, &b, &err) == RD_ERR_INPUT && b == NULL);
+		if (!strstr(err.msg, bad[k].want)) {
+			printf("  \"%s\" lacks \"%s\"\n", err.msg, bad[k].want);
+			CHECK(0);
+		}
+	}
+}
+
 static void json_models_place_the_bunny(void)
 {
 	struct rd_error err;
@@ -1303,6 +1363,7 @@ int main(void)
 	RUN(gltf_emissive_strength_and_extensions);
 	RUN(open_models_are_seen_from_their_open_side);
 	RUN(json_models_place_the_bunny);
+	RUN(json_models_remap_materials);
 	RUN(concurrent_loads);
 	RUN(out_of_memory);
 	remove_tree(tmpdir);
