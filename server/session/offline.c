@@ -374,7 +374,7 @@ static enum rd_status write_stats(const struct rd_offline_opts *o, const struct 
 	fprintf(f, "  \"rendering_space\": \"%s\",\n", rd_color_space_name(scene->space));
 	{
 		struct rd_scene_features feat;
-		char fj[2048];
+		char fj[4096];
 		rd_scene_features(scene, &feat);
 		rd_scene_features_json(&feat, fj, sizeof(fj));
 		fprintf(f, "  \"features\": %s,\n", fj);

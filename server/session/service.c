@@ -1861,7 +1861,7 @@ static void status_json(struct rd_service *s, struct session *se, char *buf, siz
 	memcpy(tk, se->tick_ms, nt * sizeof(float));
 	qsort(tk, nt, sizeof(float), cmp_float);
 	struct rd_scene_features f;
-	char feat[1024];
+	char feat[4096];
 	rd_scene_features(se->scene, &f);
 	rd_scene_features_json(&f, feat, sizeof(feat));
 	if (k < cap)
@@ -2600,7 +2600,7 @@ static void route(void *ctx, const struct rd_http_request *req, struct rd_http_r
 			     96 * (size_t)(se->scene->nmaterials < 256 ? se->scene->nmaterials : 256);
 		char *out = rd_malloc(cap);
 		struct rd_scene_features f;
-		char feat[1024];
+		char feat[4096];
 		if (!out) {
 			rd_http_respond_error(res, 503, "out_of_memory", "out of memory");
 			session_put(s, se);
