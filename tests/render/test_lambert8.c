@@ -181,6 +181,20 @@ static struct rd_scene *load(const char *spec)
 	return s;
 }
 
+/* A scene from JSON text, through a file at path (removed again) */
+static struct rd_scene *load_text(const char *path, const char *json)
+{
+	FILE *f = fopen(path, "w");
+	CHECK(f != NULL);
+	if (!f)
+		return NULL;
+	fputs(json, f);
+	fclose(f);
+	struct rd_scene *sc = load(path);
+	remove(path);
+	return sc;
+}
+
 /* The skipping kernel would pass every comparison: say where it ran. */
 static void cpu(void)
 {
@@ -403,14 +417,7 @@ static void bunny_in_box(void)
 		 "  {\"file\": \"%s\", \"material\": \"clay\", "
 		 "\"transform\": {\"translate\": [0.1, -0.17, 0.45], \"scale\": 5}}]}\n",
 		 box, bun);
-	FILE *f = fopen(path, "w");
-	CHECK(f != NULL);
-	if (!f)
-		return;
-	fputs(json, f);
-	fclose(f);
-	struct rd_scene *sc = load(path);
-	remove(path);
+	struct rd_scene *sc = load_text(path, json);
 	struct rd_render_settings s;
 	if (!sc)
 		return;
@@ -520,14 +527,7 @@ static void plastic_box(void)
 		 "\"angular_diameter_deg\": 2}],\n"
 		 " \"background\": [0.05, 0.05, 0.08]}\n",
 		 bun);
-	FILE *f = fopen(path, "w");
-	CHECK(f != NULL);
-	if (!f)
-		return;
-	fputs(json, f);
-	fclose(f);
-	struct rd_scene *sc = load(path);
-	remove(path);
+	struct rd_scene *sc = load_text(path, json);
 	struct rd_render_settings s;
 	if (!sc)
 		return;
