@@ -370,6 +370,12 @@ int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu
 					   w0 * a[1] + bu * a[3] + bv * a[5], 0.0f);
 		alpha *= t4[3];
 	}
+	if (m->tex_alpha && (ts->flags & RD_TRI_UVS)) {
+		float w0 = 1.0f - bu - bv;
+		const float *a = ts->uv;
+		alpha *= texture_sample(scene, m->tex_alpha, w0 * a[0] + bu * a[2] + bv * a[4],
+					w0 * a[1] + bu * a[3] + bv * a[5], 0.0f)[0];
+	}
 	return m->alpha_mode == RD_ALPHA_MASK ? alpha < m->alpha_cutoff : u >= alpha;
 }
 
@@ -424,6 +430,8 @@ surface_material(const struct rd_surface *s, const struct rd_scene *scene,
 		rough *= mr[1];
 		metal *= mr[2];
 	}
+	if (m->tex_alpha)
+		base_alpha *= texture_sample_at(scene, m->tex_alpha, s->u, s->v, 0.0f, NULL)[0];
 	*alpha = m->alpha_mode == RD_ALPHA_OPAQUE ? 1.0f : m->alpha * base_alpha;
 	*emission = m->radiance;
 	/* emission at full resolution: next-event estimation reads it so

@@ -58,7 +58,8 @@ void rd_scene_features(const struct rd_scene *s, struct rd_scene_features *f)
 			continue;
 		f->materials_used++;
 		f->lobes |= material_lobes(m);
-		f->textures |= m->tex_base || m->tex_mr || m->tex_normal || m->tex_emissive;
+		f->textures |= m->tex_base || m->tex_mr || m->tex_normal || m->tex_emissive ||
+			       m->tex_alpha;
 		f->normal_maps |= m->tex_normal != 0;
 		f->alpha |= m->alpha_mode != RD_ALPHA_OPAQUE;
 		if (rd_v3_maxc(m->radiance) > 0) {

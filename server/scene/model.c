@@ -1000,6 +1000,7 @@ static const struct tex_slot obj_slots[] = {
 	/* norm, else map_Bump / bump: a height map turned into a normal map */
 	SLOT(aiTextureType_NORMALS, aiTextureType_HEIGHT, 0, RD_TEX_BUMP_TO_NORMAL, tex_normal),
 	SLOT(aiTextureType_EMISSIVE, aiTextureType_NONE, RD_TEX_SRGB, 0, tex_emissive), /* map_Ke */
+	SLOT(aiTextureType_OPACITY, aiTextureType_NONE, 0, 0, tex_alpha), /* map_d */
 };
 #undef SLOT
 
@@ -1020,7 +1021,6 @@ static enum rd_status load_textures(struct conv *c, const struct aiMaterial *mat
 	return RD_OK;
 }
 
-/* glTF metal/rough as assimp exposes it. */
 /* KHR_materials_emissive_strength of assimp material i, which assimp 5.2
  * does not read: from the file's JSON, where assimp's material i is the
  * file's material i (its glTF importer keeps the order and appends its
@@ -1036,6 +1036,7 @@ static float gltf_emissive_strength(struct conv *c, unsigned i, const char *name
 	return 1.0f;
 }
 
+/* glTF metal/rough as assimp exposes it. */
 static enum rd_status convert_gltf(struct conv *c, const struct aiMaterial *mat, unsigned index,
 				   struct rd_material *m, struct rd_error *err)
 {
@@ -1151,9 +1152,12 @@ static enum rd_status convert_obj(struct conv *c, const struct aiMaterial *mat,
 	if ((st = load_textures(c, mat, m, obj_slots, sizeof(obj_slots) / sizeof(obj_slots[0]),
 				err)))
 		return st;
-	if (aiGetMaterialTextureCount(mat, aiTextureType_OPACITY) > 0)
-		rd_scene__warn_once(c->b, "%s: material %s: map_d (opacity texture) ignored", c->who,
-				    m->name);
+	/* map_d: a cut-out, opaque where the map is at least half (the
+	 * foliage of OBJ scenes) */
+	if (m->tex_alpha) {
+		m->alpha_mode = RD_ALPHA_MASK;
+		m->alpha_cutoff = 0.5f;
+	}
 	return RD_OK;
 }
 
@@ -1201,7 +1205,7 @@ static enum rd_status model_material(struct conv *c, unsigned i, uint32_t *out,
 	c->mat_map[i] = index;
 	if (rd_v3_maxc(m.radiance) > 0) {
 		int textured = m.tex_base || m.tex_mr || m.tex_normal || m.tex_emissive ||
-			       m.tex_occlusion;
+			       m.tex_occlusion || m.tex_alpha;
 		c->mat_lit[i] = (uint8_t)((m.tex_emissive ? 0 : MAT_LIGHT) |
 					  (textured ? 0 : MAT_PLAIN_EMIT));
 	}

@@ -54,6 +54,7 @@ struct rd_material {
 	uint32_t tex_normal;   /* linear: tangent-space normal map */
 	uint32_t tex_emissive; /* sRGB: emission colour, times radiance */
 	uint32_t tex_occlusion;/* linear R: ambient occlusion (not used to shade) */
+	uint32_t tex_alpha;    /* linear R: opacity times alpha (an OBJ map_d) */
 
 	/* the space albedo and radiance are in: the picker space while a
 	 * loader builds, the scene's rendering space once it is finished */

@@ -2,10 +2,12 @@
  * cut-outs) against the flat Lambert kernel on scenes where both must give
  * the same image: block z-tests on 64x64, Bonferroni over 192 tests for a
  * family-wise false-failure rate of 1e-3 per comparison. */
+#include <stdlib.h>
 #include <unistd.h>
 
 #include "../unit/test.h"
 #include "core/mem.h"
+#include "encode/encode.h"
 #include "lib_render.h"
 
 static struct rt_image flat;
@@ -396,6 +398,77 @@ static void shading_normals_do_not_leak(void)
 	remove(json);
 }
 
+/* An OBJ's map_d is a cut-out: a black quad whose opacity map is 0 on its
+ * left half and 1 on its right, in front of a 1-nit background. Its left
+ * half shows the background (exactly 1: nothing else is lit), its right
+ * half the black quad (exactly 0). Columns next to the seam, where the
+ * pixel's footprint straddles it, are left out. */
+static void obj_map_d_is_a_cutout(void)
+{
+	char dir[] = "/tmp/rayd_mapd_XXXXXX", path[256];
+	if (!mkdtemp(dir)) {
+		CHECK(0);
+		return;
+	}
+	/* the opacity map: 2 x 1 texels, black then white (nearest texels,
+	 * the bilinear blend only within half a texel of the seam) */
+	unsigned char px[2 * 4] = {0, 0, 0, 255, 255, 255, 255, 255};
+	struct rd_image_view v = {2, 1, 8, RD_PIXEL_RGBA8, px};
+	struct rd_error err;
+	snprintf(path, sizeof(path), "%s/mask.png", dir);
+	CHECK(rd_png_write_rgba8(path, &v, &err) == RD_OK);
+	snprintf(path, sizeof(path), "%s/quad.mtl", dir);
+	FILE *f = fopen(path, "w");
+	fputs("newmtl leaf\nKd 0 0 0\nmap_d mask.png\n", f);
+	fclose(f);
+	snprintf(path, sizeof(path), "%s/quad.obj", dir);
+	f = fopen(path, "w");
+	fputs("mtllib quad.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n"
+	      "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl leaf\nf 1/1 2/2 3/3 4/4\n", f);
+	fclose(f);
+	snprintf(path, sizeof(path), "%s/s.json", dir);
+	f = fopen(path, "w");
+	fputs("{\"camera\": {\"origin\": [0, 0, 2], \"target\": [0, 0, 0], \"vfov_deg\": 40},\n"
+	      " \"models\": [{\"file\": \"quad.obj\"}], \"background\": [1, 1, 1]}\n", f);
+	fclose(f);
+	for (int general = 0; general < 2; general++) {
+		struct rd_render_settings set;
+		struct rt_image img;
+		settings(&set);
+		set.width = set.height = 32;
+		set.force_general = general;
+		if (rt_render(path, &set, 2, 8, &img)) {
+			CHECK(0);
+			break;
+		}
+		/* the quad spans about columns 4..27 (tan 20 deg at 2 m: 0.73 m
+		 * a half-side); rows 8..23 are inside it */
+		double left = 0, right = 0;
+		int nl = 0, nr = 0;
+		for (int y = 8; y < 24; y++)
+			for (int x = 8; x < 24; x++) {
+				if (x >= 14 && x <= 17)
+					continue;
+				double m = img.mean[3 * (y * 32 + x) + 1];
+				if (x < 14)
+					left += m, nl++;
+				else
+					right += m, nr++;
+			}
+		printf("  %s kernel: left half %.6f, right half %.6f\n", general ? "general" : "auto",
+		       left / nl, right / nr);
+		CHECK_NEAR(left / nl, 1.0, 1e-6);
+		CHECK(right == 0);
+		rt_image_release(&img);
+	}
+	const char *names[] = {"mask.png", "quad.mtl", "quad.obj", "s.json"};
+	for (int k = 0; k < 4; k++) {
+		snprintf(path, sizeof(path), "%s/%s", dir, names[k]);
+		remove(path);
+	}
+	rmdir(dir);
+}
+
 int main(void)
 {
 	struct rd_render_settings set;
@@ -410,6 +483,7 @@ int main(void)
 	RUN(textured_emitter_sampled_with_its_texture);
 	RUN(furnace_general_kernel);
 	RUN(shading_normals_do_not_leak);
+	RUN(obj_map_d_is_a_cutout);
 	rt_image_release(&flat);
 	TEST_MAIN_END();
 }
