@@ -361,20 +361,16 @@ int rd_surface_transparent(const struct rd_scene *scene, uint32_t prim, float bu
 
 	if (m->alpha_mode == RD_ALPHA_OPAQUE)
 		return 0;
-	if (m->tex_base && (ts->flags & RD_TRI_UVS)) {
+	if ((m->tex_base || m->tex_alpha) && (ts->flags & RD_TRI_UVS)) {
 		/* the full-resolution alpha, whatever the ray's cone: shadow rays
 		 * have none, and both must see the same surface */
 		float w0 = 1.0f - bu - bv;
 		const float *a = ts->uv;
-		tex_v4 t4 = texture_sample(scene, m->tex_base, w0 * a[0] + bu * a[2] + bv * a[4],
-					   w0 * a[1] + bu * a[3] + bv * a[5], 0.0f);
-		alpha *= t4[3];
-	}
-	if (m->tex_alpha && (ts->flags & RD_TRI_UVS)) {
-		float w0 = 1.0f - bu - bv;
-		const float *a = ts->uv;
-		alpha *= texture_sample(scene, m->tex_alpha, w0 * a[0] + bu * a[2] + bv * a[4],
-					w0 * a[1] + bu * a[3] + bv * a[5], 0.0f)[0];
+		float tu = w0 * a[0] + bu * a[2] + bv * a[4], tv = w0 * a[1] + bu * a[3] + bv * a[5];
+		if (m->tex_base)
+			alpha *= texture_sample(scene, m->tex_base, tu, tv, 0.0f)[3];
+		if (m->tex_alpha)
+			alpha *= texture_sample(scene, m->tex_alpha, tu, tv, 0.0f)[0];
 	}
 	return m->alpha_mode == RD_ALPHA_MASK ? alpha < m->alpha_cutoff : u >= alpha;
 }

@@ -6,7 +6,6 @@
 #include <string.h>
 
 #include "core/mem.h"
-#include "envmap.h"
 
 static unsigned material_lobes(const struct rd_material *m)
 {
@@ -92,13 +91,8 @@ void rd_scene_features(const struct rd_scene *s, struct rd_scene_features *f)
 	}
 	if (s->env) {
 		f->lights |= RD_FEAT_ENVIRONMENT;
-		size_t n = (size_t)s->env->width * (size_t)s->env->height;
-		for (size_t i = 0; s->env->rgb && i < n; i++) {
-			const float *c = s->env->rgb + 3 * i;
-			float lum = rd_color_luminance(s->space, rd_v3(c[0], c[1], c[2]));
-			if (lum > f->max_radiance)
-				f->max_radiance = lum;
-		}
+		if (s->env_max_luminance > f->max_radiance)
+			f->max_radiance = s->env_max_luminance;
 	} else if (rd_v3_maxc(s->background) > 0) {
 		f->lights |= RD_FEAT_BACKGROUND;
 		float lum = rd_color_luminance(s->space, s->background);

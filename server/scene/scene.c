@@ -681,6 +681,15 @@ enum rd_status rd_scene_builder_finish(struct rd_scene_builder *b, struct rd_sce
 		st = build_tri_shade(b->scene, err);
 	if (st)
 		return st;
+	struct rd_scene *s = b->scene;
+	s->env_max_luminance = 0;
+	for (size_t i = 0; s->env && s->env->rgb &&
+			   i < (size_t)s->env->width * (size_t)s->env->height; i++) {
+		const float *c = s->env->rgb + 3 * i;
+		float lum = rd_color_luminance(s->space, rd_v3(c[0], c[1], c[2]));
+		if (lum > s->env_max_luminance)
+			s->env_max_luminance = lum;
+	}
 	*out = b->scene;
 	b->scene = NULL;
 	rd_free(b->tri_quad);

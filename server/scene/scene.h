@@ -256,6 +256,10 @@ struct rd_scene {
 	 * background: a map leaves background black, a constant environment
 	 * (a 1x1 map) also copies its radiance there */
 	struct rd_envmap *env;
+	/* the luminance of env's brightest texel in the rendering space,
+	 * nits (0 without env): rd_scene_builder_finish's, for the features
+	 * record, which would otherwise scan the map on every status */
+	float env_max_luminance;
 
 	/* Where the stored coordinates' origin is in the world the scene file
 	 * describes: world = stored + world_offset. The JSON loader rebases a

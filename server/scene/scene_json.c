@@ -790,7 +790,6 @@ static enum rd_status parse_light(struct parse *p, const cJSON *light, int index
 			return fail(p, sub, "", "must be in (0, 1e6)");
 		disk_rim(centre, rd_v3_norm(n), r, v);
 		area = (float)(3.14159265358979323846 * r * r);
-		snprintf(sub, sizeof(sub), "%s.radius", path);
 	}
 	/* any positive area: a light 1e-9 m across (1e-18 m^2) is a light */
 	if (!(area > 0) || !isfinite(area))

@@ -840,6 +840,26 @@ static enum rd_status parse_env(const char *env, const char *dir, struct rd_scen
 	return rd_scene__parse_json_at(text, strlen(text), "s.json", dir, NULL, s, err);
 }
 
+/* Parses env with the n-th allocation failing, n = 0, 1, ... until it
+ * succeeds (at most 400): how many failed for want of memory (each freed) */
+static int nomem_sweep(const char *env, const char *dir)
+{
+	struct rd_scene *s = NULL;
+	struct rd_error err;
+	int nomem = 0;
+	for (long n = 0; n < 400; n++) {
+		rd_mem_fail_after(n);
+		enum rd_status st = parse_env(env, dir, &s, &err);
+		rd_mem_fail_after(-1);
+		rd_scene_destroy(s);
+		s = NULL;
+		if (st == RD_OK)
+			break;
+		nomem += st == RD_ERR_NOMEM;
+	}
+	return nomem;
+}
+
 static void json_environment(void)
 {
 	struct rd_scene *s = NULL;
@@ -917,19 +937,7 @@ static void json_environment(void)
 	}
 
 	/* out of memory anywhere in a scene with a map: an error, no leak */
-	int nomem = 0;
-	for (long n = 0; n < 400; n++) {
-		rd_mem_fail_after(n);
-		enum rd_status st =
-		    parse_env(",\"environment\":{\"file\":\"venice_sunset_1k.hdr\"}", dir, &s, &err);
-		rd_mem_fail_after(-1);
-		rd_scene_destroy(s);
-		s = NULL;
-		if (st == RD_OK)
-			break;
-		nomem += st == RD_ERR_NOMEM;
-	}
-	CHECK(nomem > 5);
+	CHECK(nomem_sweep(",\"environment\":{\"file\":\"venice_sunset_1k.hdr\"}", dir) > 5);
 }
 
 /* --- OpenEXR environment maps --- */
@@ -1109,18 +1117,7 @@ static void json_environment_exr(void)
 	}
 
 	/* out of memory anywhere while loading one: an error, no leak */
-	int nomem = 0;
-	for (long k = 0; k < 400; k++) {
-		rd_mem_fail_after(k);
-		enum rd_status st = parse_env(",\"environment\":{\"file\":\"venice.exr\"}", dir, &s, &err);
-		rd_mem_fail_after(-1);
-		rd_scene_destroy(s);
-		s = NULL;
-		if (st == RD_OK)
-			break;
-		nomem += st == RD_ERR_NOMEM;
-	}
-	CHECK(nomem > 5);
+	CHECK(nomem_sweep(",\"environment\":{\"file\":\"venice.exr\"}", dir) > 5);
 
 	rd_envmap_release(&ref);
 	const char *names[] = {"venice.exr", "venice_ap1.exr", "grey.exr", "depth.exr", "cut.exr"};
