@@ -311,6 +311,7 @@ surface_init(struct rd_surface *s, const struct rd_scene *scene, uint32_t prim, 
 			ns = flipped ? -vn : vn;
 		}
 	}
+	s->inside = flipped;
 	if (m->tex_normal && (flags & RD_TRI_UVS)) {
 		tex_v4 t, bt;
 		tex_v4 tn = texture_sample_at(scene, m->tex_normal, s->u, s->v, s->uv_fw, at);
@@ -471,6 +472,12 @@ surface_material(const struct rd_surface *s, const struct rd_scene *scene,
 		bsdf->kind = RD_BSDF_LAMBERT;
 		break;
 	}
+	/* The BSDF's frame faces the incoming ray (wo.z > 0): a ray leaving
+	 * glass meets the interface of relative index 1 / ior, where total
+	 * internal reflection happens past the critical angle. Opaque coats
+	 * (plastic) are seen from outside whichever side is hit. */
+	if (bsdf->kind == RD_BSDF_DIELECTRIC && s->inside && m->ior > 0)
+		bsdf->ior = 1.0f / m->ior;
 }
 
 void rd_surface_material(const struct rd_surface *s, const struct rd_scene *scene,

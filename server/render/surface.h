@@ -18,6 +18,11 @@ struct rd_surface {
 	float u, v;    /* texture coordinates (0 when the mesh has none) */
 	float uv_fw;   /* texture filter width in uv units (0: the finest level) */
 	int front;     /* the ray hit the side the triangle normal points to */
+	/* the ray came from inside the surface: from the side opposite the
+	 * interpolated vertex normal where the mesh has them (they say which
+	 * way is out), else opposite the triangle's normal. Refraction
+	 * reads it: leaving glass is the interface with 1 / ior. */
+	int inside;
 };
 
 /* Fills s for triangle prim hit at p with Embree barycentrics (bu, bv)
