@@ -86,14 +86,19 @@ static float cone_solid_angle(float omc)
 	return 6.28318531f * omc;
 }
 
-/* The spot cone's smooth falloff (smoothstep between the two cosines). */
-static float spot_falloff(const struct rd_light *l, float cos_a)
+/* The spot cone's smooth falloff towards unit direction wi (from the
+ * point to the light): smoothstep between the two edges, in 1 - cos of
+ * the angle from the axis, |wi + n|^2 / 2 (exact to float rounding near
+ * the axis, where 1 - a float cosine keeps no digits). */
+static float spot_falloff(const struct rd_light *l, rd_vec3 wi)
 {
-	if (cos_a >= l->cos_inner)
-		return 1.0f;
-	if (cos_a <= l->cos_outer)
+	rd_vec3 h = rd_v3_add(wi, l->n);
+	float omc = 0.5f * rd_v3_dot(h, h);
+	if (omc <= l->omc_inner)
+		return omc < l->omc_outer ? 1.0f : 0.0f; /* a hard edge: inner = outer */
+	if (omc >= l->omc_outer)
 		return 0.0f;
-	float t = (cos_a - l->cos_outer) / (l->cos_inner - l->cos_outer);
+	float t = (l->omc_outer - omc) / (l->omc_outer - l->omc_inner);
 	return t * t * (3.0f - 2.0f * t);
 }
 
@@ -112,7 +117,7 @@ static int sample_analytic(const struct rd_light *l, rd_vec3 p, float u1, float 
 		float fall = 1.0f;
 		out->wi = rd_v3_scale(d, 1.0f / dist);
 		if (l->kind == RD_LIGHT_SPOT)
-			fall = spot_falloff(l, -rd_v3_dot(out->wi, l->n));
+			fall = spot_falloff(l, out->wi);
 		if (!(fall > 0))
 			return 0;
 		/* intensity / d^2 is the illuminance it gives: with pdf 1 the

@@ -456,7 +456,8 @@ static int prim_init(struct lt_prim *pr, const struct rd_light *l)
 		break;
 	case RD_LIGHT_SPOT:
 		box_add(pr->lo, pr->hi, l->p);
-		pr->cone = cone_make(l->n, 0, acos(lt_max(-1.0, lt_min(1.0, (double)l->cos_outer))));
+		/* the half angle, 2 asin(sqrt(omc / 2)), exact for narrow cones */
+		pr->cone = cone_make(l->n, 0, 2 * asin(lt_min(1.0, sqrt(lt_max(0.0, (double)l->omc_outer) / 2))));
 		break;
 	case RD_LIGHT_SPHERE: {
 		float r = fabsf(l->radius);

@@ -503,7 +503,7 @@ static float analytic_power(enum rd_color_space space, const struct rd_light *l,
 	case RD_LIGHT_POINT:
 		return 4 * pi * lum;
 	case RD_LIGHT_SPOT:
-		return 2 * pi * (1 - 0.5f * (l->cos_inner + l->cos_outer)) * lum;
+		return pi * (l->omc_inner + l->omc_outer) * lum;
 	case RD_LIGHT_SPHERE:
 		return 4 * pi * pi * l->radius * l->radius * lum;
 	default: /* sun */
@@ -842,20 +842,29 @@ void rd_scene_light_cdf_refresh(struct rd_scene *s)
 
 void rd_light_set_cone(struct rd_light *l, float outer_deg, float blend)
 {
-	const float pi = 3.14159265358979f;
-	float inner = outer_deg * (1 - blend);
-	l->cos_outer = cosf(0.5f * outer_deg * pi / 180);
-	l->cos_inner = cosf(0.5f * inner * pi / 180);
-	if (!(l->cos_inner > l->cos_outer))
-		l->cos_inner = fminf(1.0f, l->cos_outer + 1e-6f);
+	/* in double, 1 - cos h as 2 sin^2(h / 2): no cancellation for the
+	 * narrowest cones */
+	double ho = 0.25 * (double)outer_deg * 3.14159265358979 / 180, b = blend;
+	double hi = ho * (1 - (b > 0 ? (b < 1 ? b : 1) : 0));
+	l->omc_outer = (float)(2 * sin(ho) * sin(ho));
+	l->omc_inner = (float)(2 * sin(hi) * sin(hi));
+	l->cos_outer = (float)cos(2 * ho);
+	l->cos_inner = (float)cos(2 * hi);
+}
+
+/* the full angle (degrees) of the cone whose 1 - cos of the half angle is
+ * omc: 2 h = 4 asin(sqrt(omc / 2)) */
+static double cone_deg(float omc)
+{
+	double s = sqrt(fmax(0, fmin(2, (double)omc)) / 2);
+	return 4 * asin(fmin(1, s)) * 180 / 3.14159265358979;
 }
 
 void rd_light_cone(const struct rd_light *l, double *outer_deg, double *blend)
 {
-	double o = 2 * acos(fmin(1, fmax(-1, (double)l->cos_outer))) * 180 / 3.14159265358979;
-	double in = 2 * acos(fmin(1, fmax(-1, (double)l->cos_inner))) * 180 / 3.14159265358979;
+	double o = cone_deg(l->omc_outer), in = cone_deg(l->omc_inner);
 	*outer_deg = o;
-	*blend = o > 0 ? fmax(0, 1 - in / o) : 0;
+	*blend = o > 0 ? fmax(0, fmin(1, 1 - in / o)) : 0;
 }
 
 double rd_light_set_sun_size(struct rd_light *l, float diameter_deg)

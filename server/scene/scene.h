@@ -143,7 +143,10 @@ void rd_scene_light_frame_init(struct rd_light_frame *f, rd_vec3 e1, rd_vec3 e2)
  * gives) and radiance is in nits.
  * POINT: at p, radiance holds the intensity in candela (RGB whose luminance
  * is the cd value). SPOT: also n, the unit axis, and the cone: full
- * intensity inside cos_inner, none outside cos_outer, smooth in between.
+ * intensity inside cos_inner, none outside cos_outer, smooth in between
+ * (omc_inner, omc_outer: 1 - those cosines, kept exactly, which is what
+ * the light tests: a 0.1 degree cone is a few float ulps below 1 in
+ * cosine; rd_light_set_cone sets all four).
  * SPHERE: centre p, radius; radiance in nits (sampled by next-event
  * estimation only: it is not geometry, so rays do not hit it).
  * SUN: n is the unit direction towards the sun, cos_outer the cosine of its
@@ -159,6 +162,7 @@ struct rd_light {
 	int two_sided;
 	float radius, cos_outer, cos_inner;
 	float sun_omc; /* SUN: 1 - cos of the angular radius, without cancellation */
+	float omc_outer, omc_inner; /* SPOT: 1 - cos_outer, 1 - cos_inner, likewise */
 	float power; /* luminous power proxy for light selection */
 	uint32_t tri; /* TRIANGLE / RECT: the (first) triangle it was made from */
 	int textured; /* TRIANGLE: its material has an emission texture */

@@ -512,11 +512,10 @@ static enum rd_status parse_analytic_light(struct parse *p, const cJSON *light, 
 		if (light_amount(p, light, path, keys, 2, &which, &v))
 			return RD_ERR_INPUT;
 		/* lumens: an isotropic point spreads them over 4 pi sr, a spot
-		 * over its cone (taken at the mean of the two edges) */
+		 * over its cone (taken at the mean of the two edges: 2 pi times
+		 * the mean 1 - cos) */
 		if (which == 1)
-			v /= l.kind == RD_LIGHT_POINT
-				     ? 4 * pi
-				     : 2 * pi * (1 - 0.5f * (l.cos_inner + l.cos_outer));
+			v /= l.kind == RD_LIGHT_POINT ? 4 * pi : pi * (l.omc_inner + l.omc_outer);
 		l.radiance = rd_v3_scale(col, v);
 	} else if (strcmp(type, "sphere") == 0) {
 		static const char *const keys[] = {"radiance_nits", "lumens"};

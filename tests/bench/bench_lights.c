@@ -337,8 +337,7 @@ static int bench_build(size_t n)
 		l.kind = i % 2 ? RD_LIGHT_POINT : RD_LIGHT_SPOT;
 		l.p = rd_v3(100 * rd_pcg32_unit(&r), 100 * rd_pcg32_unit(&r), 100 * rd_pcg32_unit(&r));
 		l.n = rd_v3(rd_pcg32_unit(&r) - 0.5f, -1, rd_pcg32_unit(&r) - 0.5f);
-		l.cos_outer = 0.5f;
-		l.cos_inner = 0.7f;
+		rd_light_set_cone(&l, 120, 0.24f); /* cos 0.5 outside, 0.7 inside */
 		l.radiance = rd_v3(1 + rd_pcg32_unit(&r), 1, 1);
 		if (rd_scene_builder_add_light(&b, &l, &err)) {
 			rd_scene_builder_release(&b);

@@ -95,6 +95,44 @@ static void spot_light_cone(void)
 	rd_scene_destroy(s);
 }
 
+/* Narrow spots (a hard edge, blend 0), in lumens: on the axis E = I / d^2
+ * with I = flux / (2 pi (1 - cos h)), to 1e-4, down to a 0.01 degree cone;
+ * just inside the edge the full intensity (to 1e-3: the point is off the
+ * axis by 0.99 of the cone's angle, where the float position rounds),
+ * just outside none. A 0.1
+ * degree cone's 1 - cos is a few float ulps of 1, which a test on float
+ * cosines cannot resolve (it gave 2.1x the intensity at 0.1 degrees and
+ * refused 0.01 degrees). */
+static void narrow_spots(void)
+{
+	const double deg[4] = {10, 1, 0.1, 0.01};
+	for (int i = 0; i < 4; i++) {
+		char light[256];
+		snprintf(light, sizeof(light),
+			 "{\"type\":\"spot\",\"position\":[0,2,0],\"direction\":[0,-1,0],"
+			 "\"cone_angle_deg\":%g,\"blend\":0,\"lumens\":1}", deg[i]);
+		struct rd_scene *s = parse(light);
+		CHECK(s != NULL);
+		if (!s)
+			continue;
+		double h = deg[i] / 2 * PI / 180, omc = 2 * sin(h / 2) * sin(h / 2);
+		double want = 1 / (2 * PI * omc) / 4;
+		double e = meter(s, rd_v3(0, 0, 0), rd_v3(0, 1, 0), 4);
+		/* the edge's radius on the plane, 2 tan h: 1 % inside, 1 % out */
+		float r = (float)(2 * tan(h));
+		double in = meter(s, rd_v3(0.99f * r, 0, 0), rd_v3(0, 1, 0), 4);
+		double out = meter(s, rd_v3(1.01f * r, 0, 0), rd_v3(0, 1, 0), 4);
+		printf("  %5.2f deg: %.6g lux on the axis (expect %.6g), %.6g at 0.99 r, %g at "
+		       "1.01 r\n", deg[i], e, want, in, out);
+		CHECK(fabs(e / want - 1) < 1e-4);
+		/* off the axis by angle a: I cos^3 a / d^2 */
+		double ca = cos(atan(0.99 * r / 2));
+		CHECK(fabs(in / (want * ca * ca * ca) - 1) < 1e-3);
+		CHECK(out == 0);
+		rd_scene_destroy(s);
+	}
+}
+
 /* A sphere of flux F seen from far away is a point of F / (4 pi) cd. */
 static void sphere_light_lumens(void)
 {
@@ -380,6 +418,7 @@ int main(void)
 {
 	RUN(point_light_inverse_square);
 	RUN(spot_light_cone);
+	RUN(narrow_spots);
 	RUN(sphere_light_lumens);
 	RUN(sun_illuminance);
 	RUN(rendered_plane_radiance);

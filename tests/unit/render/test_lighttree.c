@@ -131,8 +131,7 @@ static struct rd_scene *random_scene(uint64_t seed, size_t n, int mix, int nsuns
 				float half = uni(&r, 2, 90) * PI_F / 180;
 				l.kind = RD_LIGHT_SPOT;
 				l.n = mix & MIX_ORIENTED ? rand_near(&r, axis, 0.4f) : rand_dir(&r);
-				l.cos_outer = cosf(half);
-				l.cos_inner = cosf(0.8f * half);
+				rd_light_set_cone(&l, 2 * half * 180 / PI_F, 0.2f);
 			} else {
 				l.kind = RD_LIGHT_SPHERE;
 				l.radius = 0.5f * size;
