@@ -278,6 +278,10 @@ struct io {
 	const struct rd_gltf_info *gltf;
 	struct rd_scene_builder *b;
 	const char *who;
+	/* an OBJ's usemtl that its .mtl lacks (assimp makes a default
+	 * material for it): the first one's name */
+	char missing_mat[64];
+	int nmissing;
 };
 
 /* A side file outside io->root: refused (not opened) and remembered, so
@@ -398,6 +402,86 @@ static int pad_buffer(struct io *io, struct io_file *h, const char *path)
 	return 0;
 }
 
+/* OBJ and MTL text as upstream files have it: CRLF line ends, and
+ * material names (newmtl, usemtl, mtllib) ending in blanks, which assimp
+ * reads without them (CornellBox-Mirror's "newmtl tallBox " matches its
+ * "usemtl tallBox"). Both render as meant; each is warned of once per
+ * file, the first such name quoted. */
+static void text_quirks(struct io *io, const char *path, const unsigned char *d, size_t n)
+{
+	static const char *const kw[] = {"newmtl", "usemtl", "mtllib"};
+	size_t crlf = 0, blanks = 0;
+	char example[64] = "";
+	const char *base = strrchr(path, '/');
+
+	for (size_t i = 0; i < n;) {
+		const unsigned char *nl = memchr(d + i, '\n', n - i);
+		size_t e = nl ? (size_t)(nl - d) : n, end = e, k = i;
+		if (end > i && d[end - 1] == '\r') {
+			crlf++;
+			end--;
+		}
+		while (k < end && (d[k] == ' ' || d[k] == '\t'))
+			k++;
+		for (size_t w = 0; w < sizeof(kw) / sizeof(kw[0]); w++) {
+			size_t l = strlen(kw[w]);
+			if (end - k > l + 1 && memcmp(d + k, kw[w], l) == 0 &&
+			    (d[k + l] == ' ' || d[k + l] == '\t') &&
+			    (d[end - 1] == ' ' || d[end - 1] == '\t')) {
+				size_t a = k + l;
+				while (a < end && (d[a] == ' ' || d[a] == '\t'))
+					a++;
+				if (a == end)
+					break; /* no name at all */
+				if (!blanks++)
+					snprintf(example, sizeof(example), "%s %.*s", kw[w],
+						 (int)(end - a > 40 ? 40 : end - a), (const char *)d + a);
+			}
+		}
+		i = e + 1;
+	}
+	/* the model itself is io->who; a side file is named after it */
+	char side[96] = "";
+	if (strcmp(path, io->virt) != 0)
+		snprintf(side, sizeof(side), " (%s)", base ? base + 1 : path);
+	if (crlf)
+		rd_scene__warn_once(io->b, "%s%s: CRLF line ends (%zu lines), read as LF", io->who, side,
+				    crlf);
+	if (blanks)
+		rd_scene__warn_once(io->b, "%s%s: %zu names end in blanks (\"%s\"), read without them",
+				    io->who, side, blanks, example);
+}
+
+/* path names an OBJ or MTL file (case-insensitively) */
+static int is_obj_text(const char *path)
+{
+	size_t n = strlen(path);
+	return n > 4 && (strcasecmp(path + n - 4, ".obj") == 0 || strcasecmp(path + n - 4, ".mtl") == 0);
+}
+
+/* An OBJ or MTL file open on disk (h->f): read into memory, served from
+ * there, and scanned by text_quirks (a file opened twice is warned of
+ * once: rd_scene__warn_once). Returns -1 when memory ran out or the read failed. */
+static int read_whole(struct io *io, struct io_file *h, const char *path)
+{
+	unsigned char *d = rd_malloc(h->size ? h->size : 1);
+	if (!d) {
+		io->nomem = 1;
+		return -1;
+	}
+	if (fread(d, 1, h->size, h->f) != h->size) {
+		rd_free(d);
+		return -1;
+	}
+	fclose(h->f);
+	h->f = NULL;
+	h->data = d;
+	h->pos = 0;
+	h->owned = 1;
+	text_quirks(io, path, d, h->size);
+	return 0;
+}
+
 static void io_close(struct aiFileIO *fio, struct aiFile *af);
 
 static struct aiFile *io_open(struct aiFileIO *fio, const char *path, const char *mode)
@@ -428,6 +512,8 @@ static struct aiFile *io_open(struct aiFileIO *fio, const char *path, const char
 	if (io->main && strcmp(path, io->virt) == 0) {
 		h->data = io->main;
 		h->size = io->main_size;
+		if (io->b && is_obj_text(path))
+			text_quirks(io, path, h->data, h->size);
 		return &h->ai;
 	}
 	/* Confined: the name assimp asks for (refused before any lookup when
@@ -444,12 +530,16 @@ static struct aiFile *io_open(struct aiFileIO *fio, const char *path, const char
 		h->size = (size_t)sb.st_size;
 		if (io->gltf && pad_buffer(io, h, path))
 			goto fail;
+		if (io->b && is_obj_text(path) && read_whole(io, h, path))
+			goto fail;
 		return &h->ai;
 	}
 	snprintf(real, sizeof(real), "%s.gz", path);
 	if (strlen(path) < PATH_MAX && is_regular(real) && !io_refuse(io, real)) {
 		if ((h->data = gunzip(io->root, real, &h->size, &code, why, sizeof(why)))) {
 			h->owned = 1;
+			if (io->b && is_obj_text(path))
+				text_quirks(io, path, h->data, h->size);
 			return &h->ai;
 		}
 		io->nomem |= code == RD_ERR_NOMEM;
@@ -509,6 +599,17 @@ static void io_log(const char *msg, char *user)
 		return;
 	m = strstr(msg, ": ");
 	m = m ? m + 2 : msg;
+	/* "OBJ: failed to locate material NAME, creating new material": said
+	 * in rayd's words after the import (rd_scene__model_add) */
+	const char *fl = strstr(m, "ailed to locate material ");
+	if (fl) {
+		fl += strlen("ailed to locate material ");
+		size_t l = strcspn(fl, ",\r\n");
+		if (!io->nmissing++)
+			snprintf(io->missing_mat, sizeof(io->missing_mat), "%.*s", (int)(l < 60 ? l : 60),
+				 fl);
+		return;
+	}
 	for (size_t i = 0; i < sizeof(ignored) / sizeof(ignored[0]); i++)
 		if (strstr(m, ignored[i]))
 			return;
@@ -1213,26 +1314,33 @@ static enum rd_status model_material(struct conv *c, unsigned i, uint32_t *out,
 	return RD_OK;
 }
 
-/* Exact duplicate triangles (the same three positions in the same cyclic
- * order): CornellBox-Original's block bottoms repeat side faces, which
- * renders as dark stripes. Marks every later copy in drop[]. */
+/* Duplicate triangles (the same three positions): CornellBox-Original's
+ * block bottoms repeat side faces, which renders as dark stripes where
+ * the two z-fight. Marks every later copy of the same winding in drop[]
+ * (*ndup counts them). Copies wound the other way are counted in *nrev
+ * and kept: a decimated mesh's folds (Stanford's bunny decimations carry
+ * dozens) and a sheet made two-sided by a reversed copy look alike, and
+ * dropping one side of a fold would leave glass an unmatched interface;
+ * their shading normals, from the same vertices, are the same. */
 static enum rd_status find_duplicates(const struct aiScene *sc, size_t ntris, uint8_t *drop,
-				      size_t *ndup, struct rd_error *err)
+				      size_t *ndup, size_t *nrev, struct rd_error *err)
 {
 	size_t cap = 16, mask;
 	uint32_t *table;
 	float (*key)[9];
 	size_t id = 0;
+	uint8_t *odd = rd_malloc(ntris ? ntris : 1); /* the key's winding was reversed */
 
-	*ndup = 0;
+	*ndup = *nrev = 0;
 	while (cap < 2 * ntris)
 		cap *= 2;
 	mask = cap - 1;
 	table = rd_malloc(cap * sizeof(*table));
 	key = rd_malloc((ntris ? ntris : 1) * sizeof(*key));
-	if (!table || !key) {
+	if (!table || !key || !odd) {
 		rd_free(table);
 		rd_free(key);
+		rd_free(odd);
 		return rd_error_set(err, RD_ERR_NOMEM, "out of memory looking for duplicate faces");
 	}
 	memset(table, 0xff, cap * sizeof(*table));
@@ -1255,26 +1363,37 @@ static enum rd_status find_duplicates(const struct aiScene *sc, size_t ntris, ui
 				v[k][1] = p->y + 0.0f;
 				v[k][2] = p->z + 0.0f;
 			}
-			/* rotate the smallest vertex first: keeps the winding */
+			/* the smallest vertex first, then the smaller of the other
+			 * two: one key for both windings, odd[] says which it was */
 			for (int k = 1; k < 3; k++)
 				if (memcmp(v[k], v[r], sizeof(v[0])) < 0)
 					r = k;
-			for (int k = 0; k < 3; k++)
-				memcpy(key[id] + 3 * k, v[(r + k) % 3], sizeof(v[0]));
+			int a = (r + 1) % 3, c = (r + 2) % 3;
+			odd[id] = memcmp(v[c], v[a], sizeof(v[0])) < 0;
+			memcpy(key[id], v[r], sizeof(v[0]));
+			memcpy(key[id] + 3, v[odd[id] ? c : a], sizeof(v[0]));
+			memcpy(key[id] + 6, v[odd[id] ? a : c], sizeof(v[0]));
 			const unsigned char *bytes = (const unsigned char *)key[id];
 			for (size_t k = 0; k < sizeof(key[0]); k++)
 				h = (h ^ bytes[k]) * 1099511628211ull;
 			size_t slot = (size_t)h & mask;
+			int reversed = 0;
 			drop[id] = 0;
+			/* both windings share the chain: an exact copy is dropped,
+			 * the first of each winding is kept (and inserted) */
 			for (;;) {
 				if (table[slot] == UINT32_MAX) {
 					table[slot] = (uint32_t)id;
+					*nrev += (size_t)reversed;
 					break;
 				}
 				if (memcmp(key[table[slot]], key[id], sizeof(key[0])) == 0) {
-					drop[id] = 1;
-					++*ndup;
-					break;
+					if (odd[table[slot]] == odd[id]) {
+						drop[id] = 1;
+						++*ndup;
+						break;
+					}
+					reversed = 1;
 				}
 				slot = (slot + 1) & mask;
 			}
@@ -1283,6 +1402,171 @@ static enum rd_status find_duplicates(const struct aiScene *sc, size_t ntris, ui
 	}
 	rd_free(table);
 	rd_free(key);
+	rd_free(odd);
+	return RD_OK;
+}
+
+/* Coplanar triangles that overlap without being copies (a quad cut along
+ * the other diagonal, a face laid twice with different corners; not
+ * copies of each other's corners, which find_duplicates counts): counted
+ * for a warning, kept (which one to keep is not known). Triangles are
+ * grouped by their plane, quantised (unit normal with its sign fixed, and
+ * offset, to about 1e-4 of the model's size: a pair straddling a
+ * quantisation step goes unseen, this is a warning's heuristic), and the
+ * pairs of a group tested by separating axes in the plane's dominant
+ * projection; shared edges and corners touch, they do not overlap. Groups
+ * of more than RD_MODEL_OVERLAP_GROUP (a big tiled floor) are skipped. */
+#define RD_MODEL_OVERLAP_GROUP 256
+/* ... and models of more triangles than this are not searched (the search
+ * holds 112 bytes a triangle) */
+#define RD_MODEL_OVERLAP_MAX (1u << 20)
+
+struct plane_key {
+	int64_t q[4];
+	uint32_t id;
+};
+
+static int plane_key_cmp(const void *a, const void *b)
+{
+	const struct plane_key *x = a, *y = b;
+	for (int k = 0; k < 4; k++)
+		if (x->q[k] != y->q[k])
+			return x->q[k] < y->q[k] ? -1 : 1;
+	return x->id < y->id ? -1 : x->id > y->id;
+}
+
+/* 2-D triangles a and b overlap in more than an edge or a corner: no edge
+ * normal of either separates them by more than -eps */
+static int tri2_overlap(const double a[3][2], const double b[3][2], double eps)
+{
+	for (int t = 0; t < 2; t++) {
+		const double(*p)[2] = t ? b : a;
+		for (int e = 0; e < 3; e++) {
+			double nx = p[(e + 1) % 3][1] - p[e][1], ny = p[e][0] - p[(e + 1) % 3][0];
+			double l = sqrt(nx * nx + ny * ny);
+			if (!(l > 0))
+				return 0;
+			nx /= l, ny /= l;
+			double amin = INFINITY, amax = -INFINITY, bmin = INFINITY, bmax = -INFINITY;
+			for (int k = 0; k < 3; k++) {
+				double u = a[k][0] * nx + a[k][1] * ny, w = b[k][0] * nx + b[k][1] * ny;
+				amin = fmin(amin, u), amax = fmax(amax, u);
+				bmin = fmin(bmin, w), bmax = fmax(bmax, w);
+			}
+			if (amax <= bmin + eps || bmax <= amin + eps)
+				return 0;
+		}
+	}
+	return 1;
+}
+
+/* a and b have the same three corners, in any order */
+static int same_corners(const double a[3][3], const double b[3][3])
+{
+	for (int i = 0; i < 3; i++) {
+		int found = 0;
+		for (int j = 0; j < 3 && !found; j++)
+			found = a[i][0] == b[j][0] && a[i][1] == b[j][1] && a[i][2] == b[j][2];
+		if (!found)
+			return 0;
+	}
+	return 1;
+}
+
+static enum rd_status find_overlaps(const struct aiScene *sc, size_t ntris, const uint8_t *drop,
+				    size_t *noverlap, struct rd_error *err)
+{
+	struct plane_key *keys = rd_malloc((ntris ? ntris : 1) * sizeof(*keys));
+	double (*tri)[3][3] = rd_malloc((ntris ? ntris : 1) * sizeof(*tri));
+	double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+	size_t id = 0, n = 0;
+
+	*noverlap = 0;
+	if (!keys || !tri) {
+		rd_free(keys);
+		rd_free(tri);
+		return rd_error_set(err, RD_ERR_NOMEM, "out of memory looking for overlapping faces");
+	}
+	for (unsigned i = 0; i < sc->mNumMeshes; i++) {
+		const struct aiMesh *m = sc->mMeshes[i];
+		if (!(m->mPrimitiveTypes & aiPrimitiveType_TRIANGLE))
+			continue;
+		for (unsigned f = 0; f < m->mNumFaces; f++, id++) {
+			const struct aiFace *fc = &m->mFaces[f];
+			if (fc->mNumIndices != 3)
+				continue;
+			for (int k = 0; k < 3; k++) {
+				const struct aiVector3D *p = &m->mVertices[fc->mIndices[k]];
+				tri[id][k][0] = p->x, tri[id][k][1] = p->y, tri[id][k][2] = p->z;
+				for (int c = 0; c < 3; c++) {
+					lo[c] = fmin(lo[c], tri[id][k][c]);
+					hi[c] = fmax(hi[c], tri[id][k][c]);
+				}
+			}
+		}
+	}
+	double size = fmax(hi[0] - lo[0], fmax(hi[1] - lo[1], hi[2] - lo[2]));
+	if (!(size > 0) || !isfinite(size))
+		goto done;
+	id = 0;
+	for (unsigned i = 0; i < sc->mNumMeshes; i++) {
+		const struct aiMesh *m = sc->mMeshes[i];
+		if (!(m->mPrimitiveTypes & aiPrimitiveType_TRIANGLE))
+			continue;
+		for (unsigned f = 0; f < m->mNumFaces; f++, id++) {
+			const double(*v)[3] = tri[id];
+			if (m->mFaces[f].mNumIndices != 3 || drop[id])
+				continue;
+			double e1[3], e2[3], nn[3];
+			for (int c = 0; c < 3; c++)
+				e1[c] = v[1][c] - v[0][c], e2[c] = v[2][c] - v[0][c];
+			nn[0] = e1[1] * e2[2] - e1[2] * e2[1];
+			nn[1] = e1[2] * e2[0] - e1[0] * e2[2];
+			nn[2] = e1[0] * e2[1] - e1[1] * e2[0];
+			double l = sqrt(nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]);
+			if (!(l > 1e-12 * size * size))
+				continue; /* degenerate: dropped elsewhere */
+			int c0 = fabs(nn[0]) > 0 ? 0 : fabs(nn[1]) > 0 ? 1 : 2;
+			double sg = nn[c0] > 0 ? 1 / l : -1 / l, d = 0;
+			for (int c = 0; c < 3; c++) {
+				nn[c] *= sg;
+				d += nn[c] * v[0][c];
+				keys[n].q[c] = (int64_t)llround(nn[c] * 1e4);
+			}
+			keys[n].q[3] = (int64_t)llround(d / size * 1e4);
+			keys[n].id = (uint32_t)id;
+			n++;
+		}
+	}
+	qsort(keys, n, sizeof(*keys), plane_key_cmp);
+	for (size_t g = 0; g < n;) {
+		size_t e = g + 1;
+		while (e < n && memcmp(keys[e].q, keys[g].q, sizeof(keys[g].q)) == 0)
+			e++;
+		if (e - g > 1 && e - g <= RD_MODEL_OVERLAP_GROUP) {
+			/* the plane's dominant axis is dropped */
+			int ax = 0;
+			for (int c = 1; c < 3; c++)
+				if (llabs(keys[g].q[c]) > llabs(keys[g].q[ax]))
+					ax = c;
+			int u = (ax + 1) % 3, w = (ax + 2) % 3;
+			for (size_t i = g; i < e; i++)
+				for (size_t j = i + 1; j < e; j++) {
+					double a[3][2], b2[3][2];
+					for (int k = 0; k < 3; k++) {
+						a[k][0] = tri[keys[i].id][k][u], a[k][1] = tri[keys[i].id][k][w];
+						b2[k][0] = tri[keys[j].id][k][u], b2[k][1] = tri[keys[j].id][k][w];
+					}
+					/* copies are find_duplicates' */
+					*noverlap += !same_corners(tri[keys[i].id], tri[keys[j].id]) &&
+						     tri2_overlap(a, b2, 1e-6 * size);
+				}
+		}
+		g = e;
+	}
+done:
+	rd_free(keys);
+	rd_free(tri);
 	return RD_OK;
 }
 
@@ -1712,7 +1996,7 @@ enum rd_status rd_scene__model_add_remap(struct rd_scene_builder *b, const char 
 	const struct aiScene *sc = NULL;
 	uint8_t *drop = NULL;
 	char who[PATH_MAX + 200], why[160], repaired[200];
-	size_t ntris = 0, ndup = 0, dropped = 0, nvirt;
+	size_t ntris = 0, ndup = 0, nrev = 0, noverlap = 0, dropped = 0, nvirt;
 	char *virt = NULL;
 	enum rd_status st;
 	int own_normals = 0;
@@ -1773,11 +2057,11 @@ enum rd_status rd_scene__model_add_remap(struct rd_scene_builder *b, const char 
 	}
 	/* a glTF's JSON, for what assimp leaves out; a .glb shorter than its
 	 * header says, padded as pad_buffer pads a buffer file */
+	io.b = b;
+	io.who = who;
 	if (fmt == RD_MODEL_GLTF) {
 		gltf_extras(&c, &io, path);
 		io.gltf = &c.gltf;
-		io.b = b;
-		io.who = who;
 		if ((st = pad_glb(&c, &io, path, err))) {
 			rd_free(virt);
 			rd_free(io.main);
@@ -1812,6 +2096,10 @@ enum rd_status rd_scene__model_add_remap(struct rd_scene_builder *b, const char 
 		rd_scene_builder_warn(b, "%s: assimp: %s", who, io.logs[i]);
 	if (io.more_logs)
 		rd_scene_builder_warn(b, "%s: assimp: %d more messages", who, io.more_logs);
+	if (io.nmissing)
+		rd_scene_builder_warn(b, "%s: material \"%s\"%s is used but its .mtl does not define it: "
+				      "those faces get a default material (grey Lambert, albedo 0.6)",
+				      who, io.missing_mat, io.nmissing > 1 ? " (and others)" : "");
 	if (io.escaped[0]) {
 		st = rd_error_set(err, RD_ERR_INPUT, "%s: side file %s: leaves the scene root", who,
 				  io.escaped);
@@ -1851,11 +2139,18 @@ enum rd_status rd_scene__model_add_remap(struct rd_scene_builder *b, const char 
 	for (unsigned i = 0; i <= sc->mNumMaterials; i++)
 		c.mat_map[i] = -1;
 	if (ntris <= RD_MODEL_DEDUPE_MAX &&
-	    (st = find_duplicates(sc, ntris, drop, &ndup, err)))
+	    ((st = find_duplicates(sc, ntris, drop, &ndup, &nrev, err)) ||
+	     (ntris <= RD_MODEL_OVERLAP_MAX && (st = find_overlaps(sc, ntris, drop, &noverlap, err)))))
 		goto out;
 	if (ndup)
 		rd_scene_builder_warn(b, "%s: %zu duplicate triangles removed (exact copies of another face)",
 				      who, ndup);
+	if (nrev)
+		rd_scene_builder_warn(b, "%s: %zu triangles repeat another's corners wound the other way "
+				      "(folds, or two-sided sheets); kept", who, nrev);
+	if (noverlap)
+		rd_scene_builder_warn(b, "%s: %zu pairs of coplanar triangles overlap (they z-fight: "
+				      "either may show where both lie); kept", who, noverlap);
 
 	/* Meshes, materials and textures */
 	size_t base = 0, added = b->scene->ntriangles;

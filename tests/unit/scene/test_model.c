@@ -301,8 +301,9 @@ static void bunny_normals_are_smooth(void)
 
 /* McGuire's Cornell boxes: README triangle counts, Original and Mirror
  * with their 4 duplicate block-bottom triangles removed; lights from Ke
- * facing down (rectangles); Glossy's undefined "light" gets assimp's
- * warning and the default rig. */
+ * facing down (rectangles); Glossy's undefined "light" gets a warning,
+ * a grey Lambert and the default rig; CRLF line ends and Mirror's
+ * "newmtl tallBox " are warned of and read as meant. */
 static void mcguire_cornell_boxes(void)
 {
 	static const struct {
@@ -348,8 +349,31 @@ static void mcguire_cornell_boxes(void)
 			long l = find_material(s, "light");
 			CHECK(l >= 0 && fabsf(s->materials[l].albedo.x - 0.78f) < 1e-6f); /* keeps Kd */
 		} else {
-			CHECK(find_warning(s, "failed to locate material light") != NULL);
+			/* said in rayd's words, assimp's own message not passed on */
+			CHECK(find_warning(s, "material \"light\" is used but its .mtl does not "
+					      "define it") != NULL);
+			CHECK(find_warning(s, "failed to locate material") == NULL);
+			long l = find_material(s, "light");
+			CHECK(l >= 0 && s->materials[l].type == RD_MAT_LAMBERT &&
+			      fabsf(s->materials[l].albedo.x - 0.6f) < 1e-6f); /* as the warning says */
 			check_default_rig(s, path);
+		}
+		/* every McGuire file has CRLF line ends, its .mtl too */
+		char w[128];
+		snprintf(w, sizeof(w), "%s.obj: CRLF line ends", b[i].name);
+		CHECK(find_warning(s, w) != NULL);
+		/* (Glossy-Floor's mtllib is Glossy's) */
+		snprintf(w, sizeof(w), "(%s.mtl): CRLF line ends",
+			 strcmp(b[i].name, "CornellBox-Glossy-Floor") ? b[i].name : "CornellBox-Glossy");
+		CHECK(find_warning(s, w) != NULL);
+		/* Mirror's "newmtl tallBox " still names its tall block's mirror */
+		if (strcmp(b[i].name, "CornellBox-Mirror") == 0) {
+			CHECK(find_warning(s, "1 names end in blanks (\"newmtl tallBox \"), read without "
+					      "them") != NULL);
+			long t = find_material(s, "tallBox");
+			CHECK(t >= 0 && s->materials[t].type == RD_MAT_CONDUCTOR);
+		} else {
+			CHECK(find_warning(s, "names end in blanks") == NULL);
 		}
 		rd_scene_destroy(s);
 	}
@@ -580,6 +604,7 @@ static void remove_tree(const char *dir)
 	closedir(d);
 	rmdir(dir);
 }
+
 
 /* Copies the first `bytes` bytes of src (all of it: SIZE_MAX) to tmpdir/name. */
 static void copy_file(const char *src, const char *name, size_t bytes)
@@ -1346,6 +1371,42 @@ static void out_of_memory(void)
 	CHECK(nomem > 20);
 }
 
+/* Faces laid twice: an exact copy is dropped, a copy wound the other way
+ * kept and warned of, the same square cut along its other diagonal kept
+ * and warned of as overlapping pairs (each of its two triangles overlaps
+ * both of the first cut's; the reversed copy overlaps the second cut's
+ * two as well: 6 pairs). A square beside it that only shares an edge is
+ * no overlap, nor are the two halves of one cut. */
+static void coplanar_overlaps_are_warned(void)
+{
+	write_text("twice.obj", "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv 3 0 -1\nv 3 0 1\n"
+				"f 1 2 3\nf 1 3 4\n"   /* the square */
+				"f 2 3 4\nf 2 4 1\n"   /* again, the other diagonal */
+				"f 1 2 3\n"             /* an exact copy */
+				"f 4 3 1\n"             /* a reversed copy */
+				"f 2 5 6\nf 2 6 3\n"); /* a neighbour */
+	char path[256];
+	struct rd_error err;
+	tmp_path(path, sizeof(path), "twice.obj");
+	struct rd_scene *s = load(path, &err);
+	CHECK(s != NULL);
+	if (!s)
+		return;
+	CHECK(warned_count(s, "duplicate triangles removed") == 1);
+	CHECK(warned_count(s, "triangles repeat another's corners wound the other way") == 1);
+	CHECK(warned_count(s, "pairs of coplanar triangles overlap") == 6);
+	CHECK(model_tris(s) == 7);
+	rd_scene_destroy(s);
+	/* a clean mesh says nothing: the bunny */
+	s = load(SCENES "stanford-bunny/bun_zipper.ply", &err);
+	CHECK(s != NULL);
+	if (s) {
+		CHECK(find_warning(s, "overlap") == NULL);
+		CHECK(find_warning(s, "wound the other way") == NULL);
+		rd_scene_destroy(s);
+	}
+}
+
 int main(void)
 {
 	make_tmpdir();
@@ -1357,6 +1418,7 @@ int main(void)
 	RUN(sponza);
 	RUN(khronos_gltf);
 	RUN(truncated_and_broken_files);
+	RUN(coplanar_overlaps_are_warned);
 	RUN(obj_texture_names);
 	RUN(obj_generated_normals_keep_hard_edges);
 	RUN(gltf_binary_and_material_extensions);
