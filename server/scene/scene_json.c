@@ -147,6 +147,50 @@ static enum rd_status ranged(struct parse *p, const cJSON *m, const char *path,
 	return RD_OK;
 }
 
+/* Fields of each object the format knows (every type's together: a
+ * field one light type uses and another does not is the parser's to
+ * refuse, as parse_lobe_params does). A field not listed is a typo or
+ * a format this version does not read: warned of, naming where, and
+ * ignored, so "albdo" or "base_color" cannot go unseen. */
+static const char *const keys_root[] = {"name", "rendering_space", "camera", "materials",
+					"shapes", "models", "lights", "environment", "background",
+					"integrator_defaults", "render", NULL};
+static const char *const keys_material[] = {"type", "albedo", "radiance", "two_sided",
+					    "color_space", "roughness", "ior", "metallic",
+					    "transmission", "eta", "k", NULL};
+static const char *const keys_shape[] = {"name", "material", "quads", "triangles", "positions",
+					 "indices", NULL};
+static const char *const keys_light[] = {"type", "name", "position", "direction", "normal",
+					 "radius", "quad", "triangle", "material", "radiance",
+					 "radiance_nits", "lumens", "intensity_cd", "illuminance_lux",
+					 "cone_angle_deg", "blend", "angular_diameter_deg", "color",
+					 "color_space", "two_sided", NULL};
+static const char *const keys_model[] = {"file", "transform", "material", "materials", NULL};
+static const char *const keys_transform[] = {"translate", "scale", "rotate_deg", NULL};
+static const char *const keys_camera[] = {"type", "origin", "target", "up", "vfov_deg",
+					  "near_clip", "lens_radius", "fstop", "focal_length_mm",
+					  "focus_distance", "exposure", NULL};
+static const char *const keys_exposure[] = {"ev100", "aperture", "shutter_s", "iso", NULL};
+static const char *const keys_environment[] = {"file", "radiance", "scale", "rotation_deg", NULL};
+static const char *const keys_background[] = {"radiance", NULL};
+static const char *const keys_settings[] = {"max_bounces", "resolution", "width", "height", "spp",
+					    NULL};
+
+static void unknown_fields(struct parse *p, const cJSON *obj, const char *path,
+			   const char *const *known)
+{
+	if (!cJSON_IsObject(obj))
+		return;
+	for (const cJSON *c = obj->child; c; c = c->next) {
+		int found = 0;
+		for (size_t i = 0; known[i] && !found; i++)
+			found = c->string && strcmp(c->string, known[i]) == 0;
+		if (!found)
+			rd_scene_builder_warn(&p->b, "%s: %s%s%.64s: unknown field, ignored", p->name,
+					      path, path[0] ? "." : "", c->string ? c->string : "?");
+	}
+}
+
 /* The lobe parameters: roughness, metallic, transmission, ior, and a
  * conductor's complex IOR (eta and k, per channel, both or neither). A
  * field the type does not use is an error, so a typo'd scene says so. */
@@ -216,6 +260,7 @@ static enum rd_status parse_material(struct parse *p, const cJSON *m)
 	rd_material_init(&mat, m->string, RD_MAT_LAMBERT);
 	if (!cJSON_IsObject(m))
 		return fail(p, path, "", "not an object");
+	unknown_fields(p, m, path, keys_material);
 	if (!cJSON_IsString(type))
 		return fail(p, path, ".type", "missing or not a string");
 	if (strcmp(type->valuestring, "lambert") == 0) {
@@ -360,6 +405,7 @@ static enum rd_status parse_shape(struct parse *p, const cJSON *shape, int index
 	snprintf(path, sizeof(path), "shapes[%d]", index);
 	if (!cJSON_IsObject(shape))
 		return fail(p, path, "", "not an object");
+	unknown_fields(p, shape, path, keys_shape);
 	if (lookup_material(p, shape, path, &material))
 		return RD_ERR_INPUT;
 	if ((quads = cJSON_GetObjectItemCaseSensitive(shape, "quads"))) {
@@ -559,6 +605,7 @@ static enum rd_status parse_transform(struct parse *p, const cJSON *t, const cha
 {
 	char sub[200];
 
+	unknown_fields(p, t, path, keys_transform); /* (an object; an array is a matrix) */
 	if (cJSON_IsArray(t)) {
 		if (cJSON_GetArraySize(t) != 16)
 			return fail(p, path, "", "not an array of 16 numbers (row-major 4x4)");
@@ -640,6 +687,7 @@ static enum rd_status parse_model(struct parse *p, const cJSON *model, int index
 	snprintf(path, sizeof(path), "models[%d]", index);
 	if (!cJSON_IsObject(model))
 		return fail(p, path, "", "not an object");
+	unknown_fields(p, model, path, keys_model);
 	if (!cJSON_IsString(file) || !file->valuestring[0])
 		return fail(p, path, ".file", "missing or not a string");
 	if (!p->dir)
@@ -745,6 +793,7 @@ static enum rd_status parse_light(struct parse *p, const cJSON *light, int index
 	snprintf(path, sizeof(path), "lights[%d]", index);
 	if (!cJSON_IsObject(light))
 		return fail(p, path, "", "not an object");
+	unknown_fields(p, light, path, keys_light);
 	if (!cJSON_IsString(type))
 		return fail(p, path, ".type", "missing or not a string");
 	if (strcmp(type->valuestring, "quad") == 0)
@@ -874,6 +923,7 @@ static enum rd_status parse_environment(struct parse *p, const cJSON *env)
 
 	if (!cJSON_IsObject(env))
 		return fail(p, "environment", "", "not an object");
+	unknown_fields(p, env, "environment", keys_environment);
 	if (file && rad)
 		return fail(p, "environment", "", "give file or radiance, not both");
 	if (!file && !rad)
@@ -1006,6 +1056,9 @@ static enum rd_status parse_camera(struct parse *p, const cJSON *cam)
 
 	if (!cJSON_IsObject(cam))
 		return fail(p, "camera", "", "not an object");
+	unknown_fields(p, cam, "camera", keys_camera);
+	unknown_fields(p, cJSON_GetObjectItemCaseSensitive(cam, "exposure"), "camera.exposure",
+		       keys_exposure);
 	int thin = 0;
 	if (type && (!cJSON_IsString(type) || (strcmp(type->valuestring, "pinhole") != 0 &&
 						 !(thin = strcmp(type->valuestring, "thin_lens") == 0))))
@@ -1106,6 +1159,7 @@ static enum rd_status parse_settings(struct parse *p, const cJSON *root)
 			continue;
 		if (!cJSON_IsObject(sec))
 			return fail(p, names[k], "", "not an object");
+		unknown_fields(p, sec, names[k], keys_settings);
 		if ((it = cJSON_GetObjectItemCaseSensitive(sec, "max_bounces"))) {
 			snprintf(path, sizeof(path), "%s.max_bounces", names[k]);
 			if (get_int(p, it, path, -1, 100000, &s->max_bounces))
@@ -1192,6 +1246,7 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 		goto out;
 	}
 
+	unknown_fields(&p, root, "", keys_root);
 	/* Rebasing: a camera far from the world origin becomes the origin, so
 	 * positions keep float precision where the image is made */
 	if ((st = rebase(&p, cJSON_GetObjectItemCaseSensitive(root, "camera"))))
@@ -1284,6 +1339,7 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 		if ((st = parse_environment(&p, it)))
 			goto out;
 	} else if ((it = cJSON_GetObjectItemCaseSensitive(root, "background"))) {
+		unknown_fields(&p, it, "background", keys_background);
 		const cJSON *rad = cJSON_IsObject(it) ? cJSON_GetObjectItemCaseSensitive(it, "radiance") : it;
 		if ((st = get_vec3(&p, rad, "background.radiance", &p.b.scene->background)))
 			goto out;

@@ -309,6 +309,63 @@ static void rendering_space_conversions(void)
 	CHECK(strstr(err.msg, "rendering_space") != NULL);
 }
 
+/* A field the format does not know is a warning naming where it is (a
+ * typo like "albdo" or another renderer's "base_color" would otherwise
+ * change the image unseen); the scene still loads, and a scene of known
+ * fields alone has no such warning. */
+static int has_warning(const struct rd_scene *s, const char *text)
+{
+	for (size_t i = 0; i < s->nwarnings && i < RD_SCENE_MAX_WARNINGS; i++)
+		if (strstr(s->warnings[i], text))
+			return 1;
+	return 0;
+}
+
+static void unknown_fields_are_warned(void)
+{
+	struct rd_error err;
+	struct rd_scene *s = parse(
+		"{\"bogus\":1,\"camera\":{\"origin\":[0,0,3],\"target\":[0,0,0],\"vfov_deg\":30,"
+		"\"fov\":20,\"exposure\":{\"ev100\":3,\"evv\":1}},"
+		"\"materials\":{\"w\":{\"type\":\"lambert\",\"albdo\":[1,1,1],\"base_color\":[1,0,0]}},"
+		"\"shapes\":[{\"material\":\"w\",\"quads\":[[[-1,-1,0],[1,-1,0],[1,1,0],[-1,1,0]]],"
+		"\"colour\":1}],"
+		"\"lights\":[{\"type\":\"point\",\"position\":[0,0,2],\"intensity_cd\":1,\"power\":3}],"
+		"\"background\":{\"radiance\":[0,0,0],\"tint\":1},\"render\":{\"spp\":4,\"sample\":1}}",
+		&err);
+	CHECK(s != NULL);
+	if (!s) {
+		printf("  %s\n", err.msg);
+		return;
+	}
+	static const char *const want[] = {
+		"t.json: bogus: unknown field, ignored", "camera.fov: unknown field",
+		"camera.exposure.evv: unknown field", "materials.w.albdo: unknown field",
+		"materials.w.base_color: unknown field", "shapes[0].colour: unknown field",
+		"lights[0].power: unknown field", "background.tint: unknown field",
+		"render.sample: unknown field"};
+	for (size_t i = 0; i < sizeof(want) / sizeof(want[0]); i++) {
+		if (!has_warning(s, want[i]))
+			printf("  missing warning: %s\n", want[i]);
+		CHECK(has_warning(s, want[i]));
+	}
+	CHECK(s->nwarnings == sizeof(want) / sizeof(want[0]));
+	rd_scene_destroy(s);
+	/* the built-in Cornell box and every light and material field in use */
+	s = parse(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"positions\":[0,0,0,1,0,0,0,1,0],"
+			    "\"indices\":[0,1,2]}],"
+			    "\"lights\":[{\"type\":\"spot\",\"position\":[0,0,2],\"direction\":[0,0,-1],"
+			    "\"cone_angle_deg\":30,\"blend\":0.1,\"lumens\":10,\"color\":[1,1,1],"
+			    "\"color_space\":\"acescg\"},{\"type\":\"disk\",\"position\":[0,0,3],"
+			    "\"normal\":[0,0,-1],\"radius\":0.5,\"radiance_nits\":2,\"two_sided\":true}]}",
+		  &err);
+	CHECK(s != NULL);
+	if (s) {
+		CHECK(!has_warning(s, "unknown field"));
+		rd_scene_destroy(s);
+	}
+}
+
 int main(void)
 {
 	RUN(builtin_cornell_is_the_shared_scene);
@@ -319,6 +376,7 @@ int main(void)
 	RUN(zero_area_light);
 	RUN(wrong_types_and_ranges);
 	RUN(minimal_scene_parses);
+	RUN(unknown_fields_are_warned);
 	RUN(material_types);
 	RUN(missing_file_is_io_error);
 	RUN(allocation_failures_are_errors);
