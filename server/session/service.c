@@ -1000,10 +1000,16 @@ static int apply_edit(struct rd_service *s, struct session *se, const char *text
 					mi = (long)k;
 			if (mi < 0 || ha < 0 || (ha && (alb.x < 0 || alb.y < 0 || alb.z < 0 || alb.x > 1 ||
 							alb.y > 1 || alb.z > 1)) ||
-			    (ro && (!cJSON_IsNumber(ro) || ro->valuedouble < 0 || ro->valuedouble > 1)) ||
+			    (ro && (!cJSON_IsNumber(ro) || ro->valuedouble < 0 || ro->valuedouble > 1 ||
+				    scn->materials[mi].type == RD_MAT_LAMBERT ||
+				    scn->materials[mi].type == RD_MAT_EMITTER)) ||
 			    (sc && !(rd_v3_maxc(scn->materials[mi].radiance) > 0))) {
+				/* (roughness on a material without a microfacet lobe
+				 * would be accepted and change nothing: the scene
+				 * format refuses it too) */
 				snprintf(se->error, sizeof(se->error), "bad_edit: name of a material, albedo "
-					 "in [0, 1], roughness 0..1, emission_scale for emitters");
+					 "in [0, 1], roughness 0..1 for conductor, dielectric, plastic and pbr "
+					 "materials, emission_scale for emitters");
 				goto out;
 			}
 			if (dry)

@@ -254,6 +254,11 @@ st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "light", "in
 check("light_scale_accepted", st == 202, e)
 st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "material", "name": "nope", "albedo": [1, 1, 1]}, token=ltok)
 check("unknown_material_refused", st == 400 and e["code"] == "bad_edit", e)
+# roughness on a Lambert material would change nothing: refused, as the
+# scene format refuses it (the built-in box is Lambert but for its light)
+lambert = [m["name"] for m in scl["materials"] if not m["emits"]][0]
+st, e, _ = http("POST", "/api/v1/sessions/%s/edits" % lid, {"type": "material", "name": lambert, "roughness": 0.3}, token=ltok)
+check("roughness_on_lambert_refused", st == 400 and e["code"] == "bad_edit" and "roughness" in e.get("message", e.get("error", "")), e)
 http("DELETE", "/api/v1/sessions/" + lid, token=ltok)
 
 # weighted round-robin: a session of weight 3 gets about 3x the ticks of
