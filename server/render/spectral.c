@@ -14,12 +14,13 @@
 #include "core/rng.h"
 #include "render/bsdf.h"
 #include "render/light.h"
+#include "render/camera.h"
 #include "render/raybuf.h"
 #include "render/render.h"
-#include "render/camera.h"
 #include "render/sample.h"
 #include "render/surface.h"
 #include "render/trace.h"
+#include "scene/envmap.h"
 
 #define NL RD_SPECTRAL_NLAMBDA
 #define LMIN RD_SPECTRAL_LAMBDA_MIN
@@ -606,7 +607,10 @@ enum rd_status rd_spectral_create(struct rd_spectral **out, const struct rd_scen
 		return rd_error_set(err, RD_ERR_USAGE, "max bounces %d is below -1", s->max_bounces);
 	if (scene->env)
 		return rd_error_set(err, RD_ERR_INPUT,
-				    "spectral mode: environment maps are not supported");
+				    scene->env->width == 1 && scene->env->height == 1
+					    ? "spectral mode: a constant environment is not supported: give "
+					      "the same radiance as \"background\" (escaping rays see it)"
+					    : "spectral mode: environment maps are not supported");
 	for (size_t m = 0; m < scene->nmaterials; m++) {
 		const struct rd_material *mt = &scene->materials[m];
 		if (mt->tex_base || mt->tex_emissive)
