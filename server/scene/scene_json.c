@@ -22,6 +22,10 @@ struct parse {
 	/* subtracted from every position as it is read, in double: the
 	 * camera's origin when it is far from the world origin (rebase) */
 	double shift[3];
+	/* fields the format does not know (unknown_fields): how many, and
+	 * the first ones' paths, for one warning */
+	size_t nunknown;
+	char unknown[180];
 };
 
 /* Sets "FILE: PATH[SUFFIX]: what", naming the field at fault. */
@@ -149,9 +153,11 @@ static enum rd_status ranged(struct parse *p, const cJSON *m, const char *path,
 
 /* Fields of each object the format knows (every type's together: a
  * field one light type uses and another does not is the parser's to
- * refuse, as parse_lobe_params does). A field not listed is a typo or
- * a format this version does not read: warned of, naming where, and
- * ignored, so "albdo" or "base_color" cannot go unseen. */
+ * refuse, as parse_lobe_params does). A field not listed is a typo, a
+ * note or a format this version does not read: ignored, and named in one
+ * warning for the file (the first few paths), so "albdo" or "base_color"
+ * cannot go unseen while a renderer-neutral description's notes (the
+ * shared cornell-pcg has 26) cost one line. */
 static const char *const keys_root[] = {"name", "rendering_space", "camera", "materials",
 					"shapes", "models", "lights", "environment", "background",
 					"integrator_defaults", "render", NULL};
@@ -185,9 +191,16 @@ static void unknown_fields(struct parse *p, const cJSON *obj, const char *path,
 		int found = 0;
 		for (size_t i = 0; known[i] && !found; i++)
 			found = c->string && strcmp(c->string, known[i]) == 0;
-		if (!found)
-			rd_scene_builder_warn(&p->b, "%s: %s%s%.64s: unknown field, ignored", p->name,
-					      path, path[0] ? "." : "", c->string ? c->string : "?");
+		if (found)
+			continue;
+		char f[160];
+		size_t n = strlen(p->unknown);
+		snprintf(f, sizeof(f), "%s%s%s%.64s", n ? ", " : "", path, path[0] ? "." : "",
+			 c->string ? c->string : "?");
+		if (p->nunknown++ == 0 || (n && n + strlen(f) < sizeof(p->unknown)))
+			snprintf(p->unknown + n, sizeof(p->unknown) - n, "%s", f);
+		else if (n + 5 < sizeof(p->unknown) && strcmp(p->unknown + n - 3, "...") != 0)
+			snprintf(p->unknown + n, sizeof(p->unknown) - n, ", ...");
 	}
 }
 
@@ -1351,6 +1364,9 @@ enum rd_status rd_scene__parse_json_at(const char *text, size_t len, const char 
 	}
 	if ((st = parse_settings(&p, root)))
 		goto out;
+	if (p.nunknown)
+		rd_scene_builder_warn(&p.b, "%s: %zu unknown field%s ignored: %s", p.name, p.nunknown,
+				      p.nunknown > 1 ? "s" : "", p.unknown);
 
 	/* Colours into the rendering space: every material from its picker
 	 * space (model materials are rec709), the background and the map */

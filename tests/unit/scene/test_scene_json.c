@@ -309,10 +309,11 @@ static void rendering_space_conversions(void)
 	CHECK(strstr(err.msg, "rendering_space") != NULL);
 }
 
-/* A field the format does not know is a warning naming where it is (a
- * typo like "albdo" or another renderer's "base_color" would otherwise
- * change the image unseen); the scene still loads, and a scene of known
- * fields alone has no such warning. */
+/* Fields the format does not know are named in one warning (a typo like
+ * "albdo" or another renderer's "base_color" would otherwise change the
+ * image unseen); the scene still loads, and a scene of known fields alone
+ * has no such warning. The shared cornell-pcg's 26 notes: one line, its
+ * first paths and "...". */
 static int has_warning(const struct rd_scene *s, const char *text)
 {
 	for (size_t i = 0; i < s->nwarnings && i < RD_SCENE_MAX_WARNINGS; i++)
@@ -338,18 +339,19 @@ static void unknown_fields_are_warned(void)
 		printf("  %s\n", err.msg);
 		return;
 	}
+	/* one warning, every path in it */
 	static const char *const want[] = {
-		"t.json: bogus: unknown field, ignored", "camera.fov: unknown field",
-		"camera.exposure.evv: unknown field", "materials.w.albdo: unknown field",
-		"materials.w.base_color: unknown field", "shapes[0].colour: unknown field",
-		"lights[0].power: unknown field", "background.tint: unknown field",
-		"render.sample: unknown field"};
+		"t.json: 9 unknown fields ignored: bogus", "camera.fov", "camera.exposure.evv",
+		"materials.w.albdo", "materials.w.base_color", "shapes[0].colour", "lights[0].power",
+		"background.tint", "render.sample"};
 	for (size_t i = 0; i < sizeof(want) / sizeof(want[0]); i++) {
 		if (!has_warning(s, want[i]))
-			printf("  missing warning: %s\n", want[i]);
+			printf("  missing from the warning: %s\n", want[i]);
 		CHECK(has_warning(s, want[i]));
 	}
-	CHECK(s->nwarnings == sizeof(want) / sizeof(want[0]));
+	CHECK(s->nwarnings == 1);
+	if (s->nwarnings)
+		printf("  %s\n", s->warnings[0]);
 	rd_scene_destroy(s);
 	/* the built-in Cornell box and every light and material field in use */
 	s = parse(MINI_HEAD "\"shapes\":[{\"material\":\"w\",\"positions\":[0,0,0,1,0,0,0,1,0],"
@@ -362,7 +364,17 @@ static void unknown_fields_are_warned(void)
 	CHECK(s != NULL);
 	if (s) {
 		CHECK(!has_warning(s, "unknown field"));
+		CHECK(s->nwarnings == 0);
 		rd_scene_destroy(s);
+	}
+	s = NULL;
+	if (rd_scene_load("../shared/scenes/cornell-pcg/scene.json", &s, &err) == RD_OK) {
+		CHECK(has_warning(s, "26 unknown fields ignored: format_version, units,"));
+		CHECK(has_warning(s, ", ..."));
+		CHECK(s->nwarnings == 1);
+		rd_scene_destroy(s);
+	} else {
+		CHECK(0);
 	}
 }
 
