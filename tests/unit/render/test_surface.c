@@ -430,6 +430,9 @@ static void ref_surface_init(struct rd_surface *s, const struct rd_scene *scene,
 			ns = flipped ? rd_v3_neg(vn) : vn;
 		}
 	}
+	/* inside: the ray came from the side the vertex normals (else the
+	 * triangle's) point away from */
+	s->inside = flipped;
 	if (m->tex_normal && (flags & RD_TRI_UVS)) {
 		float tn[4];
 		rd_vec3 t, bt;
@@ -574,7 +577,7 @@ static void surface_init_matches_reference(void)
 {
 	uint32_t seed = 0x2545f491u;
 	struct rd_scene *s = shading_scene(&seed);
-	long n = 0, bad = 0, back = 0, mapped = 0;
+	long n = 0, bad = 0, back = 0, mapped = 0, inside = 0;
 	CHECK(s != NULL);
 	if (!s)
 		return;
@@ -601,6 +604,7 @@ static void surface_init_matches_reference(void)
 		ref_surface_init(&want, s, prim, p, bu, bv, dir, cone, m);
 		n++;
 		back += !want.front;
+		inside += want.inside;
 		mapped += m->tex_normal && rd_v3_dot(want.ns, want.ng) < 0.999f;
 		if (memcmp(&got, &want, sizeof(got)) != 0 && bad++ < 4)
 			printf("  prim %u (%s, flags %u) at (%a, %a), dir (%a %a %a): ns (%a %a %a) "
@@ -612,8 +616,10 @@ static void surface_init_matches_reference(void)
 	if (bad)
 		printf("  %ld of %ld surfaces differ from the reference\n", bad, n);
 	CHECK(bad == 0);
-	/* both sides were hit, and the normal map tilted most mapped hits */
+	/* both sides were hit (inside and outside too), and the normal map
+	 * tilted most mapped hits */
 	CHECK(back > n / 4 && back < 3 * n / 4);
+	CHECK(inside > n / 4 && inside < 3 * n / 4);
 	CHECK(mapped > n / 4);
 	rd_scene_destroy(s);
 }
