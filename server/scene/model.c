@@ -452,11 +452,12 @@ static void text_quirks(struct io *io, const char *path, const unsigned char *d,
 				    io->who, side, blanks, example);
 }
 
-/* path names an OBJ or MTL file (case-insensitively) */
+/* path names an OBJ or MTL file (case-insensitively, .gz or not) */
 static int is_obj_text(const char *path)
 {
 	size_t n = strlen(path);
-	return n > 4 && (strcasecmp(path + n - 4, ".obj") == 0 || strcasecmp(path + n - 4, ".mtl") == 0);
+	return rd_scene__model_format(path) == RD_MODEL_OBJ ||
+	       (n > 4 && strcasecmp(path + n - 4, ".mtl") == 0);
 }
 
 /* An OBJ or MTL file open on disk (h->f): read into memory, served from

@@ -848,8 +848,6 @@ void rd_light_set_cone(struct rd_light *l, float outer_deg, float blend)
 	double hi = ho * (1 - (b > 0 ? (b < 1 ? b : 1) : 0));
 	l->omc_outer = (float)(2 * sin(ho) * sin(ho));
 	l->omc_inner = (float)(2 * sin(hi) * sin(hi));
-	l->cos_outer = (float)cos(2 * ho);
-	l->cos_inner = (float)cos(2 * hi);
 }
 
 /* the full angle (degrees) of the cone whose 1 - cos of the half angle is
@@ -870,7 +868,6 @@ void rd_light_cone(const struct rd_light *l, double *outer_deg, double *blend)
 double rd_light_set_sun_size(struct rd_light *l, float diameter_deg)
 {
 	double a = 0.5 * diameter_deg * 3.14159265358979 / 180, s2 = sin(a) * sin(a);
-	l->cos_outer = (float)cos(a);
 	l->sun_omc = (float)(s2 / (1 + cos(a))); /* 1 - cos a, no cancellation */
 	return (double)l->sun_omc * (2 - (double)l->sun_omc);
 }

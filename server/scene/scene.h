@@ -143,14 +143,14 @@ void rd_scene_light_frame_init(struct rd_light_frame *f, rd_vec3 e1, rd_vec3 e2)
  * gives) and radiance is in nits.
  * POINT: at p, radiance holds the intensity in candela (RGB whose luminance
  * is the cd value). SPOT: also n, the unit axis, and the cone: full
- * intensity inside cos_inner, none outside cos_outer, smooth in between
- * (omc_inner, omc_outer: 1 - those cosines, kept exactly, which is what
- * the light tests: a 0.1 degree cone is a few float ulps below 1 in
- * cosine; rd_light_set_cone sets all four).
+ * intensity inside the half angle whose 1 - cos is omc_inner, none
+ * outside omc_outer's, smooth in between (1 - cos kept exactly, not the
+ * cosine: a 0.1 degree cone is a few float ulps below 1 in cosine;
+ * rd_light_set_cone sets both).
  * SPHERE: centre p, radius; radiance in nits (sampled by next-event
  * estimation only: it is not geometry, so rays do not hit it).
- * SUN: n is the unit direction towards the sun, cos_outer the cosine of its
- * angular radius (sun_omc: 1 - that cosine, kept exactly), radiance in
+ * SUN: n is the unit direction towards the sun, sun_omc 1 - the cosine of
+ * its angular radius (kept exactly), radiance in
  * nits (illuminance / (pi sin^2)); rays that
  * leave the scene inside its cone see it. */
 struct rd_light {
@@ -160,9 +160,9 @@ struct rd_light {
 	float area;
 	rd_vec3 radiance;
 	int two_sided;
-	float radius, cos_outer, cos_inner;
+	float radius;
 	float sun_omc; /* SUN: 1 - cos of the angular radius, without cancellation */
-	float omc_outer, omc_inner; /* SPOT: 1 - cos_outer, 1 - cos_inner, likewise */
+	float omc_outer, omc_inner; /* SPOT: 1 - cos of the cone's edges, likewise */
 	float power; /* luminous power proxy for light selection */
 	uint32_t tri; /* TRIANGLE / RECT: the (first) triangle it was made from */
 	int textured; /* TRIANGLE: its material has an emission texture */

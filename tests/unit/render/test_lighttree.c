@@ -197,7 +197,7 @@ static int can_contribute(const struct rd_light *l, rd_vec3 p, rd_vec3 n)
 		return rd_v3_dot(d, d) > 0 && above(l->p, p, n);
 	case RD_LIGHT_SPOT:
 		return rd_v3_dot(d, d) > 0 && above(l->p, p, n) &&
-		       rd_v3_dot(rd_v3_norm(d), l->n) > l->cos_outer;
+		       rd_v3_dot(rd_v3_norm(d), l->n) > (1 - l->omc_outer);
 	case RD_LIGHT_SPHERE: {
 		float r = l->radius;
 		if (!(rd_v3_dot(d, d) > r * r * 1.0001f))
@@ -265,7 +265,7 @@ static struct point make_point_mode(const struct rd_scene *s, struct rd_pcg32 *r
 		if (l->kind == RD_LIGHT_SPOT) {
 			rd_vec3 lt, lb;
 			float eps = rd_pcg32_unit(r) < 0.5f ? 1e-2f : 3e-7f;
-			float a = acosf(l->cos_outer) * (1 + uni(r, -eps, eps));
+			float a = acosf(1 - l->omc_outer) * (1 + uni(r, -eps, eps));
 			rd_v3_basis(l->n, &lt, &lb);
 			rd_vec3 dir = rd_v3_add(rd_v3_scale(l->n, cosf(a)), rd_v3_scale(lt, sinf(a)));
 			q.p = rd_v3_add(l->p, rd_v3_scale(dir, uni(r, 0.01f, 5)));
@@ -275,7 +275,7 @@ static struct point make_point_mode(const struct rd_scene *s, struct rd_pcg32 *r
 		 * barely inside a spot's cone */
 		if (l->kind == RD_LIGHT_RECT || l->kind == RD_LIGHT_TRIANGLE || l->kind == RD_LIGHT_SPOT) {
 			rd_vec3 lt, lb;
-			float a = l->kind == RD_LIGHT_SPOT ? acosf(l->cos_outer) : 0.5f * PI_F;
+			float a = l->kind == RD_LIGHT_SPOT ? acosf(1 - l->omc_outer) : 0.5f * PI_F;
 			a *= 1 - powf(10, uni(r, -3, -1));
 			rd_v3_basis(l->n, &lt, &lb);
 			float phi = uni(r, 0, 2 * PI_F);
@@ -528,10 +528,10 @@ static double irradiance(const struct rd_light *l, rd_vec3 p, rd_vec3 n)
 		return 0;
 	if (l->kind == RD_LIGHT_SPOT) {
 		double ca = -rd_v3_dot(rd_v3_norm(d), l->n);
-		if (ca <= l->cos_outer)
+		if (ca <= (1 - l->omc_outer))
 			return 0;
-		if (ca < l->cos_inner) {
-			double x = (ca - l->cos_outer) / (l->cos_inner - l->cos_outer);
+		if (ca < (1 - l->omc_inner)) {
+			double x = (ca - (1 - l->omc_outer)) / ((1 - l->omc_inner) - (1 - l->omc_outer));
 			fall = x * x * (3 - 2 * x);
 		}
 	}
